@@ -1,0 +1,104 @@
+"""State-feedback gains: named gains, gain files and the ``--gain`` spelling.
+
+A gain is a row K (length n = 2 N + 2) with ``u = K x`` (N per unit state).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = ["NAMED_GAINS", "GainError", "parse_gain", "load_gain_file", "save_gain_file"]
+
+
+class GainError(ValueError):
+    """A gain specification that cannot be read or has the wrong shape."""
+
+
+#: Published gains (input data, not results). ``paper-sfc`` is the SFC gain the
+#: source's LMI solver returned for eq. (8), Section 5.2.
+NAMED_GAINS: dict[str, tuple[float, ...]] = {
+    "paper-sfc": (-12218.0, 1066.0, 44527.0, 1782.0, -4894.0, -11949.0),
+}
+
+
+def _check(values, n: int | None, where: str) -> np.ndarray:
+    k = np.asarray(values, dtype=float).ravel()
+    if n is not None and k.size != n:
+        raise GainError(f"{where}: expected {n} gain entries (one per state), got {k.size}")
+    if not np.all(np.isfinite(k)):
+        raise GainError(f"{where}: gain entries must be finite numbers")
+    return k
+
+
+def load_gain_file(path: str | Path, n: int | None = None) -> np.ndarray:
+    """Read ``gain = [...]`` from a TOML file (as written by ``design --save``)."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise GainError(f"gain file not found: {p}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise GainError(f"cannot read gain file {p}: {e}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise GainError(f"{p}: not valid TOML ({e})") from None
+    if "gain" not in data:
+        raise GainError(f"{p}: no 'gain = [...]' entry")
+    g = data["gain"]
+    if not isinstance(g, list) or not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in g
+    ):
+        raise GainError(f"{p}: 'gain' must be a list of numbers")
+    return _check(g, n, str(p))
+
+
+def save_gain_file(path: str | Path, gain, **meta) -> None:
+    """Write ``gain = [...]`` (full precision) plus scalar metadata to TOML."""
+    k = _check(gain, None, "gain")
+    lines = []
+    for key, val in meta.items():
+        if isinstance(val, str):
+            lines.append(f"{key} = {val!r}".replace("'", '"'))
+        elif isinstance(val, (int, float)) and not isinstance(val, bool) and math.isfinite(val):
+            lines.append(f"{key} = {val!r}")
+    lines.append("gain = [" + ", ".join(repr(float(v)) for v in k) + "]")
+    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def parse_gain(spec: str, n: int | None = None) -> np.ndarray:
+    """A gain from a name (``paper-sfc``), a TOML file, or comma-separated numbers."""
+    s = spec.strip()
+    if not s:
+        raise GainError("empty gain specification")
+    if s in NAMED_GAINS:
+        return _check(NAMED_GAINS[s], n, s)
+    if "," in s or _is_number(s):
+        parts = [t.strip() for t in s.split(",")]
+        try:
+            vals = [float(t) for t in parts]
+        except ValueError:
+            bad = next(t for t in parts if not _is_number(t))
+            raise GainError(f"gain: {bad!r} is not a number") from None
+        return _check(vals, n, "gain")
+    if Path(s).exists():
+        return load_gain_file(s, n)
+    raise GainError(
+        f"gain {s!r} is neither a named gain ({', '.join(NAMED_GAINS)}), "
+        "an existing file, nor comma-separated numbers"
+    )
+
+
+def _is_number(t: str) -> bool:
+    try:
+        float(t)
+    except ValueError:
+        return False
+    return True
