@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -139,7 +140,8 @@ class Platform:
                 raise ParameterError(f"floors[{j}]: expected {n} mode-shape values, got {len(row)}")
         names = tuple(self.floor_names)
         if not names:
-            names = ("tmd",) if floors == (phi,) else tuple(f"floor{j + 1}" for j in range(len(floors)))
+            default = floors == (phi,)
+            names = ("tmd",) if default else tuple(f"floor{j + 1}" for j in range(len(floors)))
         if len(names) != len(floors):
             raise ParameterError(f"floor_names: expected {len(floors)} names, got {len(names)}")
         object.__setattr__(self, "floors", floors)
@@ -159,9 +161,10 @@ class Platform:
         """Relative mismatch of KT vs mT wT^2 and CT vs 2 xiT wT mT."""
         k_ref = self.mT * self.wT**2
         c_ref = 2.0 * self.xiT * self.wT * self.mT
+        inf = math.inf
         return {
             "KT": abs(self.KT - k_ref) / k_ref,
-            "CT": abs(self.CT - c_ref) / c_ref if c_ref > 0 else (0.0 if self.CT == 0 else math.inf),
+            "CT": abs(self.CT - c_ref) / c_ref if c_ref > 0 else (0.0 if self.CT == 0 else inf),
         }
 
     def check_consistency(self, rtol: float = _CONSISTENCY_RTOL) -> list[str]:
@@ -266,7 +269,7 @@ class Platform:
         return out
 
     @classmethod
-    def from_flat(cls, values: Mapping[str, Any]) -> "Platform":
+    def from_flat(cls, values: Mapping[str, Any]) -> Platform:
         """Build from the flat spelling (``w1, w2, ..., phi1, ...``); unknown keys fail."""
         values = dict(values)
         n = 0
@@ -295,7 +298,7 @@ class Platform:
             floor_names=tuple(values.get("floor_names", ())),
         )
 
-    def replace(self, **changes: Any) -> "Platform":
+    def replace(self, **changes: Any) -> Platform:
         """A copy with some fields (dataclass names) changed, validated again."""
         kw = {f.name: getattr(self, f.name) for f in fields(self)}
         if "phi" in changes and "floors" not in changes and self.floors == (self.phi,):

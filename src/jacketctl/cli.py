@@ -1,0 +1,531 @@
+"""Command-line interface: a thin layer over the library.
+
+Exit codes: 0 success, 2 user mistake (bad option, file, gain, preset, value),
+3 computation that fails (e.g. a gain that does not stabilise the delay-free loop).
+Every command has ``--json`` (strict JSON: non-finite numbers become ``null``);
+every JSON object carries ``"schema": 1`` and ``"version"``.
+
+Heavy modules (numba via ``simulate``, cvxpy via the designs) are imported inside
+the commands that use them, so ``--help``, ``model`` and ``margin`` start fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+SCHEMA = 1
+
+# Options whose value may start with '-' (negative numbers): argparse would take
+# "-12218,1066,..." for an option, so such values are glued on as "--opt=value".
+_VALUE_OPTS = ("--gain", "--x0", "--tau", "--window", "--force", "--roots-at", "--tau-max",
+               "--duration", "--dt")
+
+
+class UserError(Exception):
+    """A mistake in what the user asked for: exit 2."""
+
+
+class ComputationError(Exception):
+    """A computation that could not be done for valid input: exit 3."""
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+# ---------------------------------------------------------------- JSON output
+def _clean(obj: Any) -> Any:
+    """Convert numpy scalars/arrays to Python, non-finite floats to None."""
+    import numpy as np
+
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _clean(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, complex):
+        return [_clean(obj.real), _clean(obj.imag)]
+    return obj
+
+
+def _dumps(obj: Any) -> str:
+    return json.dumps(_clean(obj), allow_nan=False, indent=2)
+
+
+def _envelope(payload: dict[str, Any]) -> dict[str, Any]:
+    return {"schema": SCHEMA, "version": _version(), **payload}
+
+
+# ------------------------------------------------------------ option parsing
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, no usage dump
+        raise UserError(f"{self.prog}: {message}")
+
+
+def _floats(text: str, what: str, n: int | None = None) -> list[float]:
+    parts = [p.strip() for p in text.split(",")]
+    out = []
+    for p in parts:
+        try:
+            v = float(p)
+        except ValueError:
+            raise UserError(f"{what}: {p!r} is not a number") from None
+        if not math.isfinite(v):
+            raise UserError(f"{what}: {p!r} is not a finite number")
+        out.append(v)
+    if n is not None and len(out) != n:
+        raise UserError(f"{what}: expected {n} comma-separated numbers, got {len(out)}")
+    return out
+
+
+def _glue_values(argv: Sequence[str]) -> list[str]:
+    out: list[str] = []
+    it = iter(range(len(argv)))
+    for i in it:
+        tok = argv[i]
+        if tok in _VALUE_OPTS and i + 1 < len(argv):
+            out.append(f"{tok}={argv[i + 1]}")
+            next(it, None)
+        else:
+            out.append(tok)
+    return out
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--preset", default="paper", metavar="NAME",
+                   help="built-in parameter set (default: paper)")
+    p.add_argument("--config", metavar="FILE",
+                   help="TOML file with flat keys overriding the preset (w1, xi1, wT, mT, KT, ...)")
+    p.add_argument("--json", action="store_true", help="print strict JSON with stable keys")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="jacketctl",
+        description="Active vibration control of an offshore jacket platform with an active "
+        "TMD whose actuator acts with a time delay (SI units; frequencies in rad/s).",
+    )
+    parser.add_argument("--version", action="version", version=f"jacketctl {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    p = sub.add_parser("model", help="state-space matrices A, B, D of eqs. (3)-(4)")
+    _common(p)
+
+    p = sub.add_parser("margin", help="exact delay margin of u(t) = K x(t - tau)")
+    _common(p)
+    p.add_argument("--gain", required=True, metavar="G",
+                   help="named gain (paper-sfc), TOML file with gain = [...], or 6 numbers a,b,...")
+    p.add_argument("--tau-max", type=str, default="1.0", metavar="S",
+                   help="list crossings and stability intervals up to this delay (s, default 1)")
+    p.add_argument("--roots-at", type=str, default=None, metavar="TAU",
+                   help="also give the rightmost characteristic roots at this delay (s)")
+    p.add_argument("--n-roots", type=int, default=6, metavar="N",
+                   help="number of rightmost roots with --roots-at (default 6)")
+
+    p = sub.add_parser("simulate", help="closed-loop delay-differential simulation and metrics")
+    _common(p)
+    p.add_argument("--gain", required=True, metavar="G", help="as for margin")
+    p.add_argument("--tau", required=True, metavar="T[,T2,...]", help="actuator delay(s), s")
+    p.add_argument("--duration", default=None, metavar="S",
+                   help="simulated time, s (default: the preset's measuring choice)")
+    p.add_argument("--x0", default=None, metavar="V1,...", help="initial state (default 0)")
+    p.add_argument("--force", default="none", metavar="SPEC",
+                   help="external force: none | harmonic:AMP:FREQ:MODE (default none)")
+    p.add_argument("--dt", default=None, metavar="DT", help="integration step, s")
+    p.add_argument("--window", default=None, metavar="A,B",
+                   help="measuring window, s (default: the whole run)")
+    p.add_argument("--output", default=None, metavar="CSV",
+                   help="write the trajectory (t, x1..xn, u, f1..fN); one file per tau")
+    p.add_argument("--jobs", type=int, default=-1, metavar="N",
+                   help="parallel workers for several taus (default: all cores)")
+
+    p = sub.add_parser("reproduce", help="reproduce the published results (what exists so far)")
+    _common(p)
+    p.add_argument("--duration", default=None, metavar="S",
+                   help="simulated time, s (default: the preset's measuring choice)")
+    return parser
+
+
+def _scalar(text: str | None, what: str, *, positive: bool = False,
+            nonnegative: bool = False) -> float | None:
+    if text is None:
+        return None
+    (v,) = _floats(text, what, 1)
+    if positive and v <= 0:
+        raise UserError(f"{what}: must be > 0, got {v:g}")
+    if nonnegative and v < 0:
+        raise UserError(f"{what}: must be >= 0, got {v:g}")
+    return v
+
+
+# ---------------------------------------------------------------- commands
+def _platform(args):
+    from .presets import get_preset, resolve_platform
+
+    preset = get_preset(args.preset)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        plat = resolve_platform(args.preset, args.config)
+        plat.check_consistency()
+    msgs = [str(w.message) for w in caught]
+    for m in msgs:
+        print(f"jacketctl: warning: {m}", file=sys.stderr)
+    return preset, plat, msgs
+
+
+def _gain(spec: str, n: int):
+    from .gains import parse_gain
+
+    return parse_gain(spec, n)
+
+
+def cmd_model(args) -> dict[str, Any]:
+    import numpy as np
+
+    preset, plat, msgs = _platform(args)
+    A, B, D = plat.matrices()
+    ev = np.linalg.eigvals(A)
+    ev = ev[np.lexsort((ev.imag, ev.real))]
+    payload = {
+        "preset": preset.name,
+        "A": A, "B": B, "D": D,
+        "C": plat.output_matrix(),
+        "params": plat.to_flat(),
+        "floor_names": list(plat.floor_names),
+        "state": _state_names(plat.n_modes),
+        "open_loop_eigenvalues": [[z.real, z.imag] for z in ev],
+        "consistency": plat.consistency(),
+        "warnings": msgs,
+    }
+    if not args.json:
+        np.set_printoptions(precision=6, suppress=False, linewidth=120)
+        print(f"preset: {preset.name} -- {preset.description}")
+        print("state x = [" + ", ".join(payload["state"]) + "]")
+        for k, v in plat.to_flat().items():
+            print(f"  {k:12s} = {v}")
+        print("A =\n" + np.array2string(A, precision=6))
+        print("B =", np.array2string(B, precision=6))
+        print("D =\n" + np.array2string(D, precision=1))
+        print("open-loop eigenvalues (1/s):")
+        for z in ev:
+            print(f"  {z.real: .6f} {z.imag:+.6f}j")
+    return payload
+
+
+def _state_names(n_modes: int) -> list[str]:
+    names = []
+    for i in range(n_modes):
+        names += [f"z{i + 1}", f"z{i + 1}'"]
+    return names + ["zT", "zT'"]
+
+
+def cmd_margin(args) -> dict[str, Any]:
+    from . import delay
+
+    _, plat, msgs = _platform(args)
+    A, B, _ = plat.matrices()
+    K = _gain(args.gain, plat.n_states)
+    tau_max = _scalar(args.tau_max, "--tau-max", positive=True)
+    roots_at = _scalar(args.roots_at, "--roots-at", nonnegative=True)
+    if args.n_roots < 1:
+        raise UserError("--n-roots: must be >= 1")
+    res = delay.delay_analysis(A, B, K, tau_max=tau_max)
+    if not res.stable_at_zero:
+        raise ComputationError(
+            f"the gain does not stabilise the delay-free loop: A + B K has "
+            f"{res.unstable_at_zero} eigenvalue(s) with Re >= 0, so no delay margin exists"
+        )
+    payload: dict[str, Any] = {
+        "gain": K,
+        "delay_margin_s": res.delay_margin,
+        "crossover_rad_s": res.crossover,
+        "stable_at_zero": res.stable_at_zero,
+        "delay_independent": res.delay_independent,
+        "crossing_frequencies_rad_s": list(res.crossing_frequencies),
+        "crossings": [
+            {"omega_rad_s": c.omega, "tau_s": c.tau, "direction": c.direction}
+            for c in res.crossings
+        ],
+        "stability_intervals": [list(iv) for iv in res.stability_intervals],
+        "tau_max_s": res.tau_max,
+        "warnings": msgs,
+    }
+    roots = None
+    if roots_at is not None:
+        roots = delay.characteristic_roots(A, B, K, roots_at, n_roots=args.n_roots)
+        payload["roots_at_s"] = roots_at
+        payload["roots"] = [[z.real, z.imag] for z in roots]
+    if not args.json:
+        if res.delay_margin is None:
+            print("delay-independent: |L(j w)| < 1 at every frequency, stable for every tau >= 0")
+        else:
+            print(f"delay margin: {res.delay_margin:.9f} s "
+                  f"(roots cross at +-j {res.crossover:.6f} rad/s)")
+        print("gain crossings |K (jwI - A)^-1 B| = 1 at w (rad/s): "
+              + (", ".join(f"{w:.6f}" for w in res.crossing_frequencies) or "none"))
+        if res.crossings:
+            print(f"root crossings for 0 <= tau <= {res.tau_max:g} s:")
+            for c in res.crossings:
+                print(f"  tau = {c.tau:.9f} s  w = {c.omega:.6f} rad/s  {c.direction}")
+        print("stability intervals (s): "
+              + (", ".join(f"[{a:.9f}, {b:.9f}]" for a, b in res.stability_intervals) or "none"))
+        if roots is not None:
+            print(f"rightmost characteristic roots at tau = {roots_at:g} s:")
+            for z in roots:
+                print(f"  {z.real: .9f} {z.imag:+.9f}j")
+    return payload
+
+
+def _simulation_inputs(args, preset, plat):
+    n = plat.n_states
+    K = _gain(args.gain, n)
+    taus = _floats(args.tau, "--tau")
+    for t in taus:
+        if t < 0:
+            raise UserError(f"--tau: delays must be >= 0, got {t:g}")
+    duration = _scalar(args.duration, "--duration", positive=True) or preset.duration_s
+    dt = _scalar(args.dt, "--dt", positive=True)
+    x0 = None if args.x0 is None else _floats(args.x0, "--x0", n)
+    window = None
+    if args.window is not None:
+        a, b = _floats(args.window, "--window", 2)
+        if not (0.0 <= a < b <= duration):
+            raise UserError(
+                f"--window: need 0 <= A < B <= duration ({duration:g} s), got {a:g},{b:g}"
+            )
+        window = (a, b)
+    return K, taus, duration, dt, x0, window
+
+
+def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs):
+    from .metrics import measure
+    from .simulate import simulate_batch
+
+    A, B, D = plat.matrices()
+    results = simulate_batch(A, B, D, [(K, t) for t in taus], duration=duration, x0=x0,
+                             force=force, dt=dt, n_jobs=jobs)
+    C = plat.output_matrix()
+    s = plat.stroke_vector()
+    rows = []
+    for tau, r in zip(taus, results, strict=True):
+        win = window if window is not None else (0.0, duration)
+        if r.diverged:
+            # Measure over what exists; the window is clipped to the run.
+            end = float(r.t[-1])
+            win = (min(win[0], end), min(win[1], end))
+        m = measure(r, C, s, win if win[0] < win[1] else None)
+        rows.append(
+            {
+                "tau_s": tau,
+                "duration_s": duration,
+                "window_s": list(m.window),
+                "floors_pp_m": m.floors_pp,
+                "control_range_n": m.control_range,
+                "stroke_range_m": m.stroke_range,
+                "diverged": r.diverged,
+                "diverged_at_s": r.diverged_at,
+                "wall_s": r.wall_s,
+                "floor_names": list(plat.floor_names),
+                "floors_rms_m": m.floors_rms,
+                "control_rms_n": m.control_rms,
+                "stroke_rms_m": m.stroke_rms,
+                "dt_s": r.dt,
+                "steps": int(len(r.t) - 1),
+            }
+        )
+    return results, rows
+
+
+def _write_csv(path: Path, r, n_modes: int) -> None:
+    import numpy as np
+
+    n = r.x.shape[1]
+    header = ["t"] + [f"x{i + 1}" for i in range(n)] + ["u"] + [f"f{i + 1}" for i in range(n_modes)]
+    data = np.column_stack([r.t, r.x, r.u, r.f])
+    try:
+        np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
+    except OSError as e:
+        raise UserError(f"--output: cannot write {path}: {e.strerror}") from None
+
+
+def _csv_paths(output: str, taus: list[float]) -> list[Path]:
+    p = Path(output)
+    if len(taus) == 1:
+        return [p]
+    suffix = p.suffix or ".csv"
+    return [p.with_name(f"{p.stem}_tau{t:.6g}{suffix}") for t in taus]
+
+
+def cmd_simulate(args) -> list[dict[str, Any]]:
+    from .forces import parse_force
+
+    preset, plat, msgs = _platform(args)
+    K, taus, duration, dt, x0, window = _simulation_inputs(args, preset, plat)
+    force = parse_force(args.force, plat.n_modes)
+    if args.output is not None:
+        out_dir = Path(args.output).parent
+        if not out_dir.is_dir():
+            raise UserError(f"--output: directory {out_dir} does not exist")
+    results, rows = _run_simulations(plat, K, taus, duration=duration, x0=x0, force=force,
+                                     dt=dt, window=window, jobs=args.jobs)
+    if args.output is not None:
+        for path, r, row in zip(_csv_paths(args.output, taus), results, rows, strict=True):
+            _write_csv(path, r, plat.n_modes)
+            row["output"] = str(path)
+    if not args.json:
+        names = plat.floor_names
+        head = f"{'tau (s)':>10} " + " ".join(f"{'pp ' + nm + ' (m)':>16}" for nm in names)
+        head += f" {'u range (N)':>14} {'stroke (m)':>12}  status"
+        print(f"force: {force.spec}; duration {duration:g} s; window "
+              f"{rows[0]['window_s'][0]:g}..{rows[0]['window_s'][1]:g} s" if rows else "")
+        print(head)
+        for row in rows:
+            status = (f"DIVERGED at t = {row['diverged_at_s']:.4f} s" if row["diverged"] else "ok")
+            pp = " ".join(f"{v:16.6g}" for v in row["floors_pp_m"])
+            print(f"{row['tau_s']:10.6g} {pp} {row['control_range_n']:14.6g} "
+                  f"{row['stroke_range_m']:12.6g}  {status}")
+    return rows
+
+
+def cmd_reproduce(args) -> dict[str, Any]:
+    """The parts of the reproduction that exist so far: model, margin, simulations."""
+    import numpy as np
+
+    from . import delay
+    from .forces import Harmonic
+    from .gains import NAMED_GAINS
+    from .reference import PAPER_DELAY_BOUNDS_S
+
+    preset, plat, msgs = _platform(args)
+    A, B, D = plat.matrices()
+    K = np.asarray(NAMED_GAINS["paper-sfc"])
+    duration = _scalar(args.duration, "--duration", positive=True) or preset.duration_s
+    res = delay.delay_analysis(A, B, K, tau_max=0.2)
+    if not res.stable_at_zero:
+        raise ComputationError("paper-sfc does not stabilise this platform's delay-free loop")
+    margin = res.delay_margin
+    # Until the Morison wave force lands: a near-resonant harmonic modal force at the
+    # wave frequency (1.8 rad/s) on mode 1, as a stand-in excitation.
+    force = Harmonic(amp=1.0, freq=1.8, mode=1)
+    taus = [0.0, PAPER_DELAY_BOUNDS_S["SFC"]]
+    if margin is not None:
+        taus += [round(0.99 * margin, 6), round(1.01 * margin, 6)]
+    _, uncontrolled = _run_simulations(plat, np.zeros(plat.n_states), [0.0], duration=duration,
+                                       x0=None, force=force, dt=None, window=None, jobs=1)
+    _, rows = _run_simulations(plat, K, taus, duration=duration, x0=None, force=force, dt=None,
+                               window=None, jobs=-1)
+    base = np.asarray(uncontrolled[0]["floors_pp_m"])
+    for row in rows:
+        row["floors_pp_ratio_to_uncontrolled"] = np.asarray(row["floors_pp_m"]) / base
+    payload = {
+        "preset": preset.name,
+        "model": {"A": A, "B": B, "D": D, "params": plat.to_flat()},
+        "margin": {
+            "gain": "paper-sfc",
+            "delay_margin_s": margin,
+            "crossover_rad_s": res.crossover,
+            "paper_simulated_bound_s": PAPER_DELAY_BOUNDS_S["SFC"],
+        },
+        "force": force.spec,
+        "duration_s": duration,
+        "uncontrolled": uncontrolled[0],
+        "simulations": rows,
+        "warnings": msgs,
+        "pending": ["Morison wave force and calibrated floors", "SFC/DDSFC designs",
+                    "published tables side by side"],
+    }
+    if not args.json:
+        print(f"model: preset {preset.name}, {plat.n_modes} modes + TMD, {plat.n_states} states")
+        if margin is None:
+            print("paper-sfc: delay-independent stable")
+        else:
+            print(f"paper-sfc exact delay margin: {margin:.9f} s at {res.crossover:.6f} rad/s "
+                  f"(paper, from finite simulations: {PAPER_DELAY_BOUNDS_S['SFC']} s)")
+        print(f"simulations: force {force.spec}, {duration:g} s, whole run measured")
+        print(f"  uncontrolled (u = 0): pp {plat.floor_names[0]} = "
+              f"{uncontrolled[0]['floors_pp_m'][0]:.6g} m")
+        for row in rows:
+            st = f"DIVERGED at {row['diverged_at_s']:.3f} s" if row["diverged"] else "ok"
+            print(f"  tau = {row['tau_s']:<9g} pp = {row['floors_pp_m'][0]:.6g} m "
+                  f"({100 * row['floors_pp_ratio_to_uncontrolled'][0]:.1f} % of uncontrolled), "
+                  f"u range = {row['control_range_n']:.6g} N  {st}")
+        print("pending: " + "; ".join(payload["pending"]))
+    return payload
+
+
+_COMMANDS = {"model": cmd_model, "margin": cmd_margin, "simulate": cmd_simulate,
+             "reproduce": cmd_reproduce}
+
+
+def _user_error_types() -> tuple[type[BaseException], ...]:
+    from .gains import GainError
+    from .platform import ParameterError
+    from .presets import ConfigError
+
+    types: list[type[BaseException]] = [UserError, GainError, ParameterError, ConfigError]
+    try:
+        from .forces import ForceError
+
+        types.append(ForceError)
+    except ImportError:  # pragma: no cover
+        pass
+    return tuple(types)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    want_json = "--json" in argv
+    parser = build_parser()
+    try:
+        args = parser.parse_args(_glue_values(argv))
+        if args.command is None:
+            parser.print_help()
+            return 2
+        payload = _COMMANDS[args.command](args)
+    except SystemExit as e:  # --help / --version
+        return int(e.code or 0)
+    except Exception as e:  # noqa: BLE001 - classify, then one line, no traceback
+        user = isinstance(e, _user_error_types())
+        if not user and not isinstance(e, ComputationError):
+            from .delay import NotStabilisingError
+
+            if isinstance(e, NotStabilisingError):
+                user = False
+            elif isinstance(e, ValueError):
+                user = True  # library input validation: the user's numbers
+            else:
+                raise
+        msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+        if not msg.startswith("jacketctl"):
+            msg = f"jacketctl: error: {msg}"
+        print(msg, file=sys.stderr)
+        if want_json:
+            print(json.dumps({"schema": SCHEMA, "version": _version(), "error": msg}))
+        return 2 if user else 3
+    if args.json:
+        if isinstance(payload, list):
+            print(_dumps([_envelope(p) for p in payload]))
+        else:
+            print(_dumps(_envelope(payload)))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
