@@ -1,0 +1,646 @@
+"""Exact delay margin of a state-feedback loop with a constant input delay.
+
+The closed loop of eq. (3) without the wave force, with ``u = K x`` applied after a
+constant delay ``tau`` (s)::
+
+    x'(t) = A x(t) + B K x(t - tau)                                            (eq. (3))
+
+with A (n x n, 1/s), B (n,) and K (n,) (a row, ``u = K x``). Its characteristic
+function is, by the matrix determinant lemma,
+
+    det(sI - A - B K e^{-s tau}) = det(sI - A) (1 - L(s) e^{-s tau}),
+    L(s) = K (sI - A)^{-1} B                                (loop transfer function)
+
+so, when A has no eigenvalue on the imaginary axis, a root crosses the axis at
+``s = +-j omega`` (omega > 0, rad/s) exactly when
+
+    |L(j omega)| = 1   and   omega tau = arg L(j omega) + 2 pi k,  k = 0, 1, ...
+
+All gain-crossing frequencies are the purely imaginary eigenvalues of the
+Hamiltonian matrix ``H = [[A, B B^T], [-K^T K, -A^T]]`` (the zeros of
+1 - L(-s) L(s)), each refined by Newton on log|L(j omega)| to machine precision.
+A root at s = 0 never moves with tau (``1 - L(0)`` does not depend on it), so real
+roots cannot cross the axis unless L(0) = 1, in which case s = 0 is a root for
+every tau. The crossing direction follows from
+
+    (ds/dtau)^{-1} = -tau / s + L'(s) / (s L(s)),
+
+whose real part at s = j omega is ``-(d/d omega) log|L(j omega)| / omega``: a crossing
+where the loop gain decreases through 1 is destabilising. Starting from the number
+of roots of A + BK in Re >= 0 and walking the sorted crossing events gives every
+stability interval in delay; the first destabilising event is the delay margin.
+
+:func:`characteristic_roots` computes the rightmost roots directly, by Chebyshev
+collocation of the infinitesimal generator (Breda, Maset & Vermiglio, SIAM J. Sci.
+Comput. 27 (2005) 482-495) with Newton refinement; it is the independent check.
+
+Only numpy and scipy are imported: this module backs a light CLI command.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+__all__ = [
+    "NotStabilisingError",
+    "Crossing",
+    "DelayAnalysis",
+    "delay_analysis",
+    "delay_margin",
+    "delay_crossings",
+    "characteristic_roots",
+    "spectral_abscissa",
+]
+
+_TWO_PI = 2.0 * math.pi
+_EPS = np.finfo(float).eps
+
+
+class NotStabilisingError(ValueError):
+    """The delay-free loop A + BK is not Hurwitz, so there is no delay margin."""
+
+
+@dataclass(frozen=True)
+class Crossing:
+    """One crossing of a conjugate root pair through the imaginary axis.
+
+    Attributes
+    ----------
+    omega : float
+        Gain-crossing frequency (rad/s, > 0): the pair is at ``+-j omega``.
+    tau : float
+        Delay (s) at which the pair is on the axis.
+    direction : str
+        ``"destabilising"`` (the pair moves into Re > 0 as tau increases) or
+        ``"stabilising"`` (it moves into Re < 0).
+    """
+
+    omega: float
+    tau: float
+    direction: str
+
+
+@dataclass(frozen=True)
+class DelayAnalysis:
+    """Stability of x' = A x + B K x(t - tau) over the delays 0 <= tau <= tau_max.
+
+    Attributes
+    ----------
+    delay_margin : float or None
+        Largest tau_m (s) with the loop exponentially stable for all 0 <= tau < tau_m;
+        ``None`` if it is stable for every delay (no gain crossing), ``0.0`` if A + BK
+        is not Hurwitz. Not limited by ``tau_max``.
+    crossover : float or None
+        Frequency (rad/s) of the root pair that crosses at the margin; ``None`` when
+        ``delay_margin`` is ``None`` or 0.
+    stable_at_zero : bool
+        A + BK is Hurwitz.
+    unstable_at_zero : int
+        Number of eigenvalues of A + BK with Re >= 0.
+    crossing_frequencies : tuple of float
+        Every omega > 0 (rad/s) with |L(j omega)| = 1, ascending. Tangential ones (the
+        loop gain touches 1 without crossing it) are included once; they make a root
+        pair touch the axis and return, so they produce no :class:`Crossing`.
+    crossings : tuple of Crossing
+        Every crossing event with 0 <= tau <= tau_max, sorted by tau.
+    stability_intervals : tuple of (float, float)
+        Maximal intervals [a, b] (s) within [0, tau_max] on whose interior all roots
+        are in Re < 0; ``b = tau_max`` if stability continues past it.
+    tau_max : float
+        Upper end (s) of the delay range analysed.
+    """
+
+    delay_margin: float | None
+    crossover: float | None
+    stable_at_zero: bool
+    unstable_at_zero: int
+    crossing_frequencies: tuple[float, ...]
+    crossings: tuple[Crossing, ...]
+    stability_intervals: tuple[tuple[float, float], ...]
+    tau_max: float
+
+    @property
+    def delay_independent(self) -> bool:
+        """Stable for every delay tau >= 0 (stable at zero, no gain crossing)."""
+        return self.stable_at_zero and self.delay_margin is None
+
+
+# --------------------------------------------------------------------- validation
+def _system(A, B, K) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A (n x n), B (n,), K (n,) as float arrays; ValueError on shape or non-finite."""
+    try:
+        A = np.asarray(A, dtype=float)
+        B = np.asarray(B, dtype=float)
+        K = np.asarray(K, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("A, B, K must be real numeric arrays") from None
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
+        raise ValueError(f"A must be a square n x n matrix, got shape {A.shape}")
+    n = A.shape[0]
+    if B.shape not in ((n,), (n, 1)):
+        raise ValueError(f"B must have shape ({n},) or ({n}, 1), got {B.shape}")
+    if K.shape not in ((n,), (1, n)):
+        raise ValueError(f"K must have shape ({n},) or (1, {n}), got {K.shape}")
+    for name, M in (("A", A), ("B", B), ("K", K)):
+        if not np.all(np.isfinite(M)):
+            raise ValueError(f"{name} must contain only finite numbers")
+    return A, B.ravel(), K.ravel()
+
+
+def _delay(name: str, value, positive: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number (s), got {value!r}") from None
+    if not math.isfinite(v) or v < 0.0 or (positive and v == 0.0):
+        rel = "> 0" if positive else ">= 0"
+        raise ValueError(f"{name} must be finite and {rel} (s), got {value!r}")
+    return v
+
+
+# ------------------------------------------------------------- loop transfer function
+def _loop(A: np.ndarray, B: np.ndarray, K: np.ndarray, s: complex) -> tuple[complex, complex]:
+    """L(s) = K (sI - A)^-1 B and L'(s) = -K (sI - A)^-2 B by one LU factorisation.
+
+    Evaluated through linear solves, not polynomial coefficients (ill-conditioned).
+    """
+    lu = sla.lu_factor(s * np.eye(A.shape[0]) - A, check_finite=False)
+    x = sla.lu_solve(lu, B.astype(complex), check_finite=False)
+    y = sla.lu_solve(lu, x, check_finite=False)
+    return complex(K @ x), complex(-(K @ y))
+
+
+def _log_gain(A, B, K, w: float) -> tuple[float, float, float]:
+    """g = log|L(j w)|, g' = dg/dw (s), theta = arg L(j w) (rad)."""
+    L, dL = _loop(A, B, K, 1j * w)
+    if L == 0:
+        return -math.inf, 0.0, 0.0
+    r = 1j * dL / L  # d/dw log L(j w) = g' + j theta'
+    return math.log(abs(L)), r.real, math.atan2(L.imag, L.real)
+
+
+def _newton_gain(A, B, K, w0: float) -> float | None:
+    """Refine a gain crossing |L(j w)| = 1 from w0 (rad/s); None if it does not converge."""
+    w = w0
+    for _ in range(60):
+        g, dg, _ = _log_gain(A, B, K, w)
+        if not math.isfinite(g) or dg == 0.0:
+            return None
+        step = g / dg
+        # Damp steps that would make w <= 0 or jump far away (to another crossing).
+        if abs(step) > 0.5 * w:
+            step = math.copysign(0.5 * w, step)
+        w -= step
+        if abs(step) <= 4.0 * _EPS * w:
+            g, _, _ = _log_gain(A, B, K, w)
+            return w if abs(g) < 1e-10 else None
+    g, _, _ = _log_gain(A, B, K, w)
+    return w if abs(g) < 1e-12 else None
+
+
+def _tangential(A, B, K, w0: float) -> float | None:
+    """A tangential crossing near w0: |L| has a local extremum equal to 1 there.
+
+    Newton on g'(w) with a finite-difference g''; accepted if |g| < 1e-9 at the extremum.
+    """
+    w = w0
+    for _ in range(40):
+        h = 1e-6 * w
+        _, d0, _ = _log_gain(A, B, K, w)
+        _, dp, _ = _log_gain(A, B, K, w + h)
+        _, dm, _ = _log_gain(A, B, K, w - h)
+        d2 = (dp - dm) / (2 * h)
+        if d2 == 0.0 or not math.isfinite(d2):
+            return None
+        step = d0 / d2
+        if abs(step) > 0.1 * w:
+            return None
+        w -= step
+        if abs(step) <= 1e-13 * w:
+            break
+    g, _, _ = _log_gain(A, B, K, w)
+    return w if abs(g) < 1e-9 else None
+
+
+def _gain_crossings(A, B, K) -> tuple[list[float], list[float]]:
+    """All omega > 0 with |L(j omega)| = 1: (simple crossings, tangential ones), rad/s."""
+    nb, nk = np.linalg.norm(B), np.linalg.norm(K)
+    if nb == 0.0 or nk == 0.0:
+        return [], []
+    # L is unchanged by B -> c B, K -> K / c; equalising the norms keeps H well scaled.
+    c = math.sqrt(nk / nb)
+    Bs, Ks = B * c, K / c
+    n = A.shape[0]
+    # H has j w as an eigenvalue iff |L(j w)| = 1 (gamma = 1, no feedthrough): it is the
+    # state matrix of 1 / (1 - L(-s) L(s)). Checked numerically in tests/test_delay.py.
+    H = np.block([[A, np.outer(Bs, Bs)], [-np.outer(Ks, Ks), -A.T]])
+    ev = np.linalg.eigvals(H)
+    scale = np.linalg.norm(H, 1)
+    # Loose: a double (tangential) eigenvalue splits by ~sqrt(eps) off the axis; Newton
+    # below is the real test, this only selects starting points.
+    cand = sorted(
+        float(abs(z.imag))
+        for z in ev
+        if abs(z.real) <= 1e-6 * (abs(z) + scale) and abs(z.imag) > 1e-12 * scale
+    )
+    simple: list[float] = []
+    tangent: list[float] = []
+    for w0 in cand:
+        w = _newton_gain(A, B, K, w0)
+        if w is None:
+            w = _tangential(A, B, K, w0)
+            if w is not None:
+                tangent.append(w)
+            continue
+        _, dg, _ = _log_gain(A, B, K, w)
+        if abs(dg) * w < 1e-7:
+            tangent.append(w)
+        else:
+            simple.append(w)
+    simple = _unique(simple)
+    tangent = [t for t in _unique(tangent) if all(abs(t - w) > 1e-9 * w for w in simple)]
+    if not _consistent(A, B, K, simple):
+        simple = _unique(simple + _scan(A, B, K, ev, n))
+    return simple, tangent
+
+
+def _unique(ws: list[float]) -> list[float]:
+    out: list[float] = []
+    for w in sorted(ws):
+        if not out or w - out[-1] > 1e-9 * w:
+            out.append(w)
+    return out
+
+
+def _consistent(A, B, K, simple: list[float]) -> bool:
+    """Simple crossings must alternate in slope sign, starting from the sign of g(0).
+
+    L is strictly proper, so g -> -inf as omega -> inf and the last crossing is downward.
+    """
+    L0 = complex(K @ np.linalg.solve(-A, B))
+    sign = 1 if abs(L0) > 1.0 else -1
+    for w in simple:
+        _, dg, _ = _log_gain(A, B, K, w)
+        s = 1 if dg > 0 else -1
+        if s == sign:  # a crossing must go against the current sign of g
+            return False
+        sign = s
+    return sign == -1
+
+
+def _scan(A, B, K, ev: np.ndarray, n: int) -> list[float]:
+    """Fallback: bracket sign changes of g on a dense logarithmic grid, then brentq."""
+    from scipy.optimize import brentq
+
+    mags = np.abs(np.concatenate([ev, np.linalg.eigvals(A)]))
+    mags = mags[mags > 0]
+    lo, hi = mags.min() / 100.0, mags.max() * 100.0
+    grid = np.geomspace(lo, hi, 4000 + 200 * n)
+    g = np.array([_log_gain(A, B, K, w)[0] for w in grid])
+    out = []
+    for i in np.nonzero(np.sign(g[:-1]) != np.sign(g[1:]))[0]:
+        f = lambda w: _log_gain(A, B, K, w)[0]  # noqa: E731
+        out.append(brentq(f, grid[i], grid[i + 1], xtol=1e-15, rtol=4 * _EPS))
+    return out
+
+
+# ------------------------------------------------------------------ delay analysis
+def _count_unstable(eigs: np.ndarray) -> int:
+    return int(np.count_nonzero(eigs.real >= 0.0))
+
+
+def delay_analysis(A, B, K, tau_max: float = 1.0) -> DelayAnalysis:
+    """Exact stability analysis of x' = A x + B K x(t - tau) for 0 <= tau <= tau_max.
+
+    Works for any K (stabilising or not).
+
+    Parameters
+    ----------
+    A : array (n, n)
+        State matrix (1/s), eq. (4); must have no eigenvalue on the imaginary axis.
+    B : array (n,)
+        Input vector (state units per N s), eq. (4).
+    K : array (n,)
+        State-feedback row, u = K x (N per state unit).
+    tau_max : float
+        Largest delay (s) for the lists of crossings and stability intervals.
+
+    Returns
+    -------
+    DelayAnalysis
+        The delay margin (s, to machine precision, not limited by tau_max), its
+        crossover frequency (rad/s), the crossing events and the stability intervals.
+
+    Raises
+    ------
+    ValueError
+        Bad shapes, non-finite entries, tau_max <= 0, or A with an eigenvalue on the
+        imaginary axis (the factorisation through L(s) needs det(j w I - A) != 0).
+    """
+    A, B, K = _system(A, B, K)
+    tau_max = _delay("tau_max", tau_max, positive=True)
+    eig_a = np.linalg.eigvals(A)
+    on_axis = np.abs(eig_a.real) <= 1e-10 * np.maximum(1.0, np.abs(eig_a))
+    if np.any(on_axis):
+        z = eig_a[on_axis][0]
+        raise ValueError(
+            f"A has an eigenvalue on the imaginary axis ({z.real:.3g}{z.imag:+.3g}j); "
+            "the delay analysis needs det(j w I - A) != 0"
+        )
+    closed = np.linalg.eigvals(A + np.outer(B, K))
+    unstable0 = _count_unstable(closed)
+    L0 = complex(K @ np.linalg.solve(-A, B))
+    root_at_zero = abs(1.0 - L0) <= 1e-12 * max(1.0, abs(L0))
+    if root_at_zero:
+        # s = 0 is a characteristic root for every tau: never exponentially stable.
+        unstable0 = max(unstable0, 1)
+    stable0 = unstable0 == 0
+
+    simple, tangent = _gain_crossings(A, B, K)
+    freqs = tuple(sorted(simple + tangent))
+
+    # For each simple crossing: theta = arg L(j w) and the slope of log|L| decide the
+    # delays tau_k = (theta mod 2 pi + 2 pi k) / w and the direction.
+    per_freq = []
+    for w in simple:
+        _, dg, theta = _log_gain(A, B, K, w)
+        phase = theta % _TWO_PI
+        if phase > _TWO_PI * (1.0 - 1e-14):
+            phase = 0.0  # theta = -0 rounds up to 2 pi: the pair is on the axis at tau = 0
+        per_freq.append((w, phase / w, _TWO_PI / w, dg < 0.0))
+
+    margin: float | None
+    crossover: float | None
+    if not stable0:
+        margin, crossover = 0.0, None
+    else:
+        destab = [(t0, w) for w, t0, _, d in per_freq if d]
+        if destab:
+            margin, crossover = min(destab)
+        else:
+            margin, crossover = None, None
+
+    events: list[Crossing] = []
+    for w, t0, period, d in per_freq:
+        k_max = math.floor((tau_max - t0) / period) if t0 <= tau_max else -1
+        name = "destabilising" if d else "stabilising"
+        events.extend(Crossing(w, t0 + k * period, name) for k in range(k_max + 1))
+    events.sort(key=lambda c: (c.tau, c.omega))
+
+    intervals: list[tuple[float, float]] = []
+    if not root_at_zero:
+        count = unstable0
+        start: float | None = 0.0 if count == 0 else None
+        for ev in events:
+            if ev.direction == "destabilising":
+                # A pair on the axis at tau = 0 is already counted (Re >= 0).
+                if ev.tau > 0.0:
+                    count += 2
+            else:
+                count = max(count - 2, 0)  # max(): guards against rounding at coincident events
+            if count > 0 and start is not None:
+                if ev.tau > start:
+                    intervals.append((start, ev.tau))
+                start = None
+            elif count == 0 and start is None:
+                start = ev.tau
+        if start is not None and tau_max > start:
+            intervals.append((start, tau_max))
+
+    return DelayAnalysis(
+        delay_margin=margin,
+        crossover=crossover,
+        stable_at_zero=stable0,
+        unstable_at_zero=unstable0,
+        crossing_frequencies=freqs,
+        crossings=tuple(events),
+        stability_intervals=tuple(intervals),
+        tau_max=tau_max,
+    )
+
+
+def delay_margin(A, B, K) -> float | None:
+    """Delay margin (s) of x' = A x + B K x(t - tau); shapes as in :func:`delay_analysis`.
+
+    The largest tau_m such that the loop is exponentially stable for all delays
+    0 <= tau < tau_m, to machine precision (tau_m = theta / omega at the first
+    destabilising gain crossing). ``None`` if it is stable for every delay.
+
+    Raises
+    ------
+    NotStabilisingError
+        A + BK is not Hurwitz (there is no margin to speak of).
+    """
+    A, B, K = _system(A, B, K)
+    res = delay_analysis(A, B, K, tau_max=1.0)
+    if not res.stable_at_zero:
+        alpha = float(np.max(np.linalg.eigvals(A + np.outer(B, K)).real))
+        raise NotStabilisingError(
+            f"A+BK is not Hurwitz (spectral abscissa {alpha:.6g} 1/s >= 0): no delay margin"
+        )
+    return res.delay_margin
+
+
+def delay_crossings(A, B, K, tau_max: float = 1.0) -> tuple[Crossing, ...]:
+    """Every root crossing of the imaginary axis for 0 <= tau <= tau_max (s), by tau."""
+    return delay_analysis(A, B, K, tau_max).crossings
+
+
+# ------------------------------------------------------------- characteristic roots
+def _cheb(N: int) -> tuple[np.ndarray, np.ndarray]:
+    """Chebyshev points x_j = cos(j pi / N) on [-1, 1] and the differentiation matrix.
+
+    Trefethen, Spectral Methods in MATLAB (2000), program cheb.m.
+    """
+    x = np.cos(np.pi * np.arange(N + 1) / N)
+    c = np.ones(N + 1)
+    c[0] = c[-1] = 2.0
+    c *= (-1.0) ** np.arange(N + 1)
+    dX = x[:, None] - x[None, :]
+    D = np.outer(c, 1.0 / c) / (dX + np.eye(N + 1))
+    D -= np.diag(D.sum(axis=1))
+    return x, D
+
+
+def _collocation_eigs(A: np.ndarray, A1: np.ndarray, tau: float, N: int) -> np.ndarray:
+    """Eigenvalues of the pseudospectral discretisation of the DDE's generator.
+
+    The state is phi on [-tau, 0] sampled at theta_j = tau (x_j - 1) / 2; rows 1..N
+    impose phi' = (2 / tau) D phi, row 0 the splicing condition
+    phi'(0) = A phi(0) + A1 phi(-tau) (Breda, Maset & Vermiglio 2005).
+    """
+    n = A.shape[0]
+    _, D = _cheb(N)
+    M = np.zeros((n * (N + 1), n * (N + 1)))
+    M[:n, :n] = A
+    M[:n, N * n :] += A1
+    M[n:, :] = np.kron((2.0 / tau) * D[1:, :], np.eye(n))
+    return np.linalg.eigvals(M)
+
+
+def _newton_root(A, A1, tau: float, s0: complex, real: bool) -> complex | None:
+    """Newton on f(s) = det(M(s)), M(s) = sI - A - A1 e^{-s tau}; None if it fails.
+
+    f'/f = tr(M^-1 M') with M' = I + tau A1 e^{-s tau} (Jacobi's formula).
+    """
+    n = A.shape[0]
+    eye = np.eye(n)
+    s = complex(s0)
+    for _ in range(40):
+        e = np.exp(-s * tau)
+        M = s * eye - A - A1 * e
+        dM = eye + tau * A1 * e
+        try:
+            r = np.trace(np.linalg.solve(M, dM))
+        except np.linalg.LinAlgError:
+            return s  # M singular: s is a root to working precision
+        if r == 0:
+            return None
+        step = 1.0 / r
+        if real:
+            step = complex(step.real, 0.0)
+        s -= step
+        if not np.isfinite(s):
+            return None
+        if abs(step) <= 1e-14 * (1.0 + abs(s)):
+            return s
+    return None
+
+
+def _rightmost(ev: np.ndarray, m: int) -> np.ndarray:
+    """Representatives (real roots, upper members of pairs) of the m rightmost of ev."""
+    upper = ev.imag > -1e-9 * (1.0 + np.abs(ev))
+    keep = ev[upper]
+    keep = np.where(np.abs(keep.imag) <= 1e-9 * (1.0 + np.abs(keep)), keep.real + 0j, keep)
+    keep = keep[np.argsort(-keep.real, kind="stable")]
+    # A complex representative stands for two roots.
+    counts = np.cumsum(np.where(keep.imag > 0, 2, 1))
+    return keep[: int(np.searchsorted(counts, m)) + 1]
+
+
+def _settled(a: np.ndarray, b: np.ndarray, tol: float, floor: float) -> bool:
+    """Every root in a has one in b within tol (relative) or the rounding floor (absolute)."""
+    if a.size == 0 or b.size == 0:
+        return a.size == b.size
+    d = np.abs(a[:, None] - b[None, :]).min(axis=1)
+    return bool(np.all(d <= np.maximum(tol * (1.0 + np.abs(a)), floor)))
+
+
+def characteristic_roots(
+    A,
+    B,
+    K,
+    tau: float,
+    n_roots: int = 6,
+    n_nodes: int | None = None,
+    refine: bool = True,
+) -> np.ndarray:
+    """Rightmost roots (1/s) of det(sI - A - B K e^{-s tau}) = 0, by real part descending.
+
+    Chebyshev collocation of the infinitesimal generator of x' = A x + B K x(t - tau)
+    on [-tau, 0] (Breda-Maset-Vermiglio), optionally polished by Newton on
+    det(sI - A - A1 e^{-s tau}) with A1 = B K and f'/f = tr(M^-1 M').
+
+    Parameters
+    ----------
+    A, B, K : arrays (n, n), (n,), (n,)
+        As in :func:`delay_analysis`.
+    tau : float
+        Delay (s), >= 0. At tau = 0 the result is the eigenvalues of A + BK.
+    n_roots : int
+        How many roots to return (at most n when tau = 0). Conjugate pairs are listed
+        with the positive imaginary part first.
+    n_nodes : int or None
+        Number N of Chebyshev intervals (N + 1 nodes). ``None``: increased from 12 by
+        factors of 1.5 until the rightmost roots move by less than 1e-7 (refine) or
+        1e-11 (no refine) relative, up to N = 192.
+    refine : bool
+        Newton-refine each root to machine precision. A refined value is kept only
+        if it stays closer to its starting point than to any other collocation root.
+
+    Returns
+    -------
+    ndarray, complex, shape (min(n_roots, available),)
+    """
+    A, B, K = _system(A, B, K)
+    tau = _delay("tau", tau)
+    if isinstance(n_roots, bool) or int(n_roots) != n_roots or n_roots < 1:
+        raise ValueError(f"n_roots must be an integer >= 1, got {n_roots!r}")
+    n_roots = int(n_roots)
+    if n_nodes is not None and (
+        isinstance(n_nodes, bool) or int(n_nodes) != n_nodes or n_nodes < 2
+    ):
+        raise ValueError(f"n_nodes must be an integer >= 2 or None, got {n_nodes!r}")
+    A1 = np.outer(B, K)
+    if tau == 0.0:
+        ev = np.linalg.eigvals(A + A1)
+        return _sort_roots(ev)[:n_roots]
+
+    m = n_roots + 4  # a few extra candidates: refinement may reorder the tail
+    if n_nodes is not None:
+        ev = _collocation_eigs(A, A1, tau, int(n_nodes))
+        cand = _rightmost(ev, m)
+    else:
+        tol = 1e-7 if refine else 1e-11
+        norm_a = float(np.linalg.norm(A, 1) + np.linalg.norm(A1, 1))
+        N = 12
+        ev = _collocation_eigs(A, A1, tau, N)
+        cand = _rightmost(ev, m)
+        while N < 192:
+            N = min(192, int(math.ceil(1.5 * N)))
+            ev = _collocation_eigs(A, A1, tau, N)
+            new = _rightmost(ev, m)
+            k = _rightmost(new, n_roots).size  # representatives of the n_roots wanted
+            # Eigenvalues of the discretisation carry rounding errors ~ eps ||M||, with
+            # ||M|| ~ 2 N^2 / tau: for tiny tau that floor, not tol, is reachable.
+            floor = 1e3 * _EPS * (2.0 * N * N / tau + norm_a)
+            # Only the n_roots rightmost need to have settled.
+            done = _settled(new[:k], cand, tol, floor) and _settled(cand[:k], new, tol, floor)
+            cand = new
+            if done:
+                break
+    if refine:
+        cand = _refine(A, A1, tau, cand, ev)
+    roots = np.concatenate([cand, np.conj(cand[cand.imag > 0])])
+    return _sort_roots(roots)[:n_roots]
+
+
+def _refine(A, A1, tau: float, cand: np.ndarray, ev: np.ndarray) -> np.ndarray:
+    out: list[complex] = []
+    for s0 in cand:
+        others = ev[np.abs(ev - s0) > 1e-12 * (1.0 + abs(s0))]
+        sep = float(np.abs(others - s0).min()) if others.size else math.inf
+        s = _newton_root(A, A1, tau, s0, real=(s0.imag == 0.0))
+        # Keep a refined root only if Newton stayed in s0's basin and found a new root.
+        if (
+            s is not None
+            and abs(s - s0) < 0.5 * sep
+            and all(abs(s - t) > 1e-10 * (1.0 + abs(s)) for t in out)
+        ):
+            if abs(s.imag) <= 1e-12 * (1.0 + abs(s)):
+                s = complex(s.real, 0.0)
+            out.append(complex(s.real, abs(s.imag)))
+        else:
+            out.append(complex(s0))
+    return np.array(out, dtype=complex)
+
+
+def _sort_roots(r: np.ndarray) -> np.ndarray:
+    r = np.asarray(r, dtype=complex)
+    # Real part descending, then the upper member of a pair first; rounding 1e-12
+    # keeps exact conjugates together.
+    key = np.lexsort((-r.imag, -np.round(r.real, 12)))
+    return r[key]
+
+
+def spectral_abscissa(A, B, K, tau: float) -> float:
+    """Largest real part (1/s) of the characteristic roots at delay tau (s).
+
+    Negative means exponentially stable. Computed by :func:`characteristic_roots`
+    (collocation plus Newton refinement); shapes as in :func:`delay_analysis`.
+    """
+    return float(characteristic_roots(A, B, K, tau, n_roots=1)[0].real)
