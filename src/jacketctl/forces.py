@@ -1,0 +1,204 @@
+"""External (wave) force models f(x, t) of eq. (3).
+
+A force model is a small object that plugs into the compiled simulation kernel
+(:mod:`jacketctl.simulate`) through an integer ``kind`` code and a float64
+parameter array; the kernel evaluates it with one if-chain over the kinds, so no
+Python call happens per step. Each model also has a pure-Python ``__call__``
+(the reference evaluation used by tests) and a ``spec`` string that
+:func:`parse_force` reads back.
+
+Units: ``f`` has one entry per structural mode and enters the modal acceleration
+rows of eq. (3) through D, eq. (4), i.e. modal force per unit modal mass (m/s^2
+per unit mass-normalised modal coordinate).
+
+Adding a kind (e.g. a motion-dependent Morison force, which the spec's "self-excited"
+f(x, t) calls for) takes one subclass here (new ``KIND``, ``params()``,
+``__call__``, ``spec``, a branch in :func:`parse_force`) and one branch in
+``jacketctl.simulate._force_eval`` (motion-dependent kinds must not be listed in
+``jacketctl.simulate._force_is_static``, which lets the kernel reuse f between the
+RK4 stages that share a time).
+
+This module imports only numpy: parsing a ``--force`` option must not pay for numba.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = [
+    "ForceError",
+    "ForceModel",
+    "NoForce",
+    "Harmonic",
+    "parse_force",
+    "KIND_NONE",
+    "KIND_HARMONIC",
+]
+
+#: Kind codes understood by the compiled kernel (``jacketctl.simulate._force_eval``).
+KIND_NONE = 0
+KIND_HARMONIC = 1
+
+
+class ForceError(ValueError):
+    """A force specification that cannot be read or does not fit the model."""
+
+
+def _n_modes_of(x: np.ndarray) -> int:
+    # The state is [z1, z1', ..., zN, zN', zT, zT'] (platform.py): n = 2 N + 2.
+    n = np.asarray(x).shape[-1]
+    if n < 4 or n % 2:
+        raise ForceError(f"state of length {n} is not 2 N + 2 with N >= 1")
+    return (n - 2) // 2
+
+
+class ForceModel:
+    """Base class of the force models: f(x, t) -> (N,) array (eq. (3)).
+
+    Subclasses set ``KIND`` (the kernel's code), implement :meth:`params`,
+    :meth:`__call__` and :attr:`spec`, and may override :meth:`validate`.
+    """
+
+    KIND: int = -1
+
+    def params(self) -> np.ndarray:
+        """Float64 parameter array read by the compiled kernel for this ``KIND``."""
+        raise NotImplementedError
+
+    def __call__(self, x: np.ndarray, t: float) -> np.ndarray:
+        """Reference evaluation: state x (n,), time t (s) -> f (N,), N = (n - 2) / 2."""
+        raise NotImplementedError
+
+    @property
+    def spec(self) -> str:
+        """The string :func:`parse_force` turns back into an equal model."""
+        raise NotImplementedError
+
+    def validate(self, n_modes: int) -> None:
+        """Raise :class:`ForceError` when the model does not fit N = ``n_modes`` modes."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.spec!r})"
+
+    def __eq__(self, other: object) -> bool:
+        return (
+            type(other) is type(self)
+            and np.array_equal(self.params(), other.params())  # type: ignore[attr-defined]
+        )
+
+    def __hash__(self) -> int:
+        return hash((type(self).__name__, self.params().tobytes()))
+
+
+class NoForce(ForceModel):
+    """f = 0 (free or purely controlled motion)."""
+
+    KIND = KIND_NONE
+
+    def params(self) -> np.ndarray:
+        return np.zeros(1)
+
+    def __call__(self, x: np.ndarray, t: float) -> np.ndarray:
+        return np.zeros(_n_modes_of(x))
+
+    @property
+    def spec(self) -> str:
+        return "none"
+
+
+class Harmonic(ForceModel):
+    """f_mode(t) = amp sin(freq t) on one mode, zero on the others.
+
+    Parameters
+    ----------
+    amp : float
+        Amplitude, in the units of f in eq. (3) (modal force per unit modal mass).
+    freq : float
+        Circular frequency, rad/s (>= 0). The paper's wave is 1.8 rad/s.
+    mode : int
+        1-based mode number (1..N).
+    """
+
+    KIND = KIND_HARMONIC
+
+    def __init__(self, amp: float, freq: float, mode: int = 1) -> None:
+        amp_f, freq_f = float(amp), float(freq)
+        if not (math.isfinite(amp_f) and math.isfinite(freq_f)):
+            raise ForceError(f"harmonic: amp and freq must be finite, got {amp!r}, {freq!r}")
+        if freq_f < 0.0:
+            raise ForceError(f"harmonic: freq must be >= 0 rad/s, got {freq_f:g}")
+        if isinstance(mode, bool) or int(mode) != mode or int(mode) < 1:
+            raise ForceError(f"harmonic: mode must be an integer >= 1, got {mode!r}")
+        self.amp = amp_f
+        self.freq = freq_f
+        self.mode = int(mode)
+
+    def params(self) -> np.ndarray:
+        # The kernel reads the 0-based mode index from a float: exact for any sane N.
+        return np.array([self.amp, self.freq, float(self.mode - 1)])
+
+    def __call__(self, x: np.ndarray, t: float) -> np.ndarray:
+        n_modes = _n_modes_of(x)
+        self.validate(n_modes)
+        f = np.zeros(n_modes)
+        f[self.mode - 1] = self.amp * math.sin(self.freq * t)
+        return f
+
+    @property
+    def spec(self) -> str:
+        # repr() of a float round-trips exactly, so parse_force(spec) == self.
+        return f"harmonic:{self.amp!r}:{self.freq!r}:{self.mode}"
+
+    def validate(self, n_modes: int) -> None:
+        if not 1 <= self.mode <= n_modes:
+            raise ForceError(
+                f"harmonic: mode {self.mode} out of range 1..{n_modes} for this platform"
+            )
+
+
+def _number(field: str, text: str, spec: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise ForceError(f"force {spec!r}: {field} is not a number: {text!r}") from None
+    if not math.isfinite(v):
+        raise ForceError(f"force {spec!r}: {field} must be finite, got {text!r}")
+    return v
+
+
+def parse_force(spec: str, n_modes: int) -> ForceModel:
+    """Read a force specification for a platform with ``n_modes`` modes.
+
+    Accepted forms: ``none`` and ``harmonic:AMP:FREQ:MODE`` (AMP in the units of f
+    in eq. (3), FREQ in rad/s >= 0, MODE 1-based in 1..n_modes). Raises
+    :class:`ForceError` (a ``ValueError``) with a one-line message otherwise.
+    """
+    if not isinstance(spec, str):
+        raise ForceError(f"force specification must be a string, got {type(spec).__name__}")
+    s = spec.strip()
+    parts = [p.strip() for p in s.split(":")]
+    kind = parts[0].lower()
+    if kind == "none":
+        if len(parts) != 1:
+            raise ForceError(f"force {spec!r}: 'none' takes no fields")
+        return NoForce()
+    if kind == "harmonic":
+        if len(parts) != 4:
+            raise ForceError(
+                f"force {spec!r}: expected harmonic:AMP:FREQ:MODE (3 fields), "
+                f"got {len(parts) - 1}"
+            )
+        amp = _number("AMP", parts[1], spec)
+        freq = _number("FREQ", parts[2], spec)
+        if freq < 0.0:
+            raise ForceError(f"force {spec!r}: FREQ must be >= 0 rad/s, got {freq:g}")
+        try:
+            mode = int(parts[3])
+        except ValueError:
+            raise ForceError(f"force {spec!r}: MODE is not an integer: {parts[3]!r}") from None
+        if not 1 <= mode <= n_modes:
+            raise ForceError(f"force {spec!r}: MODE {mode} out of range 1..{n_modes}")
+        return Harmonic(amp, freq, mode)
+    raise ForceError(f"unknown force {spec!r} (known: none, harmonic:AMP:FREQ:MODE)")

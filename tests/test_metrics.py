@@ -1,0 +1,113 @@
+"""Tests of the response measures (peak-to-peak, RMS, control range, stroke)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from jacketctl.gains import NAMED_GAINS
+from jacketctl.metrics import Metrics, measure
+from jacketctl.presets import PRESETS
+from jacketctl.simulate import SimulationResult, simulate
+
+
+def _result(t, x, dx, u=None, duration=None) -> SimulationResult:
+    m = t.size
+    return SimulationResult(
+        t=t, x=x, u=np.zeros(m) if u is None else u, f=np.zeros((m, 1)), tau=0.0, dt=0.0,
+        duration=float(t[-1]) if duration is None else duration, diverged=False,
+        diverged_at=None, wall_s=0.0, dx_left=dx[:-1], dx_right=dx[1:],
+    )
+
+
+def _sine_result(amp, w, T, t):
+    x = np.column_stack([amp * np.sin(w * t), amp * w * np.cos(w * t)])
+    dx = np.column_stack([amp * w * np.cos(w * t), -amp * w * w * np.sin(w * t)])
+    return _result(t, x, dx, u=3.0 * amp * np.sin(w * t))
+
+
+def test_known_sine_nonuniform_mesh():
+    amp, w = 0.7, 2 * math.pi / 2.0  # 10 full periods in 20 s
+    rng = np.random.default_rng(1)
+    # A deliberately non-uniform (random) mesh.
+    t = np.sort(np.concatenate(([0.0, 20.0], rng.uniform(0, 20, 3000))))
+    res = _sine_result(amp, w, 20.0, t)
+    m = measure(res, C=[[1.0, 0.0]], s=[2.0, 0.0])
+    assert isinstance(m, Metrics) and m.window == (0.0, 20.0)
+    # Hermite error on the widest gaps (~0.03 s) is ~1e-8.
+    assert m.floors_pp[0] == pytest.approx(2 * amp, rel=1e-7)  # extremes refined
+    assert m.floors_rms[0] == pytest.approx(amp / math.sqrt(2), rel=1e-7)
+    assert m.stroke_range == pytest.approx(4 * amp, rel=1e-7)
+    assert m.stroke_rms == pytest.approx(2 * amp / math.sqrt(2), rel=1e-7)
+    # u is piecewise linear between mesh values: 2nd order only.
+    assert m.control_rms == pytest.approx(3 * amp / math.sqrt(2), rel=1e-3)
+    assert m.control_range <= 6 * amp and m.control_range == pytest.approx(6 * amp, rel=1e-3)
+
+
+def test_simulated_oscillator():
+    # x'' = -w^2 x from x0 = [amp, 0]: x = amp cos(w t); C picks x.
+    w, amp = 3.0, 0.25
+    A2 = np.array([[0.0, 1.0], [-w * w, 0.0]])
+    period = 2 * math.pi / w
+    res = simulate(A2, [0, 0], np.zeros((2, 1)), [0, 0], 0.0, duration=10 * period,
+                   x0=[amp, 0.0], dt=0.002)
+    m = measure(res, [[1.0, 0.0]], [0.0, 1.0])
+    assert m.floors_pp[0] == pytest.approx(2 * amp, rel=1e-9)
+    assert m.floors_rms[0] == pytest.approx(amp / math.sqrt(2), rel=1e-9)
+    assert m.stroke_range == pytest.approx(2 * amp * w, rel=1e-9)
+    assert m.control_range == 0.0 and m.control_rms == 0.0
+
+
+def test_window_and_partial_steps():
+    amp, w = 1.0, 1.0
+    t = np.linspace(0.0, 10.0, 1001)
+    res = _sine_result(amp, w, 10.0, t)
+    # Window inside a quarter period: sin is monotone there, extremes at the ends.
+    a, b = 0.1234, 1.3456
+    m = measure(res, [[1.0, 0.0]], [1.0, 0.0], window=(a, b))
+    assert m.window == (a, b)
+    assert m.floors_pp[0] == pytest.approx(math.sin(b) - math.sin(a), rel=1e-10)
+    exact = (0.5 * (b - a) - 0.25 * (math.sin(2 * b) - math.sin(2 * a))) / (b - a)
+    assert m.floors_rms[0] == pytest.approx(math.sqrt(exact), rel=1e-10)
+
+
+@pytest.mark.parametrize("window", [(-1.0, 2.0), (2.0, 2.0), (3.0, 1.0), (0.0, 10.5),
+                                    (0.0, math.nan), "ab", (1.0,)])
+def test_window_validation(window):
+    t = np.linspace(0.0, 10.0, 11)
+    res = _sine_result(1.0, 1.0, 10.0, t)
+    with pytest.raises(ValueError, match="window"):
+        measure(res, [[1.0, 0.0]], [1.0, 0.0], window=window)
+
+
+def test_shape_validation():
+    res = _sine_result(1.0, 1.0, 10.0, np.linspace(0, 10, 11))
+    with pytest.raises(ValueError, match="C"):
+        measure(res, np.ones((1, 3)), [1.0, 0.0])
+    with pytest.raises(ValueError, match="s"):
+        measure(res, np.ones((1, 2)), [1.0, 0.0, 0.0])
+
+
+def test_paper_run_and_diverged_run():
+    P = PRESETS["paper"].platform
+    A, B, D = P.matrices()
+    C, s = P.output_matrix(), P.stroke_vector()
+    K = np.array(NAMED_GAINS["paper-sfc"])
+    ok = simulate(A, B, D, K, 0.02, duration=60.0, force="harmonic:0.5:1.8:1", dt=0.005)
+    m = measure(ok, C, s, window=(30.0, 60.0))
+    y = ok.x @ C.T
+    late = ok.t >= 30.0
+    assert m.floors_pp.shape == (C.shape[0],)
+    # Refined extremes are at least the mesh extremes and barely beyond them.
+    mesh_pp = np.ptp(y[late], axis=0)
+    assert np.all(m.floors_pp >= mesh_pp) and np.all(m.floors_pp <= mesh_pp * (1 + 1e-4))
+    assert m.control_range == pytest.approx(np.ptp(ok.u[late]), rel=1e-12)
+    assert m.stroke_range == pytest.approx(np.ptp(ok.x[late] @ s), rel=1e-4)
+    bad = simulate(A, B, D, K, 0.08, duration=200.0, x0=[0.1, 0, 0, 0, 0, 0])
+    assert bad.diverged
+    mb = measure(bad, C, s)
+    assert mb.window == (0.0, bad.t[-1]) and np.all(np.isfinite(mb.floors_pp))
+    with pytest.raises(ValueError, match="after the run stopped"):
+        measure(bad, C, s, window=(bad.t[-1] + 1.0, 200.0))
