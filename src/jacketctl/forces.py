@@ -14,9 +14,9 @@ per unit mass-normalised modal coordinate).
 Adding a kind (e.g. a motion-dependent Morison force, which the spec's "self-excited"
 f(x, t) calls for) takes one subclass here (new ``KIND``, ``params()``,
 ``__call__``, ``spec``, a branch in :func:`parse_force`) and one branch in
-``jacketctl.simulate._force_eval`` (motion-dependent kinds must not be listed in
-``jacketctl.simulate._force_is_static``, which lets the kernel reuse f between the
-RK4 stages that share a time).
+``jacketctl.simulate._force_eval``; a motion-dependent kind sets
+``DEPENDS_ON_STATE = True`` (otherwise the kernel reuses f between the RK4 stages
+that share a time).
 
 This module imports only numpy: parsing a ``--force`` option must not pay for numba.
 """
@@ -62,6 +62,9 @@ class ForceModel:
     """
 
     KIND: int = -1
+    #: True when f depends on the state x (motion-dependent, e.g. Morison drag on the
+    #: relative velocity); False lets the kernel reuse f between RK4 stages at one time.
+    DEPENDS_ON_STATE: bool = False
 
     def params(self) -> np.ndarray:
         """Float64 parameter array read by the compiled kernel for this ``KIND``."""

@@ -92,68 +92,22 @@ def _force_eval(kind, p, x, t, out):
 
 
 @numba.njit(cache=True, nogil=True)
-def _force_is_static(kind):
-    """True when the kind's f does not depend on x (evaluate once per stage time)."""
-    return kind == KIND_NONE or kind == KIND_HARMONIC
-
-
-@numba.njit(cache=True, nogil=True)
-def _rhs(A, B, D, xs, ud, fkind, fpar, t, fbuf, out, fresh):
-    """out = A xs + B ud + D f(xs, t), eq. (3); f is (re)computed into ``fbuf`` if fresh."""
-    if fresh:
-        _force_eval(fkind, fpar, xs, t, fbuf)
-    n = xs.size
-    nf = fbuf.size
-    for i in range(n):
-        acc = B[i] * ud
-        for j in range(n):
-            acc += A[i, j] * xs[j]
-        for j in range(nf):
-            acc += D[i, j] * fbuf[j]
-        out[i] = acc
-
-
-@numba.njit(cache=True, nogil=True)
-def _dot(a, b):
-    acc = 0.0
-    for i in range(a.size):
-        acc += a[i] * b[i]
-    return acc
-
-
-@numba.njit(cache=True, nogil=True)
-def _herm(s, h, y0, d0, y1, d1):
-    """Cubic Hermite on a step of length h at fraction s: value from ends/slopes."""
-    s2 = s * s
-    s3 = s2 * s
-    return (
-        (2.0 * s3 - 3.0 * s2 + 1.0) * y0
-        + (-2.0 * s3 + 3.0 * s2) * y1
-        + h * ((s3 - 2.0 * s2 + s) * d0 + (s3 - s2) * d1)
-    )
-
-
-@numba.njit(cache=True, nogil=True)
-def _herm_slope(s, h, y0, d0, y1, d1):
-    s2 = s * s
-    return (
-        (6.0 * s2 - 6.0 * s) * (y0 - y1) / h
-        + (3.0 * s2 - 4.0 * s + 1.0) * d0
-        + (3.0 * s2 - 2.0 * s) * d1
-    )
-
-
-@numba.njit(cache=True, nogil=True)
 def _kernel(
-    A, B, D, K, tau, tm, idx_tau, x0, fkind, fpar, limit, tol, maxit,
+    A, B, D, K, tau, tm, idx_tau, x0, fkind, fpar, fstatic, limit, tol, maxit,
     x, dxl, dxr, um, fm,
 ):  # fmt: skip
-    """RK4 over the mesh ``tm``; fills x, dxl, dxr, um, fm.
+    """RK4 over the mesh ``tm`` for x' = A x + B u(t - tau) + D f; fills x, dxl, dxr, um, fm.
 
     Returns (n_valid, status, index of the offending mesh point).
 
-    ``idx_tau`` is the mesh index of t = tau (steps j < idx_tau see u = 0);
-    tau == 0 means direct feedback (ODE).
+    ``idx_tau`` is the mesh index of t = tau: steps j < idx_tau see u = 0 along
+    their whole delayed window, steps j >= idx_tau see K x(. - tau) (decided by
+    index, not by comparing floats). Pass idx_tau = m for no delayed input (the
+    tau = 0 loop is integrated as A + B K by the caller).
+
+    Written as one function with the right-hand side, the Hermite interpolant and
+    the stage loop inline: each separate jitted helper and each array expression
+    adds type-inference time to the first (uncached) compile.
     """
     m = tm.size
     n = x0.size
@@ -161,162 +115,152 @@ def _kernel(
     kx = np.empty(m)  # K x at mesh points
     kfl = np.empty(m)  # K x' at each step's left end (right limit)
     kfr = np.empty(m)  # K x' at each step's right end (left limit)
-    Kabs = np.abs(K)
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
+    ks = np.zeros((5, n))  # RK4 stages k1..k4, then x'(t1-) at the new point (zeroed: see st = 0)
     xs = np.empty(n)
-    xn = np.empty(n)
-    fR = np.empty(n)
-    fbuf = np.empty(nf)
-    direct = tau == 0.0
-    dyn = not _force_is_static(fkind)  # else f at t_mid and t1 is computed once
+    fb = np.empty(nf)
 
+    acc = 0.0
     for i in range(n):
         x[0, i] = x0[i]
-    kx[0] = _dot(K, x0)
-    # Stage 1 of step 0 (t = 0 is never after the delayed start unless tau = 0).
-    ud0 = kx[0] if direct else (kx[0] if idx_tau == 0 else 0.0)
-    _rhs(A, B, D, x0, ud0, fkind, fpar, tm[0], fbuf, k1, True)
-    um[0] = ud0
-    for i in range(nf):
-        fm[0, i] = fbuf[i]
+        acc += K[i] * x0[i]
+    kx[0] = acc
     ptr = 0  # monotone pointer: past step holding the current delayed argument
+    pkx = 0.0  # provisional K x(t1), K x'(t1-) of the current step (tau < step)
+    pkf = 0.0
 
     for j in range(m - 1):
         t0 = tm[j]
         t1 = tm[j + 1]
         h = t1 - t0
-        if j > 0:
-            if (not direct) and j == idx_tau:
-                # u(t - tau) switches on here: recompute the right-limit derivative.
-                ud1 = kx[0]
-                _rhs(A, B, D, x[j], ud1, fkind, fpar, t0, fbuf, k1, True)
-            else:
-                ud1 = um[j]
-                for i in range(n):
-                    k1[i] = dxr[j - 1, i]  # FSAL: x' is continuous here
-            um[j] = ud1
-        kfl[j] = _dot(K, k1)
-
-        if direct:
+        on = j >= idx_tau
+        overlap = on and t1 - tau > t0  # some delayed arguments fall inside this step
+        # k1 is x'(t0+) = the previous step's x'(t1-) (FSAL) except at t = 0 and at
+        # t = tau, where u(t - tau) switches on.
+        first = 0 if (j == 0 or j == idx_tau) else 1
+        if first == 1:
             for i in range(n):
-                xs[i] = x[j, i] + 0.5 * h * k1[i]
-            _rhs(A, B, D, xs, _dot(K, xs), fkind, fpar, t0 + 0.5 * h, fbuf, k2, True)
-            for i in range(n):
-                xs[i] = x[j, i] + 0.5 * h * k2[i]
-            _rhs(A, B, D, xs, _dot(K, xs), fkind, fpar, t0 + 0.5 * h, fbuf, k3, dyn)
-            for i in range(n):
-                xs[i] = x[j, i] + h * k3[i]
-            _rhs(A, B, D, xs, _dot(K, xs), fkind, fpar, t1, fbuf, k4, True)
-            for i in range(n):
-                xn[i] = x[j, i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            ude = _dot(K, xn)
-            _rhs(A, B, D, xn, ude, fkind, fpar, t1, fbuf, fR, dyn)
-        else:
-            before = j < idx_tau  # whole delayed window in t < 0: u = 0
-            overlap = (not before) and (t1 - tau > t0)
-            # Delayed values at stage 2/3 (c = 1/2) and stage 4 / right end (c = 1)
-            # from the past, when they lie there.
-            udm = 0.0
-            ude = 0.0
-            mid_in_step = False
-            end_in_step = False
-            if not before:
-                am = t0 + 0.5 * h - tau
-                ae = t1 - tau
-                if overlap and am >= t0:
-                    mid_in_step = True
+                ks[0, i] = ks[4, i]
+            kfl[j] = kfr[j - 1]
+        if overlap:
+            # Start the fixed point from the previous step's interpolant extrapolated.
+            hp = tm[j] - tm[j - 1]
+            sx = 1.0 + h / hp
+            s2 = sx * sx
+            s3 = s2 * sx
+            y0 = kx[j - 1]
+            y1 = kx[j]
+            d0 = kfl[j - 1]
+            d1 = kfr[j - 1]
+            pkx = (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (3.0 * s2 - 2.0 * s3) * y1 + hp * (
+                (s3 - 2.0 * s2 + sx) * d0 + (s3 - s2) * d1
+            )
+            pkf = (6.0 * s2 - 6.0 * sx) * (y0 - y1) / hp + (3.0 * s2 - 4.0 * sx + 1.0) * d0 + (
+                3.0 * s2 - 2.0 * sx
+            ) * d1
+        ptr0 = ptr
+        it = 0
+        while True:
+            ptr = ptr0
+            for st in range(first, 5):
+                # stage state and time
+                if st < 4:
+                    c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
+                    hc = h * c
+                    for i in range(n):
+                        xs[i] = x[j, i] + hc * ks[st - 1, i]  # st = 0: hc = 0, ks[-1] finite
                 else:
-                    while ptr < j - 1 and am > tm[ptr + 1]:
-                        ptr += 1
-                    hp = tm[ptr + 1] - tm[ptr]
-                    udm = _herm((am - tm[ptr]) / hp, hp, kx[ptr], kfl[ptr], kx[ptr + 1],
-                                kfr[ptr])
-                if overlap:
-                    end_in_step = True
-                else:
-                    while ptr < j - 1 and ae > tm[ptr + 1]:
-                        ptr += 1
-                    hp = tm[ptr + 1] - tm[ptr]
-                    ude = _herm((ae - tm[ptr]) / hp, hp, kx[ptr], kfl[ptr], kx[ptr + 1],
-                                kfr[ptr])
+                    c = 1.0
+                    for i in range(n):
+                        xs[i] = x[j, i] + h / 6.0 * (
+                            ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i]
+                        )
+                ts = t1 if c == 1.0 else t0 + c * h
+                # delayed input u(ts - tau) from the Hermite interpolant of K x
+                ud = 0.0
+                if on:
+                    a = ts - tau
+                    if overlap and a >= t0:
+                        hp = h
+                        y0 = kx[j]
+                        d0 = kfl[j]
+                        y1 = pkx
+                        d1 = pkf
+                        sa = (a - t0) / h
+                    else:
+                        while ptr < j - 1 and a > tm[ptr + 1]:
+                            ptr += 1
+                        hp = tm[ptr + 1] - tm[ptr]
+                        y0 = kx[ptr]
+                        d0 = kfl[ptr]
+                        y1 = kx[ptr + 1]
+                        d1 = kfr[ptr]
+                        sa = (a - tm[ptr]) / hp
+                    s2 = sa * sa
+                    s3 = s2 * sa
+                    ud = (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (3.0 * s2 - 2.0 * s3) * y1 + hp * (
+                        (s3 - 2.0 * s2 + sa) * d0 + (s3 - s2) * d1
+                    )
+                # external force: a time-only force is the same at stages 2 and 3 and
+                # at stage 4 and the end point
+                if not (fstatic and (st == 2 or st == 4)):
+                    _force_eval(fkind, fpar, xs, ts, fb)
+                # right-hand side, eq. (3)
+                for i in range(n):
+                    r = B[i] * ud
+                    for q in range(n):
+                        r += A[i, q] * xs[q]
+                    for q in range(nf):
+                        r += D[i, q] * fb[q]
+                    ks[st, i] = r
+                if st == 0:
+                    acc = 0.0
+                    for i in range(n):
+                        acc += K[i] * ks[0, i]
+                    kfl[j] = acc
+                    um[j] = ud
+                    for i in range(nf):
+                        fm[j, i] = fb[i]
+                if st == 4:
+                    um[j + 1] = ud
+            if not overlap:
+                break
+            # fixed point on this step's own right-end values
+            nkx = 0.0
+            nkf = 0.0
+            scale = 1e-300
+            for i in range(n):
+                nkx += K[i] * xs[i]
+                nkf += K[i] * ks[4, i]
+                scale += abs(K[i]) * (abs(xs[i]) + h * abs(ks[4, i]))
+            err = abs(nkx - pkx) + h * abs(nkf - pkf)
+            pkx = nkx
+            pkf = nkf
+            it += 1
+            if err <= tol * scale:
+                break
+            if it >= maxit:
+                return j + 1, 2, j
 
-            # Provisional right-end values (K x, K x') of this step for the fixed point,
-            # from the previous step's interpolant extrapolated (O(h^4) start).
-            if overlap:
-                hp = tm[j] - tm[j - 1]
-                sx = 1.0 + h / hp
-                pkx = _herm(sx, hp, kx[j - 1], kfl[j - 1], kx[j], kfr[j - 1])
-                pkf = _herm_slope(sx, hp, kx[j - 1], kfl[j - 1], kx[j], kfr[j - 1])
-            else:
-                pkx = 0.0
-                pkf = 0.0
-            converged = not overlap
-            it = 0
-            while True:
-                if mid_in_step:
-                    udm = _herm((0.5 * h - tau) / h, h, kx[j], kfl[j], pkx, pkf)
-                if end_in_step:
-                    ude = _herm((h - tau) / h, h, kx[j], kfl[j], pkx, pkf)
-                for i in range(n):
-                    xs[i] = x[j, i] + 0.5 * h * k1[i]
-                _rhs(A, B, D, xs, udm, fkind, fpar, t0 + 0.5 * h, fbuf, k2, True)
-                for i in range(n):
-                    xs[i] = x[j, i] + 0.5 * h * k2[i]
-                _rhs(A, B, D, xs, udm, fkind, fpar, t0 + 0.5 * h, fbuf, k3, dyn)
-                for i in range(n):
-                    xs[i] = x[j, i] + h * k3[i]
-                _rhs(A, B, D, xs, ude, fkind, fpar, t1, fbuf, k4, True)
-                for i in range(n):
-                    xn[i] = x[j, i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-                if end_in_step:
-                    # Right-end delayed value with the new K x(t1), then x'(t1-).
-                    ude = _herm((h - tau) / h, h, kx[j], kfl[j], _dot(K, xn), pkf)
-                _rhs(A, B, D, xn, ude, fkind, fpar, t1, fbuf, fR, dyn)
-                if converged:
-                    break
-                nkx = _dot(K, xn)
-                nkf = _dot(K, fR)
-                scale = 1e-300
-                for i in range(n):
-                    scale += Kabs[i] * (abs(xn[i]) + h * abs(fR[i]))
-                err = abs(nkx - pkx) + h * abs(nkf - pkf)
-                pkx = nkx
-                pkf = nkf
-                it += 1
-                if err <= tol * scale:
-                    break
-                if it >= maxit:
-                    return j + 1, 2, j
-
-        for i in range(n):
-            x[j + 1, i] = xn[i]
-            dxl[j, i] = k1[i]
-            dxr[j, i] = fR[i]
-        kx[j + 1] = _dot(K, xn)
-        kfr[j] = _dot(K, fR)
-        # Right-limit value of the applied force at t1 (continuous except at tau).
-        if direct:
-            um[j + 1] = ude
-        elif j + 1 == idx_tau:
-            um[j + 1] = kx[0]
-        elif j + 1 < idx_tau:
-            um[j + 1] = 0.0
-        else:
-            um[j + 1] = ude
-        for i in range(nf):
-            fm[j + 1, i] = fbuf[i]
-
+        acc = 0.0
+        acc4 = 0.0
         big = 0.0
         finite = True
         for i in range(n):
-            v = abs(xn[i])
-            if not (v < np.inf):  # catches inf and nan
+            v = xs[i]
+            x[j + 1, i] = v
+            dxl[j, i] = ks[0, i]
+            dxr[j, i] = ks[4, i]
+            acc += K[i] * v
+            acc4 += K[i] * ks[4, i]
+            av = abs(v)
+            if not (av < np.inf):  # catches inf and nan
                 finite = False
-            elif v > big:
-                big = v
+            elif av > big:
+                big = av
+        kx[j + 1] = acc
+        kfr[j] = acc4
+        for i in range(nf):
+            fm[j + 1, i] = fb[i]
         if not finite:
             return j + 1, 1, j + 1
         if big > limit:
@@ -485,6 +429,9 @@ def _run(A, B, D, K, tau, duration, x0, force, dt) -> SimulationResult:
     n, nf = D.shape
     limit = _DIVERGENCE_FACTOR * max(float(np.max(np.abs(x0))), 1.0)
     fpar = np.ascontiguousarray(force.params(), dtype=float)
+    direct = tau == 0.0
+    # tau = 0: u(t) = K x(t) is the ODE with A + B K (no delayed input in the kernel).
+    A_run = np.ascontiguousarray(A + np.outer(B, K)) if direct else A
     h_bound = dt
     for _ in range(_MAX_HALVINGS + 1):
         tm, idx = _mesh(duration, h_bound, tau)
@@ -495,7 +442,8 @@ def _run(A, B, D, K, tau, duration, x0, force, dt) -> SimulationResult:
         um = np.empty(m)
         fm = np.empty((m, nf))
         n_valid, status, bad = _kernel(
-            A, B, D, K, tau, tm, np.int64(idx), x0, np.int64(force.KIND), fpar, limit,
+            A_run, B, D, K, tau, tm, np.int64(m if direct else idx), x0,
+            np.int64(force.KIND), fpar, not force.DEPENDS_ON_STATE, limit,
             _FIXED_POINT_TOL, np.int64(_FIXED_POINT_MAXIT), x, dxl, dxr, um, fm,
         )  # fmt: skip
         if status != _STATUS_NOT_CONVERGED:
@@ -507,6 +455,8 @@ def _run(A, B, D, K, tau, duration, x0, force, dt) -> SimulationResult:
             f"simulate: in-step fixed point did not converge for tau = {tau:g} s "
             f"even with dt = {h_bound * 2:g} s"
         )
+    if direct:
+        um = x @ K  # the applied force is the undelayed K x
     diverged = status == _STATUS_DIVERGED
     k = n_valid  # points kept: all finite ones (a too-large finite point is kept)
     at = float(tm[bad]) if diverged else None
