@@ -302,3 +302,11 @@ def test_superposition(tau, dt):
     forced = simulate(A, B, D, K, tau, force=WAVE, **kw)
     scale = np.max(np.abs(both.x))
     assert np.max(np.abs(both.x - free.x - forced.x)) <= 1e-11 * scale
+
+
+def test_large_bounded_forced_response_is_not_divergence():
+    # Uncontrolled platform, near-resonant force of amplitude 1e7: the steady response
+    # exceeds 1e6 in modal units, but it is bounded, so not "diverged".
+    r = simulate(A, B, D, np.zeros(6), 0.0, duration=60.0, force=Harmonic(1e7, 1.8, 1))
+    assert np.abs(r.x).max() > 1e6
+    assert not r.diverged

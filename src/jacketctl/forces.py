@@ -82,6 +82,14 @@ class ForceModel:
     def validate(self, n_modes: int) -> None:
         """Raise :class:`ForceError` when the model does not fit N = ``n_modes`` modes."""
 
+    def magnitude(self) -> float:
+        """A bound of ||f(0, t)||_inf over time (units of f): the size of the excitation.
+
+        Sets the scale against which a simulation is called diverged, so that a large
+        but bounded forced response is not mistaken for instability.
+        """
+        return 0.0
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.spec!r})"
 
@@ -153,6 +161,9 @@ class Harmonic(ForceModel):
     def spec(self) -> str:
         # repr() of a float round-trips exactly, so parse_force(spec) == self.
         return f"harmonic:{self.amp!r}:{self.freq!r}:{self.mode}"
+
+    def magnitude(self) -> float:
+        return abs(self.amp)
 
     def validate(self, n_modes: int) -> None:
         if not 1 <= self.mode <= n_modes:

@@ -31,8 +31,9 @@ Method (fixed mesh, 4th order):
 * tau = 0 is the ODE x' = (A + B K) x + D f, integrated by the same RK4.
 
 Divergence: the run stops at the first mesh point where the state is not finite
-or ||x||_inf > 1e6 * max(||x0||_inf, 1 m) (the scale is the initial state, or 1 in
-state units when x0 = 0); the result then says ``diverged`` and ``diverged_at``.
+or ||x||_inf > 1e6 * max(||x0||_inf, ||f||, 1) (the scale is the initial state or the
+excitation's size ``force.magnitude()``, or 1 in state units when both are zero); the
+result then says ``diverged`` and ``diverged_at``.
 
 The hot loop is one numba function compiled with ``cache=True`` (on disk) and
 ``nogil=True`` (so :func:`simulate_batch` runs cases on threads); the built-in
@@ -427,11 +428,12 @@ def _check_common(n, n_modes, duration, x0, force, dt):
 def _run(A, B, D, K, tau, duration, x0, force, dt) -> SimulationResult:
     start = time.perf_counter()
     n, nf = D.shape
-    limit = _DIVERGENCE_FACTOR * max(float(np.max(np.abs(x0))), 1.0)
+    limit = _DIVERGENCE_FACTOR * max(float(np.max(np.abs(x0))), force.magnitude(), 1.0)
     fpar = np.ascontiguousarray(force.params(), dtype=float)
     direct = tau == 0.0
     # tau = 0: u(t) = K x(t) is the ODE with A + B K (no delayed input in the kernel).
-    A_run = np.ascontiguousarray(A + np.outer(B, K)) if direct else A
+    with np.errstate(over="ignore", invalid="ignore"):  # a huge K just diverges
+        A_run = np.ascontiguousarray(A + np.outer(B, K)) if direct else A
     h_bound = dt
     for _ in range(_MAX_HALVINGS + 1):
         tm, idx = _mesh(duration, h_bound, tau)
