@@ -13,19 +13,21 @@ from jacketctl.presets import PRESETS
 from jacketctl.simulate import SimulationResult, simulate
 
 
-def _result(t, x, dx, u=None, duration=None) -> SimulationResult:
+def _result(t, x, dx, gain, duration=None) -> SimulationResult:
+    """A tau = 0 'run' from an exact signal: u = gain @ x."""
     m = t.size
+    gain = np.asarray(gain, dtype=float)
     return SimulationResult(
-        t=t, x=x, u=np.zeros(m) if u is None else u, f=np.zeros((m, 1)), tau=0.0, dt=0.0,
+        t=t, x=x, u=x @ gain, f=np.zeros((m, 1)), tau=0.0, dt=0.0,
         duration=float(t[-1]) if duration is None else duration, diverged=False,
-        diverged_at=None, wall_s=0.0, dx_left=dx[:-1], dx_right=dx[1:],
+        diverged_at=None, wall_s=0.0, dx_left=dx[:-1], dx_right=dx[1:], gain=gain,
     )
 
 
 def _sine_result(amp, w, T, t):
     x = np.column_stack([amp * np.sin(w * t), amp * w * np.cos(w * t)])
     dx = np.column_stack([amp * w * np.cos(w * t), -amp * w * w * np.sin(w * t)])
-    return _result(t, x, dx, u=3.0 * amp * np.sin(w * t))
+    return _result(t, x, dx, gain=[3.0, 0.0])  # u = 3 amp sin(w t)
 
 
 def test_known_sine_nonuniform_mesh():
@@ -41,9 +43,9 @@ def test_known_sine_nonuniform_mesh():
     assert m.floors_rms[0] == pytest.approx(amp / math.sqrt(2), rel=1e-7)
     assert m.stroke_range == pytest.approx(4 * amp, rel=1e-7)
     assert m.stroke_rms == pytest.approx(2 * amp / math.sqrt(2), rel=1e-7)
-    # u is piecewise linear between mesh values: 2nd order only.
-    assert m.control_rms == pytest.approx(3 * amp / math.sqrt(2), rel=1e-3)
-    assert m.control_range <= 6 * amp and m.control_range == pytest.approx(6 * amp, rel=1e-3)
+    # u = K x is measured on the same interpolant
+    assert m.control_rms == pytest.approx(3 * amp / math.sqrt(2), rel=1e-7)
+    assert m.control_range == pytest.approx(6 * amp, rel=1e-7)
 
 
 def test_simulated_oscillator():
@@ -103,7 +105,8 @@ def test_paper_run_and_diverged_run():
     # Refined extremes are at least the mesh extremes and barely beyond them.
     mesh_pp = np.ptp(y[late], axis=0)
     assert np.all(m.floors_pp >= mesh_pp) and np.all(m.floors_pp <= mesh_pp * (1 + 1e-4))
-    assert m.control_range == pytest.approx(np.ptp(ok.u[late]), rel=1e-12)
+    mesh_u = np.ptp(ok.u[late])
+    assert mesh_u <= m.control_range <= mesh_u * (1 + 1e-3)
     assert m.stroke_range == pytest.approx(np.ptp(ok.x[late] @ s), rel=1e-4)
     bad = simulate(A, B, D, K, 0.08, duration=200.0, x0=[0.1, 0, 0, 0, 0, 0])
     assert bad.diverged
@@ -111,3 +114,30 @@ def test_paper_run_and_diverged_run():
     assert mb.window == (0.0, bad.t[-1]) and np.all(np.isfinite(mb.floors_pp))
     with pytest.raises(ValueError, match="after the run stopped"):
         measure(bad, C, s, window=(bad.t[-1] + 1.0, 200.0))
+
+
+def test_control_force_is_delayed_and_starts_at_zero():
+    # x' = 0 from x0 = [1, 0] with K = [2, 0] and tau = 1: u(t) = 0 on [0, 1), 2 after.
+    res = simulate(np.zeros((2, 2)), [0.0, 0.0], np.zeros((2, 1)), [2.0, 0.0], 1.0,
+                   duration=3.0, x0=[1.0, 0.0], dt=0.1)
+    m = measure(res, [[1.0, 0.0]], [1.0, 0.0])
+    assert m.control_range == pytest.approx(2.0, rel=1e-14)
+    assert m.control_rms == pytest.approx(math.sqrt(4.0 * 2.0 / 3.0), rel=1e-14)
+    m_late = measure(res, [[1.0, 0.0]], [1.0, 0.0], window=(1.5, 3.0))
+    assert m_late.control_range == pytest.approx(0.0, abs=1e-14)
+    assert m_late.control_rms == pytest.approx(2.0, rel=1e-14)
+    m_early = measure(res, [[1.0, 0.0]], [1.0, 0.0], window=(0.0, 0.5))
+    assert m_early.control_range == 0.0 and m_early.control_rms == 0.0
+
+
+def test_control_range_delayed_sine():
+    # u(t) = K x(t - tau) for a pure sine: range 2 |K| amp once a full period has passed.
+    w, amp, tau = 2.0, 0.5, 0.3
+    A2 = np.array([[0.0, 1.0], [-w * w, 0.0]])
+    res = simulate(A2, [0.0, 0.0], np.zeros((2, 1)), [4.0, 0.0], tau, duration=20.0,
+                   x0=[amp, 0.0], dt=0.002)
+    m = measure(res, [[1.0, 0.0]], [1.0, 0.0], window=(5.0, 20.0))
+    assert m.control_range == pytest.approx(2 * 4.0 * amp, rel=1e-9)
+    a, b = 5.0 - tau, 20.0 - tau  # u(t) = 4 amp cos(w (t - tau))
+    mean_sq = 0.5 + (math.sin(2 * w * b) - math.sin(2 * w * a)) / (4 * w * (b - a))
+    assert m.control_rms == pytest.approx(4.0 * amp * math.sqrt(mean_sq), rel=1e-9)

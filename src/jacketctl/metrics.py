@@ -8,9 +8,10 @@ Floors y = C x and the TMD stroke zT - xd = s @ x are measured on the run's cubi
 Hermite interpolant (the same one the solver uses for delayed values): extremes
 are the exact extremes of the interpolant (roots of its derivative on each step),
 RMS values integrate its square exactly (4-point Gauss-Legendre per step), so both
-keep the solver's 4th order on the non-uniform mesh. The applied force u(t - tau)
-is only stored at mesh points: its range uses those values (plus the window ends,
-linearly interpolated) and its RMS the piecewise-linear interpolant.
+keep the solver's 4th order on the non-uniform mesh. The applied force is
+u(t) = K x(t - tau) for t >= tau and 0 before (the actuator starts at t = 0 with no
+past input): over a window [a, b] it is the same interpolant of K x over
+[a - tau, b - tau], plus the value 0 on [a, min(b, tau)), measured the same way.
 """
 
 from __future__ import annotations
@@ -95,6 +96,24 @@ def _cubic_stats(h, s_lo, s_hi, y0, d0, y1, d1) -> tuple[np.ndarray, np.ndarray,
     return vals.max(axis=0), vals.min(axis=0), sq_int * span
 
 
+def _window_stats(result: SimulationResult, P: np.ndarray, a: float, b: float):
+    """Max, min and integral of the square of each signal P @ x(t) over [a, b], (p,)."""
+    t = result.t
+    # Steps overlapping [a, b] and the covered fraction of each.
+    j0 = int(np.clip(np.searchsorted(t, a, side="right") - 1, 0, t.size - 2))
+    j1 = int(np.clip(np.searchsorted(t, b, side="left") - 1, j0, t.size - 2))
+    js = np.arange(j0, j1 + 1)
+    h = t[js + 1] - t[js]
+    s_lo = np.clip((a - t[js]) / h, 0.0, 1.0)
+    s_hi = np.clip((b - t[js]) / h, 0.0, 1.0)
+    y0 = result.x[js] @ P.T
+    y1 = result.x[js + 1] @ P.T
+    d0 = result.dx_left[js] @ P.T
+    d1 = result.dx_right[js] @ P.T
+    ymax, ymin, y2 = _cubic_stats(h, s_lo, s_hi, y0, d0, y1, d1)
+    return ymax.max(axis=0), ymin.min(axis=0), y2.sum(axis=0)
+
+
 def measure(
     result: SimulationResult,
     C,
@@ -140,39 +159,29 @@ def measure(
     if not a < b:
         raise ValueError(f"window: starts at {a:g} s, after the run stopped ({t[-1]:g} s)")
 
-    # Steps overlapping [a, b] and the covered fraction of each.
-    j0 = int(np.clip(np.searchsorted(t, a, side="right") - 1, 0, t.size - 2))
-    j1 = int(np.clip(np.searchsorted(t, b, side="left") - 1, j0, t.size - 2))
-    js = np.arange(j0, j1 + 1)
-    h = t[js + 1] - t[js]
-    s_lo = np.clip((a - t[js]) / h, 0.0, 1.0)
-    s_hi = np.clip((b - t[js]) / h, 0.0, 1.0)
-
     P = np.vstack([C, s[None, :]])  # all measured signals are linear in x
-    y0 = result.x[js] @ P.T
-    y1 = result.x[js + 1] @ P.T
-    d0 = result.dx_left[js] @ P.T
-    d1 = result.dx_right[js] @ P.T
-    ymax, ymin, y2 = _cubic_stats(h, s_lo, s_hi, y0, d0, y1, d1)
-    pp = ymax.max(axis=0) - ymin.min(axis=0)
-    rms = np.sqrt(y2.sum(axis=0) / (b - a))
+    ymax, ymin, y2 = _window_stats(result, P, a, b)
+    pp = ymax - ymin
+    rms = np.sqrt(y2 / (b - a))
 
-    # Applied force: piecewise linear between mesh values.
-    u0 = result.u[js]
-    u1 = result.u[js + 1]
-    ua = u0 + s_lo * (u1 - u0)
-    ub = u0 + s_hi * (u1 - u0)
-    inner = result.u[j0 + 1 : j1 + 1]
-    uvals = np.concatenate(([ua[0], ub[-1]], inner))
-    # Exact integral of a linear function squared over each covered piece.
-    u_int = (s_hi - s_lo) * h * (ua * ua + ua * ub + ub * ub) / 3.0
+    # Applied force u(t) = K x(t - tau) on [max(a, tau), b], zero on [a, min(b, tau)).
+    tau = float(result.tau)
+    K = np.asarray(result.gain, dtype=float)[None, :]
+    lo = max(a, tau)
+    if lo < b:
+        umax, umin, u2 = _window_stats(result, K, lo - tau, b - tau)
+        umax, umin, u2 = float(umax[0]), float(umin[0]), float(u2[0])
+    else:
+        umax, umin, u2 = -math.inf, math.inf, 0.0
+    if a < tau:
+        umax, umin = max(umax, 0.0), min(umin, 0.0)
 
     return Metrics(
         window=(a, b),
         floors_pp=pp[:-1].copy(),
         floors_rms=rms[:-1].copy(),
-        control_range=float(uvals.max() - uvals.min()),
-        control_rms=float(math.sqrt(u_int.sum() / (b - a))),
+        control_range=umax - umin,
+        control_rms=math.sqrt(u2 / (b - a)),
         stroke_range=float(pp[-1]),
         stroke_rms=float(rms[-1]),
     )

@@ -316,6 +316,8 @@ class SimulationResult:
     wall_s : wall time of the run, s
     dx_left, dx_right : (m - 1, n) x' at each step's left end (right limit) and
         right end (left limit): with ``x`` they define the Hermite interpolant.
+    gain : (n,) the feedback gain K: the applied force is u(t) = K x(t - tau) for
+        t >= tau and 0 before.
     """
 
     t: np.ndarray
@@ -330,6 +332,7 @@ class SimulationResult:
     wall_s: float
     dx_left: np.ndarray = field(repr=False)
     dx_right: np.ndarray = field(repr=False)
+    gain: np.ndarray = field(repr=False)
 
     def dense(self, t) -> np.ndarray:
         """Hermite-interpolated state at times ``t`` (s): (n,) for a scalar, else (k, n).
@@ -478,6 +481,7 @@ def _run(A, B, D, K, tau, duration, x0, force, dt) -> SimulationResult:
         wall_s=time.perf_counter() - start,
         dx_left=dxl,
         dx_right=dxr,
+        gain=K.copy(),
     )
 
 
