@@ -112,9 +112,10 @@ def _cold_worker(args):
         A, B, D, K, force, taus, times = _problem(args)
         from jacketctl import simulate as _sim  # noqa: F401  (imports numba)
 
+        # The first case compiles (or loads the cache); then the other 19.
         res = _jacketctl_batch(A, B, D, K, force, taus[:1], args)
         compiled = time.perf_counter()
-        res = _jacketctl_batch(A, B, D, K, force, taus, args)
+        res += _jacketctl_batch(A, B, D, K, force, taus[1:], args)
         for r in res:
             r.dense(times)
     end = time.perf_counter()
@@ -258,12 +259,18 @@ def main(argv=None) -> int:
         cj = _cold(args, "jitcdde")
         with tempfile.TemporaryDirectory(prefix="numba-cold-") as cache:
             cn = _cold(args, "jacketctl", {"NUMBA_CACHE_DIR": cache})
+            # Same empty-then-filled cache: a later process loads the compiled kernel.
+            cc = _cold(args, "jacketctl", {"NUMBA_CACHE_DIR": cache})
         print(f"\ncold (fresh process: imports + compile + {args.n_delays} runs):")
         print(f"  jitcdde:   {cj['total']:.2f} s (build + C compile {cj['compile']:.2f} s)")
         print(f"  jacketctl: {cn['total']:.2f} s (imports + numba compile + first run "
               f"{cn['compile']:.2f} s, empty NUMBA_CACHE_DIR)")
         print(f"cold ratio jitcdde / jacketctl: {cj['total'] / cn['total']:.1f}x "
               f"(target >= 2x)")
+        print(f"fresh process with numba's on-disk cache filled (every run after the first "
+              f"on a machine): jacketctl {cc['total']:.2f} s (imports + cache load + first "
+              f"run {cc['compile']:.2f} s); ratio vs jitcdde cold "
+              f"{cj['total'] / cc['total']:.1f}x")
     return 0
 
 

@@ -77,7 +77,7 @@ _STATUS_NOT_CONVERGED = 2
 
 
 # --------------------------------------------------------------------------- kernel
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _force_eval(kind, p, x, t, out):
     """f(x, t) into ``out`` (N,) for the force ``kind`` with parameters ``p``.
 
@@ -92,7 +92,7 @@ def _force_eval(kind, p, x, t, out):
         out[int(p[2])] = p[0] * math.sin(p[1] * t)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _kernel(
     A, B, D, K, tau, tm, idx_tau, x0, fkind, fpar, fstatic, limit, tol, maxit,
     x, dxl, dxr, um, fm,
