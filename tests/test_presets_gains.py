@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from jacketctl.gains import NAMED_GAINS, GainError, parse_gain, save_gain_file
+from jacketctl.designfile import load_design, save_design
+from jacketctl.gains import NAMED_GAINS, GainError, parse_gain
 from jacketctl.platform import ParameterError
 from jacketctl.presets import PRESETS, ConfigError, get_preset, resolve_platform
 
@@ -49,9 +50,20 @@ def test_parse_gain_forms(tmp_path):
     k = parse_gain("paper-sfc", 6)
     np.testing.assert_array_equal(k, NAMED_GAINS["paper-sfc"])
     np.testing.assert_array_equal(parse_gain("-1,2,3e3,-4,5,6", 6), [-1, 2, 3000, -4, 5, 6])
-    f = tmp_path / "g.toml"
-    save_gain_file(f, k, method="test", tau_s=0.08)
-    np.testing.assert_array_equal(parse_gain(str(f), 6), k)
+    for suffix in (".toml", ".json", ".mat"):
+        f = tmp_path / f"g{suffix}"
+        P = np.arange(36.0).reshape(6, 6)
+        save_design(f, gain=k, kind="ddsfc", tau_s=0.08, mu=0.8,
+                    certificate={"P": P, "Q": P + 1, "R": P + 2},
+                    provenance={"solver": "TEST", "certified": True, "bad": float("nan")})
+        np.testing.assert_array_equal(parse_gain(str(f), 6), k)
+        d = load_design(f)
+        assert d["kind"] == "ddsfc" and d["tau_s"] == 0.08 and d["mu"] == 0.8
+        np.testing.assert_array_equal(d["certificate"]["R"], P + 2)
+        assert d["provenance"]["solver"] == "TEST" and "bad" not in d["provenance"]
+    f = tmp_path / "plain.cfg"
+    f.write_text("gain = [1, 2, 3, 4, 5, 6]\n")
+    np.testing.assert_array_equal(parse_gain(str(f), 6), [1, 2, 3, 4, 5, 6])
 
 
 @pytest.mark.parametrize(
@@ -70,9 +82,12 @@ def test_parse_gain_errors(spec, needle):
 
 
 def test_gain_file_errors(tmp_path):
+    with pytest.raises(GainError, match="not valid JSON"):
+        (tmp_path / "g.json").write_text("{")
+        parse_gain(str(tmp_path / "g.json"), 6)
     f = tmp_path / "g.toml"
     f.write_text("other = 1\n")
-    with pytest.raises(GainError, match="gain ="):
+    with pytest.raises(GainError, match="no 'gain"):
         parse_gain(str(f), 6)
     f.write_text("gain = ['a']\n")
     with pytest.raises(GainError, match="list of numbers"):

@@ -5,7 +5,6 @@ A gain is a row K (length n = 2 N + 2) with ``u = K x`` (N per unit state).
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 
@@ -16,7 +15,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-__all__ = ["NAMED_GAINS", "GainError", "parse_gain", "load_gain_file", "save_gain_file"]
+__all__ = ["NAMED_GAINS", "GainError", "parse_gain", "load_gain_file"]
 
 
 class GainError(ValueError):
@@ -40,8 +39,19 @@ def _check(values, n: int | None, where: str) -> np.ndarray:
 
 
 def load_gain_file(path: str | Path, n: int | None = None) -> np.ndarray:
-    """Read ``gain = [...]`` from a TOML file (as written by ``design --save``)."""
+    """The gain of a saved design (.toml, .json or .mat, see :mod:`jacketctl.designfile`)
+    or of any TOML file with ``gain = [...]``."""
+    from .designfile import FORMATS, DesignFileError, load_design
+
     p = Path(path)
+    try:
+        design = load_design(p) if p.suffix.lower() in FORMATS else _load_toml_gain(p)
+    except DesignFileError as e:
+        raise GainError(str(e)) from None
+    return _check(design["gain"], n, str(p))
+
+
+def _load_toml_gain(p: Path) -> dict:
     try:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
@@ -57,20 +67,7 @@ def load_gain_file(path: str | Path, n: int | None = None) -> np.ndarray:
         isinstance(v, (int, float)) and not isinstance(v, bool) for v in g
     ):
         raise GainError(f"{p}: 'gain' must be a list of numbers")
-    return _check(g, n, str(p))
-
-
-def save_gain_file(path: str | Path, gain, **meta) -> None:
-    """Write ``gain = [...]`` (full precision) plus scalar metadata to TOML."""
-    k = _check(gain, None, "gain")
-    lines = []
-    for key, val in meta.items():
-        if isinstance(val, str):
-            lines.append(f"{key} = {val!r}".replace("'", '"'))
-        elif isinstance(val, (int, float)) and not isinstance(val, bool) and math.isfinite(val):
-            lines.append(f"{key} = {val!r}")
-    lines.append("gain = [" + ", ".join(repr(float(v)) for v in k) + "]")
-    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return data
 
 
 def parse_gain(spec: str, n: int | None = None) -> np.ndarray:
