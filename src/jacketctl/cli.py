@@ -156,6 +156,44 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=-1, metavar="N",
                    help="parallel workers for several taus (default: all cores)")
 
+    p = sub.add_parser("design", help="design a certified state feedback (SFC or DDSFC)")
+    dsub = p.add_subparsers(dest="design_kind", metavar="KIND", parser_class=_Parser)
+    q = dsub.add_parser("sfc", help="delay-free state feedback of LMI (8), Proposition 1")
+    _common(q)
+    q.add_argument("--mu", default=None, metavar="MU",
+                   help="bound of the nonlinear force, eq. (5) (default: the preset's, 0.8)")
+    q.add_argument("--solver", default="CLARABEL", metavar="NAME",
+                   help="CLARABEL (default), SCS or MOSEK")
+    q.add_argument("--objective", default="feasp", choices=("feasp", "min-gain"),
+                   help="feasp: most negative max eigenvalue of (8) (MATLAB feasp); "
+                   "min-gain: smallest ||Kb|| with a fixed margin on (8)")
+    q.add_argument("--save", default=None, metavar="FILE",
+                   help="write gain + certificate + provenance (.toml, .json or .mat)")
+    q = dsub.add_parser("ddsfc", help="delay-dependent state feedback, Propositions 2-3 (CCL)")
+    _common(q)
+    q.add_argument("--tau", default=None, metavar="S", help="design delay, s")
+    q.add_argument("--max-tau", action="store_true",
+                   help="find the largest delay whose design is certified (bisection)")
+    q.add_argument("--tol", default="0.001", metavar="S", help="bisection tolerance, s")
+    q.add_argument("--mu", default=None, metavar="MU",
+                   help="bound of the nonlinear force, eq. (5) (default: the preset's, 0.8)")
+    q.add_argument("--max-iter", type=int, default=500, metavar="N",
+                   help="cone complementarity iterations (default 500)")
+    q.add_argument("--solver", default="CLARABEL", metavar="NAME",
+                   help="CLARABEL (default), SCS or MOSEK")
+    q.add_argument("--save", default=None, metavar="FILE",
+                   help="write gain + certificate + provenance (.toml, .json or .mat)")
+
+    p = sub.add_parser("verify", help="check a certificate of (8) or (22) for a gain")
+    _common(p)
+    p.add_argument("--gain", required=True, metavar="G", help="as for margin")
+    p.add_argument("--tau", default="0", metavar="S",
+                   help="delay the certificate must cover, s (0: LMI (8) if no Q, R)")
+    p.add_argument("--certificate", required=True, metavar="FILE",
+                   help="design file (.toml/.json/.mat) with certificate P [, Q, R]")
+    p.add_argument("--mu", default=None, metavar="MU",
+                   help="bound of eq. (5) (default: the file's, else the preset's)")
+
     p = sub.add_parser("reproduce", help="reproduce the published results (what exists so far)")
     _common(p)
     p.add_argument("--duration", default=None, metavar="S",
@@ -470,8 +508,246 @@ def cmd_reproduce(args) -> dict[str, Any]:
     return payload
 
 
+def _check_payload(chk) -> dict[str, Any]:
+    return {
+        "certified": chk.certified,
+        "lmi_max_eig": chk.lmi_max_eig,
+        "lmi_norm": chk.lmi_norm,
+        "min_eigs": chk.min_eigs,
+        "closed_loop_abscissa": chk.closed_loop_abscissa,
+        "reasons": list(chk.reasons),
+    }
+
+
+def cmd_verify(args) -> dict[str, Any]:
+    import numpy as np
+
+    from .designfile import DesignFileError, load_design
+    from .synthesis.certificates import check_ddsfc, check_sfc
+
+    preset, plat, msgs = _platform(args)
+    A, B, D = plat.matrices()
+    n = plat.n_states
+    K = _gain(args.gain, n)
+    tau = _scalar(args.tau, "--tau", nonnegative=True)
+    try:
+        doc = load_design(args.certificate)
+    except DesignFileError as e:
+        raise UserError(str(e)) from None
+    cert = doc["certificate"]
+    mu = _scalar(args.mu, "--mu", positive=True)
+    if mu is None:
+        mu = doc["mu"] if doc["mu"] is not None else preset.mu
+    for name, M in cert.items():
+        if name in ("P", "Q", "R") and M.shape != (n, n):
+            raise UserError(f"--certificate: {name} must be {n} x {n}, got {M.shape}")
+    if "P" not in cert:
+        raise UserError(f"--certificate: {args.certificate} has no certificate matrix P")
+    if "Q" in cert and "R" in cert:
+        condition = "(22)"
+        chk = check_ddsfc(A, B, D, K, cert["P"], cert["Q"], cert["R"], tau, mu)
+    else:
+        if tau != 0.0:
+            raise UserError(
+                "--certificate: a certificate of (8) (P only) proves stability at tau = 0 only; "
+                "a delay needs P, Q, R of (22)"
+            )
+        condition = "(8)"
+        # (8) in the barred variables: Pb = P, Kb = K Pb, so the gain under test is used.
+        chk = check_sfc(A, B, D, cert["P"], np.asarray(K) @ cert["P"], mu)
+    payload = {"gain": K, "tau_s": tau, "mu": mu, "condition": condition,
+               **_check_payload(chk), "certificate_file": str(args.certificate),
+               "warnings": msgs}
+    if not args.json:
+        verdict = "CERTIFIED" if chk.certified else "NOT certified"
+        print(f"{verdict}: {condition} at tau = {tau:g} s, mu = {mu:g}; max eig "
+              f"{chk.lmi_max_eig:.6e} (norm {chk.lmi_norm:.3e})")
+        for r in chk.reasons:
+            print(f"  - {r}")
+    if not chk.certified:
+        payload["error"] = "not certified: " + "; ".join(chk.reasons)
+        payload["_exit"] = 3
+    return payload
+
+
+def _provenance(preset, plat, **extra) -> dict[str, Any]:
+    return {"version": _version(), "preset": preset.name, "params": plat.to_flat(), **extra}
+
+
+def _save(args, **kw) -> str | None:
+    from .designfile import DesignFileError, save_design
+
+    if args.save is None:
+        return None
+    try:
+        return str(save_design(args.save, **kw))
+    except DesignFileError as e:
+        raise UserError(f"--save: {e}") from None
+
+
+class _Progress:
+    """One-line progress on a terminal (stderr); silent with --json or when piped."""
+
+    def __init__(self, enabled: bool, label: str) -> None:
+        self.enabled = enabled and sys.stderr.isatty()
+        self.label = label
+
+    def __call__(self, it: int, objective: float, residual: float) -> None:
+        if self.enabled:
+            print(f"\r{self.label}: iteration {it:4d}  objective {objective:.6e}  "
+                  f"residual {residual:.3e}", end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.enabled:
+            print(file=sys.stderr)
+
+
+def cmd_design(args) -> dict[str, Any]:
+    if args.design_kind is None:
+        raise UserError("design: choose a kind: sfc or ddsfc")
+    preset, plat, msgs = _platform(args)
+    A, B, D = plat.matrices()
+    mu = _scalar(args.mu, "--mu", positive=True)
+    mu = preset.mu if mu is None else mu
+    solver = args.solver.upper()
+    from .synthesis.errors import DesignError
+
+    try:
+        if args.design_kind == "sfc":
+            return _design_sfc(args, preset, plat, A, B, D, mu, solver, msgs)
+        return _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs)
+    except DesignError as e:
+        raise ComputationError(str(e)) from None
+
+
+def _design_sfc(args, preset, plat, A, B, D, mu, solver, msgs):
+    from .synthesis.sfc import design_sfc
+
+    d = design_sfc(A, B, D, mu, objective=args.objective, solver=solver)
+    payload = {
+        "gain": d.gain,
+        "certified": d.certified,
+        "lmi_max_eig": d.lmi_max_eig,
+        "certificate": {"P": d.Pb, "Kb": d.Kb},
+        "solver": d.solver,
+        "delay_margin_s": d.delay_margin_s,
+        "solve_s": d.solve_s,
+        "mu": mu,
+        "objective": d.objective,
+        "solver_status": d.solver_status,
+        "fallback_from": d.fallback_from,
+        "messages": list(d.messages) + msgs,
+    }
+    if not d.certified:
+        raise ComputationError(
+            f"SFC design not certified: {'; '.join(d.check.reasons) or 'check failed'}"
+        )
+    payload["saved"] = _save(
+        args, gain=d.gain, kind="sfc", tau_s=0.0, mu=mu,
+        certificate={"P": d.Pb, "Kb": d.Kb},
+        provenance=_provenance(preset, plat, solver=d.solver, objective=d.objective,
+                               certified=d.certified, lmi_max_eig=d.lmi_max_eig,
+                               delay_margin_s=d.delay_margin_s, condition="(8)"),
+    )
+    if not args.json:
+        print(f"SFC (LMI (8), mu = {mu:g}, objective {d.objective}, solver {d.solver}): "
+              f"certified, max eig of (8) = {d.lmi_max_eig:.3e}")
+        if d.fallback_from:
+            print(f"  note: solver {d.fallback_from} failed, used {d.solver}")
+        print("  K = [" + ", ".join(f"{k:.6g}" for k in d.gain) + "]")
+        _print_margin(d.delay_margin_s)
+        print(f"  solve time {d.solve_s:.3f} s" + (f"; saved {payload['saved']}"
+                                                 if payload["saved"] else ""))
+    return payload
+
+
+def _print_margin(margin) -> None:
+    if margin is None:
+        print("  exact delay margin: none (delay-independent stable)")
+    else:
+        print(f"  exact delay margin: {margin:.9f} s")
+
+
+def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
+    from .synthesis.ddsfc import design_ddsfc, max_certified_delay
+
+    if args.max_iter < 1:
+        raise UserError("--max-iter: must be >= 1")
+    if args.max_tau:
+        if args.tau is not None:
+            raise UserError("--max-tau searches the delay: do not give --tau too")
+        tol = _scalar(args.tol, "--tol", positive=True)
+        r = max_certified_delay(A, B, D, mu, tol=tol, max_iter=args.max_iter, solver=solver)
+        d = r.design
+        payload = {
+            "max_certified_tau_s": r.max_certified_tau,
+            "bracket_s": list(r.bracket),
+            "gain": None if d is None else d.gain,
+            "designs": [{"tau_s": t, "certified": c, "iterations": i} for t, c, i in r.designs],
+            "tol_s": r.tol,
+            "mu": mu,
+            "delay_margin_s": None if d is None else d.delay_margin_s,
+            "messages": msgs,
+        }
+        if d is not None:
+            payload["saved"] = _save_ddsfc(args, preset, plat, d, mu)
+        if not args.json:
+            print(f"largest certified design delay: {r.max_certified_tau:.6g} s "
+                  f"(bracket [{r.bracket[0]:.6g}, {r.bracket[1]:.6g}] s, tol {r.tol:g} s)")
+            if d is not None:
+                print("  K = [" + ", ".join(f"{k:.6g}" for k in d.gain) + "]")
+                _print_margin(d.delay_margin_s)
+        return payload
+    if args.tau is None:
+        raise UserError("design ddsfc: give --tau S (or --max-tau)")
+    tau = _scalar(args.tau, "--tau", positive=True)
+    bar = _Progress(not args.json, f"DDSFC tau = {tau:g} s")
+    try:
+        d = design_ddsfc(A, B, D, tau, mu, max_iter=args.max_iter, solver=solver, progress=bar)
+    finally:
+        bar.close()
+    if not d.certified:
+        raise ComputationError(
+            f"DDSFC design not certified: {'; '.join(d.check.reasons) or 'check failed'}"
+        )
+    payload = {
+        "gain": d.gain,
+        "tau_s": tau,
+        "certified": d.certified,
+        "lmi_max_eig": d.lmi_max_eig,
+        "certificate": {"P": d.P, "Q": d.Q, "R": d.R},
+        "iterations": d.iterations,
+        "solver": d.solver,
+        "delay_margin_s": d.delay_margin_s,
+        "solve_s": d.solve_s,
+        "mu": mu,
+        "proved_by": d.proved_by,
+        "messages": msgs,
+    }
+    payload["saved"] = _save_ddsfc(args, preset, plat, d, mu)
+    if not args.json:
+        print(f"DDSFC (Propositions 2-3, tau = {tau:g} s, mu = {mu:g}, solver {d.solver}): "
+              f"certified by {d.proved_by} after {d.iterations} iterations, "
+              f"max eig of (22) = {d.lmi_max_eig:.3e}")
+        print("  K = [" + ", ".join(f"{k:.6g}" for k in d.gain) + "]")
+        _print_margin(d.delay_margin_s)
+        print(f"  solve time {d.solve_s:.3f} s" + (f"; saved {payload['saved']}"
+                                                 if payload["saved"] else ""))
+    return payload
+
+
+def _save_ddsfc(args, preset, plat, d, mu):
+    return _save(
+        args, gain=d.gain, kind="ddsfc", tau_s=d.tau, mu=mu,
+        certificate={"P": d.P, "Q": d.Q, "R": d.R},
+        provenance=_provenance(preset, plat, solver=d.solver, certified=d.certified,
+                               lmi_max_eig=d.lmi_max_eig, iterations=d.iterations,
+                               delay_margin_s=d.delay_margin_s, condition="(22)"),
+    )
+
+
 _COMMANDS = {"model": cmd_model, "margin": cmd_margin, "simulate": cmd_simulate,
-             "reproduce": cmd_reproduce}
+             "reproduce": cmd_reproduce, "verify": cmd_verify, "design": cmd_design}
 
 
 def _user_error_types() -> tuple[type[BaseException], ...]:
@@ -519,12 +795,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         if want_json:
             print(json.dumps({"schema": SCHEMA, "version": _version(), "error": msg}))
         return 2 if user else 3
+    code = payload.pop("_exit", 0) if isinstance(payload, dict) else 0
     if args.json:
         if isinstance(payload, list):
             print(_dumps([_envelope(p) for p in payload]))
         else:
             print(_dumps(_envelope(payload)))
-    return 0
+    elif code and "error" in payload:
+        print(f"jacketctl: error: {payload['error']}", file=sys.stderr)
+    return code
 
 
 if __name__ == "__main__":  # pragma: no cover
