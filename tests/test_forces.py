@@ -35,7 +35,7 @@ def test_harmonic_values():
     "spec, match",
     [
         ("", "unknown force"),
-        ("wave", "unknown force"),
+        ("waves", "unknown force"),
         ("none:1", "no fields"),
         ("harmonic", "3 fields"),
         ("harmonic:1:2", "3 fields"),

@@ -11,14 +11,16 @@ Units: ``f`` has one entry per structural mode and enters the modal acceleration
 rows of eq. (3) through D, eq. (4), i.e. modal force per unit modal mass (m/s^2
 per unit mass-normalised modal coordinate).
 
-Adding a kind (e.g. a motion-dependent Morison force, which the spec's "self-excited"
-f(x, t) calls for) takes one subclass here (new ``KIND``, ``params()``,
+Kinds: ``none``, ``harmonic`` and ``wave`` (:class:`MorisonWave`, the motion-dependent
+Morison force that the spec's "self-excited" f(x, t) calls for; model in
+:mod:`jacketctl.waves`). Adding a kind takes one subclass here (new ``KIND``, ``params()``,
 ``__call__``, ``spec``, a branch in :func:`parse_force`) and one branch in
 ``jacketctl.simulate._force_eval``; a motion-dependent kind sets
 ``DEPENDS_ON_STATE = True`` (otherwise the kernel reuses f between the RK4 stages
 that share a time).
 
-This module imports only numpy: parsing a ``--force`` option must not pay for numba.
+This module imports only numpy (and :mod:`jacketctl.waves`, numpy + tomllib): parsing a
+``--force`` option must not pay for numba.
 """
 
 from __future__ import annotations
@@ -27,19 +29,24 @@ import math
 
 import numpy as np
 
+from . import waves as _waves
+
 __all__ = [
     "ForceError",
     "ForceModel",
     "NoForce",
     "Harmonic",
+    "MorisonWave",
     "parse_force",
     "KIND_NONE",
     "KIND_HARMONIC",
+    "KIND_MORISON",
 ]
 
 #: Kind codes understood by the compiled kernel (``jacketctl.simulate._force_eval``).
 KIND_NONE = 0
 KIND_HARMONIC = 1
+KIND_MORISON = 2
 
 
 class ForceError(ValueError):
@@ -172,6 +179,173 @@ class Harmonic(ForceModel):
             )
 
 
+#: Flat keys a ``wave`` spec can override (waves.with_overrides); the rest of a jacket
+#: (mode shapes, floors, legs) lives in its TOML file.
+_WAVE_SPEC_KEYS = ("height", "depth", "wavenumber", "frequency", "current", "rho", "g",
+                   "kinematics", "diameter", "cd", "cm", "tmd_elevation", "quadrature_points",
+                   "phi")
+
+
+class MorisonWave(ForceModel):
+    """Self-excited wave force: Morison drag on the relative velocity + inertia, eq. (3).
+
+    f_i(x, t) = sum_legs int_0^h Phi_i(s) [rho Cd D |v_r| v_r / 2 + rho Cm (pi D^2/4) a] ds,
+    v_r = U_ow + U(s) cos(w t - k X_leg) - sum_j Phi_j(s) z_j' (the model, its named choices
+    and the units: :mod:`jacketctl.waves`). Depends on the modal velocities of x, so the
+    kernel evaluates it at every RK4 stage (``DEPENDS_ON_STATE``).
+
+    Parameters
+    ----------
+    wave : :class:`~jacketctl.waves.WaveSpec`, or None for the one in ``source``
+    jacket : :class:`~jacketctl.waves.Jacket`, or None for the one in ``source``
+    source : path of the jacket TOML the description came from (None: the packaged
+        ``data/jacket_paper.toml``); :attr:`spec` names it and the values that differ.
+    """
+
+    KIND = KIND_MORISON
+    DEPENDS_ON_STATE = True
+
+    def __init__(self, wave=None, jacket=None, *, source: str | None = None) -> None:
+        if wave is None or jacket is None:
+            try:
+                w0, j0 = _waves.load_description(source)
+            except _waves.WaveError as e:
+                raise ForceError(f"wave: {e}") from None
+            wave = w0 if wave is None else wave
+            jacket = j0 if jacket is None else jacket
+        if not isinstance(wave, _waves.WaveSpec) or not isinstance(jacket, _waves.Jacket):
+            raise ForceError("wave: expected a waves.WaveSpec and a waves.Jacket")
+        self.wave = wave
+        self.jacket = jacket
+        self.source = None if source is None else str(source)
+        self._params = _waves.pack_params(wave, jacket)
+
+    @classmethod
+    def from_source(cls, source: str | None = None, **overrides) -> MorisonWave:
+        """The description in ``source`` (None: packaged) with flat keys replaced.
+
+        Keys: height, depth, wavelength, wavenumber, frequency (None: from dispersion),
+        current, rho, g, kinematics, diameter, cd, cm, tmd_elevation, quadrature_points, phi.
+        """
+        try:
+            wave, jacket = _waves.load_description(source)
+            wave, jacket = _waves.with_overrides(wave, jacket, overrides)
+        except _waves.WaveError as e:
+            raise ForceError(f"wave: {e}") from None
+        return cls(wave, jacket, source=source)
+
+    @classmethod
+    def for_platform(cls, platform, source: str | None = None, **overrides) -> MorisonWave:
+        """As :meth:`from_source`, with the mode shapes scaled to ``platform.phi`` at the TMD."""
+        overrides.setdefault("phi", tuple(platform.phi))
+        force = cls.from_source(source, **overrides)
+        force.validate(platform.n_modes)
+        return force
+
+    def params(self) -> np.ndarray:
+        return self._params.copy()
+
+    def evaluate(self, t, x) -> np.ndarray:
+        """f at many points: times t (m,) s and states x (m, n) -> (m, N), reference numpy."""
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        n_modes = _n_modes_of(x)
+        self.validate(n_modes)
+        return _waves.modal_force(self.wave, self.jacket, t, x[:, 1 : 2 * n_modes : 2])
+
+    def __call__(self, x: np.ndarray, t: float) -> np.ndarray:
+        return self.evaluate(np.array([float(t)]), np.asarray(x, dtype=float)[None, :])[0]
+
+    def magnitude(self) -> float:
+        return _waves.external_bound(self.wave, self.jacket)
+
+    def validate(self, n_modes: int) -> None:
+        if self.jacket.n_modes != n_modes:
+            raise ForceError(f"wave: the jacket description has {self.jacket.n_modes} mode "
+                             f"shapes, the platform {n_modes} modes")
+
+    def floor_matrix(self) -> np.ndarray:
+        """(n_floors, N) output map of the jacket's floors (Platform ``floors``)."""
+        return self.jacket.floor_matrix()
+
+    def _spec_values(self, wave, jacket) -> dict[str, object]:
+        out: dict[str, object] = {}
+        for key in _WAVE_SPEC_KEYS:
+            obj = wave if hasattr(wave, key) else jacket
+            out[key] = getattr(obj, key)
+        return out
+
+    @property
+    def spec(self) -> str:
+        """``wave[:FILE][:key=value...]``: the source file and every value that differs."""
+        w0, j0 = _waves.load_description(self.source)
+        mine = self._spec_values(self.wave, self.jacket)
+        base = self._spec_values(w0, j0)
+        fields_ = ["wave"] + ([self.source] if self.source is not None else [])
+        for key in _WAVE_SPEC_KEYS:
+            v = mine[key]
+            if v != base[key]:
+                if v is None:
+                    text = "none"
+                elif key == "phi":
+                    text = ",".join(repr(float(p)) for p in v)  # type: ignore[union-attr]
+                elif isinstance(v, float):
+                    text = repr(v)  # round-trips exactly
+                else:
+                    text = str(v)
+                fields_.append(f"{key}={text}")
+        spec = ":".join(fields_)
+        # The rest (mode shapes, floors, legs) must come from the file as it is.
+        try:
+            back = _parse_wave(spec)
+        except ForceError:
+            back = None
+        if back is None or back.wave != self.wave or back.jacket != self.jacket:
+            raise ForceError("wave: this jacket differs from its source file in mode shapes, "
+                             "floors or legs; write it to a TOML file to name it in a spec")
+        return spec
+
+    def __repr__(self) -> str:
+        try:
+            return f"MorisonWave({self.spec!r})"
+        except ForceError:
+            return f"MorisonWave(<custom jacket, source {self.source!r}>)"
+
+
+def _parse_wave(spec: str) -> MorisonWave:
+    parts = [p.strip() for p in spec.strip().split(":")]
+    source: str | None = None
+    overrides: dict[str, object] = {}
+    for i, field in enumerate(parts[1:], start=1):
+        if "=" not in field:
+            if i != 1 or not field:
+                raise ForceError(f"force {spec!r}: expected wave[:FILE][:key=value...]")
+            source = field
+            continue
+        key, _, text = (a.strip() for a in field.partition("="))
+        if key not in _WAVE_SPEC_KEYS and key != "wavelength":
+            raise ForceError(f"force {spec!r}: unknown wave key {key!r} "
+                             f"(known: wavelength, {', '.join(_WAVE_SPEC_KEYS)})")
+        if key in overrides:
+            raise ForceError(f"force {spec!r}: {key} given twice")
+        value: object
+        if key == "kinematics":
+            value = text
+        elif key == "phi":
+            value = tuple(_number(f"phi[{j}]", p, spec) for j, p in enumerate(text.split(",")))
+        elif key in ("wavenumber", "frequency", "wavelength") and text.lower() == "none":
+            value = None
+        elif key == "quadrature_points":
+            try:
+                value = int(text)
+            except ValueError:
+                raise ForceError(f"force {spec!r}: quadrature_points is not an integer: "
+                                 f"{text!r}") from None
+        else:
+            value = _number(key, text, spec)
+        overrides[key] = value
+    return MorisonWave.from_source(source, **overrides)
+
+
 def _number(field: str, text: str, spec: str) -> float:
     try:
         v = float(text)
@@ -185,8 +359,11 @@ def _number(field: str, text: str, spec: str) -> float:
 def parse_force(spec: str, n_modes: int) -> ForceModel:
     """Read a force specification for a platform with ``n_modes`` modes.
 
-    Accepted forms: ``none`` and ``harmonic:AMP:FREQ:MODE`` (AMP in the units of f
-    in eq. (3), FREQ in rad/s >= 0, MODE 1-based in 1..n_modes). Raises
+    Accepted forms: ``none``, ``harmonic:AMP:FREQ:MODE`` (AMP in the units of f
+    in eq. (3), FREQ in rad/s >= 0, MODE 1-based in 1..n_modes) and
+    ``wave[:FILE][:key=value...]`` (:class:`MorisonWave`: the jacket TOML FILE, default the
+    packaged ``data/jacket_paper.toml``, with flat values such as ``cd=0.8`` or
+    ``kinematics=potential`` replaced; a FILE path must not contain ':'). Raises
     :class:`ForceError` (a ``ValueError``) with a one-line message otherwise.
     """
     if not isinstance(spec, str):
@@ -215,4 +392,10 @@ def parse_force(spec: str, n_modes: int) -> ForceModel:
         if not 1 <= mode <= n_modes:
             raise ForceError(f"force {spec!r}: MODE {mode} out of range 1..{n_modes}")
         return Harmonic(amp, freq, mode)
-    raise ForceError(f"unknown force {spec!r} (known: none, harmonic:AMP:FREQ:MODE)")
+    if kind == "wave":
+        force = _parse_wave(s)
+        force.validate(n_modes)
+        return force
+    raise ForceError(
+        f"unknown force {spec!r} (known: none, harmonic:AMP:FREQ:MODE, wave[:FILE][:key=value])"
+    )

@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from .forces import KIND_HARMONIC, KIND_NONE, ForceModel, NoForce, parse_force
+from .forces import KIND_HARMONIC, KIND_MORISON, KIND_NONE, ForceModel, NoForce, parse_force
 
 __all__ = ["DEFAULT_DT", "SimulationResult", "simulate", "simulate_batch"]
 
@@ -90,6 +90,20 @@ def _force_eval(kind, p, x, t, out):
         return
     elif kind == KIND_HARMONIC:
         out[int(p[2])] = p[0] * math.sin(p[1] * t)
+    elif kind == KIND_MORISON:
+        # Morison on the relative velocity, projected on the modes; entries (leg group x
+        # Gauss node) of stride 4 + N: legs * weight, U(s), cos kX, sin kX, Phi_i(s)
+        # (waves.pack_params). One flat loop: each extra loop adds compile time.
+        nm = out.size
+        cw = math.cos(p[0] * t)
+        sw = math.sin(p[0] * t)
+        for e in range(4, p.size, 4 + nm):
+            vr = p[1] + p[e + 1] * (cw * p[e + 2] + sw * p[e + 3])  # water - structure
+            for i in range(nm):
+                vr -= p[e + 4 + i] * x[2 * i + 1]
+            fq = p[e] * (p[2] * abs(vr) * vr - p[3] * p[e + 1] * (sw * p[e + 2] - cw * p[e + 3]))
+            for i in range(nm):
+                out[i] += p[e + 4 + i] * fq
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
