@@ -130,8 +130,23 @@ def lmi13(A, B, D, Pb, Qb, Rb, Kb, tau: float, mu: float, S=None) -> np.ndarray:
     )
 
 
+def _gain(Pb: np.ndarray, Kb) -> np.ndarray | None:
+    """K = Kb Pb^-1 (row), or None when Pb is exactly singular (the check then fails)."""
+    try:
+        return np.linalg.solve(Pb.T, np.asarray(Kb, dtype=float).ravel())
+    except np.linalg.LinAlgError:
+        return None
+
+
 def _finish(M, pds: dict, A, B, K, margin_rtol: float, pd_rtol: float) -> CertificateCheck:
     reasons = []
+    if K is None:
+        # A singular Pb is no certificate; say so instead of raising LinAlgError.
+        e = np.linalg.eigvalsh(_sym(np.asarray(pds["P"], dtype=float)))
+        ev = np.linalg.eigvalsh(_sym(M)) if np.all(np.isfinite(M)) else np.array([np.nan])
+        return CertificateCheck(False, float(ev[-1]), float(np.max(np.abs(ev))),
+                                {"P": float(e[0])}, float("nan"),
+                                ("P is singular: K = Kb P^-1 is undefined",))
     if not all(np.all(np.isfinite(np.asarray(v))) for v in (M, K, *pds.values())):
         return CertificateCheck(False, float("nan"), float("nan"), {}, float("nan"),
                                 ("certificate has non-finite entries",))
@@ -141,7 +156,8 @@ def _finish(M, pds: dict, A, B, K, margin_rtol: float, pd_rtol: float) -> Certif
     norm = float(np.max(np.abs(ev)))
     if not lmax < -margin_rtol * norm:
         reasons.append(
-            f"matrix inequality not strict: max eig {lmax:.3e} >= -{margin_rtol:g} x norm {norm:.3e}"
+            f"matrix inequality not strict: max eig {lmax:.3e} >= -{margin_rtol:g} x norm "
+            f"{norm:.3e}"
         )
     mins = {}
     for name, X in pds.items():
@@ -163,15 +179,19 @@ def check_sfc(A, B, D, Pb, Kb, mu: float, *, margin_rtol: float = MARGIN_RTOL,
     """Check (8) at (Pb, Kb) and that K = Kb Pb^-1 stabilises A + B K."""
     Pb = np.asarray(Pb, dtype=float)
     Kb = np.asarray(Kb, dtype=float).ravel()
-    K = np.linalg.solve(Pb.T, Kb)  # K = Kb Pb^-1 (row)
-    return _finish(lmi8(A, B, D, Pb, Kb, mu), {"P": Pb}, A, B, K, margin_rtol, pd_rtol)
+    with np.errstate(all="ignore"):  # non-finite input is reported, not warned about
+        K = _gain(Pb, Kb) if np.all(np.isfinite(Pb)) else np.full(Kb.shape, np.nan)
+        M = lmi8(A, B, D, Pb, Kb, mu)
+    return _finish(M, {"P": Pb}, A, B, K, margin_rtol, pd_rtol)
 
 
 def check_ddsfc(A, B, D, K, P, Q, R, tau: float, mu: float, *, margin_rtol: float = MARGIN_RTOL,
                 pd_rtol: float = PD_RTOL) -> CertificateCheck:
     """Check (22) at (P, Q, R) for the fixed gain K (original variables)."""
-    return _finish(lmi22(A, B, D, K, P, Q, R, tau, mu), {"P": P, "Q": Q, "R": R}, A, B,
-                   np.asarray(K, dtype=float).ravel(), margin_rtol, pd_rtol)
+    with np.errstate(all="ignore"):  # non-finite input is reported, not warned about
+        M = lmi22(A, B, D, K, P, Q, R, tau, mu)
+    return _finish(M, {"P": P, "Q": Q, "R": R}, A, B, np.asarray(K, dtype=float).ravel(),
+                   margin_rtol, pd_rtol)
 
 
 def check_ddsfc_barred(A, B, D, Pb, Qb, Rb, Kb, tau: float, mu: float, *,
@@ -179,6 +199,12 @@ def check_ddsfc_barred(A, B, D, Pb, Qb, Rb, Kb, tau: float, mu: float, *,
                        pd_rtol: float = PD_RTOL) -> CertificateCheck:
     """Check (13) pointwise at a (Pb, Qb, Rb, Kb) iterate."""
     Pb = np.asarray(Pb, dtype=float)
-    K = np.linalg.solve(Pb.T, np.asarray(Kb, dtype=float).ravel())
-    return _finish(lmi13(A, B, D, Pb, Qb, Rb, Kb, tau, mu), {"P": Pb, "Q": Qb, "R": Rb}, A, B, K,
-                   margin_rtol, pd_rtol)
+    Kb = np.asarray(Kb, dtype=float).ravel()
+    with np.errstate(all="ignore"):  # non-finite input is reported, not warned about
+        K = _gain(Pb, Kb) if np.all(np.isfinite(Pb)) else np.full(Kb.shape, np.nan)
+        try:
+            M = lmi13(A, B, D, Pb, Qb, Rb, Kb, tau, mu)
+        except np.linalg.LinAlgError:  # singular Rb in -Pb Rb^-1 Pb
+            return CertificateCheck(False, float("nan"), float("nan"), {}, float("nan"),
+                                    ("R is singular: -Pb Rb^-1 Pb is undefined",))
+    return _finish(M, {"P": Pb, "Q": Qb, "R": Rb}, A, B, K, margin_rtol, pd_rtol)
