@@ -147,7 +147,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="simulated time, s (default: the preset's measuring choice)")
     p.add_argument("--x0", default=None, metavar="V1,...", help="initial state (default 0)")
     p.add_argument("--force", default="none", metavar="SPEC",
-                   help="external force: none | harmonic:AMP:FREQ:MODE (default none)")
+                   help="external force: none | harmonic:AMP:FREQ:MODE | wave (the preset's "
+                   "Morison wave force) | wave:FILE:key=value... (default none)")
     p.add_argument("--dt", default=None, metavar="DT", help="integration step, s")
     p.add_argument("--window", default=None, metavar="A,B",
                    help="measuring window, s (default: the whole run)")
@@ -193,6 +194,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="design file (.toml/.json/.mat) with certificate P [, Q, R]")
     p.add_argument("--mu", default=None, metavar="MU",
                    help="bound of eq. (5) (default: the file's, else the preset's)")
+
+    p = sub.add_parser("calibrate", help="fit the wave-force scale and floor mode shapes to the "
+                       "source's Table 1 and write the paper-calibrated preset")
+    _common(p)
+    p.add_argument("--kinematics", default=None, choices=("engineering", "potential"),
+                   help="fit one form only (default: engineering, then potential if needed)")
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="write the preset here instead of the package's data directory")
 
     p = sub.add_parser("reproduce", help="reproduce the published results (what exists so far)")
     _common(p)
@@ -341,7 +350,9 @@ def _simulation_inputs(args, preset, plat):
     duration = _scalar(args.duration, "--duration", positive=True) or preset.duration_s
     dt = _scalar(args.dt, "--dt", positive=True)
     x0 = None if args.x0 is None else _floats(args.x0, "--x0", n)
-    window = None
+    window = preset.window_s if args.duration is None else None
+    if window is not None and window[1] > duration:
+        window = None
     if args.window is not None:
         a, b = _floats(args.window, "--window", 2)
         if not (0.0 <= a < b <= duration):
@@ -412,11 +423,9 @@ def _csv_paths(output: str, taus: list[float]) -> list[Path]:
 
 
 def cmd_simulate(args) -> list[dict[str, Any]]:
-    from .forces import parse_force
-
     preset, plat, msgs = _platform(args)
     K, taus, duration, dt, x0, window = _simulation_inputs(args, preset, plat)
-    force = parse_force(args.force, plat.n_modes)
+    force = _force(args.force, preset, plat)
     if args.output is not None:
         out_dir = Path(args.output).parent
         if not out_dir.is_dir():
@@ -440,6 +449,68 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
             print(f"{row['tau_s']:10.6g} {pp} {row['control_range_n']:14.6g} "
                   f"{row['stroke_range_m']:12.6g}  {status}")
     return rows
+
+
+def _force(spec: str, preset, plat):
+    """The --force model; plain ``wave`` is the preset's wave force."""
+    from .forces import ForceError, parse_force
+
+    if spec.strip() == "wave":
+        try:
+            return preset.wave_force(plat)
+        except ForceError:
+            raise
+        except ValueError as e:
+            raise UserError(f"--force wave: {e}") from None
+    return parse_force(spec, plat.n_modes)
+
+
+def cmd_calibrate(args) -> dict[str, Any]:
+    from . import calibrate as cal
+
+    if args.preset != "paper" or args.config is not None:
+        raise UserError("calibrate fits the 'paper' preset; --preset/--config do not apply")
+    bar = _Progress(not args.json, "calibrate")
+    try:
+        chosen, fits = cal.calibrate(
+            kinematics=args.kinematics,
+            progress=lambda kin, i, r: bar(i, r, float("nan")),
+        )
+    finally:
+        bar.close()
+    try:
+        path = cal.write_preset(chosen, fits, args.out)
+    except OSError as e:
+        raise UserError(f"cannot write the preset: {e}") from None
+    doc = cal.preset_document(chosen, fits)
+    payload = {
+        "preset_file": str(path),
+        "kinematics": chosen.kinematics,
+        "values": chosen.values,
+        "residuals": chosen.residuals,
+        "max_abs_residual": chosen.max_abs_residual,
+        "within_2_percent": chosen.within_tolerance,
+        "flagged": not chosen.within_tolerance,
+        "identifiability": chosen.identifiability,
+        "fits": doc["calibration"]["fits"],
+        "measuring": doc["calibration"]["measuring"],
+    }
+    if not args.json:
+        for f in fits:
+            print(f"kinematics {f.kinematics}: max |residual| {100 * f.max_abs_residual:.2f} %"
+                  f"{' (bounds hit: ' + ', '.join(f.at_bounds) + ')' if f.at_bounds else ''}"
+                  f", {f.nfev} evaluations, {f.wall_s:.1f} s")
+        print(f"chosen: {chosen.kinematics}; " + ", ".join(
+            f"{k} = {v:.6g}" for k, v in chosen.values.items()))
+        for k, v in chosen.residuals.items():
+            print(f"  {k:28s} {chosen.simulated[k]:12.6g}  target {cal.TARGETS[k]:12.6g}  "
+                  f"{100 * v:+.2f} %")
+        print("pinned by the data (1-sigma < 5 % per 1 % target error): "
+              + ", ".join(chosen.identifiability["pinned"]))
+        if not chosen.within_tolerance:
+            print("FLAGGED: the 2 % target was not reached within the bounds")
+        print(f"wrote {path}")
+    return payload
 
 
 def cmd_reproduce(args) -> dict[str, Any]:
@@ -747,7 +818,8 @@ def _save_ddsfc(args, preset, plat, d, mu):
 
 
 _COMMANDS = {"model": cmd_model, "margin": cmd_margin, "simulate": cmd_simulate,
-             "reproduce": cmd_reproduce, "verify": cmd_verify, "design": cmd_design}
+             "reproduce": cmd_reproduce, "verify": cmd_verify, "design": cmd_design,
+             "calibrate": cmd_calibrate}
 
 
 def _user_error_types() -> tuple[type[BaseException], ...]:

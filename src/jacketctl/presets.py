@@ -9,7 +9,8 @@ optionally ``floors`` and ``floor_names``).
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +41,14 @@ class Preset:
     mu : float
         Bound of the motion-dependent force, eq. (5) (used by the designs).
     description : str
+    window_s : (a, b) or None
+        Default measuring window (s) for peak-to-peak and ranges; None: the whole run.
+    wave : dict
+        Settings of the ``wave`` force for this preset: ``source`` (packaged jacket
+        file name, or None for the default) and overrides (``cd``, ``cm``,
+        ``kinematics``, ...) of :meth:`jacketctl.forces.MorisonWave.from_source`.
+    calibration : dict or None
+        Provenance of calibrated values (targets, residuals, method), if any.
     """
 
     name: str
@@ -47,6 +56,19 @@ class Preset:
     duration_s: float
     mu: float
     description: str
+    window_s: tuple[float, float] | None = None
+    wave: dict = field(default_factory=dict)
+    calibration: dict | None = None
+
+    def wave_force(self, platform: Platform | None = None):
+        """The preset's Morison wave force (:class:`~jacketctl.forces.MorisonWave`)."""
+        from .forces import MorisonWave
+
+        plat = self.platform if platform is None else platform
+        settings = dict(self.wave)
+        source = settings.pop("source", None)
+        path = None if source is None else str(resources.files("jacketctl") / "data" / source)
+        return MorisonWave.for_platform(plat, path, **settings)
 
 
 # Section 5.1 of the source (spec table "Parameters"). KT is the corrected 1551.5 N/m.
@@ -76,13 +98,66 @@ PRESETS: dict[str, Preset] = {
 }
 
 
-def get_preset(name: str) -> Preset:
+#: Presets stored as TOML in the package (written by ``jacketctl calibrate``).
+PRESET_FILES: dict[str, str] = {"paper-calibrated": "preset_paper_calibrated.toml"}
+
+
+def preset_from_dict(data: dict[str, Any], src: str = "<dict>") -> Preset:
+    """A preset from its TOML layout: ``base`` preset + ``[platform]`` flat overrides,
+    ``duration_s``, ``window_s``, ``mu``, ``[wave]`` settings, ``[calibration]``."""
     try:
+        base = PRESETS[data.get("base", "paper")]
+        flat = base.platform.to_flat()
+        flat.update(data.get("platform", {}))
+        platform = Platform.from_flat(flat)
+        window = data.get("window_s")
+        return Preset(
+            name=str(data["name"]),
+            platform=platform,
+            duration_s=float(data.get("duration_s", base.duration_s)),
+            mu=float(data.get("mu", base.mu)),
+            description=str(data.get("description", "")),
+            window_s=None if window is None else (float(window[0]), float(window[1])),
+            wave=dict(data.get("wave", {})),
+            calibration=data.get("calibration"),
+        )
+    except (KeyError, TypeError, ValueError, IndexError) as e:
+        raise ConfigError(f"{src}: not a valid preset file ({e})") from None
+
+
+def load_preset_file(path: str | Path) -> Preset:
+    """Read a preset TOML file (the layout of :func:`preset_from_dict`)."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"preset file not found: {p}") from None
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+        raise ConfigError(f"{p}: cannot read preset ({e})") from None
+    return preset_from_dict(data, str(p))
+
+
+def preset_path(name: str) -> Path:
+    """Where the packaged preset file ``name`` lives (it may not exist yet)."""
+    return Path(str(resources.files("jacketctl") / "data" / PRESET_FILES[name]))
+
+
+def available_presets() -> list[str]:
+    return sorted(set(PRESETS) | set(PRESET_FILES))
+
+
+def get_preset(name: str) -> Preset:
+    if name in PRESETS:
         return PRESETS[name]
-    except KeyError:
-        raise ConfigError(
-            f"unknown preset {name!r} (available: {', '.join(sorted(PRESETS))})"
-        ) from None
+    if name in PRESET_FILES:
+        p = preset_path(name)
+        if not p.exists():
+            raise ConfigError(f"preset {name!r} has not been generated yet: run `jacketctl "
+                              "calibrate`")
+        return load_preset_file(p)
+    raise ConfigError(
+        f"unknown preset {name!r} (available: {', '.join(available_presets())})"
+    )
 
 
 def load_config(path: str | Path) -> dict[str, Any]:
