@@ -203,10 +203,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="FILE",
                    help="write the preset here instead of the package's data directory")
 
-    p = sub.add_parser("reproduce", help="reproduce the published results (what exists so far)")
+    p = sub.add_parser("reproduce", help="reproduce the source's Section 5 (tables, delay "
+                       "bounds, figures) side by side with its numbers")
     _common(p)
-    p.add_argument("--duration", default=None, metavar="S",
-                   help="simulated time, s (default: the preset's measuring choice)")
+    p.add_argument("--out", default="jacketctl-reproduce", metavar="DIR",
+                   help="output directory (default ./jacketctl-reproduce)")
+    p.add_argument("--quick", action="store_true",
+                   help="5 ms delay grids for the simulated bounds (instead of 1 ms)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     return parser
 
 
@@ -514,69 +518,46 @@ def cmd_calibrate(args) -> dict[str, Any]:
 
 
 def cmd_reproduce(args) -> dict[str, Any]:
-    """The parts of the reproduction that exist so far: model, margin, simulations."""
-    import numpy as np
+    """The source's Section 5 end to end (see :mod:`jacketctl.reproduce`)."""
+    from .reproduce import ReproduceSettings, run_reproduce
 
-    from . import delay
-    from .forces import Harmonic
-    from .gains import NAMED_GAINS
-    from .reference import PAPER_DELAY_BOUNDS_S
-
-    preset, plat, msgs = _platform(args)
-    A, B, D = plat.matrices()
-    K = np.asarray(NAMED_GAINS["paper-sfc"])
-    duration = _scalar(args.duration, "--duration", positive=True) or preset.duration_s
-    res = delay.delay_analysis(A, B, K, tau_max=0.2)
-    if not res.stable_at_zero:
-        raise ComputationError("paper-sfc does not stabilise this platform's delay-free loop")
-    margin = res.delay_margin
-    # Until the Morison wave force lands: a near-resonant harmonic modal force at the
-    # wave frequency (1.8 rad/s) on mode 1, as a stand-in excitation.
-    force = Harmonic(amp=1.0, freq=1.8, mode=1)
-    taus = [0.0, PAPER_DELAY_BOUNDS_S["SFC"]]
-    if margin is not None:
-        taus += [round(0.99 * margin, 6), round(1.01 * margin, 6)]
-    _, uncontrolled = _run_simulations(plat, np.zeros(plat.n_states), [0.0], duration=duration,
-                                       x0=None, force=force, dt=None, window=None, jobs=1)
-    _, rows = _run_simulations(plat, K, taus, duration=duration, x0=None, force=force, dt=None,
-                               window=None, jobs=-1)
-    base = np.asarray(uncontrolled[0]["floors_pp_m"])
-    for row in rows:
-        row["floors_pp_ratio_to_uncontrolled"] = np.asarray(row["floors_pp_m"]) / base
-    payload = {
-        "preset": preset.name,
-        "model": {"A": A, "B": B, "D": D, "params": plat.to_flat()},
-        "margin": {
-            "gain": "paper-sfc",
-            "delay_margin_s": margin,
-            "crossover_rad_s": res.crossover,
-            "paper_simulated_bound_s": PAPER_DELAY_BOUNDS_S["SFC"],
-        },
-        "force": force.spec,
-        "duration_s": duration,
-        "uncontrolled": uncontrolled[0],
-        "simulations": rows,
-        "warnings": msgs,
-        "pending": ["Morison wave force and calibrated floors", "SFC/DDSFC designs",
-                    "published tables side by side"],
-    }
+    if args.config is not None:
+        raise UserError("reproduce runs a preset as it is: --config does not apply")
+    preset = "paper-calibrated" if args.preset == "paper" else args.preset
+    settings = ReproduceSettings(preset=preset, grid_step_s=0.005 if args.quick else 0.001,
+                                 figures=not args.no_figures)
+    quiet = args.json and not sys.stderr.isatty()
+    log = (lambda m: None) if quiet else (lambda m: print(f"jacketctl: {m}", file=sys.stderr))
+    res = run_reproduce(args.out, settings, log=log)
+    out = Path(args.out)
+    res["files"] = {"report_md": str(out / "report.md"), "report_html": str(out / "report.html"),
+                    "results_json": str(out / "results.json"),
+                    "tables": str(out / "tables"), "figures": str(out / "figures")}
     if not args.json:
-        print(f"model: preset {preset.name}, {plat.n_modes} modes + TMD, {plat.n_states} states")
-        if margin is None:
-            print("paper-sfc: delay-independent stable")
-        else:
-            print(f"paper-sfc exact delay margin: {margin:.9f} s at {res.crossover:.6f} rad/s "
-                  f"(paper, from finite simulations: {PAPER_DELAY_BOUNDS_S['SFC']} s)")
-        print(f"simulations: force {force.spec}, {duration:g} s, whole run measured")
-        print(f"  uncontrolled (u = 0): pp {plat.floor_names[0]} = "
-              f"{uncontrolled[0]['floors_pp_m'][0]:.6g} m")
-        for row in rows:
-            st = f"DIVERGED at {row['diverged_at_s']:.3f} s" if row["diverged"] else "ok"
-            print(f"  tau = {row['tau_s']:<9g} pp = {row['floors_pp_m'][0]:.6g} m "
-                  f"({100 * row['floors_pp_ratio_to_uncontrolled'][0]:.1f} % of uncontrolled), "
-                  f"u range = {row['control_range_n']:.6g} N  {st}")
-        print("pending: " + "; ".join(payload["pending"]))
-    return payload
+        _print_reproduce_summary(res)
+    return res
+
+
+def _print_reproduce_summary(res) -> None:
+    print(f"Table 1 (preset {res['preset']}, {res['measuring']['duration_s']:g} s runs, "
+          f"window {res['measuring']['window_s']} s):")
+    for r in res["table1"]:
+        ours = ("-" if r["floors_pp_m"] is None else
+                ", ".join(f"{v:.4f}" for v in r["floors_pp_m"]))
+        paper = ("-" if r.get("paper_floors_pp_m") is None else
+                 ", ".join(f"{v:.4f}" for v in r["paper_floors_pp_m"]))
+        u = "-" if r["control_range_n"] is None else f"{r['control_range_n']:.4g}"
+        pu = "-" if r.get("paper_control_range_n") is None else f"{r['paper_control_range_n']:.4g}"
+        flag = "  ! > 5 %" if r.get("flagged") else ""
+        print(f"  {r['controller']:22s} floors {ours:26s} (paper {paper}); u_r {u} "
+              f"(paper {pu}){flag}")
+    print("delay bounds:")
+    for b in res["delay_bounds"]:
+        m = "none" if b["delay_margin_s"] is None else f"{b['delay_margin_s']:.6f} s"
+        sb = "-" if b["simulated_bound_s"] is None else f"{b['simulated_bound_s']:.3f} s"
+        print(f"  {b['controller']:18s} exact margin {m}, simulated {sb} "
+              f"({b['simulation']['duration_s']:g} s runs), source {b['paper_claim_s']} s")
+    print(f"report: {res['files']['report_md']} ({res['wall_s']:.1f} s)")
 
 
 def _check_payload(chk) -> dict[str, Any]:

@@ -44,6 +44,8 @@ class Metrics:
     control_rms : time-weighted RMS of u(t - tau), N
     stroke_range : max - min of the TMD stroke zT - xd = s @ x, m
     stroke_rms : time-weighted RMS of the stroke, m
+    power_peak : max |u(t - tau) (zT' - xd')| over the window, W (actuator power; sampled at
+        the mesh points; None unless the relative-velocity vector ``sv`` was given)
     """
 
     window: tuple[float, float]
@@ -53,6 +55,7 @@ class Metrics:
     control_rms: float
     stroke_range: float
     stroke_rms: float
+    power_peak: float | None = None
 
 
 def _hermite(s, h, y0, d0, y1, d1):
@@ -119,6 +122,7 @@ def measure(
     C,
     s,
     window: tuple[float, float] | None = None,
+    sv=None,
 ) -> Metrics:
     """Peak-to-peak / RMS of floors, control force and stroke over ``window``.
 
@@ -129,6 +133,8 @@ def measure(
     s : (n,) stroke vector, zT - xd = s @ x (m) (``Platform.stroke_vector``)
     window : (a, b) in s with 0 <= a < b <= duration; default the whole run.
         For a diverged run the window is cut at the last computed time.
+    sv : (n,) relative TMD velocity vector (``Platform.stroke_velocity_vector``): with it,
+        the peak actuator power is measured too.
     """
     n = result.x.shape[1]
     C = np.asarray(C, dtype=float)
@@ -176,7 +182,16 @@ def measure(
     if a < tau:
         umax, umin = max(umax, 0.0), min(umin, 0.0)
 
+    power = None
+    if sv is not None:
+        sv = np.asarray(sv, dtype=float)
+        if sv.shape != (n,):
+            raise ValueError(f"sv: expected shape ({n},), got {sv.shape}")
+        sel = (t >= a) & (t <= b)
+        power = float(np.max(np.abs(result.u[sel] * (result.x[sel] @ sv)), initial=0.0))
+
     return Metrics(
+        power_peak=power,
         window=(a, b),
         floors_pp=pp[:-1].copy(),
         floors_rms=rms[:-1].copy(),

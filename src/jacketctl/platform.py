@@ -239,6 +239,13 @@ class Platform:
         s[2 * self.n_modes] = 1.0
         return s
 
+    def stroke_velocity_vector(self) -> np.ndarray:
+        """v (n,): relative TMD velocity zT' - xd' = v @ x (m/s), the actuator's speed."""
+        v = np.zeros(self.n_states)
+        v[1 : 2 * self.n_modes : 2] = -np.asarray(self.phi)
+        v[2 * self.n_modes + 1] = 1.0
+        return v
+
     def statespace(self):
         """The plant as a ``control.StateSpace``: input u (N), outputs the floors (m).
 

@@ -8,7 +8,14 @@ time-delays", Nonlinear Dynamics (2012), doi 10.1007/s11071-012-0559-z.
 
 from __future__ import annotations
 
-__all__ = ["PAPER_TABLE", "PAPER_DELAY_BOUNDS_S", "PAPER_DELAY_BOUND_NOTE"]
+__all__ = [
+    "PAPER_TABLE",
+    "PAPER_DELAY_BOUNDS_S",
+    "PAPER_DELAY_BOUND_NOTE",
+    "PAPER_CLAIMS",
+    "PAPER_TABLE2_TAUS_S",
+    "PAPER_TABLE3_TAUS_S",
+]
 
 #: Peak-to-peak floor displacements, floors 1-3 (m), and control-force range u_r (N).
 #: ``None``: not reported.
@@ -30,3 +37,15 @@ PAPER_DELAY_BOUND_NOTE = (
     "loop grows slowly, so a simulated bound depends on the run length, while the exact "
     "delay margin of the linear loop does not"
 )
+
+#: The source's statements about delay (spec section 3, "Claims about delay"), as numbers
+#: where it gives them: controller -> {tau_s: {"floor1_pp_m" | "control_range_n": value}}.
+PAPER_CLAIMS: dict[str, dict[float, dict[str, float]]] = {
+    "SFC": {0.046: {"floor1_pp_m": 3.7}},
+    "DDSFC": {0.106: {"control_range_n": 1.5e6}, 0.107: {"floor1_pp_m": 0.9}},
+}
+
+#: Delays of the source's Table 2 (SFC) and Table 3 (DDSFC designed at 0.08 s), s.
+PAPER_TABLE2_TAUS_S = (0.020, 0.026, 0.030, 0.040, 0.042, 0.045, 0.046)
+PAPER_TABLE3_TAUS_S = (0.010, 0.016, 0.028, 0.040, 0.046, 0.070, 0.080, 0.100, 0.105, 0.106,
+                       0.107)

@@ -1,0 +1,527 @@
+"""``jacketctl reproduce``: the source's Section 5 end to end, side by side with its numbers.
+
+On the ``paper-calibrated`` preset (calibrated wave force and floors, its measuring
+choices: x0 = 0, 300 s runs measured over [200, 300] s) with **our own** designs (SFC of
+LMI (8), DDSFC of Propositions 2-3 at tau = 0.08 s) and with the published SFC gain:
+
+* Table 1: no control, SFC (ours and published) at tau = 0, DDSFC (ours) at 0.08 s; the
+  comparison controllers' rows (NLC, DOFC, ISMC) carry the source's numbers, "reported".
+* Table 2: SFC (published and ours) over the source's delays; Table 3: DDSFC over its delays.
+* Delay bounds per controller: the exact delay margin (:mod:`jacketctl.delay`), the bound
+  found by simulation (largest delay on a 1 ms grid up to which the floor amplitudes stay
+  within 10 % of the tau = 0 level, with the run length), and the source's claim.
+* Per case also the TMD stroke range and the peak actuator power |u (zT' - xd')|.
+* Figures like the source's Figs. 2-15.
+
+Outputs in DIR: report.md, report.html, tables/*.csv, figures/*.png, results.json.
+Designs are cached on disk keyed by their inputs (re-verified when loaded).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .reference import (
+    PAPER_CLAIMS,
+    PAPER_DELAY_BOUND_NOTE,
+    PAPER_DELAY_BOUNDS_S,
+    PAPER_TABLE,
+    PAPER_TABLE2_TAUS_S,
+    PAPER_TABLE3_TAUS_S,
+)
+
+__all__ = ["ReproduceSettings", "run_reproduce", "FLAG_RTOL", "SIM_BOUND_RTOL"]
+
+FLAG_RTOL = 0.05  # deviations from the source beyond 5 % are flagged
+SIM_BOUND_RTOL = 0.10  # "still working": amplitudes within 10 % of the tau = 0 level
+DDSFC_DESIGN_TAU = 0.08
+
+
+@dataclass(frozen=True)
+class ReproduceSettings:
+    """What to run. ``grid_step_s``: delay grid of the simulated bounds (s)."""
+
+    preset: str = "paper-calibrated"
+    grid_step_s: float = 0.001
+    solver: str = "CLARABEL"
+    figures: bool = True
+    cache_dir: str | None = None
+
+
+# ------------------------------------------------------------------ design cache
+def _cache_dir(settings: ReproduceSettings) -> Path:
+    if settings.cache_dir:
+        return Path(settings.cache_dir)
+    base = os.environ.get("JACKETCTL_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "jacketctl")
+    return Path(base) / "designs"
+
+
+def _key(kind: str, A, B, D, **inputs) -> str:
+    from . import __version__
+
+    h = hashlib.sha256()
+    h.update(f"{kind}|{__version__}|{sorted(inputs.items())!r}".encode())
+    for M in (A, B, D):
+        h.update(np.ascontiguousarray(M, dtype=float).tobytes())
+    return h.hexdigest()[:24]
+
+
+def _cached(kind: str, settings: ReproduceSettings, A, B, D, make: Callable[[], dict],
+            verify: Callable[[dict], bool], **inputs) -> tuple[dict, bool]:
+    """A design dict (gain, certificate, ...) from the cache if it re-verifies, else made."""
+    from .designfile import DesignFileError, load_design, save_design
+
+    path = _cache_dir(settings) / f"{kind}-{_key(kind, A, B, D, **inputs)}.json"
+    if path.exists():
+        try:
+            doc = load_design(path)
+            d = {"gain": doc["gain"], "certificate": doc["certificate"], **doc["provenance"]}
+            if verify(d):
+                return d, True
+        except (DesignFileError, KeyError, ValueError):
+            pass  # a bad cache entry is recomputed
+    d = make()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        prov = {k: v for k, v in d.items() if k not in ("gain", "certificate")}
+        save_design(path, gain=d["gain"], kind=kind, tau_s=inputs.get("tau", 0.0),
+                    mu=inputs.get("mu"), certificate=d["certificate"], provenance=prov)
+    except OSError:
+        pass  # caching is an optimisation only
+    return d, False
+
+
+def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
+    from .delay import delay_margin
+    from .gains import NAMED_GAINS
+    from .synthesis.certificates import check_ddsfc, check_sfc
+    from .synthesis.ddsfc import design_ddsfc
+    from .synthesis.sfc import design_sfc
+
+    A, B, D = P.matrices()
+
+    def make_sfc():
+        d = design_sfc(A, B, D, mu, solver=settings.solver)
+        if not d.certified:
+            raise RuntimeError("SFC design not certified: " + "; ".join(d.check.reasons))
+        return {"gain": d.gain, "certificate": {"P": d.Pb, "Kb": d.Kb}, "solver": d.solver,
+                "solve_s": d.solve_s, "condition": "(8)"}
+
+    def verify_sfc(d):
+        c = d["certificate"]
+        return check_sfc(A, B, D, c["P"], np.asarray(d["gain"]) @ c["P"], mu).certified
+
+    def make_ddsfc():
+        d = design_ddsfc(A, B, D, DDSFC_DESIGN_TAU, mu, solver=settings.solver)
+        if not d.certified:
+            raise RuntimeError("DDSFC design not certified: " + "; ".join(d.check.reasons))
+        return {"gain": d.gain, "certificate": {"P": d.P, "Q": d.Q, "R": d.R},
+                "solver": d.solver, "solve_s": d.solve_s, "iterations": d.iterations,
+                "condition": "(22)"}
+
+    def verify_ddsfc(d):
+        c = d["certificate"]
+        return check_ddsfc(A, B, D, d["gain"], c["P"], c["Q"], c["R"], DDSFC_DESIGN_TAU,
+                           mu).certified
+
+    out: dict[str, dict] = {}
+    t = time.perf_counter()
+    sfc, hit = _cached("sfc", settings, A, B, D, make_sfc, verify_sfc, mu=mu,
+                       solver=settings.solver)
+    log(f"SFC design (LMI (8)): {'cache' if hit else 'solved'} in {time.perf_counter() - t:.1f} s")
+    t = time.perf_counter()
+    dd, hit = _cached("ddsfc", settings, A, B, D, make_ddsfc, verify_ddsfc, mu=mu,
+                      tau=DDSFC_DESIGN_TAU, solver=settings.solver)
+    log(f"DDSFC design at tau = {DDSFC_DESIGN_TAU} s: {'cache' if hit else 'solved'} in "
+        f"{time.perf_counter() - t:.1f} s")
+    out["SFC (ours)"] = {**sfc, "certified": True, "source": "ours"}
+    out["DDSFC (ours)"] = {**dd, "certified": True, "source": "ours"}
+    out["SFC (published)"] = {"gain": np.asarray(NAMED_GAINS["paper-sfc"], dtype=float),
+                              "source": "published", "certified": None}
+    for d in out.values():
+        d["gain"] = np.asarray(d["gain"], dtype=float)
+        d["delay_margin_s"] = delay_margin(A, B, d["gain"])
+    return out
+
+
+# ------------------------------------------------------------------ simulations
+@dataclass
+class _Case:
+    controller: str
+    tau: float
+    K: np.ndarray
+    keep: bool = False  # keep the trajectory (for a figure)
+
+
+def _simulate(cases: list[_Case], P, preset, force, log, chunk: int = 16) -> list[dict]:
+    """Run all cases in chunks (memory), returning one metrics row per case."""
+    from .metrics import measure
+    from .simulate import simulate_batch
+
+    A, B, D = P.matrices()
+    C, s, sv = P.output_matrix(), P.stroke_vector(), P.stroke_velocity_vector()
+    rows: list[dict] = []
+    t0 = time.perf_counter()
+    for i in range(0, len(cases), chunk):
+        part = cases[i : i + chunk]
+        runs = simulate_batch(A, B, D, [(c.K, c.tau) for c in part],
+                              duration=preset.duration_s, force=force)
+        for c, r in zip(part, runs, strict=True):
+            a, b = preset.window_s
+            end = float(r.t[-1])
+            if end < b:  # diverged: the same window length, ending where the run stopped
+                a, b = max(0.0, end - (b - a)), end
+            m = measure(r, C, s, (a, b), sv=sv)
+            rows.append({
+                "controller": c.controller,
+                "tau_s": c.tau,
+                "floors_pp_m": [float(v) for v in m.floors_pp],
+                "control_range_n": float(m.control_range),
+                "stroke_range_m": float(m.stroke_range),
+                "power_peak_w": m.power_peak,
+                "diverged": bool(r.diverged),
+                "diverged_at_s": r.diverged_at,
+                "_run": r if c.keep else None,
+            })
+        log(f"simulations: {min(i + chunk, len(cases))}/{len(cases)} "
+            f"({time.perf_counter() - t0:.1f} s)")
+    return rows
+
+
+def _with_paper(row: dict, paper_floors, paper_u) -> dict:
+    """Add the source's values, relative deviations, and the >5 % flag."""
+    row = dict(row)
+    row["paper_floors_pp_m"] = None if paper_floors is None else list(paper_floors)
+    row["paper_control_range_n"] = paper_u
+    devs = []
+    if paper_floors is not None:
+        for ours, ref in zip(row["floors_pp_m"], paper_floors, strict=False):
+            if ours is not None and ref is not None:
+                devs.append(ours / ref - 1.0)
+    if paper_u is not None and row.get("control_range_n") is not None:
+        row["control_range_deviation"] = row["control_range_n"] / paper_u - 1.0
+        devs.append(row["control_range_deviation"])
+    row["floors_pp_deviation"] = (
+        None if paper_floors is None or row["floors_pp_m"] is None
+        else [None if r is None else o / r - 1.0
+              for o, r in zip(row["floors_pp_m"], paper_floors, strict=False)]
+    )
+    row["max_abs_deviation"] = max((abs(d) for d in devs), default=None)
+    row["flagged"] = row["max_abs_deviation"] is not None and row["max_abs_deviation"] > FLAG_RTOL
+    return row
+
+
+def _claim(controller: str, tau: float) -> tuple[list | None, float | None]:
+    """The source's stated numbers for its own SFC gain (published) and its DDSFC (which
+    ours reproduces); none for our SFC, a different gain."""
+    key = {"SFC (published)": "SFC", "DDSFC (ours)": "DDSFC"}.get(controller)
+    c = PAPER_CLAIMS.get(key, {}).get(round(tau, 6)) if key else None
+    if not c:
+        return None, None
+    floors = [c["floor1_pp_m"], None, None] if "floor1_pp_m" in c else None
+    return floors, c.get("control_range_n")
+
+
+# ------------------------------------------------------------------ delay bounds
+def _simulated_bound(rows: list[dict], base: dict) -> float | None:
+    """Largest grid tau up to which every run stays within 10 % of the tau = 0 amplitudes."""
+    ref = np.asarray(base["floors_pp_m"])
+    last = None
+    for r in sorted(rows, key=lambda r: r["tau_s"]):
+        amp = np.asarray(r["floors_pp_m"])
+        if r["diverged"] or np.any(np.abs(amp / ref - 1.0) > SIM_BOUND_RTOL):
+            break
+        last = r["tau_s"]
+    return last
+
+
+def _explain(margin: float | None, sim: float | None, claim: float | None,
+             step: float) -> str:
+    parts = []
+    if margin is None:
+        return "delay-independent stable: no finite margin"
+    if sim is not None and margin is not None:
+        if sim + step < margin - 1e-12:
+            parts.append("the simulated bound is below the exact margin: near the margin the "
+                         "loop is lightly damped and amplifies the wave response past 10 %")
+        elif sim > margin + 1e-12:
+            parts.append("the simulated bound exceeds the exact margin: just past it the loop "
+                         "grows slowly and a finite run still looks stable")
+        else:
+            parts.append("the simulated bound matches the exact margin to the grid step")
+    if claim is not None and margin is not None and abs(claim - margin) > step:
+        parts.append(f"the source's {claim:g} s comes from simulations of unstated length "
+                     "with its own wave force; " + PAPER_DELAY_BOUND_NOTE)
+    return "; ".join(parts)
+
+
+# ------------------------------------------------------------------ figures
+def _figure(name: str, caption: str, row: dict, P, window):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .report import Figure
+
+    r = row["_run"]
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    y = r.x @ P.output_matrix().T
+    for j in range(3):
+        axes[j].plot(r.t, y[:, j], lw=0.6)
+        axes[j].set_ylabel(f"{P.floor_names[j]} (m)")
+    axes[3].plot(r.t, r.u, lw=0.6, color="C3")
+    axes[3].set_ylabel("u(t - tau) (N)")
+    axes[3].set_xlabel("time (s)")
+    for ax in axes:
+        ax.axvspan(*window, color="0.9", zorder=0)
+        ax.grid(True, lw=0.3)
+    status = f", diverged at {r.diverged_at:.1f} s" if r.diverged else ""
+    axes[0].set_title(f"{row['controller']}, tau = {row['tau_s']:g} s{status} "
+                      "(shaded: measuring window)")
+    return Figure(name, caption, fig)
+
+
+# ------------------------------------------------------------------ main
+def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettings(),
+                  log: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Run everything and write the report to ``out``; returns the results.json payload."""
+    from . import __version__
+    from .presets import get_preset
+    from .report import Report, Table, fmt
+
+    log = log or (lambda msg: print(msg, file=sys.stderr))
+    t_start = time.perf_counter()
+    out = Path(out)
+    preset = get_preset(settings.preset)
+    P = preset.platform
+    if preset.window_s is None or P.floors == (P.phi,):
+        raise ValueError(f"preset {settings.preset!r} has no floors/measuring window: "
+                         "reproduce needs the calibrated preset (run `jacketctl calibrate`)")
+    force = preset.wave_force()
+    log(f"preset {preset.name}: {preset.duration_s:g} s runs, window {preset.window_s} s, "
+        f"force {force.spec}")
+    designs = _designs(P, preset.mu, settings, log)
+    n = P.n_states
+    zero = np.zeros(n)
+
+    cases: list[_Case] = [_Case("no control", 0.0, zero)]
+    sfc_taus = sorted({0.0, *PAPER_TABLE2_TAUS_S})
+    dd_taus = sorted({0.0, *PAPER_TABLE3_TAUS_S})
+    fig_cases = {("SFC (published)", 0.0), ("SFC (published)", 0.045),
+                 ("SFC (published)", 0.046), ("DDSFC (ours)", 0.08), ("DDSFC (ours)", 0.107)}
+    for name in ("SFC (published)", "SFC (ours)"):
+        for tau in sfc_taus:
+            cases.append(_Case(name, tau, designs[name]["gain"], (name, tau) in fig_cases))
+    for tau in dd_taus:
+        cases.append(_Case("DDSFC (ours)", tau, designs["DDSFC (ours)"]["gain"],
+                           ("DDSFC (ours)", tau) in fig_cases))
+    main_rows = _simulate(cases, P, preset, force, log)
+
+    def find(name, tau):
+        return next(r for r in main_rows if r["controller"] == name and abs(r["tau_s"] - tau)
+                    < 1e-12)
+
+    # Simulated bounds: a coarse scan (5 steps) up to 15 ms past the exact margin, then
+    # every step inside the first coarse interval that fails.
+    step = settings.grid_step_s
+    coarse = 5 * step
+    grid_rows: list[dict] = []
+    scan: dict[str, list[_Case]] = {}
+    for name, d in designs.items():
+        top = (d["delay_margin_s"] or 0.2) + 0.015
+        taus = np.round(np.arange(coarse, top + coarse / 2, coarse), 9)
+        scan[name] = [_Case(name, float(t), d["gain"]) for t in taus]
+    coarse_rows = _simulate([c for cs in scan.values() for c in cs], P, preset, force, log)
+    fine: list[_Case] = []
+    for name, d in designs.items():
+        mine = [r for r in coarse_rows if r["controller"] == name]
+        sb = _simulated_bound(mine, find(name, 0.0))
+        lo = 0.0 if sb is None else sb
+        for t in np.round(np.arange(lo + step, lo + coarse - step / 2, step), 9):
+            fine.append(_Case(name, float(t), d["gain"]))
+        grid_rows += mine
+    grid_rows += _simulate(fine, P, preset, force, log)
+
+    # Table 1
+    t1 = [_with_paper(main_rows[0], PAPER_TABLE["no control"]["floors_pp_m"], None)]
+    t1.append(_with_paper(find("SFC (ours)", 0.0), PAPER_TABLE["SFC tau=0"]["floors_pp_m"],
+                          PAPER_TABLE["SFC tau=0"]["control_range_n"]))
+    t1.append(_with_paper(find("SFC (published)", 0.0), PAPER_TABLE["SFC tau=0"]["floors_pp_m"],
+                          PAPER_TABLE["SFC tau=0"]["control_range_n"]))
+    t1.append(_with_paper(find("DDSFC (ours)", DDSFC_DESIGN_TAU),
+                          PAPER_TABLE["DDSFC tau=0.08"]["floors_pp_m"],
+                          PAPER_TABLE["DDSFC tau=0.08"]["control_range_n"]))
+    for name in ("NLC", "DOFC", "ISMC"):
+        ref = PAPER_TABLE[name]
+        t1.append({"controller": f"{name} (reported)", "tau_s": 0.0, "floors_pp_m": None,
+                   "control_range_n": None, "stroke_range_m": None, "power_peak_w": None,
+                   "diverged": None, "paper_floors_pp_m": list(ref["floors_pp_m"]),
+                   "paper_control_range_n": ref["control_range_n"], "flagged": False,
+                   "note": "source's number; this controller is not implemented yet"})
+    # Tables 2, 3 (with the source's numbers where it states one)
+    t2 = [_with_paper(find(name, tau), *_claim(name, tau))
+          for name in ("SFC (published)", "SFC (ours)") for tau in sfc_taus]
+    t3 = [_with_paper(find("DDSFC (ours)", tau),
+                      *((PAPER_TABLE["DDSFC tau=0.08"]["floors_pp_m"],
+                         PAPER_TABLE["DDSFC tau=0.08"]["control_range_n"])
+                        if abs(tau - DDSFC_DESIGN_TAU) < 1e-12 else _claim("DDSFC", tau)))
+          for tau in dd_taus]
+
+    # Delay bounds
+    bounds = []
+    for name, d in designs.items():
+        base = find(name, 0.0)
+        sim = _simulated_bound([r for r in grid_rows if r["controller"] == name], base)
+        claim_key = "SFC" if name.startswith("SFC") else "DDSFC"
+        claim = PAPER_DELAY_BOUNDS_S[claim_key]
+        bounds.append({
+            "controller": name,
+            "delay_margin_s": d["delay_margin_s"],
+            "simulated_bound_s": sim,
+            "simulation": {"duration_s": preset.duration_s, "window_s": list(preset.window_s),
+                           "grid_step_s": step, "coarse_step_s": coarse,
+                           "criterion": "floor amplitudes within 10 % of tau = 0, no "
+                           "divergence, at every grid delay up to the bound (coarse scan, "
+                           "refined to the grid step in the first failing interval)"},
+            "paper_claim_s": claim,
+            "paper_claim_is_for": ("the source's SFC gain" if claim_key == "SFC"
+                                   else "the source's DDSFC design at 0.08 s"),
+            "explanation": _explain(d["delay_margin_s"], sim, claim, step),
+        })
+
+    results = {
+        "schema": 1,
+        "version": __version__,
+        "preset": preset.name,
+        "measuring": {"duration_s": preset.duration_s, "window_s": list(preset.window_s),
+                      "x0": "zero", "force": force.spec},
+        "designs": {k: {"gain": v["gain"], "delay_margin_s": v["delay_margin_s"],
+                        "certified": v["certified"], "source": v["source"]}
+                    for k, v in designs.items()},
+        "table1": _public(t1),
+        "table2": _public(t2),
+        "table3": _public(t3),
+        "delay_bounds": bounds,
+        "calibration": preset.calibration,
+        "wall_s": None,
+    }
+
+    # Report
+    rep = Report("jacketctl reproduction of Zhang, Hu & Tang (2012), Section 5")
+    rep.text(
+        f"jacketctl {__version__}, preset `{preset.name}` (calibrated wave force and floor "
+        f"mode shapes; see the calibration section). Every run: x0 = 0, "
+        f"{preset.duration_s:g} s, measured over [{preset.window_s[0]:g}, "
+        f"{preset.window_s[1]:g}] s. Force: `{force.spec}`. Rows marked ! deviate from the "
+        f"source by more than {100 * FLAG_RTOL:g} %."
+    )
+    cols = [("controller", "Controller"), ("tau_s", "tau (s)"), ("f1", "floor 1 (m)"),
+            ("f2", "floor 2 (m)"), ("f3", "floor 3 (m)"), ("control_range_n", "u_r (N)"),
+            ("p1", "paper floor 1"), ("p2", "paper floor 2"), ("p3", "paper floor 3"),
+            ("paper_control_range_n", "paper u_r"), ("dev", "max dev."),
+            ("stroke_range_m", "stroke (m)"), ("power_peak_w", "peak power (W)"),
+            ("diverged", "diverged")]
+
+    def table(name, title, rows_, note=""):
+        shown = []
+        for r in rows_:
+            s = dict(r)
+            for j in range(3):
+                s[f"f{j + 1}"] = None if r["floors_pp_m"] is None else r["floors_pp_m"][j]
+                pf = r.get("paper_floors_pp_m")
+                s[f"p{j + 1}"] = None if pf is None else pf[j]
+            md = r.get("max_abs_deviation")
+            s["dev"] = None if md is None else f"{100 * md:.1f} %"
+            shown.append(s)
+        return Table(name, title, cols, shown, note=note, flag="flagged")
+
+    rep.heading("Table 1: peak-to-peak floor displacements and control-force range")
+    rep.table(table("table1", "Table 1", t1,
+                    "NLC, DOFC, ISMC: the source's numbers only (reported); their designs are "
+                    "not implemented yet."))
+    rep.heading("Table 2: SFC under delay")
+    rep.table(table("table2", "Table 2 (SFC)", t2,
+                    "Source: amplitudes stay at the tau = 0 level up to 0.045 s while the "
+                    "force grows; at 0.046 s floor 1 reaches about 3.7 m."))
+    rep.heading("Table 3: DDSFC (designed at tau = 0.08 s) under delay")
+    rep.table(table("table3", "Table 3 (DDSFC)", t3,
+                    "Source: amplitudes about constant up to 0.105 s; at 0.106 s the force "
+                    "range jumps to about 1.5e6 N; at 0.107 s floor 1 reaches about 0.9 m."))
+    rep.heading("Delay bounds")
+    rep.table(Table("delay_bounds", "Allowable delay", [
+        ("controller", "Controller"), ("delay_margin_s", "exact margin (s)"),
+        ("simulated_bound_s", "simulated bound (s)"), ("run", "run / window"),
+        ("paper_claim_s", "source (s)"), ("explanation", "why they differ")],
+        [{**b, "run": f"{preset.duration_s:g} s / {preset.window_s[0]:g}-"
+          f"{preset.window_s[1]:g} s, grid {step * 1e3:g} ms"} for b in bounds],
+        note=PAPER_DELAY_BOUND_NOTE))
+    rep.heading("Designs")
+    rep.text("\n".join(
+        f"- **{k}**: K = [{', '.join(fmt(float(g), 6) for g in v['gain'])}], exact delay "
+        f"margin {fmt(v['delay_margin_s'], 6)} s"
+        + ("" if v["certified"] is None else
+           f", certified ({v.get('condition', '')}, checked in numpy)")
+        for k, v in designs.items()))
+    cal = preset.calibration or {}
+    rep.heading("Calibration")
+    rep.text(
+        f"Calibrated by `jacketctl calibrate`: {', '.join(cal.get('calibrated', []))}; "
+        f"kinematics `{preset.wave.get('kinematics')}`; max |residual| "
+        f"{100 * cal.get('max_abs_residual', float('nan')):.2f} %"
+        + (" (FLAGGED: above 2 %)" if cal.get("flagged") else "") + ". Not calibrated: "
+        + "; ".join(cal.get("not_calibrated", [])) + "."
+    )
+    if settings.figures:
+        rep.heading("Figures")
+        figs = [("fig02_05_sfc_tau0", "SFC (published gain), tau = 0 (cf. Figs. 2-5)",
+                 ("SFC (published)", 0.0)),
+                ("fig06_09_sfc_tau0045", "SFC (published gain), tau = 0.045 s (cf. Figs. 6-9)",
+                 ("SFC (published)", 0.045)),
+                ("fig10_sfc_tau0046", "SFC (published gain), tau = 0.046 s (cf. Fig. 10)",
+                 ("SFC (published)", 0.046)),
+                ("fig11_14_ddsfc_tau008", "DDSFC (ours), tau = 0.08 s (cf. Figs. 11-14)",
+                 ("DDSFC (ours)", 0.08)),
+                ("fig15_ddsfc_tau0107", "DDSFC (ours), tau = 0.107 s (cf. Fig. 15)",
+                 ("DDSFC (ours)", 0.107))]
+        for name, caption, (ctrl, tau) in figs:
+            rep.figure(_figure(name, caption, find(ctrl, tau), P, preset.window_s))
+    rep.write(out)
+    results["wall_s"] = time.perf_counter() - t_start
+    (out / "results.json").write_text(json.dumps(_jsonable(results), indent=2,
+                                                 allow_nan=False) + "\n", encoding="utf-8")
+    log(f"wrote {out / 'report.md'}, {out / 'report.html'}, {out / 'results.json'} "
+        f"({results['wall_s']:.1f} s)")
+    return _jsonable(results)
+
+
+def _public(rows: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows]
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer, int)):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if math.isfinite(float(obj)) else None
+    return obj

@@ -1,0 +1,80 @@
+"""`jacketctl reproduce` end to end on a short setting: files, keys, finite numbers."""
+
+import json
+import math
+
+import pytest
+
+from jacketctl.cli import main
+
+ROW_KEYS = ("controller", "tau_s", "floors_pp_m", "control_range_n", "stroke_range_m",
+            "diverged", "paper_floors_pp_m", "paper_control_range_n")
+
+
+@pytest.fixture(scope="module")
+def outdir(tmp_path_factory):
+    import os
+
+    out = tmp_path_factory.mktemp("rep")
+    cache = tmp_path_factory.mktemp("cache")
+    old = os.environ.get("JACKETCTL_CACHE")
+    os.environ["JACKETCTL_CACHE"] = str(cache)
+    try:
+        assert main(["reproduce", "--quick", "--out", str(out / "r"), "--json"]) == 0
+    finally:
+        if old is None:
+            os.environ.pop("JACKETCTL_CACHE")
+        else:
+            os.environ["JACKETCTL_CACHE"] = old
+    assert list((cache / "designs").glob("ddsfc-*.json"))  # the design was cached
+    return out / "r"
+
+
+def _finite(x):
+    if isinstance(x, (int, float)) and not isinstance(x, bool):
+        assert math.isfinite(x)
+    elif isinstance(x, list):
+        for v in x:
+            _finite(v)
+
+
+def test_files(outdir):
+    for f in ("report.md", "report.html", "results.json", "tables/table1.csv",
+              "tables/table2.csv", "tables/table3.csv", "tables/delay_bounds.csv",
+              "figures/fig02_05_sfc_tau0.png", "figures/fig15_ddsfc_tau0107.png"):
+        assert (outdir / f).exists(), f
+    md = (outdir / "report.md").read_text()
+    assert "figures/fig10_sfc_tau0046.png" in md
+    assert "data:image/png;base64," in (outdir / "report.html").read_text()
+
+
+def test_results_json_keys_and_numbers(outdir):
+    res = json.loads((outdir / "results.json").read_text())
+    for k in ("schema", "version", "table1", "table2", "table3", "delay_bounds", "calibration"):
+        assert k in res
+    assert res["schema"] == 1
+    for table in ("table1", "table2", "table3"):
+        assert res[table]
+        for row in res[table]:
+            for k in ROW_KEYS:
+                assert k in row, (table, k)
+            if row["floors_pp_m"] is not None:
+                assert len(row["floors_pp_m"]) == 3
+                _finite(row["floors_pp_m"])
+                _finite(row["control_range_n"])
+                _finite(row["stroke_range_m"])
+    names = [r["controller"] for r in res["table1"]]
+    assert names[:4] == ["no control", "SFC (ours)", "SFC (published)", "DDSFC (ours)"]
+    assert any(n.endswith("(reported)") for n in names)
+    taus2 = sorted({r["tau_s"] for r in res["table2"]})
+    assert {0.02, 0.026, 0.03, 0.04, 0.042, 0.045, 0.046} <= set(taus2)
+    for b in res["delay_bounds"]:
+        assert b["delay_margin_s"] is not None and b["delay_margin_s"] > 0
+        assert b["simulation"]["duration_s"] > 0
+    # the published SFC at tau = 0 reproduces the calibration (floors within 2 %)
+    pub = res["table1"][2]
+    for ours, ref in zip(pub["floors_pp_m"], pub["paper_floors_pp_m"], strict=True):
+        assert abs(ours / ref - 1) <= 0.02
+    # the exact margin of the published gain brackets the simulated bound on the 5 ms grid
+    b = next(b for b in res["delay_bounds"] if b["controller"] == "SFC (published)")
+    assert abs(b["simulated_bound_s"] - b["delay_margin_s"]) <= 0.01
