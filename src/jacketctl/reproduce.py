@@ -317,7 +317,7 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
     n = P.n_states
     zero = np.zeros(n)
 
-    cases: list[_Case] = [_Case("no control", 0.0, zero)]
+    cases: list[_Case] = [_Case("no control", 0.0, zero, keep=True)]
     sfc_taus = sorted({0.0, *PAPER_TABLE2_TAUS_S})
     dd_taus = sorted({0.0, *PAPER_TABLE3_TAUS_S})
     fig_cases = {("SFC (published)", 0.0), ("SFC (published)", 0.045),
@@ -402,6 +402,20 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
             "explanation": _explain(d["delay_margin_s"], sim, claim, step),
         })
 
+    # What the wave force satisfies along the runs (bound (5) vs the model)
+    from .waves import self_excitation
+
+    model_bound = []
+    for name, tau in (("no control", 0.0), ("SFC (published)", 0.0),
+                      ("DDSFC (ours)", DDSFC_DESIGN_TAU)):
+        r = find(name, tau)["_run"]
+        sel = r.t >= preset.window_s[0]
+        se = self_excitation(force, r.t[sel], r.x[sel], mu=preset.mu, stride=10)
+        model_bound.append({"controller": name, "tau_s": tau, "max_ratio": se.max_ratio,
+                            "mu": se.mu, "within_mu": se.within_mu,
+                            "external_max": se.external_max, "motion_max": se.motion_max,
+                            "summary": se.summary()})
+
     results = {
         "schema": 1,
         "version": __version__,
@@ -416,6 +430,7 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
         "table3": _public(t3),
         "delay_bounds": bounds,
         "calibration": preset.calibration,
+        "model_bound": model_bound,
         "wall_s": None,
     }
 
@@ -475,6 +490,20 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
         + ("" if v["certified"] is None else
            f", certified ({v.get('condition', '')}, checked in numpy)")
         for k, v in designs.items()))
+    rep.heading("What the wave force satisfies")
+    rep.text(
+        "Bound (5), ||f(x,t)|| <= mu ||x||, cannot hold for this force: its external part "
+        "f(0,t) is not zero. The most it can satisfy is a bound on the motion-dependent part, "
+        "||f(x,t) - f(0,t)|| <= mu ||x||; drag grows with the square of the relative velocity, "
+        "so no mu holds for all states. Along the measured windows:\n\n"
+        + "\n".join(f"- {b['controller']}, tau = {b['tau_s']:g} s: {b['summary']}"
+                     for b in model_bound)
+        + "\n\nSo the designs' certificates (for mu = "
+        f"{preset.mu:g}) cover the motion-dependent part only "
+        + ("where the ratio is within mu" if all(b["within_mu"] for b in model_bound)
+           else "where the ratio is within mu, which it is NOT everywhere here")
+        + "; the external wave load is a disturbance they do not address."
+    )
     cal = preset.calibration or {}
     rep.heading("Calibration")
     rep.text(
