@@ -25,13 +25,19 @@ _API = {
     "NAMED_GAINS": "gains",
     "parse_gain": "gains",
     "delay_margin": "delay",
-    "delay_crossings": "delay",
+    "delay_analysis": "delay",
     "characteristic_roots": "delay",
     "simulate": "simulate",
     "simulate_batch": "simulate",
+    "measure": "metrics",
     "NoForce": "forces",
     "Harmonic": "forces",
+    "MorisonWave": "forces",
     "parse_force": "forces",
+    "design_sfc": "synthesis.sfc",
+    "design_ddsfc": "synthesis.ddsfc",
+    "check_sfc": "synthesis.certificates",
+    "check_ddsfc": "synthesis.certificates",
 }
 
 __all__ = ["__version__", *_API]
