@@ -6,10 +6,12 @@ Run by hand (not a test)::
 
 Both run the CCL of Proposition 3 ((26), (27), (30), objective (29) linearised at the previous
 iterate) from the convex relaxation's point (linearisation point = I), and stop on the same test
-(the (22) fixed-K LMI on K = Kb Pb^-1, checked by numpy). The baseline rebuilds both cvxpy
-problems every iteration, in the original (unscaled) coordinates, as written from the paper;
-``design_ddsfc`` builds them once (DPP parameters), in scaled coordinates, after trying the
-eps warm start.
+(the (22) fixed-K LMI on K = Kb Pb^-1, solved by ``--solver``, verdict by the numpy check). The
+baseline rebuilds both cvxpy problems every iteration, in the original (unscaled) coordinates,
+as written from the paper, with ``--solver`` for every solve. ``design_ddsfc`` (defaults) runs
+the CCL steps in one warm-started SCS workspace (only c updated), over-relaxes the linearisation
+point (w = 0.6), and runs the (22) test (phase-I form, ``--solver``) where the trend of its value
+predicts success; the other rows switch those off one at a time.
 """
 
 from __future__ import annotations
@@ -87,6 +89,7 @@ def main(argv=None) -> int:
     p.add_argument("--solver", default="CLARABEL")
     p.add_argument("--max-iter", type=int, default=500)
     p.add_argument("--skip-naive", action="store_true", help="only time design_ddsfc")
+    p.add_argument("--quick", action="store_true", help="defaults row only (and the user loop)")
     a = p.parse_args(argv)
 
     import warnings
@@ -99,13 +102,28 @@ def main(argv=None) -> int:
 
     warnings.filterwarnings("ignore", message="Solution may be inaccurate")
     A, B, D = PRESETS["paper"].platform.matrices()
+    import scs
+
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"machine: {platform.machine()} {platform.processor() or ''} cpus={os.cpu_count()} "
-          f"python {sys.version.split()[0]} cvxpy {cvxpy.__version__} solver {a.solver}")
+          f"load(1 min)={load:.2f} python {sys.version.split()[0]} cvxpy {cvxpy.__version__} "
+          f"scs {scs.__version__} solver {a.solver}")
     print(f"DDSFC at tau = {a.tau:g} s, mu = {a.mu:g}")
 
+    # Untimed warm-up: the first cvxpy/Clarabel/SCS call in a process pays one-off set-up
+    # (~0.5 s measured), like imports; both methods are timed after it.
+    design_ddsfc(A, B, D, 0.03, a.mu, solver=a.solver)
+    print("  (one untimed warm-up design at tau = 0.03 s first)")
     rows = []
-    for label, kw in (("design_ddsfc (DPP, scaled, warm start)", {}),
-                      ("design_ddsfc (DPP, scaled, no warm start)", {"warm_start": False})):
+    variants = [("design_ddsfc (defaults: SCS CCL, w=0.6, adaptive)", {})]
+    if not a.quick:
+        variants += [
+            ("  ... test (22) every iteration", {"test_every": 1}),
+            ("  ... w = 0 (plain CCL)", {"relax": 0.0}),
+            (f"  ... CCL by {a.solver} (cvxpy DPP)", {"ccl_solver": a.solver}),
+            ("  ... with eps warm start", {"warm_start": True}),
+        ]
+    for label, kw in variants:
         t0 = time.perf_counter()
         d = design_ddsfc(A, B, D, a.tau, a.mu, solver=a.solver, max_iter=a.max_iter, **kw)
         wall = time.perf_counter() - t0
@@ -117,10 +135,10 @@ def main(argv=None) -> int:
                      delay_margin(A, B, K) if ok else float("nan")))
         print(f"  (user loop: solver time {ts:.2f} s of {wall:.2f} s wall)")
 
-    print(f"{'method':44s} {'iters':>6s} {'s/iter':>8s} {'total s':>8s} {'cert':>5s} "
+    print(f"{'method':52s} {'iters':>6s} {'s/iter':>8s} {'total s':>8s} {'cert':>5s} "
           f"{'margin s':>9s}")
     for label, it, per, tot, ok, dm in rows:
-        print(f"{label:44s} {it:6d} {per:8.3f} {tot:8.2f} {ok!s:>5s} {dm:9.4f}")
+        print(f"{label:52s} {it:6d} {per:8.3f} {tot:8.2f} {ok!s:>5s} {dm:9.4f}")
     if not a.skip_naive:
         print(f"ratio user loop / design_ddsfc: {rows[-1][3] / rows[0][3]:.2f}x")
     return 0

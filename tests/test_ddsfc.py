@@ -25,7 +25,7 @@ def plant():
 
 @pytest.fixture(scope="module")
 def design08(plant):
-    # The slow part of this file (~15 s): the CCL needs ~140 iterations at 0.08 s.
+    # Default settings: SCS-driven CCL (~70 iterations, ~1 s), certificate by Clarabel.
     A, B, D = plant
     return design_ddsfc(A, B, D, 0.08, MU)
 
@@ -40,6 +40,44 @@ def test_design_at_80ms_certified(plant, design08):
     assert len(d.history) == d.iterations + 1
     # Independent re-check of the returned certificate in the original variables.
     assert check_ddsfc(A, B, D, d.gain, d.P, d.Q, d.R, 0.08, MU).certified
+    assert d.solver == "CLARABEL" and d.ccl_solver == "SCS"
+
+
+def test_design_at_80ms_certified_with_clarabel_ccl(plant):
+    # The issue asks for the 0.08 s design to certify with Clarabel: here Clarabel runs
+    # every CCL step as well as the (22) certificate (~5 s).
+    A, B, D = plant
+    d = design_ddsfc(A, B, D, 0.08, MU, ccl_solver="CLARABEL")
+    assert d.certified and d.solver == d.ccl_solver == "CLARABEL"
+    assert check_ddsfc(A, B, D, d.gain, d.P, d.Q, d.R, 0.08, MU).certified
+    assert delay_margin(A, B, d.gain) > 0.08
+
+
+def test_scs_cone_data_matches_cvxpy_problem(plant):
+    # The hand-built SCS cone program is the cvxpy CCL problem: same optimum at iteration 0.
+    A, B, D = plant
+    s = ddsfc._Scaled.of(A, B, D)
+    fast = ddsfc._SCSCCL(s, 0.08, MU, eps=1e-6, max_iters=100_000)
+    ref = ddsfc._CCL(cp, s, 0.08, MU, "CLARABEL")
+    assert fast.step() and ref.step()
+    f, r = fast.values(), ref.values()
+    assert f["objective"] == pytest.approx(r["objective"], rel=1e-3)
+    # The SCS point satisfies (26) to SCS's accuracy, checked against certificates.lmi13.
+    from jacketctl.synthesis.certificates import lmi13
+
+    M = lmi13(s.A, s.B.ravel(), s.D, f["Pb"], f["Qb"], f["Rb"], f["Kb"], 0.08, MU, S=f["S"])
+    # (s.G = T only enters the mu block; rebuild it with G for the comparison)
+    n = s.A.shape[0]
+    M[-n:, :n] = MU * s.G @ f["Pb"]
+    M[:n, -n:] = M[-n:, :n].T
+    assert np.linalg.eigvalsh(0.5 * (M + M.T))[-1] < 1e-4
+    # The linearised objective's c reproduces (29) at the point.
+    lin = [f[k] for k in ddsfc._LIN_ORDER]
+    fast.set_lin(lin)
+    x = fast._sol["x"]
+    want = sum(np.sum(a * f[b]) for a, b in zip(
+        lin, ("Sbar", "S", "Lbar", "Pb", "Mbar", "Rb"), strict=True))
+    assert float(fast._c() @ x) == pytest.approx(want, rel=1e-9)
 
 
 def test_design_delay_margin_above_design_delay(plant, design08):
@@ -60,9 +98,24 @@ def test_tampered_certificate_fails(plant, design08):
 
 def test_small_delay_certified_by_warm_start(plant):
     A, B, D = plant
-    d = design_ddsfc(A, B, D, 0.03, MU)
+    d = design_ddsfc(A, B, D, 0.03, MU, warm_start=True)
     assert d.certified and d.iterations == 0 and "warm start" in d.proved_by
     assert d.delay_margin_s > 0.03
+
+
+def test_small_delay_certified_at_relaxation_point(plant):
+    # Why the eps warm start is off by default: the relaxation's own K already certifies.
+    A, B, D = plant
+    d = design_ddsfc(A, B, D, 0.03, MU)
+    assert d.certified and d.iterations == 0 and "warm start" not in d.proved_by
+
+
+def test_every_iteration_schedule_certifies(plant, design08):
+    # test_every=1 tests (22) at every iterate (the user loop's schedule). The CCL sequence
+    # does not depend on the schedule, so it cannot stop later than the adaptive one.
+    A, B, D = plant
+    d = design_ddsfc(A, B, D, 0.08, MU, test_every=1)
+    assert d.certified and d.iterations <= design08.iterations
 
 
 def test_not_converged_carries_best_residual(plant):
@@ -89,14 +142,28 @@ def test_problems_built_once(plant, monkeypatch):
             built.append(self)
 
     monkeypatch.setattr(cp, "Problem", Counting)
+    import scs
+
+    workspaces = []
+    orig_scs = scs.SCS
+
+    class CountingSCS(orig_scs):
+        def __init__(self, *a, **k):
+            super().__init__(*a, **k)
+            workspaces.append(self)
+
+    monkeypatch.setattr(scs, "SCS", CountingSCS)
     counts = []
-    for k in (1, 4):
-        built.clear()
-        with pytest.raises(NotConvergedError):
-            design_ddsfc(A, B, D, 0.08, MU, max_iter=k, warm_start=False)
-        counts.append(len(built))
-    # One CCL problem and one (22) test problem, however many iterations.
-    assert counts == [2, 2]
+    for ccl_solver in ("SCS", "CLARABEL"):
+        for k in (1, 4):
+            built.clear()
+            workspaces.clear()
+            with pytest.raises(NotConvergedError):
+                design_ddsfc(A, B, D, 0.08, MU, max_iter=k, ccl_solver=ccl_solver,
+                             test_every=1)
+            counts.append((len(built), len(workspaces)))
+    # SCS CCL: one SCS workspace and the (22) test problem; cvxpy CCL: two DPP problems.
+    assert counts == [(1, 1), (1, 1), (2, 0), (2, 0)]
     assert all(p.is_dpp() for p in built)
 
 
@@ -105,7 +172,7 @@ def test_ccl_problem_is_dpp(plant):
     s = ddsfc._Scaled.of(A, B, D)
     ccl = ddsfc._CCL(cp, s, 0.08, MU, "CLARABEL")
     assert ccl.problem.is_dpp() and ccl.problem.parameters()
-    assert ddsfc._FixedKTest(cp, s, 0.08, MU, "CLARABEL").problem.is_dpp()
+    assert ddsfc._Phase22(cp, s, 0.08, MU, "CLARABEL").problem.is_dpp()
 
 
 def test_scaling_is_exact(plant):
@@ -137,6 +204,10 @@ def test_max_certified_delay_small(plant):
         {"max_iter": 0},
         {"max_iter": 2.5},
         {"solver": "NOPE"},
+        {"ccl_solver": "NOPE"},
+        {"relax": -0.1},
+        {"relax": float("inf")},
+        {"test_every": 0},
     ],
 )
 def test_invalid_arguments(plant, kw):

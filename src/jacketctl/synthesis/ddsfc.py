@@ -6,17 +6,27 @@ certificate of (22): P, Q, R > 0 such that the left side of (22) is negative def
 Method (spec section 2):
 
 1. Cone complementarity linearisation (CCL) of Proposition 3. The LMIs (26), (27), (30) in
-   (Pb, Qb, Rb, Kb, S, Sbar, Lbar, Mbar) are one cvxpy problem, built once; the objective (29)
-   ``Tr(Sbar_k S + S_k Sbar + Lbar_k Pb + Pb_k Lbar + Mbar_k Rb + Rb_k Mbar)`` has its
-   linearisation point as ``cp.Parameter`` values (DPP), so each iteration only re-solves.
-   Iteration 0 is a feasible point of the convex relaxation (linearisation point = I).
-2. After each iteration the candidate K = Kb Pb^-1 is tested: (13) pointwise at the iterate
-   (numpy) and feasibility of the LMI (22) in (P, Q, R) with K fixed (a second DPP problem,
-   K a parameter: P B K is parameter-affine times variable). The first that proves it stops.
-3. Before the CCL (``warm_start=True``), the convex sufficient condition
+   (Pb, Qb, Rb, Kb, S, Sbar, Lbar, Mbar) are fixed for a given tau; only the objective (29)
+   ``Tr(Sbar_k S + S_k Sbar + Lbar_k Pb + Pb_k Lbar + Mbar_k Rb + Rb_k Mbar)`` changes. By
+   default (``ccl_solver="SCS"``) the cone program is compiled once into one SCS workspace and
+   each iteration only updates c and re-solves warm-started (no refactorisation, ~7 ms);
+   ``ccl_solver="CLARABEL"`` solves the same problem built once in cvxpy (DPP parameters).
+   Iteration 0 is a feasible point of the convex relaxation (linearisation point = I). The
+   linearisation point is over-relaxed, x_k + w (x_k - x_{k-1}) (``relax``, w = 0.6), kept
+   only while every matrix stays positive definite and damped when it stops helping.
+2. Stopping tests on the candidate K = Kb Pb^-1: (13) pointwise at the iterate (numpy, every
+   iteration; the congruence then gives a (22) certificate without a solve), and (22) in
+   (P, Q, R) with K fixed, as the phase-I problem min t s.t. (22) <= t I solved by the
+   accurate ``solver`` (Clarabel). t* < 0 iff (22) is feasible, and t* falls smoothly along
+   the CCL, so the (22) test runs where the trend of t* predicts it turns negative (a handful
+   of solves instead of one per iteration; ``test_every=1`` tests every iteration).
+3. Optionally (``warm_start=True``), before the CCL, the convex sufficient condition
    ``-Pb Rb^-1 Pb <= eps^2 Rb - 2 eps Pb`` (from (Pb - eps Rb) Rb^-1 (Pb - eps Rb) >= 0) is
-   tried for a few eps: one solve each, and its K goes through the same (22) test. It
-   certifies small delays at once (not tau = 0.08 s on the paper's platform).
+   tried for a few eps. Off by default: on the paper's platform the relaxation's point already
+   certifies the delays it certifies (0.03, 0.05 s), and at 0.08 s it costs 5 solves for
+   nothing.
+
+Whatever proposes K, ``certified`` is the verdict of the numpy check of (22).
 
 Conditioning: the problems are solved in scaled coordinates x = T xs (T diagonal, powers of two
 from ``scipy.linalg.matrix_balance``, so exact) with the input scaled by a power of two beta
@@ -84,6 +94,8 @@ class DDSFCDesign:
         Wall time (s) from problem set-up to the certificate verified.
     history : tuple of (iteration, objective, residual)
         CCL objective (29) (linearised) and residual Tr(Sbar S + Lbar Pb + Mbar Rb) - 3 n.
+    ccl_solver : str
+        Solver of the CCL steps (``solver`` is the one of the (22) certificate).
     """
 
     gain: np.ndarray
@@ -101,6 +113,7 @@ class DDSFCDesign:
     delay_margin_s: float | None
     solve_s: float
     history: tuple[tuple[int, float, float], ...]
+    ccl_solver: str = ""
 
 
 @dataclass(frozen=True)
@@ -210,14 +223,24 @@ def _solve(cp, prob, solver: str) -> bool:
     return prob.status in ("optimal", "optimal_inaccurate")
 
 
-class _FixedKTest:
-    """Feasibility of (22) in (P, Q, R) for a fixed K (scaled coordinates), built once."""
+_LIN_ORDER = ("S", "Sbar", "Pb", "Lbar", "Rb", "Mbar")  # linearisation point of (29)
+
+
+class _Phase22:
+    """(22) in (P, Q, R) for a fixed K (scaled coordinates) as a phase-I problem, built once.
+
+    min t s.t. sym(M22) <= t I, P, Q, R >= delta I. It is always feasible (so the solver never
+    has to detect infeasibility, which costs Clarabel 2-3x a solve and ends in NumericalError),
+    bounded (the -I blocks of (22) give t >= -1), and t* < 0 iff (22) is feasible: t* is both
+    the test and a smooth measure of how far K is from certifiable, used to schedule tests.
+    """
 
     def __init__(self, cp, s: _Scaled, tau: float, mu: float, solver: str) -> None:
         n, N = s.D.shape
         I, Z = np.eye(n), np.zeros
         self.cp, self.s, self.solver = cp, s, solver
         self.P, self.Q, self.R = (cp.Variable((n, n), symmetric=True) for _ in range(3))
+        self.t = cp.Variable()
         self.K = cp.Parameter((1, n))
         P, Q, R = self.P, self.Q, self.R
         BK = s.B @ self.K
@@ -229,20 +252,25 @@ class _FixedKTest:
             [mu * s.G, Z((n, n)), Z((n, N)), Z((n, n)), -I],
         ])
         m = M.shape[0]
-        self.problem = cp.Problem(cp.Minimize(0), [
-            _sym(M) << -_DELTA * np.eye(m), P >> _DELTA * I, Q >> _DELTA * I, R >> _DELTA * I,
+        self.problem = cp.Problem(cp.Minimize(self.t), [
+            _sym(M) << self.t * np.eye(m), P >> _DELTA * I, Q >> _DELTA * I, R >> _DELTA * I,
         ])
 
     def __call__(self, Ks: np.ndarray):
-        """(P, Q, R) in original coordinates, or None if the solver found no point."""
+        """(t*, (P, Q, R) in original coordinates), or None if the solver found no point."""
         self.K.value = np.ravel(Ks).reshape(1, -1)
         if not _solve(self.cp, self.problem, self.solver) or self.P.value is None:
             return None
-        return tuple(self.s.primal(_sym(X.value)) for X in (self.P, self.Q, self.R))
+        return float(self.t.value), tuple(self.s.primal(_sym(X.value))
+                                          for X in (self.P, self.Q, self.R))
 
 
 class _CCL:
-    """The CCL problem of Proposition 3: (26), (27), (30), objective (29) linearised; DPP."""
+    """The CCL problem of Proposition 3: (26), (27), (30), objective (29) linearised; DPP.
+
+    Solved through cvxpy by an accurate solver (Clarabel, MOSEK); see :class:`_SCSCCL` for
+    the fast path.
+    """
 
     def __init__(self, cp, s: _Scaled, tau: float, mu: float, solver: str) -> None:
         n = s.A.shape[0]
@@ -271,23 +299,163 @@ class _CCL:
         self.problem = cp.Problem(cp.Minimize(obj), cons)
         for p in self.lin:  # iteration 0: Tr(S + Sbar + ...), a point of the relaxation
             p.value = I.copy()
+        self.status = ""
 
     def step(self) -> bool:
-        return _solve(self.cp, self.problem, self.solver) and self.Pb.value is not None
+        ok = _solve(self.cp, self.problem, self.solver) and self.Pb.value is not None
+        self.status = str(self.problem.status)
+        return ok
 
-    def relinearise(self) -> None:
-        vals = (self.S, self.Sbar, self.Pb, self.Lbar, self.Rb, self.Mbar)
-        for p, v in zip(self.lin, vals, strict=True):
-            p.value = _sym(v.value)
+    def set_lin(self, lin) -> None:
+        for p, v in zip(self.lin, lin, strict=True):
+            p.value = v
 
-    def residual(self) -> float:
-        return float(
-            np.trace(self.Sbar.value @ self.S.value) + np.trace(self.Lbar.value @ self.Pb.value)
-            + np.trace(self.Mbar.value @ self.Rb.value) - 3 * self.n
-        )
+    def values(self) -> dict:
+        names = ("Pb", "Qb", "Rb", "S", "Sbar", "Lbar", "Mbar")
+        out = {k: _sym(getattr(self, k).value) for k in names}
+        out["Kb"] = np.ravel(self.Kb.value)
+        out["objective"] = float(self.problem.value)
+        return out
 
-    def gain_s(self) -> np.ndarray:  # Ks = Kbs Pbs^-1 (row)
-        return np.linalg.solve(self.Pb.value.T, self.Kb.value.ravel())
+
+def _svec_index(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """SCS's PSD vectorisation: lower triangle column by column, off-diagonals x sqrt 2."""
+    cols, rows = np.triu_indices(m)  # (j, i) with i >= j, j-major: column-wise lower part
+    w = np.where(rows == cols, 1.0, math.sqrt(2.0))
+    return rows, cols, w
+
+
+class _SCSCCL:
+    """The same CCL problem as :class:`_CCL`, compiled once into one SCS workspace.
+
+    Between CCL iterations only the objective's c changes (constraints (26), (27), (30) are
+    fixed for a given tau), so ``scs.SCS(...).update(c=...)`` re-solves without a new
+    factorisation, warm-started from the previous (x, y, s). Through cvxpy each solve would
+    rebuild the workspace (measured ~90 ms/iteration; this ~7 ms). The iterates are only
+    approximate (eps 1e-3): they merely propose K, which is certified separately.
+
+    Variables x: the upper triangles of Pb, Qb, Rb, S, Sbar, Lbar, Mbar, then Kb. The cone
+    data are the exact affine maps of the LMIs, built by evaluating them at the unit vectors.
+    """
+
+    _NAMES = ("Pb", "Qb", "Rb", "S", "Sbar", "Lbar", "Mbar")
+
+    def __init__(self, s: _Scaled, tau: float, mu: float, *, eps: float = 1e-3,
+                 max_iters: int = 5000) -> None:
+        import scipy.sparse as sps
+        import scs
+
+        n, N = s.D.shape
+        self.n, self.ntri = n, n * (n + 1) // 2
+        self.iu = np.triu_indices(n)
+        nv = 7 * self.ntri + n
+        I, Z = np.eye(n), np.zeros
+
+        def lmis(x: np.ndarray) -> list[np.ndarray]:  # each must be PSD (affine in x)
+            X = self._unpack(x)
+            Pb, Qb, Rb, S, Sb, Lb, Mb = (X[k] for k in self._NAMES)
+            BK = s.B @ X["Kb"].reshape(1, n)
+            M = np.block([
+                [s.A @ Pb + Pb @ s.A.T + Qb - Rb, BK + Rb, s.D, tau * Pb @ s.A.T,
+                 mu * Pb @ s.G.T],
+                [(BK + Rb).T, -Qb - Rb, Z((n, N)), tau * BK.T, Z((n, n))],
+                [s.D.T, Z((N, n)), -np.eye(N), tau * s.D.T, Z((N, n))],
+                [tau * s.A @ Pb, tau * BK, tau * s.D, -S, Z((n, n))],
+                [mu * s.G @ Pb, Z((n, n)), Z((n, N)), Z((n, n)), -np.eye(n)],
+            ])
+            return [-_sym(M), Qb, Rb, S,                                      # (26)
+                    np.block([[Sb, Lb], [Lb, Mb]]),                           # (27)
+                    np.block([[Sb, I], [I, S]]), np.block([[Lb, I], [I, Pb]]),  # (30)
+                    np.block([[Mb, I], [I, Rb]])]
+
+        shift = (_DELTA, _DELTA, _DELTA, _DELTA, 0.0, 0.0, 0.0, 0.0)  # strict ones
+        idx = [_svec_index(F.shape[0]) for F in lmis(np.zeros(nv))]
+
+        def vec(x: np.ndarray) -> np.ndarray:
+            return np.concatenate([F[r, c] * w for F, (r, c, w) in zip(lmis(x), idx, strict=True)])
+
+        F0 = lmis(np.zeros(nv))
+        b = np.concatenate([(F - d * np.eye(F.shape[0]))[r, c] * w
+                            for F, d, (r, c, w) in zip(F0, shift, idx, strict=True)])
+        v0 = vec(np.zeros(nv))
+        cols = [vec(e) - v0 for e in np.eye(nv)]
+        # s = b - A x lies in the PSD cones: A = -(linear part).
+        Amat = sps.csc_matrix(-np.column_stack(cols))
+        Amat.eliminate_zeros()
+        cone = {"s": [F.shape[0] for F in F0]}
+        # Off-diagonal entries count twice in <C, X>.
+        self._w = (2.0 * np.ones((n, n)) - I)[self.iu]
+        self.lin = [I.copy() for _ in range(6)]
+        # acceleration_lookback=0: Anderson acceleration made the warm-started sequence
+        # slower here (154 vs 137 iterations to a certificate, plain CCL).
+        self._solver = scs.SCS({"A": Amat, "b": b, "c": self._c()}, cone, eps_abs=eps,
+                               eps_rel=eps, max_iters=max_iters, verbose=False,
+                               acceleration_lookback=0)
+        self._sol = None
+        self.status = ""
+
+    def _unpack(self, x: np.ndarray) -> dict:
+        n, m = self.n, self.ntri
+        out = {}
+        for k, name in enumerate(self._NAMES):
+            M = np.zeros((n, n))
+            M[self.iu] = x[k * m:(k + 1) * m]
+            out[name] = M + M.T - np.diag(np.diag(M))
+        out["Kb"] = np.array(x[7 * m:], dtype=float)
+        return out
+
+    def _c(self) -> np.ndarray:
+        L = dict(zip(_LIN_ORDER, self.lin, strict=True))
+        # Objective (29) linearised: coefficient of each variable.
+        coef = {"Pb": L["Lbar"], "Rb": L["Mbar"], "S": L["Sbar"], "Sbar": L["S"],
+                "Lbar": L["Pb"], "Mbar": L["Rb"]}
+        m = self.ntri
+        c = np.zeros(7 * m + self.n)
+        for k, name in enumerate(self._NAMES):
+            if name in coef:
+                c[k * m:(k + 1) * m] = _sym(coef[name])[self.iu] * self._w
+        return c
+
+    def set_lin(self, lin) -> None:
+        self.lin = [np.asarray(v, dtype=float) for v in lin]
+        self._solver.update(c=self._c())
+
+    def step(self) -> bool:
+        if self._sol is None:
+            sol = self._solver.solve()
+        else:
+            p = self._sol
+            sol = self._solver.solve(warm_start=True, x=p["x"], y=p["y"], s=p["s"])
+        self.status = str(sol["info"]["status"])
+        # "solved (inaccurate)" or an iteration cap still gives a usable candidate; only a
+        # certificate of infeasibility/unboundedness means there is no point.
+        if "infeasible" in self.status or "unbounded" in self.status or not np.all(
+                np.isfinite(sol["x"])):
+            return False
+        if self._sol is None and not self.status.startswith("solved"):
+            return False  # the relaxation's first point must be a real solution
+        self._sol = sol
+        return True
+
+    def values(self) -> dict:
+        out = self._unpack(self._sol["x"])
+        out["objective"] = float(self._sol["info"]["pobj"])
+        return out
+
+
+def _residual(v: dict) -> float:
+    """CCL residual Tr(Sbar S + Lbar Pb + Mbar Rb) - 3 n (zero exactly when (28) holds)."""
+    n = v["Pb"].shape[0]
+    return float(np.sum(v["Sbar"] * v["S"]) + np.sum(v["Lbar"] * v["Pb"])
+                 + np.sum(v["Mbar"] * v["Rb"]) - 3 * n)
+
+
+def _is_pd(M: np.ndarray) -> bool:
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        return False
+    return True
 
 
 class _EpsWarmStart:
@@ -316,6 +484,12 @@ class _EpsWarmStart:
 
 
 # ------------------------------------------------------------------ design
+_TEST_GAP0 = 5     # CCL iterations before the second (22) test
+_TEST_GAP_MAX = 20  # longest wait between (22) tests
+_TEST_OVERSHOOT = 1.5  # aim past the linear prediction: a late test costs ~1 CCL step, an
+#                        early one a whole (22) solve (and t*(k) is convex, so it predicts early)
+
+
 def design_ddsfc(
     A,
     B,
@@ -326,7 +500,10 @@ def design_ddsfc(
     max_iter: int = 500,
     solver: str = "CLARABEL",
     progress: Callable[[int, float, float], None] | None = None,
-    warm_start: bool = True,
+    warm_start: bool = False,
+    ccl_solver: str | None = "SCS",
+    relax: float = 0.6,
+    test_every: int | None = None,
 ) -> DDSFCDesign:
     """DDSFC gain for delay ``tau`` (s) by the CCL of Proposition 3, certified by (22).
 
@@ -341,11 +518,23 @@ def design_ddsfc(
     max_iter : int
         Maximum CCL iterations after the relaxation's feasible point.
     solver : str
-        ``"CLARABEL"`` (default), ``"SCS"`` or ``"MOSEK"``; used for every convex problem.
+        ``"CLARABEL"`` (default), ``"SCS"`` or ``"MOSEK"``: the solver of the (22) certificate
+        and of the eps warm start (through cvxpy).
     progress : callable (iteration, objective, residual) or None
         Called after each CCL iteration (for a progress bar).
     warm_start : bool
         First try the convex sufficient condition (eps^2 Rb - 2 eps Pb) for a few eps.
+    ccl_solver : str or None
+        Solver of the CCL steps. ``"SCS"`` (default): one SCS workspace, only c updated, warm
+        started (fast, approximate iterates). ``"CLARABEL"``/``"MOSEK"``: the cvxpy DPP
+        problem solved by that solver. ``None``: the cvxpy problem with ``solver``.
+    relax : float
+        Over-relaxation w of the linearisation point, x_k + w (x_k - x_{k-1}), kept only when
+        every matrix stays positive definite; halved whenever a (22) test finds K farther
+        from certifiable than the previous one. 0: the plain CCL.
+    test_every : int or None
+        Run the (22) test every this many iterations. ``None`` (default): adaptively, at the
+        iteration where the trend of the test's phase-I value t* predicts it turns negative.
 
     Raises
     ------
@@ -354,24 +543,41 @@ def design_ddsfc(
     InfeasibleError
         The convex relaxation (26), (27), (30) has no point (no design exists in this class).
     NotConvergedError
-        No certificate after ``max_iter`` iterations (carries the best residual).
+        No certificate after ``max_iter`` iterations (carries the best residual). With the
+        adaptive test schedule only the tested iterates (and the last) went through (22).
     """
     A, B, D = _validate(A, B, D, tau, mu, max_iter, solver)
     tau, mu, solver = float(tau), float(mu), solver.upper()
+    if ccl_solver is not None and (not isinstance(ccl_solver, str)
+                                   or ccl_solver.upper() not in SOLVERS):
+        raise ValueError(f"ccl_solver must be one of {', '.join(SOLVERS)} or None, "
+                         f"got {ccl_solver!r}")
+    ccl_solver = solver if ccl_solver is None else ccl_solver.upper()
+    if isinstance(relax, bool) or not isinstance(relax, (int, float)) or not (
+            math.isfinite(relax) and 0 <= relax < 2):
+        raise ValueError(f"relax must be a number in [0, 2), got {relax!r}")
+    if test_every is not None and (isinstance(test_every, bool)
+                                   or not isinstance(test_every, (int, np.integer))
+                                   or test_every < 1):
+        raise ValueError(f"test_every must be an integer >= 1 or None, got {test_every!r}")
     import cvxpy as cp  # heavy: imported only when a design is asked for
 
     t0 = time.perf_counter()
     s = _Scaled.of(A, B, D)
-    test22 = _FixedKTest(cp, s, tau, mu, solver)
+    test22 = _Phase22(cp, s, tau, mu, solver)
 
-    def certify(K: np.ndarray) -> tuple | None:
+    def certify(K: np.ndarray) -> tuple[float, tuple | None]:
+        """(t*, (PQR, check) or None): the solver proposes, the numpy check decides."""
         if not np.all(np.isfinite(K)):
-            return None
-        PQR = test22(s.gain_s(K))
-        if PQR is None:
-            return None
+            return math.inf, None
+        got = test22(s.gain_s(K))
+        if got is None:
+            return math.inf, None
+        tstar, PQR = got
+        if not tstar < 0:  # (22) infeasible for this K (to the solver's accuracy)
+            return tstar, None
         chk = check_ddsfc(A, B, D, K, *PQR, tau, mu)
-        return (PQR, chk) if chk.certified else None
+        return tstar, ((PQR, chk) if chk.certified else None)
 
     def finish(K, PQR, chk, iterations, proved_by, history) -> DDSFCDesign:
         solve_s = time.perf_counter() - t0
@@ -383,7 +589,7 @@ def design_ddsfc(
             gain=np.asarray(K, dtype=float), tau=tau, mu=mu, P=PQR[0], Q=PQR[1], R=PQR[2],
             check=chk, certified=chk.certified, lmi_max_eig=chk.lmi_max_eig,
             iterations=iterations, proved_by=proved_by, solver=solver, delay_margin_s=dm,
-            solve_s=solve_s, history=tuple(history),
+            solve_s=solve_s, history=tuple(history), ccl_solver=ccl_solver,
         )
 
     if warm_start:
@@ -393,46 +599,80 @@ def design_ddsfc(
             if Ks is None:
                 continue
             K = s.gain(Ks)
-            got = certify(K)
+            _, got = certify(K)
             if got is not None:
                 return finish(K, *got, 0, "(22) fixed-K LMI, eps warm start", [])
 
-    ccl = _CCL(cp, s, tau, mu, solver)
+    ccl = _SCSCCL(s, tau, mu) if ccl_solver == "SCS" else _CCL(cp, s, tau, mu, ccl_solver)
     if not ccl.step():
         raise InfeasibleError(
             f"convex relaxation (26), (27), (30) has no solution at tau = {tau:g} s, "
-            f"mu = {mu:g} ({ccl.problem.status})"
+            f"mu = {mu:g} ({ccl.status})"
         )
     history: list[tuple[int, float, float]] = []
     best = math.inf
+    tests: list[tuple[int, float]] = []  # (iteration, t*) of each (22) test
+    next_test, w, prev = 0, float(relax), None  # w is fixed: damping it on
+    # test outcomes made the CCL sequence depend on the test schedule (measured: 72 vs 149)
     for it in range(max_iter + 1):
-        res = ccl.residual()
+        v = ccl.values()
+        res = _residual(v)
         best = min(best, res)
-        history.append((it, float(ccl.problem.value), res))
+        history.append((it, v["objective"], res))
         if progress is not None:
-            progress(it, float(ccl.problem.value), res)
-        Ks = ccl.gain_s()
-        K = s.gain(Ks)
-        if np.all(np.isfinite(K)):
-            # (13) at the iterate: cheap numpy test, in original barred variables.
-            Pb = s.barred(_sym(ccl.Pb.value))
-            Kb = K @ Pb
-            chk13 = check_ddsfc_barred(A, B, D, Pb, s.barred(_sym(ccl.Qb.value)),
-                                       s.barred(_sym(ccl.Rb.value)), Kb, tau, mu)
-            got = certify(K)  # (22) is still needed: the returned certificate is (22)'s
-            if got is not None:
-                how = "(13) at iterate" if chk13.certified else "(22) fixed-K LMI"
-                return finish(K, *got, it, how, history)
+            progress(it, v["objective"], res)
+        with np.errstate(all="ignore"):
+            Ks = np.linalg.solve(v["Pb"].T, v["Kb"]) if np.all(np.isfinite(v["Pb"])) else None
+        K = None if Ks is None else s.gain(Ks)
+        if K is not None and np.all(np.isfinite(K)):
+            # (13) at the iterate (numpy, every iteration): if it holds, the congruence
+            # P = Pb^-1, Q = P Qb P, R = P Rb P is a certificate of (22) without a solve.
+            Pb, Qb, Rb = (s.barred(v[k]) for k in ("Pb", "Qb", "Rb"))
+            chk13 = check_ddsfc_barred(A, B, D, Pb, Qb, Rb, K @ Pb, tau, mu)
+            if chk13.certified:
+                P = np.linalg.inv(Pb)
+                PQR = (_sym(P), _sym(P @ Qb @ P), _sym(P @ Rb @ P))
+                chk = check_ddsfc(A, B, D, K, *PQR, tau, mu)
+                if chk.certified:
+                    return finish(K, PQR, chk, it, "(13) at iterate", history)
+            if it >= next_test or it == max_iter:
+                tstar, got = certify(K)
+                if got is not None:
+                    return finish(K, *got, it, "(22) fixed-K LMI", history)
+                next_test = it + _next_gap(tests, it, tstar, test_every)
+                tests.append((it, tstar))
         if it == max_iter:
             break
-        ccl.relinearise()
+        cur = [v[k] for k in _LIN_ORDER]
+        lin = cur
+        if w > 0 and prev is not None:
+            ext = [c + w * (c - p) for c, p in zip(cur, prev, strict=True)]
+            # A linearisation point that is not PD makes (29) unbounded below in that block.
+            if all(_is_pd(X) for X in ext):
+                lin = ext
+        prev = cur
+        ccl.set_lin(lin)
         if not ccl.step():
             break
     raise NotConvergedError(
         f"DDSFC not certified at tau = {tau:g} s after {len(history) - 1} CCL iterations "
-        f"(best residual {best:.3g}, {solver})",
+        f"(best residual {best:.3g}, CCL {ccl_solver}, (22) {solver})",
         best_residual=best, iterations=len(history) - 1,
     )
+
+
+def _next_gap(tests: list[tuple[int, float]], it: int, tstar: float,
+              test_every: int | None) -> int:
+    """Iterations until the next (22) test."""
+    if test_every is not None:
+        return test_every
+    if not tests or not math.isfinite(tstar) or not math.isfinite(tests[-1][1]):
+        return _TEST_GAP0
+    k0, t0 = tests[-1]
+    slope = (tstar - t0) / (it - k0)
+    if not slope < 0:
+        return _TEST_GAP0
+    return int(min(_TEST_GAP_MAX, max(1, math.ceil(_TEST_OVERSHOOT * tstar / -slope))))
 
 
 def max_certified_delay(
@@ -443,16 +683,19 @@ def max_certified_delay(
     *,
     tol: float = 1e-3,
     tau_hi: float | None = None,
-    max_iter: int = 500,
+    max_iter: int = 200,
     solver: str = "CLARABEL",
+    ccl_solver: str | None = "SCS",
+    relax: float = 0.6,
 ) -> MaxDelayResult:
     """Largest design delay tau (s) for which :func:`design_ddsfc` certifies, to ``tol`` (s).
 
     Bisection on [0, tau_hi]. Without ``tau_hi`` the upper end is found first: 0.1 s, doubled
     while it certifies (up to 10 s). A failed design (not certified, not converged,
-    infeasible) counts as "no", so each failing attempt costs up to ``max_iter`` CCL
-    iterations. The result is only as good as the method: a tau that fails here may still
-    admit a certificate.
+    infeasible) counts as "no": "no certificate found within ``max_iter`` CCL iterations".
+    Each failing attempt costs all ``max_iter`` iterations, hence the default of 200 here
+    (tau = 0.08 s needs ~70). The result is only as good as the method: a tau that fails
+    here may still admit a certificate.
     """
     A, B, D = _validate(A, B, D, 1.0, mu, max_iter, solver)
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (
@@ -468,7 +711,8 @@ def max_certified_delay(
 
     def attempt(tau: float) -> DDSFCDesign | None:
         try:
-            d = design_ddsfc(A, B, D, tau, mu, max_iter=max_iter, solver=solver)
+            d = design_ddsfc(A, B, D, tau, mu, max_iter=max_iter, solver=solver,
+                             ccl_solver=ccl_solver, relax=relax)
         except NotConvergedError as e:
             attempts.append((tau, False, e.iterations))
             return None
