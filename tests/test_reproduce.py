@@ -65,7 +65,10 @@ def test_results_json_keys_and_numbers(outdir):
                 _finite(row["stroke_range_m"])
     names = [r["controller"] for r in res["table1"]]
     assert names[:4] == ["no control", "SFC (ours)", "SFC (published)", "DDSFC (ours)"]
-    assert any(n.endswith("(reported)") for n in names)
+    comp = [r for r in res["table1"] if r["controller"].endswith("(ours, representative)")]
+    assert [r["controller"].split()[0] for r in comp] == ["NLC", "DOFC", "ISMC"]
+    for r in comp:  # computed, with the source's numbers beside them
+        assert r["floors_pp_m"] is not None and r["paper_floors_pp_m"] is not None
     taus2 = sorted({r["tau_s"] for r in res["table2"]})
     assert {0.02, 0.026, 0.03, 0.04, 0.042, 0.045, 0.046} <= set(taus2)
     for b in res["delay_bounds"]:

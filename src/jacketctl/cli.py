@@ -203,6 +203,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="FILE",
                    help="write the preset here instead of the package's data directory")
 
+    p = sub.add_parser("delays", help="certified delay (Jensen, Wirtinger, Bessel-Legendre), "
+                       "exact margin and simulated bound of every design")
+    _common(p)
+    p.add_argument("--quick", action="store_true",
+                   help="5 ms delay grid for the simulated bounds (instead of 1 ms)")
+    p.add_argument("--no-cache", action="store_true", help="redesign instead of using the cache")
+
     p = sub.add_parser("reproduce", help="reproduce the source's Section 5 (tables, delay "
                        "bounds, figures) side by side with its numbers")
     _common(p)
@@ -211,6 +218,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true",
                    help="5 ms delay grids for the simulated bounds (instead of 1 ms)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+
+    p = sub.add_parser("sweep", help="grid / Monte Carlo sweep over delay, controller, sea "
+                       "state and platform uncertainty (locally or on a Dask cluster)")
+    p.add_argument("sweep_config", metavar="CONFIG.toml", help="sweep configuration")
+    p.add_argument("--backend", default="local", choices=("local", "dask"),
+                   help="local: joblib on all cores (default); dask: a Dask cluster")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="Dask scheduler address (default: start a LocalCluster)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output directory "
+                   "(default ./sweep-NAME); an existing one is resumed")
+    p.add_argument("--jobs", type=int, default=-1, metavar="N",
+                   help="local processes or LocalCluster workers (default: all cores)")
+    p.add_argument("--retry-failed", action="store_true", help="run failed cases again")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--json", action="store_true", help="print strict JSON with stable keys")
+
+    p = sub.add_parser("compare", help="every controller (passive, bare, SFC, LQR, Hinf, DOFC, "
+                       "ISMC, NLC) over a delay grid")
+    _common(p)
+    p.set_defaults(preset="paper-calibrated")
+    p.add_argument("--tau", default=None, metavar="LIST",
+                   help="delays in s, comma-separated (default 0,0.01,...,0.12)")
+    p.add_argument("--duration", default=None, metavar="S",
+                   help="run length, s (default: the preset's)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="write compare.json/.csv/.md/.png here")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
     return parser
 
 
@@ -517,6 +551,37 @@ def cmd_calibrate(args) -> dict[str, Any]:
     return payload
 
 
+def cmd_sweep(args) -> dict[str, Any]:
+    """Run or resume a sweep (see :mod:`jacketctl.sweep`)."""
+    from .sweep import copy_config, load_config, run_sweep
+
+    if args.scheduler is not None and args.backend != "dask":
+        raise UserError("--scheduler: needs --backend dask")
+    cfg = load_config(args.sweep_config)
+    out = Path(args.out if args.out is not None else f"sweep-{cfg.name}")
+    quiet = args.json
+    log = (lambda m: None) if quiet else (lambda m: print(f"jacketctl: {m}", file=sys.stderr))
+    res = run_sweep(cfg, out, backend=args.backend, scheduler=args.scheduler, n_jobs=args.jobs,
+                    progress=None if not quiet else False, retry_failed=args.retry_failed,
+                    figures=not args.no_figures, log=log)
+    copy_config(args.sweep_config, out)
+    payload = {"name": cfg.name, "out": str(res.out), "backend": res.backend,
+               "cases": res.n_cases, "run": res.n_run, "reused": res.n_reused,
+               "failed": res.n_failed, "designs": res.n_designs, "wall_s": res.wall_s,
+               "files": res.files,
+               "errors": sorted({r["error"] for r in res.rows if r.get("error")})[:20]}
+    if not args.json:
+        print(f"sweep {cfg.name}: {res.n_cases} cases ({res.n_run} run, {res.n_reused} from "
+              f"disk), {res.n_failed} failed, {res.wall_s:.1f} s on {res.backend}")
+        for e in payload["errors"][:5]:
+            print(f"  failed: {e}")
+        print(f"table: {res.files['parquet']} / {res.files['csv']}")
+    if res.n_cases and res.n_failed == res.n_cases:
+        payload["error"] = f"every case failed (first: {payload['errors'][0]})"
+        payload["_exit"] = 3
+    return payload
+
+
 def cmd_reproduce(args) -> dict[str, Any]:
     """The source's Section 5 end to end (see :mod:`jacketctl.reproduce`)."""
     from .reproduce import ReproduceSettings, run_reproduce
@@ -798,9 +863,72 @@ def _save_ddsfc(args, preset, plat, d, mu):
     )
 
 
-_COMMANDS = {"model": cmd_model, "margin": cmd_margin, "simulate": cmd_simulate,
+def cmd_compare(args) -> dict[str, Any]:
+    """Comparison controllers under delay (see :mod:`jacketctl.compare`)."""
+    from .compare import DEFAULT_TAUS, run_compare
+
+    if args.config is not None:
+        raise UserError("compare runs a preset as it is: --config does not apply")
+    taus = DEFAULT_TAUS if args.tau is None else _floats(args.tau, "--tau")
+    if any(t < 0 for t in taus):
+        raise UserError("--tau: delays must be >= 0 s")
+    duration = _scalar(args.duration, "--duration", positive=True)
+    quiet = args.json and not sys.stderr.isatty()
+    log = (lambda m: None) if quiet else (lambda m: print(f"jacketctl: {m}", file=sys.stderr))
+    res = run_compare(taus, args.out, preset_name=args.preset, duration=duration,
+                      figures=not args.no_figures, log=log)
+    res.pop("schema", None)
+    res.pop("version", None)
+    if not args.json:
+        for r in res["rows"]:
+            fl = ", ".join(f"{v:.4f}" for v in r["floors_pp_m"])
+            dm = r["delay_margin_s"]
+            if r["diverged"]:
+                fl = f"diverged at {r['diverged_at_s']:.4g} s"
+            print(f"{r['controller']:16s} tau {r['tau_s']:.3f} s  floors [{fl}] m  "
+                  f"u_r {r['control_range_n']:.4g} N  exact delay margin "
+                  f"{'-' if dm is None else format(dm, '.6f')} s")
+    return res
+
+
+def cmd_delays(args) -> dict[str, Any]:
+    """Delay tolerance of every design (see :mod:`jacketctl.delays`)."""
+    from .delays import DelaysSettings, run_delays
+
+    if args.config is not None:
+        raise UserError("delays runs a preset as it is: --config does not apply")
+    preset = "paper-calibrated" if args.preset == "paper" else args.preset
+    settings = DelaysSettings(preset=preset, grid_step_s=0.005 if args.quick else 0.001,
+                              use_cache=not args.no_cache)
+    quiet = args.json and not sys.stderr.isatty()
+    log = (lambda m: None) if quiet else (lambda m: print(f"jacketctl: {m}", file=sys.stderr))
+    from .synthesis.errors import DesignError
+
+    try:
+        res = run_delays(settings, log=log)
+    except DesignError as e:  # a design that did not certify: exit 3
+        raise ComputationError(str(e)) from None
+    if not args.json:
+        sim = res["simulation"]
+        print(f"preset {res['preset']}, mu = {res['mu']:g}; simulated bounds: "
+              f"{sim['duration_s']:g} s runs, window {sim['window_s']} s, grid "
+              f"{sim['grid_step_s'] * 1e3:g} ms")
+        for r in res["designs"]:
+            c = r["certified_delay_s"]
+            dm, sb = r["delay_margin_s"], r["simulated_bound_s"]
+            print(f"  {r['name']:22s} certified J/W/BL {c['jensen']:.4f}/{c['wirtinger']:.4f}/"
+                  f"{c['bessel-legendre']:.4f} s, exact {'inf' if dm is None else f'{dm:.4f}'}"
+                  f" s, simulated {'-' if sb is None else f'{sb:.3f}'} s, tau=0 floors "
+                  + ", ".join(f"{v:.4f}" for v in r["tau0_floors_pp_m"])
+                  + f" m, u_r {r['tau0_control_range_n']:.4g} N")
+    return res
+
+
+_COMMANDS = {"compare": cmd_compare,
+             "model": cmd_model, "margin": cmd_margin, "simulate": cmd_simulate,
              "reproduce": cmd_reproduce, "verify": cmd_verify, "design": cmd_design,
-             "calibrate": cmd_calibrate}
+             "calibrate": cmd_calibrate, "sweep": cmd_sweep}
+_COMMANDS["delays"] = cmd_delays
 
 
 def _user_error_types() -> tuple[type[BaseException], ...]:

@@ -50,6 +50,7 @@ __all__ = [
     "Crossing",
     "DelayAnalysis",
     "delay_analysis",
+    "delay_analysis_loop",
     "delay_margin",
     "delay_crossings",
     "characteristic_roots",
@@ -644,3 +645,38 @@ def spectral_abscissa(A, B, K, tau: float) -> float:
     (collocation plus Newton refinement); shapes as in :func:`delay_analysis`.
     """
     return float(characteristic_roots(A, B, K, tau, n_roots=1)[0].real)
+
+
+def delay_analysis_loop(A, B, Cy, Ac, Bc, Cc, Dc, tau_max: float = 1.0) -> DelayAnalysis:
+    """Exact delay analysis of a dynamic output-feedback loop with the delay on u.
+
+    Plant x' = A x + B u(t - tau), measurements y = Cy x (Cy (p, n)); controller
+    xc' = Ac xc + Bc y, u = Cc xc + Dc y (Ac (nc, nc), Bc (nc, p), Cc (nc,), Dc (p,)).
+    The loop transfer L(s) = C(s) G(s), C(s) = Cc (sI - Ac)^-1 Bc + Dc, G(s) =
+    Cy (sI - A)^-1 B, equals Ka (sI - Aa)^-1 Ba of the augmented realisation
+    X = [x; xc], Aa = [[A, 0], [Bc Cy, Ac]], Ba = [B; 0], Ka = [Dc Cy, Cc], and
+    det(sI - Aa - Ba Ka e^{-s tau}) is the closed loop's characteristic function, so
+    :func:`delay_analysis` of (Aa, Ba, Ka) is exact (all gain crossings of L, refined).
+    Aa must have no eigenvalue on the imaginary axis (plant and controller poles).
+    """
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    B = np.asarray(B, dtype=float).reshape(-1)
+    Cy = np.atleast_2d(np.asarray(Cy, dtype=float))
+    p = Cy.shape[0]
+    Ac = np.atleast_2d(np.asarray(Ac, dtype=float)) if np.size(Ac) else np.zeros((0, 0))
+    nc = Ac.shape[0]
+    if Ac.shape != (nc, nc):
+        raise ValueError(f"Ac must be square, got shape {Ac.shape}")
+    Bc = np.asarray(Bc, dtype=float).reshape(nc, p)
+    Cc = np.asarray(Cc, dtype=float).reshape(nc)
+    Dc = np.asarray(Dc, dtype=float).reshape(p)
+    if Cy.shape[1] != n:
+        raise ValueError(f"Cy must have {n} columns, got shape {Cy.shape}")
+    Aa = np.zeros((n + nc, n + nc))
+    Aa[:n, :n] = A
+    Aa[n:, :n] = Bc @ Cy
+    Aa[n:, n:] = Ac
+    Ba = np.concatenate([B, np.zeros(nc)])
+    Ka = np.concatenate([Dc @ Cy, Cc])
+    return delay_analysis(Aa, Ba, Ka, tau_max=tau_max)

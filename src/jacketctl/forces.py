@@ -11,10 +11,11 @@ Units: ``f`` has one entry per structural mode and enters the modal acceleration
 rows of eq. (3) through D, eq. (4), i.e. modal force per unit modal mass (m/s^2
 per unit mass-normalised modal coordinate).
 
-Kinds: ``none``, ``harmonic`` and ``wave`` (:class:`MorisonWave`, the motion-dependent
+Kinds: ``none``, ``harmonic``, ``wave`` (:class:`MorisonWave`, the motion-dependent
 Morison force that the spec's "self-excited" f(x, t) calls for; model in
-:mod:`jacketctl.waves`). Adding a kind takes one subclass here (new ``KIND``, ``params()``,
-``__call__``, ``spec``, a branch in :func:`parse_force`) and one branch in
+:mod:`jacketctl.waves`) and ``sea`` (:class:`IrregularWave`: the same Morison force under
+an irregular sea of :mod:`jacketctl.seas`). Adding a kind takes one subclass here (new
+``KIND``, ``params()``, ``__call__``, ``spec``, a branch in :func:`parse_force`) and one branch in
 ``jacketctl.simulate._force_eval``; a motion-dependent kind sets
 ``DEPENDS_ON_STATE = True`` (otherwise the kernel reuses f between the RK4 stages
 that share a time).
@@ -37,16 +38,19 @@ __all__ = [
     "NoForce",
     "Harmonic",
     "MorisonWave",
+    "IrregularWave",
     "parse_force",
     "KIND_NONE",
     "KIND_HARMONIC",
     "KIND_MORISON",
+    "KIND_SEA",
 ]
 
 #: Kind codes understood by the compiled kernel (``jacketctl.simulate._force_eval``).
 KIND_NONE = 0
 KIND_HARMONIC = 1
 KIND_MORISON = 2
+KIND_SEA = 3
 
 
 class ForceError(ValueError):
@@ -311,6 +315,114 @@ class MorisonWave(ForceModel):
             return f"MorisonWave(<custom jacket, source {self.source!r}>)"
 
 
+#: Fields of a ``sea`` spec that describe the sea state (the rest are ``wave`` keys).
+_SEA_SPEC_KEYS = ("hs", "tp", "gamma", "seed", "components")
+
+
+class IrregularWave(ForceModel):
+    """Self-excited Morison force under an irregular sea (random-phase Airy components).
+
+    The force of :class:`MorisonWave` (relative-velocity drag + inertia on the legs,
+    projected on the modes), with the water kinematics summed over the components of a
+    :class:`jacketctl.seas.SeaState` (equal-energy discretisation, k from dispersion; see
+    :mod:`jacketctl.seas`). The jacket (legs, Cd, Cm, mode shapes) and the water (depth,
+    current, rho, g) come from ``base``, the regular-wave force whose wave it replaces: so a
+    preset's calibrated force keeps its Cd, Cm (``base = preset.wave_force()``).
+
+    Parameters
+    ----------
+    sea : :class:`jacketctl.seas.SeaState`
+    base : :class:`MorisonWave` (None: the packaged description)
+    """
+
+    KIND = KIND_SEA
+    DEPENDS_ON_STATE = True
+
+    def __init__(self, sea, base: MorisonWave | None = None) -> None:
+        from . import seas as _seas
+
+        if not isinstance(sea, _seas.SeaState):
+            raise ForceError("sea: expected a seas.SeaState")
+        base = MorisonWave() if base is None else base
+        if not isinstance(base, MorisonWave):
+            raise ForceError("sea: base must be a MorisonWave (jacket and water)")
+        self.sea = sea
+        self.base = base
+        self.wave = base.wave
+        self.jacket = base.jacket
+        self._params = _waves.pack_irregular_params(sea, base.wave, base.jacket)
+
+    def params(self) -> np.ndarray:
+        return self._params.copy()
+
+    def evaluate(self, t, x) -> np.ndarray:
+        """f at times t (m,) s and states x (m, n) -> (m, N), reference numpy."""
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        n_modes = _n_modes_of(x)
+        self.validate(n_modes)
+        return _waves.irregular_modal_force(self.sea, self.wave, self.jacket, t,
+                                            x[:, 1 : 2 * n_modes : 2])
+
+    def __call__(self, x: np.ndarray, t: float) -> np.ndarray:
+        return self.evaluate(np.array([float(t)]), np.asarray(x, dtype=float)[None, :])[0]
+
+    def magnitude(self) -> float:
+        return _waves.irregular_external_bound(self.sea, self.wave, self.jacket)
+
+    def validate(self, n_modes: int) -> None:
+        self.base.validate(n_modes)
+
+    def floor_matrix(self) -> np.ndarray:
+        return self.jacket.floor_matrix()
+
+    @property
+    def spec(self) -> str:
+        """``sea:SPECTRUM:hs=..:tp=..:gamma=..:seed=..:components=..[:FILE][:key=value]``
+        (the ``wave`` part as in :attr:`MorisonWave.spec`)."""
+        s = self.sea
+        head = (f"sea:{s.spectrum}:hs={s.hs!r}:tp={s.tp!r}:gamma={s.gamma!r}:seed={s.seed}"
+                f":components={s.components}")
+        rest = self.base.spec.split(":", 1)
+        return head + (f":{rest[1]}" if len(rest) > 1 else "")
+
+    def __repr__(self) -> str:
+        return f"IrregularWave({self.sea.label})"
+
+
+def _parse_sea(spec: str) -> IrregularWave:
+    from . import seas as _seas
+
+    parts = [p.strip() for p in spec.strip().split(":")]
+    if len(parts) < 2 or "=" in parts[1]:
+        raise ForceError(f"force {spec!r}: expected sea:SPECTRUM:hs=H:tp=T[:gamma=G][:seed=S]"
+                         f"[:components=N][:FILE][:wave keys]")
+    kw: dict[str, object] = {}
+    rest: list[str] = []
+    for field in parts[2:]:
+        key, eq, text = (a.strip() for a in field.partition("="))
+        if eq and key in _SEA_SPEC_KEYS:
+            if key in kw:
+                raise ForceError(f"force {spec!r}: {key} given twice")
+            if key in ("seed", "components"):
+                try:
+                    kw[key] = int(text)
+                except ValueError:
+                    raise ForceError(f"force {spec!r}: {key} is not an integer: "
+                                     f"{text!r}") from None
+            else:
+                kw[key] = _number(key, text, spec)
+        else:
+            rest.append(field)
+    for key in ("hs", "tp"):
+        if key not in kw:
+            raise ForceError(f"force {spec!r}: {key} is required")
+    try:
+        sea = _seas.SeaState(spectrum=parts[1].lower(), **kw)  # type: ignore[arg-type]
+    except _seas.SeaError as e:
+        raise ForceError(f"force {spec!r}: {e}") from None
+    return IrregularWave(sea, _parse_wave(":".join(["wave", *rest])))
+
+
 def _parse_wave(spec: str) -> MorisonWave:
     parts = [p.strip() for p in spec.strip().split(":")]
     source: str | None = None
@@ -363,7 +475,10 @@ def parse_force(spec: str, n_modes: int) -> ForceModel:
     in eq. (3), FREQ in rad/s >= 0, MODE 1-based in 1..n_modes) and
     ``wave[:FILE][:key=value...]`` (:class:`MorisonWave`: the jacket TOML FILE, default the
     packaged ``data/jacket_paper.toml``, with flat values such as ``cd=0.8`` or
-    ``kinematics=potential`` replaced; a FILE path must not contain ':'). Raises
+    ``kinematics=potential`` replaced; a FILE path must not contain ':') and
+    ``sea:SPECTRUM:hs=H:tp=T[:gamma=G][:seed=S][:components=N][:FILE][:key=value...]``
+    (:class:`IrregularWave`, SPECTRUM ``jonswap`` or ``pm``, Hs in m, Tp in s, then the
+    ``wave`` part for the jacket and water). Raises
     :class:`ForceError` (a ``ValueError``) with a one-line message otherwise.
     """
     if not isinstance(spec, str):
@@ -396,6 +511,11 @@ def parse_force(spec: str, n_modes: int) -> ForceModel:
         force = _parse_wave(s)
         force.validate(n_modes)
         return force
+    if kind == "sea":
+        sea_force = _parse_sea(s)
+        sea_force.validate(n_modes)
+        return sea_force
     raise ForceError(
-        f"unknown force {spec!r} (known: none, harmonic:AMP:FREQ:MODE, wave[:FILE][:key=value])"
+        f"unknown force {spec!r} (known: none, harmonic:AMP:FREQ:MODE, wave[:FILE][:key=value], "
+        "sea:SPECTRUM:hs=H:tp=T[:key=value])"
     )

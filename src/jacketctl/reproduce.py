@@ -5,7 +5,8 @@ choices: x0 = 0, 300 s runs measured over [200, 300] s) with **our own** designs
 LMI (8), DDSFC of Propositions 2-3 at tau = 0.08 s) and with the published SFC gain:
 
 * Table 1: no control, SFC (ours and published) at tau = 0, DDSFC (ours) at 0.08 s; the
-  comparison controllers' rows (NLC, DOFC, ISMC) carry the source's numbers, "reported".
+  comparison controllers' rows (NLC, DOFC, ISMC) are computed with representative designs
+  of those families (:mod:`jacketctl.controllers`), the source's numbers beside them.
 * Table 2: SFC (published and ours) over the source's delays; Table 3: DDSFC over its delays.
 * Delay bounds per controller: the exact delay margin (:mod:`jacketctl.delay`), the bound
   found by simulation (largest delay on a 1 ms grid up to which the floor amplitudes stay
@@ -364,13 +365,7 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
     t1.append(_with_paper(find("DDSFC (ours)", DDSFC_DESIGN_TAU),
                           PAPER_TABLE["DDSFC tau=0.08"]["floors_pp_m"],
                           PAPER_TABLE["DDSFC tau=0.08"]["control_range_n"]))
-    for name in ("NLC", "DOFC", "ISMC"):
-        ref = PAPER_TABLE[name]
-        t1.append({"controller": f"{name} (reported)", "tau_s": 0.0, "floors_pp_m": None,
-                   "control_range_n": None, "stroke_range_m": None, "power_peak_w": None,
-                   "diverged": None, "paper_floors_pp_m": list(ref["floors_pp_m"]),
-                   "paper_control_range_n": ref["control_range_n"], "flagged": False,
-                   "note": "source's number; this controller is not implemented yet"})
+    t1 += _comparison_rows(preset, log)
     # Tables 2, 3 (with the source's numbers where it states one)
     t2 = [_with_paper(find(name, tau), *_claim(name, tau))
           for name in ("SFC (published)", "SFC (ours)") for tau in sfc_taus]
@@ -465,8 +460,11 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
 
     rep.heading("Table 1: peak-to-peak floor displacements and control-force range")
     rep.table(table("table1", "Table 1", t1,
-                    "NLC, DOFC, ISMC: the source's numbers only (reported); their designs are "
-                    "not implemented yet."))
+                    "NLC, DOFC, ISMC: computed with jacketctl.controllers (tau = 0), the "
+                    "source's numbers beside them. These designs are representative of the "
+                    "families of those papers (Zribi et al. 2004; Zhang, Han & Han 2011; "
+                    "Zhang, Han, Zhang & Yu 2012), not copies: the source does not restate "
+                    "them, and ours are tuned to a force range like SFC's, not to theirs."))
     rep.heading("Table 2: SFC under delay")
     rep.table(table("table2", "Table 2 (SFC)", t2,
                     "Source: amplitudes stay at the tau = 0 level up to 0.045 s while the "
@@ -534,6 +532,36 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
     log(f"wrote {out / 'report.md'}, {out / 'report.html'}, {out / 'results.json'} "
         f"({results['wall_s']:.1f} s)")
     return _jsonable(results)
+
+
+def _comparison_rows(preset, log) -> list[dict]:
+    """Table 1 rows NLC, DOFC, ISMC computed with :mod:`jacketctl.controllers` at tau = 0."""
+    from .compare import design_controllers
+    from .controllers import measure_controller, simulate_controller
+
+    P = preset.platform
+    C, s = P.output_matrix(), P.stroke_vector()
+    laws = {e["law"].name: e for e in design_controllers(preset)
+            if e["law"].name in ("NLC", "DOFC", "ISMC")}
+    rows = []
+    for name in ("NLC", "DOFC", "ISMC"):
+        e = laws[name]
+        A, B, D = e["plant"]
+        r = simulate_controller(A, B, D, e["law"], 0.0, duration=preset.duration_s,
+                                force=preset.wave_force())
+        m = measure_controller(r, C, s, preset.window_s)
+        ref = PAPER_TABLE[name]
+        row = {"controller": f"{name} (ours, representative)", "tau_s": 0.0,
+               "floors_pp_m": [float(v) for v in m.floors_pp],
+               "control_range_n": float(m.control_range),
+               "stroke_range_m": float(m.stroke_range), "power_peak_w": None,
+               "diverged": bool(r.diverged), "diverged_at_s": r.result.diverged_at}
+        row = _with_paper(row, ref["floors_pp_m"], ref["control_range_n"])
+        row["note"] = (f"representative {name}-family design ({e['law'].reference}), not the "
+                       "cited paper's controller; source's numbers beside it")
+        rows.append(row)
+    log("comparison controllers NLC, DOFC, ISMC: designed and simulated")
+    return rows
 
 
 def _public(rows: list[dict]) -> list[dict]:

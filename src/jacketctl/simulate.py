@@ -52,7 +52,15 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from .forces import KIND_HARMONIC, KIND_MORISON, KIND_NONE, ForceModel, NoForce, parse_force
+from .forces import (
+    KIND_HARMONIC,
+    KIND_MORISON,
+    KIND_NONE,
+    KIND_SEA,
+    ForceModel,
+    NoForce,
+    parse_force,
+)
 
 __all__ = ["DEFAULT_DT", "SimulationResult", "simulate", "simulate_batch"]
 
@@ -104,11 +112,66 @@ def _force_eval(kind, p, x, t, out):
             fq = p[e] * (p[2] * abs(vr) * vr - p[3] * p[e + 1] * (sw * p[e + 2] - cw * p[e + 3]))
             for i in range(nm):
                 out[i] += p[e + 4 + i] * fq
+    elif kind == KIND_SEA:
+        # Irregular sea (waves.pack_irregular_params): [M, E, rho Cd D/2, rho Cm A, U_ow,
+        # w_1..w_M], then E entries of stride 1 + N + 2 M: weight, Phi_i, (P_m, Q_m). One
+        # cos/sin per component (scratch cs), then u, a per entry by trig addition.
+        nm = out.size
+        nc = int(p[0])
+        cs = np.empty(2 * nc)
+        for c in range(nc):
+            cs[2 * c] = math.cos(p[5 + c] * t)
+            cs[2 * c + 1] = math.sin(p[5 + c] * t)
+        stride = 1 + nm + 2 * nc
+        for e in range(5 + nc, p.size, stride):
+            vr = p[4]
+            acc = 0.0
+            q = e + 1 + nm
+            for c in range(nc):
+                pc = p[q + 2 * c]
+                qc = p[q + 2 * c + 1]
+                vr += pc * cs[2 * c] - qc * cs[2 * c + 1]
+                acc -= p[5 + c] * (pc * cs[2 * c + 1] + qc * cs[2 * c])
+            for i in range(nm):
+                vr -= p[e + 1 + i] * x[2 * i + 1]
+            fq = p[e] * (p[2] * abs(vr) * vr + p[3] * acc)
+            for i in range(nm):
+                out[i] += p[e + 1 + i] * fq
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _ctl_out(K, cs, ctl, xv, dv):
+    """Controller output u = K xv + a sat(cs xv / phi) and its rate along dv (= xv').
+
+    ``ctl`` = [a, phi, ...] (see :func:`_kernel`); a = 0 is plain state feedback and
+    gives exactly the sums K xv, K dv (same order: bit-identical to the linear path).
+    """
+    u = 0.0
+    du = 0.0
+    for i in range(K.size):
+        u += K[i] * xv[i]
+        du += K[i] * dv[i]
+    a = ctl[0]
+    if a != 0.0:  # switching term with boundary layer (ISMC, NLC: jacketctl.controllers)
+        sg = 0.0
+        sd = 0.0
+        for i in range(K.size):
+            sg += cs[i] * xv[i]
+            sd += cs[i] * dv[i]
+        q = sg / ctl[1]
+        if q >= 1.0:
+            u += a
+        elif q <= -1.0:
+            u -= a
+        else:
+            u += a * q
+            du += a * sd / ctl[1]
+    return u, du
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _kernel(
-    A, B, D, K, tau, tm, idx_tau, x0, fkind, fpar, fstatic, limit, tol, maxit,
+    A, B, D, K, cs, ctl, tau, tm, idx_tau, x0, fkind, fpar, fstatic, limit, tol, maxit,
     x, dxl, dxr, um, fm,
 ):  # fmt: skip
     """RK4 over the mesh ``tm`` for x' = A x + B u(t - tau) + D f; fills x, dxl, dxr, um, fm.
@@ -123,7 +186,19 @@ def _kernel(
     Written as one function with the right-hand side, the Hermite interpolant and
     the stage loop inline: each separate jitted helper and each array expression
     adds type-inference time to the first (uncached) compile.
+
+    Controller and actuator (``jacketctl.controllers``): the delayed scalar is the
+    controller output u_c = K x + a sat(cs x / phi) (:func:`_ctl_out`; x may be the
+    plant state augmented by the controller's), ``ctl`` = [a, phi, umax, rate, kr,
+    inst]: umax > 0 saturates the applied force at +-umax (N); rate > 0 makes the last
+    state the actuator force u_a with u_a' = clip(kr (u_d - u_a), +-rate) (a rate-limited
+    actuator tracking the delayed command u_d, N/s, 1/s) and the plant sees u_a;
+    inst = 1 applies u_c(t) undelayed (tau = 0 with a nonlinear law or limits).
     """
+    umax = ctl[2]
+    rate = ctl[3]
+    kr = ctl[4]
+    inst = ctl[5] != 0.0
     m = tm.size
     n = x0.size
     nf = fm.shape[1]
@@ -134,11 +209,9 @@ def _kernel(
     xs = np.empty(n)
     fb = np.empty(nf)
 
-    acc = 0.0
     for i in range(n):
         x[0, i] = x0[i]
-        acc += K[i] * x0[i]
-    kx[0] = acc
+    kx[0], acc = _ctl_out(K, cs, ctl, x0, x0)
     ptr = 0  # monotone pointer: past step holding the current delayed argument
     pkx = 0.0  # provisional K x(t1), K x'(t1-) of the current step (tau < step)
     pkf = 0.0
@@ -215,37 +288,40 @@ def _kernel(
                     ud = (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (3.0 * s2 - 2.0 * s3) * y1 + hp * (
                         (s3 - 2.0 * s2 + sa) * d0 + (s3 - s2) * d1
                     )
+                if inst:  # undelayed controller output (tau = 0, nonlinear law or limits)
+                    ud, acc = _ctl_out(K, cs, ctl, xs, xs)
+                if umax > 0.0:  # force saturation
+                    ud = min(max(ud, -umax), umax)
+                ua = ud  # force acting on the structure
+                if rate > 0.0:  # rate-limited actuator: its force is the last state
+                    ua = xs[n - 1]
                 # external force: a time-only force is the same at stages 2 and 3 and
                 # at stage 4 and the end point
                 if not (fstatic and (st == 2 or st == 4)):
                     _force_eval(fkind, fpar, xs, ts, fb)
                 # right-hand side, eq. (3)
                 for i in range(n):
-                    r = B[i] * ud
+                    r = B[i] * ua
                     for q in range(n):
                         r += A[i, q] * xs[q]
                     for q in range(nf):
                         r += D[i, q] * fb[q]
                     ks[st, i] = r
+                if rate > 0.0:
+                    ks[st, n - 1] = min(max(kr * (ud - ua), -rate), rate)
                 if st == 0:
-                    acc = 0.0
-                    for i in range(n):
-                        acc += K[i] * ks[0, i]
-                    kfl[j] = acc
-                    um[j] = ud
+                    acc, kfl[j] = _ctl_out(K, cs, ctl, x[j], ks[0])
+                    um[j] = ua
                     for i in range(nf):
                         fm[j, i] = fb[i]
                 if st == 4:
-                    um[j + 1] = ud
+                    um[j + 1] = ua
             if not overlap:
                 break
             # fixed point on this step's own right-end values
-            nkx = 0.0
-            nkf = 0.0
-            scale = 1e-300
+            nkx, nkf = _ctl_out(K, cs, ctl, xs, ks[4])
+            scale = 1e-300 + abs(ctl[0])
             for i in range(n):
-                nkx += K[i] * xs[i]
-                nkf += K[i] * ks[4, i]
                 scale += abs(K[i]) * (abs(xs[i]) + h * abs(ks[4, i]))
             err = abs(nkx - pkx) + h * abs(nkf - pkf)
             pkx = nkx
@@ -256,8 +332,6 @@ def _kernel(
             if it >= maxit:
                 return j + 1, 2, j
 
-        acc = 0.0
-        acc4 = 0.0
         big = 0.0
         finite = True
         for i in range(n):
@@ -265,15 +339,12 @@ def _kernel(
             x[j + 1, i] = v
             dxl[j, i] = ks[0, i]
             dxr[j, i] = ks[4, i]
-            acc += K[i] * v
-            acc4 += K[i] * ks[4, i]
             av = abs(v)
             if not (av < np.inf):  # catches inf and nan
                 finite = False
             elif av > big:
                 big = av
-        kx[j + 1] = acc
-        kfr[j] = acc4
+        kx[j + 1], kfr[j] = _ctl_out(K, cs, ctl, xs, ks[4])
         for i in range(nf):
             fm[j + 1, i] = fb[i]
         if not finite:
@@ -442,12 +513,24 @@ def _check_common(n, n_modes, duration, x0, force, dt):
     return duration, x0, force, dt
 
 
-def _run(A, B, D, K, tau, duration, x0, force, dt) -> SimulationResult:
+#: ``ctl`` of plain state feedback: no switching term, no actuator limits (see _kernel).
+_CTL_LINEAR = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> SimulationResult:
+    """One run of the kernel. ``cs`` (n,), ``ctl`` (6,): controller switching term and
+    actuator limits (layout in :func:`_kernel`; set by jacketctl.controllers), default
+    plain state feedback u = K x."""
     start = time.perf_counter()
     n, nf = D.shape
     limit = _DIVERGENCE_FACTOR * max(float(np.max(np.abs(x0))), force.magnitude(), 1.0)
     fpar = np.ascontiguousarray(force.params(), dtype=float)
-    direct = tau == 0.0
+    ctl = _CTL_LINEAR.copy() if ctl is None else np.array(ctl, dtype=float)
+    cs = np.zeros(n) if cs is None else np.ascontiguousarray(cs, dtype=float)
+    linear = ctl[0] == 0.0 and ctl[2] == 0.0 and ctl[3] == 0.0
+    direct = tau == 0.0 and linear
+    # tau = 0 with a nonlinear law or limits: the kernel applies u_c(t) undelayed.
+    ctl[5] = 1.0 if (tau == 0.0 and not linear) else 0.0
     # tau = 0: u(t) = K x(t) is the ODE with A + B K (no delayed input in the kernel).
     with np.errstate(over="ignore", invalid="ignore"):  # a huge K just diverges
         A_run = np.ascontiguousarray(A + np.outer(B, K)) if direct else A
@@ -461,7 +544,7 @@ def _run(A, B, D, K, tau, duration, x0, force, dt) -> SimulationResult:
         um = np.empty(m)
         fm = np.empty((m, nf))
         n_valid, status, bad = _kernel(
-            A_run, B, D, K, tau, tm, np.int64(m if direct else idx), x0,
+            A_run, B, D, K, cs, ctl, tau, tm, np.int64(m if tau == 0.0 else idx), x0,
             np.int64(force.KIND), fpar, not force.DEPENDS_ON_STATE, limit,
             _FIXED_POINT_TOL, np.int64(_FIXED_POINT_MAXIT), x, dxl, dxr, um, fm,
         )  # fmt: skip

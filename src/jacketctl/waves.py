@@ -90,6 +90,10 @@ __all__ = [
     "description_from_dict",
     "self_excitation",
     "SelfExcitation",
+    "pack_irregular_params",
+    "irregular_modal_force",
+    "irregular_external_bound",
+    "sea_components",
 ]
 
 KINEMATICS = ("engineering", "potential")
@@ -715,3 +719,98 @@ def with_overrides(wave: WaveSpec, jacket: Jacket, overrides: dict[str, Any]):
         else:
             raise WaveError(f"{key}: not an overridable wave/jacket value")
     return replace(wave, **wkw), replace(jacket, **jkw)
+
+
+# --------------------------------------------------------------------------- irregular seas
+def _airy_ratio(k: np.ndarray, s: np.ndarray, depth: float) -> np.ndarray:
+    """cosh(k s) / sinh(k h) for k (M,) 1/m and heights s (Q,) m -> (M, Q), overflow-free.
+
+    Written with exponentials of k (s - h) <= 0, because short components (k h ~ 800 at
+    10 rad/s) overflow cosh and sinh separately.
+    """
+    k = np.asarray(k, dtype=float)[:, None]
+    s = np.asarray(s, dtype=float)[None, :]
+    return (np.exp(k * (s - depth)) + np.exp(-k * (s + depth))) / (1.0 - np.exp(-2.0 * k * depth))
+
+
+def sea_components(sea, wave: WaveSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(w, a, phase, k), each (M,): the sea's Airy components with k from dispersion at the
+    wave's depth and g (rad/s, m, rad, 1/m)."""
+    w, a, phase = sea.discretise()
+    k = np.array([dispersion_k(float(wi), wave.depth, wave.g) for wi in w])
+    return w, a, phase, k
+
+
+def pack_irregular_params(sea, wave: WaveSpec, jacket: Jacket) -> np.ndarray:
+    """The float64 array read by ``jacketctl.simulate._force_eval`` (kind ``sea``).
+
+    ``sea`` is a :class:`jacketctl.seas.SeaState`; from ``wave`` only depth, current, rho
+    and g are used (height, frequency and kinematics belong to the regular wave).
+
+    Layout: [M, E, rho Cd D / 2, rho Cm pi D^2 / 4, U_ow, w_1 .. w_M], then E entries (leg
+    group x Gauss node) of stride 1 + N + 2 M: [legs * weight (m), Phi_1(s) .. Phi_N(s),
+    (P_m, Q_m) for each component m], with P_m + i Q_m = U_m(s) exp(i psi_m),
+    U_m(s) = a_m w_m cosh(k_m s)/sinh(k_m h) and psi_m = phase_m - k_m X. The kernel then
+    needs one cos/sin(w_m t) per component per call (trig addition), not one per entry:
+    u = U_ow + sum_m (P_m cos w_m t - Q_m sin w_m t),
+    a = -sum_m w_m (P_m sin w_m t + Q_m cos w_m t).
+    """
+    w, a, phase, k = sea_components(sea, wave)
+    s, wq = jacket.quadrature(wave.depth)
+    U = (a * w)[:, None] * _airy_ratio(k, s, wave.depth)  # (M, nq)
+    Phi = jacket.mode_shapes(s)  # (N, nq)
+    groups: dict[float, int] = {}
+    for xl in jacket.leg_x:
+        groups[xl] = groups.get(xl, 0) + 1
+    M, nm = w.size, jacket.n_modes
+    head = np.concatenate([[float(M), float(s.size * len(groups)),
+                            0.5 * wave.rho * jacket.cd * jacket.diameter,
+                            wave.rho * jacket.cm * 0.25 * math.pi * jacket.diameter**2,
+                            wave.current], w])
+    entries = []
+    for xl, cnt in groups.items():
+        psi = phase - k * xl
+        e = np.empty((s.size, 1 + nm + 2 * M))
+        e[:, 0] = cnt * wq
+        e[:, 1 : 1 + nm] = Phi.T
+        e[:, 1 + nm :: 2] = (U * np.cos(psi)[:, None]).T
+        e[:, 2 + nm :: 2] = (U * np.sin(psi)[:, None]).T
+        entries.append(e.ravel())
+    return np.concatenate([head, *entries])
+
+
+def irregular_modal_force(sea, wave: WaveSpec, jacket: Jacket, t, zdot) -> np.ndarray:
+    """Reference f = [f_1..f_N] for an irregular sea at times t (m,) s and modal velocities
+    zdot (m, N) -> (m, N). Plain numpy, summing cos(w t - k X + phase) directly (written
+    independently of :func:`pack_irregular_params` and the compiled kernel)."""
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    zdot = np.atleast_2d(np.asarray(zdot, dtype=float))
+    w, a, phase, k = sea_components(sea, wave)
+    s, wq = jacket.quadrature(wave.depth)
+    Phi = jacket.mode_shapes(s)
+    ratio = np.array([[math.cosh(ki * si) / math.sinh(ki * wave.depth) if ki * wave.depth < 700
+                       else math.exp(ki * (si - wave.depth)) for si in s] for ki in k])  # (M, nq)
+    v_struct = zdot @ Phi
+    out = np.zeros((t.size, jacket.n_modes))
+    for xl in jacket.leg_x:
+        th = w[None, :] * t[:, None] - k[None, :] * xl + phase[None, :]  # (m, M)
+        u = wave.current + (np.cos(th) * (a * w)) @ ratio  # (m, nq)
+        acc = -(np.sin(th) * (a * w * w)) @ ratio
+        F = morison_per_length(u - v_struct, acc, rho=wave.rho, cd=jacket.cd, cm=jacket.cm,
+                               diameter=jacket.diameter)
+        out += (F * wq) @ Phi.T
+    return out
+
+
+def irregular_external_bound(sea, wave: WaveSpec, jacket: Jacket) -> float:
+    """A bound of ||f(0, t)||_inf over t for the irregular sea (units of f): every component
+    at its crest at once (sum of the amplitudes), node by node."""
+    w, a, _, k = sea_components(sea, wave)
+    s, wq = jacket.quadrature(wave.depth)
+    ratio = _airy_ratio(k, s, wave.depth)
+    Uv = (a * w) @ ratio
+    Ua = (a * w * w) @ ratio
+    F = (0.5 * wave.rho * jacket.cd * jacket.diameter * (abs(wave.current) + Uv) ** 2
+         + wave.rho * jacket.cm * 0.25 * math.pi * jacket.diameter**2 * Ua)
+    Phi = np.abs(jacket.mode_shapes(s))
+    return float(jacket.n_legs * np.max(Phi @ (wq * F)))

@@ -1,0 +1,241 @@
+"""``jacketctl compare``: every controller of :mod:`jacketctl.controllers` under actuator delay.
+
+Each controller is designed on the preset (default ``paper-calibrated``), then simulated with
+the preset's Morison wave force over a delay grid (default 0, 0.01, ..., 0.12 s), x0 = 0,
+``preset.duration_s`` runs measured over ``preset.window_s``. Per (controller, tau): floor
+peak to peak, force range, stroke range, diverged; per controller the exact delay margin
+where the law is linear (:func:`jacketctl.controllers.controller_delay_analysis`; null for
+the switching laws ISMC and NLC, whose small-signal margin inside the boundary layer is
+given separately where it exists, and null for passive/bare, which apply no force).
+
+Controllers: passive (TMD, u = 0: the source's "no control"), bare (TMD removed), SFC
+(the source's published gain), LQR (Bryson weights), Hinf-SF (LMI), DOFC (LMI output
+feedback on displacements), ISMC, NLC. The switching gain rho of ISMC and NLC is
+1.2 x the peak matched wave force |G D f| along the Hinf-SF run at tau = 0 (the wave
+changes little between the well-damped loops; the ISMC run reports its sigma peak, so a
+boundary-layer exit is visible).
+
+Outputs in DIR: compare.json, compare.csv, compare.md, compare.png.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["DEFAULT_TAUS", "RHO_FACTOR", "design_controllers", "run_compare", "ROW_KEYS"]
+
+DEFAULT_TAUS = tuple(round(0.01 * k, 2) for k in range(13))
+RHO_FACTOR = 1.2
+ROW_KEYS = ("controller", "tau_s", "floors_pp_m", "control_range_n", "diverged",
+            "delay_margin_s")
+
+
+def design_controllers(preset, log: Callable[[str], None] = lambda m: None) -> list[dict]:
+    """Design every controller on ``preset``; a list of dicts with ``law``, ``plant``
+    (A, B, D), ``delay_margin_s``, ``linearised_margin_s``, ``certified``, ``notes``."""
+    from .controllers import controller_delay_analysis, simulate_controller, state_feedback
+    from .controllers.dofc import design_dofc
+    from .controllers.linear import (
+        bare_matrices,
+        bryson_weights,
+        design_hinf_sf,
+        design_lqr,
+        passive,
+        performance_output,
+    )
+    from .controllers.lyapunov import design_nlc
+    from .controllers.sliding import design_ismc, matched_force_peak
+    from .gains import parse_gain
+
+    P = preset.platform
+    A, B, D = P.matrices()
+    plant = (A, B, D)
+    out: list[dict] = []
+
+    def add(law, plant_=plant, certified=None, notes=""):
+        dm = lin = None
+        if law.is_linear and (np.any(law.Dc) or np.any(law.Cc)):
+            try:
+                dm = controller_delay_analysis(plant_[0], plant_[1], law).delay_margin
+            except ValueError:
+                dm = None
+        if not law.is_linear:
+            try:
+                lin = controller_delay_analysis(plant_[0], plant_[1], law.linearised()
+                                                ).delay_margin
+            except ValueError:  # e.g. the ISMC integrator: a pole at s = 0
+                lin = None
+        out.append({"law": law, "plant": plant_, "delay_margin_s": dm,
+                    "linearised_margin_s": lin, "certified": certified, "notes": notes})
+        log(f"designed {law.name}")
+
+    add(passive(P.n_states), notes="TMD attached, u = 0 (the source's 'no control')")
+    add(passive(P.n_states, name="bare"), plant_=bare_matrices(P), notes="TMD removed")
+    add(state_feedback(parse_gain("paper-sfc"), name="SFC (published)",
+                       reference="Zhang, Hu & Tang (2012), LMI (8)"),
+        notes="the source's printed gain")
+    Q, R = bryson_weights(P)
+    add(design_lqr(A, B, Q, R), notes="Bryson: floors 0.1 m, velocities w1 x 0.1 m/s, 5e4 N")
+    hin = design_hinf_sf(A, B, D, performance_output(P))
+    add(hin.controller, certified=hin.certified,
+        notes=f"gamma {hin.gamma:.4g}, closed-loop Hinf norm {hin.hinf:.4g} (bisection)")
+    dof = design_dofc(P)
+    add(dof.controller, certified=dof.certified,
+        notes=f"gamma {dof.gamma:.4g}, closed-loop Hinf norm {dof.hinf:.4g}; measures "
+        + ", ".join(dof.controller.measures))
+    run = simulate_controller(A, B, D, hin.controller, 0.0, duration=preset.duration_s,
+                              force=preset.wave_force())
+    a = preset.window_s[0] if preset.window_s else 0.0
+    peak = matched_force_peak(B, D, run.result.f[run.t >= a])
+    rho = RHO_FACTOR * peak
+    ism = design_ismc(P, rho=rho)
+    add(ism.controller, certified=ism.nominal.certified,
+        notes=f"rho {rho:.4g} N = {RHO_FACTOR} x peak |G D f| {peak:.4g} N; boundary layer "
+        f"phi {ism.phi:.4g}, bandwidth {ism.bandwidth:g} rad/s; nominal Hinf (LMI) for the "
+        "unmatched part")
+    nlc = design_nlc(P, rho=rho)
+    add(nlc, notes=f"rho {rho:.4g} N, k {nlc.info['k']:.4g}, phi {nlc.boundary:.4g}")
+    return out
+
+
+def _row(entry: dict, tau: float, m, run) -> dict:
+    law = entry["law"]
+    return {
+        "controller": law.name,
+        "tau_s": float(tau),
+        "floors_pp_m": [float(v) for v in m.floors_pp],
+        "control_range_n": float(m.control_range),
+        "diverged": bool(run.diverged),
+        "delay_margin_s": entry["delay_margin_s"],
+        "stroke_range_m": None if law.name == "bare" else float(m.stroke_range),
+        "sigma_peak": m.sigma_peak,
+        "boundary_layer": None if law.is_linear else law.boundary,
+        "diverged_at_s": run.result.diverged_at,
+    }
+
+
+def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = None,
+                preset_name: str = "paper-calibrated", duration: float | None = None,
+                figures: bool = True, log: Callable[[str], None] = lambda m: None
+                ) -> dict[str, Any]:
+    """Design, simulate over ``taus`` (s), write the outputs to ``out`` (if given)."""
+    from . import __version__
+    from .controllers import measure_controller, simulate_controller_batch
+    from .presets import get_preset
+
+    t0 = time.perf_counter()
+    taus = [float(t) for t in taus]
+    if not taus or any(not (math.isfinite(t) and t >= 0) for t in taus):
+        raise ValueError("--tau: delays must be finite numbers >= 0 s")
+    preset = get_preset(preset_name)
+    P = preset.platform
+    dur = float(duration) if duration is not None else preset.duration_s
+    if not (math.isfinite(dur) and dur > 0):
+        raise ValueError("--duration: must be > 0 s")
+    window = preset.window_s if preset.window_s and preset.window_s[1] <= dur else None
+    if window is None:  # the last third of the run
+        window = (2.0 * dur / 3.0, dur)
+    force = preset.wave_force()
+    entries = design_controllers(preset, log)
+    C, s = P.output_matrix(), P.stroke_vector()
+    rows: list[dict] = []
+    for e in entries:
+        A, B, D = e["plant"]
+        runs = simulate_controller_batch(A, B, D, [(e["law"], t) for t in taus],
+                                         duration=dur, force=force)
+        for tau, r in zip(taus, runs, strict=True):
+            rows.append(_row(e, tau, measure_controller(r, C, s, window), r))
+        log(f"simulated {e['law'].name} ({time.perf_counter() - t0:.1f} s)")
+    designs = {e["law"].name: {
+        "measures": list(e["law"].measures), "controller_order": e["law"].n_states,
+        "linear": e["law"].is_linear, "delay_margin_s": e["delay_margin_s"],
+        "linearised_delay_margin_s": e["linearised_margin_s"], "certified": e["certified"],
+        "reference": e["law"].reference, "notes": e["notes"]} for e in entries}
+    result = {"schema": 1, "version": __version__, "preset": preset.name,
+              "measuring": {"duration_s": dur, "window_s": list(window), "x0": "zero",
+                            "force": force.spec},
+              "taus_s": taus, "rows": rows, "designs": designs, "files": None,
+              "wall_s": time.perf_counter() - t0}
+    if out is not None:
+        result["files"] = _write(Path(out), result, figures)
+    return result
+
+
+def _write(out: Path, result: dict, figures: bool) -> dict[str, str]:
+    from .cli import _clean  # strict JSON (non-finite -> null), the CLI's own rule
+
+    out.mkdir(parents=True, exist_ok=True)
+    files = {"json": str(out / "compare.json"), "csv": str(out / "compare.csv"),
+             "md": str(out / "compare.md")}
+    rows = result["rows"]
+    nf = len(rows[0]["floors_pp_m"]) if rows else 0
+    with open(files["csv"], "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["controller", "tau_s", *[f"floor{j + 1}_pp_m" for j in range(nf)],
+                    "control_range_n", "stroke_range_m", "diverged", "delay_margin_s"])
+        for r in rows:
+            w.writerow([r["controller"], r["tau_s"], *r["floors_pp_m"], r["control_range_n"],
+                        r["stroke_range_m"], r["diverged"], r["delay_margin_s"]])
+    lines = [f"# Controllers under actuator delay ({result['preset']})", "",
+             f"Runs of {result['measuring']['duration_s']:g} s, x0 = 0, force "
+             f"`{result['measuring']['force']}`, measured over "
+             f"{result['measuring']['window_s']} s.", "",
+             "| controller | tau (s) | " + " | ".join(f"floor {j + 1} (m)" for j in range(nf))
+             + " | u_r (N) | diverged | exact delay margin (s) |",
+             "|---|---|" + "---|" * nf + "---|---|---|"]
+    for r in rows:
+        fl = " | ".join("-" if r["diverged"] else f"{v:.4f}" for v in r["floors_pp_m"])
+        dm = r["delay_margin_s"]
+        lines.append(f"| {r['controller']} | {r['tau_s']:.3f} | {fl} | "
+                     f"{'-' if r['diverged'] else format(r['control_range_n'], '.4g')} | "
+                     f"{r['diverged']} | {'-' if dm is None else format(dm, '.6f')} |")
+    lines += ["", "## Designs", ""]
+    for k, d in result["designs"].items():
+        lin = d["linearised_delay_margin_s"]
+        lines.append(f"- **{k}**: {d['reference'] or '-'}; measures {', '.join(d['measures'])}; "
+                     f"{d['notes']}" + ("" if lin is None else
+                                        f"; small-signal margin in the layer {lin:.4f} s"))
+    lines += ["", "ISMC, NLC, DOFC are representative designs of the families of the "
+              "source's comparison papers, not copies of those papers' controllers."]
+    Path(files["md"]).write_text("\n".join(lines) + "\n", encoding="utf-8")
+    if figures and rows:
+        files["png"] = str(out / "compare.png")
+        _figure(result, Path(files["png"]))
+    result = dict(result, files=files)
+    Path(files["json"]).write_text(json.dumps(_clean(result), indent=2, allow_nan=False) + "\n",
+                                   encoding="utf-8")
+    return files
+
+
+def _figure(result: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    names = list(dict.fromkeys(r["controller"] for r in result["rows"]))
+    for name in names:
+        rs = [r for r in result["rows"] if r["controller"] == name]
+        t = [r["tau_s"] for r in rs]
+        fl = [np.nan if r["diverged"] else r["floors_pp_m"][-1] for r in rs]
+        ur = [np.nan if r["diverged"] else max(r["control_range_n"], 1.0) for r in rs]
+        ax1.plot(t, fl, "o-", ms=3, label=name)
+        if name not in ("passive", "bare"):
+            ax2.plot(t, ur, "o-", ms=3, label=name)
+    ax1.set(xlabel="actuator delay tau (s)", ylabel="top floor peak to peak (m)", yscale="log",
+            title="floor amplitude (diverged runs omitted)")
+    ax2.set(xlabel="actuator delay tau (s)", ylabel="control force range u_r (N)",
+            yscale="log", title="force range")
+    ax1.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,476 @@
+"""The controller protocol and its compiled simulation (plant of eq. (3) under actuator delay).
+
+Every controller of :mod:`jacketctl.controllers` is a :class:`ControllerLaw`: a finite-
+dimensional law on measured outputs ``y = Cy x`` (what the controller measures, named by
+``measures``), with internal state ``xc`` (nc,, possibly nc = 0)::
+
+    xc' = Ac xc + Bc y,                     xc(0) = E y(0)           (reset)
+    u_c = Cc xc + Dc y + a sat(sigma / phi),  sigma = Sy y + Sc xc      (output, N)
+
+``sat`` is the unit saturation: ``a sat(sigma / phi)`` is a switching term with a boundary
+layer of half-width ``phi`` (ISMC, NLC), absent when a = 0. State feedback ``u = K x`` is
+the special case nc = 0, Cy = I, Dc = K.
+
+The actuator delay acts on the controller output: the structure receives
+``u(t) = u_c(t - tau)`` (u = 0 for t < tau, the actuator starts at t = 0), eq. (3).
+
+Simulation (:func:`simulate_controller`). Plant and controller together are one delayed
+system in the augmented state X = [x; xc] (n + nc)::
+
+    X' = [[A, 0], [Bc Cy, Ac]] X + [B; 0] u_c(t - tau) + [D; 0] f(x, t),
+    u_c = [Dc Cy, Cc] X + a sat([Sy Cy, Sc] X / phi),
+
+so it runs in the existing compiled kernel of :mod:`jacketctl.simulate` (batch, delay,
+wave force, no Python call per step); the plant state comes first, so the force models
+read it unchanged. State feedback through this path equals :func:`jacketctl.simulate.
+simulate` bit for bit. Actuator limits (:class:`ActuatorLimits`) are applied in the kernel:
+saturation of the applied force, and a force-rate limit modelled as a rate-limited
+actuator state (u_a' = clip(k_r (u_d - u_a), +-r)); the TMD stroke limit is reported only
+(no end-stop model).
+
+Exact delay margin of a linear law (a = 0): the loop transfer is
+L(s) = C(s) G(s) with G(s) = Cy (sI - A)^-1 B and C(s) = Cc (sI - Ac)^-1 Bc + Dc; it equals
+Ka (sI - Aa)^-1 Ba of the augmented realisation above, so
+:func:`jacketctl.delay.delay_analysis_loop` is exact for it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "ControllerLaw",
+    "ActuatorLimits",
+    "ControlledRun",
+    "ControlMetrics",
+    "state_feedback",
+    "simulate_controller",
+    "simulate_controller_batch",
+    "measure_controller",
+    "controller_delay_analysis",
+]
+
+
+def _arr(name: str, v, ndim: int) -> np.ndarray:
+    try:
+        a = np.array(v, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a numeric array") from None
+    if a.ndim != ndim:
+        raise ValueError(f"{name}: expected {ndim} dimensions, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: entries must be finite")
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerLaw:
+    """A controller: internal state, output from the measured signals, reset (see module).
+
+    Attributes
+    ----------
+    name : short name (``"LQR"``, ``"DOFC"``, ...)
+    measures : (p,) names of the measured signals y (e.g. ``"floor1 displacement"``)
+    Cy : (p, n) measurement matrix, y = Cy x (SI units of the signals)
+    Ac : (nc, nc), Bc : (nc, p), Cc : (nc,), Dc : (p,) linear part (N per unit y)
+    switch_gain : a, N (0: no switching term)
+    switch_y : (p,) Sy, switch_c : (nc,) Sc: sigma = Sy y + Sc xc (units of phi)
+    boundary : phi > 0, half-width of the boundary layer (units of sigma)
+    reset_gain : (nc, p) E: xc(0) = E y(0) (default 0)
+    reference : the design's literature reference and equations
+    info : design data (gains, certificates, weights), for reports
+    """
+
+    name: str
+    measures: tuple[str, ...]
+    Cy: np.ndarray
+    Ac: np.ndarray
+    Bc: np.ndarray
+    Cc: np.ndarray
+    Dc: np.ndarray
+    switch_gain: float = 0.0
+    switch_y: np.ndarray | None = None
+    switch_c: np.ndarray | None = None
+    boundary: float = 1.0
+    reset_gain: np.ndarray | None = None
+    reference: str = ""
+    info: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        Cy = _arr("Cy", self.Cy, 2)
+        p, n = Cy.shape
+        Ac = _arr("Ac", self.Ac, 2) if np.size(self.Ac) else np.zeros((0, 0))
+        nc = Ac.shape[0]
+        if Ac.shape != (nc, nc):
+            raise ValueError(f"Ac: expected a square matrix, got {Ac.shape}")
+        Bc = _arr("Bc", np.reshape(self.Bc, (nc, p)), 2)
+        Cc = _arr("Cc", np.reshape(self.Cc, (nc,)), 1)
+        Dc = _arr("Dc", np.reshape(self.Dc, (p,)), 1)
+        if len(self.measures) != p:
+            raise ValueError(f"measures: expected {p} names (rows of Cy), got {len(self.measures)}")
+        a = float(self.switch_gain)
+        phi = float(self.boundary)
+        if not (math.isfinite(a) and math.isfinite(phi) and phi > 0.0):
+            raise ValueError("switch_gain must be finite and boundary finite and > 0")
+        Sy = _arr("switch_y", np.zeros(p) if self.switch_y is None else
+                  np.reshape(self.switch_y, (p,)), 1)
+        Sc = _arr("switch_c", np.zeros(nc) if self.switch_c is None else
+                  np.reshape(self.switch_c, (nc,)), 1)
+        E = _arr("reset_gain", np.zeros((nc, p)) if self.reset_gain is None else
+                 np.reshape(self.reset_gain, (nc, p)), 2)
+        for k, v in (("Cy", Cy), ("Ac", Ac), ("Bc", Bc), ("Cc", Cc), ("Dc", Dc),
+                     ("switch_gain", a), ("boundary", phi), ("switch_y", Sy),
+                     ("switch_c", Sc), ("reset_gain", E), ("measures", tuple(self.measures))):
+            object.__setattr__(self, k, v)
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def n_plant(self) -> int:
+        return self.Cy.shape[1]
+
+    @property
+    def n_states(self) -> int:
+        """Controller order nc."""
+        return self.Ac.shape[0]
+
+    @property
+    def is_linear(self) -> bool:
+        return self.switch_gain == 0.0
+
+    # ------------------------------------------------------- reference evaluation
+    def reset(self, x0) -> np.ndarray:
+        """Initial controller state xc(0) = E Cy x0 (nc,)."""
+        return self.reset_gain @ (self.Cy @ np.asarray(x0, dtype=float))
+
+    def output(self, xc, y) -> float:
+        """u_c (N) from the controller state xc (nc,) and the measurements y (p,)."""
+        xc = np.asarray(xc, dtype=float)
+        y = np.asarray(y, dtype=float)
+        u = float(self.Cc @ xc + self.Dc @ y)
+        if self.switch_gain:
+            s = float(self.switch_y @ y + self.switch_c @ xc) / self.boundary
+            u += self.switch_gain * min(max(s, -1.0), 1.0)
+        return u
+
+    def sigma(self, xc, y) -> float:
+        """The switching variable sigma = Sy y + Sc xc."""
+        return float(self.switch_y @ np.asarray(y, float) + self.switch_c @ np.asarray(xc, float))
+
+    def derivative(self, xc, y) -> np.ndarray:
+        """xc' (nc,)."""
+        return self.Ac @ np.asarray(xc, dtype=float) + self.Bc @ np.asarray(y, dtype=float)
+
+    # ------------------------------------------------------------- realisation
+    def augmented(self, A, B, D):
+        """(Aa, Ba, Da, Ka, cs) of the plant + controller in X = [x; xc] (module docstring)."""
+        A = np.asarray(A, dtype=float)
+        B = np.asarray(B, dtype=float).reshape(-1)
+        D = np.asarray(D, dtype=float)
+        n = A.shape[0]
+        if n != self.n_plant:
+            raise ValueError(f"controller {self.name}: measures a {self.n_plant}-state plant, "
+                             f"A is {n} x {n}")
+        nc = self.n_states
+        Aa = np.zeros((n + nc, n + nc))
+        Aa[:n, :n] = A
+        Aa[n:, :n] = self.Bc @ self.Cy
+        Aa[n:, n:] = self.Ac
+        Ba = np.concatenate([B, np.zeros(nc)])
+        Da = np.vstack([D, np.zeros((nc, D.shape[1]))])
+        Ka = np.concatenate([self.Dc @ self.Cy, self.Cc])
+        cs = np.concatenate([self.switch_y @ self.Cy, self.switch_c])
+        return Aa, Ba, Da, Ka, cs
+
+    def linearised(self) -> ControllerLaw:
+        """The law inside its boundary layer (sat(s) = s): linear, same state."""
+        if self.is_linear:
+            return self
+        k = self.switch_gain / self.boundary
+        return ControllerLaw(
+            name=f"{self.name} (linearised)", measures=self.measures, Cy=self.Cy, Ac=self.Ac,
+            Bc=self.Bc, Cc=self.Cc + k * self.switch_c, Dc=self.Dc + k * self.switch_y,
+            reset_gain=self.reset_gain, reference=self.reference,
+        )
+
+    def closed_loop(self, A, B) -> np.ndarray:
+        """Delay-free closed-loop matrix of the linear law (linearised if it is not)."""
+        lin = self.linearised()
+        Aa, Ba, _, Ka, _ = lin.augmented(A, B, np.zeros((np.shape(A)[0], 1)))
+        return Aa + np.outer(Ba, Ka)
+
+
+def state_feedback(K, name: str = "SF", reference: str = "", info: dict | None = None
+                   ) -> ControllerLaw:
+    """u = K x (K (n,), N per unit state): no internal state, measures the full state."""
+    K = np.asarray(K, dtype=float).reshape(-1)
+    n = K.size
+    labels = _state_labels(n)
+    return ControllerLaw(name=name, measures=labels, Cy=np.eye(n), Ac=np.zeros((0, 0)),
+                         Bc=np.zeros((0, n)), Cc=np.zeros(0), Dc=K, reference=reference,
+                         info=dict(info or {}, gain=K.tolist()))
+
+
+def _state_labels(n: int) -> tuple[str, ...]:
+    nm = (n - 2) // 2
+    out = []
+    for i in range(nm):
+        out += [f"z{i + 1}", f"z{i + 1}'"]
+    return tuple(out + ["zT", "zT'"])
+
+
+# ------------------------------------------------------------------ actuator limits
+@dataclass(frozen=True)
+class ActuatorLimits:
+    """Limits of the built actuator (None: no limit).
+
+    force_max : |u| <= force_max, N (saturation of the applied force)
+    rate_max : |du/dt| <= rate_max, N/s. Modelled as an actuator state that tracks the
+        delayed command with bandwidth ``rate_bandwidth`` (1/s) and a slew limit: the
+        bandwidth should be far above the loop's (default 400 1/s: 2.5 ms lag). The
+        simulation step is then bounded by 1 / rate_bandwidth (RK4 on this stiff state:
+        k_r h <= 1 keeps it monotone, no overshoot of the command).
+    stroke_max : |zT - xd| <= stroke_max, m: reported when exceeded (no end-stop model)
+    """
+
+    force_max: float | None = None
+    rate_max: float | None = None
+    rate_bandwidth: float = 400.0
+    stroke_max: float | None = None
+
+    def __post_init__(self) -> None:
+        for k in ("force_max", "rate_max", "stroke_max"):
+            v = getattr(self, k)
+            if v is not None and not (math.isfinite(float(v)) and float(v) > 0.0):
+                raise ValueError(f"{k}: must be a finite number > 0 or None, got {v!r}")
+        if not (math.isfinite(self.rate_bandwidth) and self.rate_bandwidth > 0):
+            raise ValueError("rate_bandwidth: must be finite and > 0 (1/s)")
+
+    @property
+    def any(self) -> bool:
+        return self.force_max is not None or self.rate_max is not None
+
+
+# ------------------------------------------------------------------ simulation
+@dataclass(frozen=True, eq=False)
+class ControlledRun:
+    """A simulation with a :class:`ControllerLaw`.
+
+    result : the kernel's :class:`~jacketctl.simulate.SimulationResult` in the augmented
+        state X = [x; xc; (u_a if rate limited)]; ``result.u`` is the force on the structure
+    controller, limits, n : the law, the limits, the plant order n
+    """
+
+    result: object
+    controller: ControllerLaw
+    limits: ActuatorLimits
+    n: int
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.result.t
+
+    @property
+    def x(self) -> np.ndarray:
+        """(m, n) plant states."""
+        return self.result.x[:, : self.n]
+
+    @property
+    def xc(self) -> np.ndarray:
+        """(m, nc) controller states."""
+        return self.result.x[:, self.n : self.n + self.controller.n_states]
+
+    @property
+    def u(self) -> np.ndarray:
+        """(m,) force applied to the structure, N."""
+        return self.result.u
+
+    @property
+    def sigma(self) -> np.ndarray:
+        """(m,) switching variable sigma at the mesh points."""
+        c = self.controller
+        return self.x @ (c.Cy.T @ c.switch_y) + self.xc @ c.switch_c
+
+    @property
+    def diverged(self) -> bool:
+        return bool(self.result.diverged)
+
+
+def _prepare(A, B, D, controller: ControllerLaw, limits: ActuatorLimits):
+    Aa, Ba, Da, Ka, cs = controller.augmented(A, B, D)
+    ctl = np.array([controller.switch_gain, controller.boundary,
+                    limits.force_max or 0.0, limits.rate_max or 0.0, limits.rate_bandwidth, 0.0])
+    if limits.rate_max is not None:  # one more state: the actuator force u_a
+        m = Aa.shape[0]
+        Aa = np.pad(Aa, ((0, 1), (0, 1)))
+        Da = np.pad(Da, ((0, 1), (0, 0)))
+        Ba = np.concatenate([Ba, [0.0]])
+        Ka = np.concatenate([Ka, [0.0]])
+        cs = np.concatenate([cs, [0.0]])
+        assert Aa.shape[0] == m + 1
+    return (np.ascontiguousarray(Aa), np.ascontiguousarray(Ba), np.ascontiguousarray(Da),
+            np.ascontiguousarray(Ka), np.ascontiguousarray(cs), ctl)
+
+
+def _x0(controller: ControllerLaw, limits: ActuatorLimits, x0, n: int) -> np.ndarray:
+    x0 = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float).reshape(-1)
+    if x0.shape != (n,) or not np.all(np.isfinite(x0)):
+        raise ValueError(f"x0: expected {n} finite numbers")
+    parts = [x0, controller.reset(x0)]
+    if limits.rate_max is not None:
+        parts.append([0.0])
+    return np.concatenate(parts)
+
+
+def simulate_controller(A, B, D, controller: ControllerLaw, tau: float, *, duration: float,
+                        x0=None, force=None, dt: float | None = None,
+                        limits: ActuatorLimits | None = None) -> ControlledRun:
+    """Simulate eq. (3) with u(t) = u_c(t - tau) from ``controller`` (module docstring).
+
+    A (n, n), B (n,), D (n, N): plant, eq. (4); tau >= 0 s; duration > 0 s; x0 (n,) plant
+    initial state (the controller is reset from it); force: a ForceModel or spec string;
+    dt: step bound, s; limits: :class:`ActuatorLimits`.
+    """
+    return simulate_controller_batch(A, B, D, [(controller, tau)], duration=duration, x0=x0,
+                                     force=force, dt=dt, limits=limits, n_jobs=1)[0]
+
+
+def simulate_controller_batch(A, B, D, cases: Sequence[tuple[ControllerLaw, float]], *,
+                              duration: float, x0=None, force=None, dt: float | None = None,
+                              limits: ActuatorLimits | None = None, n_jobs: int = -1
+                              ) -> list[ControlledRun]:
+    """:func:`simulate_controller` for each (controller, tau), on threads (all cores: -1)."""
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .. import simulate as sim
+
+    limits = ActuatorLimits() if limits is None else limits
+    A, B, D = sim._check_system(A, B, D)
+    n = A.shape[0]
+    prepared = []
+    for i, case in enumerate(cases):
+        try:
+            ctrl, tau = case
+        except (TypeError, ValueError):
+            raise ValueError(f"cases[{i}]: expected a (controller, tau) pair") from None
+        if not isinstance(ctrl, ControllerLaw):
+            raise ValueError(f"cases[{i}]: expected a ControllerLaw, got {type(ctrl).__name__}")
+        tau = sim._check_tau(tau)
+        Aa, Ba, Da, Ka, cs, ctl = _prepare(A, B, D, ctrl, limits)
+        X0 = _x0(ctrl, limits, x0, n)
+        dur, X0, frc, step = sim._check_common(Aa.shape[0], D.shape[1], duration, X0, force, dt)
+        if limits.rate_max is not None:
+            step = min(step, 1.0 / limits.rate_bandwidth)
+        prepared.append((ctrl, tau, Aa, Ba, Da, Ka, cs, ctl, X0, dur, frc, step))
+
+    def one(c):
+        ctrl, tau, Aa, Ba, Da, Ka, cs, ctl, X0, dur, frc, step = c
+        r = sim._run(Aa, Ba, Da, Ka, tau, dur, X0, frc, step, cs=cs, ctl=ctl)
+        return ControlledRun(result=r, controller=ctrl, limits=limits, n=n)
+
+    if not prepared:
+        return []
+    workers = (os.cpu_count() or 1) if n_jobs < 0 else max(1, int(n_jobs))
+    workers = min(workers, len(prepared))
+    out = []
+    rest = prepared
+    if not sim._kernel.signatures:  # compile (or load) once before threads start
+        out.append(one(prepared[0]))
+        rest = prepared[1:]
+    if workers == 1:
+        out.extend(one(c) for c in rest)
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            out.extend(pool.map(one, rest))
+    return out
+
+
+# ------------------------------------------------------------------ metrics
+@dataclass(frozen=True)
+class ControlMetrics:
+    """Measures of a :class:`ControlledRun` over ``window`` (s).
+
+    floors_pp : (n_out,) peak to peak of each floor, m (exact on the Hermite interpolant)
+    control_range : max - min of the force applied to the structure, N (exact on the
+        interpolant for a linear law without limits, otherwise sampled at the mesh points)
+    stroke_range : max - min of the TMD stroke, m;  stroke_peak : max |stroke|, m
+    stroke_limit_hit : stroke_peak > limits.stroke_max (None without a stroke limit)
+    saturated_fraction : share of mesh points at the force limit (None without one)
+    rate_limited_fraction : share of mesh points at the rate limit (None without one)
+    sigma_peak : max |sigma| of a switching law (None for a linear law)
+    """
+
+    window: tuple[float, float]
+    floors_pp: np.ndarray
+    control_range: float
+    stroke_range: float
+    stroke_peak: float
+    stroke_limit_hit: bool | None
+    saturated_fraction: float | None
+    rate_limited_fraction: float | None
+    sigma_peak: float | None
+
+
+def measure_controller(run: ControlledRun, C, s, window: tuple[float, float] | None = None
+                       ) -> ControlMetrics:
+    """Measures of ``run`` over ``window`` (default: the whole run; cut where a diverged run
+    stopped). C (n_out, n) floors, s (n,) stroke vector (``Platform.output_matrix`` /
+    ``stroke_vector``)."""
+    from ..metrics import measure
+
+    r = run.result
+    N = r.x.shape[1]
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    s = np.asarray(s, dtype=float)
+    Cp = np.pad(C, ((0, 0), (0, N - C.shape[1])))
+    sp = np.pad(s, (0, N - s.size))
+    if window is None:
+        window = (0.0, float(r.duration))
+    a, b = float(window[0]), float(window[1])
+    end = float(r.t[-1])
+    if end < b:  # diverged: the same window length, ending where the run stopped
+        a, b = max(0.0, end - (b - a)), end
+    m = measure(r, Cp, sp, (a, b))
+    sel = (r.t >= a) & (r.t <= b)
+    lim = run.limits
+    ctrl = run.controller
+    if ctrl.is_linear and not lim.any:
+        u_range = float(m.control_range)  # u = Ka X(t - tau): exact on the interpolant
+    else:
+        u = r.u[sel]
+        u_range = float(u.max() - u.min()) if u.size else math.nan
+    stroke = r.x[sel] @ sp
+    peak = float(np.max(np.abs(stroke), initial=0.0))
+    sat = None
+    if lim.force_max is not None:
+        sat = float(np.mean(np.abs(r.u[sel]) >= lim.force_max * (1 - 1e-12)))
+    rate = None
+    if lim.rate_max is not None:
+        d = r.dx_left[np.flatnonzero(sel[:-1]), N - 1]
+        rate = float(np.mean(np.abs(d) >= lim.rate_max * (1 - 1e-9))) if d.size else 0.0
+    sig = None if ctrl.is_linear else float(np.max(np.abs(run.sigma[sel]), initial=0.0))
+    return ControlMetrics(
+        window=(a, b), floors_pp=np.asarray(m.floors_pp), control_range=u_range,
+        stroke_range=float(m.stroke_range), stroke_peak=peak,
+        stroke_limit_hit=None if lim.stroke_max is None else bool(peak > lim.stroke_max),
+        saturated_fraction=sat, rate_limited_fraction=rate, sigma_peak=sig,
+    )
+
+
+def controller_delay_analysis(A, B, controller: ControllerLaw, tau_max: float = 1.0):
+    """Exact delay analysis (:class:`jacketctl.delay.DelayAnalysis`) of a linear law.
+
+    Raises ValueError for a switching law (use ``controller.linearised()`` for its
+    small-signal loop inside the boundary layer).
+    """
+    from ..delay import delay_analysis_loop
+
+    if not controller.is_linear:
+        raise ValueError(f"{controller.name}: not a linear law; no exact delay margin")
+    c = controller
+    return delay_analysis_loop(A, B, c.Cy, c.Ac, c.Bc, c.Cc, c.Dc, tau_max=tau_max)

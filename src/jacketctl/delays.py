@@ -1,0 +1,388 @@
+"""``jacketctl delays``: delay tolerance of every design, certified, exact and simulated.
+
+Designs (on the preset's plant, mu of eq. (5) from the preset):
+
+* ``SFC (ours)``: LMI (8) (:func:`jacketctl.synthesis.sfc.design_sfc`, feasp objective);
+* ``SFC (published)``: the source's gain ``paper-sfc`` (no design, for comparison);
+* ``DDSFC (Jensen, paper)``: Propositions 2-3 by cone complementarity at tau = 0.08 s
+  (:func:`jacketctl.synthesis.ddsfc.design_ddsfc`), as in the source;
+* ``Wirtinger`` / ``Bessel-Legendre``: the design at the largest delay the
+  Finsler/congruence synthesis certifies (:func:`jacketctl.synthesis.lkf.max_certified_delay`);
+* ``margin-optimal``: :func:`jacketctl.synthesis.margin_opt.design_margin_optimal` (exact delay
+  margin maximised with decay rate >= the SFC's, proxy tau = 0 floor amplitudes <= 1.1 x
+  the SFC's).
+
+Per design: the largest delay each condition (Jensen (22), Wirtinger, Bessel-Legendre)
+certifies for its K with mu (analysis LMI, K fixed) and with mu = 0 (f = 0: the same footing
+as the exact margin, to measure conservatism), the exact delay margin, the bound found by
+simulation with the preset's wave force (largest delay of the grid up to which every run's
+floor amplitudes stay within 10 % of tau = 0; coarse 5 ms scan up to 15 ms past the exact
+margin, refined to 1 ms in the first failing interval; runs of the preset's length measured
+over its window), and the tau = 0 floor amplitudes and control-force range.
+
+Designs are cached on disk keyed by their inputs (``JACKETCTL_CACHE`` or
+``~/.cache/jacketctl/delays``) and re-verified in numpy when loaded.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["DelaysSettings", "run_delays", "report_tables", "DDSFC_TAU", "AMPLITUDE_FACTOR"]
+
+DDSFC_TAU = 0.08  # s, the source's design delay
+AMPLITUDE_FACTOR = 1.1  # margin-optimal: proxy amplitudes within 10 % of the SFC's
+SIM_BOUND_RTOL = 0.10  # "still working": amplitudes within 10 % of tau = 0
+ANALYSIS_TOL = 1e-4  # s, bisection tolerance of the fixed-K analysis
+DESIGN_TOL = 1e-3  # s, bisection tolerance of the Wirtinger / Bessel-Legendre designs
+CONDITIONS = ("jensen", "wirtinger", "bessel-legendre")
+
+
+@dataclass(frozen=True)
+class DelaysSettings:
+    """What to run. ``grid_step_s``: fine delay grid of the simulated bounds (s)."""
+
+    preset: str = "paper-calibrated"
+    grid_step_s: float = 0.001
+    solver: str = "CLARABEL"
+    cache_dir: str | None = None
+    use_cache: bool = True
+
+
+# ------------------------------------------------------------------ cache
+def _cache_dir(s: DelaysSettings) -> Path:
+    if s.cache_dir:
+        return Path(s.cache_dir)
+    base = os.environ.get("JACKETCTL_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "jacketctl")
+    return Path(base) / "delays"
+
+
+def _key(kind: str, arrays: tuple, **inputs) -> str:
+    from . import __version__
+
+    h = hashlib.sha256(f"{kind}|{__version__}|{sorted(inputs.items())!r}".encode())
+    for M in arrays:
+        h.update(np.ascontiguousarray(M, dtype=float).tobytes())
+    return h.hexdigest()[:24]
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _plain(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    return obj
+
+
+def _cached(s: DelaysSettings, kind: str, arrays: tuple, make: Callable[[], dict],
+            verify: Callable[[dict], bool], **inputs) -> tuple[dict, bool]:
+    """A JSON-able design dict from the cache if it re-verifies, else ``make()`` (stored)."""
+    path = _cache_dir(s) / f"{kind}-{_key(kind, arrays, **inputs)}.json"
+    if s.use_cache and path.exists():
+        try:
+            d = json.loads(path.read_text(encoding="utf-8"))
+            if verify(d):
+                return d, True
+        except (OSError, ValueError, KeyError, TypeError):
+            pass  # a bad entry is recomputed
+    d = _plain(make())
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(d), encoding="utf-8")
+    except OSError:
+        pass  # caching is an optimisation only
+    return d, False
+
+
+# ------------------------------------------------------------------ designs
+def _designs(A, B, D, mu: float, proxy, s: DelaysSettings, log) -> dict[str, dict]:
+    from .gains import NAMED_GAINS
+    from .synthesis.certificates import check_ddsfc, check_sfc
+    from .synthesis.conditions import check_condition
+    from .synthesis.ddsfc import design_ddsfc
+    from .synthesis.errors import DesignError
+    from .synthesis.lkf import max_certified_delay
+    from .synthesis.margin_opt import design_margin_optimal
+    from .synthesis.sfc import design_sfc
+
+    AB = (A, B, D)
+    out: dict[str, dict] = {}
+
+    def make_sfc():
+        d = design_sfc(A, B, D, mu, solver=s.solver)
+        if not d.certified:
+            raise DesignError("SFC not certified: " + "; ".join(d.check.reasons))
+        return {"gain": d.gain, "certificate": {"P": d.Pb, "Kb": d.Kb}, "design_tau_s": 0.0,
+                "condition": "(8)", "solve_s": d.solve_s}
+
+    def ver_sfc(d):
+        c = d["certificate"]
+        return check_sfc(A, B, D, c["P"], c["Kb"], mu).certified
+
+    t = time.perf_counter()
+    out["SFC (ours)"], hit = _cached(s, "sfc", AB, make_sfc, ver_sfc, mu=mu, solver=s.solver)
+    log(f"SFC: {'cache' if hit else 'designed'} ({time.perf_counter() - t:.1f} s)")
+    out["SFC (published)"] = {"gain": list(NAMED_GAINS["paper-sfc"]), "design_tau_s": None,
+                              "condition": None, "certificate": None}
+
+    def make_dd():
+        d = design_ddsfc(A, B, D, DDSFC_TAU, mu, solver=s.solver)
+        if not d.certified:
+            raise DesignError("DDSFC not certified: " + "; ".join(d.check.reasons))
+        return {"gain": d.gain, "certificate": {"P": d.P, "Q": d.Q, "R": d.R},
+                "design_tau_s": DDSFC_TAU, "condition": "(22) (CCL, Proposition 3)",
+                "iterations": d.iterations, "solve_s": d.solve_s}
+
+    def ver_dd(d):
+        c = d["certificate"]
+        return check_ddsfc(A, B, D, d["gain"], c["P"], c["Q"], c["R"], DDSFC_TAU,
+                           mu).certified
+
+    t = time.perf_counter()
+    out["DDSFC (Jensen, paper)"], hit = _cached(s, "ddsfc", AB, make_dd, ver_dd, mu=mu,
+                                                tau=DDSFC_TAU, solver=s.solver)
+    log(f"DDSFC at {DDSFC_TAU} s: {'cache' if hit else 'designed'} "
+        f"({time.perf_counter() - t:.1f} s)")
+
+    for label, cond in (("Wirtinger", "wirtinger"), ("Bessel-Legendre", "bessel-legendre")):
+        def make(cond=cond):
+            r = max_certified_delay(cond, A, B, D, mu, tol=DESIGN_TOL, solver=s.solver)
+            if r.design is None:
+                raise DesignError(f"{cond}: no certified design at any delay tried")
+            c = r.design.certificate
+            return {"gain": r.design.gain, "certificate": {"P": c.P, "Q": c.Q, "R": c.R},
+                    "design_tau_s": r.max_certified_tau, "bracket_s": r.bracket,
+                    "condition": f"{cond} (Finsler/congruence + fixed-K LMI)",
+                    "eps": r.design.eps, "solve_s": r.solve_s}
+
+        def ver(d, cond=cond):
+            c = d["certificate"]
+            return check_condition(cond, A, B, D, d["gain"], c["P"], c["Q"], c["R"],
+                                   d["design_tau_s"], mu).certified
+
+        t = time.perf_counter()
+        out[label], hit = _cached(s, f"lkf-{cond}", AB, make, ver, mu=mu, tol=DESIGN_TOL,
+                                  solver=s.solver)
+        log(f"{label} (max certified design delay): {'cache' if hit else 'designed'} "
+            f"({time.perf_counter() - t:.1f} s)")
+
+    K_sfc = np.asarray(out["SFC (ours)"]["gain"], dtype=float)
+    K_dd = np.asarray(out["DDSFC (Jensen, paper)"]["gain"], dtype=float)
+
+    def make_mo():
+        r = design_margin_optimal(A, B, D, K_sfc, proxy, factor=AMPLITUDE_FACTOR,
+                                  extra_starts=[K_dd])
+        return {"gain": r.gain, "certificate": None, "design_tau_s": None,
+                "condition": "exact margin maximised (Nelder-Mead, multistart)",
+                "feasible": r.feasible, "abscissa_ref_per_s": r.abscissa_ref,
+                "proxy_amplitudes_m": r.amplitudes_m,
+                "proxy_amplitudes_ref_m": r.amplitudes_ref_m, "factor": r.factor,
+                "starts": r.starts, "solve_s": r.solve_s}
+
+    t = time.perf_counter()
+    out["margin-optimal"], hit = _cached(
+        s, "margin-opt", (A, B, D, K_sfc, K_dd, proxy.F.real, proxy.F.imag, proxy.C),
+        make_mo, lambda d: len(d["gain"]) == A.shape[0], factor=AMPLITUDE_FACTOR)
+    log(f"margin-optimal: {'cache' if hit else 'designed'} ({time.perf_counter() - t:.1f} s)")
+    for d in out.values():
+        d["gain"] = np.asarray(d["gain"], dtype=float)
+    return out
+
+
+# ------------------------------------------------------------------ simulations
+def _simulate(A, B, D, cases, preset, force, C) -> list[dict]:
+    from .metrics import measure
+    from .simulate import simulate_batch
+
+    rows = []
+    for i in range(0, len(cases), 16):  # chunks: memory
+        part = cases[i:i + 16]
+        runs = simulate_batch(A, B, D, [(K, tau) for _, K, tau in part],
+                              duration=preset.duration_s, force=force)
+        for (name, _, tau), r in zip(part, runs, strict=True):
+            a, b = preset.window_s
+            end = float(r.t[-1])
+            if end < b:  # diverged: the same window length, ending where the run stopped
+                a, b = max(0.0, end - (b - a)), end
+            m = measure(r, C, preset.platform.stroke_vector(), (a, b))
+            rows.append({"name": name, "tau_s": float(tau), "diverged": bool(r.diverged),
+                         "floors_pp_m": [float(v) for v in m.floors_pp],
+                         "control_range_n": float(m.control_range)})
+    return rows
+
+
+def _bound(rows: list[dict], ref: list[float]) -> float | None:
+    """Largest grid tau up to which every run stays within 10 % of the tau = 0 amplitudes."""
+    ref_a = np.asarray(ref)
+    last = None
+    for r in sorted(rows, key=lambda r: r["tau_s"]):
+        if r["diverged"] or np.any(np.abs(np.asarray(r["floors_pp_m"]) / ref_a - 1.0)
+                                   > SIM_BOUND_RTOL):
+            break
+        last = r["tau_s"]
+    return last
+
+
+# ------------------------------------------------------------------ main
+def run_delays(settings: DelaysSettings = DelaysSettings(),
+               log: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Every design's certified delays, exact margin and simulated bound (module docstring).
+
+    Returns a JSON-able dict (without ``schema``/``version``; the CLI adds them).
+    """
+    from .delay import delay_margin
+    from .presets import get_preset
+    from .synthesis.lkf import max_certified_delay_fixed_gain
+    from .synthesis.margin_opt import WaveProxy
+
+    log = log or (lambda m: print(m, file=sys.stderr))
+    t_start = time.perf_counter()
+    preset = get_preset(settings.preset)
+    P = preset.platform
+    if preset.window_s is None or P.floors == (P.phi,):
+        raise ValueError(f"preset {settings.preset!r} has no floors/measuring window: "
+                         "delays needs the calibrated preset (run `jacketctl calibrate`)")
+    step = float(settings.grid_step_s)
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"grid_step_s must be > 0, got {step!r}")
+    A, B, D = P.matrices()
+    C = P.output_matrix()
+    mu = preset.mu
+    force = preset.wave_force()
+    proxy = WaveProxy.from_force(force, C, force.wave.frequency)
+    designs = _designs(A, B, D, mu, proxy, settings, log)
+
+    rows: list[dict] = []
+    for name, d in designs.items():
+        K = d["gain"]
+        t = time.perf_counter()
+        cert = {}
+        cert0 = {}
+        for cond in CONDITIONS:
+            r = max_certified_delay_fixed_gain(cond, A, B, D, K, mu, tol=ANALYSIS_TOL,
+                                               solver=settings.solver)
+            r0 = max_certified_delay_fixed_gain(cond, A, B, D, K, 0.0, tol=ANALYSIS_TOL,
+                                                solver=settings.solver)
+            cert[cond], cert0[cond] = r.max_certified_tau, r0.max_certified_tau
+        best = max(CONDITIONS, key=lambda c: cert[c])
+        log(f"{name}: fixed-K analysis ({time.perf_counter() - t:.1f} s)")
+        rows.append({
+            "name": name, "gain": K, "design_condition": d.get("condition"),
+            "design_tau_s": d.get("design_tau_s"),
+            "abscissa_per_s": float(np.max(np.linalg.eigvals(A + np.outer(B, K)).real)),
+            "delay_margin_s": delay_margin(A, B, K),
+            "certified_delay_s": cert, "largest_certified_delay_s": cert[best],
+            "best_condition": best, "certified_delay_mu0_s": cert0,
+        })
+
+    # Simulations: tau = 0, a coarse scan to 15 ms past the margin, then the fine grid.
+    coarse = 5 * step
+    cases = [(r["name"], r["gain"], 0.0) for r in rows]
+    for r in rows:
+        top = (r["delay_margin_s"] or 0.3) + 0.015
+        cases += [(r["name"], r["gain"], float(x))
+                  for x in np.round(np.arange(coarse, top + coarse / 2, coarse), 9)]
+    t = time.perf_counter()
+    sims = _simulate(A, B, D, cases, preset, force, C)
+    fine = []
+    for r in rows:
+        mine = [x for x in sims if x["name"] == r["name"]]
+        base = next(x for x in mine if x["tau_s"] == 0.0)
+        lo = _bound([x for x in mine if x["tau_s"] > 0], base["floors_pp_m"]) or 0.0
+        fine += [(r["name"], r["gain"], float(x))
+                 for x in np.round(np.arange(lo + step, lo + coarse - step / 2, step), 9)]
+    sims += _simulate(A, B, D, fine, preset, force, C)
+    log(f"simulations: {len(sims)} runs ({time.perf_counter() - t:.1f} s)")
+    for r in rows:
+        mine = [x for x in sims if x["name"] == r["name"]]
+        base = next(x for x in mine if x["tau_s"] == 0.0)
+        r["tau0_floors_pp_m"] = base["floors_pp_m"]
+        r["tau0_control_range_n"] = base["control_range_n"]
+        r["simulated_bound_s"] = _bound([x for x in mine if x["tau_s"] > 0],
+                                        base["floors_pp_m"])
+    sfc0 = np.asarray(next(r for r in rows if r["name"] == "SFC (ours)")["tau0_floors_pp_m"])
+    for r in rows:
+        r["tau0_floors_vs_sfc"] = float(np.max(np.asarray(r["tau0_floors_pp_m"]) / sfc0))
+
+    conservatism = [{
+        "name": r["name"], "delay_margin_s": r["delay_margin_s"],
+        "certified_mu0_s": r["certified_delay_mu0_s"],
+        "fraction_of_margin": {c: (None if not r["delay_margin_s"] else
+                                   r["certified_delay_mu0_s"][c] / r["delay_margin_s"])
+                               for c in CONDITIONS},
+    } for r in rows]
+    mo = designs["margin-optimal"]
+    return _plain({
+        "preset": preset.name, "mu": mu,
+        "simulation": {
+            "duration_s": preset.duration_s, "window_s": list(preset.window_s), "x0": "zero",
+            "force": force.spec, "grid_step_s": step, "coarse_step_s": coarse,
+            "criterion": "floor amplitudes within 10 % of tau = 0, no divergence, at every "
+                         "grid delay up to the bound (coarse scan to 15 ms past the exact "
+                         "margin, refined to the grid step in the first failing interval)"},
+        "analysis": {"tol_s": ANALYSIS_TOL, "conditions": list(CONDITIONS),
+                     "note": "largest delay certified for the fixed K (analysis LMI, "
+                             "bisection up to the exact margin); mu0: with f = 0"},
+        "margin_optimal": {k: mo.get(k) for k in (
+            "feasible", "factor", "abscissa_ref_per_s", "proxy_amplitudes_m",
+            "proxy_amplitudes_ref_m", "starts", "solve_s")}
+        | {"proxy": "steady-state floor peak-to-peak of the linear tau = 0 loop driven by "
+                    "the external wave force f(0, t) (8 harmonics)"},
+        "designs": rows, "conservatism": conservatism,
+        "wall_s": time.perf_counter() - t_start,
+    })
+
+
+def report_tables(res: dict[str, Any]) -> list:
+    """:class:`jacketctl.report.Table` objects of a :func:`run_delays` result (for reports)."""
+    from .report import Table
+
+    sim = res["simulation"]
+    rows = []
+    for r in res["designs"]:
+        c = r["certified_delay_s"]
+        rows.append({**r, "jensen": c["jensen"], "wirtinger": c["wirtinger"],
+                     "bl": c["bessel-legendre"], "f1": r["tau0_floors_pp_m"][0],
+                     "f2": r["tau0_floors_pp_m"][1], "f3": r["tau0_floors_pp_m"][2]})
+    t1 = Table("delays", f"Delay tolerance (mu = {res['mu']:g})", [
+        ("name", "design"), ("design_tau_s", "design tau (s)"),
+        ("jensen", "Jensen (22) (s)"), ("wirtinger", "Wirtinger (s)"),
+        ("bl", "Bessel-Legendre (s)"), ("delay_margin_s", "exact margin (s)"),
+        ("simulated_bound_s", "simulated bound (s)"), ("abscissa_per_s", "alpha(A+BK) (1/s)"),
+        ("f1", "floor 1 (m)"), ("f2", "floor 2 (m)"), ("f3", "floor 3 (m)"),
+        ("tau0_control_range_n", "u_r (N)")], rows,
+        note=f"Certified: largest delay each condition proves for the fixed K. Simulated: "
+             f"{sim['duration_s']:g} s runs with the wave force, window {sim['window_s']}, "
+             f"grid {sim['grid_step_s'] * 1e3:g} ms; amplitudes at tau = 0.")
+    rows2 = [{"name": r["name"], "delay_margin_s": r["delay_margin_s"],
+              **{k.replace("-", "_"): r["certified_mu0_s"][k] for k in CONDITIONS},
+              **{f"{k.replace('-', '_')}_frac": r["fraction_of_margin"][k] for k in CONDITIONS}}
+             for r in res["conservatism"]]
+    t2 = Table("conservatism", "Conservatism on the same footing (mu = 0, fixed K)", [
+        ("name", "design"), ("delay_margin_s", "exact margin (s)"),
+        ("jensen", "Jensen (s)"), ("jensen_frac", "/ margin"),
+        ("wirtinger", "Wirtinger (s)"), ("wirtinger_frac", "/ margin"),
+        ("bessel_legendre", "Bessel-Legendre (s)"), ("bessel_legendre_frac", "/ margin")],
+        rows2)
+    return [t1, t2]

@@ -1,0 +1,599 @@
+"""Analysis (fixed K) and synthesis with the Jensen / Wirtinger / Bessel-Legendre conditions.
+
+The conditions, their block structure and the independent numpy checks are in
+:mod:`.conditions`; this module solves them with cvxpy. Every result returned as
+``certified`` has passed :func:`.conditions.check_condition` in the original coordinates.
+
+Analysis (K fixed): M(P, Q, R) < 0 of :mod:`.conditions` is an LMI. It is solved in the
+homogeneous form with an S-procedure multiplier lam > 0 (the f and m blocks become -lam I,
+the m column mu lam I, i.e. lam (mu^2 |x|^2 - |f|^2)), feasp style:
+
+    minimise t  s.t.  M(P, Q, R, lam) <= t I,  -P <= t I,  -Q <= t I,
+                      tr P + tr Q + tr R + lam = 1   (normalisation; M is homogeneous),
+
+t* < 0 iff the condition holds. The certificate is (P, Q, R) / lam, for which M with
+multiplier 1 is lam^-1 M(P, Q, R, lam): exactly the matrix the numpy check builds. The
+problem is built once per (condition, K, mu) with tau as a cvxpy Parameter (DPP: tau
+multiplies variables only), so bisection re-solves without rebuilding. The delay certified
+for a fixed K never exceeds its exact delay margin (f = 0 is one admissible force), which
+gives the bisection its upper end.
+
+Synthesis (K free): the same functional with the descriptor form of x' and Finsler's lemma.
+zeta_e = [x; x_h; v_0..; x'; f] and the constraint 0 = A x + B K x_h - x' + D f are
+combined with the multiplier M_F = [e1 Z^T; e2 Z^T; 0; ...; Z^T; 0] (rows x, x_h, v_k, x',
+f): Phi_e + He(M_F Gamma) < 0, with Phi_e the LKF bound where tau^2 x'^T R x' is now the
+(x', x') block. The congruence diag(W, ..., W, I), W = Z^-1, makes it an LMI in
+W (n x n, not symmetric), L = K W, Pbar = W_xi^T P W_xi, Qbar = W^T Q W, Rbar = W^T R W for
+fixed scalars (e1, e2): the blocks of He(M_F Gamma) become e_i (A W, B L, -W, D) and the
+mu^2 W^T W term is a Schur block mu W. (x', x') = tau^2 Rbar - (W + W^T) < 0 makes W
+invertible, K = L W^-1. The scalars run over a small grid (:data:`EPS_GRID`); each
+candidate K is then certified by the analysis LMI at the same delay ("fixed-K LMI"), which
+is at least as good as the Finsler form it came from (by elimination of x' the Finsler
+point gives an analysis point with the same K). The scheme is a local method:
+``max_certified_delay`` reports what it finds, with no claim of optimality.
+
+Conditioning: both problems are solved in scaled coordinates x = T xs, T diagonal (powers
+of two from ``scipy.linalg.matrix_balance``, exact), u = beta us (beta a power of two); the
+mu blocks then carry T (||f|| <= mu ||T xs||). This is an exact congruence of the original
+LMI; certificates are mapped back (P = T_xi^-T Ps T_xi^-1, ...) and checked there.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+
+from ..delay import NotStabilisingError, delay_margin
+from .certificates import CertificateCheck
+from .conditions import CONDITIONS, BlockLayout, block_layout, check_condition, condition_order
+from .errors import InfeasibleError, NotConvergedError
+
+__all__ = [
+    "CONDITIONS",
+    "ConditionCertificate",
+    "FixedGainDelay",
+    "ConditionDesign",
+    "DesignDelay",
+    "certify_delay",
+    "max_certified_delay_fixed_gain",
+    "design_condition",
+    "max_certified_delay",
+    "EPS_GRID",
+    "SOLVERS",
+]
+
+SOLVERS = ("CLARABEL", "SCS", "MOSEK")
+#: (e1, e2) Finsler multipliers on x and x_h (the one on x' is 1), in scaled coordinates,
+#: likeliest first (measured on the paper's platform).
+EPS_GRID: tuple[tuple[float, float], ...] = (
+    (3.0, 0.0), (10.0, 0.0), (1.0, 0.0), (3.0, 1.0), (0.3, 0.0), (30.0, 0.0), (1.0, 0.5),
+)
+_SYN_RADIUS = 1e4  # bound on tr(Pbar) + tr(Qbar) + tr(Rbar) in scaled coordinates
+
+
+# ------------------------------------------------------------------ results
+@dataclass(frozen=True)
+class ConditionCertificate:
+    """A certificate (P, Q, R) of ``condition`` for gain K at delay tau, checked in numpy.
+
+    Attributes
+    ----------
+    condition : str
+        'jensen', 'wirtinger' or 'bessel-legendre'.
+    gain : ndarray (n,)
+        K (N per unit state), u = K x.
+    tau, mu : float
+        Delay (s) and bound of eq. (5) covered.
+    P, Q, R : ndarray
+        P is ((order + 1) n) square, Q and R (n, n), original coordinates, multiplier 1.
+    check : CertificateCheck
+        :func:`.conditions.check_condition` at this point.
+    t_opt : float
+        The solver's t* (negative when it found a strict point); informative only.
+    """
+
+    condition: str
+    gain: np.ndarray
+    tau: float
+    mu: float
+    P: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    check: CertificateCheck
+    t_opt: float
+
+    @property
+    def certified(self) -> bool:
+        return bool(self.check.certified)
+
+    @property
+    def lmi_max_eig(self) -> float:
+        return float(self.check.lmi_max_eig)
+
+
+@dataclass(frozen=True)
+class FixedGainDelay:
+    """Largest delay (s) a condition certifies for a fixed K (analysis LMI, bisection).
+
+    ``bracket = (lo, hi)``: lo certified (``certificate``, None when lo = 0 was never
+    certified), hi not (or the exact margin, which no condition can exceed).
+    ``attempts``: every (tau, certified). ``delay_margin_s``: the exact margin of K.
+    """
+
+    condition: str
+    gain: np.ndarray
+    mu: float
+    max_certified_tau: float
+    bracket: tuple[float, float]
+    certificate: ConditionCertificate | None
+    delay_margin_s: float | None
+    attempts: tuple[tuple[float, bool], ...]
+    tol: float
+    solve_s: float
+
+
+@dataclass(frozen=True)
+class ConditionDesign:
+    """A gain designed with ``condition`` at delay ``tau`` (s), with its certificate."""
+
+    condition: str
+    gain: np.ndarray
+    tau: float
+    mu: float
+    certificate: ConditionCertificate
+    eps: tuple[float, float]
+    proved_by: str
+    delay_margin_s: float | None
+    solve_s: float
+
+    @property
+    def certified(self) -> bool:
+        return self.certificate.certified
+
+
+@dataclass(frozen=True)
+class DesignDelay:
+    """Largest design delay (s) for which :func:`design_condition` certifies, by bisection."""
+
+    condition: str
+    mu: float
+    max_certified_tau: float
+    bracket: tuple[float, float]
+    design: ConditionDesign | None
+    attempts: tuple[tuple[float, bool], ...] = field(default=())
+    tol: float = 1e-3
+    solve_s: float = 0.0
+
+
+# ------------------------------------------------------------------ validation
+def _number(name: str, v, *, positive: bool = False, allow_zero: bool = True) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number, got {v!r}")
+    f = float(v)
+    if not math.isfinite(f) or f < 0 or (f == 0 and (positive or not allow_zero)):
+        rel = "> 0" if positive else ">= 0"
+        raise ValueError(f"{name} must be finite and {rel}, got {v!r}")
+    return f
+
+
+def _plant(A, B, D) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    try:
+        A = np.asarray(A, dtype=float)
+        B = np.asarray(B, dtype=float)
+        D = np.asarray(D, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("A, B, D must be real numeric arrays") from None
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
+        raise ValueError(f"A must be a square n x n matrix, got shape {A.shape}")
+    n = A.shape[0]
+    if B.shape not in ((n,), (n, 1)):
+        raise ValueError(f"B must have shape ({n},) or ({n}, 1), got {B.shape}")
+    if D.ndim != 2 or D.shape[0] != n:
+        raise ValueError(f"D must have shape ({n}, N), got {D.shape}")
+    for name, M in (("A", A), ("B", B), ("D", D)):
+        if not np.all(np.isfinite(M)):
+            raise ValueError(f"{name} must contain only finite numbers")
+    return A, B.ravel(), D
+
+
+def _gain_vec(K, n: int) -> np.ndarray:
+    try:
+        K = np.asarray(K, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ValueError("K must be a real numeric array") from None
+    if K.shape != (n,) or not np.all(np.isfinite(K)):
+        raise ValueError(f"K must be {n} finite numbers, got shape {K.shape}")
+    return K
+
+
+def _solver(solver) -> str:
+    if not isinstance(solver, str) or solver.upper() not in SOLVERS:
+        raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    return solver.upper()
+
+
+def _pow2_balance(M: np.ndarray) -> np.ndarray:
+    """Diagonal of T (powers of two) balancing M (matrix_balance, no permutation)."""
+    _, (t, _) = sla.matrix_balance(M, permute=False, separate=True)
+    return np.asarray(t, dtype=float)
+
+
+def _solve(prob, solver: str) -> bool:
+    import cvxpy as cp
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+        try:
+            prob.solve(solver=solver)
+        except cp.SolverError:
+            return False
+    return prob.status in ("optimal", "optimal_inaccurate")
+
+
+def _sym(M):
+    return 0.5 * (M + M.T)
+
+
+# ------------------------------------------------------------------ G-form (cvxpy)
+def _selectors(L: BlockLayout, extra_xdot: bool = False) -> dict[str, np.ndarray]:
+    """Selector matrices E_name (block rows of zeta) for the cvxpy form of the LMI.
+
+    zeta = [x; x_h; v_0..v_{N-1}; (x' if extra_xdot); f]: the analysis LMI uses the
+    columns of :class:`BlockLayout` before r; the Finsler form inserts x' before f.
+    """
+    n, N, nf = L.n, L.order, L.n_f
+    names = ["x", "xh", *[f"v{k}" for k in range(N)]] + (["xd"] if extra_xdot else [])
+    mz = len(names) * n + nf
+    E: dict[str, np.ndarray] = {}
+    for i, nm in enumerate(names):
+        X = np.zeros((n, mz))
+        X[:, i * n:(i + 1) * n] = np.eye(n)
+        E[nm] = X
+    Ef = np.zeros((nf, mz))
+    Ef[:, len(names) * n:] = np.eye(nf)
+    E["f"] = Ef
+    return E
+
+
+def _c_rows(E: dict[str, np.ndarray], N: int) -> list[np.ndarray]:
+    """c_k as maps of zeta: c_0 = x - x_h, c_1 = x + x_h - 2 v_0, c_2 = x - x_h - 6 v_1."""
+    c = [E["x"] - E["xh"]]
+    if N >= 1:
+        c.append(E["x"] + E["xh"] - 2 * E["v0"])
+    if N >= 2:
+        c.append(E["x"] - E["xh"] - 6 * E["v1"])
+    return c
+
+
+def _analysis_expr(cp, L: BlockLayout, As, Ads, Ds, t, tau, mu: float, P, Q, R, lam):
+    """M of :mod:`.conditions` in G-form: He(G0^T P G1) + ... (scaled coordinates).
+
+    ``Ads`` may be a cvxpy expression (K a variable, P and R constants); ``lam`` is the
+    S-procedure multiplier (a variable, or 1.0), ``t`` the diagonal of T.
+    """
+    n, N, nf = L.n, L.order, L.n_f
+    E = _selectors(L)
+    F0 = As @ E["x"] + Ads @ E["xh"] + (Ds @ E["f"] if nf else 0)
+    # xi = G0 zeta = [x; tau v_0; ...], xi' = G1 zeta = [x'; x - x_h; x + x_h - 2 v_0].
+    G0a = np.vstack([E["x"]] + [np.zeros((n, E["x"].shape[1]))] * N)
+    G0b = np.vstack([np.zeros_like(E["x"])] + [E[f"v{k}"] for k in range(N)])
+    G1_rows = [F0]
+    if N >= 1:
+        G1_rows.append(E["x"] - E["xh"])
+    if N >= 2:
+        G1_rows.append(E["x"] + E["xh"] - 2 * E["v0"])
+    G1 = cp.vstack(G1_rows) if len(G1_rows) > 1 else F0
+    S = G0a.T @ P @ G1 + tau * (G0b.T @ P @ G1) if N else G0a.T @ P @ G1
+    Psi = S + S.T + E["x"].T @ Q @ E["x"] - E["xh"].T @ Q @ E["xh"]
+    for k, c in enumerate(_c_rows(E, N)):
+        Psi = Psi - (2 * k + 1) * (c.T @ R @ c)
+    if nf:
+        Psi = Psi - lam * (E["f"].T @ E["f"])
+    colr = tau * (F0.T @ R)
+    colm = mu * lam * (E["x"].T @ np.diag(t))
+    Z = np.zeros
+    return cp.bmat([
+        [Psi, colr, colm],
+        [colr.T, -R, Z((n, n))],
+        [colm.T, Z((n, n)), -lam * np.eye(n)],
+    ])
+
+
+class _Analysis:
+    """Analysis LMI for one (condition, K, mu), tau a Parameter (built once)."""
+
+    def __init__(self, condition: str, A, B, D, K, mu: float, solver: str) -> None:
+        import cvxpy as cp
+
+        self.cp, self.solver, self.condition, self.mu = cp, solver, condition, mu
+        n = A.shape[0]
+        Ad = np.outer(B, K)
+        self.t = t = _pow2_balance(np.abs(A) + np.abs(Ad))
+        As, Ads, Ds = A * t[None, :] / t[:, None], Ad * t[None, :] / t[:, None], D / t[:, None]
+        self.L = L = block_layout(condition, n, D.shape[1], mu)
+        self.tau = cp.Parameter(nonneg=True)
+        self.P = cp.Variable((L.p_size, L.p_size), symmetric=True)
+        self.Q = cp.Variable((n, n), symmetric=True)
+        self.R = cp.Variable((n, n), symmetric=True)
+        self.lam = cp.Variable(nonneg=True) if L.n_f else None
+        self.tt = cp.Variable()
+        lam = self.lam if L.n_f else 1.0
+        M = _sym(_analysis_expr(cp, L, As, Ads, Ds, t, self.tau, mu, self.P, self.Q, self.R,
+                                lam))
+        norm = cp.trace(self.P) + cp.trace(self.Q) + cp.trace(self.R)
+        if L.n_f:
+            norm = norm + self.lam
+        cons = [M << self.tt * np.eye(M.shape[0]), -self.P << self.tt * np.eye(L.p_size),
+                -self.Q << self.tt * np.eye(n), self.R >> 0, norm == 1]
+        self.problem = cp.Problem(cp.Minimize(self.tt), cons)
+        self.A, self.B, self.D, self.K = A, B, D, K
+
+    def __call__(self, tau: float) -> ConditionCertificate | None:
+        self.tau.value = tau
+        if not _solve(self.problem, self.solver) or self.P.value is None:
+            return None
+        t = self.t
+        tx = np.tile(t, self.L.order + 1)
+        lam = float(self.lam.value) if self.L.n_f else 1.0
+        if not lam > 0:
+            return None
+        # Original coordinates: P = T_xi^-1 Ps T_xi^-1 (T diagonal), multiplier 1.
+        P = _sym(self.P.value) / np.outer(tx, tx) / lam
+        Q = _sym(self.Q.value) / np.outer(t, t) / lam
+        R = _sym(self.R.value) / np.outer(t, t) / lam
+        chk = check_condition(self.condition, self.A, self.B, self.D, self.K, P, Q, R, tau,
+                              self.mu)
+        return ConditionCertificate(self.condition, self.K.copy(), float(tau), self.mu, P, Q,
+                                    R, chk, float(self.tt.value))
+
+
+def _common(condition, A, B, D, mu, solver):
+    condition = condition.lower() if isinstance(condition, str) else condition
+    condition_order(condition)
+    A, B, D = _plant(A, B, D)
+    mu = _number("mu", mu)
+    return condition, A, B, D, mu, _solver(solver)
+
+
+def certify_delay(condition: str, A, B, D, K, tau: float, mu: float = 0.8, *,
+                  solver: str = "CLARABEL") -> ConditionCertificate | None:
+    """Solve the analysis LMI of ``condition`` for the fixed gain K at delay tau (s).
+
+    Returns the certificate (check it: ``.certified``), or None when the solver returned no
+    point. mu >= 0 (0: f = 0). Raises ValueError on invalid arguments.
+    """
+    condition, A, B, D, mu, solver = _common(condition, A, B, D, mu, solver)
+    K = _gain_vec(K, A.shape[0])
+    tau = _number("tau", tau)
+    return _Analysis(condition, A, B, D, K, mu, solver)(tau)
+
+
+def max_certified_delay_fixed_gain(condition: str, A, B, D, K, mu: float = 0.8, *,
+                                   tol: float = 1e-4, tau_hi: float | None = None,
+                                   solver: str = "CLARABEL") -> FixedGainDelay:
+    """Largest delay tau (s) that ``condition`` certifies for the fixed gain K, to ``tol``.
+
+    Bisection on [0, hi], hi = the exact delay margin of K (no sufficient condition can
+    exceed it), or ``tau_hi`` if given (or 1 s doubled up to 100 s if K is delay-independent
+    stable). A tau counts as certified only when the numpy check passes.
+
+    Raises
+    ------
+    ValueError
+        Invalid arguments.
+    NotStabilisingError
+        A + B K is not Hurwitz.
+    """
+    condition, A, B, D, mu, solver = _common(condition, A, B, D, mu, solver)
+    K = _gain_vec(K, A.shape[0])
+    tol = _number("tol", tol, positive=True)
+    if tau_hi is not None:
+        tau_hi = _number("tau_hi", tau_hi, positive=True)
+    t0 = time.perf_counter()
+    dm = delay_margin(A, B, K)  # raises NotStabilisingError if A + BK is not Hurwitz
+    an = _Analysis(condition, A, B, D, K, mu, solver)
+    attempts: list[tuple[float, bool]] = []
+
+    def ok(tau: float) -> ConditionCertificate | None:
+        c = an(tau)
+        good = c is not None and c.certified
+        attempts.append((tau, good))
+        return c if good else None
+
+    lo, best = 0.0, None
+    if tau_hi is not None:
+        hi = tau_hi
+    elif dm is not None:
+        hi = dm
+    else:
+        hi = 1.0
+        while (c := ok(hi)) is not None and hi < 100.0:
+            lo, best, hi = hi, c, 2.0 * hi
+    # The smallest delays first: a condition that fails near tau = 0 (mu too large for
+    # the delay-free robust condition) is reported as 0 quickly.
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        c = ok(mid)
+        if c is not None:
+            lo, best = mid, c
+        else:
+            hi = mid
+    return FixedGainDelay(condition, K.copy(), mu, lo, (lo, hi), best, dm, tuple(attempts),
+                          tol, time.perf_counter() - t0)
+
+
+# ------------------------------------------------------------------ synthesis (Finsler)
+class _Finsler:
+    """Finsler/congruence synthesis LMI at one tau, (e1, e2) Parameters (built once)."""
+
+    def __init__(self, condition: str, A, B, D, tau: float, mu: float, solver: str) -> None:
+        import cvxpy as cp
+
+        self.cp, self.solver = cp, solver
+        n = A.shape[0]
+        self.t = t = _pow2_balance(A)
+        Bs = B / t
+        self.beta = beta = 2.0 ** -round(math.log2(np.linalg.norm(Bs))) if np.any(Bs) else 1.0
+        As, Bs, Ds = A * t[None, :] / t[:, None], (Bs * beta).reshape(n, 1), D / t[:, None]
+        L = block_layout(condition, n, D.shape[1], mu)
+        N, nf = L.order, L.n_f
+        E = _selectors(L, extra_xdot=True)
+        mz = E["x"].shape[1]
+        self.W = W = cp.Variable((n, n))
+        self.Lg = Lg = cp.Variable((1, n))
+        Pb = cp.Variable((L.p_size, L.p_size), symmetric=True)
+        Qb = cp.Variable((n, n), symmetric=True)
+        Rb = cp.Variable((n, n), symmetric=True)
+        self.e1, self.e2 = cp.Parameter(), cp.Parameter()
+        tt = cp.Variable()
+        # xi = [x; tau v_k], xi' = [x'; x - x_h; x + x_h - 2 v_0] (x' now a block of zeta).
+        G0 = np.vstack([E["x"]] + [tau * E[f"v{k}"] for k in range(N)])
+        G1 = np.vstack([E["xd"]] + ([E["x"] - E["xh"]] if N >= 1 else [])
+                       + ([E["x"] + E["xh"] - 2 * E["v0"]] if N >= 2 else []))
+        S = G0.T @ Pb @ G1
+        Phi = S + S.T + E["x"].T @ Qb @ E["x"] - E["xh"].T @ Qb @ E["xh"]
+        for k, c in enumerate(_c_rows(E, N)):
+            Phi = Phi - (2 * k + 1) * (c.T @ Rb @ c)
+        Phi = Phi + tau ** 2 * (E["xd"].T @ Rb @ E["xd"])
+        if nf:
+            Phi = Phi - E["f"].T @ E["f"]
+        # He(M_F Gamma) after the congruence: rows e1 (x), e2 (x_h), 1 (x'), times
+        # Gamma W = A W x + B L x_h - W x' + D f.
+        GW = As @ W @ E["x"] + Bs @ Lg @ E["xh"] - W @ E["xd"] + (Ds @ E["f"] if nf else 0)
+        H = self.e1 * (E["x"].T @ GW) + self.e2 * (E["xh"].T @ GW) + E["xd"].T @ GW
+        Phi = Phi + H + H.T
+        colm = mu * (E["x"].T @ W.T @ np.diag(t))  # Schur block of mu^2 |T W x|^2
+        Xi = cp.bmat([[Phi, colm], [colm.T, -np.eye(n)]]) if mu > 0 else Phi
+        m = mz + (n if mu > 0 else 0)
+        cons = [_sym(Xi) << tt * np.eye(m), -Pb << tt * np.eye(L.p_size),
+                -Qb << tt * np.eye(n), -Rb << tt * np.eye(n),
+                cp.trace(Pb) + cp.trace(Qb) + cp.trace(Rb) <= _SYN_RADIUS]
+        self.problem = cp.Problem(cp.Minimize(tt), cons)
+        self.tt = tt
+
+    def __call__(self, e1: float, e2: float) -> np.ndarray | None:
+        """Candidate K (original coordinates) for the multipliers (e1, e2), or None."""
+        self.e1.value, self.e2.value = e1, e2
+        if not _solve(self.problem, self.solver) or self.W.value is None:
+            return None
+        if not float(self.tt.value) < 0:
+            return None
+        try:
+            Ks = np.linalg.solve(self.W.value.T, self.Lg.value.ravel())  # K W = L
+        except np.linalg.LinAlgError:
+            return None
+        K = self.beta * Ks / self.t  # K = beta Ks T^-1
+        return K if np.all(np.isfinite(K)) else None
+
+
+def design_condition(condition: str, A, B, D, tau: float, mu: float = 0.8, *,
+                     eps_grid: tuple[tuple[float, float], ...] = EPS_GRID,
+                     solver: str = "CLARABEL") -> ConditionDesign:
+    """Design K for delay tau (s) with ``condition`` (Finsler/congruence LMI + fixed-K LMI).
+
+    For each (e1, e2) of ``eps_grid`` in turn: solve the synthesis LMI (module docstring),
+    take K = L W^-1, and certify it with the analysis LMI at tau; the first certified K is
+    returned.
+
+    Raises
+    ------
+    ValueError
+        Invalid arguments.
+    InfeasibleError
+        The synthesis LMI had no strict point for any multiplier of the grid.
+    NotConvergedError
+        Candidates were found but none passed the fixed-K certification (best_residual is
+        the smallest t* of the analysis LMI, > 0 or failing the numpy check).
+    """
+    condition, A, B, D, mu, solver = _common(condition, A, B, D, mu, solver)
+    tau = _number("tau", tau, positive=True)
+    if not eps_grid:
+        raise ValueError("eps_grid must contain at least one (e1, e2) pair")
+    grid = []
+    for pair in eps_grid:
+        try:
+            e1, e2 = (float(v) for v in pair)
+        except (TypeError, ValueError):
+            raise ValueError(f"eps_grid: expected (e1, e2) pairs, got {pair!r}") from None
+        if not (math.isfinite(e1) and math.isfinite(e2)):
+            raise ValueError(f"eps_grid: non-finite pair {pair!r}")
+        grid.append((e1, e2))
+    t0 = time.perf_counter()
+    fin = _Finsler(condition, A, B, D, tau, mu, solver)
+    candidates, best = 0, math.inf
+    for e1, e2 in grid:
+        K = fin(e1, e2)
+        if K is None:
+            continue
+        candidates += 1
+        if not float(np.max(np.linalg.eigvals(A + np.outer(B, K)).real)) < 0:
+            continue
+        cert = _Analysis(condition, A, B, D, K, mu, solver)(tau)
+        if cert is None:
+            continue
+        best = min(best, cert.t_opt)
+        if cert.certified:
+            try:
+                dm = delay_margin(A, B, K)
+            except NotStabilisingError:  # pragma: no cover - Hurwitz is checked
+                dm = 0.0
+            return ConditionDesign(condition, K, tau, mu, cert, (e1, e2),
+                                   "Finsler/congruence LMI, then fixed-K analysis LMI", dm,
+                                   time.perf_counter() - t0)
+    if candidates == 0:
+        raise InfeasibleError(
+            f"{condition} synthesis LMI has no strict point at tau = {tau:g} s, mu = {mu:g} "
+            f"for the multipliers {grid}")
+    raise NotConvergedError(
+        f"{condition}: {candidates} candidate gain(s) at tau = {tau:g} s, none certified by "
+        f"the fixed-K LMI (best t* {best:.3g})", best_residual=best, iterations=candidates)
+
+
+def max_certified_delay(condition: str, A, B, D, mu: float = 0.8, *, tol: float = 1e-3,
+                        tau_hi: float | None = None, eps_grid=EPS_GRID,
+                        solver: str = "CLARABEL") -> DesignDelay:
+    """Largest design delay (s) for which :func:`design_condition` certifies, to ``tol``.
+
+    Bisection on [0, tau_hi]; without ``tau_hi`` the upper end starts at 0.1 s and doubles
+    while the design certifies (up to 10 s). A failed design counts as "no"; the result is
+    only as good as the (local) method.
+    """
+    condition, A, B, D, mu, solver = _common(condition, A, B, D, mu, solver)
+    tol = _number("tol", tol, positive=True)
+    if tau_hi is not None:
+        tau_hi = _number("tau_hi", tau_hi, positive=True)
+    t0 = time.perf_counter()
+    attempts: list[tuple[float, bool]] = []
+
+    def attempt(tau: float) -> ConditionDesign | None:
+        try:
+            d = design_condition(condition, A, B, D, tau, mu, eps_grid=eps_grid,
+                                 solver=solver)
+        except (InfeasibleError, NotConvergedError):
+            attempts.append((tau, False))
+            return None
+        attempts.append((tau, d.certified))
+        return d if d.certified else None
+
+    lo, best = 0.0, None
+    if tau_hi is None:
+        hi = 0.1
+        while (d := attempt(hi)) is not None and hi < 10.0:
+            lo, best, hi = hi, d, 2.0 * hi
+    else:
+        hi = tau_hi
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        d = attempt(mid)
+        if d is not None:
+            lo, best = mid, d
+        else:
+            hi = mid
+    return DesignDelay(condition, mu, lo, (lo, hi), best, tuple(attempts), tol,
+                       time.perf_counter() - t0)
+

@@ -1,0 +1,41 @@
+"""``jacketctl delays``: the simulated-bound rule, the report tables, CLI argument errors.
+
+The full run (designs, analyses, ~250 wave simulations) takes minutes; it is exercised by
+``jacketctl delays`` itself, not here.
+"""
+
+from __future__ import annotations
+
+from jacketctl.cli import main
+from jacketctl.delays import _bound, report_tables
+
+
+def test_bound_stops_at_first_failure():
+    ref = [1.0, 1.0, 1.0]
+    rows = [{"tau_s": t, "diverged": False, "floors_pp_m": [a, a, a]}
+            for t, a in ((0.01, 1.02), (0.02, 1.09), (0.03, 1.2), (0.04, 1.0))]
+    assert _bound(rows, ref) == 0.02  # 0.04 is back within 10 %, but 0.03 failed first
+    rows[0]["diverged"] = True
+    assert _bound(rows, ref) is None
+
+
+def test_report_tables_from_a_result():
+    c = {"jensen": 0.04, "wirtinger": 0.043, "bessel-legendre": 0.044}
+    res = {"mu": 0.8, "simulation": {"duration_s": 300.0, "window_s": [200.0, 300.0],
+                                     "grid_step_s": 0.001},
+           "designs": [{"name": "SFC", "design_tau_s": 0.0, "certified_delay_s": c,
+                        "delay_margin_s": 0.0444, "simulated_bound_s": 0.044,
+                        "abscissa_per_s": -1.2, "tau0_floors_pp_m": [0.2, 0.21, 0.22],
+                        "tau0_control_range_n": 5.7e4}],
+           "conservatism": [{"name": "SFC", "delay_margin_s": 0.0444, "certified_mu0_s": c,
+                             "fraction_of_margin": {k: v / 0.0444 for k, v in c.items()}}]}
+    t1, t2 = report_tables(res)
+    md = t1.to_markdown() + t2.to_markdown()
+    assert "Bessel-Legendre" in md and "0.044" in md
+
+
+def test_cli_rejects_config(capsys, tmp_path):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("w1 = 1.8\n")
+    assert main(["delays", "--config", str(cfg), "--json"]) == 2
+    assert '"schema": 1' in capsys.readouterr().out
