@@ -839,11 +839,13 @@ def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
         "solve_s": d.solve_s,
         "mu": mu,
         "proved_by": d.proved_by,
+        "ccl_solver": d.ccl_solver,
         "messages": msgs,
     }
     payload["saved"] = _save_ddsfc(args, preset, plat, d, mu)
     if not args.json:
-        print(f"DDSFC (Propositions 2-3, tau = {tau:g} s, mu = {mu:g}, solver {d.solver}): "
+        print(f"DDSFC (Propositions 2-3, tau = {tau:g} s, mu = {mu:g}, CCL steps by "
+              f"{d.ccl_solver}, certificate by {d.solver}): "
               f"certified by {d.proved_by} after {d.iterations} iterations, "
               f"max eig of (22) = {d.lmi_max_eig:.3e}")
         print("  K = [" + ", ".join(f"{k:.6g}" for k in d.gain) + "]")
@@ -857,7 +859,8 @@ def _save_ddsfc(args, preset, plat, d, mu):
     return _save(
         args, gain=d.gain, kind="ddsfc", tau_s=d.tau, mu=mu,
         certificate={"P": d.P, "Q": d.Q, "R": d.R},
-        provenance=_provenance(preset, plat, solver=d.solver, certified=d.certified,
+        provenance=_provenance(preset, plat, solver=d.solver, ccl_solver=d.ccl_solver,
+                               certified=d.certified,
                                lmi_max_eig=d.lmi_max_eig, iterations=d.iterations,
                                delay_margin_s=d.delay_margin_s, condition="(22)"),
     )

@@ -104,6 +104,15 @@ def _cached(kind: str, settings: ReproduceSettings, A, B, D, make: Callable[[], 
     return d, False
 
 
+def _defaults(fn) -> str:
+    """The keyword defaults of a design routine: part of the cache key, so that a change
+    of method (not only of inputs) invalidates cached designs."""
+    import inspect
+
+    return repr(sorted((k, p.default) for k, p in inspect.signature(fn).parameters.items()
+                       if p.default is not inspect.Parameter.empty))
+
+
 def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
     from .delay import delay_margin
     from .gains import NAMED_GAINS
@@ -140,11 +149,12 @@ def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
     out: dict[str, dict] = {}
     t = time.perf_counter()
     sfc, hit = _cached("sfc", settings, A, B, D, make_sfc, verify_sfc, mu=mu,
-                       solver=settings.solver)
+                       solver=settings.solver, method=_defaults(design_sfc))
     log(f"SFC design (LMI (8)): {'cache' if hit else 'solved'} in {time.perf_counter() - t:.1f} s")
     t = time.perf_counter()
     dd, hit = _cached("ddsfc", settings, A, B, D, make_ddsfc, verify_ddsfc, mu=mu,
-                      tau=DDSFC_DESIGN_TAU, solver=settings.solver)
+                      tau=DDSFC_DESIGN_TAU, solver=settings.solver,
+                      method=_defaults(design_ddsfc))
     log(f"DDSFC design at tau = {DDSFC_DESIGN_TAU} s: {'cache' if hit else 'solved'} in "
         f"{time.perf_counter() - t:.1f} s")
     out["SFC (ours)"] = {**sfc, "certified": True, "source": "ours"}
