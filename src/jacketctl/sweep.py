@@ -1,0 +1,1110 @@
+"""Sweeps at scale: grids and Monte Carlo over delay, controller, sea state and model uncertainty.
+
+``jacketctl sweep CONFIG.toml [--backend local|dask] [--scheduler ADDRESS] [--out DIR]``
+runs every case of a configuration (below) and writes a tidy table (one row per case, every
+input and metric a column) and figures. The same code runs on all local cores (joblib,
+processes) or on a Dask distributed cluster; the results are identical whichever backend ran
+them (every case is deterministic given its inputs: the Monte Carlo draws are made once, in
+the driver, from the configuration's seed, and designs are computed once per design key and
+cached on disk).
+
+Configuration (TOML; SI units; every key optional unless said otherwise)
+-----------------------------------------------------------------------
+::
+
+    name = "example"               # default: the file's stem
+    preset = "paper-calibrated"    # platform, wave force, duration and window
+    duration_s = 300.0             # default: the preset's
+    window_s = [200.0, 300.0]      # measuring window, s; default: the preset's (else all)
+    dt = 0.0025                    # step bound, s (default: simulate.DEFAULT_DT)
+    batch_size = 25                # simulations per task (one task carries many)
+
+    [grid]                         # the Cartesian product of these
+    controller = ["paper-sfc", "sfc", "ddsfc", "passive"]   # or a gain file / 6 numbers
+    tau_s = [0.0, 0.02, 0.04]
+    mu = [0.8]                     # bound of eq. (5): enters the designs only
+
+    [wave]
+    kind = "regular"               # "regular" | "jonswap" | "pm" | "none"
+    height_m = [12.19]             # regular: H, m (default: the preset's)
+    frequency_rad_s = [1.6, 1.8]   # regular: w, rad/s (default: the preset's)
+    wavenumber = "preset"          # "preset": keep the preset's wavelength; "dispersion"
+    # jonswap / pm: hs_m = [8.0], tp_s = [3.5], gamma = [3.3], seed = [1, 2], components = 64
+
+    [monte_carlo]
+    samples = 20                   # perturbed platforms (0: none)
+    seed = 1                       # of the draws (numpy PCG64)
+    distribution = "uniform"       # "uniform": factor in [1 - r, 1 + r]; "normal": 1 + r N(0, 1)
+    include_nominal = true         # sample 0 is the unperturbed platform
+    tmd_consistent = false         # true: wT, xiT follow the drawn mT, KT, CT
+    [monte_carlo.perturb]          # relative size r per platform parameter
+    w1 = 0.10
+    mT = 0.10
+    [monte_carlo.ranges]           # a grid axis drawn uniformly per sample instead
+    # tau_s = [0.0, 0.1]           # (tau_s, height_m, frequency_rad_s, hs_m, tp_s, gamma)
+
+    [design]
+    redesign = []                  # any of "mu", "platform", "tau": redesign per point
+    mu = 0.8                       # design mu when "mu" is not redesigned (default: preset)
+    ddsfc_tau_s = 0.08             # DDSFC design delay when "tau" is not redesigned
+    solver = "CLARABEL"
+    cache_dir = ".cache"           # design cache (default: the shared jacketctl cache)
+
+A case's inputs: sample (Monte Carlo index, -1 without), controller, tau_s, mu, the wave
+point, the platform scale factors. Designs (``sfc``: LMI (8); ``ddsfc``: Propositions 2-3)
+are computed per *design key* (kind, design platform, design mu, design delay, solver):
+held at the nominal platform / mu / ``ddsfc_tau_s`` unless ``redesign`` names the input.
+
+Metrics per case (columns)
+--------------------------
+floor<j>_pp_m, floor<j>_rms_m (``metrics.measure``: exact extremes and RMS of the Hermite
+interpolant), floor<j>_sig_pp_m (significant peak-to-peak, mean of the highest third of the
+zero-up-crossing cycles) and floor<j>_max_m (max |y|) (``seas.response_statistics``);
+control_range_n, control_rms_n, stroke_range_m, stroke_rms_m; diverged, diverged_at_s;
+delay_margin_s and stable (exact, :func:`jacketctl.delay.delay_analysis` of the case's
+linear loop at its delay: the robustness criterion, which no run length can fake); gain_1..n;
+steps, wall_s, error (empty when the case succeeded).
+
+Output (DIR, default ``sweep-<name>``)
+--------------------------------------
+``results.parquet`` and ``results.csv`` (the tidy table), ``figures/*.png`` (amplitude and
+force-range maps tau vs wave frequency or Tp per controller, stability region, robustness
+curve), ``summary.json``, ``config.toml`` (a copy), ``parts/`` (one Parquet file per
+finished task: what a resumed sweep reads), ``designs/`` is not used (designs go to the
+design cache).
+
+Resuming: cases are identified by a hash of their inputs and the run settings (not their
+position), so re-running a configuration (even an extended one) skips every case already in
+``parts/``; a failed case is recorded with its error and skipped too (``retry_failed`` runs
+it again).
+
+Running on a cluster
+--------------------
+The driver (the machine running ``jacketctl sweep``) builds the case list, writes the table
+and needs the output directory; the workers need only ``jacketctl`` installed (the same
+version) and, for designs, the design cache is local to wherever a design ran (so point
+``design.cache_dir`` at a shared file system to reuse designs across workers).
+
+* An existing Dask scheduler::
+
+      dask scheduler                       # on the head node (port 8786)
+      dask worker tcp://HEAD:8786 --nthreads 1 --nworkers 4     # on each node
+      jacketctl sweep sweep.toml --backend dask --scheduler tcp://HEAD:8786 --out results/
+
+  One thread per worker process: the kernel releases the GIL, but the per-case numpy work
+  does not, and processes scale cleanly.
+
+* Slurm through dask-jobqueue (``pip install dask-jobqueue``), from Python::
+
+      from dask_jobqueue import SLURMCluster
+      from distributed import Client
+      from jacketctl.sweep import load_config, run_sweep
+
+      cluster = SLURMCluster(cores=8, processes=8, memory="16GB", walltime="02:00:00",
+                             job_extra_directives=["--partition=compute"])
+      cluster.scale(jobs=10)              # 10 Slurm jobs x 8 single-threaded workers
+      with Client(cluster) as client:
+          run_sweep(load_config("sweep.toml"), "results/", backend="dask", client=client)
+
+  (or start the scheduler in one Slurm job and ``dask worker`` in others, then use
+  ``--scheduler``). ``batch_size`` trades scheduling overhead (a few ms per task) against
+  load balance: about 10-100 simulations per task; a 200 s regular-wave case takes ~0.2-0.4 s.
+
+Without ``--scheduler``, ``--backend dask`` starts a ``LocalCluster`` (one single-threaded
+worker process per core, or ``--jobs N``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import os
+import shutil
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = [
+    "SweepConfigError",
+    "WaveAxes",
+    "MonteCarlo",
+    "DesignSettings",
+    "SweepConfig",
+    "Case",
+    "SweepResult",
+    "load_config",
+    "config_from_dict",
+    "build_cases",
+    "run_sweep",
+    "read_results",
+]
+
+WAVE_KINDS = ("regular", "jonswap", "pm", "none")
+REDESIGN = ("mu", "platform", "tau")
+DESIGNED = ("sfc", "ddsfc")
+RANGE_AXES = ("tau_s", "height_m", "frequency_rad_s", "hs_m", "tp_s", "gamma")
+
+
+class SweepConfigError(ValueError):
+    """A sweep configuration that is not valid (the message names the field)."""
+
+
+# ------------------------------------------------------------------ validation helpers
+def _num(name: str, v: Any, *, lo: float | None = None, strict: bool = False) -> float:
+    if isinstance(v, bool):
+        raise SweepConfigError(f"{name}: expected a number, got {v!r}")
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise SweepConfigError(f"{name}: expected a number, got {v!r}") from None
+    if not math.isfinite(f):
+        raise SweepConfigError(f"{name}: must be finite, got {v!r}")
+    if lo is not None and (f <= lo if strict else f < lo):
+        raise SweepConfigError(f"{name}: must be {'>' if strict else '>='} {lo:g}, got {f:g}")
+    return f
+
+
+def _int(name: str, v: Any, lo: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or int(v) != v:
+        raise SweepConfigError(f"{name}: expected an integer, got {v!r}")
+    if int(v) < lo:
+        raise SweepConfigError(f"{name}: must be >= {lo}, got {int(v)}")
+    return int(v)
+
+
+def _list(name: str, v: Any) -> list:
+    if isinstance(v, (list, tuple)):
+        if not v:
+            raise SweepConfigError(f"{name}: must not be empty")
+        return list(v)
+    return [v]
+
+
+def _nums(name: str, v: Any, **kw) -> tuple[float, ...]:
+    return tuple(_num(f"{name}[{i}]", x, **kw) for i, x in enumerate(_list(name, v)))
+
+
+def _no_unknown(sec: dict, known: Iterable[str], where: str) -> None:
+    known = tuple(known)
+    for k in sec:
+        if k not in known:
+            prefix = f"{where}." if where else ""
+            raise SweepConfigError(f"{prefix}{k}: unknown key (known: {', '.join(known)})")
+
+
+# ------------------------------------------------------------------ configuration
+@dataclass(frozen=True)
+class WaveAxes:
+    """The sea-state axes of the grid.
+
+    kind : ``"regular"`` (the preset's Morison wave with height_m, frequency_rad_s varied),
+        ``"jonswap"`` / ``"pm"`` (:class:`jacketctl.seas.SeaState`) or ``"none"`` (no force)
+    height_m, frequency_rad_s : regular-wave H (m) and w (rad/s); () = the preset's
+    wavenumber : ``"preset"`` (the preset's wavelength, as the source pairs it) or
+        ``"dispersion"`` (k from linear dispersion for each frequency)
+    hs_m, tp_s, gamma, seed : irregular-sea Hs (m), Tp (s), JONSWAP gamma, phase seeds
+    components : Airy components per irregular sea
+    """
+
+    kind: str = "regular"
+    height_m: tuple[float, ...] = ()
+    frequency_rad_s: tuple[float, ...] = ()
+    wavenumber: str = "preset"
+    hs_m: tuple[float, ...] = ()
+    tp_s: tuple[float, ...] = ()
+    gamma: tuple[float, ...] = (3.3,)
+    seed: tuple[int, ...] = (0,)
+    components: int = 64
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        if self.kind not in WAVE_KINDS:
+            raise SweepConfigError(f"wave.kind: expected one of {', '.join(WAVE_KINDS)}, "
+                                   f"got {self.kind!r}")
+        for name in ("height_m", "frequency_rad_s", "hs_m", "tp_s"):
+            vals = getattr(self, name)
+            set_(self, name, _nums(f"wave.{name}", vals, lo=0.0, strict=True) if vals else ())
+        set_(self, "gamma", _nums("wave.gamma", self.gamma, lo=1.0))
+        set_(self, "seed", tuple(_int(f"wave.seed[{i}]", s, 0)
+                                 for i, s in enumerate(_list("wave.seed", self.seed))))
+        set_(self, "components", _int("wave.components", self.components, 1))
+        if self.wavenumber not in ("preset", "dispersion"):
+            raise SweepConfigError(f"wave.wavenumber: expected 'preset' or 'dispersion', got "
+                                   f"{self.wavenumber!r}")
+        if self.kind in ("jonswap", "pm") and not (self.hs_m and self.tp_s):
+            raise SweepConfigError(f"wave.hs_m: an irregular sea ({self.kind}) needs hs_m and "
+                                   "tp_s")
+        if self.kind == "pm" and self.gamma != (3.3,) and set(self.gamma) != {1.0}:
+            raise SweepConfigError("wave.gamma: Pierson-Moskowitz has no peak enhancement")
+        if self.kind != "regular" and (self.height_m or self.frequency_rad_s):
+            raise SweepConfigError(f"wave.height_m: only a regular wave has height_m and "
+                                   f"frequency_rad_s (kind is {self.kind!r})")
+        if self.kind in ("regular", "none") and (self.hs_m or self.tp_s):
+            raise SweepConfigError(f"wave.hs_m: hs_m and tp_s belong to an irregular sea "
+                                   f"(kind is {self.kind!r})")
+
+    def points(self) -> list[dict[str, Any]]:
+        """The wave part of each grid point (None where an axis does not apply)."""
+        if self.kind == "none":
+            return [{"wave_kind": "none"}]
+        if self.kind == "regular":
+            hs = self.height_m or (None,)
+            ws = self.frequency_rad_s or (None,)
+            return [{"wave_kind": "regular", "height_m": h, "frequency_rad_s": w}
+                    for h, w in itertools.product(hs, ws)]
+        gammas = (1.0,) if self.kind == "pm" else self.gamma
+        return [{"wave_kind": self.kind, "hs_m": h, "tp_s": t, "gamma": g, "sea_seed": s,
+                 "components": self.components}
+                for h, t, g, s in itertools.product(self.hs_m, self.tp_s, gammas, self.seed)]
+
+
+@dataclass(frozen=True)
+class MonteCarlo:
+    """Monte Carlo draws shared by every grid point (common random numbers).
+
+    samples : number of samples (0: none); seed : of numpy's default_rng
+    distribution : ``"uniform"`` (factor 1 + r U[-1, 1]) or ``"normal"`` (1 + r N(0, 1))
+    perturb : relative size r (> 0) per platform parameter (flat names w1, xi1, mT, ...)
+    ranges : (lo, hi) per grid axis drawn uniformly per sample (tau_s, frequency_rad_s, ...)
+    include_nominal : sample 0 is the nominal platform (factors 1, ranges at mid-point)
+    tmd_consistent : after the draw, wT = wT0 sqrt(sK / sM), xiT = xiT0 sC / sqrt(sK sM),
+        so the TMD row follows drawn mT, KT, CT (the model keeps them independent otherwise)
+    """
+
+    samples: int = 0
+    seed: int = 0
+    distribution: str = "uniform"
+    perturb: tuple[tuple[str, float], ...] = ()
+    ranges: tuple[tuple[str, float, float], ...] = ()
+    include_nominal: bool = True
+    tmd_consistent: bool = False
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "samples", _int("monte_carlo.samples", self.samples, 0))
+        set_(self, "seed", _int("monte_carlo.seed", self.seed, 0))
+        if self.distribution not in ("uniform", "normal"):
+            raise SweepConfigError(f"monte_carlo.distribution: expected 'uniform' or 'normal', "
+                                   f"got {self.distribution!r}")
+        set_(self, "perturb", tuple(sorted(
+            (str(k), _num(f"monte_carlo.perturb.{k}", r, lo=0.0, strict=True))
+            for k, r in self.perturb)))
+        rng = []
+        for k, lo, hi in self.ranges:
+            if k not in RANGE_AXES:
+                raise SweepConfigError(f"monte_carlo.ranges.{k}: not a drawable axis (known: "
+                                       f"{', '.join(RANGE_AXES)})")
+            lo_, hi_ = _num(f"monte_carlo.ranges.{k}[0]", lo), _num(
+                f"monte_carlo.ranges.{k}[1]", hi)
+            if not lo_ <= hi_:
+                raise SweepConfigError(f"monte_carlo.ranges.{k}: need lo <= hi, got "
+                                       f"[{lo_:g}, {hi_:g}]")
+            rng.append((str(k), lo_, hi_))
+        set_(self, "ranges", tuple(sorted(rng)))
+        for name in ("include_nominal", "tmd_consistent"):
+            if not isinstance(getattr(self, name), bool):
+                raise SweepConfigError(f"monte_carlo.{name}: expected true or false")
+
+    def draws(self) -> list[dict[str, Any]]:
+        """One dict per sample: ``sample``, ``scale_<param>`` factors, drawn range axes."""
+        if self.samples == 0:
+            return [{"sample": -1}]
+        rng = np.random.default_rng(self.seed)
+        out = []
+        for i in range(self.samples):
+            d: dict[str, Any] = {"sample": i}
+            nominal = i == 0 and self.include_nominal
+            for k, r in self.perturb:
+                z = rng.uniform(-1.0, 1.0) if self.distribution == "uniform" else rng.normal()
+                d[f"scale_{k}"] = 1.0 if nominal else float(1.0 + r * z)
+            for k, lo, hi in self.ranges:
+                v = float(rng.uniform(lo, hi))
+                d[k] = 0.5 * (lo + hi) if nominal else v
+            out.append(d)
+        return out
+
+
+@dataclass(frozen=True)
+class DesignSettings:
+    """Which inputs trigger a redesign and how designs are made.
+
+    redesign : subset of ("mu", "platform", "tau"); mu : design mu when "mu" is not in it
+        (None: the preset's); ddsfc_tau_s : DDSFC design delay (s) when "tau" is not in it;
+    solver : cvxpy solver name; cache_dir : design cache (None: the shared jacketctl cache)
+    """
+
+    redesign: tuple[str, ...] = ()
+    mu: float | None = None
+    ddsfc_tau_s: float = 0.08
+    solver: str = "CLARABEL"
+    cache_dir: str | None = None
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        red = tuple(sorted(set(_list("design.redesign", self.redesign)))) if self.redesign \
+            else ()
+        for r in red:
+            if r not in REDESIGN:
+                raise SweepConfigError(f"design.redesign: {r!r} is not one of "
+                                       f"{', '.join(REDESIGN)}")
+        set_(self, "redesign", red)
+        if self.mu is not None:
+            set_(self, "mu", _num("design.mu", self.mu, lo=0.0, strict=True))
+        set_(self, "ddsfc_tau_s", _num("design.ddsfc_tau_s", self.ddsfc_tau_s, lo=0.0,
+                                       strict=True))
+        if not isinstance(self.solver, str) or not self.solver:
+            raise SweepConfigError("design.solver: expected a solver name")
+        set_(self, "solver", self.solver.upper())
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """A whole sweep (see the module docstring for the TOML layout)."""
+
+    name: str
+    preset: str = "paper-calibrated"
+    duration_s: float | None = None
+    window_s: tuple[float, float] | None = None
+    dt: float | None = None
+    batch_size: int = 25
+    controller: tuple[str, ...] = ("paper-sfc",)
+    tau_s: tuple[float, ...] = (0.0,)
+    mu: tuple[float, ...] = ()
+    wave: WaveAxes = field(default_factory=WaveAxes)
+    monte_carlo: MonteCarlo = field(default_factory=MonteCarlo)
+    design: DesignSettings = field(default_factory=DesignSettings)
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        if not isinstance(self.name, str) or not self.name:
+            raise SweepConfigError("name: expected a non-empty string")
+        if self.duration_s is not None:
+            set_(self, "duration_s", _num("duration_s", self.duration_s, lo=0.0, strict=True))
+        if self.window_s is not None:
+            w = _nums("window_s", self.window_s)
+            if len(w) != 2 or not 0.0 <= w[0] < w[1]:
+                raise SweepConfigError(f"window_s: expected [a, b] with 0 <= a < b, got "
+                                       f"{list(w)}")
+            set_(self, "window_s", (w[0], w[1]))
+        if self.dt is not None:
+            set_(self, "dt", _num("dt", self.dt, lo=0.0, strict=True))
+        set_(self, "batch_size", _int("batch_size", self.batch_size, 1))
+        ctl = tuple(str(c).strip() for c in _list("grid.controller", self.controller))
+        if len(set(ctl)) != len(ctl):
+            raise SweepConfigError("grid.controller: listed twice")
+        set_(self, "controller", ctl)
+        set_(self, "tau_s", _nums("grid.tau_s", self.tau_s, lo=0.0))
+        if self.mu:
+            set_(self, "mu", _nums("grid.mu", self.mu, lo=0.0, strict=True))
+        if len(self.mu) > 1 and "mu" not in self.design.redesign:
+            raise SweepConfigError("grid.mu: mu enters the designs only; sweeping it needs "
+                                   "design.redesign to include \"mu\"")
+        for k, _, _ in self.monte_carlo.ranges:
+            if k == "tau_s" and self.tau_s != (0.0,):
+                raise SweepConfigError("monte_carlo.ranges.tau_s: tau_s is also a grid axis")
+            if k in ("height_m", "frequency_rad_s") and self.wave.kind != "regular":
+                raise SweepConfigError(f"monte_carlo.ranges.{k}: needs wave.kind = 'regular'")
+            if k in ("hs_m", "tp_s", "gamma") and self.wave.kind not in ("jonswap", "pm"):
+                raise SweepConfigError(f"monte_carlo.ranges.{k}: needs an irregular sea")
+            if k != "tau_s" and getattr(self.wave, k) not in ((), (3.3,)) and len(
+                    getattr(self.wave, k)) > 1:
+                raise SweepConfigError(f"monte_carlo.ranges.{k}: {k} is also a grid axis")
+
+
+def config_from_dict(data: dict[str, Any], src: str = "<dict>",
+                     default_name: str = "sweep") -> SweepConfig:
+    """Build a :class:`SweepConfig` from the parsed TOML layout (module docstring)."""
+    if not isinstance(data, dict):
+        raise SweepConfigError(f"{src}: expected a TOML table")
+    top = ("name", "preset", "duration_s", "window_s", "dt", "batch_size", "grid", "wave",
+           "monte_carlo", "design")
+    _no_unknown(data, top, "")
+
+    def sec(name: str) -> dict:
+        s = data.get(name, {})
+        if not isinstance(s, dict):
+            raise SweepConfigError(f"{name}: expected a table [{name}]")
+        return dict(s)
+
+    grid = sec("grid")
+    _no_unknown(grid, ("controller", "tau_s", "mu"), "grid")
+    wave = sec("wave")
+    _no_unknown(wave, ("kind", "height_m", "frequency_rad_s", "wavenumber", "hs_m", "tp_s",
+                       "gamma", "seed", "components"), "wave")
+    for k in ("height_m", "frequency_rad_s", "hs_m", "tp_s", "gamma", "seed"):
+        if k in wave:
+            wave[k] = tuple(_list(f"wave.{k}", wave[k]))
+    mc = sec("monte_carlo")
+    _no_unknown(mc, ("samples", "seed", "distribution", "perturb", "ranges", "include_nominal",
+                     "tmd_consistent"), "monte_carlo")
+    perturb = mc.pop("perturb", {})
+    ranges = mc.pop("ranges", {})
+    if not isinstance(perturb, dict) or not isinstance(ranges, dict):
+        raise SweepConfigError("monte_carlo.perturb: expected tables [monte_carlo.perturb] and "
+                               "[monte_carlo.ranges]")
+    rng = []
+    for k, v in ranges.items():
+        if not isinstance(v, (list, tuple)) or len(v) != 2:
+            raise SweepConfigError(f"monte_carlo.ranges.{k}: expected [lo, hi]")
+        rng.append((k, v[0], v[1]))
+    design = sec("design")
+    _no_unknown(design, ("redesign", "mu", "ddsfc_tau_s", "solver", "cache_dir"), "design")
+    if "redesign" in design:
+        design["redesign"] = tuple(_list("design.redesign", design["redesign"])) if \
+            design["redesign"] != [] else ()
+    try:
+        return SweepConfig(
+            name=str(data.get("name", default_name)),
+            preset=str(data.get("preset", "paper-calibrated")),
+            duration_s=data.get("duration_s"),
+            window_s=None if data.get("window_s") is None else tuple(data["window_s"]),
+            dt=data.get("dt"),
+            batch_size=data.get("batch_size", 25),
+            controller=tuple(_list("grid.controller", grid.get("controller", "paper-sfc"))),
+            tau_s=tuple(_list("grid.tau_s", grid.get("tau_s", 0.0))),
+            mu=tuple(_list("grid.mu", grid["mu"])) if "mu" in grid else (),
+            wave=WaveAxes(**wave),
+            monte_carlo=MonteCarlo(perturb=tuple(perturb.items()), ranges=tuple(rng), **mc),
+            design=DesignSettings(**design),
+        )
+    except TypeError as e:  # a wrongly typed table entry
+        raise SweepConfigError(f"{src}: {e}") from None
+
+
+def load_config(path: str | Path) -> SweepConfig:
+    """Read a sweep TOML file (errors are :class:`SweepConfigError`, one line)."""
+    p = Path(path)
+    try:
+        text = p.read_bytes()
+    except FileNotFoundError:
+        raise SweepConfigError(f"sweep config not found: {p}") from None
+    except OSError as e:
+        raise SweepConfigError(f"cannot read sweep config {p}: {e.strerror}") from None
+    try:
+        data = tomllib.loads(text.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+        raise SweepConfigError(f"{p}: not valid TOML ({e})") from None
+    return config_from_dict(data, str(p), default_name=p.stem)
+
+
+# ------------------------------------------------------------------ cases
+@dataclass(frozen=True)
+class Case:
+    """One simulation of the sweep: ``inputs`` (column values) and its stable ``case_id``."""
+
+    index: int
+    case_id: str
+    inputs: dict[str, Any]
+
+
+def _settings_of(cfg: SweepConfig, preset) -> dict[str, Any]:
+    """The run settings every case id includes (a change re-runs the cases)."""
+    return {"preset": cfg.preset,
+            "duration_s": cfg.duration_s if cfg.duration_s is not None else preset.duration_s,
+            "window_s": list(_window(cfg, preset)) if _window(cfg, preset) else None,
+            "dt": cfg.dt, "wavenumber": cfg.wave.wavenumber,
+            "tmd_consistent": cfg.monte_carlo.tmd_consistent,
+            "redesign": list(cfg.design.redesign), "design_mu": cfg.design.mu,
+            "ddsfc_tau_s": cfg.design.ddsfc_tau_s, "solver": cfg.design.solver}
+
+
+def _window(cfg: SweepConfig, preset) -> tuple[float, float] | None:
+    duration = cfg.duration_s if cfg.duration_s is not None else preset.duration_s
+    w = cfg.window_s if cfg.window_s is not None else preset.window_s
+    if w is not None and w[1] > duration:
+        if cfg.window_s is not None:
+            raise SweepConfigError(f"window_s: ends at {w[1]:g} s, after duration_s = "
+                                   f"{duration:g} s")
+        w = None  # the preset's window does not fit a shorter run: measure all of it
+    return None if w is None else (float(w[0]), float(w[1]))
+
+
+def _case_id(inputs: dict[str, Any], settings: dict[str, Any]) -> str:
+    text = json.dumps({"inputs": inputs, "settings": settings}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def build_cases(cfg: SweepConfig) -> list[Case]:
+    """Every case of the sweep, in a fixed order (sample, controller, mu, wave, tau)."""
+    from .presets import get_preset
+
+    preset = get_preset(cfg.preset)
+    flat = preset.platform.to_flat()
+    for k, _ in cfg.monte_carlo.perturb:
+        if k not in flat or k in ("floors", "floor_names"):
+            known = [q for q in flat if q not in ("floors", "floor_names")]
+            raise SweepConfigError(f"monte_carlo.perturb.{k}: not a platform parameter "
+                                   f"(known: {', '.join(known)})")
+    settings = _settings_of(cfg, preset)
+    mus = cfg.mu or (preset.mu,)
+    points = cfg.wave.points()
+    if cfg.wave.kind == "regular":  # the preset's values stand where an axis is not swept
+        w0 = preset.wave_force().wave
+        for pt in points:
+            pt["height_m"] = w0.height if pt["height_m"] is None else pt["height_m"]
+            pt["frequency_rad_s"] = w0.w if pt["frequency_rad_s"] is None else pt[
+                "frequency_rad_s"]
+    cases = []
+    grid = list(itertools.product(cfg.controller, mus, points, cfg.tau_s))
+    for draw in cfg.monte_carlo.draws():
+        for ctl, mu, wave, tau in grid:
+            inputs: dict[str, Any] = {"sample": draw["sample"], "controller": ctl,
+                                      "tau_s": float(tau), "mu": float(mu), **wave}
+            for k, v in draw.items():
+                if k != "sample":
+                    inputs[k] = v
+            cases.append(Case(len(cases), _case_id(inputs, settings), inputs))
+    return cases
+
+
+# ------------------------------------------------------------------ platform, designs
+def _platform_of(preset, inputs: dict[str, Any], tmd_consistent: bool):
+    """The case's (perturbed) platform."""
+    from .platform import Platform
+
+    base = preset.platform.to_flat()
+    flat = dict(base)
+    scales = {k[6:]: v for k, v in inputs.items() if k.startswith("scale_")}
+    for k, s in scales.items():
+        flat[k] = base[k] * s
+    if tmd_consistent and scales:
+        sK, sM, sC = scales.get("KT", 1.0), scales.get("mT", 1.0), scales.get("CT", 1.0)
+        flat["wT"] = flat["wT"] * math.sqrt(sK / sM)
+        flat["xiT"] = flat["xiT"] * sC / math.sqrt(sK * sM)
+    return Platform.from_flat(flat)
+
+
+def _design_key(cfg: SweepConfig, preset, inputs: dict[str, Any]) -> tuple | None:
+    """(kind, design platform flat, mu, tau, solver) for a designed controller, else None."""
+    kind = inputs["controller"]
+    if kind not in DESIGNED:
+        return None
+    red = cfg.design.redesign
+    plat = _platform_of(preset, inputs, cfg.monte_carlo.tmd_consistent) if "platform" in red \
+        else preset.platform
+    mu = inputs["mu"] if "mu" in red else (cfg.design.mu or preset.mu)
+    tau = 0.0
+    if kind == "ddsfc":
+        tau = inputs["tau_s"] if "tau" in red else cfg.design.ddsfc_tau_s
+    flat = plat.to_flat()
+    flat.pop("floors", None)
+    flat.pop("floor_names", None)
+    return (kind, tuple(sorted(flat.items())), float(mu), float(tau), cfg.design.solver)
+
+
+def _design_task(key: tuple, cache_dir: str | None) -> dict[str, Any]:
+    """Make (or load from the cache) one design; never raises (the error is returned)."""
+    kind, flat, mu, tau, solver = key
+    try:
+        from .platform import Platform
+        from .reproduce import ReproduceSettings, _cached
+        from .synthesis.certificates import check_ddsfc, check_sfc
+
+        A, B, D = Platform.from_flat(dict(flat)).matrices()
+        settings = ReproduceSettings(solver=solver, cache_dir=cache_dir)
+        if kind == "sfc":
+            from .synthesis.sfc import design_sfc
+
+            def make():
+                d = design_sfc(A, B, D, mu, solver=solver)
+                if not d.certified:
+                    raise RuntimeError("SFC design not certified: " + "; ".join(d.check.reasons))
+                return {"gain": d.gain, "certificate": {"P": d.Pb, "Kb": d.Kb},
+                        "solver": d.solver, "solve_s": d.solve_s, "condition": "(8)"}
+
+            def verify(d):
+                c = d["certificate"]
+                return check_sfc(A, B, D, c["P"], np.asarray(d["gain"]) @ c["P"], mu).certified
+
+            d, _ = _cached("sfc", settings, A, B, D, make, verify, mu=mu, solver=solver)
+        else:
+            if not tau > 0.0:
+                raise ValueError("ddsfc: the design delay must be > 0 s (tau_s = 0 with "
+                                 "design.redesign = [\"tau\"])")
+            from .synthesis.ddsfc import design_ddsfc
+
+            def make():
+                d = design_ddsfc(A, B, D, tau, mu, solver=solver)
+                if not d.certified:
+                    raise RuntimeError("DDSFC design not certified: "
+                                       + "; ".join(d.check.reasons))
+                return {"gain": d.gain, "certificate": {"P": d.P, "Q": d.Q, "R": d.R},
+                        "solver": d.solver, "solve_s": d.solve_s, "iterations": d.iterations,
+                        "condition": "(22)"}
+
+            def verify(d):
+                c = d["certificate"]
+                return check_ddsfc(A, B, D, d["gain"], c["P"], c["Q"], c["R"], tau,
+                                   mu).certified
+
+            d, _ = _cached("ddsfc", settings, A, B, D, make, verify, mu=mu, tau=tau,
+                           solver=solver)
+        return {"gain": [float(v) for v in np.asarray(d["gain"], dtype=float)], "error": None}
+    except Exception as e:  # noqa: BLE001 - a failed design fails its cases, not the sweep
+        return {"gain": None, "error": _one_line(e)}
+
+
+def _one_line(e: BaseException) -> str:
+    msg = str(e).splitlines()[0] if str(e) else ""
+    return f"{type(e).__name__}: {msg}" if msg else type(e).__name__
+
+
+# ------------------------------------------------------------------ the worker side
+_FORCE_CACHE: dict[tuple, Any] = {}
+
+
+def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
+    """The case's force model (cached per worker: many cases share one)."""
+    key = (preset_name, tuple(plat.phi), wavenumber,
+           *(inputs.get(k) for k in ("wave_kind", "height_m", "frequency_rad_s", "hs_m",
+                                     "tp_s", "gamma", "sea_seed", "components")))
+    if key in _FORCE_CACHE:
+        return _FORCE_CACHE[key]
+    from importlib import resources
+
+    from .forces import IrregularWave, MorisonWave, NoForce
+    from .presets import get_preset
+    from .seas import SeaState
+
+    kind = inputs.get("wave_kind", "regular")
+    if kind == "none":
+        force = NoForce()
+    else:
+        preset = get_preset(preset_name)
+        settings = dict(preset.wave)
+        source = settings.pop("source", None)
+        path = None if source is None else str(resources.files("jacketctl") / "data" / source)
+        if kind == "regular":
+            if inputs.get("height_m") is not None:
+                settings["height"] = inputs["height_m"]
+            if inputs.get("frequency_rad_s") is not None:
+                settings["frequency"] = inputs["frequency_rad_s"]
+                if wavenumber == "dispersion":
+                    settings["wavenumber"] = None
+            force = MorisonWave.for_platform(plat, path, **settings)
+        else:
+            base = MorisonWave.for_platform(plat, path, **settings)
+            sea = SeaState(kind, inputs["hs_m"], inputs["tp_s"], inputs["gamma"],
+                           seed=inputs["sea_seed"], components=inputs["components"])
+            force = IrregularWave(sea, base)
+    if len(_FORCE_CACHE) > 64:
+        _FORCE_CACHE.clear()
+    _FORCE_CACHE[key] = force
+    return force
+
+
+def _stability(A, B, K, tau: float) -> tuple[float | None, bool]:
+    """(exact delay margin s or None if delay-independent, stable at tau) of the linear loop."""
+    from .delay import delay_analysis
+
+    if not np.any(K):
+        stable = bool(np.max(np.linalg.eigvals(A).real) < 0.0)
+        return (None if stable else 0.0), stable
+    res = delay_analysis(A, B, K, tau_max=tau + 0.01)
+    stable = any(a <= tau < b for a, b in res.stability_intervals)
+    return res.delay_margin, bool(stable)
+
+
+def _run_case(task: dict[str, Any]) -> dict[str, Any]:
+    """Simulate and measure one case; errors become the row's ``error``."""
+    from .metrics import measure
+    from .presets import get_preset
+    from .seas import response_statistics
+    from .simulate import simulate
+
+    inputs = task["inputs"]
+    row: dict[str, Any] = {"case_id": task["case_id"], **inputs, "error": None}
+    t0 = time.perf_counter()
+    try:
+        if task.get("design_error"):
+            raise RuntimeError(f"design failed: {task['design_error']}")
+        preset = get_preset(task["preset"])
+        plat = _platform_of(preset, inputs, task["tmd_consistent"])
+        A, B, D = plat.matrices()
+        K = np.asarray(task["gain"], dtype=float)
+        for i, k in enumerate(K):
+            row[f"gain_{i + 1}"] = float(k)
+        row["design_mu"] = task.get("design_mu")
+        row["design_tau_s"] = task.get("design_tau_s")
+        force = _force_of(task["preset"], plat, inputs, task["wavenumber"])
+        tau = float(inputs["tau_s"])
+        duration = float(task["duration_s"])
+        r = simulate(A, B, D, K, tau, duration=duration, force=force, dt=task["dt"])
+        win = task["window_s"] or (0.0, duration)
+        a, b = win
+        end = float(r.t[-1])
+        if end < b:  # diverged: the same window length, ending where the run stopped
+            a, b = max(0.0, end - (b - a)), end
+        C, s = plat.output_matrix(), plat.stroke_vector()
+        m = measure(r, C, s, (a, b))
+        st = response_statistics(r, C, (a, b))
+        for j, name in enumerate(plat.floor_names):
+            row[f"{name}_pp_m"] = float(m.floors_pp[j])
+            row[f"{name}_rms_m"] = float(m.floors_rms[j])
+            row[f"{name}_sig_pp_m"] = float(st.floors_sig_pp[j])
+            row[f"{name}_max_m"] = float(st.floors_max[j])
+        row.update(control_range_n=float(m.control_range), control_rms_n=float(m.control_rms),
+                   stroke_range_m=float(m.stroke_range), stroke_rms_m=float(m.stroke_rms),
+                   diverged=bool(r.diverged), diverged_at_s=r.diverged_at,
+                   window_start_s=float(a), window_end_s=float(b), steps=int(r.t.size - 1))
+        margin, stable = _stability(A, B, K, tau)
+        row["delay_margin_s"] = margin
+        row["stable"] = stable
+    except Exception as e:  # noqa: BLE001 - recorded, the other cases go on
+        row["error"] = _one_line(e)
+    row["wall_s"] = time.perf_counter() - t0
+    return row
+
+
+def _run_batch(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One backend task: many simulations (amortises scheduling and imports).
+
+    BLAS is held to one thread: its reductions are ordered by the thread count, so the
+    eigenvalues behind ``delay_margin_s`` differed in the last bit between the driver
+    process (multi-threaded BLAS) and worker processes (joblib and Dask limit them to one),
+    measured; with one thread everywhere every backend gives bit-identical tables.
+    """
+    from threadpoolctl import threadpool_limits
+
+    # Load every BLAS first (scipy bundles its own): the limits reach loaded libraries only.
+    from . import delay, metrics, seas, simulate  # noqa: F401
+
+    with threadpool_limits(limits=1):
+        return [_run_case(t) for t in tasks]
+
+
+def _indexed(i: int, fn: Callable, arg: Any) -> tuple[int, Any]:
+    return i, fn(arg)
+
+
+# ------------------------------------------------------------------ backends
+class _LocalBackend:
+    """joblib (loky processes) on n_jobs cores; n_jobs = 1 runs in this process."""
+
+    name = "local"
+
+    def __init__(self, n_jobs: int) -> None:
+        self.n_jobs = (os.cpu_count() or 1) if n_jobs < 0 else n_jobs
+
+    def map(self, fn: Callable, items: list) -> Iterator[tuple[int, Any]]:
+        if self.n_jobs == 1 or len(items) <= 1:
+            for i, x in enumerate(items):
+                yield i, fn(x)
+            return
+        from joblib import Parallel, delayed
+
+        par = Parallel(n_jobs=min(self.n_jobs, len(items)), return_as="generator_unordered")
+        yield from par(delayed(_indexed)(i, fn, x) for i, x in enumerate(items))
+
+    def close(self) -> None:
+        pass
+
+
+class _DaskBackend:
+    """A Dask distributed client: the given one, one at ``scheduler``, or a LocalCluster."""
+
+    name = "dask"
+
+    def __init__(self, scheduler: str | None, client, n_jobs: int) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise SweepConfigError("--backend dask needs dask[distributed] (pip install "
+                                   "'jacketctl[cluster]')") from None
+        self._own: list = []
+        if client is not None:
+            self.client = client
+        elif scheduler:
+            try:
+                self.client = Client(scheduler, timeout="20s")
+            except OSError as e:
+                raise SweepConfigError(f"--scheduler {scheduler}: cannot connect ({e})") from None
+            self._own = [self.client]
+        else:
+            n = (os.cpu_count() or 1) if n_jobs < 0 else n_jobs
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0")
+            self.client = Client(cluster)
+            self._own = [self.client, cluster]
+
+    def map(self, fn: Callable, items: list) -> Iterator[tuple[int, Any]]:
+        from distributed import as_completed
+
+        if not items:
+            return
+        futs = self.client.map(_indexed, list(range(len(items))), [fn] * len(items), items,
+                               pure=False)
+        for fut in as_completed(futs):
+            yield fut.result()
+
+    def close(self) -> None:
+        for obj in self._own:
+            obj.close()
+
+
+# ------------------------------------------------------------------ storage
+_STR_COLS = {"case_id", "controller", "wave_kind", "error"}
+_INT_COLS = {"case_index", "sample", "sea_seed", "components", "steps"}
+_BOOL_COLS = {"diverged", "stable"}
+
+
+def _column_order(rows: list[dict[str, Any]]) -> list[str]:
+    first = ["case_index", "case_id", "sample", "controller", "tau_s", "mu", "wave_kind",
+             "height_m", "frequency_rad_s", "hs_m", "tp_s", "gamma", "sea_seed", "components"]
+    seen = dict.fromkeys(first)
+    for r in rows:
+        for k in r:
+            seen.setdefault(k, None)
+    tail = ["error", "wall_s"]
+    cols = [c for c in seen if c not in tail] + tail
+    return cols
+
+
+def _arrow_table(rows: list[dict[str, Any]], columns: list[str] | None = None):
+    import pyarrow as pa
+
+    cols = columns or _column_order(rows)
+    fields = []
+    for c in cols:
+        t = (pa.string() if c in _STR_COLS else pa.int64() if c in _INT_COLS else
+             pa.bool_() if c in _BOOL_COLS else pa.float64())
+        fields.append(pa.field(c, t))
+    schema = pa.schema(fields)
+    data = {c: [r.get(c) for r in rows] for c in cols}
+    return pa.Table.from_pydict(data, schema=schema)
+
+
+def _write_part(parts: Path, rows: list[dict[str, Any]]) -> None:
+    import pyarrow.parquet as pq
+
+    parts.mkdir(parents=True, exist_ok=True)
+    name = f"part-{time.time_ns():020d}-{os.getpid()}"
+    tmp = parts / f".{name}.tmp"
+    pq.write_table(_arrow_table(rows), tmp)
+    os.replace(tmp, parts / f"{name}.parquet")  # atomic: an interrupted write leaves no part
+
+
+def _read_parts(parts: Path) -> dict[str, dict[str, Any]]:
+    """Rows on disk by case id (a later part wins; unreadable parts are ignored)."""
+    import pyarrow.parquet as pq
+
+    done: dict[str, dict[str, Any]] = {}
+    if not parts.is_dir():
+        return done
+    for p in sorted(parts.glob("part-*.parquet")):
+        try:
+            rows = pq.read_table(p).to_pylist()
+        except Exception:  # noqa: BLE001 - a damaged part is re-run
+            continue
+        for r in rows:
+            done[r["case_id"]] = r
+    return done
+
+
+def read_results(out: str | Path):
+    """The sweep's tidy table (a ``pyarrow.Table``) from ``out/results.parquet``."""
+    import pyarrow.parquet as pq
+
+    return pq.read_table(Path(out) / "results.parquet")
+
+
+# ------------------------------------------------------------------ driver
+@dataclass(frozen=True)
+class SweepResult:
+    """What :func:`run_sweep` did.
+
+    out : output directory; n_cases : cases in the configuration; n_run : simulated now;
+    n_reused : taken from ``parts/``; n_failed : rows with an error; n_designs : design keys;
+    files : written paths by role; wall_s : s; backend : "local" or "dask";
+    rows : the table as a list of dicts (case order)
+    """
+
+    out: Path
+    n_cases: int
+    n_run: int
+    n_reused: int
+    n_failed: int
+    n_designs: int
+    files: dict[str, str]
+    wall_s: float
+    backend: str
+    rows: list[dict[str, Any]] = field(repr=False)
+
+
+def _progress(total: int, enabled: bool | None, desc: str):
+    if enabled is None:
+        enabled = sys.stderr.isatty()
+    if not enabled or total == 0:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="sim", file=sys.stderr, smoothing=0.1)
+
+
+def run_sweep(
+    cfg: SweepConfig,
+    out: str | Path,
+    *,
+    backend: str = "local",
+    scheduler: str | None = None,
+    client=None,
+    n_jobs: int = -1,
+    progress: bool | None = None,
+    retry_failed: bool = False,
+    figures: bool = True,
+    log: Callable[[str], None] | None = None,
+) -> SweepResult:
+    """Run (or resume) the sweep ``cfg`` into directory ``out``.
+
+    Parameters
+    ----------
+    backend : ``"local"`` (joblib processes, ``n_jobs`` cores, -1 all) or ``"dask"``
+        (``client``, or a client of ``scheduler``, or a LocalCluster of ``n_jobs`` workers)
+    progress : progress bar with ETA on stderr (None: only when stderr is a terminal)
+    retry_failed : run again the cases recorded with an error
+    figures : write the PNG figures
+    """
+    from .gains import parse_gain
+    from .presets import get_preset
+
+    log = log or (lambda msg: None)
+    t_start = time.perf_counter()
+    if backend not in ("local", "dask"):
+        raise SweepConfigError(f"--backend: expected local or dask, got {backend!r}")
+    if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs == 0:
+        raise SweepConfigError(f"--jobs: expected a nonzero integer, got {n_jobs!r}")
+    preset = get_preset(cfg.preset)
+    cases = build_cases(cfg)
+    settings = _settings_of(cfg, preset)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    parts = out / "parts"
+    done = _read_parts(parts)
+    wanted = {c.case_id for c in cases}
+    reusable = {k: v for k, v in done.items() if k in wanted and
+                not (retry_failed and v.get("error"))}
+    pending = [c for c in cases if c.case_id not in reusable]
+    log(f"sweep {cfg.name}: {len(cases)} cases, {len(reusable)} on disk, {len(pending)} to run")
+
+    n = preset.platform.n_states
+    fixed: dict[str, np.ndarray] = {}
+    for ctl in cfg.controller:
+        if ctl == "passive":
+            fixed[ctl] = np.zeros(n)
+        elif ctl not in DESIGNED:
+            fixed[ctl] = parse_gain(ctl, n)  # named gain, gain file or numbers: user error
+    eng = None
+    try:
+        keys = sorted({k for c in pending if (k := _design_key(cfg, preset, c.inputs))},
+                      key=repr)
+        designs: dict[tuple, dict[str, Any]] = {}
+        if keys:
+            eng = _LocalBackend(n_jobs) if backend == "local" else _DaskBackend(
+                scheduler, client, n_jobs)
+            log(f"designs: {len(keys)} ({', '.join(sorted({k[0] for k in keys}))})")
+            items = [(k, cfg.design.cache_dir) for k in keys]
+            for i, d in eng.map(_design_star, items):
+                designs[keys[i]] = d
+        tasks = []
+        for c in pending:
+            t: dict[str, Any] = {
+                "case_id": c.case_id, "inputs": c.inputs, "preset": cfg.preset,
+                "duration_s": settings["duration_s"], "dt": cfg.dt,
+                "window_s": settings["window_s"], "wavenumber": cfg.wave.wavenumber,
+                "tmd_consistent": cfg.monte_carlo.tmd_consistent}
+            key = _design_key(cfg, preset, c.inputs)
+            if key is None:
+                t["gain"] = fixed[c.inputs["controller"]].tolist()
+            else:
+                d = designs[key]
+                t["gain"], t["design_error"] = d["gain"], d["error"]
+                t["design_mu"], t["design_tau_s"] = key[2], key[3]
+            tasks.append(t)
+        batches = [tasks[i : i + cfg.batch_size] for i in range(0, len(tasks), cfg.batch_size)]
+        bar = _progress(len(tasks), progress, f"sweep {cfg.name}")
+        if batches:
+            if eng is None:
+                eng = _LocalBackend(n_jobs) if backend == "local" else _DaskBackend(
+                    scheduler, client, n_jobs)
+            try:
+                for _, rows in eng.map(_run_batch, batches):
+                    _write_part(parts, rows)
+                    for r in rows:
+                        reusable[r["case_id"]] = r
+                    if bar is not None:
+                        bar.update(len(rows))
+            finally:
+                if bar is not None:
+                    bar.close()
+    finally:
+        if eng is not None:
+            eng.close()
+
+    rows = []
+    for c in cases:
+        r = dict(reusable[c.case_id])
+        r["case_index"] = c.index
+        rows.append(r)
+    files = _write_outputs(cfg, out, rows, figures)
+    n_failed = sum(1 for r in rows if r.get("error"))
+    wall = time.perf_counter() - t_start
+    summary = {"name": cfg.name, "cases": len(cases), "run": len(pending),
+               "reused": len(cases) - len(pending), "failed": n_failed,
+               "designs": len({_design_key(cfg, preset, c.inputs) for c in cases} - {None}),
+               "backend": backend, "wall_s": wall, "settings": settings, "files": files}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str),
+                                      encoding="utf-8")
+    files["summary"] = str(out / "summary.json")
+    return SweepResult(out=out, n_cases=len(cases), n_run=len(pending),
+                       n_reused=len(cases) - len(pending), n_failed=n_failed,
+                       n_designs=summary["designs"], files=files, wall_s=wall,
+                       backend=backend, rows=rows)
+
+
+def _design_star(item: tuple) -> dict[str, Any]:
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):  # as in _run_batch: the same design on every backend
+        return _design_task(*item)
+
+
+def _write_outputs(cfg: SweepConfig, out: Path, rows: list[dict[str, Any]],
+                   figures: bool) -> dict[str, str]:
+    import csv
+
+    import pyarrow.parquet as pq
+
+    table = _arrow_table(rows)
+    pq.write_table(table, out / "results.parquet")
+    # csv module rather than pyarrow's writer: a plain header, floats as repr (round-trip)
+    with (out / "results.csv").open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(table.column_names)
+        for r in table.to_pylist():
+            w.writerow(["" if v is None else repr(v) if isinstance(v, float) else v
+                        for v in r.values()])
+    files = {"parquet": str(out / "results.parquet"), "csv": str(out / "results.csv")}
+    if figures:
+        from .sweep_figures import write_figures
+
+        for name, path in write_figures(rows, out / "figures").items():
+            files[f"figure_{name}"] = str(path)
+    return files
+
+
+def copy_config(src: str | Path, out: str | Path) -> None:
+    """Keep the configuration next to its results (``out/config.toml``)."""
+    Path(out).mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(src, Path(out) / "config.toml")
