@@ -25,7 +25,7 @@ SCHEMA = 1
 # Options whose value may start with '-' (negative numbers): argparse would take
 # "-12218,1066,..." for an option, so such values are glued on as "--opt=value".
 _VALUE_OPTS = ("--gain", "--x0", "--tau", "--window", "--force", "--roots-at", "--tau-max",
-               "--duration", "--dt")
+               "--duration", "--dt", "--tau-profile")
 
 
 class UserError(Exception):
@@ -142,7 +142,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="closed-loop delay-differential simulation and metrics")
     _common(p)
     p.add_argument("--gain", required=True, metavar="G", help="as for margin")
-    p.add_argument("--tau", required=True, metavar="T[,T2,...]", help="actuator delay(s), s")
+    p.add_argument("--tau", default=None, metavar="T[,T2,...]", help="actuator delay(s), s")
+    p.add_argument("--tau-profile", default=None, metavar="SPEC",
+                   help="time-varying delay instead of --tau: sin:TAU0:AMP:W (tau0 + amp "
+                   "sin(w t); s, s, rad/s) | random:TAUMIN:TAUMAX:RATE:SEED[:KNOT_DT] (seeded "
+                   "piecewise-linear walk, |tau'| <= RATE < 1)")
     p.add_argument("--duration", default=None, metavar="S",
                    help="simulated time, s (default: the preset's measuring choice)")
     p.add_argument("--x0", default=None, metavar="V1,...", help="initial state (default 0)")
@@ -381,9 +385,21 @@ def cmd_margin(args) -> dict[str, Any]:
 def _simulation_inputs(args, preset, plat):
     n = plat.n_states
     K = _gain(args.gain, n)
-    taus = _floats(args.tau, "--tau")
+    if getattr(args, "tau_profile", None) is not None:
+        if args.tau is not None:
+            raise UserError("give --tau or --tau-profile, not both")
+        from .delays_tv import parse_tau_profile
+
+        try:
+            taus = [parse_tau_profile(args.tau_profile)]
+        except ValueError as e:
+            raise UserError(f"--tau-profile: {e}") from None
+    elif args.tau is None:
+        raise UserError("simulate: give --tau T[,T2,...] or --tau-profile SPEC")
+    else:
+        taus = _floats(args.tau, "--tau")
     for t in taus:
-        if t < 0:
+        if isinstance(t, float) and t < 0:
             raise UserError(f"--tau: delays must be >= 0, got {t:g}")
     duration = _scalar(args.duration, "--duration", positive=True) or preset.duration_s
     dt = _scalar(args.dt, "--dt", positive=True)
@@ -420,7 +436,8 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs):
         m = measure(r, C, s, win if win[0] < win[1] else None)
         rows.append(
             {
-                "tau_s": tau,
+                "tau_s": tau if r.profile is None else r.tau,  # time-varying: upper bound
+                **({"tau_profile": r.profile.spec} if r.profile is not None else {}),
                 "duration_s": duration,
                 "window_s": list(m.window),
                 "floors_pp_m": m.floors_pp,

@@ -35,6 +35,23 @@ or ||x||_inf > 1e6 * max(||x0||_inf, ||f||, 1) (the scale is the initial state o
 excitation's size ``force.magnitude()``, or 1 in state units when both are zero); the
 result then says ``diverged`` and ``diverged_at``.
 
+Time-varying delay (``tau`` a :class:`~jacketctl.delays_tv.DelayProfile`): the input is
+u(t - tau(t)) with a rate bound |tau'| <= d < 1 (larger rates are rejected with ValueError),
+so the delayed argument t - tau(t) is strictly increasing: the monotone pointer and the
+in-step fixed point work unchanged (overlap is tested at the step's right end, where
+t - tau(t) is largest). The breakpoints are no longer k tau: the start-up instant t_1
+(t_1 = tau(t_1), where u switches on from 0 to K x0) and its successors t_{k+1} - tau(t_{k+1})
+= t_k (k < 4) are found by Brent's method (to ~1e-15 s) and put on the mesh, with the same
+drop rule; the random walk's knots (kinks of tau(t)) are put on the mesh as well when the
+knot spacing is at least 2 h. The start-up step is therefore not of reduced order; what
+remains below 4th order is the random profile: a kink of tau at a knot makes u(t - tau(t))
+non-smooth at the later instants whose delayed argument hits a knot or a kink of u (not on
+the mesh), so 4th order is not guaranteed there (observed 5.2 and 3.7 for dt = 0.02 ->
+0.01 -> 0.005 s on the paper model, random:0.01:0.04:0.3:1:0.05); the sinusoidal profile
+keeps order 4 (tests/test_tvdelay.py). tau(0) > 0 is required. The delay is evaluated inside
+the kernel (kind code + parameters, like the forces); the constant path is unchanged bit for
+bit.
+
 The hot loop is one numba function compiled with ``cache=True`` (on disk) and
 ``nogil=True`` (so :func:`simulate_batch` runs cases on threads); the built-in
 forces are evaluated inside it (``_force_eval``), no Python call per step.
@@ -52,6 +69,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from .delays_tv import DelayProfile
 from .forces import (
     KIND_HARMONIC,
     KIND_MORISON,
@@ -62,7 +80,7 @@ from .forces import (
     parse_force,
 )
 
-__all__ = ["DEFAULT_DT", "SimulationResult", "simulate", "simulate_batch"]
+__all__ = ["DEFAULT_DT", "DelayProfile", "SimulationResult", "simulate", "simulate_batch"]
 
 #: Default step bound, s. Measured on the paper model (paper-sfc gain, 200 s, x0 != 0,
 #: harmonic force 0.5 sin(1.8 t) on mode 1) against a dt = 0.0005 s reference, error
@@ -170,9 +188,23 @@ def _ctl_out(K, cs, ctl, xv, dv):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def _tau_eval(tkind, tp, t):
+    """Time-varying delay tau(t) (s) of kind ``tkind`` (jacketctl.delays_tv): 1 sinusoidal
+    tp = [tau0, a, w]; 2 piecewise linear on uniform knots tp = [dt_k, tau_0, ...]."""
+    if tkind == 1:
+        return tp[0] + tp[1] * math.sin(tp[2] * t)
+    s = t / tp[0]
+    i = int(s)
+    if i > tp.size - 3:
+        i = tp.size - 3
+    fr = min(s - i, 1.0)
+    return tp[i + 1] + fr * (tp[i + 2] - tp[i + 1])
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _kernel(
-    A, B, D, K, cs, ctl, tau, tm, idx_tau, x0, fkind, fpar, fstatic, limit, tol, maxit,
-    x, dxl, dxr, um, fm,
+    A, B, D, K, cs, ctl, tau, tkind, tpar, tm, idx_tau, x0, fkind, fpar, fstatic, limit, tol,
+    maxit, x, dxl, dxr, um, fm,
 ):  # fmt: skip
     """RK4 over the mesh ``tm`` for x' = A x + B u(t - tau) + D f; fills x, dxl, dxr, um, fm.
 
@@ -221,7 +253,10 @@ def _kernel(
         t1 = tm[j + 1]
         h = t1 - t0
         on = j >= idx_tau
-        overlap = on and t1 - tau > t0  # some delayed arguments fall inside this step
+        if tkind == 0:
+            overlap = on and t1 - tau > t0  # some delayed arguments fall inside this step
+        else:  # t - tau(t) is increasing (rate bound < 1): its largest value is at t1
+            overlap = on and t1 - _tau_eval(tkind, tpar, t1) > t0
         # k1 is x'(t0+) = the previous step's x'(t1-) (FSAL) except at t = 0 and at
         # t = tau, where u(t - tau) switches on.
         first = 0 if (j == 0 or j == idx_tau) else 1
@@ -266,7 +301,7 @@ def _kernel(
                 # delayed input u(ts - tau) from the Hermite interpolant of K x
                 ud = 0.0
                 if on:
-                    a = ts - tau
+                    a = ts - tau if tkind == 0 else ts - _tau_eval(tkind, tpar, ts)
                     if overlap and a >= t0:
                         hp = h
                         y0 = kx[j]
@@ -384,6 +419,44 @@ def _mesh(duration: float, dt: float, tau: float) -> tuple[np.ndarray, int]:
     return tm, idx
 
 
+def _mesh_tv(duration: float, dt: float, chain: np.ndarray, kinks: np.ndarray
+             ) -> tuple[np.ndarray, int]:
+    """Mesh for a time-varying delay: the uniform grid plus the start-up chain ``chain``
+    (t_1 < t_2 < ..., s; :meth:`DelayProfile.breakpoints`) and the profile's kinks ``kinks``
+    (s). Grid points and kinks within ``_DROP_FRACTION * h`` of a kept breakpoint are
+    dropped. Returns the mesh and the index of t_1 (m when the run ends before it)."""
+    n_steps = max(1, math.ceil(duration / dt * (1.0 - 1e-12)))
+    h = duration / n_steps
+    grid = np.arange(n_steps + 1) * h
+    grid[-1] = duration
+    lim = duration - 1e-9 * h
+    chain = chain[(chain > 0) & (chain < lim)]
+    kinks = kinks[(kinks > 0) & (kinks < lim)]
+    if kinks.size and h < 0.5 * float(np.min(np.diff(kinks), initial=np.inf)):
+        if chain.size:  # a kink next to a start-up breakpoint is dropped
+            j = np.clip(np.searchsorted(chain, kinks), 1, chain.size) - 1
+            j2 = np.clip(j + 1, 0, chain.size - 1)
+            dk = np.minimum(np.abs(kinks - chain[j]), np.abs(kinks - chain[j2]))
+            kinks = kinks[dk >= _DROP_FRACTION * h]
+        bps = np.unique(np.concatenate((chain, kinks)))
+    else:
+        bps = chain
+    if bps.size:
+        keep = np.ones(grid.size, dtype=bool)
+        if n_steps >= 2:
+            j = np.clip(np.searchsorted(bps, grid), 1, bps.size) - 1
+            j2 = np.clip(j + 1, 0, bps.size - 1)
+            dg = np.minimum(np.abs(grid - bps[j]), np.abs(grid - bps[j2]))
+            keep[1:-1] = dg[1:-1] >= _DROP_FRACTION * h
+        kept = grid[keep]
+        tm = np.insert(kept, np.searchsorted(kept, bps), bps)
+        tm = tm[np.concatenate(([True], np.diff(tm) > 0))]
+    else:
+        tm = grid
+    idx = int(np.searchsorted(tm, chain[0])) if chain.size else tm.size
+    return tm, idx
+
+
 # --------------------------------------------------------------------------- result
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
@@ -403,6 +476,9 @@ class SimulationResult:
         right end (left limit): with ``x`` they define the Hermite interpolant.
     gain : (n,) the feedback gain K: the applied force is u(t) = K x(t - tau) for
         t >= tau and 0 before.
+    profile : the time-varying delay (:class:`~jacketctl.delays_tv.DelayProfile`) or None
+        for a constant one; with a profile ``tau`` is its upper bound (s) and u(t) =
+        K x(t - tau(t)) from the start-up instant t* (t* = tau(t*)) on, 0 before.
     """
 
     t: np.ndarray
@@ -418,6 +494,7 @@ class SimulationResult:
     dx_left: np.ndarray = field(repr=False)
     dx_right: np.ndarray = field(repr=False)
     gain: np.ndarray = field(repr=False)
+    profile: DelayProfile | None = None
 
     def dense(self, t) -> np.ndarray:
         """Hermite-interpolated state at times ``t`` (s): (n,) for a scalar, else (k, n).
@@ -489,7 +566,11 @@ def _check_gain(K, n: int) -> np.ndarray:
     return np.ascontiguousarray(K.reshape(n))
 
 
-def _check_tau(tau) -> float:
+def _check_tau(tau) -> float | DelayProfile:
+    """A constant delay (s, float) or a time-varying :class:`DelayProfile` (a constant
+    profile becomes its float, so the constant path is used)."""
+    if isinstance(tau, DelayProfile):
+        return float(tau.params[0]) if tau.is_constant else tau
     try:
         t = float(tau)
     except (TypeError, ValueError):
@@ -515,13 +596,25 @@ def _check_common(n, n_modes, duration, x0, force, dt):
 
 #: ``ctl`` of plain state feedback: no switching term, no actuator limits (see _kernel).
 _CTL_LINEAR = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
+_NO_TPAR = np.zeros(1)  # delay-profile parameters of a constant delay (unused)
 
 
 def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> SimulationResult:
     """One run of the kernel. ``cs`` (n,), ``ctl`` (6,): controller switching term and
     actuator limits (layout in :func:`_kernel`; set by jacketctl.controllers), default
-    plain state feedback u = K x."""
+    plain state feedback u = K x. ``tau``: a float (s) or a non-constant DelayProfile."""
     start = time.perf_counter()
+    profile = tau if isinstance(tau, DelayProfile) else None
+    if profile is not None:
+        tkind, tpar = profile.pack(duration)
+        tkind = np.int64(tkind)
+        chain = profile.breakpoints(duration)
+        kinks = profile.knot_times(duration)
+        if not float(profile.value(0.0, duration)) > 0.0:
+            raise ValueError("tau profile: tau(0) must be > 0 s")
+        tau = profile.tau_max
+    else:
+        tkind, tpar = np.int64(0), _NO_TPAR
     n, nf = D.shape
     limit = _DIVERGENCE_FACTOR * max(float(np.max(np.abs(x0))), force.magnitude(), 1.0)
     fpar = np.ascontiguousarray(force.params(), dtype=float)
@@ -536,7 +629,10 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
         A_run = np.ascontiguousarray(A + np.outer(B, K)) if direct else A
     h_bound = dt
     for _ in range(_MAX_HALVINGS + 1):
-        tm, idx = _mesh(duration, h_bound, tau)
+        if profile is None:
+            tm, idx = _mesh(duration, h_bound, tau)
+        else:
+            tm, idx = _mesh_tv(duration, h_bound, chain, kinks)
         m = tm.size
         x = np.empty((m, n))
         dxl = np.empty((m - 1, n))
@@ -544,7 +640,8 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
         um = np.empty(m)
         fm = np.empty((m, nf))
         n_valid, status, bad = _kernel(
-            A_run, B, D, K, cs, ctl, tau, tm, np.int64(m if tau == 0.0 else idx), x0,
+            A_run, B, D, K, cs, ctl, tau, tkind, tpar, tm,
+            np.int64(m if tau == 0.0 else idx), x0,
             np.int64(force.KIND), fpar, not force.DEPENDS_ON_STATE, limit,
             _FIXED_POINT_TOL, np.int64(_FIXED_POINT_MAXIT), x, dxl, dxr, um, fm,
         )  # fmt: skip
@@ -554,7 +651,8 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
         h_bound *= 0.5
     else:
         raise RuntimeError(
-            f"simulate: in-step fixed point did not converge for tau = {tau:g} s "
+            f"simulate: in-step fixed point did not converge for tau = "
+            f"{profile.spec if profile else f'{tau:g}'} s "
             f"even with dt = {h_bound * 2:g} s"
         )
     if direct:
@@ -579,6 +677,7 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
         dx_left=dxl,
         dx_right=dxr,
         gain=K.copy(),
+        profile=profile,
     )
 
 
@@ -587,7 +686,7 @@ def simulate(
     B,
     D,
     K,
-    tau: float,
+    tau: float | DelayProfile,
     *,
     duration: float,
     x0=None,
@@ -596,13 +695,17 @@ def simulate(
 ) -> SimulationResult:
     """Simulate x' = A x + B u(t - tau) + D f(x, t), u = K x, u = 0 before t = 0 (eq. (3)).
 
+    With a time-varying delay (``tau`` a :class:`~jacketctl.delays_tv.DelayProfile`) the
+    input is u(t - tau(t)) (module docstring, "Time-varying delay").
+
     Parameters
     ----------
     A : (n, n) state matrix, 1/s and 1/s^2 entries (eq. (4))
     B : (n,) or (n, 1) input vector (per N)
     D : (n, N) force input matrix
     K : (n,) or (1, n) state-feedback gain, u = K x (N per unit state)
-    tau : actuator delay, s (>= 0; 0 gives the ODE with A + B K)
+    tau : actuator delay, s (>= 0; 0 gives the ODE with A + B K), or a DelayProfile
+        (constant: the same run as the float; sinusoidal / random: tau(t), rate bound < 1)
     duration : length of the run, s (> 0)
     x0 : (n,) initial state (default 0)
     force : a :class:`~jacketctl.forces.ForceModel`, a spec string
@@ -631,7 +734,8 @@ def simulate_batch(
     dt: float | None = None,
     n_jobs: int = -1,
 ) -> list[SimulationResult]:
-    """Run :func:`simulate` for each ``(K, tau)`` in ``cases`` on a thread pool.
+    """Run :func:`simulate` for each ``(K, tau)`` in ``cases`` on a thread pool
+    (``tau`` a float, s, or a :class:`~jacketctl.delays_tv.DelayProfile`).
 
     The compiled kernel releases the GIL, so cases run in parallel on
     ``n_jobs`` threads (-1: all cores). Results are in the order of ``cases`` and
