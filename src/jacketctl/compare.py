@@ -10,7 +10,11 @@ given separately where it exists, and null for passive/bare, which apply no forc
 
 Controllers: passive (TMD, u = 0: the source's "no control"), bare (TMD removed), SFC
 (the source's published gain), LQR (Bryson weights), Hinf-SF (LMI), DOFC (LMI output
-feedback on displacements), ISMC, NLC. The switching gain rho of ISMC and NLC is
+feedback on displacements), ISMC, NLC, and predictor feedback on the SFC gain
+(:mod:`jacketctl.controllers.predictor`): "Predictor SFC (h = tau)" with the delay known
+in each run, "Predictor SFC (h = 0.1 s)" with a fixed assumed delay (its ``delay_margin_s``
+is null when it is not stable on [0, h]; its exact stability intervals are in its notes;
+its force range is sampled at the mesh points). The switching gain rho of ISMC and NLC is
 1.2 x the peak matched wave force |G D f| along the Hinf-SF run at tau = 0 (the wave
 changes little between the well-damped loops; the ISMC run reports its sigma peak, so a
 boundary-layer exit is visible).
@@ -34,6 +38,8 @@ __all__ = ["DEFAULT_TAUS", "RHO_FACTOR", "design_controllers", "run_compare", "R
 
 DEFAULT_TAUS = tuple(round(0.01 * k, 2) for k in range(13))
 RHO_FACTOR = 1.2
+#: Assumed delay (s) of the fixed-h predictor row (the other predictor row uses h = tau).
+PREDICTOR_H = 0.1
 ROW_KEYS = ("controller", "tau_s", "floors_pp_m", "control_range_n", "diverged",
             "delay_margin_s")
 
@@ -103,6 +109,25 @@ def design_controllers(preset, log: Callable[[str], None] = lambda m: None) -> l
         "unmatched part")
     nlc = design_nlc(P, rho=rho)
     add(nlc, notes=f"rho {rho:.4g} N, k {nlc.info['k']:.4g}, phi {nlc.boundary:.4g}")
+    # Predictor feedback (controllers.predictor) on the published SFC gain: with the delay
+    # known (h = tau in each run) and with a fixed assumed delay (mismatch elsewhere).
+    from .controllers.predictor import PredictorController, mismatch_analysis
+
+    Ks = parse_gain("paper-sfc")
+    out.append({"law": PredictorController(Ks, 0.0, A, B, name="Predictor SFC (h = tau)"),
+                "plant": plant, "delay_margin_s": None, "linearised_margin_s": None,
+                "certified": None, "matched": True,
+                "notes": "assumed delay h = the run's tau: finite spectrum eig(A + B K) for "
+                "every known delay (no delay margin)"})
+    ma = mismatch_analysis(A, B, Ks, PREDICTOR_H)
+    ivs = ", ".join(f"({a:.4f}, {b:.4f})" for a, b in ma.stable_intervals)
+    out.append({"law": PredictorController(Ks, PREDICTOR_H, A, B,
+                                           name=f"Predictor SFC (h = {PREDICTOR_H:g} s)"),
+                "plant": plant, "delay_margin_s": ma.stable_range[1] if ma.stable_range[0] == 0
+                else None, "linearised_margin_s": None, "certified": None,
+                "notes": f"fixed assumed delay h = {PREDICTOR_H:g} s; exact stability intervals "
+                f"of the true delay: {ivs} s (delay_margin_s: null, not stable on [0, h])"})
+    log("designed predictors")
     return out
 
 
@@ -129,6 +154,11 @@ def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = N
     """Design, simulate over ``taus`` (s), write the outputs to ``out`` (if given)."""
     from . import __version__
     from .controllers import measure_controller, simulate_controller_batch
+    from .controllers.predictor import (
+        PredictorController,
+        measure_predictor,
+        simulate_predictor_batch,
+    )
     from .presets import get_preset
 
     t0 = time.perf_counter()
@@ -149,6 +179,14 @@ def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = N
     rows: list[dict] = []
     for e in entries:
         A, B, D = e["plant"]
+        if isinstance(e["law"], PredictorController):
+            cases = [(e["law"].with_delay(t) if e.get("matched") else e["law"], t)
+                     for t in taus]
+            runs = simulate_predictor_batch(A, B, D, cases, duration=dur, force=force)
+            for tau, r in zip(taus, runs, strict=True):
+                rows.append(_row(e, tau, measure_predictor(r, C, s, window), r))
+            log(f"simulated {e['law'].name} ({time.perf_counter() - t0:.1f} s)")
+            continue
         runs = simulate_controller_batch(A, B, D, [(e["law"], t) for t in taus],
                                          duration=dur, force=force)
         for tau, r in zip(taus, runs, strict=True):

@@ -14,15 +14,25 @@ from .base import (
     simulate_controller_batch,
     state_feedback,
 )
+from .predictor import (
+    PredictorController,
+    mismatch_analysis,
+    simulate_predictor,
+    simulate_predictor_batch,
+)
 
 __all__ = [
     "ActuatorLimits",
     "ControlledRun",
     "ControllerLaw",
     "ControlMetrics",
+    "PredictorController",
     "controller_delay_analysis",
     "measure_controller",
+    "mismatch_analysis",
     "simulate_controller",
     "simulate_controller_batch",
+    "simulate_predictor",
+    "simulate_predictor_batch",
     "state_feedback",
 ]
