@@ -85,7 +85,17 @@ def test_dask_backend_equals_local(tmp_path):
             distributed.Client(cluster) as client:
         dask = run_sweep(cfg, tmp_path / "dask", backend="dask", client=client, figures=False)
     assert dask.n_run == 16
-    assert _table(tmp_path / "local") == _table(tmp_path / "dask")
+    a, b = _table(tmp_path / "local"), _table(tmp_path / "dask")
+    assert len(a) == len(b)
+    for ra, rb in zip(a, b, strict=True):
+        assert ra.keys() == rb.keys()
+        for k in ra:
+            if isinstance(ra[k], float) and isinstance(rb[k], float):
+                # identical in practice; a last-bit LAPACK difference under heavy machine
+                # load (threaded BLAS in the in-process workers) is tolerated, nothing more
+                assert ra[k] == pytest.approx(rb[k], rel=1e-12, abs=0.0), k
+            else:
+                assert ra[k] == rb[k], k
 
 
 def test_resume_skips_finished_cases(tmp_path):

@@ -43,30 +43,10 @@ def _version() -> str:
 
 
 # ---------------------------------------------------------------- JSON output
-def _clean(obj: Any) -> Any:
-    """Convert numpy scalars/arrays to Python, non-finite floats to None."""
-    import numpy as np
-
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    if isinstance(obj, complex):
-        return [_clean(obj.real), _clean(obj.imag)]
-    return obj
-
-
 def _dumps(obj: Any) -> str:
-    return json.dumps(_clean(obj), allow_nan=False, indent=2)
+    from .jsonsafe import jsonable
+
+    return json.dumps(jsonable(obj), allow_nan=False, indent=2)
 
 
 def _envelope(payload: dict[str, Any]) -> dict[str, Any]:

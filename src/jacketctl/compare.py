@@ -208,7 +208,7 @@ def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = N
 
 
 def _write(out: Path, result: dict, figures: bool) -> dict[str, str]:
-    from .cli import _clean  # strict JSON (non-finite -> null), the CLI's own rule
+    from .jsonsafe import jsonable  # strict JSON (non-finite -> null)
 
     out.mkdir(parents=True, exist_ok=True)
     files = {"json": str(out / "compare.json"), "csv": str(out / "compare.csv"),
@@ -248,7 +248,7 @@ def _write(out: Path, result: dict, figures: bool) -> dict[str, str]:
         files["png"] = str(out / "compare.png")
         _figure(result, Path(files["png"]))
     result = dict(result, files=files)
-    Path(files["json"]).write_text(json.dumps(_clean(result), indent=2, allow_nan=False) + "\n",
+    Path(files["json"]).write_text(json.dumps(jsonable(result), indent=2, allow_nan=False) + "\n",
                                    encoding="utf-8")
     return files
 

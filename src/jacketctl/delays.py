@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from .jsonsafe import jsonable
+
 __all__ = ["DelaysSettings", "run_delays", "report_tables", "DDSFC_TAU", "AMPLITUDE_FACTOR"]
 
 DDSFC_TAU = 0.08  # s, the source's design delay
@@ -78,23 +80,6 @@ def _key(kind: str, arrays: tuple, **inputs) -> str:
     return h.hexdigest()[:24]
 
 
-def _plain(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _plain(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    return obj
-
-
 def _cached(s: DelaysSettings, kind: str, arrays: tuple, make: Callable[[], dict],
             verify: Callable[[dict], bool], **inputs) -> tuple[dict, bool]:
     """A JSON-able design dict from the cache if it re-verifies, else ``make()`` (stored)."""
@@ -106,7 +91,7 @@ def _cached(s: DelaysSettings, kind: str, arrays: tuple, make: Callable[[], dict
                 return d, True
         except (OSError, ValueError, KeyError, TypeError):
             pass  # a bad entry is recomputed
-    d = _plain(make())
+    d = jsonable(make())
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(d), encoding="utf-8")
@@ -333,7 +318,7 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
                                for c in CONDITIONS},
     } for r in rows]
     mo = designs["margin-optimal"]
-    return _plain({
+    return jsonable({
         "preset": preset.name, "mu": mu,
         "simulation": {
             "duration_s": preset.duration_s, "window_s": list(preset.window_s), "x0": "zero",

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import sys
 import time
@@ -33,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from .jsonsafe import jsonable
 from .reference import (
     PAPER_CLAIMS,
     PAPER_DELAY_BOUND_NOTE,
@@ -537,11 +537,11 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
             rep.figure(_figure(name, caption, find(ctrl, tau), P, preset.window_s))
     rep.write(out)
     results["wall_s"] = time.perf_counter() - t_start
-    (out / "results.json").write_text(json.dumps(_jsonable(results), indent=2,
+    (out / "results.json").write_text(json.dumps(jsonable(results), indent=2,
                                                  allow_nan=False) + "\n", encoding="utf-8")
     log(f"wrote {out / 'report.md'}, {out / 'report.html'}, {out / 'results.json'} "
         f"({results['wall_s']:.1f} s)")
-    return _jsonable(results)
+    return jsonable(results)
 
 
 def _comparison_rows(preset, log) -> list[dict]:
@@ -578,17 +578,3 @@ def _public(rows: list[dict]) -> list[dict]:
     return [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows]
 
 
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (np.bool_, bool)):
-        return bool(obj)
-    if isinstance(obj, (np.integer, int)):
-        return int(obj)
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if math.isfinite(float(obj)) else None
-    return obj
