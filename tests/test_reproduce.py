@@ -81,3 +81,15 @@ def test_results_json_keys_and_numbers(outdir):
     # the exact margin of the published gain brackets the simulated bound on the 5 ms grid
     b = next(b for b in res["delay_bounds"] if b["controller"] == "SFC (published)")
     assert abs(b["simulated_bound_s"] - b["delay_margin_s"]) <= 0.01
+
+
+def test_certified_delays_by_condition(outdir):
+    res = json.loads((outdir / "results.json").read_text())
+    rows = res["certified_delays"]
+    assert {r["controller"] for r in rows} == {"SFC (ours)", "SFC (published)", "DDSFC (ours)"}
+    for r in rows:
+        # each condition certifies at least Jensen's delay, none exceeds the exact margin
+        assert 0 < r["jensen"] <= r["wirtinger"] + 1e-4 <= r["delay_margin_s"] + 2e-4
+        assert r["bessel-legendre"] <= r["delay_margin_s"]
+    dd = next(r for r in rows if r["controller"] == "DDSFC (ours)")
+    assert dd["jensen"] >= 0.08 - 1e-4  # the design's own certificate level

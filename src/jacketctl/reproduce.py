@@ -167,6 +167,53 @@ def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
     return out
 
 
+CONDITIONS = ("jensen", "wirtinger", "bessel-legendre")
+
+
+def _certified_delays(designs: dict, P, mu: float, settings: ReproduceSettings,
+                      log) -> list[dict]:
+    """Largest delay each condition certifies for each gain (fixed-K analysis LMI,
+    bisection to 0.1 ms); cached by inputs, the stored certificate re-checked on load."""
+    from .designfile import DesignFileError, load_design, save_design
+    from .synthesis.conditions import check_condition
+    from .synthesis.lkf import max_certified_delay_fixed_gain
+
+    A, B, D = P.matrices()
+    rows = []
+    t0 = time.perf_counter()
+    for name, d in designs.items():
+        row: dict[str, Any] = {"controller": name, "delay_margin_s": d["delay_margin_s"]}
+        for cond in CONDITIONS:
+            key = _key("analysis", A, B, D, cond=cond, mu=mu, gain=tuple(d["gain"]), tol=1e-4)
+            path = _cache_dir(settings) / f"analysis-{key}.json"
+            tau = None
+            if path.exists():
+                try:
+                    doc = load_design(path)
+                    c = doc["certificate"]
+                    t = doc["tau_s"]
+                    if t == 0.0 or check_condition(cond, A, B, D, d["gain"], c["P"], c["Q"],
+                                                   c["R"], t, mu).certified:
+                        tau = t
+                except (DesignFileError, KeyError, ValueError):
+                    tau = None
+            if tau is None:
+                r = max_certified_delay_fixed_gain(cond, A, B, D, d["gain"], mu, tol=1e-4)
+                tau = r.max_certified_tau
+                cert = ({} if r.certificate is None else
+                        {"P": r.certificate.P, "Q": r.certificate.Q, "R": r.certificate.R})
+                try:
+                    path.parent.mkdir(parents=True, exist_ok=True)
+                    save_design(path, gain=d["gain"], kind="analysis", tau_s=tau, mu=mu,
+                                certificate=cert, provenance={"condition": cond})
+                except OSError:
+                    pass
+            row[cond] = tau
+        rows.append(row)
+    log(f"certified delays by condition: {time.perf_counter() - t0:.1f} s")
+    return rows
+
+
 # ------------------------------------------------------------------ simulations
 @dataclass
 class _Case:
@@ -407,6 +454,8 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
             "explanation": _explain(d["delay_margin_s"], sim, claim, step),
         })
 
+    certified = _certified_delays(designs, P, preset.mu, settings, log)
+
     # What the wave force satisfies along the runs (bound (5) vs the model)
     from .waves import self_excitation
 
@@ -436,6 +485,7 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
         "delay_bounds": bounds,
         "calibration": preset.calibration,
         "model_bound": model_bound,
+        "certified_delays": certified,
         "wall_s": None,
     }
 
@@ -491,6 +541,15 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
         [{**b, "run": f"{preset.duration_s:g} s / {preset.window_s[0]:g}-"
           f"{preset.window_s[1]:g} s, grid {step * 1e3:g} ms"} for b in bounds],
         note=PAPER_DELAY_BOUND_NOTE))
+    rep.heading("Certified delays by condition")
+    rep.table(Table("certified_delays", "Largest delay certified for each gain (s), mu = "
+                    f"{preset.mu:g}", [("controller", "Controller"), ("jensen", "Jensen (22)"),
+                                       ("wirtinger", "Wirtinger"),
+                                       ("bessel-legendre", "Bessel-Legendre"),
+                                       ("delay_margin_s", "exact margin")], certified,
+                    note="Fixed-gain analysis LMIs (jacketctl.synthesis.lkf), bisection to "
+                    "0.1 ms, each certificate checked in numpy; no sufficient condition can "
+                    "exceed the exact margin. More designs: `jacketctl delays`."))
     rep.heading("Designs")
     rep.text("\n".join(
         f"- **{k}**: K = [{', '.join(fmt(float(g), 6) for g in v['gain'])}], exact delay "
