@@ -159,3 +159,13 @@ def test_console_script_help():
     r = subprocess.run([sys.executable, "-m", "jacketctl.cli", "--help"], capture_output=True,
                        text=True)
     assert r.returncode == 0 and "simulate" in r.stdout
+
+
+def test_unwritable_output_is_a_one_line_user_error(capsys):
+    for argv in (["reproduce", "--out", "/proc/nonexistent/x"],
+                 ["compare", "--out", "/proc/nonexistent/x"],
+                 ["simulate", "--gain", "paper-sfc", "--tau", "0", "--duration", "1",
+                  "--output", "/proc/nonexistent/x.csv"]):
+        c, out, err = run(capsys, *argv)
+        assert c == 2, argv
+        assert len(err.strip().splitlines()) == 1 and "Traceback" not in err

@@ -586,6 +586,10 @@ def cmd_reproduce(args) -> dict[str, Any]:
     if args.config is not None:
         raise UserError("reproduce runs a preset as it is: --config does not apply")
     preset = "paper-calibrated" if args.preset == "paper" else args.preset
+    try:  # fail now, not after the simulations, if DIR cannot be written
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UserError(f"--out: cannot create {args.out}: {e.strerror}") from None
     settings = ReproduceSettings(preset=preset, grid_step_s=0.005 if args.quick else 0.001,
                                  figures=not args.no_figures)
     quiet = args.json and not sys.stderr.isatty()
@@ -875,6 +879,11 @@ def cmd_compare(args) -> dict[str, Any]:
     duration = _scalar(args.duration, "--duration", positive=True)
     quiet = args.json and not sys.stderr.isatty()
     log = (lambda m: None) if quiet else (lambda m: print(f"jacketctl: {m}", file=sys.stderr))
+    if args.out is not None:
+        try:  # fail now, not after the simulations, if DIR cannot be written
+            Path(args.out).mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise UserError(f"--out: cannot create {args.out}: {e.strerror}") from None
     res = run_compare(taus, args.out, preset_name=args.preset, duration=duration,
                       figures=not args.no_figures, log=log)
     res.pop("schema", None)
@@ -967,6 +976,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 user = False
             elif isinstance(e, ValueError):
                 user = True  # library input validation: the user's numbers
+            elif isinstance(e, OSError) and e.filename is not None:
+                user = True  # a path the user gave cannot be read or written
+                e = UserError(f"{e.filename}: {e.strerror}")
             else:
                 raise
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
