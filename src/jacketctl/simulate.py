@@ -169,6 +169,8 @@ def _ctl_out(K, cs, ctl, xv, dv):
     for i in range(K.size):
         u += K[i] * xv[i]
         du += K[i] * dv[i]
+    if ctl is None:  # plain state feedback: pruned at compile time
+        return u, du
     a = ctl[0]
     if a != 0.0:  # switching term with boundary layer (ISMC, NLC: jacketctl.controllers)
         sg = 0.0
@@ -227,10 +229,20 @@ def _kernel(
     actuator tracking the delayed command u_d, N/s, 1/s) and the plant sees u_a;
     inst = 1 applies u_c(t) undelayed (tau = 0 with a nonlinear law or limits).
     """
-    umax = ctl[2]
-    rate = ctl[3]
-    kr = ctl[4]
-    inst = ctl[5] != 0.0
+    # ctl = None (plain state feedback) compiles a specialisation with the controller and
+    # actuator branches pruned: a faster first compile and a faster loop for the common case.
+    if ctl is None:
+        umax = 0.0
+        rate = 0.0
+        kr = 0.0
+        inst = False
+        sw = 0.0
+    else:
+        umax = ctl[2]
+        rate = ctl[3]
+        kr = ctl[4]
+        inst = ctl[5] != 0.0
+        sw = abs(ctl[0])
     m = tm.size
     n = x0.size
     nf = fm.shape[1]
@@ -355,7 +367,7 @@ def _kernel(
                 break
             # fixed point on this step's own right-end values
             nkx, nkf = _ctl_out(K, cs, ctl, xs, ks[4])
-            scale = 1e-300 + abs(ctl[0])
+            scale = 1e-300 + sw
             for i in range(n):
                 scale += abs(K[i]) * (abs(xs[i]) + h * abs(ks[4, i]))
             err = abs(nkx - pkx) + h * abs(nkf - pkf)
@@ -624,6 +636,7 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
     direct = tau == 0.0 and linear
     # tau = 0 with a nonlinear law or limits: the kernel applies u_c(t) undelayed.
     ctl[5] = 1.0 if (tau == 0.0 and not linear) else 0.0
+    plain = linear and ctl[5] == 0.0 and ctl[4] == 0.0  # runs the ctl = None specialisation
     # tau = 0: u(t) = K x(t) is the ODE with A + B K (no delayed input in the kernel).
     with np.errstate(over="ignore", invalid="ignore"):  # a huge K just diverges
         A_run = np.ascontiguousarray(A + np.outer(B, K)) if direct else A
@@ -640,7 +653,7 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
         um = np.empty(m)
         fm = np.empty((m, nf))
         n_valid, status, bad = _kernel(
-            A_run, B, D, K, cs, ctl, tau, tkind, tpar, tm,
+            A_run, B, D, K, cs, None if plain else ctl, tau, tkind, tpar, tm,
             np.int64(m if tau == 0.0 else idx), x0,
             np.int64(force.KIND), fpar, not force.DEPENDS_ON_STATE, limit,
             _FIXED_POINT_TOL, np.int64(_FIXED_POINT_MAXIT), x, dxl, dxr, um, fm,
