@@ -169,3 +169,17 @@ def test_unwritable_output_is_a_one_line_user_error(capsys):
         c, out, err = run(capsys, *argv)
         assert c == 2, argv
         assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_compare_with_actuator_limits(capsys):
+    d = run_json(capsys, "compare", "--tau", "0", "--duration", "30", "--force-max", "2e4",
+                 "--stroke-max", "5", "--no-figures")
+    assert d["limits"]["force_max_n"] == 2e4
+    rows = {r["controller"]: r for r in d["rows"]}
+    sfc = rows["SFC (published)"]
+    assert sfc["control_range_n"] <= 4e4 * (1 + 1e-12)
+    assert sfc["saturated_fraction"] > 0 and sfc["stroke_limit_hit"] is True
+    for r in d["rows"]:
+        for k in ("controller", "tau_s", "floors_pp_m", "control_range_n", "diverged",
+                  "delay_margin_s"):
+            assert k in r

@@ -229,6 +229,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write compare.json/.csv/.md/.png here")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
+    p.add_argument("--force-max", default=None, metavar="N",
+                   help="actuator force limit |u| <= N (saturation)")
+    p.add_argument("--rate-max", default=None, metavar="N/S",
+                   help="actuator force-rate limit |du/dt| <= N/s")
+    p.add_argument("--stroke-max", default=None, metavar="M",
+                   help="TMD stroke limit |zT - xd| <= M (reported when hit)")
     return parser
 
 
@@ -884,8 +890,16 @@ def cmd_compare(args) -> dict[str, Any]:
             Path(args.out).mkdir(parents=True, exist_ok=True)
         except OSError as e:
             raise UserError(f"--out: cannot create {args.out}: {e.strerror}") from None
+    lim = [_scalar(v, name, positive=True) for v, name in
+           ((args.force_max, "--force-max"), (args.rate_max, "--rate-max"),
+            (args.stroke_max, "--stroke-max"))]
+    limits = None
+    if any(v is not None for v in lim):
+        from .controllers import ActuatorLimits
+
+        limits = ActuatorLimits(force_max=lim[0], rate_max=lim[1], stroke_max=lim[2])
     res = run_compare(taus, args.out, preset_name=args.preset, duration=duration,
-                      figures=not args.no_figures, log=log)
+                      figures=not args.no_figures, log=log, limits=limits)
     res.pop("schema", None)
     res.pop("version", None)
     if not args.json:
@@ -894,9 +908,10 @@ def cmd_compare(args) -> dict[str, Any]:
             dm = r["delay_margin_s"]
             if r["diverged"]:
                 fl = f"diverged at {r['diverged_at_s']:.4g} s"
+            hit = "  STROKE LIMIT HIT" if r.get("stroke_limit_hit") else ""
             print(f"{r['controller']:16s} tau {r['tau_s']:.3f} s  floors [{fl}] m  "
                   f"u_r {r['control_range_n']:.4g} N  exact delay margin "
-                  f"{'-' if dm is None else format(dm, '.6f')} s")
+                  f"{'-' if dm is None else format(dm, '.6f')} s{hit}")
     return res
 
 

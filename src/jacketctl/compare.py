@@ -144,14 +144,21 @@ def _row(entry: dict, tau: float, m, run) -> dict:
         "sigma_peak": m.sigma_peak,
         "boundary_layer": None if law.is_linear else law.boundary,
         "diverged_at_s": run.result.diverged_at,
+        "stroke_limit_hit": getattr(m, "stroke_limit_hit", None),
+        "saturated_fraction": getattr(m, "saturated_fraction", None),
     }
 
 
 def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = None,
                 preset_name: str = "paper-calibrated", duration: float | None = None,
-                figures: bool = True, log: Callable[[str], None] = lambda m: None
-                ) -> dict[str, Any]:
-    """Design, simulate over ``taus`` (s), write the outputs to ``out`` (if given)."""
+                figures: bool = True, log: Callable[[str], None] = lambda m: None,
+                limits=None) -> dict[str, Any]:
+    """Design, simulate over ``taus`` (s), write the outputs to ``out`` (if given).
+
+    ``limits``: a :class:`~jacketctl.controllers.ActuatorLimits` applied to every
+    controller-law run (force saturation, rate limit, stroke limit reported); the predictor
+    rows run without limits (their loop does not model them) and say so.
+    """
     from . import __version__
     from .controllers import measure_controller, simulate_controller_batch
     from .controllers.predictor import (
@@ -188,7 +195,7 @@ def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = N
             log(f"simulated {e['law'].name} ({time.perf_counter() - t0:.1f} s)")
             continue
         runs = simulate_controller_batch(A, B, D, [(e["law"], t) for t in taus],
-                                         duration=dur, force=force)
+                                         duration=dur, force=force, limits=limits)
         for tau, r in zip(taus, runs, strict=True):
             rows.append(_row(e, tau, measure_controller(r, C, s, window), r))
         log(f"simulated {e['law'].name} ({time.perf_counter() - t0:.1f} s)")
@@ -201,6 +208,10 @@ def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = N
               "measuring": {"duration_s": dur, "window_s": list(window), "x0": "zero",
                             "force": force.spec},
               "taus_s": taus, "rows": rows, "designs": designs, "files": None,
+              "limits": None if limits is None else {
+                  "force_max_n": limits.force_max, "rate_max_n_s": limits.rate_max,
+                  "stroke_max_m": limits.stroke_max,
+                  "note": "applied to the controller-law rows; predictor rows unlimited"},
               "wall_s": time.perf_counter() - t0}
     if out is not None:
         result["files"] = _write(Path(out), result, figures)
