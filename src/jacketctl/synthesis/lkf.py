@@ -397,25 +397,31 @@ def max_certified_delay_fixed_gain(condition: str, A, B, D, K, mu: float = 0.8, 
     t0 = time.perf_counter()
     dm = delay_margin(A, B, K)  # raises NotStabilisingError if A + BK is not Hurwitz
     an = _Analysis(condition, A, B, D, K, mu, solver)
+    lo, hi, best, attempts = bisect_certified(an, dm if tau_hi is None else tau_hi, tol)
+    return FixedGainDelay(condition, K.copy(), mu, lo, (lo, hi), best, dm, attempts,
+                          tol, time.perf_counter() - t0)
+
+
+def bisect_certified(analysis, hi: float | None, tol: float):
+    """Largest tau in [0, hi] that ``analysis(tau)`` certifies, by bisection to ``tol`` (s).
+
+    ``analysis(tau)`` returns a certificate with ``.certified`` or None; ``hi`` None (a
+    delay-independent stable K) starts at 1 s and doubles up to 100 s. Returns
+    (lo, hi, best certificate or None, attempts ((tau, certified), ...)).
+    """
     attempts: list[tuple[float, bool]] = []
 
-    def ok(tau: float) -> ConditionCertificate | None:
-        c = an(tau)
+    def ok(tau: float):
+        c = analysis(tau)
         good = c is not None and c.certified
         attempts.append((tau, good))
         return c if good else None
 
     lo, best = 0.0, None
-    if tau_hi is not None:
-        hi = tau_hi
-    elif dm is not None:
-        hi = dm
-    else:
+    if hi is None:
         hi = 1.0
         while (c := ok(hi)) is not None and hi < 100.0:
             lo, best, hi = hi, c, 2.0 * hi
-    # The smallest delays first: a condition that fails near tau = 0 (mu too large for
-    # the delay-free robust condition) is reported as 0 quickly.
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
         c = ok(mid)
@@ -423,8 +429,7 @@ def max_certified_delay_fixed_gain(condition: str, A, B, D, K, mu: float = 0.8, 
             lo, best = mid, c
         else:
             hi = mid
-    return FixedGainDelay(condition, K.copy(), mu, lo, (lo, hi), best, dm, tuple(attempts),
-                          tol, time.perf_counter() - t0)
+    return lo, hi, best, tuple(attempts)
 
 
 # ------------------------------------------------------------------ synthesis (Finsler)

@@ -67,7 +67,7 @@ import numpy as np
 
 from ..delay import delay_margin
 from .certificates import MARGIN_RTOL, PD_RTOL, CertificateCheck
-from .lkf import _gain_vec, _number, _plant, _pow2_balance, _solve, _solver
+from .lkf import _gain_vec, _number, _plant, _pow2_balance, _solve, _solver, bisect_certified
 
 __all__ = [
     "TV_CONDITIONS",
@@ -418,29 +418,6 @@ def max_certified_delay_tv(A, B, D, K, mu: float = 0.8, d: float | None = 0.0, *
     t0 = time.perf_counter()
     dm = delay_margin(A, B, K)
     an = _TVAnalysis(condition, A, B, D, K, mu, d, solver)
-    attempts: list[tuple[float, bool]] = []
-
-    def ok(tau: float) -> TVCertificate | None:
-        c = an(tau)
-        good = c is not None and c.certified
-        attempts.append((tau, good))
-        return c if good else None
-
-    lo, best = 0.0, None
-    if tau_hi is not None:
-        hi = tau_hi
-    elif dm is not None:
-        hi = dm
-    else:
-        hi = 1.0
-        while (c := ok(hi)) is not None and hi < 100.0:
-            lo, best, hi = hi, c, 2.0 * hi
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        c = ok(mid)
-        if c is not None:
-            lo, best = mid, c
-        else:
-            hi = mid
-    return TVDelay(condition, K.copy(), mu, d, lo, (lo, hi), best, dm, tuple(attempts), tol,
+    lo, hi, best, attempts = bisect_certified(an, dm if tau_hi is None else tau_hi, tol)
+    return TVDelay(condition, K.copy(), mu, d, lo, (lo, hi), best, dm, attempts, tol,
                    time.perf_counter() - t0)
