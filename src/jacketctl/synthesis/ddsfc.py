@@ -48,6 +48,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..delay import NotStabilisingError, delay_margin
+from ._inputs import plant_arrays
 from .certificates import CertificateCheck, check_ddsfc, check_ddsfc_barred
 from .errors import DesignError, InfeasibleError, NotConvergedError
 
@@ -133,22 +134,7 @@ class MaxDelayResult:
 
 # ------------------------------------------------------------------ validation
 def _validate(A, B, D, tau, mu, max_iter, solver) -> tuple[np.ndarray, ...]:
-    try:
-        A = np.asarray(A, dtype=float)
-        B = np.asarray(B, dtype=float)
-        D = np.asarray(D, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError("A, B, D must be real numeric arrays") from None
-    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
-        raise ValueError(f"A must be a square n x n matrix, got shape {A.shape}")
-    n = A.shape[0]
-    if B.shape not in ((n,), (n, 1)):
-        raise ValueError(f"B must have shape ({n},) or ({n}, 1), got {B.shape}")
-    if D.ndim != 2 or D.shape[0] != n:
-        raise ValueError(f"D must have shape ({n}, N), got {D.shape}")
-    for name, M in (("A", A), ("B", B), ("D", D)):
-        if not np.all(np.isfinite(M)):
-            raise ValueError(f"{name} must contain only finite numbers")
+    A, B, D = plant_arrays(A, B, D)
     for name, v in (("tau", tau), ("mu", mu)):
         if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
             raise ValueError(f"{name} must be a number, got {v!r}")
@@ -158,7 +144,7 @@ def _validate(A, B, D, tau, mu, max_iter, solver) -> tuple[np.ndarray, ...]:
         raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
     if not isinstance(solver, str) or solver.upper() not in SOLVERS:
         raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
-    return A, B.ravel(), D
+    return A, B, D
 
 
 # ------------------------------------------------------------------ scaling

@@ -49,6 +49,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..delay import NotStabilisingError, delay_margin
+from ._inputs import plant_arrays
 from .certificates import CertificateCheck
 from .conditions import CONDITIONS, BlockLayout, block_layout, check_condition, condition_order
 from .errors import InfeasibleError, NotConvergedError
@@ -182,23 +183,7 @@ def _number(name: str, v, *, positive: bool = False, allow_zero: bool = True) ->
 
 
 def _plant(A, B, D) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    try:
-        A = np.asarray(A, dtype=float)
-        B = np.asarray(B, dtype=float)
-        D = np.asarray(D, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError("A, B, D must be real numeric arrays") from None
-    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
-        raise ValueError(f"A must be a square n x n matrix, got shape {A.shape}")
-    n = A.shape[0]
-    if B.shape not in ((n,), (n, 1)):
-        raise ValueError(f"B must have shape ({n},) or ({n}, 1), got {B.shape}")
-    if D.ndim != 2 or D.shape[0] != n:
-        raise ValueError(f"D must have shape ({n}, N), got {D.shape}")
-    for name, M in (("A", A), ("B", B), ("D", D)):
-        if not np.all(np.isfinite(M)):
-            raise ValueError(f"{name} must contain only finite numbers")
-    return A, B.ravel(), D
+    return plant_arrays(A, B, D)
 
 
 def _gain_vec(K, n: int) -> np.ndarray:

@@ -70,6 +70,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..delay import delay_margin
+from ._inputs import plant_arrays
 from .certificates import CertificateCheck, check_sfc
 
 __all__ = [
@@ -166,24 +167,7 @@ class SFCDesign:
 
 # ------------------------------------------------------------------------ validation
 def _validate(A, B, D, mu) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    try:
-        A = np.asarray(A, dtype=float)
-        B = np.asarray(B, dtype=float)
-        D = np.asarray(D, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError("A, B, D must be real numeric arrays") from None
-    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
-        raise ValueError(f"A must be a square n x n matrix, got shape {A.shape}")
-    n = A.shape[0]
-    if B.shape not in ((n,), (n, 1)):
-        raise ValueError(f"B must have shape ({n},) or ({n}, 1), got {B.shape}")
-    if D.ndim == 1 and D.shape == (n,):
-        D = D.reshape(n, 1)
-    if D.ndim != 2 or D.shape[0] != n or D.shape[1] == 0:
-        raise ValueError(f"D must have shape ({n}, N) with N >= 1, got {D.shape}")
-    for name, M in (("A", A), ("B", B), ("D", D)):
-        if not np.all(np.isfinite(M)):
-            raise ValueError(f"{name} must contain only finite numbers")
+    A, B, D = plant_arrays(A, B, D)
     if isinstance(mu, bool):
         raise ValueError(f"mu must be a finite number > 0, got {mu!r}")
     try:
@@ -192,7 +176,7 @@ def _validate(A, B, D, mu) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         raise ValueError(f"mu must be a finite number > 0, got {mu!r}") from None
     if not math.isfinite(m) or m <= 0.0:
         raise ValueError(f"mu must be a finite number > 0, got {mu!r}")
-    return A, B.ravel(), D, m
+    return A, B, D, m
 
 
 def _positive(name: str, value, upper: float = math.inf) -> float:

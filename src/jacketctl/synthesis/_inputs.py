@@ -1,0 +1,31 @@
+"""Validation of the plant arrays shared by the design and analysis routines."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def plant_arrays(A, B, D) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A (n, n), B (n,), D (n, N) as finite float arrays, or a one-line ValueError.
+
+    B may be given as (n, 1) and D as (n,) (one force channel).
+    """
+    try:
+        A = np.asarray(A, dtype=float)
+        B = np.asarray(B, dtype=float)
+        D = np.asarray(D, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("A, B, D must be real numeric arrays") from None
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
+        raise ValueError(f"A must be a square n x n matrix, got shape {A.shape}")
+    n = A.shape[0]
+    if B.shape not in ((n,), (n, 1)):
+        raise ValueError(f"B must have shape ({n},) or ({n}, 1), got {B.shape}")
+    if D.ndim == 1 and D.shape == (n,):
+        D = D.reshape(n, 1)
+    if D.ndim != 2 or D.shape[0] != n or D.shape[1] == 0:
+        raise ValueError(f"D must have shape ({n}, N) with N >= 1, got {D.shape}")
+    for name, M in (("A", A), ("B", B), ("D", D)):
+        if not np.all(np.isfinite(M)):
+            raise ValueError(f"{name} must contain only finite numbers")
+    return A, B.ravel(), D
