@@ -766,23 +766,28 @@ def simulate_batch(
         checked.append((_check_gain(K, n), _check_tau(tau)))
     if isinstance(n_jobs, bool) or not isinstance(n_jobs, (int, np.integer)) or n_jobs == 0:
         raise ValueError(f"n_jobs: expected a nonzero integer, got {n_jobs!r}")
-    workers = (os.cpu_count() or 1) if n_jobs < 0 else int(n_jobs)
-    workers = max(1, min(workers, len(checked)))
-    if not checked:
+    return map_on_threads(lambda c: _run(A, B, D, c[0], c[1], duration, x0, force, dt),
+                          checked, n_jobs, first_serial=not _kernel.signatures)
+
+
+def map_on_threads(one, items: Sequence, n_jobs: int = -1, *, first_serial: bool = False
+                   ) -> list:
+    """``[one(i) for i in items]`` on ``n_jobs`` threads (-1: all cores), in order.
+
+    For runners whose compiled kernel releases the GIL. ``first_serial``: run the first
+    item alone first, so that the kernel compiles (or loads from the cache) once before
+    the threads start.
+    """
+    items = list(items)
+    if not items:
         return []
-
-    def one(case):
-        return _run(A, B, D, case[0], case[1], duration, x0, force, dt)
-
-    results = []
-    rest = checked
-    if not _kernel.signatures:
-        # Compile (or load from the cache) once, serially, before threads start.
-        results.append(one(checked[0]))
-        rest = checked[1:]
+    workers = (os.cpu_count() or 1) if n_jobs < 0 else max(1, int(n_jobs))
+    workers = min(workers, len(items))
+    out = [one(items[0])] if first_serial else []
+    rest = items[len(out):]
     if workers == 1:
-        results.extend(one(c) for c in rest)
+        out.extend(one(c) for c in rest)
     else:
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            results.extend(pool.map(one, rest))
-    return results
+            out.extend(pool.map(one, rest))
+    return out

@@ -344,8 +344,6 @@ def simulate_controller_batch(A, B, D, cases: Sequence[tuple[ControllerLaw, floa
                               limits: ActuatorLimits | None = None, n_jobs: int = -1
                               ) -> list[ControlledRun]:
     """:func:`simulate_controller` for each (controller, tau), on threads (all cores: -1)."""
-    import os
-    from concurrent.futures import ThreadPoolExecutor
 
     from .. import simulate as sim
 
@@ -373,21 +371,7 @@ def simulate_controller_batch(A, B, D, cases: Sequence[tuple[ControllerLaw, floa
         r = sim._run(Aa, Ba, Da, Ka, tau, dur, X0, frc, step, cs=cs, ctl=ctl)
         return ControlledRun(result=r, controller=ctrl, limits=limits, n=n)
 
-    if not prepared:
-        return []
-    workers = (os.cpu_count() or 1) if n_jobs < 0 else max(1, int(n_jobs))
-    workers = min(workers, len(prepared))
-    out = []
-    rest = prepared
-    if not sim._kernel.signatures:  # compile (or load) once before threads start
-        out.append(one(prepared[0]))
-        rest = prepared[1:]
-    if workers == 1:
-        out.extend(one(c) for c in rest)
-    else:
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            out.extend(pool.map(one, rest))
-    return out
+    return sim.map_on_threads(one, prepared, n_jobs, first_serial=not sim._kernel.signatures)
 
 
 # ------------------------------------------------------------------ metrics

@@ -284,8 +284,6 @@ def simulate_predictor_batch(A, B, D, cases: Sequence[tuple[PredictorController,
                              duration: float, x0=None, force=None, dt: float | None = None,
                              n_jobs: int = -1) -> list[PredictorRun]:
     """:func:`simulate_predictor` for each (controller, tau), on threads (-1: all cores)."""
-    import os
-    from concurrent.futures import ThreadPoolExecutor
 
     from .. import simulate as sim
     from ._predictor_kernel import predictor_kernel
@@ -345,21 +343,8 @@ def simulate_predictor_batch(A, B, D, cases: Sequence[tuple[PredictorController,
                             wall_s=time.perf_counter() - start, dx_left=dxl, dx_right=dxr,
                             gain=np.zeros(n), controller=ctrl)
 
-    if not prepared:
-        return []
-    workers = (os.cpu_count() or 1) if n_jobs < 0 else max(1, int(n_jobs))
-    workers = min(workers, len(prepared))
-    out = []
-    rest = prepared
-    if not predictor_kernel.signatures:  # compile (or load) once before threads start
-        out.append(one(prepared[0]))
-        rest = prepared[1:]
-    if workers == 1:
-        out.extend(one(c) for c in rest)
-    else:
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            out.extend(pool.map(one, rest))
-    return out
+    return sim.map_on_threads(one, prepared, n_jobs,
+                              first_serial=not predictor_kernel.signatures)
 
 
 def measure_predictor(run: PredictorRun, C, s, window: tuple[float, float] | None = None):
