@@ -48,6 +48,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..delay import NotStabilisingError, delay_margin
+from ._bisect import bisect_largest
 from ._inputs import plant_arrays
 from .certificates import CertificateCheck, check_ddsfc, check_ddsfc_barred
 from .errors import DesignError, InfeasibleError, NotConvergedError
@@ -708,19 +709,7 @@ def max_certified_delay(
         attempts.append((tau, d.certified, d.iterations))
         return d if d.certified else None
 
-    lo, best = 0.0, None
-    if tau_hi is None:
-        hi = 0.1
-        while (d := attempt(hi)) is not None and hi < 10.0:
-            lo, best, hi = hi, d, 2.0 * hi
-    else:
-        hi = float(tau_hi)
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        d = attempt(mid)
-        if d is not None:
-            lo, best = mid, d
-        else:
-            hi = mid
+    lo, hi, best = bisect_largest(attempt, None if tau_hi is None else float(tau_hi), tol,
+                                  start=0.1, cap=10.0)
     return MaxDelayResult(max_certified_tau=lo, bracket=(lo, hi), design=best,
                           designs=tuple(attempts), tol=float(tol))

@@ -49,6 +49,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..delay import NotStabilisingError, delay_margin
+from ._bisect import bisect_largest
 from ._inputs import plant_arrays
 from .certificates import CertificateCheck
 from .conditions import CONDITIONS, BlockLayout, block_layout, check_condition, condition_order
@@ -402,18 +403,7 @@ def bisect_certified(analysis, hi: float | None, tol: float):
         attempts.append((tau, good))
         return c if good else None
 
-    lo, best = 0.0, None
-    if hi is None:
-        hi = 1.0
-        while (c := ok(hi)) is not None and hi < 100.0:
-            lo, best, hi = hi, c, 2.0 * hi
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        c = ok(mid)
-        if c is not None:
-            lo, best = mid, c
-        else:
-            hi = mid
+    lo, hi, best = bisect_largest(ok, hi, tol)
     return lo, hi, best, tuple(attempts)
 
 
@@ -570,20 +560,7 @@ def max_certified_delay(condition: str, A, B, D, mu: float = 0.8, *, tol: float 
         attempts.append((tau, d.certified))
         return d if d.certified else None
 
-    lo, best = 0.0, None
-    if tau_hi is None:
-        hi = 0.1
-        while (d := attempt(hi)) is not None and hi < 10.0:
-            lo, best, hi = hi, d, 2.0 * hi
-    else:
-        hi = tau_hi
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        d = attempt(mid)
-        if d is not None:
-            lo, best = mid, d
-        else:
-            hi = mid
+    lo, hi, best = bisect_largest(attempt, tau_hi, tol, start=0.1, cap=10.0)
     return DesignDelay(condition, mu, lo, (lo, hi), best, tuple(attempts), tol,
                        time.perf_counter() - t0)
 
