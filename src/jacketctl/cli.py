@@ -340,6 +340,9 @@ def cmd_margin(args) -> dict[str, Any]:
         ],
         "stability_intervals": [list(iv) for iv in res.stability_intervals],
         "tau_max_s": res.tau_max,
+        # The list stops at delay.MAX_CROSSINGS events; the total is counted, not listed.
+        "crossings_total": res.crossings_total,
+        "crossings_truncated": res.crossings_truncated,
         "warnings": msgs,
     }
     roots = None
@@ -359,6 +362,8 @@ def cmd_margin(args) -> dict[str, Any]:
             print(f"root crossings for 0 <= tau <= {res.tau_max:g} s:")
             for c in res.crossings:
                 print(f"  tau = {c.tau:.9f} s  w = {c.omega:.6f} rad/s  {c.direction}")
+            if res.crossings_truncated:
+                print(f"  ... the first {len(res.crossings)} of {res.crossings_total} crossings")
         print("stability intervals (s): "
               + (", ".join(f"[{a:.9f}, {b:.9f}]" for a, b in res.stability_intervals) or "none"))
         if roots is not None:

@@ -39,7 +39,10 @@ Only numpy and scipy are imported: this module backs a light CLI command.
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,7 +58,20 @@ __all__ = [
     "delay_crossings",
     "characteristic_roots",
     "spectral_abscissa",
+    "LoopStability",
+    "loop_stability",
+    "MAX_CROSSINGS",
+    "MAX_EVENTS",
 ]
+
+#: Crossing events listed by :func:`delay_analysis` (the first ones by delay); the total
+#: count is always given (``DelayAnalysis.crossings_total``).
+MAX_CROSSINGS = 1000
+#: Most crossing events :func:`delay_analysis` walks to find the stability intervals. Past
+#: a delay computed in closed form the loop is unstable for good, so the walk stops there;
+#: only a loop whose destabilising and stabilising crossing rates nearly cancel needs more,
+#: and is refused (ValueError) rather than walked for minutes.
+MAX_EVENTS = 1_000_000
 
 _TWO_PI = 2.0 * math.pi
 _EPS = np.finfo(float).eps
@@ -107,12 +123,18 @@ class DelayAnalysis:
         loop gain touches 1 without crossing it) are included once; they make a root
         pair touch the axis and return, so they produce no :class:`Crossing`.
     crossings : tuple of Crossing
-        Every crossing event with 0 <= tau <= tau_max, sorted by tau.
+        The crossing events with 0 <= tau <= tau_max, sorted by tau: all of them, or the
+        first ``max_crossings`` (:data:`MAX_CROSSINGS` by default) when there are more.
     stability_intervals : tuple of (float, float)
         Maximal intervals [a, b] (s) within [0, tau_max] on whose interior all roots
         are in Re < 0; ``b = tau_max`` if stability continues past it.
     tau_max : float
         Upper end (s) of the delay range analysed.
+    crossings_total : int
+        Number of crossing events with 0 <= tau <= tau_max (counted in closed form, not
+        enumerated); ``len(crossings)`` when not truncated.
+    crossings_truncated : bool
+        ``crossings`` lists fewer than ``crossings_total`` events.
     """
 
     delay_margin: float | None
@@ -123,6 +145,8 @@ class DelayAnalysis:
     crossings: tuple[Crossing, ...]
     stability_intervals: tuple[tuple[float, float], ...]
     tau_max: float
+    crossings_total: int = 0
+    crossings_truncated: bool = False
 
     @property
     def delay_independent(self) -> bool:
@@ -314,7 +338,8 @@ def _count_unstable(eigs: np.ndarray) -> int:
     return int(np.count_nonzero(eigs.real >= 0.0))
 
 
-def delay_analysis(A, B, K, tau_max: float = 1.0) -> DelayAnalysis:
+def delay_analysis(A, B, K, tau_max: float = 1.0,
+                   max_crossings: int = MAX_CROSSINGS) -> DelayAnalysis:
     """Exact stability analysis of x' = A x + B K x(t - tau) for 0 <= tau <= tau_max.
 
     Works for any K (stabilising or not).
@@ -328,7 +353,12 @@ def delay_analysis(A, B, K, tau_max: float = 1.0) -> DelayAnalysis:
     K : array (n,)
         State-feedback row, u = K x (N per state unit).
     tau_max : float
-        Largest delay (s) for the lists of crossings and stability intervals.
+        Largest delay (s) for the lists of crossings and stability intervals. Any finite
+        value: the work does not grow with it (the crossings are counted in closed form,
+        listed up to ``max_crossings``, and walked only up to the delay past which the
+        loop stays unstable, see :func:`_settle_delay`).
+    max_crossings : int
+        Most crossing events listed in ``crossings`` (the first ones by delay).
 
     Returns
     -------
@@ -340,10 +370,15 @@ def delay_analysis(A, B, K, tau_max: float = 1.0) -> DelayAnalysis:
     ------
     ValueError
         Bad shapes, non-finite entries, tau_max <= 0, or A with an eigenvalue on the
-        imaginary axis (the factorisation through L(s) needs det(j w I - A) != 0).
+        imaginary axis (the factorisation through L(s) needs det(j w I - A) != 0); or
+        more than :data:`MAX_EVENTS` crossing events to walk below tau_max (only when
+        the destabilising and stabilising crossing rates nearly cancel).
     """
     A, B, K = _system(A, B, K)
     tau_max = _delay("tau_max", tau_max, positive=True)
+    if isinstance(max_crossings, bool) or int(max_crossings) != max_crossings \
+            or max_crossings < 0:
+        raise ValueError(f"max_crossings must be an integer >= 0, got {max_crossings!r}")
     eig_a = np.linalg.eigvals(A)
     on_axis = np.abs(eig_a.real) <= 1e-10 * np.maximum(1.0, np.abs(eig_a))
     if np.any(on_axis):
@@ -385,18 +420,28 @@ def delay_analysis(A, B, K, tau_max: float = 1.0) -> DelayAnalysis:
         else:
             margin, crossover = None, None
 
-    events: list[Crossing] = []
-    for w, t0, period, d in per_freq:
-        k_max = math.floor((tau_max - t0) / period) if t0 <= tau_max else -1
-        name = "destabilising" if d else "stabilising"
-        events.extend(Crossing(w, t0 + k * period, name) for k in range(k_max + 1))
-    events.sort(key=lambda c: (c.tau, c.omega))
+    # Crossings of frequency w are at tau_k = t0 + k 2 pi / w, k = 0..k_max: counted in
+    # closed form, merged lazily by (tau, omega) (the order a full sort would give).
+    k_maxes = [math.floor((tau_max - t0) / period) if t0 <= tau_max else -1
+               for _, t0, period, _ in per_freq]
+    total = sum(k + 1 for k in k_maxes)
+    listed = tuple(itertools.islice(_event_stream(per_freq, k_maxes), int(max_crossings)))
 
     intervals: list[tuple[float, float]] = []
     if not root_at_zero:
+        # Past tau_stop the count of unstable roots never returns to 0: stop walking there.
+        tau_stop = _settle_delay(per_freq, unstable0)
         count = unstable0
         start: float | None = 0.0 if count == 0 else None
-        for ev in events:
+        for i, ev in enumerate(_event_stream(per_freq, k_maxes)):
+            if ev.tau > tau_stop and count > 0:
+                break
+            if i >= MAX_EVENTS:
+                raise ValueError(
+                    f"delay_analysis: more than {MAX_EVENTS} root crossings to walk below "
+                    f"tau_max = {tau_max:g} s (the crossing rates nearly cancel); give a "
+                    "smaller tau_max"
+                )
             if ev.direction == "destabilising":
                 # A pair on the axis at tau = 0 is already counted (Re >= 0).
                 if ev.tau > 0.0:
@@ -418,10 +463,50 @@ def delay_analysis(A, B, K, tau_max: float = 1.0) -> DelayAnalysis:
         stable_at_zero=stable0,
         unstable_at_zero=unstable0,
         crossing_frequencies=freqs,
-        crossings=tuple(events),
+        crossings=listed,
         stability_intervals=tuple(intervals),
         tau_max=tau_max,
+        crossings_total=total,
+        crossings_truncated=len(listed) < total,
     )
+
+
+def _event_stream(per_freq, k_maxes) -> Iterator[Crossing]:
+    """Crossing events of every frequency, lazily merged in (tau, omega) order."""
+    def one(w: float, t0: float, period: float, d: bool, k_max: int) -> Iterator[Crossing]:
+        name = "destabilising" if d else "stabilising"
+        return (Crossing(w, t0 + k * period, name) for k in range(k_max + 1))
+
+    streams = [one(*f, k) for f, k in zip(per_freq, k_maxes, strict=True)]
+    return heapq.merge(*streams, key=lambda c: (c.tau, c.omega))
+
+
+def _settle_delay(per_freq, unstable0: int) -> float:
+    """A delay (s) past which the loop has unstable roots for good; inf if none is known.
+
+    With x = (tau - t0) / P per frequency (P = 2 pi / w), frequency w has contributed
+    floor(x) + 1 events by tau (none while x < 0, and x > -1 since t0 < P), so the count of
+    unstable roots obeys
+
+        N(tau) >= N0 + 2 sum_d (x_d - 1) - 2 sum_s (x_s + 1)
+               =  N0 + 2 [tau (R_d - R_s) - C],  R = sum 1/P,
+        C = sum_d (t0_d / P_d + 1) + sum_s (1 - t0_s / P_s)
+
+    (d: destabilising, s: stabilising frequencies; the rounding guard of the walk only
+    raises the count). So N > 0 for tau > (C - N0 / 2) / (R_d - R_s) when R_d > R_s. That
+    holds for a strictly proper loop whose crossings alternate in slope (the highest is
+    destabilising, and each stabilising one has a higher destabilising partner, with the
+    shorter period); it is not assumed: R_d <= R_s gives inf (walk everything).
+    """
+    rd = sum(1.0 / p for _, _, p, d in per_freq if d)
+    rs = sum(1.0 / p for _, _, p, d in per_freq if not d)
+    if not per_freq or rd <= rs * (1.0 + 1e-12):
+        return math.inf
+    c = sum(t0 / p + 1.0 for _, t0, p, d in per_freq if d)
+    c += sum(1.0 - t0 / p for _, t0, p, d in per_freq if not d)
+    safe = max(c - 0.5 * unstable0, 0.0) / (rd - rs)
+    # Margin for rounding in the bound: one more longest period.
+    return safe * (1.0 + 1e-9) + max(p for _, _, p, _ in per_freq)
 
 
 def delay_margin(A, B, K) -> float | None:
@@ -586,28 +671,37 @@ def characteristic_roots(
         ev = _collocation_eigs(A, A1, tau, int(n_nodes))
         cand = _rightmost(ev, m)
     else:
-        tol = 1e-7 if refine else 1e-11
-        norm_a = float(np.linalg.norm(A, 1) + np.linalg.norm(A1, 1))
-        N = 12
-        ev = _collocation_eigs(A, A1, tau, N)
-        cand = _rightmost(ev, m)
-        while N < 192:
-            N = min(192, int(math.ceil(1.5 * N)))
-            ev = _collocation_eigs(A, A1, tau, N)
-            new = _rightmost(ev, m)
-            k = _rightmost(new, n_roots).size  # representatives of the n_roots wanted
-            # Eigenvalues of the discretisation carry rounding errors ~ eps ||M||, with
-            # ||M|| ~ 2 N^2 / tau: for tiny tau that floor, not tol, is reachable.
-            floor = 1e3 * _EPS * (2.0 * N * N / tau + norm_a)
-            # Only the n_roots rightmost need to have settled.
-            done = _settled(new[:k], cand, tol, floor) and _settled(cand[:k], new, tol, floor)
-            cand = new
-            if done:
-                break
+        cand, ev, _ = _adaptive_collocation(A, A1, tau, m, n_roots, refine, 192)
     if refine:
         cand = _refine(A, A1, tau, cand, ev)
     roots = np.concatenate([cand, np.conj(cand[cand.imag > 0])])
     return _sort_roots(roots)[:n_roots]
+
+
+def _adaptive_collocation(A, A1, tau: float, m: int, n_roots: int, refine: bool,
+                          max_nodes: int) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Collocation from N = 12 up by factors 1.5 (to ``max_nodes``) until the n_roots
+    rightmost settle: (m candidates, last eigenvalues, whether they settled)."""
+    tol = 1e-7 if refine else 1e-11
+    norm_a = float(np.linalg.norm(A, 1) + np.linalg.norm(A1, 1))
+    N = 12
+    ev = _collocation_eigs(A, A1, tau, N)
+    cand = _rightmost(ev, m)
+    done = False
+    while N < max_nodes:
+        N = min(max_nodes, int(math.ceil(1.5 * N)))
+        ev = _collocation_eigs(A, A1, tau, N)
+        new = _rightmost(ev, m)
+        k = _rightmost(new, n_roots).size  # representatives of the n_roots wanted
+        # Eigenvalues of the discretisation carry rounding errors ~ eps ||M||, with
+        # ||M|| ~ 2 N^2 / tau: for tiny tau that floor, not tol, is reachable.
+        floor = 1e3 * _EPS * (2.0 * N * N / tau + norm_a)
+        # Only the n_roots rightmost need to have settled.
+        done = _settled(new[:k], cand, tol, floor) and _settled(cand[:k], new, tol, floor)
+        cand = new
+        if done:
+            break
+    return cand, ev, done
 
 
 def _refine(A, A1, tau: float, cand: np.ndarray, ev: np.ndarray) -> np.ndarray:
@@ -645,6 +739,75 @@ def spectral_abscissa(A, B, K, tau: float) -> float:
     (collocation plus Newton refinement); shapes as in :func:`delay_analysis`.
     """
     return float(characteristic_roots(A, B, K, tau, n_roots=1)[0].real)
+
+
+@dataclass(frozen=True)
+class LoopStability:
+    """Exact stability of the linear loop x' = A x + B K x(t - tau) at one delay.
+
+    Attributes
+    ----------
+    tau : float
+        The delay (s).
+    stable : bool
+        Exponentially stable at ``tau``: tau lies in one of the stability intervals of
+        :func:`delay_analysis` (half-open ``a <= tau < b``); for K = 0, A is Hurwitz.
+    delay_margin : float or None
+        As :attr:`DelayAnalysis.delay_margin` (s).
+    rightmost_root : complex or None
+        The rightmost characteristic root (1/s, upper member of a pair) by collocation
+        and Newton; ``None`` when not asked for, or when the collocation did not settle
+        within its node budget (very long delays: the roots crowd the axis with spacing
+        ~ 2 pi / tau).
+    """
+
+    tau: float
+    stable: bool
+    delay_margin: float | None
+    rightmost_root: complex | None
+
+
+def loop_stability(A, B, K, tau: float, *, root: bool = True,
+                   max_nodes: int = 96) -> LoopStability:
+    """Exact stability of x' = A x + B K x(t - tau) at the delay ``tau`` (s).
+
+    The definition the sweeps record (``stable``, ``delay_margin_s``) and ``simulate``
+    reports: from the exact stability intervals of :func:`delay_analysis` (up to
+    tau + 0.01 s), not from a finite run. Shapes as in :func:`delay_analysis`; with
+    ``root`` also the rightmost characteristic root, by adaptive collocation with at
+    most ``max_nodes`` Chebyshev intervals (bounded work: None if it has not settled).
+    """
+    A, B, K = _system(A, B, K)
+    tau = _delay("tau", tau)
+    res = None
+    if not np.any(K):
+        stable = bool(np.max(np.linalg.eigvals(A).real) < 0.0)
+        margin = None if stable else 0.0
+    else:
+        res = delay_analysis(A, B, K, tau_max=tau + 0.01, max_crossings=0)
+        stable = any(a <= tau < b for a, b in res.stability_intervals)
+        margin = res.delay_margin
+    z: complex | None = None
+    if root:
+        A1 = np.outer(B, K)
+        if tau == 0.0 or not np.any(K):
+            ev = np.linalg.eigvals(A + A1)
+            z = complex(_sort_roots(ev)[0])
+        else:
+            # N Chebyshev intervals resolve roots with |s| tau up to about N. For long
+            # delays the roots crowd the band |Im s| <= w_top (crossings, poles of L) with
+            # spacing 2 pi / tau: unless that band is resolved, a "settled" rightmost root
+            # may be a low-frequency one with others further right (seen at tau = 1e9).
+            w_top = max((*(res.crossing_frequencies if res else ()),
+                         *np.abs(np.linalg.eigvals(A).imag)), default=0.0)
+            ok = w_top * tau <= max_nodes
+            if ok:
+                cand, ev, ok = _adaptive_collocation(A, A1, tau, 5, 1, True, int(max_nodes))
+            if ok:
+                best = _refine(A, A1, tau, cand, ev)
+                z = complex(_sort_roots(best)[0])
+    return LoopStability(tau=tau, stable=bool(stable), delay_margin=margin,
+                         rightmost_root=z)
 
 
 def delay_analysis_loop(A, B, Cy, Ac, Bc, Cc, Dc, tau_max: float = 1.0) -> DelayAnalysis:

@@ -706,15 +706,12 @@ def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
 
 
 def _stability(A, B, K, tau: float) -> tuple[float | None, bool]:
-    """(exact delay margin s or None if delay-independent, stable at tau) of the linear loop."""
-    from .delay import delay_analysis
+    """(exact delay margin s or None if delay-independent, stable at tau) of the linear loop
+    (:func:`jacketctl.delay.loop_stability`, the definition ``simulate`` reports too)."""
+    from .delay import loop_stability
 
-    if not np.any(K):
-        stable = bool(np.max(np.linalg.eigvals(A).real) < 0.0)
-        return (None if stable else 0.0), stable
-    res = delay_analysis(A, B, K, tau_max=tau + 0.01)
-    stable = any(a <= tau < b for a, b in res.stability_intervals)
-    return res.delay_margin, bool(stable)
+    res = loop_stability(A, B, K, tau, root=False)
+    return res.delay_margin, res.stable
 
 
 def _run_case(task: dict[str, Any]) -> dict[str, Any]:
