@@ -408,17 +408,88 @@ def _simulation_inputs(args, preset, plat):
     return K, taus, duration, dt, x0, window
 
 
-def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs):
+#: Most halvings of the step for a run that diverges while its linear loop is exactly
+#: stable (a numerical failure); then the run is refused (exit 3) naming --dt.
+_MAX_STEP_HALVINGS = 4
+
+
+def _loop_stability(A, B, K, tau):
+    """Exact stability of the linear loop at a constant delay (delay.loop_stability);
+    None for a time-varying delay or where no exact analysis applies."""
+    from .delay import loop_stability
+
+    if not isinstance(tau, float):
+        return None  # time-varying delay profile: no exact analysis
+    try:
+        return loop_stability(A, B, K, tau)
+    except ValueError:  # e.g. A with an eigenvalue on the imaginary axis
+        return None
+
+
+def _retry_unstable_step(A, B, D, K, tau, r, stab, *, duration, x0, force):
+    """A run that diverged although its loop is exactly stable: halve the step and rerun
+    (up to _MAX_STEP_HALVINGS times); (result, halvings) or ComputationError naming --dt."""
+    from .simulate import simulate
+
+    dt = r.dt
+    for k in range(1, _MAX_STEP_HALVINGS + 1):
+        dt *= 0.5
+        r2 = simulate(A, B, D, K, tau, duration=duration, x0=x0, force=force, dt=dt)
+        if not r2.diverged:
+            return r2, k
+    z = stab.rightmost_root
+    root = "" if z is None else f", rightmost root {z.real:+.3g} 1/s"
+    raise ComputationError(
+        f"simulate: the run at tau = {tau:g} s diverges even with dt = {dt:g} s although "
+        f"the linear loop is exactly stable{root}: a numerical failure of the step, not "
+        f"physics; give a smaller --dt (tried {r.dt:g} s and {_MAX_STEP_HALVINGS} halvings)"
+    )
+
+
+def _step_note(r, dt_requested: float, duration: float, step_halvings: int) -> str | None:
+    """Why the step used differs from the one asked for (None: it does not)."""
+    notes = []
+    if dt_requested > duration:
+        notes.append(f"the step is capped to the run length ({duration:g} s < dt "
+                     f"{dt_requested:g} s)")
+    if r.fixed_point_halvings:
+        notes.append(f"dt halved {r.fixed_point_halvings} time(s): the in-step fixed point "
+                     "(a delay shorter than the step) did not converge")
+    if step_halvings:
+        notes.append(f"dt halved {step_halvings} time(s) from {dt_requested:g} s: the run "
+                     "diverged although the linear loop is exactly stable (a numerical "
+                     "failure of the step, not physics)")
+    return "; ".join(notes) or None
+
+
+def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, warn=()):
     from .metrics import measure
-    from .simulate import simulate_batch
+    from .simulate import DEFAULT_DT, simulate_batch
 
     A, B, D = plat.matrices()
     results = simulate_batch(A, B, D, [(K, t) for t in taus], duration=duration, x0=x0,
                              force=force, dt=dt, n_jobs=jobs)
     C = plat.output_matrix()
     s = plat.stroke_vector()
+    dt_req = DEFAULT_DT if dt is None else dt
     rows = []
-    for tau, r in zip(taus, results, strict=True):
+    for i, (tau, r) in enumerate(zip(taus, results, strict=True)):
+        row_warn = list(warn)
+        stab = _loop_stability(A, B, K, tau)
+        halvings = 0
+        if r.diverged and stab is not None and stab.stable:
+            r, halvings = _retry_unstable_step(A, B, D, K, tau, r, stab, duration=duration,
+                                               x0=x0, force=force)
+            results[i] = r
+        note = _step_note(r, dt_req, duration, halvings)
+        if halvings:
+            row_warn.append(f"tau = {tau:g} s: {note}")
+        if isinstance(tau, float) and tau >= duration:
+            row_warn.append(f"tau = {tau:g} s >= duration {duration:g} s: the delayed control "
+                            "never acts during the run (an uncontrolled run)")
+        for w in row_warn[len(warn):]:
+            print(f"jacketctl: warning: {w}", file=sys.stderr)
+        z = None if stab is None else stab.rightmost_root
         win = window if window is not None else (0.0, duration)
         if r.diverged:
             # Measure over what exists; the window is clipped to the run.
@@ -443,9 +514,30 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs):
                 "stroke_rms_m": m.stroke_rms,
                 "dt_s": r.dt,
                 "steps": int(len(r.t) - 1),
+                # Exact stability of the linear loop at this delay (delay.loop_stability, as
+                # in the sweeps); a finite run that has not blown up does not decide it.
+                "stable": None if stab is None else stab.stable,
+                "rightmost_root_per_s": None if z is None else [z.real, z.imag],
+                "dt_requested_s": dt_req,
+                "step_s": r.grid_step,
+                "step_halvings": halvings,
+                "dt_note": note,
+                "warnings": row_warn,
             }
         )
     return results, rows
+
+
+def _status(row: dict[str, Any]) -> str:
+    """Text status of a simulate row: the run (ok / DIVERGED) and the loop's exact stability."""
+    z = row["rightmost_root_per_s"]
+    root = "" if z is None else f" (root {z[0]:+.3g} 1/s)"
+    if row["diverged"]:
+        status = f"DIVERGED at t = {row['diverged_at_s']:.4f} s"
+        return status + (f"; unstable{root}" if row["stable"] is False else "")
+    if row["stable"] is False:
+        return f"unstable{root}"  # a finite run that has not (yet) blown up
+    return "ok" if row["stable"] is None else f"ok, stable{root}"
 
 
 def _write_csv(path: Path, r, n_modes: int) -> None:
@@ -472,12 +564,17 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
     preset, plat, msgs = _platform(args)
     K, taus, duration, dt, x0, window = _simulation_inputs(args, preset, plat)
     force = _force(args.force, preset, plat)
+    if args.force.strip() == "wave" and not preset.wave_calibrated:
+        w = (f"--force wave: preset {preset.name!r} has no calibrated wave force (its "
+             "Morison constants are uncalibrated defaults; --preset paper-calibrated has one)")
+        print(f"jacketctl: warning: {w}", file=sys.stderr)
+        msgs = [*msgs, w]
     if args.output is not None:
         out_dir = Path(args.output).parent
         if not out_dir.is_dir():
             raise UserError(f"--output: directory {out_dir} does not exist")
     results, rows = _run_simulations(plat, K, taus, duration=duration, x0=x0, force=force,
-                                     dt=dt, window=window, jobs=args.jobs)
+                                     dt=dt, window=window, jobs=args.jobs, warn=msgs)
     if args.output is not None:
         for path, r, row in zip(_csv_paths(args.output, taus), results, rows, strict=True):
             _write_csv(path, r, plat.n_modes)
@@ -490,10 +587,13 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
               f"{rows[0]['window_s'][0]:g}..{rows[0]['window_s'][1]:g} s" if rows else "")
         print(head)
         for row in rows:
-            status = (f"DIVERGED at t = {row['diverged_at_s']:.4f} s" if row["diverged"] else "ok")
+            status = _status(row)
             pp = " ".join(f"{v:16.6g}" for v in row["floors_pp_m"])
             print(f"{row['tau_s']:10.6g} {pp} {row['control_range_n']:14.6g} "
                   f"{row['stroke_range_m']:12.6g}  {status}")
+        for row in rows:
+            if row["dt_note"]:
+                print(f"  tau = {row['tau_s']:g} s: step {row['step_s']:.6g} s: {row['dt_note']}")
     return rows
 
 
@@ -567,6 +667,13 @@ def cmd_sweep(args) -> dict[str, Any]:
         raise UserError("--scheduler: needs --backend dask")
     cfg = load_config(args.sweep_config)
     out = Path(args.out if args.out is not None else f"sweep-{cfg.name}")
+    from .presets import get_preset
+
+    duration = cfg.duration_s if cfg.duration_s is not None else get_preset(cfg.preset).duration_s
+    sweep_warn = [f"grid.tau_s = {t:g} s >= duration {duration:g} s: the delayed control "
+                  "never acts during those runs" for t in cfg.tau_s if t >= duration]
+    for w in sweep_warn:
+        print(f"jacketctl: warning: {w}", file=sys.stderr)
     quiet = args.json
     log = (lambda m: None) if quiet else (lambda m: print(f"jacketctl: {m}", file=sys.stderr))
     res = run_sweep(cfg, out, backend=args.backend, scheduler=args.scheduler, n_jobs=args.jobs,
@@ -577,7 +684,8 @@ def cmd_sweep(args) -> dict[str, Any]:
                "cases": res.n_cases, "run": res.n_run, "reused": res.n_reused,
                "failed": res.n_failed, "designs": res.n_designs, "wall_s": res.wall_s,
                "files": res.files,
-               "errors": sorted({r["error"] for r in res.rows if r.get("error")})[:20]}
+               "errors": sorted({r["error"] for r in res.rows if r.get("error")})[:20],
+               "warnings": sweep_warn}
     if not args.json:
         print(f"sweep {cfg.name}: {res.n_cases} cases ({res.n_run} run, {res.n_reused} from "
               f"disk), {res.n_failed} failed, {res.wall_s:.1f} s on {res.backend}")

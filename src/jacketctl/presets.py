@@ -60,6 +60,13 @@ class Preset:
     wave: dict = field(default_factory=dict)
     calibration: dict | None = None
 
+    @property
+    def wave_calibrated(self) -> bool:
+        """The preset's wave force constants were calibrated (``jacketctl calibrate``
+        lists a ``wave.*`` entry under ``[calibration] calibrated``)."""
+        cal = self.calibration or {}
+        return any(str(c).startswith("wave.") for c in cal.get("calibrated", ()))
+
     def wave_force(self, platform: Platform | None = None):
         """The preset's Morison wave force (:class:`~jacketctl.forces.MorisonWave`)."""
         from .forces import MorisonWave

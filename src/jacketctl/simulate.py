@@ -491,6 +491,10 @@ class SimulationResult:
     profile : the time-varying delay (:class:`~jacketctl.delays_tv.DelayProfile`) or None
         for a constant one; with a profile ``tau`` is its upper bound (s) and u(t) =
         K x(t - tau(t)) from the start-up instant t* (t* = tau(t*)) on, 0 before.
+    grid_step : the uniform grid step h = duration / ceil(duration / dt) <= dt, s (h =
+        duration when dt > duration); None if unknown
+    fixed_point_halvings : how many times ``dt`` was halved because the in-step fixed
+        point (tau shorter than the step) did not converge (``dt`` is the halved bound)
     """
 
     t: np.ndarray
@@ -507,6 +511,8 @@ class SimulationResult:
     dx_right: np.ndarray = field(repr=False)
     gain: np.ndarray = field(repr=False)
     profile: DelayProfile | None = None
+    grid_step: float | None = None
+    fixed_point_halvings: int = 0
 
     def dense(self, t) -> np.ndarray:
         """Hermite-interpolated state at times ``t`` (s): (n,) for a scalar, else (k, n).
@@ -641,7 +647,7 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
     with np.errstate(over="ignore", invalid="ignore"):  # a huge K just diverges
         A_run = np.ascontiguousarray(A + np.outer(B, K)) if direct else A
     h_bound = dt
-    for _ in range(_MAX_HALVINGS + 1):
+    for halvings in range(_MAX_HALVINGS + 1):  # noqa: B007 - reported in the result
         if profile is None:
             tm, idx = _mesh(duration, h_bound, tau)
         else:
@@ -691,6 +697,8 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
         dx_right=dxr,
         gain=K.copy(),
         profile=profile,
+        grid_step=duration / max(1, math.ceil(duration / h_bound * (1.0 - 1e-12))),
+        fixed_point_halvings=halvings,
     )
 
 
