@@ -482,7 +482,16 @@ def _event_stream(per_freq, k_maxes) -> Iterator[Crossing]:
 
 
 def _settle_delay(per_freq, unstable0: int) -> float:
-    """A delay (s) past which the loop has unstable roots for good; inf if none is known.
+    """A delay (s) past which the loop has unstable roots for good; inf if none is known:
+    :func:`_settle_bound` plus one longest period for rounding."""
+    safe = _settle_bound(per_freq, unstable0)
+    if not math.isfinite(safe):
+        return safe
+    return safe * (1.0 + 1e-9) + max(p for _, _, p, _ in per_freq)
+
+
+def _settle_bound(per_freq, unstable0: int) -> float:
+    """The closed-form delay (s) past which N(tau) > 0 for good; inf if none is known.
 
     With x = (tau - t0) / P per frequency (P = 2 pi / w), frequency w has contributed
     floor(x) + 1 events by tau (none while x < 0, and x > -1 since t0 < P), so the count of
@@ -504,9 +513,7 @@ def _settle_delay(per_freq, unstable0: int) -> float:
         return math.inf
     c = sum(t0 / p + 1.0 for _, t0, p, d in per_freq if d)
     c += sum(1.0 - t0 / p for _, t0, p, d in per_freq if not d)
-    safe = max(c - 0.5 * unstable0, 0.0) / (rd - rs)
-    # Margin for rounding in the bound: one more longest period.
-    return safe * (1.0 + 1e-9) + max(p for _, _, p, _ in per_freq)
+    return max(c - 0.5 * unstable0, 0.0) / (rd - rs)
 
 
 def delay_margin(A, B, K) -> float | None:
