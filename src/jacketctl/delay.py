@@ -439,7 +439,7 @@ def delay_analysis(A, B, K, tau_max: float = 1.0,
             if i >= MAX_EVENTS:
                 raise ValueError(
                     f"delay_analysis: more than {MAX_EVENTS} root crossings to walk below "
-                    f"tau_max = {tau_max:g} s (the crossing rates nearly cancel); give a "
+                    f"tau_max = {tau_max:g} s before the loop stays unstable; give a "
                     "smaller tau_max"
                 )
             if ev.direction == "destabilising":
