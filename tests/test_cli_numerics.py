@@ -152,3 +152,20 @@ def test_sweep_long_delay_finishes_and_warns(capsys, tmp_path):
 
     row = read_results(tmp_path / "o").to_pylist()[0]
     assert row["stable"] is False and row["diverged"] is False
+
+
+def test_library_run_with_delay_beyond_the_run_is_open_loop():
+    """tau = 1e9 s: no history sized by the delay, the control never acts (u = 0)."""
+    import numpy as np
+
+    from jacketctl.gains import parse_gain
+    from jacketctl.presets import PRESETS
+    from jacketctl.simulate import simulate
+
+    A, B, D = PRESETS["paper"].platform.matrices()
+    K = parse_gain("paper-sfc", 6)
+    x0 = [0.1, 0, 0, 0, 0, 0]
+    r = simulate(A, B, D, K, 1e9, duration=10.0, x0=x0)
+    free = simulate(A, B, D, np.zeros(6), 1e9, duration=10.0, x0=x0)
+    assert r.t.size == free.t.size == 4001 and not np.any(r.u)
+    np.testing.assert_array_equal(r.x, free.x)

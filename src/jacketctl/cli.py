@@ -458,7 +458,7 @@ def _step_note(r, dt_requested: float, duration: float, step_halvings: int) -> s
     if step_halvings:
         notes.append(f"dt halved {step_halvings} time(s) from {dt_requested:g} s: the run "
                      "diverged although the linear loop is exactly stable (a numerical "
-                     "failure of the step, not physics)")
+                     "failure of the step, not physics; a smaller --dt checks the accuracy)")
     return "; ".join(notes) or None
 
 

@@ -61,7 +61,7 @@ floor<j>_pp_m, floor<j>_rms_m (``metrics.measure``: exact extremes and RMS of th
 interpolant), floor<j>_sig_pp_m (significant peak-to-peak, mean of the highest third of the
 zero-up-crossing cycles) and floor<j>_max_m (max |y|) (``seas.response_statistics``);
 control_range_n, control_rms_n, stroke_range_m, stroke_rms_m; diverged, diverged_at_s;
-delay_margin_s and stable (exact, :func:`jacketctl.delay.delay_analysis` of the case's
+delay_margin_s and stable (exact, :func:`jacketctl.delay.loop_stability` of the case's
 linear loop at its delay: the robustness criterion, which no run length can fake); gain_1..n;
 steps, wall_s, error (empty when the case succeeded).
 
