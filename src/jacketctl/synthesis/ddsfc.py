@@ -51,7 +51,7 @@ from ..delay import NotStabilisingError, delay_margin
 from ._bisect import bisect_largest
 from ._inputs import plant_arrays
 from .certificates import CertificateCheck, check_ddsfc, check_ddsfc_barred
-from .errors import DesignError, InfeasibleError, NotConvergedError
+from .errors import DesignError, InfeasibleError, NotConvergedError, SoundnessError
 
 __all__ = [
     "DDSFCDesign",
@@ -572,6 +572,11 @@ def design_ddsfc(
             dm = delay_margin(A, B, K)
         except NotStabilisingError:  # cannot happen for a certified K (Hurwitz is checked)
             dm = 0.0
+        if dm is not None and not dm > tau:  # (22) is sufficient: this is a bug, not a design
+            raise SoundnessError(
+                f"DDSFC certified K at tau = {tau:.6g} s by {proved_by} but its exact delay "
+                f"margin is {dm:.6g} s: (22) or its check is unsound (a bug)",
+                tau=tau, delay_margin=dm)
         return DDSFCDesign(
             gain=np.asarray(K, dtype=float), tau=tau, mu=mu, P=PQR[0], Q=PQR[1], R=PQR[2],
             check=chk, certified=chk.certified, lmi_max_eig=chk.lmi_max_eig,

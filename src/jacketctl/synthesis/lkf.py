@@ -15,8 +15,11 @@ t* < 0 iff the condition holds. The certificate is (P, Q, R) / lam, for which M 
 multiplier 1 is lam^-1 M(P, Q, R, lam): exactly the matrix the numpy check builds. The
 problem is built once per (condition, K, mu) with tau as a cvxpy Parameter (DPP: tau
 multiplies variables only), so bisection re-solves without rebuilding. The delay certified
-for a fixed K never exceeds its exact delay margin (f = 0 is one admissible force), which
-gives the bisection its upper end.
+for a fixed K can never reach its exact delay margin (f = 0 is one admissible force, and a
+strict certificate proves exponential stability). The search therefore does *not* stop at
+the margin: it bisects on [0, 2 x margin] (so its first test is the margin itself), and a
+certificate at or beyond the margin raises :class:`.errors.SoundnessError` (a bug in the
+condition, its solver form or its check), never a clamped result.
 
 Synthesis (K free): the same functional with the descriptor form of x' and Finsler's lemma.
 zeta_e = [x; x_h; v_0..; x'; f] and the constraint 0 = A x + B K x_h - x' + D f are
@@ -48,12 +51,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
-from ..delay import NotStabilisingError, delay_margin
+from ..delay import NotStabilisingError, delay_analysis, delay_margin
 from ._bisect import bisect_largest
 from ._inputs import plant_arrays
 from .certificates import CertificateCheck
 from .conditions import CONDITIONS, BlockLayout, block_layout, check_condition, condition_order
-from .errors import InfeasibleError, NotConvergedError
+from .errors import InfeasibleError, NotConvergedError, SoundnessError
 
 __all__ = [
     "CONDITIONS",
@@ -62,6 +65,9 @@ __all__ = [
     "ConditionDesign",
     "DesignDelay",
     "certify_delay",
+    "lift_certificate",
+    "bisect_certified",
+    "OUTCOMES",
     "max_certified_delay_fixed_gain",
     "design_condition",
     "max_certified_delay",
@@ -76,6 +82,15 @@ EPS_GRID: tuple[tuple[float, float], ...] = (
     (3.0, 0.0), (10.0, 0.0), (1.0, 0.0), (3.0, 1.0), (0.3, 0.0), (30.0, 0.0), (1.0, 0.5),
 )
 _SYN_RADIUS = 1e4  # bound on tr(Pbar) + tr(Qbar) + tr(Rbar) in scaled coordinates
+#: Outcome of one attempted delay of a search: a certificate that passed the numpy check;
+#: a solver point that is not one (t* >= 0: infeasible to the solver); no point at all (the
+#: solver failed); a point the solver calls strict (t* < 0) that the numpy check rejects
+#: (numerical breakdown); a sound certificate past a stability switch of the exact loop
+#: (outside the first stability interval, so not counted).
+OUTCOMES = ("certified", "not certified", "solver failed", "check failed",
+            "beyond a stability switch")
+#: Padding factors e tried by :func:`lift_certificate` (new P blocks e P_xx).
+_LIFT_PAD = (1e-6, 1e-4, 1e-3, 1e-2, 1e-1)
 
 
 # ------------------------------------------------------------------ results
@@ -97,6 +112,9 @@ class ConditionCertificate:
         :func:`.conditions.check_condition` at this point.
     t_opt : float
         The solver's t* (negative when it found a strict point); informative only.
+    proved_by : str
+        ``"<condition> analysis LMI"`` (this condition's own solve) or, from
+        :func:`lift_certificate`, ``"<weaker> certificate lifted to <condition>"``.
     """
 
     condition: str
@@ -108,6 +126,7 @@ class ConditionCertificate:
     R: np.ndarray
     check: CertificateCheck
     t_opt: float
+    proved_by: str = ""
 
     @property
     def certified(self) -> bool:
@@ -123,8 +142,14 @@ class FixedGainDelay:
     """Largest delay (s) a condition certifies for a fixed K (analysis LMI, bisection).
 
     ``bracket = (lo, hi)``: lo certified (``certificate``, None when lo = 0 was never
-    certified), hi not (or the exact margin, which no condition can exceed).
-    ``attempts``: every (tau, certified). ``delay_margin_s``: the exact margin of K.
+    certified), hi not (or the upper end searched, when ``status`` is "capped").
+    ``attempts``: every (tau, certified); ``outcomes``: the :data:`OUTCOMES` entry of each.
+    ``delay_margin_s``: the exact margin of K (None: delay-independent).
+    ``status``: "ok" (bracket closed by clean "not certified" answers), "numerical" (a
+    certificate, but some attempt failed in the solver or the check: the bracket's upper end
+    may be a breakdown, not infeasibility), "none" (nothing certified, every answer clean),
+    "failed" (nothing certified and some attempt failed numerically), "capped" (still
+    certified at the upper end searched). ``search_hi``: that upper end (s; None: doubling).
     """
 
     condition: str
@@ -137,6 +162,9 @@ class FixedGainDelay:
     attempts: tuple[tuple[float, bool], ...]
     tol: float
     solve_s: float
+    status: str = "ok"
+    outcomes: tuple[str, ...] = ()
+    search_hi: float | None = None
 
 
 @dataclass(frozen=True)
@@ -335,7 +363,8 @@ class _Analysis:
         chk = check_condition(self.condition, self.A, self.B, self.D, self.K, P, Q, R, tau,
                               self.mu)
         return ConditionCertificate(self.condition, self.K.copy(), float(tau), self.mu, P, Q,
-                                    R, chk, float(self.tt.value))
+                                    R, chk, float(self.tt.value),
+                                    f"{self.condition} analysis LMI")
 
 
 def _common(condition, A, B, D, mu, solver):
@@ -347,16 +376,57 @@ def _common(condition, A, B, D, mu, solver):
 
 
 def certify_delay(condition: str, A, B, D, K, tau: float, mu: float = 0.8, *,
-                  solver: str = "CLARABEL") -> ConditionCertificate | None:
+                  solver: str = "CLARABEL", lift: bool = False) -> ConditionCertificate | None:
     """Solve the analysis LMI of ``condition`` for the fixed gain K at delay tau (s).
 
     Returns the certificate (check it: ``.certified``), or None when the solver returned no
-    point. mu >= 0 (0: f = 0). Raises ValueError on invalid arguments.
+    point. mu >= 0 (0: f = 0). With ``lift``, when the condition's own solve does not
+    certify, the weaker conditions are solved at the same tau and a certificate of theirs is
+    lifted (:func:`lift_certificate`; ``proved_by`` says so); the own result is returned
+    when nothing lifts. Raises ValueError on invalid arguments.
     """
     condition, A, B, D, mu, solver = _common(condition, A, B, D, mu, solver)
     K = _gain_vec(K, A.shape[0])
     tau = _number("tau", tau)
-    return _Analysis(condition, A, B, D, K, mu, solver)(tau)
+    own = _Analysis(condition, A, B, D, K, mu, solver)(tau)
+    if lift and (own is None or not own.certified):
+        for weak in reversed(CONDITIONS[:condition_order(condition)]):
+            c = _Analysis(weak, A, B, D, K, mu, solver)(tau)
+            if c is not None and c.certified:
+                lifted = lift_certificate(c, condition, A, B, D)
+                if lifted is not None:
+                    return lifted
+    return own
+
+
+def lift_certificate(cert: ConditionCertificate, condition: str, A, B,
+                     D) -> ConditionCertificate | None:
+    """A certificate of the stronger ``condition`` from ``cert`` of a weaker one, same (K, tau).
+
+    P is padded with e P_xx in each new block (P_xx: the x block of ``cert.P``), Q and R are
+    kept. Valid for e small: at e = 0 the Schur complement of the new v block (-(2k + 1)
+    4 R or 36 R, from the new term -(2k + 1) c_k^T R c_k) gives back the weaker matrix
+    exactly. e runs over a few values; the first that passes :func:`.conditions.check_condition`
+    is returned (``proved_by`` = "<weaker> certificate lifted to <condition>"), else None.
+    """
+    condition = condition.lower()
+    new, old = condition_order(condition), condition_order(cert.condition)
+    if new < old:
+        raise ValueError(f"cannot lift a {cert.condition} certificate to the weaker {condition}")
+    if new == old:
+        return cert
+    A, B, D = _plant(A, B, D)
+    n = A.shape[0]
+    Pxx = cert.P[:n, :n]
+    for e in _LIFT_PAD:
+        P = sla.block_diag(cert.P, *([e * Pxx] * (new - old)))
+        chk = check_condition(condition, A, B, D, cert.gain, P, cert.Q, cert.R, cert.tau,
+                              cert.mu)
+        if chk.certified:
+            return ConditionCertificate(condition, cert.gain.copy(), cert.tau, cert.mu, P,
+                                        cert.Q.copy(), cert.R.copy(), chk, cert.t_opt,
+                                        f"{cert.condition} certificate lifted to {condition}")
+    return None
 
 
 def max_certified_delay_fixed_gain(condition: str, A, B, D, K, mu: float = 0.8, *,
@@ -364,9 +434,11 @@ def max_certified_delay_fixed_gain(condition: str, A, B, D, K, mu: float = 0.8, 
                                    solver: str = "CLARABEL") -> FixedGainDelay:
     """Largest delay tau (s) that ``condition`` certifies for the fixed gain K, to ``tol``.
 
-    Bisection on [0, hi], hi = the exact delay margin of K (no sufficient condition can
-    exceed it), or ``tau_hi`` if given (or 1 s doubled up to 100 s if K is delay-independent
-    stable). A tau counts as certified only when the numpy check passes.
+    Bisection on [0, hi], hi = 2 x the exact delay margin of K (the first test is the margin
+    itself), or ``tau_hi`` if given; a delay-independent stable K starts at 1 s and doubles
+    up to 100 s. A tau counts as certified only when the numpy check passes. The search
+    reports what the condition certifies, never a value clamped to the margin; see
+    :class:`FixedGainDelay` for ``status``.
 
     Raises
     ------
@@ -374,6 +446,8 @@ def max_certified_delay_fixed_gain(condition: str, A, B, D, K, mu: float = 0.8, 
         Invalid arguments.
     NotStabilisingError
         A + B K is not Hurwitz.
+    SoundnessError
+        A delay at or beyond the exact margin was certified (a bug, not a result).
     """
     condition, A, B, D, mu, solver = _common(condition, A, B, D, mu, solver)
     K = _gain_vec(K, A.shape[0])
@@ -383,28 +457,64 @@ def max_certified_delay_fixed_gain(condition: str, A, B, D, K, mu: float = 0.8, 
     t0 = time.perf_counter()
     dm = delay_margin(A, B, K)  # raises NotStabilisingError if A + BK is not Hurwitz
     an = _Analysis(condition, A, B, D, K, mu, solver)
-    lo, hi, best, attempts = bisect_certified(an, dm if tau_hi is None else tau_hi, tol)
+    hi0 = tau_hi if tau_hi is not None else (None if dm is None else 2.0 * dm)
+    lo, hi, best, attempts, outcomes, status = bisect_certified(
+        an, hi0, tol, delay_margin=dm, stable_at=lambda tau: _stable_at(A, B, K, tau),
+        what=f"{condition} (mu = {mu:g}), K = {K.tolist()}")
     return FixedGainDelay(condition, K.copy(), mu, lo, (lo, hi), best, dm, attempts,
-                          tol, time.perf_counter() - t0)
+                          tol, time.perf_counter() - t0, status, outcomes, hi0)
 
 
-def bisect_certified(analysis, hi: float | None, tol: float):
+def _stable_at(A, B, K, tau: float) -> bool:
+    """Exact stability of x' = A x + B K x(t - tau) at this tau (s) (stability intervals)."""
+    ivs = delay_analysis(A, B, K, tau_max=2.0 * tau).stability_intervals
+    return any(a < tau < b for a, b in ivs)
+
+
+def bisect_certified(analysis, hi: float | None, tol: float, *,
+                     delay_margin: float | None = None, stable_at=None,
+                     what: str = "the condition"):
     """Largest tau in [0, hi] that ``analysis(tau)`` certifies, by bisection to ``tol`` (s).
 
-    ``analysis(tau)`` returns a certificate with ``.certified`` or None; ``hi`` None (a
-    delay-independent stable K) starts at 1 s and doubles up to 100 s. Returns
-    (lo, hi, best certificate or None, attempts ((tau, certified), ...)).
+    ``analysis(tau)`` returns a certificate with ``.certified`` and ``.t_opt``, or None (no
+    solver point); ``hi`` None (a delay-independent stable K) starts at 1 s and doubles up
+    to 100 s. A certificate at tau >= ``delay_margin`` (s) raises :class:`SoundnessError`,
+    unless ``stable_at(tau)`` (the exact loop is stable again at tau, past a stability
+    switch: a sound certificate, outside the first stability interval the search is about;
+    outcome "beyond a stability switch", counted as not certified).
+    Returns (lo, hi, best certificate or None, attempts ((tau, certified), ...), outcomes
+    (one of :data:`OUTCOMES` per attempt), status (see :class:`FixedGainDelay`)).
     """
     attempts: list[tuple[float, bool]] = []
+    outcomes: list[str] = []
 
     def ok(tau: float):
         c = analysis(tau)
         good = c is not None and c.certified
+        if good and delay_margin is not None and tau >= delay_margin:
+            if stable_at is not None and stable_at(tau):
+                attempts.append((tau, False))
+                outcomes.append("beyond a stability switch")
+                return None
+            raise SoundnessError(
+                f"{what} certified tau = {tau:.6g} s, at or beyond the exact delay margin "
+                f"{delay_margin:.6g} s: the condition, its solver form or its check is "
+                f"unsound (a bug)", tau=tau, delay_margin=delay_margin)
         attempts.append((tau, good))
+        outcomes.append("certified" if good else "solver failed" if c is None
+                        else "check failed" if c.t_opt < 0 else "not certified")
         return c if good else None
 
+    hi0 = hi
     lo, hi, best = bisect_largest(ok, hi, tol)
-    return lo, hi, best, tuple(attempts)
+    failed = any(o in ("solver failed", "check failed") for o in outcomes)
+    if best is not None and (lo == hi or (hi0 is not None and hi == hi0)):
+        status = "capped"  # never refuted: the upper end searched was too low
+    elif best is None:
+        status = "failed" if failed else "none"
+    else:
+        status = "numerical" if failed else "ok"
+    return lo, hi, best, tuple(attempts), tuple(outcomes), status
 
 
 # ------------------------------------------------------------------ synthesis (Finsler)
@@ -522,6 +632,11 @@ def design_condition(condition: str, A, B, D, tau: float, mu: float = 0.8, *,
                 dm = delay_margin(A, B, K)
             except NotStabilisingError:  # pragma: no cover - Hurwitz is checked
                 dm = 0.0
+            if dm is not None and not dm > tau:
+                raise SoundnessError(
+                    f"{condition} design certified K at tau = {tau:.6g} s but its exact delay "
+                    f"margin is {dm:.6g} s: the condition or its check is unsound (a bug)",
+                    tau=tau, delay_margin=dm)
             return ConditionDesign(condition, K, tau, mu, cert, (e1, e2),
                                    "Finsler/congruence LMI, then fixed-K analysis LMI", dm,
                                    time.perf_counter() - t0)

@@ -43,8 +43,10 @@ as :mod:`.certificates`): P, Q2, R, the RCA matrix [[Rt, S], [S^T, Rt]] and (wit
 bound) Q1 positive definite, max eig of the symmetrised M below -1e-8 ||M||_2, A + B K Hurwitz.
 
 Every constant delay tau in [0, tau_M] is an admissible tau(t) (rate 0 <= d), so the
-certified tau_M never exceeds the exact (constant) delay margin of K: that is the bisection's
-upper end. The converse is false: stability for every constant delay in [0, tau_M] does not
+certified tau_M can never reach the exact (constant) delay margin of K. The search does not
+stop there: it bisects on [0, 2 x margin], and a certificate at or beyond the margin raises
+:class:`.errors.SoundnessError` (a bug), never a clamped result.
+The converse is false: stability for every constant delay in [0, tau_M] does not
 imply stability for a delay varying in that interval (a fast-varying delay can destabilise a
 loop that every frozen delay leaves stable), so the true time-varying bound may lie below the
 constant-delay margin, and the certified one falls with d. At fixed (tau_M, d) Wirtinger
@@ -127,7 +129,8 @@ class TVDelay:
     """Largest tau_max (s) certified for tau(t) in [0, tau_max], tau' <= d, fixed K.
 
     ``bracket = (lo, hi)``: lo certified (``certificate``; None if nothing was), hi not (or
-    the exact constant-delay margin, which no time-varying bound can exceed).
+    the upper end searched when ``status`` is "capped"). ``status``, ``outcomes``,
+    ``search_hi``: as in :class:`jacketctl.synthesis.lkf.FixedGainDelay`.
     """
 
     condition: str
@@ -141,6 +144,9 @@ class TVDelay:
     attempts: tuple[tuple[float, bool], ...]
     tol: float
     solve_s: float
+    status: str = "ok"
+    outcomes: tuple[str, ...] = ()
+    search_hi: float | None = None
 
 
 # ------------------------------------------------------------------ numpy builder / check
@@ -405,11 +411,14 @@ def max_certified_delay_tv(A, B, D, K, mu: float = 0.8, d: float | None = 0.0, *
                            solver: str = "CLARABEL") -> TVDelay:
     """Largest tau_max (s) certified for every delay 0 <= tau(t) <= tau_max with tau' <= d.
 
-    Bisection on [0, hi] to ``tol`` (s): hi = the exact constant-delay margin of K (no
-    time-varying certificate can exceed it), or ``tau_hi``, or 1 s doubled up to 100 s when
-    K is delay-independently stable. Counted as certified only when :func:`check_tvd` passes.
+    Bisection on [0, hi] to ``tol`` (s): hi = 2 x the exact constant-delay margin of K (no
+    time-varying certificate can reach the margin; the first test is the margin itself), or
+    ``tau_hi``, or 1 s doubled up to 100 s when K is delay-independently stable. Counted as
+    certified only when :func:`check_tvd` passes.
 
-    Raises ValueError (invalid arguments) or NotStabilisingError (A + B K not Hurwitz).
+    Raises ValueError (invalid arguments), NotStabilisingError (A + B K not Hurwitz) or
+    :class:`.errors.SoundnessError` (a certificate at or beyond the constant-delay margin:
+    a bug, not a result).
     """
     condition, A, B, D, K, mu, d, solver = _common(condition, A, B, D, K, mu, d, solver)
     tol = _number("tol", tol, positive=True)
@@ -418,6 +427,9 @@ def max_certified_delay_tv(A, B, D, K, mu: float = 0.8, d: float | None = 0.0, *
     t0 = time.perf_counter()
     dm = delay_margin(A, B, K)
     an = _TVAnalysis(condition, A, B, D, K, mu, d, solver)
-    lo, hi, best, attempts = bisect_certified(an, dm if tau_hi is None else tau_hi, tol)
+    hi0 = tau_hi if tau_hi is not None else (None if dm is None else 2.0 * dm)
+    lo, hi, best, attempts, outcomes, status = bisect_certified(
+        an, hi0, tol, delay_margin=dm,
+        what=f"time-varying {condition} (d = {d}, mu = {mu:g}), K = {K.tolist()}")
     return TVDelay(condition, K.copy(), mu, d, lo, (lo, hi), best, dm, attempts, tol,
-                   time.perf_counter() - t0)
+                   time.perf_counter() - t0, status, outcomes, hi0)
