@@ -205,3 +205,59 @@ def test_singular_certificates_fail_cleanly():
     assert not chk.certified and "singular" in chk.reasons[0]
     chk = _quiet(check_ddsfc, A, B, D, K, P, Q, Z, tau, mu)
     assert not chk.certified and any("R is not positive definite" in r for r in chk.reasons)
+
+
+# ------------------------------------------------------------------------------ (22) at tau
+def _eq22_by_hand(A, B, D, K, P, Q, R, tau, mu):
+    """(22) written out from its printed blocks (not through lmi22)."""
+    n, N = D.shape
+    BK = np.outer(B, K)
+    M = np.zeros((4 * n + N, 4 * n + N))
+    x, xh, f = slice(0, n), slice(n, 2 * n), slice(2 * n, 2 * n + N)
+    r, m = slice(2 * n + N, 3 * n + N), slice(3 * n + N, 4 * n + N)
+    M[x, x] = P @ A + A.T @ P + Q - R
+    M[x, xh] = P @ BK + R
+    M[x, f] = P @ D
+    M[x, r] = tau * A.T @ R
+    M[x, m] = mu * np.eye(n)
+    M[xh, xh] = -Q - R
+    M[xh, r] = tau * BK.T @ R
+    M[f, f] = -np.eye(N)
+    M[f, r] = tau * D.T @ R
+    M[r, r] = -R
+    M[m, m] = -np.eye(n)
+    iu = np.triu_indices_from(M, 1)
+    M.T[iu] = M[iu]
+    return M
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.001, 2.0), st.floats(0.0, 2.0))
+def test_check_ddsfc_builds_22_at_exactly_tau(seed, tau, mu):
+    rng = np.random.default_rng(seed)
+    n, N = 3, 2
+    A, B, D = _system(rng, n, N)
+    K = rng.standard_normal(n)
+    P, Q, R = _pd(rng, n), _pd(rng, n), _pd(rng, n)
+    chk = check_ddsfc(A, B, D, K, P, Q, R, tau, mu)
+    want = np.linalg.eigvalsh(_eq22_by_hand(A, B, D, K, P, Q, R, tau, mu))
+    assert chk.lmi_max_eig == pytest.approx(want[-1], rel=1e-10, abs=1e-12 * np.abs(want).max())
+    assert chk.lmi_norm == pytest.approx(np.abs(want).max(), rel=1e-10)
+
+
+def test_tight_22_certificate_fails_just_above_its_tau():
+    """A certificate from the fixed-K Jensen search (largest delay to 0.1 ms, built by the
+    lkf module's own matrices) passes check_ddsfc at its tau and fails 3 % above it."""
+    from jacketctl.gains import NAMED_GAINS
+    from jacketctl.presets import PRESETS
+    from jacketctl.synthesis.lkf import max_certified_delay_fixed_gain
+
+    A, B, D = PRESETS["paper"].platform.matrices()
+    K = np.asarray(NAMED_GAINS["paper-sfc"], dtype=float)
+    mu = PRESETS["paper"].mu
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = max_certified_delay_fixed_gain("jensen", A, B, D, K, mu, tol=1e-4)
+    c = r.certificate
+    assert check_ddsfc(A, B, D, K, c.P, c.Q, c.R, c.tau, mu).certified
+    assert not check_ddsfc(A, B, D, K, c.P, c.Q, c.R, 1.03 * c.tau, mu).certified

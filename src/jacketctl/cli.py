@@ -172,12 +172,28 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("verify", help="check a certificate of (8) or (22) for a gain")
     _common(p)
     p.add_argument("--gain", required=True, metavar="G", help="as for margin")
-    p.add_argument("--tau", default="0", metavar="S",
-                   help="delay the certificate must cover, s (0: LMI (8) if no Q, R)")
+    p.add_argument("--tau", default=None, metavar="S",
+                   help="delay the certificate must cover, s (default: the file's tau_s for "
+                        "a (22) certificate P, Q, R; 0 for LMI (8), P only)")
     p.add_argument("--certificate", required=True, metavar="FILE",
                    help="design file (.toml/.json/.mat) with certificate P [, Q, R]")
     p.add_argument("--mu", default=None, metavar="MU",
                    help="bound of eq. (5) (default: the file's, else the preset's)")
+
+    p = sub.add_parser("certify", help="largest delay (or one delay) a Jensen / Wirtinger / "
+                       "Bessel-Legendre condition certifies for a fixed gain")
+    _common(p)
+    p.add_argument("--gain", required=True, metavar="G", help="as for margin")
+    p.add_argument("--condition", required=True, metavar="NAME",
+                   help="jensen (eq. (22)), wirtinger or bessel-legendre")
+    p.add_argument("--mu", default=None, metavar="MU",
+                   help="bound of eq. (5), >= 0 (default: the preset's; 0: f = 0)")
+    p.add_argument("--tau", default=None, metavar="S",
+                   help="certify this delay (s) only; default: search the largest")
+    p.add_argument("--tol", default="1e-4", metavar="S",
+                   help="bisection tolerance of the search, s (default 1e-4)")
+    p.add_argument("--solver", default="CLARABEL", metavar="NAME",
+                   help="CLARABEL (default), SCS or MOSEK")
 
     p = sub.add_parser("calibrate", help="fit the wave-force scale and floor mode shapes to the "
                        "source's Table 1 and write the paper-calibrated preset")
@@ -658,6 +674,7 @@ def cmd_verify(args) -> dict[str, Any]:
         doc = load_design(args.certificate)
     except DesignFileError as e:
         raise UserError(str(e)) from None
+    tau_source = "--tau" if tau is not None else "file"
     cert = doc["certificate"]
     mu = _scalar(args.mu, "--mu", positive=True)
     if mu is None:
@@ -669,8 +686,14 @@ def cmd_verify(args) -> dict[str, Any]:
         raise UserError(f"--certificate: {args.certificate} has no certificate matrix P")
     if "Q" in cert and "R" in cert:
         condition = "(22)"
+        if tau is None:  # a (22) certificate is checked at the delay it was made for
+            tau = doc["tau_s"] if doc.get("tau_given", True) else None
+            if tau is None:
+                raise UserError(f"--certificate: {args.certificate} has no tau_s: give --tau")
         chk = check_ddsfc(A, B, D, K, cert["P"], cert["Q"], cert["R"], tau, mu)
     else:
+        if tau is None:
+            tau, tau_source = 0.0, "default"
         if tau != 0.0:
             raise UserError(
                 "--certificate: a certificate of (8) (P only) proves stability at tau = 0 only; "
@@ -679,17 +702,93 @@ def cmd_verify(args) -> dict[str, Any]:
         condition = "(8)"
         # (8) in the barred variables: Pb = P, Kb = K Pb, so the gain under test is used.
         chk = check_sfc(A, B, D, cert["P"], np.asarray(K) @ cert["P"], mu)
-    payload = {"gain": K, "tau_s": tau, "mu": mu, "condition": condition,
-               **_check_payload(chk), "certificate_file": str(args.certificate),
-               "warnings": msgs}
+    payload = {"gain": K, "tau_s": tau, "tau_source": tau_source, "mu": mu,
+               "condition": condition, **_check_payload(chk),
+               "certificate_file": str(args.certificate), "warnings": msgs}
     if not args.json:
         verdict = "CERTIFIED" if chk.certified else "NOT certified"
-        print(f"{verdict}: {condition} at tau = {tau:g} s, mu = {mu:g}; max eig "
+        src = {"file": "the file's tau_s", "--tau": "--tau", "default": "no delay"}[tau_source]
+        print(f"{verdict}: {condition} at tau = {tau:g} s ({src}), mu = {mu:g}; max eig "
               f"{chk.lmi_max_eig:.6e} (norm {chk.lmi_norm:.3e})")
         for r in chk.reasons:
             print(f"  - {r}")
     if not chk.certified:
         payload["error"] = "not certified: " + "; ".join(chk.reasons)
+        payload["_exit"] = 3
+    return payload
+
+
+def cmd_certify(args) -> dict[str, Any]:
+    from .delay import delay_margin
+    from .synthesis import lkf
+    from .synthesis.conditions import condition_order
+    from .synthesis.errors import SoundnessError
+
+    preset, plat, msgs = _platform(args)
+    A, B, D = plat.matrices()
+    K = _gain(args.gain, plat.n_states)
+    try:
+        condition_order(args.condition)
+    except ValueError as e:
+        raise UserError(f"--condition: {e}") from None
+    cond = args.condition.lower()
+    mu = _scalar(args.mu, "--mu", nonnegative=True)
+    mu = preset.mu if mu is None else mu
+    tau = _scalar(args.tau, "--tau", nonnegative=True)
+    tol = _scalar(args.tol, "--tol", positive=True)
+    base = {"condition": args.condition, "gain": K, "mu": mu, "solver": args.solver,
+            "warnings": msgs}
+    try:
+        if tau is not None:
+            dm = delay_margin(A, B, K)  # NotStabilisingError (exit 3) if A + B K is unstable
+            c = lkf.certify_delay(cond, A, B, D, K, tau, mu, solver=args.solver, lift=True)
+        else:
+            r = lkf.max_certified_delay_fixed_gain(cond, A, B, D, K, mu, tol=tol,
+                                                   solver=args.solver)
+    except SoundnessError as e:
+        raise ComputationError(str(e)) from None
+    if tau is not None:
+        if c is None:
+            chk = {"certified": False, "lmi_max_eig": None, "lmi_norm": None, "min_eigs": {},
+                   "closed_loop_abscissa": None, "reasons": ["the solver returned no point"]}
+        else:
+            chk = _check_payload(c.check)
+        payload = {**base, "tau_s": tau, **chk,
+                   "proved_by": None if c is None or not c.certified else c.proved_by,
+                   "t_opt": None if c is None else c.t_opt, "delay_margin_s": dm}
+        ok = bool(chk["certified"])
+        if not args.json:
+            verdict = "CERTIFIED" if ok else "NOT certified"
+            how = f" by the {payload['proved_by']}" if ok else ""
+            eig = "none" if chk["lmi_max_eig"] is None else f"{chk['lmi_max_eig']:.6e}"
+            print(f"{verdict}: {args.condition} at tau = {tau:g} s, mu = {mu:g}{how}; "
+                  f"max eig {eig}; exact delay margin "
+                  + ("inf" if dm is None else f"{dm:.6g} s"))
+            for why in chk["reasons"]:
+                print(f"  - {why}")
+        if not ok:
+            payload["error"] = "not certified: " + "; ".join(chk["reasons"])
+    else:
+        cert = r.certificate
+        payload = {**base, "max_certified_tau_s": r.max_certified_tau,
+                   "bracket_s": list(r.bracket), "delay_margin_s": r.delay_margin_s,
+                   "status": r.status, "tol_s": r.tol, "search_hi_s": r.search_hi,
+                   "attempts": [{"tau_s": t, "certified": g, "outcome": o}
+                                for (t, g), o in zip(r.attempts, r.outcomes, strict=True)],
+                   "proved_by": None if cert is None else cert.proved_by,
+                   "lmi_max_eig": None if cert is None else cert.lmi_max_eig,
+                   "solve_s": r.solve_s}
+        ok = cert is not None and r.max_certified_tau > 0
+        if not args.json:
+            dm = r.delay_margin_s
+            print(f"{args.condition}: certified tau <= {r.max_certified_tau:.6g} s for this "
+                  f"gain (mu = {mu:g}; bracket [{r.bracket[0]:.6g}, {r.bracket[1]:.6g}] s, "
+                  f"status {r.status}); exact delay margin "
+                  + ("inf" if dm is None else f"{dm:.6g} s"))
+        if not ok:
+            payload["error"] = (f"{args.condition} certifies no delay for this gain "
+                                f"(status {r.status})")
+    if not ok:
         payload["_exit"] = 3
     return payload
 
@@ -953,6 +1052,7 @@ _COMMANDS = {"compare": cmd_compare,
              "reproduce": cmd_reproduce, "verify": cmd_verify, "design": cmd_design,
              "calibrate": cmd_calibrate, "sweep": cmd_sweep}
 _COMMANDS["delays"] = cmd_delays
+_COMMANDS["certify"] = cmd_certify
 
 
 def _user_error_types() -> tuple[type[BaseException], ...]:
@@ -986,8 +1086,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         user = isinstance(e, _user_error_types())
         if not user and not isinstance(e, ComputationError):
             from .delay import NotStabilisingError
+            from .synthesis.errors import SoundnessError
 
-            if isinstance(e, NotStabilisingError):
+            if isinstance(e, (NotStabilisingError, SoundnessError)):
                 user = False
             elif isinstance(e, ValueError):
                 user = True  # library input validation: the user's numbers

@@ -180,6 +180,7 @@ def load_design(path: str | Path) -> dict[str, Any]:
         "gain": gain,
         "kind": str(data.get("kind", "gain")),
         "tau_s": float(data.get("tau_s", 0.0)),
+        "tau_given": "tau_s" in data,  # verify: a (22) file without tau_s needs --tau
         "mu": None if data.get("mu") is None else float(data["mu"]),
         "certificate": cert,
         "provenance": dict(data.get("provenance") or {}),

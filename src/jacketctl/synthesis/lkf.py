@@ -383,20 +383,37 @@ def certify_delay(condition: str, A, B, D, K, tau: float, mu: float = 0.8, *,
     point. mu >= 0 (0: f = 0). With ``lift``, when the condition's own solve does not
     certify, the weaker conditions are solved at the same tau and a certificate of theirs is
     lifted (:func:`lift_certificate`; ``proved_by`` says so); the own result is returned
-    when nothing lifts. Raises ValueError on invalid arguments.
+    when nothing lifts.
+
+    Raises
+    ------
+    ValueError
+        Invalid arguments.
+    SoundnessError
+        The certificate is at or beyond the exact delay margin of K and the loop is not
+        stable at tau (a bug, not a result).
     """
     condition, A, B, D, mu, solver = _common(condition, A, B, D, mu, solver)
     K = _gain_vec(K, A.shape[0])
     tau = _number("tau", tau)
-    own = _Analysis(condition, A, B, D, K, mu, solver)(tau)
-    if lift and (own is None or not own.certified):
+    out = _Analysis(condition, A, B, D, K, mu, solver)(tau)
+    if lift and (out is None or not out.certified):
         for weak in reversed(CONDITIONS[:condition_order(condition)]):
             c = _Analysis(weak, A, B, D, K, mu, solver)(tau)
             if c is not None and c.certified:
                 lifted = lift_certificate(c, condition, A, B, D)
                 if lifted is not None:
-                    return lifted
-    return own
+                    out = lifted
+                    break
+    if out is not None and out.certified:
+        dm = delay_margin(A, B, K)  # A + B K is Hurwitz: the check passed
+        if dm is not None and tau >= dm and not _stable_at(A, B, K, tau):
+            raise SoundnessError(
+                f"{condition} ({out.proved_by}) certified tau = {tau:.6g} s for K = "
+                f"{K.tolist()}, beyond its exact delay margin {dm:.6g} s where the loop is "
+                f"unstable: the condition, its solver form or its check is unsound (a bug)",
+                tau=tau, delay_margin=dm)
+    return out
 
 
 def lift_certificate(cert: ConditionCertificate, condition: str, A, B,
