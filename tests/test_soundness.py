@@ -352,3 +352,35 @@ def test_lifted_certificate_is_checked_and_labelled():
                                MU).certified
     with pytest.raises(ValueError):
         lkf.lift_certificate(up, "jensen", A_P, B_P, D_P)
+
+
+# ------------------------------------------------------------------ design searches
+def test_lkf_design_search_margin_exceeds_its_delay():
+    """The design returned by lkf.max_certified_delay has an exact margin above its delay."""
+    r = lkf.max_certified_delay("wirtinger", A_P, B_P, D_P, MU, tol=0.04, tau_hi=0.16)
+    d = r.design
+    assert d is not None and d.certified and d.tau == r.max_certified_tau > 0
+    dm = delay_margin(A_P, B_P, d.gain)
+    assert dm is not None and dm > d.tau and d.delay_margin_s == pytest.approx(dm)
+
+
+def test_ddsfc_design_search_margin_exceeds_its_delay():
+    from jacketctl.synthesis import ddsfc
+
+    r = ddsfc.max_certified_delay(A_P, B_P, D_P, MU, tol=0.02, tau_hi=0.06, max_iter=2)
+    d = r.design
+    assert d is not None and d.certified and d.tau == r.max_certified_tau > 0
+    dm = delay_margin(A_P, B_P, d.gain)
+    assert dm is not None and dm > d.tau and d.delay_margin_s == pytest.approx(dm)
+
+
+def test_design_certified_past_its_own_margin_raises(monkeypatch):
+    """A design whose gain's exact margin does not exceed the design delay is a bug."""
+    from jacketctl.synthesis import ddsfc
+
+    monkeypatch.setattr(ddsfc, "delay_margin", lambda A, B, K: 0.02)
+    with pytest.raises(SoundnessError, match="exact delay margin"):
+        ddsfc.design_ddsfc(A_P, B_P, D_P, 0.03, MU)
+    monkeypatch.setattr(lkf, "delay_margin", lambda A, B, K: 0.1)
+    with pytest.raises(SoundnessError, match="exact delay margin"):
+        lkf.design_condition("wirtinger", A_P, B_P, D_P, 0.12, MU)
