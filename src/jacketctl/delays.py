@@ -264,12 +264,14 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
         t = time.perf_counter()
         cert = {}
         cert0 = {}
+        status = {}
         for cond in CONDITIONS:
             r = max_certified_delay_fixed_gain(cond, A, B, D, K, mu, tol=ANALYSIS_TOL,
                                                solver=settings.solver)
             r0 = max_certified_delay_fixed_gain(cond, A, B, D, K, 0.0, tol=ANALYSIS_TOL,
                                                 solver=settings.solver)
             cert[cond], cert0[cond] = r.max_certified_tau, r0.max_certified_tau
+            status[cond] = {"mu": r.status, "mu0": r0.status}  # "ok" unless a breakdown
         best = max(CONDITIONS, key=lambda c: cert[c])
         log(f"{name}: fixed-K analysis ({time.perf_counter() - t:.1f} s)")
         rows.append({
@@ -279,6 +281,7 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
             "delay_margin_s": delay_margin(A, B, K),
             "certified_delay_s": cert, "largest_certified_delay_s": cert[best],
             "best_condition": best, "certified_delay_mu0_s": cert0,
+            "certified_status": status,
         })
 
     # Simulations: tau = 0, a coarse scan to 15 ms past the margin, then the fine grid.
@@ -328,7 +331,8 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
                          "margin, refined to the grid step in the first failing interval)"},
         "analysis": {"tol_s": ANALYSIS_TOL, "conditions": list(CONDITIONS),
                      "note": "largest delay certified for the fixed K (analysis LMI, "
-                             "bisection up to the exact margin); mu0: with f = 0"},
+                             "bisection on [0, 2 x exact margin]; a certificate at or past "
+                             "the margin is a bug and raises); mu0: with f = 0"},
         "margin_optimal": {k: mo.get(k) for k in (
             "feasible", "factor", "abscissa_ref_per_s", "proxy_amplitudes_m",
             "proxy_amplitudes_ref_m", "starts", "solve_s")}

@@ -548,8 +548,9 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
                                        ("bessel-legendre", "Bessel-Legendre"),
                                        ("delay_margin_s", "exact margin")], certified,
                     note="Fixed-gain analysis LMIs (jacketctl.synthesis.lkf), bisection to "
-                    "0.1 ms, each certificate checked in numpy; no sufficient condition can "
-                    "exceed the exact margin. More designs: `jacketctl delays`."))
+                    "0.1 ms on [0, 2 x exact margin], each certificate checked in numpy; no "
+                    "sufficient condition can reach the exact margin (searched past it, so "
+                    "this is measured, not imposed). More designs: `jacketctl delays`."))
     rep.heading("Designs")
     rep.text("\n".join(
         f"- **{k}**: K = [{', '.join(fmt(float(g), 6) for g in v['gain'])}], exact delay "
