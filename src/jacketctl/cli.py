@@ -764,8 +764,8 @@ def cmd_certify(args) -> dict[str, Any]:
             print(f"{verdict}: {args.condition} at tau = {tau:g} s, mu = {mu:g}{how}; "
                   f"max eig {eig}; exact delay margin "
                   + ("inf" if dm is None else f"{dm:.6g} s"))
-            for why in chk["reasons"]:
-                print(f"  - {why}")
+            if chk["reasons"]:
+                print("  why: " + "; ".join(chk["reasons"]))
         if not ok:
             payload["error"] = "not certified: " + "; ".join(chk["reasons"])
     else:
