@@ -213,6 +213,19 @@ def test_no_condition_certifies_just_past_the_margin_random(condition):
         assert c is None or not c.certified, (condition, dm)
 
 
+@pytest.mark.parametrize("condition", sorted(tvd.TV_CONDITIONS))
+def test_no_tv_condition_certifies_just_past_the_constant_margin(condition):
+    """A time-varying certificate covers every constant delay below tau_max: none at 1.01 x
+    the constant-delay margin (rate bounds 0 and none), published gain and random plants."""
+    rng = np.random.default_rng(5)
+    cases = [(A_P, B_P, D_P, K_PAPER, MU)] + [(*_random_plant(rng, 3), 0.0) for _ in range(3)]
+    for A, B, D, K, mu in cases:
+        dm = _finite_margin(A, B, K)
+        for d in (0.0, None):
+            c = tvd.certify_delay_tv(A, B, D, K, 1.01 * dm, mu, d, condition=condition)
+            assert c is None or not c.certified, (condition, d, dm)
+
+
 # ------------------------------------------------------------------ searches past the margin
 def test_search_tests_the_margin_and_beyond():
     """The bisection's upper end is 2 x the margin: the margin itself is attempted."""
