@@ -165,3 +165,55 @@ def test_custom_floors():
     with pytest.raises(ParameterError, match="floors"):
         PAPER.replace(floors=((1.0,),))
     assert Platform.from_flat(p.to_flat()) == p
+
+
+@pytest.mark.parametrize(
+    "flat,key",
+    [
+        ({"w1": 1e308}, "w1"),
+        ({"w2": 1e100}, "w2"),
+        ({"w1": 1e-300}, "w1"),
+        ({"mT": 1e-300}, "mT"),
+        ({"mT": 1e300}, "mT"),
+        ({"xi1": 1e6}, "xi1"),
+        ({"xiT": 1e6}, "xiT"),
+        ({"xiT": 1e308}, "xiT"),
+        ({"KT": 1e308}, "KT"),
+        ({"CT": 1e308}, "CT"),
+        ({"wT": 1e308}, "wT"),
+        ({"phi2": 1e308}, "phi2"),
+        ({"phi1": 1e100, "KT": 1e60}, "phi1"),
+    ],
+)
+def test_extreme_values_name_the_flat_key(flat, key):
+    """Values the float64 model cannot carry fail at construction, naming the flat key
+    (w1, not w[0]), without a RuntimeWarning from computing them."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ParameterError, match=rf"^{key}: out of range") as e:
+            Platform.from_flat({**PAPER.to_flat(), **flat})
+    assert "\n" not in str(e.value)
+
+
+def test_nonfinite_vector_entry_is_named_like_the_flat_key():
+    with pytest.raises(ParameterError, match=r"^w2: must be a finite"):
+        Platform.from_flat({**PAPER.to_flat(), "w2": math.inf})
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-6.0, 6.0), st.floats(-3.0, 3.0), st.floats(-3.0, 2.0))
+def test_moderate_values_build_finite_matrices(lw, lm, lxi):
+    """Within the documented ranges the matrices are finite and nothing warns."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        p = PAPER.replace(w=(10.0**lw * 1.8, 10.0**lw * 10.9), wT=10.0**lw * 1.8,
+                          mT=469.0 * 10.0**lm, xi=(10.0**lxi, 0.005))
+        A, B, _ = p.matrices()
+    assert np.all(np.isfinite(A)) and np.all(np.isfinite(B))
+
+
+def test_huge_mismatch_is_a_short_percentage():
+    p = PAPER.replace(KT=1e100)
+    with pytest.warns(ConsistencyWarning) as rec:
+        (msg,) = p.check_consistency()
+    assert "e+" in msg and len(msg) < 120 and len(str(rec[0].message)) < 120

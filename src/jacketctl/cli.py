@@ -1009,8 +1009,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(_dumps([_envelope(p) for p in payload]))
         else:
             print(_dumps(_envelope(payload)))
-    elif code and "error" in payload:
-        print(f"jacketctl: error: {payload['error']}", file=sys.stderr)
+    if code and isinstance(payload, dict) and "error" in payload:  # --json too: one line
+        print(f"jacketctl: error: {str(payload['error']).splitlines()[0]}", file=sys.stderr)
     return code
 
 

@@ -45,6 +45,15 @@ FLAT_KEYS_N2 = ("w1", "w2", "xi1", "xi2", "wT", "xiT", "mT", "KT", "CT", "phi1",
 
 _CONSISTENCY_RTOL = 0.01
 
+#: Largest magnitude (decimal exponent) of a model coefficient: entries of A, B and the
+#: consistency references mT wT^2, 2 xiT wT mT. Products of two such numbers (B K, A^2,
+#: vector norms in the eigen-solvers) then stay far from float64 overflow (1.8e308).
+MAX_EXPONENT = 150.0
+#: Largest spread (decimal exponent) of the model's time scales, fastest rate over
+#: slowest. Beyond it double precision (eps 2.2e-16) cannot resolve the slow modes next
+#: to the fast ones and a fixed-step simulation cannot follow the fast ones.
+MAX_SCALE_SPREAD = 8.0
+
 
 def _finite(name: str, value: Any) -> float:
     try:
@@ -70,10 +79,32 @@ def _nonnegative(name: str, value: Any) -> float:
     return v
 
 
-def _vector(name: str, value: Any) -> tuple[float, ...]:
+def _vector(name: str, value: Any, flat: bool = False) -> tuple[float, ...]:
+    """Finite floats; ``flat``: entries are named like the flat keys (w1, w2, ...)."""
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
         raise ParameterError(f"{name}: expected a list of numbers, got {value!r}")
-    return tuple(_finite(f"{name}[{i}]", v) for i, v in enumerate(value))
+    return tuple(_finite(f"{name}{i + 1}" if flat else f"{name}[{i}]", v)
+                 for i, v in enumerate(value))
+
+
+def _percent(r: float) -> str:
+    """A relative mismatch as a short percentage: 2 decimals, 3 digits when large."""
+    return f"{100 * r:.2f} %" if 100 * r < 1e4 else f"{100 * r:.3g} %"
+
+
+def _lg(v: float) -> float:
+    """log10 |v| (-inf for 0): magnitudes of products without computing them."""
+    return math.log10(abs(v)) if v != 0.0 else -math.inf
+
+
+def _rate_spread(xi: float) -> float:
+    """log10 of xi + sqrt(xi^2 - 1) (0 if xi <= 1): an overdamped oscillator's rates are
+    w r and w / r, so its own time scales are r^2 apart."""
+    if xi <= 1.0:
+        return 0.0
+    if xi > 1e150:  # xi^2 would overflow; r = 2 xi to double precision
+        return math.log10(2.0) + math.log10(xi)
+    return math.log10(xi + math.sqrt((xi - 1.0) * (xi + 1.0)))
 
 
 @dataclass(frozen=True)
@@ -112,9 +143,9 @@ class Platform:
     floor_names: tuple[str, ...] = field(default=())
 
     def __post_init__(self) -> None:
-        w = _vector("w", self.w)
-        xi = _vector("xi", self.xi)
-        phi = _vector("phi", self.phi)
+        w = _vector("w", self.w, flat=True)
+        xi = _vector("xi", self.xi, flat=True)
+        phi = _vector("phi", self.phi, flat=True)
         n = len(w)
         if n == 0:
             raise ParameterError("w: at least one structural mode is required")
@@ -146,6 +177,75 @@ class Platform:
             raise ParameterError(f"floor_names: expected {len(floors)} names, got {len(names)}")
         object.__setattr__(self, "floors", floors)
         object.__setattr__(self, "floor_names", tuple(str(s) for s in names))
+        self._check_scales()
+
+    def _check_scales(self) -> None:
+        """Reject values the float64 model cannot carry, naming the flat key to blame.
+
+        Works on decimal exponents (sums of log10 of the factors), so the check itself
+        never overflows. See :data:`MAX_EXPONENT` and :data:`MAX_SCALE_SPREAD`.
+        """
+        vals: dict[str, float] = {}
+        for i in range(self.n_modes):
+            vals[f"w{i + 1}"], vals[f"xi{i + 1}"] = self.w[i], self.xi[i]
+            vals[f"phi{i + 1}"] = self.phi[i]
+        vals.update(wT=self.wT, xiT=self.xiT, mT=self.mT, KT=self.KT, CT=self.CT)
+        units = {"w": "rad/s", "wT": "rad/s", "mT": "kg", "KT": "N/m", "CT": "N s/m"}
+
+        def say(key: str) -> str:
+            unit = units.get(key, units.get(key.rstrip("0123456789"), ""))
+            return f"{key} = {vals[key]:.3g}" + (f" {unit}" if unit else "")
+
+        # (coefficient, exponent of each factor): every entry of A, B of eqs. (3)-(4),
+        # and the consistency references.
+        terms: list[tuple[str, dict[str, float]]] = []
+        for i in range(1, self.n_modes + 1):
+            terms.append((f"w{i}^2", {f"w{i}": 2.0}))
+            terms.append((f"2 xi{i} w{i}", {f"xi{i}": 1.0, f"w{i}": 1.0}))
+            terms.append((f"phi{i}", {f"phi{i}": 1.0}))
+            for c in ("KT", "CT"):
+                terms.append((f"{c} phi{i}", {c: 1.0, f"phi{i}": 1.0}))
+                for j in range(1, self.n_modes + 1):
+                    fac = {c: 1.0, f"phi{i}": 1.0}
+                    fac[f"phi{j}"] = fac.get(f"phi{j}", 0.0) + 1.0
+                    terms.append((f"{c} phi{i} phi{j}", fac))
+            terms.append((f"wT^2 phi{i}", {"wT": 2.0, f"phi{i}": 1.0}))
+            terms.append((f"2 xiT wT phi{i}", {"xiT": 1.0, "wT": 1.0, f"phi{i}": 1.0}))
+        terms += [("wT^2", {"wT": 2.0}), ("2 xiT wT", {"xiT": 1.0, "wT": 1.0}),
+                  ("1/mT", {"mT": -1.0}), ("KT", {"KT": 1.0}), ("CT", {"CT": 1.0}),
+                  ("mT wT^2", {"mT": 1.0, "wT": 2.0}),
+                  ("2 xiT wT mT", {"xiT": 1.0, "wT": 1.0, "mT": 1.0})]
+        for label, fac in terms:
+            e = sum(p * _lg(vals[k]) for k, p in fac.items())
+            if e > MAX_EXPONENT:  # -inf (a zero factor) passes
+                # blame the factor farthest from 1 in magnitude
+                key = max(fac, key=lambda k: abs(_lg(vals[k])) if vals[k] else 0.0)
+                raise ParameterError(
+                    f"{key}: out of range ({say(key)} makes {label} ~ 1e{e:+.0f} in the "
+                    f"model; coefficients must stay below 1e{MAX_EXPONENT:.0f})"
+                )
+        # Time scales: each oscillator (mode i: w_i, xi_i; the TMD: wT, xiT) has rates
+        # w r and w / r, r = xi + sqrt(xi^2 - 1) when overdamped, else w.
+        osc = [(f"w{i + 1}", f"xi{i + 1}") for i in range(self.n_modes)] + [("wT", "xiT")]
+        rates = []
+        for wk, xk in osc:
+            r = _rate_spread(vals[xk])
+            if 2.0 * r > MAX_SCALE_SPREAD:
+                raise ParameterError(
+                    f"{xk}: out of range ({say(xk)}: an overdamped oscillator with time "
+                    f"scales ~1e{2 * r:.0f} apart; at most 1e{MAX_SCALE_SPREAD:.0f})"
+                )
+            rates.append((wk, _lg(vals[wk]) - r, _lg(vals[wk]) + r))
+        slow = min(rates, key=lambda t: t[1])
+        fast = max(rates, key=lambda t: t[2])
+        if fast[2] - slow[1] > MAX_SCALE_SPREAD:
+            # blame the frequency farther from 1 rad/s in magnitude
+            key = max((slow[0], fast[0]), key=lambda k: abs(_lg(vals[k])))
+            other = fast[0] if key == slow[0] else slow[0]
+            raise ParameterError(
+                f"{key}: out of range ({say(key)} next to {say(other)}: time scales "
+                f"~1e{fast[2] - slow[1]:.0f} apart; at most 1e{MAX_SCALE_SPREAD:.0f})"
+            )
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -177,12 +277,12 @@ class Platform:
         if mism["KT"] > rtol:
             msgs.append(
                 f"KT = {self.KT:g} N/m differs from mT wT^2 = {self.mT * self.wT**2:g} N/m "
-                f"by {100 * mism['KT']:.2f} %"
+                f"by {_percent(mism['KT'])}"
             )
         if mism["CT"] > rtol:
             msgs.append(
                 f"CT = {self.CT:g} N s/m differs from 2 xiT wT mT = "
-                f"{2 * self.xiT * self.wT * self.mT:g} N s/m by {100 * mism['CT']:.2f} %"
+                f"{2 * self.xiT * self.wT * self.mT:g} N s/m by {_percent(mism['CT'])}"
             )
         for m in msgs:
             warnings.warn(m, ConsistencyWarning, stacklevel=2)
