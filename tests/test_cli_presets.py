@@ -76,3 +76,35 @@ def test_verify_json_failure_also_prints_the_stderr_line(capsys, tmp_path):
     d = json.loads(out)
     assert d["certified"] is False and d["error"].startswith("not certified")
     assert err.count("\n") == 1 and err.startswith("jacketctl: error: not certified")
+
+
+# ------------------------------------------------------------------ --preset FILE
+def _sim(capsys, preset, *extra):
+    code, out, err = run(capsys, "simulate", "--preset", preset, "--gain", "paper-sfc",
+                         "--tau", "0,0.02", "--force", "wave", "--duration", "20", *extra,
+                         "--json")
+    assert code == 0, err
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in json.loads(out)]
+
+
+def test_preset_file_round_trips_through_every_command(capsys, tmp_path, monkeypatch):
+    from jacketctl.presets import preset_path
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "jacketctl-calibrated.toml").write_text(
+        preset_path("paper-calibrated").read_text(encoding="utf-8"))
+    assert _sim(capsys, "./jacketctl-calibrated.toml") == _sim(capsys, "paper-calibrated")
+    for cmd in (["model"], ["margin", "--gain", "paper-sfc"]):
+        a = run(capsys, *cmd, "--preset", "jacketctl-calibrated.toml", "--json")
+        b = run(capsys, *cmd, "--preset", "paper-calibrated", "--json")
+        assert a[0] == b[0] == 0 and a[1] == b[1]
+
+
+def test_bad_preset_file_is_one_line_exit_2(capsys, tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text("[platform]\nw1 = 1e308\n")
+    code, out, err = run(capsys, "model", "--preset", str(f))
+    assert code == 2 and err.count("\n") == 1
+    assert err.startswith(f"jacketctl: error: {f}: platform.w1: out of range")
+    code, out, err = run(capsys, "model", "--preset", str(tmp_path / "nope.toml"), "--json")
+    assert code == 2 and "preset file not found" in json.loads(out)["error"]

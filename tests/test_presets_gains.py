@@ -92,3 +92,131 @@ def test_gain_file_errors(tmp_path):
     f.write_text("gain = ['a']\n")
     with pytest.raises(GainError, match="list of numbers"):
         parse_gain(str(f), 6)
+
+
+# ------------------------------------------------------------------ preset files
+def _packaged_text():
+    from jacketctl.presets import preset_path
+
+    return preset_path("paper-calibrated").read_text(encoding="utf-8")
+
+
+def test_preset_file_equals_the_packaged_preset(tmp_path):
+    f = tmp_path / "copy.toml"
+    f.write_text(_packaged_text())
+    a, b = get_preset(str(f)), get_preset("paper-calibrated")
+    assert a == b  # platform, wave settings, measuring choices, provenance
+    assert a.wave_force().params().tolist() == b.wave_force().params().tolist()
+
+
+def _jacket_with_three_modes(path):
+    from importlib import resources
+
+    from jacketctl.waves import DEFAULT_JACKET
+
+    text = (resources.files("jacketctl") / "data" / DEFAULT_JACKET).read_text()
+    text += ('\n[[modes]]\nshape = "cantilever"\norder = 3\nlength = 91.44\n'
+             'phi_tmd = 0.003\n')
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+
+
+HAND = """\
+# written by hand: three modes, own wave force, own floors
+schema = "jacketctl.preset/1"
+name = "three-modes"
+base = "paper"
+description = "paper + a third mode"
+duration_s = 40.0
+window_s = [20.0, 40.0]
+mu = 0.7
+
+[platform]
+w3 = 30.0
+xi3 = 0.01
+phi3 = 0.003
+floors = [[-0.001, 0.002, 0.001], [-0.0011, 0.0034, 0.003]]
+floor_names = ["deck", "top"]
+
+[wave]
+source = "../jackets/j3.toml"
+kinematics = "potential"
+cd = 0.4
+cm = 0.9
+"""
+
+
+def test_hand_written_preset_with_relative_jacket_path(tmp_path, monkeypatch):
+    _jacket_with_three_modes(tmp_path / "a" / "jackets" / "j3.toml")
+    (tmp_path / "a" / "presets").mkdir()
+    f = tmp_path / "a" / "presets" / "p3.toml"
+    f.write_text(HAND)
+    elsewhere = tmp_path / "run" / "deeper"  # "../jackets" from here does not exist
+    elsewhere.mkdir(parents=True)
+    monkeypatch.chdir(elsewhere)  # the jacket path is relative to the preset file, not cwd
+    p = get_preset(str(f))
+    assert p.name == "three-modes" and p.platform.n_modes == 3 and p.mu == 0.7
+    assert p.duration_s == 40.0 and p.window_s == (20.0, 40.0)
+    assert p.platform.floor_names == ("deck", "top")
+    assert p.wave["source"] == str((tmp_path / "a" / "jackets" / "j3.toml").resolve())
+    force = p.wave_force()
+    assert force.jacket.n_modes == 3 and force.wave.kinematics == "potential"
+    assert force.jacket.cd == 0.4 and force.jacket.cm == 0.9
+
+
+@pytest.mark.parametrize(
+    "text,needle",
+    [
+        ("nmae = 'x'\n", r"nmae: unknown key"),
+        ("schema = 'jacketctl.preset/9'\n", r"schema: expected"),
+        ("base = 'pape'\n", r"base: unknown preset 'pape'"),
+        ("base = 'none'\n[platform]\nw1 = 1.0\n", r"duration_s: missing"),
+        ("mu = 'x'\n", r"mu: expected a number"),
+        ("duration_s = true\n", r"duration_s: expected a number"),
+        ("duration_s = -1.0\n", r"duration_s: must be > 0"),
+        ("window_s = [100.0, 500.0]\n", r"window_s: need 0 <= start < end"),
+        ("window_s = 3\n", r"window_s: expected \[start, end\]"),
+        ("name = 3\n", r"name: expected a string"),
+        ("platform = 3\n", r"platform: expected a table"),
+        ("[platform]\nw11 = 1.0\n", r"platform\.w11: unknown parameter"),
+        ("[platform]\nw1 = 'fast'\n", r"platform\.w1: expected a number"),
+        ("[platform]\nw1 = 1e308\n", r"platform\.w1: out of range"),
+        ("[platform]\nfloor_names = 'abc'\n", r"platform\.floor_names: expected a list"),
+        ("[wave]\ncdd = 1.0\n", r"wave\.cdd: unknown key"),
+        ("[wave]\ncd = 'big'\n", r"wave\.cd: expected a number"),
+        ("[wave]\ncd = -1.0\n", r"wave\.cd: must be >= 0"),
+        ("[wave]\nkinematics = 'airy'\n", r"wave\.kinematics: expected one of"),
+        ("[wave]\nsource = 'nope.toml'\n", r"wave\.source: jacket description not found"),
+        ("[wave]\nsource = 3\n", r"wave\.source: expected a string"),
+        ("calibration = 1\n", r"calibration: expected a table"),
+        ("mu = \n", r"not valid TOML"),
+    ],
+)
+def test_bad_preset_file_one_line_naming_file_and_key(tmp_path, text, needle):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(ConfigError, match=needle) as e:
+        get_preset(str(f))
+    msg = str(e.value)
+    assert msg.startswith(str(f)) and "\n" not in msg
+
+
+def test_preset_names_and_files():
+    from jacketctl.presets import is_preset_file
+
+    assert not is_preset_file("paper-calibrated")
+    assert is_preset_file("x.toml") and is_preset_file("./x") and is_preset_file("d/x")
+    with pytest.raises(ConfigError, match="preset file not found"):
+        get_preset("./nope.toml")
+
+
+def test_base_none_needs_a_complete_platform(tmp_path):
+    f = tmp_path / "one.toml"
+    f.write_text("base = 'none'\nduration_s = 10.0\nmu = 0.5\n[platform]\nw1 = 2.0\n"
+                 "xi1 = 0.01\nphi1 = 0.01\nwT = 2.0\nxiT = 0.1\nmT = 100.0\nKT = 400.0\n"
+                 "CT = 40.0\n")
+    p = get_preset(str(f))
+    assert p.platform.n_modes == 1 and p.name == "one" and p.window_s is None
+    f.write_text("base = 'none'\nduration_s = 10.0\nmu = 0.5\n[platform]\nw1 = 2.0\n")
+    with pytest.raises(ConfigError, match=r"platform\.(CT|KT|mT|phi1|wT|xi1|xiT): missing"):
+        get_preset(str(f))

@@ -191,3 +191,39 @@ def test_cli_sweep(tmp_path, capsys):
     assert json.loads(lines.out)["error"].startswith("jacketctl: error: grid.tau_s")
     assert len(lines.err.strip().splitlines()) == 1
     assert main(["sweep", str(cfg), "--scheduler", "tcp://x:1"]) == 2
+
+
+def test_preset_file_relative_to_the_sweep_config(tmp_path, monkeypatch):
+    """A sweep config may name a preset file, relative to the config; paths inside the
+    preset file are relative to the preset file. Same rows as the packaged preset."""
+    from importlib import resources
+
+    from jacketctl.presets import preset_path
+    from jacketctl.sweep import load_config
+    from jacketctl.waves import DEFAULT_JACKET
+
+    (tmp_path / "cfg" / "presets").mkdir(parents=True)
+    (tmp_path / "jackets").mkdir()
+    (tmp_path / "jackets" / "j.toml").write_text(
+        (resources.files("jacketctl") / "data" / DEFAULT_JACKET).read_text())
+    text = preset_path("paper-calibrated").read_text()
+    text = text.replace("[wave]\n", '[wave]\nsource = "../../jackets/j.toml"\n', 1)
+    (tmp_path / "cfg" / "presets" / "p.toml").write_text(text)
+    body = ('duration_s = 10.0\nwindow_s = [5.0, 10.0]\n[grid]\ncontroller = ["passive", '
+            '"paper-sfc"]\ntau_s = [0.0]\n[wave]\nkind = "regular"\n')
+    (tmp_path / "cfg" / "s.toml").write_text('preset = "presets/p.toml"\n' + body)
+    (tmp_path / "cfg" / "ref.toml").write_text('preset = "paper-calibrated"\n' + body)
+    run_dir = tmp_path / "elsewhere"
+    run_dir.mkdir()
+    monkeypatch.chdir(run_dir)
+    cfg = load_config(tmp_path / "cfg" / "s.toml")
+    assert cfg.preset == str((tmp_path / "cfg" / "presets" / "p.toml").resolve())
+    rows = {}
+    for name in ("s", "ref"):
+        run_sweep(load_config(tmp_path / "cfg" / f"{name}.toml"), tmp_path / name, n_jobs=1,
+                  figures=False)
+        rows[name] = sorted((r["controller"], r["floor1_pp_m"], r["floor3_pp_m"],
+                             r["control_range_n"], r["error"])
+                            for r in read_results(tmp_path / name).to_pylist())
+    assert rows["s"] == rows["ref"] and len(rows["s"]) == 2
+    assert all(r[4] is None and r[1] > 0 for r in rows["s"])

@@ -89,8 +89,9 @@ def _glue_values(argv: Sequence[str]) -> list[str]:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--preset", default="paper", metavar="NAME",
-                   help="built-in parameter set (default: paper)")
+    p.add_argument("--preset", default="paper", metavar="NAME|FILE",
+                   help="built-in parameter set (default: paper) or a preset file FILE.toml "
+                   "(docs/presets.md), e.g. the one `jacketctl calibrate` writes")
     p.add_argument("--config", metavar="FILE",
                    help="TOML file with flat keys overriding the preset (w1, xi1, wT, mT, KT, ...)")
     p.add_argument("--json", action="store_true", help="print strict JSON with stable keys")

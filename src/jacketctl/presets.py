@@ -4,10 +4,15 @@ A preset is a :class:`~jacketctl.platform.Platform` plus the measuring choices a
 study needs (simulation length). ``--config FILE`` overrides the preset's values
 for the flat keys it names (``w1, w2, xi1, xi2, wT, xiT, mT, KT, CT, phi1, phi2``,
 optionally ``floors`` and ``floor_names``).
+
+``--preset`` takes a built-in name or a preset TOML file (:func:`load_preset_file`;
+layout and every field in docs/presets.md), such as the one ``jacketctl calibrate``
+writes. Relative paths inside a preset file resolve against that file's directory.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass, field
 from importlib import resources
@@ -21,7 +26,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-__all__ = ["Preset", "PRESETS", "get_preset", "load_config", "resolve_platform", "ConfigError"]
+__all__ = ["Preset", "PRESETS", "get_preset", "load_config", "resolve_platform", "ConfigError",
+           "load_preset_file", "preset_from_dict", "is_preset_file", "PRESET_SCHEMA"]
 
 
 class ConfigError(ValueError):
@@ -44,8 +50,9 @@ class Preset:
     window_s : (a, b) or None
         Default measuring window (s) for peak-to-peak and ranges; None: the whole run.
     wave : dict
-        Settings of the ``wave`` force for this preset: ``source`` (packaged jacket
-        file name, or None for the default) and overrides (``cd``, ``cm``,
+        Settings of the ``wave`` force for this preset: ``source`` (a jacket
+        description: an absolute path or a file of the package's data directory; absent:
+        the packaged default) and overrides (``cd``, ``cm``,
         ``kinematics``, ...) of :meth:`jacketctl.forces.MorisonWave.from_source`.
     calibration : dict or None
         Provenance of calibrated values (targets, residuals, method), if any.
@@ -66,9 +73,18 @@ class Preset:
 
         plat = self.platform if platform is None else platform
         settings = dict(self.wave)
-        source = settings.pop("source", None)
-        path = None if source is None else str(resources.files("jacketctl") / "data" / source)
-        return MorisonWave.for_platform(plat, path, **settings)
+        settings.pop("source", None)
+        return MorisonWave.for_platform(plat, self.wave_source(), **settings)
+
+    def wave_source(self) -> str | None:
+        """Path of the jacket description the wave force reads (None: the packaged
+        default). A relative ``source`` is a file of the package's data directory (a
+        preset file's loader has made its own relative paths absolute already)."""
+        source = self.wave.get("source")
+        if source is None:
+            return None
+        p = Path(source)
+        return str(p if p.is_absolute() else Path(str(resources.files("jacketctl") / "data")) / p)
 
 
 # Section 5.1 of the source (spec table "Parameters"). KT is the corrected 1551.5 N/m.
@@ -98,47 +114,174 @@ PRESETS: dict[str, Preset] = {
 }
 
 
-#: Presets stored as TOML in the package (written by ``jacketctl calibrate``).
+#: Presets stored as TOML in the package (written by ``jacketctl calibrate --out``).
 PRESET_FILES: dict[str, str] = {"paper-calibrated": "preset_paper_calibrated.toml"}
 
+#: The ``schema`` value of a preset file (docs/presets.md).
+PRESET_SCHEMA = "jacketctl.preset/1"
 
-def preset_from_dict(data: dict[str, Any], src: str = "<dict>") -> Preset:
-    """A preset from its TOML layout: ``base`` preset + ``[platform]`` flat overrides,
-    ``duration_s``, ``window_s``, ``mu``, ``[wave]`` settings, ``[calibration]``."""
+_TOP_KEYS = ("schema", "name", "base", "description", "generated_by", "duration_s",
+             "window_s", "mu", "platform", "wave", "calibration")
+#: ``[wave]`` keys of a preset file: ``source`` (a jacket description TOML) and the
+#: overrides of :meth:`jacketctl.forces.MorisonWave.from_source` (``phi`` comes from the
+#: platform).
+WAVE_KEYS = ("source", "height", "depth", "wavelength", "wavenumber", "frequency", "current",
+             "rho", "g", "kinematics", "diameter", "cd", "cm", "tmd_elevation",
+             "quadrature_points")
+
+
+def is_preset_file(name: str) -> bool:
+    """True when ``--preset`` names a file (a path separator, or a ``.toml`` name)."""
+    return "/" in name or "\\" in name or name.lower().endswith(".toml")
+
+
+def _number(src: str, key: str, v: Any, *, positive: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ConfigError(f"{src}: {key}: expected a number, got {v!r}")
+    f = float(v)
+    if not math.isfinite(f):
+        raise ConfigError(f"{src}: {key}: must be a finite number, got {v!r}")
+    if positive and f <= 0.0:
+        raise ConfigError(f"{src}: {key}: must be > 0, got {f:g}")
+    return f
+
+
+def _table(src: str, data: dict[str, Any], key: str) -> dict[str, Any]:
+    v = data.get(key, {})
+    if not isinstance(v, dict):
+        raise ConfigError(f"{src}: {key}: expected a table [{key}], got {v!r}")
+    return dict(v)
+
+
+def preset_from_dict(data: dict[str, Any], src: str = "<dict>",
+                     base_dir: str | Path | None = None, default_name: str = "preset") -> Preset:
+    """A preset from its TOML layout (docs/presets.md): ``base`` preset + ``[platform]``
+    flat overrides, ``duration_s``, ``window_s``, ``mu``, ``[wave]`` settings,
+    ``[calibration]`` provenance.
+
+    ``base_dir``: where a relative ``wave.source`` is looked up (the preset file's
+    directory; None: the package's data directory). Every error is a one-line
+    :class:`ConfigError` naming ``src`` and the key.
+    """
+    if not isinstance(data, dict):
+        raise ConfigError(f"{src}: expected a TOML table")
+    for k in data:
+        if k not in _TOP_KEYS:
+            raise ConfigError(f"{src}: {k}: unknown key (known: {', '.join(_TOP_KEYS)})")
+    schema = data.get("schema", PRESET_SCHEMA)
+    if schema != PRESET_SCHEMA:
+        raise ConfigError(f"{src}: schema: expected {PRESET_SCHEMA!r}, got {schema!r}")
+    for k in ("name", "base", "description", "generated_by"):
+        if k in data and not isinstance(data[k], str):
+            raise ConfigError(f"{src}: {k}: expected a string, got {data[k]!r}")
+    base_name = data.get("base", "paper")
+    if base_name == "none":
+        base = None
+        for k in ("duration_s", "mu"):
+            if k not in data:
+                raise ConfigError(f"{src}: {k}: missing (required with base = 'none')")
+    elif base_name in PRESETS:
+        base = PRESETS[base_name]
+    else:
+        raise ConfigError(f"{src}: base: unknown preset {base_name!r} (built-in: "
+                          f"{', '.join(PRESETS)}, or 'none')")
+    plat_keys = _table(src, data, "platform")
+    names = plat_keys.get("floor_names")
+    if names is not None and (not isinstance(names, list)
+                              or not all(isinstance(x, str) for x in names)):
+        raise ConfigError(f"{src}: platform.floor_names: expected a list of strings, "
+                          f"got {names!r}")
+    flat = {} if base is None else base.platform.to_flat()
+    flat.update(plat_keys)
     try:
-        base = PRESETS[data.get("base", "paper")]
-        flat = base.platform.to_flat()
-        flat.update(data.get("platform", {}))
         platform = Platform.from_flat(flat)
-        window = data.get("window_s")
-        return Preset(
-            name=str(data["name"]),
-            platform=platform,
-            duration_s=float(data.get("duration_s", base.duration_s)),
-            mu=float(data.get("mu", base.mu)),
-            description=str(data.get("description", "")),
-            window_s=None if window is None else (float(window[0]), float(window[1])),
-            wave=dict(data.get("wave", {})),
-            calibration=data.get("calibration"),
-        )
-    except (KeyError, TypeError, ValueError, IndexError) as e:
-        raise ConfigError(f"{src}: not a valid preset file ({e})") from None
+    except ParameterError as e:
+        raise ConfigError(f"{src}: platform.{e}") from None
+    duration = (_number(src, "duration_s", data["duration_s"], positive=True)
+                if "duration_s" in data else base.duration_s)  # type: ignore[union-attr]
+    mu = (_number(src, "mu", data["mu"], positive=True) if "mu" in data
+          else base.mu)  # type: ignore[union-attr]
+    window = None if base is None else base.window_s
+    if "window_s" in data:
+        w = data["window_s"]
+        if not isinstance(w, list) or len(w) != 2:
+            raise ConfigError(f"{src}: window_s: expected [start, end] in s, got {w!r}")
+        a, b = (_number(src, "window_s", v) for v in w)
+        if not 0.0 <= a < b <= duration:
+            raise ConfigError(f"{src}: window_s: need 0 <= start < end <= duration_s "
+                              f"({duration:g} s), got [{a:g}, {b:g}]")
+        window = (a, b)
+    wave = _table(src, data, "wave")
+    for k, v in wave.items():
+        if k not in WAVE_KEYS:
+            raise ConfigError(f"{src}: wave.{k}: unknown key (known: {', '.join(WAVE_KEYS)})")
+        if k in ("source", "kinematics"):
+            if not isinstance(v, str):
+                raise ConfigError(f"{src}: wave.{k}: expected a string, got {v!r}")
+        else:
+            _number(src, f"wave.{k}", v)
+    if "source" in wave:
+        sp = Path(wave["source"]).expanduser()
+        if not sp.is_absolute():
+            root = (Path(str(resources.files("jacketctl") / "data")) if base_dir is None
+                    else Path(base_dir))
+            sp = root / sp
+        if not sp.is_file():
+            raise ConfigError(f"{src}: wave.source: jacket description not found: {sp}")
+        wave["source"] = str(sp.resolve())
+    calibration = data.get("calibration")
+    if calibration is not None and not isinstance(calibration, dict):
+        raise ConfigError(f"{src}: calibration: expected a table [calibration]")
+    preset = Preset(
+        name=str(data.get("name", default_name)),
+        platform=platform,
+        duration_s=duration,
+        mu=mu,
+        description=str(data.get("description", "")),
+        window_s=window,
+        wave=wave,
+        calibration=calibration,
+    )
+    if data.get("wave") is not None:
+        # Check the wave settings now, so that a typo fails here, naming the file.
+        from .forces import ForceError
+
+        try:
+            preset.wave_force()
+        except (ForceError, ValueError) as e:
+            msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+            msg = msg[len("wave: "):] if msg.startswith("wave: ") else msg
+            for prefix in ("wave.", "jacket."):  # the description's sections
+                msg = msg[len(prefix):] if msg.startswith(prefix) else msg
+            key = msg.split(":", 1)[0]
+            if key == "phi":  # phi comes from the platform: a mode-count mismatch
+                msg = (f"the jacket description's mode shapes do not match the platform's "
+                       f"{platform.n_modes} modes ({msg})")
+            # a value of the [wave] table, else something of the description file
+            msg = f"wave.{msg}" if key in WAVE_KEYS else f"wave.source: {msg}"
+            raise ConfigError(f"{src}: {msg}") from None
+    return preset
 
 
 def load_preset_file(path: str | Path) -> Preset:
-    """Read a preset TOML file (the layout of :func:`preset_from_dict`)."""
-    p = Path(path)
+    """Read a preset TOML file (docs/presets.md); relative paths inside it resolve
+    against the file's directory. Errors are one-line :class:`ConfigError`."""
+    p = Path(path).expanduser()
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        text = p.read_bytes()
     except FileNotFoundError:
         raise ConfigError(f"preset file not found: {p}") from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
-        raise ConfigError(f"{p}: cannot read preset ({e})") from None
-    return preset_from_dict(data, str(p))
+    except OSError as e:
+        raise ConfigError(f"cannot read preset file {p}: {e.strerror}") from None
+    try:
+        data = tomllib.loads(text.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+        raise ConfigError(f"{p}: not valid TOML ({str(e).splitlines()[0]})") from None
+    return preset_from_dict(data, str(p), base_dir=p.resolve().parent, default_name=p.stem)
 
 
 def preset_path(name: str) -> Path:
-    """Where the packaged preset file ``name`` lives (it may not exist yet)."""
+    """Where the packaged preset file ``name`` lives (read-only: never written to)."""
     return Path(str(resources.files("jacketctl") / "data" / PRESET_FILES[name]))
 
 
@@ -147,16 +290,19 @@ def available_presets() -> list[str]:
 
 
 def get_preset(name: str) -> Preset:
+    """A built-in preset by name, or a preset file (``is_preset_file``) by path."""
+    if is_preset_file(name):
+        return load_preset_file(name)
     if name in PRESETS:
         return PRESETS[name]
     if name in PRESET_FILES:
         p = preset_path(name)
         if not p.exists():
-            raise ConfigError(f"preset {name!r} has not been generated yet: run `jacketctl "
-                              "calibrate`")
+            raise ConfigError(f"preset {name!r} is missing from the installation ({p})")
         return load_preset_file(p)
     raise ConfigError(
-        f"unknown preset {name!r} (available: {', '.join(available_presets())})"
+        f"unknown preset {name!r} (available: {', '.join(available_presets())}, "
+        "or a preset file FILE.toml)"
     )
 
 

@@ -13,7 +13,8 @@ Configuration (TOML; SI units; every key optional unless said otherwise)
 ::
 
     name = "example"               # default: the file's stem
-    preset = "paper-calibrated"    # platform, wave force, duration and window
+    preset = "paper-calibrated"    # platform, wave force, duration and window; or a preset
+                                   # file FILE.toml (relative to this config file)
     duration_s = 300.0             # default: the preset's
     window_s = [200.0, 300.0]      # measuring window, s; default: the preset's (else all)
     dt = 0.0025                    # step bound, s (default: simulate.DEFAULT_DT)
@@ -496,6 +497,14 @@ def load_config(path: str | Path) -> SweepConfig:
         data = tomllib.loads(text.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
         raise SweepConfigError(f"{p}: not valid TOML ({e})") from None
+    from .presets import is_preset_file
+
+    preset = data.get("preset") if isinstance(data, dict) else None
+    if isinstance(preset, str) and is_preset_file(preset):
+        # a preset file named relative to the sweep config (absolute: workers may run
+        # in another directory)
+        pp = Path(preset).expanduser()
+        data["preset"] = str((pp if pp.is_absolute() else p.resolve().parent / pp).resolve())
     return config_from_dict(data, str(p), default_name=p.stem)
 
 
@@ -672,8 +681,6 @@ def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
                                      "tp_s", "gamma", "sea_seed", "components")))
     if key in _FORCE_CACHE:
         return _FORCE_CACHE[key]
-    from importlib import resources
-
     from .forces import IrregularWave, MorisonWave, NoForce
     from .presets import get_preset
     from .seas import SeaState
@@ -684,8 +691,8 @@ def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
     else:
         preset = get_preset(preset_name)
         settings = dict(preset.wave)
-        source = settings.pop("source", None)
-        path = None if source is None else str(resources.files("jacketctl") / "data" / source)
+        settings.pop("source", None)
+        path = preset.wave_source()
         if kind == "regular":
             if inputs.get("height_m") is not None:
                 settings["height"] = inputs["height_m"]
