@@ -108,3 +108,122 @@ def test_bad_preset_file_is_one_line_exit_2(capsys, tmp_path):
     assert err.startswith(f"jacketctl: error: {f}: platform.w1: out of range")
     code, out, err = run(capsys, "model", "--preset", str(tmp_path / "nope.toml"), "--json")
     assert code == 2 and "preset file not found" in json.loads(out)["error"]
+
+
+# ------------------------------------------------------------------ calibrate's outputs
+@pytest.fixture()
+def quick_calibrate(monkeypatch):
+    """A test double of the least-squares fit: each kinematics form's fit as stored in the
+    packaged preset (a real run's results: values, residuals, simulated figures), so the
+    CLI's outputs and exit codes are tested in milliseconds. The real calibrate() still
+    chooses between the forms. (The fit itself: tests/test_calibrate.py.)"""
+    from jacketctl import calibrate as cal
+    from jacketctl.presets import PRESETS, get_preset
+
+    stored = get_preset("paper-calibrated").calibration
+    P = PRESETS["paper"].platform
+    mode2 = cal._mode2_floor_shape(P)
+
+    def fit(kin, **kw):
+        (rec,) = [f for f in stored["fits"] if f["kinematics"] == kin]
+        floors = cal._floor_map(rec["values"], P, mode2)
+        # identifiability is stored for the chosen fit only
+        ident = (dict(stored["identifiability"]) if rec["values"] == stored["values"]
+                 else {"pinned": [], "note": "test double"})
+        return cal.CalibrationFit(
+            kinematics=kin, values=dict(rec["values"]), simulated=dict(rec["simulated"]),
+            residuals=dict(rec["residuals"]),
+            floors=tuple((float(a), float(b)) for a, b in floors),
+            within_tolerance=rec["within_2_percent"], at_bounds=tuple(rec["at_bounds"]),
+            identifiability=ident, nfev=rec["nfev"], wall_s=0.0, message=rec["message"])
+
+    monkeypatch.setattr(cal, "fit", fit)
+    return stored
+
+
+def _package_data_state():
+    from importlib import resources
+
+    d = resources.files("jacketctl") / "data"
+    return sorted((p.name, p.read_bytes()) for p in d.iterdir() if p.is_file())
+
+
+def test_calibrate_writes_in_the_working_directory_only(capsys, tmp_path, monkeypatch,
+                                                        quick_calibrate):
+    monkeypatch.chdir(tmp_path)
+    before = _package_data_state()
+    code, out, err = run(capsys, "calibrate", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert _package_data_state() == before  # the installed package is never written
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "jacketctl-calibrated-fit.json", "jacketctl-calibrated.toml"]
+    assert d["preset_file"] == "jacketctl-calibrated.toml"
+    assert d["report_file"] == "jacketctl-calibrated-fit.json"
+    assert d["kinematics"] == "potential" and d["within_2_percent"] is True
+    assert [f["kinematics"] for f in d["fits"]] == ["engineering", "potential"]
+    rep = json.loads((tmp_path / "jacketctl-calibrated-fit.json").read_text())
+    assert rep["schema"] == 1 and "version" in rep and rep["within_2_percent"] is True
+    assert rep["values"] == d["values"] and rep["max_abs_residual"] <= 0.02
+    # the written preset loads through --preset FILE and is the packaged one's fit
+    from jacketctl.presets import get_preset
+
+    mine, packaged = get_preset("./jacketctl-calibrated.toml"), get_preset("paper-calibrated")
+    assert mine.wave["kinematics"] == packaged.wave["kinematics"]
+    for k in ("cd", "cm"):
+        assert mine.wave[k] == pytest.approx(packaged.wave[k], rel=1e-12)
+    np.testing.assert_allclose(mine.platform.floors, packaged.platform.floors, rtol=1e-12)
+    assert (mine.duration_s, mine.window_s) == (packaged.duration_s, packaged.window_s)
+    assert mine.calibration["max_abs_residual"] == d["max_abs_residual"]
+    a = _sim(capsys, "./jacketctl-calibrated.toml")
+    b = _sim(capsys, "paper-calibrated")
+    for ra, rb in zip(a, b, strict=True):
+        np.testing.assert_allclose(ra["floors_pp_m"], rb["floors_pp_m"], rtol=1e-9)
+
+
+def test_calibrate_out_file_and_its_report(capsys, tmp_path, monkeypatch, quick_calibrate):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "sub").mkdir()
+    code, out, err = run(capsys, "calibrate", "--kinematics", "potential", "--out",
+                         "sub/mine.toml")
+    assert code == 0, err
+    assert sorted(p.name for p in (tmp_path / "sub").iterdir()) == ["mine-fit.json",
+                                                                     "mine.toml"]
+    assert "wrote sub/mine-fit.json and sub/mine.toml" in out
+    code, _, err = run(capsys, "calibrate", "--out", "nodir/x.toml")
+    assert code == 2 and "nodir" in err and err.count("\n") == 1
+    code, _, err = run(capsys, "calibrate", "--out", "x.json")
+    assert code == 2 and "TOML" in err
+
+
+def test_calibrate_missing_the_target_exits_3_and_writes_no_preset(capsys, tmp_path,
+                                                                    monkeypatch,
+                                                                    quick_calibrate):
+    """The engineering kinematics misses 2 % by far (88 %): exit 3, the report says why,
+    no preset claims a calibration."""
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(capsys, "calibrate", "--kinematics", "engineering")
+    assert code == 3
+    assert err.count("\n") == 1 and "missed the 2 % target" in err and "+88.3 %" in err
+    assert "sfc_control_range_n" in err and "no preset written" in err
+    assert [p.name for p in tmp_path.iterdir()] == ["jacketctl-calibrated-fit.json"]
+    rep = json.loads((tmp_path / "jacketctl-calibrated-fit.json").read_text())
+    assert rep["within_2_percent"] is False and rep["max_abs_residual"] > 0.5
+    code, out, err = run(capsys, "calibrate", "--kinematics", "engineering", "--json")
+    assert code == 3 and err.count("\n") == 1
+    d = json.loads(out)
+    assert d["preset_file"] is None and d["error"].startswith("calibration missed")
+    assert not (tmp_path / "jacketctl-calibrated.toml").exists()
+
+
+def test_write_preset_default_is_the_working_directory(tmp_path, monkeypatch,
+                                                       quick_calibrate):
+    from jacketctl import calibrate as cal
+
+    monkeypatch.chdir(tmp_path)
+    chosen, fits = cal.calibrate(kinematics="potential")
+    assert cal.write_preset(chosen, fits) == cal.Path("jacketctl-calibrated.toml")
+    bad, bad_fits = cal.calibrate(kinematics="engineering")
+    with pytest.raises(ValueError, match="no preset written"):
+        cal.write_preset(bad, bad_fits, tmp_path / "x.toml")
+    assert not (tmp_path / "x.toml").exists()

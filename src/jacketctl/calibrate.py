@@ -32,6 +32,11 @@ cd, cm in log space. The two simulations per evaluation depend only on (cd, cm);
 values only re-measure stored runs. Identifiability from the Jacobian at the solution.
 Deterministic: fixed start, fixed algorithm, deterministic simulations.
 
+Outputs (``jacketctl calibrate``; never the installed package): the preset file
+(:data:`DEFAULT_PRESET_FILE` in the working directory, or ``--out FILE``) and its fit report
+``NAME-fit.json`` next to it (:func:`fit_report`). A fit whose worst residual exceeds 2 %
+writes the report only, no preset (exit 3).
+
 The wave kinematics form is a modelling choice (spec: the source's (k, w) pair is off
 the dispersion relation, so the two textbook forms differ ~10x): the calibration tries
 the model's default ``engineering`` form first and falls back to ``potential`` only if
@@ -62,6 +67,11 @@ __all__ = [
     "calibrate",
     "preset_document",
     "write_preset",
+    "write_report",
+    "fit_report",
+    "report_path",
+    "worst_residual",
+    "DEFAULT_PRESET_FILE",
 ]
 
 #: Measuring choices for every experiment on the calibrated preset.
@@ -290,17 +300,19 @@ def calibrate(
     kinematics: str | None = None,
     progress: Callable[[str, int, float], None] | None = None,
     max_nfev: int = 100,
+    starts: dict[str, dict[str, float]] | None = None,
 ) -> tuple[CalibrationFit, list[CalibrationFit]]:
     """Run the fit; returns (chosen fit, all fits tried).
 
     With ``kinematics=None``: the ``engineering`` form first; ``potential`` only if
-    engineering misses the 2 % target (both recorded).
+    engineering misses the 2 % target (both recorded). ``starts``: start values per
+    kinematics form (default: each unknown's ``start``).
     """
     order = [kinematics] if kinematics else ["engineering", "potential"]
     fits = []
     for kin in order:
         cb = None if progress is None else (lambda i, r, k=kin: progress(k, i, r))
-        f = fit(kin, max_nfev=max_nfev, progress=cb)
+        f = fit(kin, max_nfev=max_nfev, progress=cb, start=(starts or {}).get(kin))
         fits.append(f)
         if f.within_tolerance:
             break
@@ -380,19 +392,82 @@ def preset_document(chosen: CalibrationFit, fits: list[CalibrationFit]) -> dict[
     return doc
 
 
+#: Where ``jacketctl calibrate`` writes without ``--out``: the working directory.
+DEFAULT_PRESET_FILE = "jacketctl-calibrated.toml"
+
+
+def report_path(preset_file: str | Path) -> Path:
+    """The fit report next to a preset file: ``NAME.toml`` -> ``NAME-fit.json``."""
+    p = Path(preset_file)
+    return p.with_name(f"{p.stem}-fit.json")
+
+
+def worst_residual(f: CalibrationFit) -> tuple[str, float]:
+    """(target name, residual) of the largest |simulated / target - 1|."""
+    k = max(f.residuals, key=lambda n: abs(f.residuals[n]))
+    return k, f.residuals[k]
+
+
+def fit_report(chosen: CalibrationFit, fits: list[CalibrationFit]) -> dict[str, Any]:
+    """The fit report (JSON layout, docs/presets.md): chosen fit, every fit tried, targets,
+    bounds, identifiability; ``within_2_percent`` says whether a preset may be written."""
+    from . import __version__
+
+    name, r = worst_residual(chosen)
+    return {
+        "schema": 1,
+        "version": __version__,
+        "kind": "jacketctl.calibration-fit",
+        "kinematics": chosen.kinematics,
+        "values": chosen.values,
+        "residuals": chosen.residuals,
+        "simulated": chosen.simulated,
+        "max_abs_residual": chosen.max_abs_residual,
+        "worst_target": name,
+        "within_2_percent": chosen.within_tolerance,
+        "tolerance": TOLERANCE,
+        "flagged": not chosen.within_tolerance,
+        "floors": [list(row) for row in chosen.floors],
+        "identifiability": chosen.identifiability,
+        "fits": [_fit_record(f) for f in fits],
+        "measuring": {"duration_s": MEASURING["duration_s"],
+                      "window_s": list(MEASURING["window_s"]), "x0": MEASURING["x0"]},
+        "targets": TARGETS,
+        "bounds": {u.name: [u.lo, u.hi] for u in UNKNOWNS},
+        "meaning": {u.name: u.meaning for u in UNKNOWNS},
+    }
+
+
+def write_report(chosen: CalibrationFit, fits: list[CalibrationFit],
+                 path: str | Path) -> Path:
+    """Write :func:`fit_report` as strict JSON (non-finite numbers become null)."""
+    import json
+
+    from .jsonsafe import jsonable
+
+    p = Path(path)
+    p.write_text(json.dumps(jsonable(fit_report(chosen, fits)), allow_nan=False, indent=2)
+                 + "\n", encoding="utf-8")
+    return p
+
+
 def write_preset(chosen: CalibrationFit, fits: list[CalibrationFit],
                  path: str | Path | None = None) -> Path:
-    """Write the preset TOML (default: the packaged ``data/preset_paper_calibrated.toml``)."""
+    """Write the preset TOML (default: :data:`DEFAULT_PRESET_FILE` in the working directory;
+    never the installed package). Refuses a fit that missed the 2 % target: such a file
+    would claim a calibration that did not happen."""
     import tomli_w
 
-    from .presets import preset_path
-
-    p = preset_path("paper-calibrated") if path is None else Path(path)
+    if not chosen.within_tolerance:
+        name, r = worst_residual(chosen)
+        raise ValueError(f"the fit missed the {100 * TOLERANCE:g} % target (worst residual "
+                         f"{100 * r:+.3g} % on {name}): no preset written")
+    p = Path(DEFAULT_PRESET_FILE if path is None else path)
     header = (
         "# GENERATED by `jacketctl calibrate` (jacketctl.calibrate): do not edit by hand.\n"
         "# Every value under [wave] and the mode-1 column of [platform].floors is CALIBRATED\n"
         "# (fit and residuals under [calibration]); the rest comes from the 'paper' preset\n"
-        "# and data/jacket_paper.toml.\n"
+        "# and data/jacket_paper.toml. Layout: docs/presets.md.\n"
     )
     p.write_text(header + tomli_w.dumps(_finite(preset_document(chosen, fits))), encoding="utf-8")
     return p

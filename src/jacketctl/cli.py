@@ -181,12 +181,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="bound of eq. (5) (default: the file's, else the preset's)")
 
     p = sub.add_parser("calibrate", help="fit the wave-force scale and floor mode shapes to the "
-                       "source's Table 1 and write the paper-calibrated preset")
+                       "source's Table 1; write a preset file and its fit report (exit 3 if "
+                       "a residual exceeds 2 %%)")
     _common(p)
     p.add_argument("--kinematics", default=None, choices=("engineering", "potential"),
                    help="fit one form only (default: engineering, then potential if needed)")
-    p.add_argument("--out", default=None, metavar="FILE",
-                   help="write the preset here instead of the package's data directory")
+    p.add_argument("--out", default=None, metavar="FILE.toml",
+                   help="preset file to write (default ./jacketctl-calibrated.toml); the fit "
+                   "report goes next to it as FILE-fit.json")
 
     p = sub.add_parser("delays", help="certified delay (Jensen, Wirtinger, Bessel-Legendre), "
                        "exact margin and simulated bound of every design")
@@ -512,6 +514,13 @@ def cmd_calibrate(args) -> dict[str, Any]:
 
     if args.preset != "paper" or args.config is not None:
         raise UserError("calibrate fits the 'paper' preset; --preset/--config do not apply")
+    # Never the installed package: the working directory unless --out says otherwise.
+    path = Path(args.out if args.out is not None else cal.DEFAULT_PRESET_FILE)
+    report = cal.report_path(path)
+    if path.suffix.lower() != ".toml":
+        raise UserError(f"--out: a preset file is TOML: give FILE.toml, got {path}")
+    if not path.parent.is_dir():  # fail now, not after the fit
+        raise UserError(f"--out: directory {path.parent} does not exist")
     bar = _Progress(not args.json, "calibrate")
     try:
         chosen, fits = cal.calibrate(
@@ -521,12 +530,14 @@ def cmd_calibrate(args) -> dict[str, Any]:
     finally:
         bar.close()
     try:
-        path = cal.write_preset(chosen, fits, args.out)
+        cal.write_report(chosen, fits, report)
+        written = cal.write_preset(chosen, fits, path) if chosen.within_tolerance else None
     except OSError as e:
-        raise UserError(f"cannot write the preset: {e}") from None
-    doc = cal.preset_document(chosen, fits)
+        raise UserError(f"--out: cannot write {e.filename or path}: {e.strerror}") from None
+    doc = cal.fit_report(chosen, fits)
     payload = {
-        "preset_file": str(path),
+        "preset_file": None if written is None else str(written),
+        "report_file": str(report),
         "kinematics": chosen.kinematics,
         "values": chosen.values,
         "residuals": chosen.residuals,
@@ -534,8 +545,8 @@ def cmd_calibrate(args) -> dict[str, Any]:
         "within_2_percent": chosen.within_tolerance,
         "flagged": not chosen.within_tolerance,
         "identifiability": chosen.identifiability,
-        "fits": doc["calibration"]["fits"],
-        "measuring": doc["calibration"]["measuring"],
+        "fits": doc["fits"],
+        "measuring": doc["measuring"],
     }
     if not args.json:
         for f in fits:
@@ -549,9 +560,15 @@ def cmd_calibrate(args) -> dict[str, Any]:
                   f"{100 * v:+.2f} %")
         print("pinned by the data (1-sigma < 5 % per 1 % target error): "
               + ", ".join(chosen.identifiability["pinned"]))
-        if not chosen.within_tolerance:
-            print("FLAGGED: the 2 % target was not reached within the bounds")
-        print(f"wrote {path}")
+        print(f"wrote {report}" + ("" if written is None else f" and {written}"))
+    if written is None:
+        name, r = cal.worst_residual(chosen)
+        payload["error"] = (
+            f"calibration missed the {100 * cal.TOLERANCE:g} % target: worst residual "
+            f"{100 * r:+.3g} % ({name}, kinematics "
+            f"{'/'.join(f.kinematics for f in fits)}); no preset written, fit report {report}"
+        )
+        payload["_exit"] = 3
     return payload
 
 
