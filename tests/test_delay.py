@@ -282,3 +282,15 @@ def test_bad_delays():
     undamped = np.array([[0.0, 1.0], [-1.0, 0.0]])
     with pytest.raises(ValueError, match="imaginary axis"):
         delay_analysis(undamped, [0.0, 1.0], [-0.1, -0.1])
+
+
+def test_too_many_crossings_to_list_is_a_clear_error_not_a_hang():
+    """A gain far too strong for the plant crosses over at ~1e7 rad/s: listing its root
+    crossings up to 1 s would take ~2e6 events (a gain for mT = 1e-100 kg: 1e103)."""
+    from jacketctl.delay import MAX_CROSSING_EVENTS, delay_analysis
+
+    K = 1e6 * K_SFC
+    with pytest.raises(ValueError, match=r"root crossings to list .*--tau-max"):
+        delay_analysis(A_P, B_P, K, tau_max=1.0)
+    res = delay_analysis(A_P, B_P, K, tau_max=1e-3)  # a window that can be listed
+    assert 0 < len(res.crossings) <= MAX_CROSSING_EVENTS

@@ -59,6 +59,9 @@ __all__ = [
 
 _TWO_PI = 2.0 * math.pi
 _EPS = np.finfo(float).eps
+#: Most root-crossing events listed up to tau_max: a gain crossover far above the plant's
+#: frequencies (e.g. a gain for another platform) would otherwise list ~w tau_max / 2 pi.
+MAX_CROSSING_EVENTS = 100_000
 
 
 class NotStabilisingError(ValueError):
@@ -385,6 +388,15 @@ def delay_analysis(A, B, K, tau_max: float = 1.0) -> DelayAnalysis:
         else:
             margin, crossover = None, None
 
+    n_events = sum((tau_max - t0) / period + 1.0 for _, t0, period, _ in per_freq
+                   if t0 <= tau_max)
+    if n_events > MAX_CROSSING_EVENTS:
+        w_top = max(w for w, *_ in per_freq)
+        raise ValueError(
+            f"tau_max = {tau_max:g} s: {n_events:.3g} root crossings to list (gain crossover "
+            f"up to {w_top:.3g} rad/s; at most {MAX_CROSSING_EVENTS}): give a smaller "
+            f"tau_max (--tau-max), or check that the gain belongs to this platform"
+        )
     events: list[Crossing] = []
     for w, t0, period, d in per_freq:
         k_max = math.floor((tau_max - t0) / period) if t0 <= tau_max else -1
