@@ -56,11 +56,11 @@ def test_extreme_values_stderr_is_one_line_without_warnings(tmp_path):
 
 def test_large_but_valid_mismatch_prints_a_short_percentage(capsys, tmp_path):
     cfg = tmp_path / "c.toml"
-    cfg.write_text("KT = 1e100\n")
+    cfg.write_text("mT = 1e-6\n")
     code, _, err = run(capsys, "model", "--config", str(cfg))
     assert code == 0
-    (line,) = err.strip().splitlines()
-    assert "6.44e+98 %" in line and len(line) < 140
+    lines = err.strip().splitlines()  # the KT and the CT warning
+    assert len(lines) == 2 and "4.69e+10 %" in lines[0] and all(len(x) < 140 for x in lines)
 
 
 def test_verify_json_failure_also_prints_the_stderr_line(capsys, tmp_path):

@@ -183,6 +183,9 @@ def test_custom_floors():
         ({"wT": 1e308}, "wT"),
         ({"phi2": 1e308}, "phi2"),
         ({"phi1": 1e100, "KT": 1e60}, "phi1"),
+        ({"KT": 1e100}, "KT"),  # the TMD's spring on mode 1: ~1e47 rad/s
+        ({"CT": 1e100}, "CT"),  # the TMD's damper on mode 1: overdamped
+        ({"phi1": 1e10}, "phi1"),
     ],
 )
 def test_extreme_values_name_the_flat_key(flat, key):
@@ -213,7 +216,8 @@ def test_moderate_values_build_finite_matrices(lw, lm, lxi):
 
 
 def test_huge_mismatch_is_a_short_percentage():
-    p = PAPER.replace(KT=1e100)
+    p = PAPER.replace(mT=1e-6)
     with pytest.warns(ConsistencyWarning) as rec:
-        (msg,) = p.check_consistency()
-    assert "e+" in msg and len(msg) < 120 and len(str(rec[0].message)) < 120
+        msgs = p.check_consistency()
+    assert len(msgs) == 2 and "by 4.69e+10 %" in msgs[0]
+    assert all(len(m) < 120 for m in msgs) and len(str(rec[0].message)) < 120

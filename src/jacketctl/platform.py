@@ -97,13 +97,22 @@ def _lg(v: float) -> float:
     return math.log10(abs(v)) if v != 0.0 else -math.inf
 
 
-def _rate_spread(xi: float) -> float:
-    """log10 of xi + sqrt(xi^2 - 1) (0 if xi <= 1): an overdamped oscillator's rates are
-    w r and w / r, so its own time scales are r^2 apart."""
-    if xi <= 1.0:
+def _lg_add(a: float, b: float) -> float:
+    """log10(10^a + 10^b) without forming the powers."""
+    if a == -math.inf or b == -math.inf:
+        return max(a, b)
+    hi, lo = max(a, b), min(a, b)
+    return hi + math.log10(1.0 + 10.0 ** (lo - hi))
+
+
+def _rate_spread(lg_xi: float) -> float:
+    """log10 of r = xi + sqrt(xi^2 - 1) (0 if xi <= 1), from lg_xi = log10 xi: an
+    overdamped oscillator's rates are w r and w / r, so its time scales are r^2 apart."""
+    if lg_xi <= 0.0:
         return 0.0
-    if xi > 1e150:  # xi^2 would overflow; r = 2 xi to double precision
-        return math.log10(2.0) + math.log10(xi)
+    if lg_xi > 150.0:  # xi^2 would overflow; r = 2 xi to double precision
+        return math.log10(2.0) + lg_xi
+    xi = 10.0**lg_xi
     return math.log10(xi + math.sqrt((xi - 1.0) * (xi + 1.0)))
 
 
@@ -224,23 +233,42 @@ class Platform:
                     f"{key}: out of range ({say(key)} makes {label} ~ 1e{e:+.0f} in the "
                     f"model; coefficients must stay below 1e{MAX_EXPONENT:.0f})"
                 )
-        # Time scales: each oscillator (mode i: w_i, xi_i; the TMD: wT, xiT) has rates
-        # w r and w / r, r = xi + sqrt(xi^2 - 1) when overdamped, else w.
-        osc = [(f"w{i + 1}", f"xi{i + 1}") for i in range(self.n_modes)] + [("wT", "xiT")]
+        # Time scales. Each oscillator has rates w r and w / r (r = xi + sqrt(xi^2 - 1)
+        # when overdamped, else w): mode i with the TMD's spring and damper on it
+        # (w^2 = w_i^2 + KT phi_i^2, 2 xi w = 2 xi_i w_i + CT phi_i^2, the diagonal of
+        # eq. (1)), mode i alone (w_i, xi_i), and the TMD (wT, xiT). Exponents
+        # throughout: nothing can overflow.
+        def far(*keys: str) -> str:  # the factor farthest from 1 in magnitude
+            return max(keys, key=lambda k: abs(_lg(vals[k])) if vals[k] else 0.0)
+
+        osc = []  # (lg w, lg xi, key owning the stiffness, key owning the damping)
+        for i in range(1, self.n_modes + 1):
+            w, xi, ph = f"w{i}", f"xi{i}", f"phi{i}"
+            k_own, k_tmd = 2.0 * _lg(vals[w]), _lg(vals["KT"]) + 2.0 * _lg(vals[ph])
+            c_own = math.log10(2.0) + _lg(vals[xi]) + _lg(vals[w])
+            c_tmd = _lg(vals["CT"]) + 2.0 * _lg(vals[ph])
+            lg_w = 0.5 * _lg_add(k_own, k_tmd)
+            lg_xi = _lg_add(c_own, c_tmd) - math.log10(2.0) - lg_w
+            osc.append((lg_w, lg_xi, w if k_own >= k_tmd else far("KT", ph),
+                        xi if c_own >= c_tmd else far("CT", ph)))
+            # and on its own: with the TMD free, its spring does not hold the mode, so
+            # a tiny w_i is a slow (near rigid-body) motion of structure and TMD together
+            osc.append((_lg(vals[w]), _lg(vals[xi]), w, xi))
+        osc.append((_lg(vals["wT"]), _lg(vals["xiT"]), "wT", "xiT"))
         rates = []
-        for wk, xk in osc:
-            r = _rate_spread(vals[xk])
+        for lg_w, lg_xi, wk, xk in osc:
+            r = _rate_spread(lg_xi)
             if 2.0 * r > MAX_SCALE_SPREAD:
                 raise ParameterError(
                     f"{xk}: out of range ({say(xk)}: an overdamped oscillator with time "
                     f"scales ~1e{2 * r:.0f} apart; at most 1e{MAX_SCALE_SPREAD:.0f})"
                 )
-            rates.append((wk, _lg(vals[wk]) - r, _lg(vals[wk]) + r))
+            rates.append((wk, lg_w - r, lg_w + r))
         slow = min(rates, key=lambda t: t[1])
         fast = max(rates, key=lambda t: t[2])
         if fast[2] - slow[1] > MAX_SCALE_SPREAD:
-            # blame the frequency farther from 1 rad/s in magnitude
-            key = max((slow[0], fast[0]), key=lambda k: abs(_lg(vals[k])))
+            # blame the parameter farther from 1 in magnitude
+            key = far(slow[0], fast[0])
             other = fast[0] if key == slow[0] else slow[0]
             raise ParameterError(
                 f"{key}: out of range ({say(key)} next to {say(other)}: time scales "
