@@ -29,6 +29,8 @@ __all__ = [
     "ConsistencyWarning",
     "ParameterError",
     "FLAT_KEYS_N2",
+    "MAX_EXPONENT",
+    "MAX_SCALE_SPREAD",
 ]
 
 
@@ -138,6 +140,10 @@ class Platform:
         Defaults to one output, the structure at the TMD (``phi``).
     floor_names : tuple of str
         One name per output.
+
+    Raises ``ParameterError`` naming the flat key (``w1``, ``mT``, ...) for values that are
+    not physical or that the float64 model cannot carry (:data:`MAX_EXPONENT`,
+    :data:`MAX_SCALE_SPREAD`).
     """
 
     w: tuple[float, ...]
