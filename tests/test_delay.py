@@ -287,10 +287,14 @@ def test_bad_delays():
 def test_too_many_crossings_to_list_is_a_clear_error_not_a_hang():
     """A gain far too strong for the plant crosses over at ~1e7 rad/s: listing its root
     crossings up to 1 s would take ~2e6 events (a gain for mT = 1e-100 kg: 1e103)."""
-    from jacketctl.delay import MAX_CROSSING_EVENTS, delay_analysis
+    from jacketctl.delay import MAX_CROSSING_EVENTS, NotStabilisingError, delay_analysis
 
     K = 1e6 * K_SFC
-    with pytest.raises(ValueError, match=r"root crossings to list .*--tau-max"):
+    with pytest.raises(ValueError, match=r"root crossings to list .*--tau-max") as e:
         delay_analysis(A_P, B_P, K, tau_max=1.0)
+    assert not isinstance(e.value, NotStabilisingError)  # stable at tau = 0
     res = delay_analysis(A_P, B_P, K, tau_max=1e-3)  # a window that can be listed
-    assert 0 < len(res.crossings) <= MAX_CROSSING_EVENTS
+    assert res.stable_at_zero and 0 < len(res.crossings) <= MAX_CROSSING_EVENTS
+    # an unstable delay-free loop says so first
+    with pytest.raises(NotStabilisingError, match="does not stabilise"):
+        delay_analysis(A_P, B_P, np.array([0, 0, 0, 0, 0, 1e9]), tau_max=1.0)

@@ -392,11 +392,14 @@ def delay_analysis(A, B, K, tau_max: float = 1.0) -> DelayAnalysis:
                    if t0 <= tau_max)
     if n_events > MAX_CROSSING_EVENTS:
         w_top = max(w for w, *_ in per_freq)
-        raise ValueError(
-            f"tau_max = {tau_max:g} s: {n_events:.3g} root crossings to list (gain crossover "
-            f"up to {w_top:.3g} rad/s; at most {MAX_CROSSING_EVENTS}): give a smaller "
-            f"tau_max (--tau-max), or check that the gain belongs to this platform"
-        )
+        why = (f"{n_events:.3g} root crossings to list up to tau_max = {tau_max:g} s (gain "
+               f"crossover up to {w_top:.3g} rad/s; at most {MAX_CROSSING_EVENTS})")
+        if not stable0:  # the first thing to say about such a loop
+            raise NotStabilisingError(
+                f"the gain does not stabilise the delay-free loop: A + B K has {unstable0} "
+                f"eigenvalue(s) with Re >= 0, and {why}")
+        raise ValueError(f"{why}: give a smaller tau_max (--tau-max), or check that the "
+                         "gain belongs to this platform")
     events: list[Crossing] = []
     for w, t0, period, d in per_freq:
         k_max = math.floor((tau_max - t0) / period) if t0 <= tau_max else -1
