@@ -282,3 +282,22 @@ def test_bad_delays():
     undamped = np.array([[0.0, 1.0], [-1.0, 0.0]])
     with pytest.raises(ValueError, match="imaginary axis"):
         delay_analysis(undamped, [0.0, 1.0], [-0.1, -0.1])
+
+
+def test_too_many_crossings_to_list_are_counted_not_listed():
+    """A gain far too strong for the plant crosses over at ~1e7 rad/s: listing its root
+    crossings up to 1 s would take ~4e6 events (a gain for mT = 1e-100 kg: 1e103). They are
+    counted in closed form and listed up to MAX_CROSSINGS, promptly."""
+    from jacketctl.delay import MAX_CROSSINGS, NotStabilisingError, delay_analysis, delay_margin
+
+    K = 1e6 * K_SFC
+    res = delay_analysis(A_P, B_P, K, tau_max=1.0)
+    assert res.stable_at_zero
+    assert len(res.crossings) == MAX_CROSSINGS < res.crossings_total
+    assert res.crossings_total > 1e6
+    small = delay_analysis(A_P, B_P, K, tau_max=1e-4)  # a window that is listed in full
+    assert len(small.crossings) == small.crossings_total
+    assert small.crossings == res.crossings[: len(small.crossings)]
+    # an unstable delay-free loop has no margin, and says so
+    with pytest.raises(NotStabilisingError, match="not Hurwitz"):
+        delay_margin(A_P, B_P, np.array([0, 0, 0, 0, 0, 1e9]))
