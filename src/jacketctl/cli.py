@@ -103,6 +103,8 @@ def build_parser() -> argparse.ArgumentParser:
         "TMD whose actuator acts with a time delay (SI units; frequencies in rad/s).",
     )
     parser.add_argument("--version", action="version", version=f"jacketctl {_version()}")
+    parser.add_argument("--json", dest="global_json", action="store_true",
+                        help="as the command's --json (may come before the command)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     p = sub.add_parser("model", help="state-space matrices A, B, D of eqs. (3)-(4)")
@@ -974,12 +976,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     want_json = "--json" in argv
     parser = build_parser()
+    from .quiet import INTERRUPT_EXIT, interrupt_exits, report_interrupt
+
     try:
-        args = parser.parse_args(_glue_values(argv))
-        if args.command is None:
-            parser.print_help()
-            return 2
-        payload = _COMMANDS[args.command](args)
+        with interrupt_exits(want_json, _version()):
+            args = parser.parse_args(_glue_values(argv))
+            args.json = getattr(args, "json", False) or args.global_json
+            if args.command is None:
+                parser.print_help()
+                return 2
+            payload = _COMMANDS[args.command](args)
+    except KeyboardInterrupt:  # Ctrl-C: one line (+ the JSON error), no traceback
+        report_interrupt(want_json, _version())
+        return INTERRUPT_EXIT
     except SystemExit as e:  # --help / --version
         return int(e.code or 0)
     except Exception as e:  # noqa: BLE001 - classify, then one line, no traceback

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..quiet import solver_output_to_stderr
 from .base import ControllerLaw
 from .linear import _scales, hinf_norm
 
@@ -135,7 +136,8 @@ def design_dofc(platform, u_ref: float = 5e4, y_ref: float = 0.1, noise: float =
     # A small trace term keeps X, Y (hence N = I - X Y) moderate: a well-conditioned
     # controller realisation; it moves g by < 1e-3 relative here (measured).
     prob = cp.Problem(cp.Minimize(g + 1e-6 * (cp.trace(X) + cp.trace(Y))), cons)
-    prob.solve(solver=solver)
+    with solver_output_to_stderr():
+        prob.solve(solver=solver)
     if X.value is None:
         raise RuntimeError(f"{name}: solver returned no point ({prob.status})")
     Xv, Yv, Ahv, Bhv, Chv = X.value, Y.value, Ah.value, Bh.value, Ch.value

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from ..quiet import solver_output_to_stderr
 from .base import ControllerLaw, state_feedback
 
 __all__ = [
@@ -269,7 +270,8 @@ def design_hinf_sf(A, B, D, Cz, u_ref: float = 5e4, *, pole_radius: float | None
         R = cp.bmat([[-r * X, G], [G.T, -r * X]])
         cons.append(0.5 * (R + R.T) << -eps * np.eye(2 * n))
     prob = cp.Problem(cp.Minimize(g), cons)
-    prob.solve(solver=solver)
+    with solver_output_to_stderr():
+        prob.solve(solver=solver)
     if X.value is None:
         raise RuntimeError(f"{name}: solver returned no point ({prob.status})")
     Xo = T @ X.value @ T  # back to the original coordinates

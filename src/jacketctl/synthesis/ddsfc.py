@@ -48,6 +48,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..delay import NotStabilisingError, delay_margin
+from ..quiet import solver_output_to_stderr
 from ._bisect import bisect_largest
 from ._inputs import plant_arrays
 from .certificates import CertificateCheck, check_ddsfc, check_ddsfc_barred
@@ -204,7 +205,8 @@ def _lmi13_expr(cp, s: _Scaled, Pb, Qb, Rb, Kb, tau, mu: float, S44):
 def _solve(cp, prob, solver: str) -> bool:
     """Solve; True if the solver returned a point (its status is not trusted further)."""
     try:
-        prob.solve(solver=solver)
+        with solver_output_to_stderr():
+            prob.solve(solver=solver)
     except cp.SolverError:
         return False
     return prob.status in ("optimal", "optimal_inaccurate")
@@ -408,11 +410,12 @@ class _SCSCCL:
         self._solver.update(c=self._c())
 
     def step(self) -> bool:
-        if self._sol is None:
-            sol = self._solver.solve()
-        else:
-            p = self._sol
-            sol = self._solver.solve(warm_start=True, x=p["x"], y=p["y"], s=p["s"])
+        with solver_output_to_stderr():
+            if self._sol is None:
+                sol = self._solver.solve()
+            else:
+                p = self._sol
+                sol = self._solver.solve(warm_start=True, x=p["x"], y=p["y"], s=p["s"])
         self.status = str(sol["info"]["status"])
         # "solved (inaccurate)" or an iteration cap still gives a usable candidate; only a
         # certificate of infeasibility/unboundedness means there is no point.

@@ -49,6 +49,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..delay import NotStabilisingError, delay_margin
+from ..quiet import solver_output_to_stderr
 from ._bisect import bisect_largest
 from ._inputs import plant_arrays
 from .certificates import CertificateCheck
@@ -212,7 +213,7 @@ def _pow2_balance(M: np.ndarray) -> np.ndarray:
 def _solve(prob, solver: str) -> bool:
     import cvxpy as cp
 
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), solver_output_to_stderr():
         warnings.filterwarnings("ignore", message="Solution may be inaccurate")
         try:
             prob.solve(solver=solver)

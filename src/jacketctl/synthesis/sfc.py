@@ -70,6 +70,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..delay import delay_margin
+from ..quiet import solver_output_to_stderr
 from ._inputs import plant_arrays
 from .certificates import CertificateCheck, check_sfc
 
@@ -249,7 +250,7 @@ def _build(A, B, D, mu, objective, c, radius, eps):
 def _solve(prob: cp.Problem, name: str) -> None:
     """Solve in place; cvxpy's 'may be inaccurate' warning is dropped (the status is kept
     and the numpy check decides)."""
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), solver_output_to_stderr():
         warnings.filterwarnings("ignore", message="Solution may be inaccurate")
         if name == "SCS":
             prob.solve(solver=cp.SCS, **SCS_OPTIONS)

@@ -1,0 +1,162 @@
+"""Keep stdout clean: solver chatter goes to stderr, Ctrl-C ends the CLI in one line.
+
+:func:`solver_output_to_stderr` wraps every call into a conic solver. SCS prints through
+Python's ``sys.stdout`` and Clarabel (Rust) and other C code write to file descriptor 1
+directly, so both are pointed at stderr for the duration of the call: the descriptor is
+swapped with :func:`os.dup2` and C's stdio buffers are flushed before it is restored (a
+pipe makes ``printf`` buffer, and a buffer flushed later would land on stdout). The swap is
+process-global, so it is reference counted under a lock: nested and concurrent (threaded)
+solves share one swap, which ends when the last of them leaves.
+
+:func:`interrupt_exits` is the CLI's Ctrl-C policy: SIGINT raises ``KeyboardInterrupt`` in
+the main thread (so ``finally`` blocks restore what they changed), and a watchdog thread,
+which receives the signal itself (solvers cannot swallow it) and runs even while the main
+thread sits in a compiled kernel that released the GIL, ends the process with exit code 130
+if it is still alive ``deadline_s`` after the signal. Either way the one report
+(:func:`report_interrupt`) is written once: one line on stderr and, with ``--json``, one
+JSON object on the real stdout.
+"""
+
+from __future__ import annotations
+
+import _thread
+import contextlib
+import ctypes
+import json
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Iterator
+
+__all__ = ["solver_output_to_stderr", "stdout_fd", "interrupt_exits", "report_interrupt",
+           "INTERRUPT_EXIT", "INTERRUPT_MESSAGE"]
+
+#: Exit status of an interrupted command (128 + SIGINT, the shell's convention).
+INTERRUPT_EXIT = 130
+#: The one stderr line of an interrupted command.
+INTERRUPT_MESSAGE = "jacketctl: interrupted"
+
+_lock = threading.RLock()
+_depth = 0
+_saved_fd: int | None = None  # a duplicate of the real stdout while fd 1 points at stderr
+_saved_stdout = None
+
+
+def _flush_c_stdio() -> None:
+    try:
+        ctypes.CDLL(None).fflush(None)  # every C output stream (NULL: all of them)
+    except (OSError, AttributeError):  # pragma: no cover - no C library to ask
+        pass
+
+
+def stdout_fd() -> int:
+    """The file descriptor of the process's real stdout (1, or its saved duplicate while
+    :func:`solver_output_to_stderr` is active)."""
+    with _lock:
+        return 1 if _saved_fd is None else _saved_fd
+
+
+@contextlib.contextmanager
+def solver_output_to_stderr() -> Iterator[None]:
+    """Send everything written to stdout (fd 1 and ``sys.stdout``) to stderr meanwhile.
+
+    Reentrant and thread-safe (reference counted); a no-op where fd 1 or 2 is not open.
+    """
+    global _depth, _saved_fd, _saved_stdout
+    with _lock:
+        if _depth == 0:
+            try:
+                sys.stdout.flush()
+                _flush_c_stdio()
+                saved = os.dup(1)
+                os.dup2(2, 1)
+            except (OSError, ValueError, AttributeError):
+                saved = None
+            _saved_fd = saved
+            _saved_stdout = sys.stdout
+            sys.stdout = sys.stderr
+        _depth += 1
+    try:
+        yield
+    finally:
+        with _lock:
+            _depth -= 1
+            if _depth == 0:
+                with contextlib.suppress(OSError, ValueError, AttributeError):
+                    sys.stdout.flush()
+                _flush_c_stdio()
+                sys.stdout = _saved_stdout
+                if _saved_fd is not None:
+                    os.dup2(_saved_fd, 1)
+                    os.close(_saved_fd)
+                _saved_fd = None
+                _saved_stdout = None
+
+
+_reported = threading.Event()
+_report_lock = threading.Lock()
+
+
+def report_interrupt(json_mode: bool, version: str) -> None:
+    """Write the interrupt report once per process (later calls do nothing): the line
+    :data:`INTERRUPT_MESSAGE` on stderr and, if ``json_mode``, ``{"schema": 1, "version":
+    ..., "error": "interrupted"}`` on the real stdout. Raw ``os.write``: safe from any
+    thread, whatever state Python's buffered streams are in."""
+    with _report_lock:
+        if _reported.is_set():
+            return
+        _reported.set()
+        with contextlib.suppress(OSError):
+            os.write(2, (INTERRUPT_MESSAGE + "\n").encode())
+        if json_mode:
+            doc = json.dumps({"schema": 1, "version": version, "error": "interrupted"})
+            with contextlib.suppress(OSError):
+                os.write(stdout_fd(), (doc + "\n").encode())
+
+
+@contextlib.contextmanager
+def interrupt_exits(json_mode: bool, version: str, deadline_s: float = 1.0) -> Iterator[None]:
+    """Ctrl-C policy of the CLI around one command (see the module docstring).
+
+    SIGINT is blocked in the calling (main) thread, and so in every thread it starts
+    meanwhile, and taken by a watcher thread with :func:`signal.sigwait`: conic solvers
+    (SCS) install their own SIGINT handler while they run and would swallow the signal.
+    The watcher raises ``KeyboardInterrupt`` in the main thread (the caller reports it with
+    :func:`report_interrupt` and returns :data:`INTERRUPT_EXIT`); if the process has not
+    ended ``deadline_s`` (s) later (the main thread may sit in a compiled kernel or wait for
+    one), the watcher reports and calls ``os._exit(130)``. Outside the main thread, or
+    where signals cannot be masked, it does nothing.
+    """
+    if (threading.current_thread() is not threading.main_thread()
+            or not hasattr(signal, "pthread_sigmask") or not hasattr(signal, "sigwait")):
+        yield
+        return
+    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    done = threading.Event()
+    got = threading.Event()
+
+    def watch() -> None:
+        signal.sigwait({signal.SIGINT})
+        got.set()
+        if done.is_set():
+            return  # woken by the exit below: the command ended
+        _thread.interrupt_main(signal.SIGINT)
+        time.sleep(deadline_s)
+        report_interrupt(json_mode, version)
+        os._exit(INTERRUPT_EXIT)
+
+    watcher = threading.Thread(target=watch, name="jacketctl-interrupt", daemon=True)
+    watcher.start()  # created with SIGINT blocked, as sigwait needs
+    try:
+        yield
+    finally:
+        done.set()
+        # Wake the watcher only while it waits: a signal sent to it later would stay
+        # pending on it (blocked) and could end the process at shutdown.
+        if not got.is_set() and watcher.is_alive() and watcher.ident is not None:
+            with contextlib.suppress(OSError, ValueError):
+                signal.pthread_kill(watcher.ident, signal.SIGINT)  # wake sigwait
+            watcher.join(timeout=0.5)
+        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
