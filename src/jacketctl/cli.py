@@ -88,12 +88,20 @@ def _glue_values(argv: Sequence[str]) -> list[str]:
     return out
 
 
-def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--preset", default="paper", metavar="NAME",
-                   help="built-in parameter set (default: paper)")
-    p.add_argument("--config", metavar="FILE",
-                   help="TOML file with flat keys overriding the preset (w1, xi1, wT, mT, KT, ...)")
+def _common(p: argparse.ArgumentParser, *, config: bool = True, preset: str = "paper",
+            preset_help: str | None = None) -> None:
+    """--preset, --config (only where the command reads it) and --json."""
+    p.add_argument("--preset", default=preset, metavar="NAME",
+                   help=preset_help or f"built-in parameter set (default: {preset})")
+    if config:
+        p.add_argument("--config", metavar="FILE", help="TOML file with flat keys overriding "
+                       "the preset (w1, xi1, wT, mT, KT, ...)")
     p.add_argument("--json", action="store_true", help="print strict JSON with stable keys")
+
+
+#: --preset help of the commands that need the calibrated wave force and floors.
+_CALIBRATED_ONLY = ("parameter set (default: paper-calibrated, the calibrated wave force, "
+                    "floors and measuring window; 'paper' has none of them and is refused)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -130,14 +138,16 @@ def build_parser() -> argparse.ArgumentParser:
                    "sin(w t); s, s, rad/s) | random:TAUMIN:TAUMAX:RATE:SEED[:KNOT_DT] (seeded "
                    "piecewise-linear walk, |tau'| <= RATE < 1)")
     p.add_argument("--duration", default=None, metavar="S",
-                   help="simulated time, s (default: the preset's measuring choice)")
+                   help="simulated time, s (default: the preset's, paper 200, paper-calibrated "
+                   "300)")
     p.add_argument("--x0", default=None, metavar="V1,...", help="initial state (default 0)")
     p.add_argument("--force", default="none", metavar="SPEC",
                    help="external force: none | harmonic:AMP:FREQ:MODE | wave (the preset's "
                    "Morison wave force) | wave:FILE:key=value... (default none)")
     p.add_argument("--dt", default=None, metavar="DT", help="integration step, s")
     p.add_argument("--window", default=None, metavar="A,B",
-                   help="measuring window, s (default: the whole run)")
+                   help="measuring window, s (default: the preset's window scaled with the "
+                   "run length -- paper-calibrated: the last third; paper: the whole run)")
     p.add_argument("--output", default=None, metavar="CSV",
                    help="write the trajectory (t, x1..xn, u, f1..fN); one file per tau")
     p.add_argument("--jobs", type=int, default=-1, metavar="N",
@@ -183,7 +193,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("calibrate", help="fit the wave-force scale and floor mode shapes to the "
                        "source's Table 1 and write the paper-calibrated preset")
-    _common(p)
+    _common(p, config=False, preset_help="only 'paper', the preset it fits (default)")
     p.add_argument("--kinematics", default=None, choices=("engineering", "potential"),
                    help="fit one form only (default: engineering, then potential if needed)")
     p.add_argument("--out", default=None, metavar="FILE",
@@ -191,14 +201,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("delays", help="certified delay (Jensen, Wirtinger, Bessel-Legendre), "
                        "exact margin and simulated bound of every design")
-    _common(p)
+    _common(p, config=False, preset="paper-calibrated", preset_help=_CALIBRATED_ONLY)
     p.add_argument("--quick", action="store_true",
                    help="5 ms delay grid for the simulated bounds (instead of 1 ms)")
     p.add_argument("--no-cache", action="store_true", help="redesign instead of using the cache")
 
     p = sub.add_parser("reproduce", help="reproduce the source's Section 5 (tables, delay "
                        "bounds, figures) side by side with its numbers")
-    _common(p)
+    _common(p, config=False, preset="paper-calibrated", preset_help=_CALIBRATED_ONLY)
     p.add_argument("--out", default="jacketctl-reproduce", metavar="DIR",
                    help="output directory (default ./jacketctl-reproduce)")
     p.add_argument("--quick", action="store_true",
@@ -222,12 +232,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("compare", help="every controller (passive, bare, SFC, LQR, Hinf, DOFC, "
                        "ISMC, NLC) over a delay grid")
-    _common(p)
-    p.set_defaults(preset="paper-calibrated")
+    _common(p, config=False, preset="paper-calibrated",
+            preset_help="parameter set (default: paper-calibrated; 'paper' runs with its "
+            "uncalibrated placeholder wave force, cd = 1, cm = 2, and says so)")
     p.add_argument("--tau", default=None, metavar="LIST",
                    help="delays in s, comma-separated (default 0,0.01,...,0.12)")
     p.add_argument("--duration", default=None, metavar="S",
-                   help="run length, s (default: the preset's)")
+                   help="run length, s (default: the preset's, 300 for paper-calibrated); "
+                   "measured over the preset's window scaled with the run length (the last "
+                   "third for paper-calibrated), the last third where the preset has none")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write compare.json/.csv/.md/.png here")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
@@ -392,9 +405,7 @@ def _simulation_inputs(args, preset, plat):
     duration = _scalar(args.duration, "--duration", positive=True) or preset.duration_s
     dt = _scalar(args.dt, "--dt", positive=True)
     x0 = None if args.x0 is None else _floats(args.x0, "--x0", n)
-    window = preset.window_s if args.duration is None else None
-    if window is not None and window[1] > duration:
-        window = None
+    window = preset.window_for(duration)  # the preset's window scaled with the run
     if args.window is not None:
         a, b = _floats(args.window, "--window", 2)
         if not (0.0 <= a < b <= duration):
@@ -511,13 +522,15 @@ def _force(spec: str, preset, plat):
 def cmd_calibrate(args) -> dict[str, Any]:
     from . import calibrate as cal
 
-    if args.preset != "paper" or args.config is not None:
-        raise UserError("calibrate fits the 'paper' preset; --preset/--config do not apply")
-    bar = _Progress(not args.json, "calibrate")
+    if args.preset != "paper":
+        raise UserError("calibrate fits the 'paper' preset; --preset does not apply")
+    bar = _Progress(True, "calibrate")
     try:
         chosen, fits = cal.calibrate(
             kinematics=args.kinematics,
-            progress=lambda kin, i, r: bar(i, r, float("nan")),
+            progress=lambda kin, i, r: bar.line(
+                f"kinematics {kin}: evaluation {i:3d}, max |residual| "
+                + (f"{100 * r:.2f} %" if math.isfinite(r) else "not finite")),
         )
     finally:
         bar.close()
@@ -587,21 +600,31 @@ def cmd_sweep(args) -> dict[str, Any]:
     return payload
 
 
+def _stderr_log(message: str) -> None:
+    """Progress of a long command: one line on stderr (stdout stays for the result)."""
+    print(f"jacketctl: {message}", file=sys.stderr, flush=True)
+
+
+def _refuse_uncalibrated(command: str, preset: str) -> None:
+    """reproduce and delays need the calibrated wave force, floors and window."""
+    if preset == "paper":
+        raise UserError(f"{command}: --preset paper has no calibrated wave force, floors or "
+                        "measuring window; use paper-calibrated (the default)")
+
+
 def cmd_reproduce(args) -> dict[str, Any]:
     """The source's Section 5 end to end (see :mod:`jacketctl.reproduce`)."""
     from .reproduce import ReproduceSettings, run_reproduce
 
-    if args.config is not None:
-        raise UserError("reproduce runs a preset as it is: --config does not apply")
-    preset = "paper-calibrated" if args.preset == "paper" else args.preset
+    _refuse_uncalibrated("reproduce", args.preset)
+    preset = args.preset
     try:  # fail now, not after the simulations, if DIR cannot be written
         Path(args.out).mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise UserError(f"--out: cannot create {args.out}: {e.strerror}") from None
     settings = ReproduceSettings(preset=preset, grid_step_s=0.005 if args.quick else 0.001,
                                  figures=not args.no_figures)
-    quiet = args.json and not sys.stderr.isatty()
-    log = (lambda m: None) if quiet else (lambda m: print(f"jacketctl: {m}", file=sys.stderr))
+    log = _stderr_log
     res = run_reproduce(args.out, settings, log=log)
     out = Path(args.out)
     res["files"] = {"report_md": str(out / "report.md"), "report_html": str(out / "report.html"),
@@ -712,20 +735,36 @@ def _save(args, **kw) -> str | None:
 
 
 class _Progress:
-    """One-line progress on a terminal (stderr); silent with --json or when piped."""
+    """Progress on stderr: one updating line on a terminal; when stderr is piped, a line
+    at most every ``every_s`` seconds (so a log stays short). stdout is never touched."""
 
-    def __init__(self, enabled: bool, label: str) -> None:
-        self.enabled = enabled and sys.stderr.isatty()
+    def __init__(self, enabled: bool, label: str, every_s: float = 5.0) -> None:
+        self.enabled = enabled
+        self.tty = sys.stderr.isatty()
         self.label = label
+        self.every_s = every_s
+        self._last = -math.inf
+        self._open = False
+
+    def line(self, text: str) -> None:
+        if not self.enabled:
+            return
+        import time
+
+        if self.tty:
+            print(f"\r{self.label}: {text}", end="", file=sys.stderr, flush=True)
+            self._open = True
+        elif time.monotonic() - self._last >= self.every_s:
+            self._last = time.monotonic()
+            print(f"jacketctl: {self.label}: {text}", file=sys.stderr, flush=True)
 
     def __call__(self, it: int, objective: float, residual: float) -> None:
-        if self.enabled:
-            print(f"\r{self.label}: iteration {it:4d}  objective {objective:.6e}  "
-                  f"residual {residual:.3e}", end="", file=sys.stderr, flush=True)
+        self.line(f"iteration {it:4d}  objective {objective:.6e}  residual {residual:.3e}")
 
     def close(self) -> None:
-        if self.enabled:
+        if self._open:
             print(file=sys.stderr)
+            self._open = False
 
 
 def cmd_design(args) -> dict[str, Any]:
@@ -803,7 +842,13 @@ def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
         if args.tau is not None:
             raise UserError("--max-tau searches the delay: do not give --tau too")
         tol = _scalar(args.tol, "--tol", positive=True)
-        r = max_certified_delay(A, B, D, mu, tol=tol, max_iter=args.max_iter, solver=solver)
+        def step(tau: float, certified: bool, iterations: int) -> None:
+            _stderr_log(f"DDSFC --max-tau: tau = {tau:.6g} s "
+                        + (f"certified ({iterations} iterations)" if certified
+                           else "not certified"))
+
+        r = max_certified_delay(A, B, D, mu, tol=tol, max_iter=args.max_iter, solver=solver,
+                                progress=step)
         d = r.design
         payload = {
             "max_certified_tau_s": r.max_certified_tau,
@@ -827,7 +872,7 @@ def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
     if args.tau is None:
         raise UserError("design ddsfc: give --tau S (or --max-tau)")
     tau = _scalar(args.tau, "--tau", positive=True)
-    bar = _Progress(not args.json, f"DDSFC tau = {tau:g} s")
+    bar = _Progress(True, f"DDSFC tau = {tau:g} s")
     try:
         d = design_ddsfc(A, B, D, tau, mu, max_iter=args.max_iter, solver=solver, progress=bar)
     finally:
@@ -879,14 +924,11 @@ def cmd_compare(args) -> dict[str, Any]:
     """Comparison controllers under delay (see :mod:`jacketctl.compare`)."""
     from .compare import DEFAULT_TAUS, run_compare
 
-    if args.config is not None:
-        raise UserError("compare runs a preset as it is: --config does not apply")
     taus = DEFAULT_TAUS if args.tau is None else _floats(args.tau, "--tau")
     if any(t < 0 for t in taus):
         raise UserError("--tau: delays must be >= 0 s")
     duration = _scalar(args.duration, "--duration", positive=True)
-    quiet = args.json and not sys.stderr.isatty()
-    log = (lambda m: None) if quiet else (lambda m: print(f"jacketctl: {m}", file=sys.stderr))
+    log = _stderr_log
     if args.out is not None:
         try:  # fail now, not after the simulations, if DIR cannot be written
             Path(args.out).mkdir(parents=True, exist_ok=True)
@@ -902,6 +944,8 @@ def cmd_compare(args) -> dict[str, Any]:
         limits = ActuatorLimits(force_max=lim[0], rate_max=lim[1], stroke_max=lim[2])
     res = run_compare(taus, args.out, preset_name=args.preset, duration=duration,
                       figures=not args.no_figures, log=log, limits=limits)
+    for note in res.get("notes", []):
+        print(f"jacketctl: note: {note}", file=sys.stderr)
     res.pop("schema", None)
     res.pop("version", None)
     if not args.json:
@@ -921,13 +965,10 @@ def cmd_delays(args) -> dict[str, Any]:
     """Delay tolerance of every design (see :mod:`jacketctl.delays`)."""
     from .delays import DelaysSettings, run_delays
 
-    if args.config is not None:
-        raise UserError("delays runs a preset as it is: --config does not apply")
-    preset = "paper-calibrated" if args.preset == "paper" else args.preset
-    settings = DelaysSettings(preset=preset, grid_step_s=0.005 if args.quick else 0.001,
+    _refuse_uncalibrated("delays", args.preset)
+    settings = DelaysSettings(preset=args.preset, grid_step_s=0.005 if args.quick else 0.001,
                               use_cache=not args.no_cache)
-    quiet = args.json and not sys.stderr.isatty()
-    log = (lambda m: None) if quiet else (lambda m: print(f"jacketctl: {m}", file=sys.stderr))
+    log = _stderr_log
     from .synthesis.errors import DesignError
 
     try:

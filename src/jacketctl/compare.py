@@ -34,7 +34,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["DEFAULT_TAUS", "RHO_FACTOR", "design_controllers", "run_compare", "ROW_KEYS"]
+__all__ = ["DEFAULT_TAUS", "RHO_FACTOR", "design_controllers", "run_compare", "ROW_KEYS",
+           "compare_figure", "controller_colours"]
 
 DEFAULT_TAUS = tuple(round(0.01 * k, 2) for k in range(13))
 RHO_FACTOR = 1.2
@@ -177,10 +178,18 @@ def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = N
     dur = float(duration) if duration is not None else preset.duration_s
     if not (math.isfinite(dur) and dur > 0):
         raise ValueError("--duration: must be > 0 s")
-    window = preset.window_s if preset.window_s and preset.window_s[1] <= dur else None
+    window = preset.window_for(dur)  # the preset's window scaled with the run
     if window is None:  # the last third of the run
         window = (2.0 * dur / 3.0, dur)
     force = preset.wave_force()
+    notes = []
+    if preset.calibration is None:  # e.g. --preset paper: honoured, and said
+        notes.append(
+            f"preset {preset.name!r} has no calibrated wave force: its Morison constants "
+            f"(cd = {force.jacket.cd:g}, cm = {force.jacket.cm:g}) are the jacket file's "
+            "placeholders, so amplitudes are not comparable with the source's")
+    for note in notes:
+        log(f"note: {note}")
     entries = design_controllers(preset, log)
     C, s = P.output_matrix(), P.stroke_vector()
     rows: list[dict] = []
@@ -208,6 +217,7 @@ def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = N
               "measuring": {"duration_s": dur, "window_s": list(window), "x0": "zero",
                             "force": force.spec},
               "taus_s": taus, "rows": rows, "designs": designs, "files": None,
+              "notes": notes,
               "limits": None if limits is None else {
                   "force_max_n": limits.force_max, "rate_max_n_s": limits.rate_max,
                   "stroke_max_m": limits.stroke_max,
@@ -237,6 +247,8 @@ def _write(out: Path, result: dict, figures: bool) -> dict[str, str]:
              f"Runs of {result['measuring']['duration_s']:g} s, x0 = 0, force "
              f"`{result['measuring']['force']}`, measured over "
              f"{result['measuring']['window_s']} s.", "",
+             *[f"Note: {n}." for n in result.get("notes", [])],
+             *([""] if result.get("notes") else []),
              "| controller | tau (s) | " + " | ".join(f"floor {j + 1} (m)" for j in range(nf))
              + " | u_r (N) | diverged | exact delay margin (s) |",
              "|---|---|" + "---|" * nf + "---|---|---|"]
@@ -257,14 +269,25 @@ def _write(out: Path, result: dict, figures: bool) -> dict[str, str]:
     Path(files["md"]).write_text("\n".join(lines) + "\n", encoding="utf-8")
     if figures and rows:
         files["png"] = str(out / "compare.png")
-        _figure(result, Path(files["png"]))
+        compare_figure(result, Path(files["png"]))
     result = dict(result, files=files)
     Path(files["json"]).write_text(json.dumps(jsonable(result), indent=2, allow_nan=False) + "\n",
                                    encoding="utf-8")
     return files
 
 
-def _figure(result: dict, path: Path) -> None:
+def controller_colours(names: Sequence[str]) -> dict[str, Any]:
+    """A distinct colour per controller name, in order (20 before any repeats)."""
+    import matplotlib
+
+    cycle = matplotlib.colormaps["tab20"].colors if len(names) > 10 else \
+        matplotlib.colormaps["tab10"].colors
+    return {n: cycle[i % len(cycle)] for i, n in enumerate(names)}
+
+
+def compare_figure(result: dict, path: Path | None = None):
+    """The two-panel figure of ``result`` (floor amplitude, force range vs tau): written
+    to ``path`` (PNG), or returned (a matplotlib Figure) when ``path`` is None."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -272,19 +295,24 @@ def _figure(result: dict, path: Path) -> None:
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
     names = list(dict.fromkeys(r["controller"] for r in result["rows"]))
+    colours = controller_colours(names)
     for name in names:
         rs = [r for r in result["rows"] if r["controller"] == name]
         t = [r["tau_s"] for r in rs]
         fl = [np.nan if r["diverged"] else r["floors_pp_m"][-1] for r in rs]
         ur = [np.nan if r["diverged"] else max(r["control_range_n"], 1.0) for r in rs]
-        ax1.plot(t, fl, "o-", ms=3, label=name)
+        # One colour per controller in both panels (the legend is on the left one).
+        ax1.plot(t, fl, "o-", ms=3, label=name, color=colours[name])
         if name not in ("passive", "bare"):
-            ax2.plot(t, ur, "o-", ms=3, label=name)
+            ax2.plot(t, ur, "o-", ms=3, label=name, color=colours[name])
     ax1.set(xlabel="actuator delay tau (s)", ylabel="top floor peak to peak (m)", yscale="log",
             title="floor amplitude (diverged runs omitted)")
     ax2.set(xlabel="actuator delay tau (s)", ylabel="control force range u_r (N)",
             yscale="log", title="force range")
     ax1.legend(fontsize=7)
     fig.tight_layout()
+    if path is None:
+        return fig
     fig.savefig(path, dpi=120)
     plt.close(fig)
+    return None

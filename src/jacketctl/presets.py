@@ -8,6 +8,7 @@ optionally ``floors`` and ``floor_names``).
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass, field
 from importlib import resources
@@ -59,6 +60,25 @@ class Preset:
     window_s: tuple[float, float] | None = None
     wave: dict = field(default_factory=dict)
     calibration: dict | None = None
+
+    def window_for(self, duration_s: float | None = None) -> tuple[float, float] | None:
+        """Measuring window (s) of a run of ``duration_s`` (s; None: the preset's own length).
+
+        The preset's window scaled with the run length: ``window_s`` covers the same
+        fractions of any run as of ``duration_s`` (paper-calibrated, [200, 300] s of 300 s:
+        the last third of every run), so a longer run is measured at its end, after the
+        start-up transient, and a shorter one keeps its share of settled motion. None when
+        the preset has no window (the caller's default applies: the whole run for
+        ``simulate``, the last third for ``compare``).
+        """
+        if self.window_s is None:
+            return None
+        if duration_s is None or duration_s == self.duration_s:
+            return self.window_s
+        if not (math.isfinite(duration_s) and duration_s > 0):
+            raise ValueError(f"duration must be a finite number > 0 (s), got {duration_s!r}")
+        f = duration_s / self.duration_s
+        return (self.window_s[0] * f, min(self.window_s[1] * f, duration_s))
 
     def wave_force(self, platform: Platform | None = None):
         """The preset's Morison wave force (:class:`~jacketctl.forces.MorisonWave`)."""

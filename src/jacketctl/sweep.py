@@ -15,7 +15,8 @@ Configuration (TOML; SI units; every key optional unless said otherwise)
     name = "example"               # default: the file's stem
     preset = "paper-calibrated"    # platform, wave force, duration and window
     duration_s = 300.0             # default: the preset's
-    window_s = [200.0, 300.0]      # measuring window, s; default: the preset's (else all)
+    window_s = [200.0, 300.0]      # measuring window, s; default: the preset's window
+                                   # scaled with duration_s (else the whole run)
     dt = 0.0025                    # step bound, s (default: simulate.DEFAULT_DT)
     batch_size = 25                # simulations per task (one task carries many)
 
@@ -522,12 +523,11 @@ def _settings_of(cfg: SweepConfig, preset) -> dict[str, Any]:
 
 def _window(cfg: SweepConfig, preset) -> tuple[float, float] | None:
     duration = cfg.duration_s if cfg.duration_s is not None else preset.duration_s
-    w = cfg.window_s if cfg.window_s is not None else preset.window_s
+    # Default: the preset's window scaled with the run length (Preset.window_for).
+    w = cfg.window_s if cfg.window_s is not None else preset.window_for(duration)
     if w is not None and w[1] > duration:
-        if cfg.window_s is not None:
-            raise SweepConfigError(f"window_s: ends at {w[1]:g} s, after duration_s = "
-                                   f"{duration:g} s")
-        w = None  # the preset's window does not fit a shorter run: measure all of it
+        raise SweepConfigError(f"window_s: ends at {w[1]:g} s, after duration_s = "
+                               f"{duration:g} s")
     return None if w is None else (float(w[0]), float(w[1]))
 
 

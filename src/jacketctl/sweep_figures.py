@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["write_figures"]
+__all__ = ["write_figures", "value_map_figure", "stability_figure", "robustness_figure"]
 
 
 def _ok(r: dict[str, Any]) -> bool:
@@ -63,43 +63,71 @@ _LABELS = {"tau_s": "tau (s)", "frequency_rad_s": "wave frequency (rad/s)", "tp_
            "hs_m": "Hs (m)", "height_m": "wave height H (m)", "mu": "mu"}
 
 
-def _edges(v: np.ndarray) -> np.ndarray:
+def _edges(v: np.ndarray, lower: float | None = None) -> np.ndarray:
+    """Cell edges around the values ``v``; clipped at ``lower`` (the delay axis: >= 0)."""
     if v.size == 1:
-        return np.array([v[0] - 0.5, v[0] + 0.5]) if v[0] == 0 else v[0] * np.array([0.9, 1.1])
-    mid = 0.5 * (v[1:] + v[:-1])
-    return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
+        e = np.array([v[0] - 0.5, v[0] + 0.5]) if v[0] == 0 else v[0] * np.array([0.9, 1.1])
+    else:
+        mid = 0.5 * (v[1:] + v[:-1])
+        e = np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
+    return e if lower is None else np.maximum(e, lower)
 
 
-def _map(plt, rows, vkey, title, unit, path):
+def _tau_axis(ax) -> None:
+    """Delays are >= 0: the tau axis starts at 0 at the lowest."""
+    lo, hi = ax.get_xlim()
+    ax.set_xlim(max(lo, 0.0), hi)
+
+
+def value_map_figure(rows, vkey: str, title: str, unit: str):
+    """Map of column ``vkey`` over tau x the swept wave axis, one panel per controller,
+    all panels on ONE colour scale (same norm, one colour bar; logarithmic when the
+    values span more than a decade); without a wave axis, lines vs tau on one shared
+    y scale. Returns the matplotlib Figure."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm, Normalize
+
     ctls = _distinct(rows, "controller")
     yaxis = _wave_axis(rows)
-    fig, axes = plt.subplots(1, len(ctls), figsize=(4.2 * len(ctls) + 1, 3.8), squeeze=False)
-    for ax, ctl in zip(axes[0], ctls, strict=True):
+    fig, axes = plt.subplots(1, len(ctls), figsize=(4.2 * len(ctls) + 1, 3.8), squeeze=False,
+                             sharey=yaxis is None)
+    grids = {}
+    for ctl in ctls:
         mine = [r for r in rows if r["controller"] == ctl]
+        grids[ctl] = _mean_grid(mine, "tau_s", "controller" if yaxis is None else yaxis, vkey)
+    finite = np.concatenate([g[2][np.isfinite(g[2])] for g in grids.values()])
+    log = bool(finite.size) and finite.min() > 0 and finite.max() > 10 * finite.min()
+    pc = None
+    for ax, ctl in zip(axes[0], ctls, strict=True):
+        x, y, z = grids[ctl]
         if yaxis is None:
-            x, _, z = _mean_grid(mine, "tau_s", "controller", vkey)
             ax.plot(x, z[0], "o-")
             ax.set_ylabel(f"{title} ({unit})")
-            if np.all(np.isfinite(z)) and np.nanmin(z) > 0 and np.nanmax(z) > 10 * np.nanmin(z):
+            if log:
                 ax.set_yscale("log")
         else:
-            x, y, z = _mean_grid(mine, "tau_s", yaxis, vkey)
-            finite = z[np.isfinite(z)]
-            norm = None
-            if finite.size and finite.min() > 0 and finite.max() > 10 * finite.min():
-                from matplotlib.colors import LogNorm
-
-                norm = LogNorm(finite.min(), finite.max())
-            pc = ax.pcolormesh(_edges(x), _edges(y), np.ma.masked_invalid(z), norm=norm,
-                               shading="flat", cmap="viridis")
-            fig.colorbar(pc, ax=ax, label=f"{unit}")
+            if finite.size:
+                lo, hi = float(finite.min()), float(finite.max())
+                norm = LogNorm(lo, hi) if log else Normalize(lo, hi if hi > lo else lo + 1.0)
+            else:
+                norm = None
+            pc = ax.pcolormesh(_edges(x, lower=0.0), _edges(y), np.ma.masked_invalid(z),
+                               norm=norm, shading="flat", cmap="viridis")
             ax.set_ylabel(_LABELS.get(yaxis, yaxis))
         ax.set_xlabel("tau (s)")
         ax.set_title(ctl, fontsize=10)
         ax.grid(True, lw=0.3)
+        _tau_axis(ax)
     fig.suptitle(f"{title}: mean over the other inputs (blank: diverged or failed)",
                  fontsize=10)
     fig.tight_layout()
+    if pc is not None:  # after tight_layout: one bar for all panels, same scale
+        fig.colorbar(pc, ax=axes[0].tolist(), label=f"{unit}")
+    return fig
+
+
+def _map(plt, rows, vkey, title, unit, path):
+    fig = value_map_figure(rows, vkey, title, unit)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -143,37 +171,59 @@ def write_figures(rows: list[dict[str, Any]], out: str | Path) -> dict[str, Path
     files["force_range_map"] = out / "force_range_map.png"
     _map(plt, good, "control_range_n", "control-force range u_r", "N", files["force_range_map"])
 
-    # Stability region (exact linear-loop stability at each case's delay)
+    path = out / "stability_region.png"
+    fig = stability_figure(good)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    files["stability_region"] = path
+
+    path = out / "robustness.png"
+    fig = robustness_figure(good)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    files["robustness"] = path
+    return files
+
+
+def stability_figure(good):
+    """Fraction of cases with the linear loop stable (exact) over tau x controller, or
+    tau x mu per controller when mu is swept; colour scale 0..1. Returns the Figure."""
+    import matplotlib.pyplot as plt
+
     mus = _distinct(good, "mu")
     ctls = _distinct(good, "controller")
-    path = out / "stability_region.png"
     if len(mus) >= 2:
         fig, axes = plt.subplots(1, len(ctls), figsize=(4.2 * len(ctls) + 1, 3.8),
                                  squeeze=False)
         for ax, ctl in zip(axes[0], ctls, strict=True):
             x, y, z = _fraction_grid([r for r in good if r["controller"] == ctl], "tau_s", "mu")
-            pc = ax.pcolormesh(_edges(x), _edges(y), np.ma.masked_invalid(z), vmin=0, vmax=1,
-                               cmap="RdYlGn", shading="flat")
+            pc = ax.pcolormesh(_edges(x, lower=0.0), _edges(y), np.ma.masked_invalid(z),
+                               vmin=0, vmax=1, cmap="RdYlGn", shading="flat")
             ax.set_title(ctl, fontsize=10)
             ax.set_xlabel("tau (s)")
             ax.set_ylabel("mu")
+            _tau_axis(ax)
         fig.colorbar(pc, ax=axes[0].tolist(), label="fraction stable")
     else:
         fig, ax = plt.subplots(figsize=(7, 1.2 + 0.45 * len(ctls)))
         x, y, z = _fraction_grid(good, "tau_s", "controller")
-        pc = ax.pcolormesh(_edges(x), np.arange(len(y) + 1) - 0.5, np.ma.masked_invalid(z),
-                           vmin=0, vmax=1, cmap="RdYlGn", shading="flat")
+        pc = ax.pcolormesh(_edges(x, lower=0.0), np.arange(len(y) + 1) - 0.5,
+                           np.ma.masked_invalid(z), vmin=0, vmax=1, cmap="RdYlGn",
+                           shading="flat")
         ax.set_yticks(range(len(y)), list(y))
         ax.set_xlabel("tau (s)")
+        _tau_axis(ax)
         fig.colorbar(pc, ax=ax, label="fraction stable")
     fig.suptitle("stability region: fraction of cases with the linear loop stable at tau "
                  "(exact)", fontsize=9)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    files["stability_region"] = path
+    return fig
 
-    # Robustness curve
-    path = out / "robustness.png"
+
+def robustness_figure(good):
+    """Fraction of (perturbed) platforms stable vs tau, one line per controller."""
+    import matplotlib.pyplot as plt
+
+    ctls = _distinct(good, "controller")
     fig, ax = plt.subplots(figsize=(6.5, 4))
     n_plat = len(_distinct(good, "sample"))
     for ctl in ctls:
@@ -184,11 +234,9 @@ def write_figures(rows: list[dict[str, Any]], out: str | Path) -> dict[str, Path
     ax.set_ylabel("fraction stable")
     ax.set_ylim(-0.03, 1.03)
     ax.grid(True, lw=0.3)
+    _tau_axis(ax)
     ax.legend(fontsize=8)
     ax.set_title(f"robustness: fraction of {n_plat} platform sample(s) stable vs delay",
                  fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    files["robustness"] = path
-    return files
+    return fig

@@ -677,6 +677,7 @@ def max_certified_delay(
     solver: str = "CLARABEL",
     ccl_solver: str | None = "SCS",
     relax: float = 0.6,
+    progress: Callable[[float, bool, int], None] | None = None,
 ) -> MaxDelayResult:
     """Largest design delay tau (s) for which :func:`design_ddsfc` certifies, to ``tol`` (s).
 
@@ -685,7 +686,8 @@ def max_certified_delay(
     infeasible) counts as "no": "no certificate found within ``max_iter`` CCL iterations".
     Each failing attempt costs all ``max_iter`` iterations, hence the default of 200 here
     (tau = 0.08 s needs ~70). The result is only as good as the method: a tau that fails
-    here may still admit a certificate.
+    here may still admit a certificate. ``progress(tau, certified, iterations)`` is called
+    after each attempt (one bisection step).
     """
     A, B, D = _validate(A, B, D, 1.0, mu, max_iter, solver)
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (
@@ -700,6 +702,12 @@ def max_certified_delay(
     attempts: list[tuple[float, bool, int]] = []
 
     def attempt(tau: float) -> DDSFCDesign | None:
+        d = _attempt(tau)
+        if progress is not None:
+            progress(*attempts[-1])
+        return d
+
+    def _attempt(tau: float) -> DDSFCDesign | None:
         try:
             d = design_ddsfc(A, B, D, tau, mu, max_iter=max_iter, solver=solver,
                              ccl_solver=ccl_solver, relax=relax)
