@@ -104,6 +104,34 @@ _CALIBRATED_ONLY = ("parameter set (default: paper-calibrated, the calibrated wa
                     "floors and measuring window; 'paper' has none of them and is refused)")
 
 
+_SWEEP_HELP = """\
+Run or resume a sweep; every key and column is described in docs/sweep.md.
+
+CONFIG.toml (SI units, rad/s; every key optional):
+  name, preset (default paper-calibrated), duration_s (default: the preset's),
+  window_s = [a, b] (default: the preset's window scaled with duration_s),
+  dt, batch_size
+  [grid]         controller = [paper-sfc | sfc | ddsfc | passive | FILE | 6 numbers],
+                 tau_s = [...], mu = [...]          (Cartesian product)
+  [wave]         kind = regular | jonswap | pm | none; regular: height_m,
+                 frequency_rad_s, wavenumber = preset | dispersion;
+                 jonswap/pm: hs_m, tp_s, gamma, seed, components
+  [monte_carlo]  samples, seed, distribution = uniform | normal, include_nominal,
+                 tmd_consistent, [monte_carlo.perturb] NAME = r,
+                 [monte_carlo.ranges] AXIS = [lo, hi]
+  [design]       redesign = [mu | platform | tau], mu, ddsfc_tau_s, solver, cache_dir
+
+Output DIR: results.parquet and results.csv (one row per case), figures/*.png,
+summary.json, config.toml, parts/ (what a resumed sweep reads).
+Columns: the case's inputs (sample, controller, tau_s, mu, wave point, platform
+factors), floor<j>_pp_m, floor<j>_rms_m, floor<j>_sig_pp_m, floor<j>_max_m,
+control_range_n, control_rms_n, stroke_range_m, stroke_rms_m, diverged,
+diverged_at_s, delay_margin_s, stable, gain_1..n, steps, wall_s, error.
+--json: {"name", "out", "backend", "cases", "run", "reused", "failed", "designs",
+"wall_s", "files", "errors"}; exit 3 when every case failed.
+"""
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="jacketctl",
@@ -216,7 +244,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
 
     p = sub.add_parser("sweep", help="grid / Monte Carlo sweep over delay, controller, sea "
-                       "state and platform uncertainty (locally or on a Dask cluster)")
+                       "state and platform uncertainty (locally or on a Dask cluster)",
+                       description=_SWEEP_HELP,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("sweep_config", metavar="CONFIG.toml", help="sweep configuration")
     p.add_argument("--backend", default="local", choices=("local", "dask"),
                    help="local: joblib on all cores (default); dask: a Dask cluster")
@@ -944,8 +974,6 @@ def cmd_compare(args) -> dict[str, Any]:
         limits = ActuatorLimits(force_max=lim[0], rate_max=lim[1], stroke_max=lim[2])
     res = run_compare(taus, args.out, preset_name=args.preset, duration=duration,
                       figures=not args.no_figures, log=log, limits=limits)
-    for note in res.get("notes", []):
-        print(f"jacketctl: note: {note}", file=sys.stderr)
     res.pop("schema", None)
     res.pop("version", None)
     if not args.json:

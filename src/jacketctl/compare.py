@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["DEFAULT_TAUS", "RHO_FACTOR", "design_controllers", "run_compare", "ROW_KEYS",
-           "compare_figure", "controller_colours"]
+           "compare_figure", "controller_colours", "preset_notes"]
 
 DEFAULT_TAUS = tuple(round(0.01 * k, 2) for k in range(13))
 RHO_FACTOR = 1.2
@@ -132,6 +132,17 @@ def design_controllers(preset, log: Callable[[str], None] = lambda m: None) -> l
     return out
 
 
+def preset_notes(preset, force) -> list[str]:
+    """What a reader must know about the preset's force: a preset without calibration
+    (e.g. ``paper``, honoured when asked for) runs the jacket file's placeholder Morison
+    constants."""
+    if preset.calibration is not None:
+        return []
+    return [f"preset {preset.name!r} has no calibrated wave force: its Morison constants "
+            f"(cd = {force.jacket.cd:g}, cm = {force.jacket.cm:g}) are the jacket file's "
+            "placeholders, so amplitudes are not comparable with the source's"]
+
+
 def _row(entry: dict, tau: float, m, run) -> dict:
     law = entry["law"]
     return {
@@ -182,12 +193,7 @@ def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = N
     if window is None:  # the last third of the run
         window = (2.0 * dur / 3.0, dur)
     force = preset.wave_force()
-    notes = []
-    if preset.calibration is None:  # e.g. --preset paper: honoured, and said
-        notes.append(
-            f"preset {preset.name!r} has no calibrated wave force: its Morison constants "
-            f"(cd = {force.jacket.cd:g}, cm = {force.jacket.cm:g}) are the jacket file's "
-            "placeholders, so amplitudes are not comparable with the source's")
+    notes = preset_notes(preset, force)
     for note in notes:
         log(f"note: {note}")
     entries = design_controllers(preset, log)
