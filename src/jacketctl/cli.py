@@ -137,6 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="jacketctl",
         description="Active vibration control of an offshore jacket platform with an active "
         "TMD whose actuator acts with a time delay (SI units; frequencies in rad/s).",
+        epilog="Exit codes: 0 success, 2 user mistake, 3 computation failed, 130 interrupted "
+        "(Ctrl-C). Progress goes to stderr; stdout carries only the result.",
     )
     parser.add_argument("--version", action="version", version=f"jacketctl {_version()}")
     parser.add_argument("--json", dest="global_json", action="store_true",

@@ -259,6 +259,7 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
     designs = _designs(A, B, D, mu, proxy, settings, log)
 
     rows: list[dict] = []
+    log(f"fixed-K analysis: {len(designs)} gains x {len(CONDITIONS)} conditions (bisections)")
     for name, d in designs.items():
         K = d["gain"]
         t = time.perf_counter()
@@ -289,6 +290,8 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
         cases += [(r["name"], r["gain"], float(x))
                   for x in np.round(np.arange(coarse, top + coarse / 2, coarse), 9)]
     t = time.perf_counter()
+    log(f"simulations: {len(cases)} runs of {preset.duration_s:g} s on the {coarse * 1e3:g} ms "
+        "grid, then the fine grid")
     sims = _simulate(A, B, D, cases, preset, force, C)
     fine = []
     for r in rows:
