@@ -155,3 +155,17 @@ def test_calibrate_progress_never_says_nan(monkeypatch, capsys):
     o, e = capsys.readouterr()
     assert "nan" not in e.lower() and "max |residual| 25.00 %" in e
     assert json.loads(o)["error"]
+
+
+def test_keyboard_interrupt_in_a_command_is_one_line_and_130(monkeypatch, capfd):
+    import jacketctl.presets
+
+    def boom(*args, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(jacketctl.presets, "resolve_platform", boom)
+    for _ in range(2):  # one report per command, also for the next command
+        assert main(["model", "--json"]) == 130
+        o, e = capfd.readouterr()  # the report is written to the file descriptors
+        assert e == "jacketctl: interrupted\n"
+        assert json.loads(o)["error"] == "interrupted"

@@ -21,6 +21,26 @@ ENV = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH
 LONG_SIM = ["--duration", "1000", "--preset", "paper-calibrated", "--force", "wave"]
 
 
+def _wait_until_in_main(p: subprocess.Popen, timeout: float = 60.0) -> None:
+    """Until the CLI's main() has taken over SIGINT (blocked in its main thread: bit 2 of
+    SigBlk in /proc), so a slow start on a loaded machine is not mistaken for the command."""
+    status = Path(f"/proc/{p.pid}/status")
+    if not status.exists():  # pragma: no cover - not Linux
+        time.sleep(3.0)
+        return
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        assert p.poll() is None, p.communicate()
+        try:
+            blk = next(ln for ln in status.read_text().splitlines() if ln.startswith("SigBlk"))
+        except (OSError, StopIteration):
+            blk = "SigBlk: 0"
+        if int(blk.split()[1], 16) & (1 << (signal.SIGINT - 1)):
+            return
+        time.sleep(0.02)
+    raise AssertionError("the command did not start")
+
+
 def _python(code: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
                           text=True, env=ENV, timeout=120)
@@ -76,7 +96,8 @@ def test_sigint_exits_130_fast_one_line(args, tmp_path):
     p = subprocess.Popen([sys.executable, "-m", "jacketctl", *args, "--json"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
                          cwd=tmp_path)
-    time.sleep(1.5)  # past the imports: inside the computation
+    _wait_until_in_main(p)
+    time.sleep(1.0)  # 1 s into the command: inside the computation
     assert p.poll() is None, p.communicate()
     t0 = time.perf_counter()
     p.send_signal(signal.SIGINT)
@@ -84,7 +105,9 @@ def test_sigint_exits_130_fast_one_line(args, tmp_path):
     elapsed = time.perf_counter() - t0
     assert p.returncode == 130, err
     assert elapsed < 2.0
-    assert err.splitlines() == ["jacketctl: interrupted"]
+    # progress lines of the steps done before may precede it: the report is one last line
+    assert err.splitlines()[-1] == "jacketctl: interrupted"
+    assert err.count("interrupted") == 1 and "Traceback" not in err
     doc = json.loads(out)
     assert doc["error"] == "interrupted" and doc["schema"] == 1 and "version" in doc
     assert out.count("\n") == 1
@@ -94,7 +117,8 @@ def test_sigint_without_json_prints_nothing_on_stdout(tmp_path):
     p = subprocess.Popen([sys.executable, "-m", "jacketctl", "simulate", "--gain", "paper-sfc",
                           "--tau", "0.02", *LONG_SIM], stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True, env=ENV, cwd=tmp_path)
-    time.sleep(1.5)
+    _wait_until_in_main(p)
+    time.sleep(1.0)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=30)
     assert p.returncode == 130 and out == "" and err == "jacketctl: interrupted\n"
@@ -105,18 +129,24 @@ def test_sigint_without_json_prints_nothing_on_stdout(tmp_path):
     "libc.sleep(5)",
     # a library that installs its own SIGINT handler while it runs, as SCS does
     "signal.signal(signal.SIGINT, lambda *a: None); [libc.usleep(10000) for _ in range(500)]",
-], ids=["blocking-c-call", "solver-own-handler"])
+    # the interrupt lands in a C callback, whose exception Python can only print
+    "f = ctypes.CFUNCTYPE(None)(lambda: [0 for _ in iter(lambda: time.sleep(1e-3), 1)]); "
+    "f(); time.sleep(5)",
+], ids=["blocking-c-call", "solver-own-handler", "in-a-callback"])
 def test_interrupt_policy_ends_within_deadline(blocker):
     code = textwrap.dedent(f"""
-        import ctypes, signal, sys
-        from jacketctl.quiet import interrupt_exits, report_interrupt
+        import ctypes, signal, sys, time
+        from jacketctl.quiet import (exit_interrupted, interrupt_exits, report_interrupt,
+                                     signal_received)
         libc = ctypes.CDLL(None)
         try:
             with interrupt_exits(True, "test"):
                 print("ready", file=sys.stderr, flush=True)
                 {blocker}
-        except KeyboardInterrupt:
+        except KeyboardInterrupt:  # as jacketctl.cli.main does
             report_interrupt(True, "test")
+            if signal_received():
+                exit_interrupted()
             sys.exit(130)
         print("not interrupted")
     """)

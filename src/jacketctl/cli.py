@@ -1047,7 +1047,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     want_json = "--json" in argv
     parser = build_parser()
-    from .quiet import INTERRUPT_EXIT, interrupt_exits, report_interrupt
+    from .quiet import (
+        INTERRUPT_EXIT,
+        exit_interrupted,
+        interrupt_exits,
+        report_interrupt,
+        signal_received,
+    )
 
     try:
         with interrupt_exits(want_json, _version()):
@@ -1059,6 +1065,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             payload = _COMMANDS[args.command](args)
     except KeyboardInterrupt:  # Ctrl-C: one line (+ the JSON error), no traceback
         report_interrupt(want_json, _version())
+        if signal_received():  # a real Ctrl-C: end now (see quiet.exit_interrupted)
+            exit_interrupted()
         return INTERRUPT_EXIT
     except SystemExit as e:  # --help / --version
         return int(e.code or 0)

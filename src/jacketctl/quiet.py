@@ -31,7 +31,7 @@ import time
 from collections.abc import Iterator
 
 __all__ = ["solver_output_to_stderr", "stdout_fd", "interrupt_exits", "report_interrupt",
-           "INTERRUPT_EXIT", "INTERRUPT_MESSAGE"]
+           "signal_received", "exit_interrupted", "INTERRUPT_EXIT", "INTERRUPT_MESSAGE"]
 
 #: Exit status of an interrupted command (128 + SIGINT, the shell's convention).
 INTERRUPT_EXIT = 130
@@ -97,10 +97,28 @@ def solver_output_to_stderr() -> Iterator[None]:
 
 _reported = threading.Event()
 _report_lock = threading.Lock()
+_signalled = threading.Event()  # a real SIGINT reached interrupt_exits' watcher
+
+
+def signal_received() -> bool:
+    """True once a real SIGINT has been taken by :func:`interrupt_exits` in this process."""
+    return _signalled.is_set()
+
+
+def exit_interrupted() -> None:
+    """End the process now with :data:`INTERRUPT_EXIT` (130), after flushing Python's
+    streams. For the CLI after a real Ctrl-C, once ``finally`` blocks have run: the normal
+    interpreter exit can take longer (joining worker threads), and after an interrupt
+    during the heavy imports it was measured to end by SIGINT (exit status -2) instead of
+    130 (5 of 6 runs of ``design ddsfc --max-tau`` interrupted 0.6 s in)."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(INTERRUPT_EXIT)
 
 
 def report_interrupt(json_mode: bool, version: str) -> None:
-    """Write the interrupt report once per process (later calls do nothing): the line
+    """Write the interrupt report once per command (later calls do nothing): the line
     :data:`INTERRUPT_MESSAGE` on stderr and, if ``json_mode``, ``{"schema": 1, "version":
     ..., "error": "interrupted"}`` on the real stdout. Raw ``os.write``: safe from any
     thread, whatever state Python's buffered streams are in."""
@@ -133,6 +151,7 @@ def interrupt_exits(json_mode: bool, version: str, deadline_s: float = 1.0) -> I
             or not hasattr(signal, "pthread_sigmask") or not hasattr(signal, "sigwait")):
         yield
         return
+    _reported.clear()  # one report per command
     old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     done = threading.Event()
     got = threading.Event()
@@ -140,6 +159,8 @@ def interrupt_exits(json_mode: bool, version: str, deadline_s: float = 1.0) -> I
     def watch() -> None:
         signal.sigwait({signal.SIGINT})
         got.set()
+        if not done.is_set():
+            _signalled.set()
         if done.is_set():
             return  # woken by the exit below: the command ended
         _thread.interrupt_main(signal.SIGINT)
@@ -147,11 +168,23 @@ def interrupt_exits(json_mode: bool, version: str, deadline_s: float = 1.0) -> I
         report_interrupt(json_mode, version)
         os._exit(INTERRUPT_EXIT)
 
+    old_hook = sys.unraisablehook
+
+    def hook(unraisable) -> None:
+        # The KeyboardInterrupt can land in a callback whose exception Python can only
+        # print ("Exception ignored in ..."): not a traceback the user should see; the
+        # watcher still ends the process.
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            return
+        old_hook(unraisable)
+
+    sys.unraisablehook = hook
     watcher = threading.Thread(target=watch, name="jacketctl-interrupt", daemon=True)
     watcher.start()  # created with SIGINT blocked, as sigwait needs
     try:
         yield
     finally:
+        sys.unraisablehook = old_hook
         done.set()
         # Wake the watcher only while it waits: a signal sent to it later would stay
         # pending on it (blocked) and could end the process at shutdown.
