@@ -169,3 +169,14 @@ def test_keyboard_interrupt_in_a_command_is_one_line_and_130(monkeypatch, capfd)
         o, e = capfd.readouterr()  # the report is written to the file descriptors
         assert e == "jacketctl: interrupted\n"
         assert json.loads(o)["error"] == "interrupted"
+
+
+def test_sweep_window_follows_duration(tmp_path):
+    from jacketctl.sweep import config_from_dict, run_sweep
+
+    cfg = config_from_dict({"name": "w", "preset": "paper-calibrated", "duration_s": 30.0,
+                            "grid": {"controller": ["passive"], "tau_s": [0.0]},
+                            "wave": {"kind": "none"}})
+    res = run_sweep(cfg, tmp_path / "o", n_jobs=1, figures=False)
+    (row,) = res.rows
+    assert (row["window_start_s"], row["window_end_s"]) == pytest.approx((20.0, 30.0))
