@@ -132,12 +132,22 @@ def test_sigint_without_json_prints_nothing_on_stdout(tmp_path):
     # the interrupt lands in a C callback, whose exception Python can only print
     "f = ctypes.CFUNCTYPE(None)(lambda: [0 for _ in iter(lambda: time.sleep(1e-3), 1)]); "
     "f(); time.sleep(5)",
-], ids=["blocking-c-call", "solver-own-handler", "in-a-callback"])
+    # a library unblocks SIGINT in the main thread (multiprocessing's resource tracker)
+    "signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT}); time.sleep(5)",
+    # ... and the main thread is in a long C computation (GIL released, no signal checks)
+    "signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT}); "
+    "hashlib.pbkdf2_hmac('sha256', b'x', b'y', 30_000_000)",
+    # ... and then a solver section installs its own handler
+    "signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT}); "
+    "ctx = solver_output_to_stderr(); ctx.__enter__(); "
+    "signal.signal(signal.SIGINT, lambda *a: None); [libc.usleep(10000) for _ in range(500)]",
+], ids=["blocking-c-call", "solver-own-handler", "in-a-callback", "unblocked",
+        "unblocked-in-c", "unblocked-then-solver"])
 def test_interrupt_policy_ends_within_deadline(blocker):
     code = textwrap.dedent(f"""
-        import ctypes, signal, sys, time
+        import ctypes, hashlib, signal, sys, time
         from jacketctl.quiet import (exit_interrupted, interrupt_exits, report_interrupt,
-                                     signal_received)
+                                     signal_received, solver_output_to_stderr)
         libc = ctypes.CDLL(None)
         try:
             with interrupt_exits(True, "test"):

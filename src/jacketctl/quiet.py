@@ -25,6 +25,7 @@ import ctypes
 import json
 import os
 import signal
+import socket
 import sys
 import threading
 import time
@@ -65,6 +66,9 @@ def solver_output_to_stderr() -> Iterator[None]:
     Reentrant and thread-safe (reference counted); a no-op where fd 1 or 2 is not open.
     """
     global _depth, _saved_fd, _saved_stdout
+    if _active.is_set() and threading.current_thread() is threading.main_thread():
+        # a library may have unblocked SIGINT; a solver's own handler would swallow it
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     with _lock:
         if _depth == 0:
             try:
@@ -134,6 +138,25 @@ def report_interrupt(json_mode: bool, version: str) -> None:
                 os.write(stdout_fd(), (doc + "\n").encode())
 
 
+_active = threading.Event()  # inside interrupt_exits: solver sections re-block SIGINT
+_arm_lock = threading.RLock()  # reentrant: the signal handler may run inside it
+
+
+def _arm_watchdog(json_mode: bool, version: str, deadline_s: float) -> None:
+    """Once per process: end it ``deadline_s`` (s) from now, whatever the main thread does."""
+    with _arm_lock:
+        if _signalled.is_set():
+            return
+        _signalled.set()
+
+    def fire() -> None:
+        time.sleep(deadline_s)
+        report_interrupt(json_mode, version)
+        os._exit(INTERRUPT_EXIT)
+
+    threading.Thread(target=fire, name="jacketctl-interrupt-deadline", daemon=True).start()
+
+
 @contextlib.contextmanager
 def interrupt_exits(json_mode: bool, version: str, deadline_s: float = 1.0) -> Iterator[None]:
     """Ctrl-C policy of the CLI around one command (see the module docstring).
@@ -142,10 +165,14 @@ def interrupt_exits(json_mode: bool, version: str, deadline_s: float = 1.0) -> I
     meanwhile, and taken by a watcher thread with :func:`signal.sigwait`: conic solvers
     (SCS) install their own SIGINT handler while they run and would swallow the signal.
     The watcher raises ``KeyboardInterrupt`` in the main thread (the caller reports it with
-    :func:`report_interrupt` and returns :data:`INTERRUPT_EXIT`); if the process has not
+    :func:`report_interrupt`, then calls :func:`exit_interrupted`); if the process has not
     ended ``deadline_s`` (s) later (the main thread may sit in a compiled kernel or wait for
-    one), the watcher reports and calls ``os._exit(130)``. Outside the main thread, or
-    where signals cannot be masked, it does nothing.
+    one), a watchdog reports and calls ``os._exit(130)``. Some libraries unblock SIGINT in
+    the main thread (CPython 3.11's multiprocessing resource tracker does, when a process
+    pool starts): a Python-level handler then does the same as the watcher, and every
+    :func:`solver_output_to_stderr` section blocks the signal again. A SIGINT ignored at
+    start (a background job) stays ignored. Outside the main thread, or where signals
+    cannot be masked, it does nothing.
     """
     if (threading.current_thread() is not threading.main_thread()
             or not hasattr(signal, "pthread_sigmask") or not hasattr(signal, "sigwait")):
@@ -159,21 +186,24 @@ def interrupt_exits(json_mode: bool, version: str, deadline_s: float = 1.0) -> I
     def watch() -> None:
         signal.sigwait({signal.SIGINT})
         got.set()
-        if not done.is_set():
-            _signalled.set()
         if done.is_set():
             return  # woken by the exit below: the command ended
+        _arm_watchdog(json_mode, version, deadline_s)
         _thread.interrupt_main(signal.SIGINT)
-        time.sleep(deadline_s)
-        report_interrupt(json_mode, version)
-        os._exit(INTERRUPT_EXIT)
 
+    def on_sigint(signum, frame) -> None:  # SIGINT unblocked by a library
+        _arm_watchdog(json_mode, version, deadline_s)
+        raise KeyboardInterrupt
+
+    old_handler = signal.getsignal(signal.SIGINT)
+    if old_handler is not signal.SIG_IGN:
+        signal.signal(signal.SIGINT, on_sigint)
     old_hook = sys.unraisablehook
 
     def hook(unraisable) -> None:
         # The KeyboardInterrupt can land in a callback whose exception Python can only
         # print ("Exception ignored in ..."): not a traceback the user should see; the
-        # watcher still ends the process.
+        # watchdog still ends the process.
         if isinstance(unraisable.exc_value, KeyboardInterrupt):
             return
         old_hook(unraisable)
@@ -181,15 +211,50 @@ def interrupt_exits(json_mode: bool, version: str, deadline_s: float = 1.0) -> I
     sys.unraisablehook = hook
     watcher = threading.Thread(target=watch, name="jacketctl-interrupt", daemon=True)
     watcher.start()  # created with SIGINT blocked, as sigwait needs
+    # Where a library unblocked SIGINT, the main thread takes it, and runs on_sigint only
+    # once it is back in Python: the C-level handler's wakeup byte arms the watchdog now.
+    rsock, wsock = socket.socketpair()
+    wsock.setblocking(False)
+    try:
+        old_fd = signal.set_wakeup_fd(wsock.fileno(), warn_on_full_buffer=False)
+    except (ValueError, OSError):  # pragma: no cover
+        old_fd = None
+    sigint_byte = bytes([int(signal.SIGINT)])
+
+    def wake_watch() -> None:
+        while True:
+            try:
+                data = rsock.recv(64)
+            except OSError:
+                return
+            if not data or done.is_set():
+                return
+            if sigint_byte in data:
+                _arm_watchdog(json_mode, version, deadline_s)
+
+    waker = threading.Thread(target=wake_watch, name="jacketctl-interrupt-wakeup",
+                             daemon=True)
+    waker.start()
+    _active.set()
     try:
         yield
     finally:
+        _active.clear()
         sys.unraisablehook = old_hook
         done.set()
+        if old_fd is not None:
+            with contextlib.suppress(ValueError, OSError):
+                signal.set_wakeup_fd(old_fd)
+        with contextlib.suppress(OSError):
+            rsock.shutdown(socket.SHUT_RDWR)
+        rsock.close()
+        wsock.close()
         # Wake the watcher only while it waits: a signal sent to it later would stay
         # pending on it (blocked) and could end the process at shutdown.
         if not got.is_set() and watcher.is_alive() and watcher.ident is not None:
             with contextlib.suppress(OSError, ValueError):
                 signal.pthread_kill(watcher.ident, signal.SIGINT)  # wake sigwait
             watcher.join(timeout=0.5)
+        if old_handler is not signal.SIG_IGN and old_handler is not None:
+            signal.signal(signal.SIGINT, old_handler)
         signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
