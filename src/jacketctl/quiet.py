@@ -118,7 +118,21 @@ def exit_interrupted() -> None:
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(Exception):
             stream.flush()
+    _stop_resource_trackers()
     os._exit(INTERRUPT_EXIT)
+
+
+def _stop_resource_trackers() -> None:
+    """Kill the resource-tracker helper processes of multiprocessing and loky (process
+    pools of sweeps): left alone, they outlive us and print "leaked semaphore" warnings
+    on the shared stderr after the one interrupt line."""
+    for name in ("multiprocessing.resource_tracker",
+                 "joblib.externals.loky.backend.resource_tracker"):
+        mod = sys.modules.get(name)
+        pid = getattr(getattr(mod, "_resource_tracker", None), "_pid", None)
+        if isinstance(pid, int) and pid > 0:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
 
 
 def report_interrupt(json_mode: bool, version: str) -> None:
@@ -152,7 +166,7 @@ def _arm_watchdog(json_mode: bool, version: str, deadline_s: float) -> None:
     def fire() -> None:
         time.sleep(deadline_s)
         report_interrupt(json_mode, version)
-        os._exit(INTERRUPT_EXIT)
+        exit_interrupted()
 
     threading.Thread(target=fire, name="jacketctl-interrupt-deadline", daemon=True).start()
 
