@@ -1,7 +1,8 @@
 """Command-line interface: a thin layer over the library.
 
 Exit codes: 0 success, 2 user mistake (bad option, file, gain, preset, value),
-3 computation that fails (e.g. a gain that does not stabilise the delay-free loop).
+3 computation that fails (e.g. a gain that does not stabilise the delay-free loop),
+130 interrupted (Ctrl-C: one line on stderr, see :mod:`jacketctl.quiet`).
 Every command has ``--json`` (strict JSON: non-finite numbers become ``null``);
 every JSON object carries ``"schema": 1`` and ``"version"``.
 
@@ -88,13 +89,51 @@ def _glue_values(argv: Sequence[str]) -> list[str]:
     return out
 
 
-def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--preset", default="paper", metavar="NAME|FILE",
-                   help="built-in parameter set (default: paper) or a preset file FILE.toml "
-                   "(docs/presets.md), e.g. the one `jacketctl calibrate` writes")
-    p.add_argument("--config", metavar="FILE",
-                   help="TOML file with flat keys overriding the preset (w1, xi1, wT, mT, KT, ...)")
+def _common(p: argparse.ArgumentParser, *, config: bool = True, preset: str = "paper",
+            preset_help: str | None = None) -> None:
+    """--preset, --config (only where the command reads it) and --json."""
+    p.add_argument("--preset", default=preset, metavar="NAME|FILE",
+                   help=preset_help or f"built-in parameter set (default: {preset}) or a "
+                   "preset file FILE.toml (docs/presets.md), e.g. the one `jacketctl "
+                   "calibrate` writes")
+    if config:
+        p.add_argument("--config", metavar="FILE", help="TOML file with flat keys overriding "
+                       "the preset (w1, xi1, wT, mT, KT, ...)")
     p.add_argument("--json", action="store_true", help="print strict JSON with stable keys")
+
+
+#: --preset help of the commands that need the calibrated wave force and floors.
+_CALIBRATED_ONLY = ("parameter set (default: paper-calibrated, the calibrated wave force, "
+                    "floors and measuring window; 'paper' has none of them and is refused) "
+                    "or a preset file FILE.toml with them")
+
+
+_SWEEP_HELP = """\
+Run or resume a sweep; every key and column is described in docs/sweep.md.
+
+CONFIG.toml (SI units, rad/s; every key optional):
+  name, preset (default paper-calibrated), duration_s (default: the preset's),
+  window_s = [a, b] (default: the preset's window scaled with duration_s),
+  dt, batch_size
+  [grid]         controller = [paper-sfc | sfc | ddsfc | passive | FILE | 6 numbers],
+                 tau_s = [...], mu = [...]          (Cartesian product)
+  [wave]         kind = regular | jonswap | pm | none; regular: height_m,
+                 frequency_rad_s, wavenumber = preset | dispersion;
+                 jonswap/pm: hs_m, tp_s, gamma, seed, components
+  [monte_carlo]  samples, seed, distribution = uniform | normal, include_nominal,
+                 tmd_consistent, [monte_carlo.perturb] NAME = r,
+                 [monte_carlo.ranges] AXIS = [lo, hi]
+  [design]       redesign = [mu | platform | tau], mu, ddsfc_tau_s, solver, cache_dir
+
+Output DIR: results.parquet and results.csv (one row per case), figures/*.png,
+summary.json, config.toml, parts/ (what a resumed sweep reads).
+Columns: the case's inputs (sample, controller, tau_s, mu, wave point, platform
+factors), floor<j>_pp_m, floor<j>_rms_m, floor<j>_sig_pp_m, floor<j>_max_m,
+control_range_n, control_rms_n, stroke_range_m, stroke_rms_m, diverged,
+diverged_at_s, delay_margin_s, stable, gain_1..n, steps, wall_s, error.
+--json: {"name", "out", "backend", "cases", "run", "reused", "failed", "designs",
+"wall_s", "files", "errors"}; exit 3 when every case failed.
+"""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -102,8 +141,12 @@ def build_parser() -> argparse.ArgumentParser:
         prog="jacketctl",
         description="Active vibration control of an offshore jacket platform with an active "
         "TMD whose actuator acts with a time delay (SI units; frequencies in rad/s).",
+        epilog="Exit codes: 0 success, 2 user mistake, 3 computation failed, 130 interrupted "
+        "(Ctrl-C). Progress goes to stderr; stdout carries only the result.",
     )
     parser.add_argument("--version", action="version", version=f"jacketctl {_version()}")
+    parser.add_argument("--json", dest="global_json", action="store_true",
+                        help="as the command's --json (may come before the command)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     p = sub.add_parser("model", help="state-space matrices A, B, D of eqs. (3)-(4)")
@@ -129,14 +172,16 @@ def build_parser() -> argparse.ArgumentParser:
                    "sin(w t); s, s, rad/s) | random:TAUMIN:TAUMAX:RATE:SEED[:KNOT_DT] (seeded "
                    "piecewise-linear walk, |tau'| <= RATE < 1)")
     p.add_argument("--duration", default=None, metavar="S",
-                   help="simulated time, s (default: the preset's measuring choice)")
+                   help="simulated time, s (default: the preset's, paper 200, paper-calibrated "
+                   "300)")
     p.add_argument("--x0", default=None, metavar="V1,...", help="initial state (default 0)")
     p.add_argument("--force", default="none", metavar="SPEC",
                    help="external force: none | harmonic:AMP:FREQ:MODE | wave (the preset's "
                    "Morison wave force) | wave:FILE:key=value... (default none)")
     p.add_argument("--dt", default=None, metavar="DT", help="integration step, s")
     p.add_argument("--window", default=None, metavar="A,B",
-                   help="measuring window, s (default: the whole run)")
+                   help="measuring window, s (default: the preset's window scaled with the "
+                   "run length -- paper-calibrated: the last third; paper: the whole run)")
     p.add_argument("--output", default=None, metavar="CSV",
                    help="write the trajectory (t, x1..xn, u, f1..fN); one file per tau")
     p.add_argument("--jobs", type=int, default=-1, metavar="N",
@@ -199,7 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("calibrate", help="fit the wave-force scale and floor mode shapes to the "
                        "source's Table 1; write a preset file and its fit report (exit 3 if "
                        "a residual exceeds 2 %%)")
-    _common(p)
+    _common(p, config=False, preset_help="only 'paper', the preset it fits (default)")
     p.add_argument("--kinematics", default=None, choices=("engineering", "potential"),
                    help="fit one form only (default: engineering, then potential if needed)")
     p.add_argument("--out", default=None, metavar="FILE.toml",
@@ -208,14 +253,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("delays", help="certified delay (Jensen, Wirtinger, Bessel-Legendre), "
                        "exact margin and simulated bound of every design")
-    _common(p)
+    _common(p, config=False, preset="paper-calibrated", preset_help=_CALIBRATED_ONLY)
     p.add_argument("--quick", action="store_true",
                    help="5 ms delay grid for the simulated bounds (instead of 1 ms)")
     p.add_argument("--no-cache", action="store_true", help="redesign instead of using the cache")
 
     p = sub.add_parser("reproduce", help="reproduce the source's Section 5 (tables, delay "
                        "bounds, figures) side by side with its numbers")
-    _common(p)
+    _common(p, config=False, preset="paper-calibrated", preset_help=_CALIBRATED_ONLY)
     p.add_argument("--out", default="jacketctl-reproduce", metavar="DIR",
                    help="output directory (default ./jacketctl-reproduce)")
     p.add_argument("--quick", action="store_true",
@@ -223,7 +268,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
 
     p = sub.add_parser("sweep", help="grid / Monte Carlo sweep over delay, controller, sea "
-                       "state and platform uncertainty (locally or on a Dask cluster)")
+                       "state and platform uncertainty (locally or on a Dask cluster)",
+                       description=_SWEEP_HELP,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("sweep_config", metavar="CONFIG.toml", help="sweep configuration")
     p.add_argument("--backend", default="local", choices=("local", "dask"),
                    help="local: joblib on all cores (default); dask: a Dask cluster")
@@ -239,12 +286,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("compare", help="every controller (passive, bare, SFC, LQR, Hinf, DOFC, "
                        "ISMC, NLC) over a delay grid")
-    _common(p)
-    p.set_defaults(preset="paper-calibrated")
+    _common(p, config=False, preset="paper-calibrated",
+            preset_help="parameter set (default: paper-calibrated; 'paper' runs with its "
+            "uncalibrated placeholder wave force, cd = 1, cm = 2, and says so)")
     p.add_argument("--tau", default=None, metavar="LIST",
                    help="delays in s, comma-separated (default 0,0.01,...,0.12)")
     p.add_argument("--duration", default=None, metavar="S",
-                   help="run length, s (default: the preset's)")
+                   help="run length, s (default: the preset's, 300 for paper-calibrated); "
+                   "measured over the preset's window scaled with the run length (the last "
+                   "third for paper-calibrated), the last third where the preset has none")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write compare.json/.csv/.md/.png here")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
@@ -414,9 +464,7 @@ def _simulation_inputs(args, preset, plat):
     duration = _scalar(args.duration, "--duration", positive=True) or preset.duration_s
     dt = _scalar(args.dt, "--dt", positive=True)
     x0 = None if args.x0 is None else _floats(args.x0, "--x0", n)
-    window = preset.window_s if args.duration is None else None
-    if window is not None and window[1] > duration:
-        window = None
+    window = preset.window_for(duration)  # the preset's window scaled with the run
     if args.window is not None:
         a, b = _floats(args.window, "--window", 2)
         if not (0.0 <= a < b <= duration):
@@ -633,8 +681,8 @@ def _force(spec: str, preset, plat):
 def cmd_calibrate(args) -> dict[str, Any]:
     from . import calibrate as cal
 
-    if args.preset != "paper" or args.config is not None:
-        raise UserError("calibrate fits the 'paper' preset; --preset/--config do not apply")
+    if args.preset != "paper":
+        raise UserError("calibrate fits the 'paper' preset; --preset does not apply")
     # Never the installed package: the working directory unless --out says otherwise.
     path = Path(args.out if args.out is not None else cal.DEFAULT_PRESET_FILE)
     report = cal.report_path(path)
@@ -642,11 +690,13 @@ def cmd_calibrate(args) -> dict[str, Any]:
         raise UserError(f"--out: a preset file is TOML: give FILE.toml, got {path}")
     if not path.parent.is_dir():  # fail now, not after the fit
         raise UserError(f"--out: directory {path.parent} does not exist")
-    bar = _Progress(not args.json, "calibrate")
+    bar = _Progress(True, "calibrate")
     try:
         chosen, fits = cal.calibrate(
             kinematics=args.kinematics,
-            progress=lambda kin, i, r: bar(i, r, float("nan")),
+            progress=lambda kin, i, r: bar.line(
+                f"kinematics {kin}: evaluation {i:3d}, max |residual| "
+                + (f"{100 * r:.2f} %" if math.isfinite(r) else "not finite")),
         )
     finally:
         bar.close()
@@ -732,21 +782,31 @@ def cmd_sweep(args) -> dict[str, Any]:
     return payload
 
 
+def _stderr_log(message: str) -> None:
+    """Progress of a long command: one line on stderr (stdout stays for the result)."""
+    print(f"jacketctl: {message}", file=sys.stderr, flush=True)
+
+
+def _refuse_uncalibrated(command: str, preset: str) -> None:
+    """reproduce and delays need the calibrated wave force, floors and window."""
+    if preset == "paper":
+        raise UserError(f"{command}: --preset paper has no calibrated wave force, floors or "
+                        "measuring window; use paper-calibrated (the default)")
+
+
 def cmd_reproduce(args) -> dict[str, Any]:
     """The source's Section 5 end to end (see :mod:`jacketctl.reproduce`)."""
     from .reproduce import ReproduceSettings, run_reproduce
 
-    if args.config is not None:
-        raise UserError("reproduce runs a preset as it is: --config does not apply")
-    preset = "paper-calibrated" if args.preset == "paper" else args.preset
+    _refuse_uncalibrated("reproduce", args.preset)
+    preset = args.preset
     try:  # fail now, not after the simulations, if DIR cannot be written
         Path(args.out).mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise UserError(f"--out: cannot create {args.out}: {e.strerror}") from None
     settings = ReproduceSettings(preset=preset, grid_step_s=0.005 if args.quick else 0.001,
                                  figures=not args.no_figures)
-    quiet = args.json and not sys.stderr.isatty()
-    log = (lambda m: None) if quiet else (lambda m: print(f"jacketctl: {m}", file=sys.stderr))
+    log = _stderr_log
     res = run_reproduce(args.out, settings, log=log)
     out = Path(args.out)
     res["files"] = {"report_md": str(out / "report.md"), "report_html": str(out / "report.html"),
@@ -940,20 +1000,36 @@ def _save(args, **kw) -> str | None:
 
 
 class _Progress:
-    """One-line progress on a terminal (stderr); silent with --json or when piped."""
+    """Progress on stderr: one updating line on a terminal; when stderr is piped, a line
+    at most every ``every_s`` seconds (so a log stays short). stdout is never touched."""
 
-    def __init__(self, enabled: bool, label: str) -> None:
-        self.enabled = enabled and sys.stderr.isatty()
+    def __init__(self, enabled: bool, label: str, every_s: float = 5.0) -> None:
+        self.enabled = enabled
+        self.tty = sys.stderr.isatty()
         self.label = label
+        self.every_s = every_s
+        self._last = -math.inf
+        self._open = False
+
+    def line(self, text: str) -> None:
+        if not self.enabled:
+            return
+        import time
+
+        if self.tty:
+            print(f"\r{self.label}: {text}", end="", file=sys.stderr, flush=True)
+            self._open = True
+        elif time.monotonic() - self._last >= self.every_s:
+            self._last = time.monotonic()
+            print(f"jacketctl: {self.label}: {text}", file=sys.stderr, flush=True)
 
     def __call__(self, it: int, objective: float, residual: float) -> None:
-        if self.enabled:
-            print(f"\r{self.label}: iteration {it:4d}  objective {objective:.6e}  "
-                  f"residual {residual:.3e}", end="", file=sys.stderr, flush=True)
+        self.line(f"iteration {it:4d}  objective {objective:.6e}  residual {residual:.3e}")
 
     def close(self) -> None:
-        if self.enabled:
+        if self._open:
             print(file=sys.stderr)
+            self._open = False
 
 
 def cmd_design(args) -> dict[str, Any]:
@@ -1031,7 +1107,13 @@ def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
         if args.tau is not None:
             raise UserError("--max-tau searches the delay: do not give --tau too")
         tol = _scalar(args.tol, "--tol", positive=True)
-        r = max_certified_delay(A, B, D, mu, tol=tol, max_iter=args.max_iter, solver=solver)
+        def step(tau: float, certified: bool, iterations: int) -> None:
+            _stderr_log(f"DDSFC --max-tau: tau = {tau:.6g} s "
+                        + (f"certified ({iterations} iterations)" if certified
+                           else "not certified"))
+
+        r = max_certified_delay(A, B, D, mu, tol=tol, max_iter=args.max_iter, solver=solver,
+                                progress=step)
         d = r.design
         payload = {
             "max_certified_tau_s": r.max_certified_tau,
@@ -1055,7 +1137,7 @@ def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
     if args.tau is None:
         raise UserError("design ddsfc: give --tau S (or --max-tau)")
     tau = _scalar(args.tau, "--tau", positive=True)
-    bar = _Progress(not args.json, f"DDSFC tau = {tau:g} s")
+    bar = _Progress(True, f"DDSFC tau = {tau:g} s")
     try:
         d = design_ddsfc(A, B, D, tau, mu, max_iter=args.max_iter, solver=solver, progress=bar)
     finally:
@@ -1107,14 +1189,11 @@ def cmd_compare(args) -> dict[str, Any]:
     """Comparison controllers under delay (see :mod:`jacketctl.compare`)."""
     from .compare import DEFAULT_TAUS, run_compare
 
-    if args.config is not None:
-        raise UserError("compare runs a preset as it is: --config does not apply")
     taus = DEFAULT_TAUS if args.tau is None else _floats(args.tau, "--tau")
     if any(t < 0 for t in taus):
         raise UserError("--tau: delays must be >= 0 s")
     duration = _scalar(args.duration, "--duration", positive=True)
-    quiet = args.json and not sys.stderr.isatty()
-    log = (lambda m: None) if quiet else (lambda m: print(f"jacketctl: {m}", file=sys.stderr))
+    log = _stderr_log
     if args.out is not None:
         try:  # fail now, not after the simulations, if DIR cannot be written
             Path(args.out).mkdir(parents=True, exist_ok=True)
@@ -1149,13 +1228,10 @@ def cmd_delays(args) -> dict[str, Any]:
     """Delay tolerance of every design (see :mod:`jacketctl.delays`)."""
     from .delays import DelaysSettings, run_delays
 
-    if args.config is not None:
-        raise UserError("delays runs a preset as it is: --config does not apply")
-    preset = "paper-calibrated" if args.preset == "paper" else args.preset
-    settings = DelaysSettings(preset=preset, grid_step_s=0.005 if args.quick else 0.001,
+    _refuse_uncalibrated("delays", args.preset)
+    settings = DelaysSettings(preset=args.preset, grid_step_s=0.005 if args.quick else 0.001,
                               use_cache=not args.no_cache)
-    quiet = args.json and not sys.stderr.isatty()
-    log = (lambda m: None) if quiet else (lambda m: print(f"jacketctl: {m}", file=sys.stderr))
+    log = _stderr_log
     from .synthesis.errors import DesignError
 
     try:
@@ -1205,12 +1281,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     want_json = "--json" in argv
     parser = build_parser()
+    from .quiet import (
+        INTERRUPT_EXIT,
+        exit_interrupted,
+        interrupt_exits,
+        report_interrupt,
+        signal_received,
+    )
+
     try:
-        args = parser.parse_args(_glue_values(argv))
-        if args.command is None:
-            parser.print_help()
-            return 2
-        payload = _COMMANDS[args.command](args)
+        with interrupt_exits(want_json, _version()):
+            args = parser.parse_args(_glue_values(argv))
+            args.json = getattr(args, "json", False) or args.global_json
+            if args.command is None:
+                parser.print_help()
+                return 2
+            payload = _COMMANDS[args.command](args)
+    except KeyboardInterrupt:  # Ctrl-C: one line (+ the JSON error), no traceback
+        report_interrupt(want_json, _version())
+        if signal_received():  # a real Ctrl-C: end now (see quiet.exit_interrupted)
+            exit_interrupted()
+        return INTERRUPT_EXIT
     except SystemExit as e:  # --help / --version
         return int(e.code or 0)
     except Exception as e:  # noqa: BLE001 - classify, then one line, no traceback

@@ -48,6 +48,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..delay import NotStabilisingError, delay_margin
+from ..quiet import solver_output_to_stderr
 from ._bisect import bisect_largest
 from ._inputs import plant_arrays
 from .certificates import CertificateCheck, check_ddsfc, check_ddsfc_barred
@@ -204,7 +205,8 @@ def _lmi13_expr(cp, s: _Scaled, Pb, Qb, Rb, Kb, tau, mu: float, S44):
 def _solve(cp, prob, solver: str) -> bool:
     """Solve; True if the solver returned a point (its status is not trusted further)."""
     try:
-        prob.solve(solver=solver)
+        with solver_output_to_stderr():
+            prob.solve(solver=solver)
     except cp.SolverError:
         return False
     return prob.status in ("optimal", "optimal_inaccurate")
@@ -408,11 +410,12 @@ class _SCSCCL:
         self._solver.update(c=self._c())
 
     def step(self) -> bool:
-        if self._sol is None:
-            sol = self._solver.solve()
-        else:
-            p = self._sol
-            sol = self._solver.solve(warm_start=True, x=p["x"], y=p["y"], s=p["s"])
+        with solver_output_to_stderr():
+            if self._sol is None:
+                sol = self._solver.solve()
+            else:
+                p = self._sol
+                sol = self._solver.solve(warm_start=True, x=p["x"], y=p["y"], s=p["s"])
         self.status = str(sol["info"]["status"])
         # "solved (inaccurate)" or an iteration cap still gives a usable candidate; only a
         # certificate of infeasibility/unboundedness means there is no point.
@@ -679,6 +682,7 @@ def max_certified_delay(
     solver: str = "CLARABEL",
     ccl_solver: str | None = "SCS",
     relax: float = 0.6,
+    progress: Callable[[float, bool, int], None] | None = None,
 ) -> MaxDelayResult:
     """Largest design delay tau (s) for which :func:`design_ddsfc` certifies, to ``tol`` (s).
 
@@ -687,7 +691,8 @@ def max_certified_delay(
     infeasible) counts as "no": "no certificate found within ``max_iter`` CCL iterations".
     Each failing attempt costs all ``max_iter`` iterations, hence the default of 200 here
     (tau = 0.08 s needs ~70). The result is only as good as the method: a tau that fails
-    here may still admit a certificate.
+    here may still admit a certificate. ``progress(tau, certified, iterations)`` is called
+    after each attempt (one bisection step).
     """
     A, B, D = _validate(A, B, D, 1.0, mu, max_iter, solver)
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (
@@ -702,6 +707,12 @@ def max_certified_delay(
     attempts: list[tuple[float, bool, int]] = []
 
     def attempt(tau: float) -> DDSFCDesign | None:
+        d = _attempt(tau)
+        if progress is not None:
+            progress(*attempts[-1])
+        return d
+
+    def _attempt(tau: float) -> DDSFCDesign | None:
         try:
             d = design_ddsfc(A, B, D, tau, mu, max_iter=max_iter, solver=solver,
                              ccl_solver=ccl_solver, relax=relax)
