@@ -202,6 +202,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true",
                    help="5 ms delay grids for the simulated bounds (instead of 1 ms)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--redesign", action="store_true",
+                   help="design DDSFC anew instead of using the design file shipped with "
+                   "jacketctl (its certificate is re-checked either way)")
 
     p = sub.add_parser("sweep", help="grid / Monte Carlo sweep over delay, controller, sea "
                        "state and platform uncertainty (locally or on a Dask cluster)")
@@ -597,10 +600,15 @@ def cmd_reproduce(args) -> dict[str, Any]:
     except OSError as e:
         raise UserError(f"--out: cannot create {args.out}: {e.strerror}") from None
     settings = ReproduceSettings(preset=preset, grid_step_s=0.005 if args.quick else 0.001,
-                                 figures=not args.no_figures)
+                                 figures=not args.no_figures, redesign=args.redesign)
     quiet = args.json and not sys.stderr.isatty()
     log = (lambda m: None) if quiet else (lambda m: print(f"jacketctl: {m}", file=sys.stderr))
-    res = run_reproduce(args.out, settings, log=log)
+    from .synthesis.errors import DesignError
+
+    try:
+        res = run_reproduce(args.out, settings, log=log)
+    except DesignError as e:  # a design that does not certify (shipped or new): exit 3
+        raise ComputationError(str(e)) from None
     out = Path(args.out)
     res["files"] = {"report_md": str(out / "report.md"), "report_html": str(out / "report.html"),
                     "results_json": str(out / "results.json"),
@@ -627,8 +635,11 @@ def _print_reproduce_summary(res) -> None:
     for b in res["delay_bounds"]:
         m = "none" if b["delay_margin_s"] is None else f"{b['delay_margin_s']:.6f} s"
         sb = "-" if b["simulated_bound_s"] is None else f"{b['simulated_bound_s']:.3f} s"
+        if b.get("simulated_bound_beyond_scan"):
+            sb = f"beyond the scan (cap {b['simulation']['cap_s']:.3g} s)"
         print(f"  {b['controller']:18s} exact margin {m}, simulated {sb} "
-              f"({b['simulation']['duration_s']:g} s runs), source {b['paper_claim_s']} s")
+              f"({b['simulation']['duration_s']:g} s runs), source "
+              + ("-" if b["paper_claim_s"] is None else f"{b['paper_claim_s']} s"))
     print(f"report: {res['files']['report_md']} ({res['wall_s']:.1f} s)")
 
 

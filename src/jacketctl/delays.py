@@ -15,37 +15,37 @@ Designs (on the preset's plant, mu of eq. (5) from the preset):
 Per design: the largest delay each condition (Jensen (22), Wirtinger, Bessel-Legendre)
 certifies for its K with mu (analysis LMI, K fixed) and with mu = 0 (f = 0: the same footing
 as the exact margin, to measure conservatism), the exact delay margin, the bound found by
-simulation with the preset's wave force (largest delay of the grid up to which every run's
-floor amplitudes stay within 10 % of tau = 0; coarse 5 ms scan up to 15 ms past the exact
-margin, refined to 1 ms in the first failing interval; runs of the preset's length measured
-over its window), and the tau = 0 floor amplitudes and control-force range.
+simulation with the preset's wave force (:func:`jacketctl.simbound.scan_simulated_bound`:
+largest delay of the grid up to which every run's floor amplitudes stay within 10 % of
+tau = 0; coarse 5 ms scan upward until the first failure, refined to 1 ms in the last
+interval, capped at 2 x the exact margin and reported "beyond the scan" when nothing failed;
+runs of the preset's length measured over its window), and the tau = 0 floor amplitudes and
+control-force range.
 
-Designs are cached on disk keyed by their inputs (``JACKETCTL_CACHE`` or
-``~/.cache/jacketctl/delays``) and re-verified in numpy when loaded.
+Designs are cached on disk (:mod:`jacketctl.designcache`: keyed by their inputs, the design
+code's hash and the solver versions; ``JACKETCTL_CACHE`` or ``~/.cache/jacketctl/delays``)
+and re-verified in numpy when loaded.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
-import os
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .designcache import cache_root, cached
 from .jsonsafe import jsonable
+from .simbound import COARSE_FACTOR, SCAN_CAP_FACTOR, scan_cap, scan_simulated_bound
 
 __all__ = ["DelaysSettings", "run_delays", "report_tables", "DDSFC_TAU", "AMPLITUDE_FACTOR"]
 
 DDSFC_TAU = 0.08  # s, the source's design delay
 AMPLITUDE_FACTOR = 1.1  # margin-optimal: proxy amplitudes within 10 % of the SFC's
-SIM_BOUND_RTOL = 0.10  # "still working": amplitudes within 10 % of tau = 0
 ANALYSIS_TOL = 1e-4  # s, bisection tolerance of the fixed-K analysis
 DESIGN_TOL = 1e-3  # s, bisection tolerance of the Wirtinger / Bessel-Legendre designs
 CONDITIONS = ("jensen", "wirtinger", "bessel-legendre")
@@ -63,41 +63,12 @@ class DelaysSettings:
 
 
 # ------------------------------------------------------------------ cache
-def _cache_dir(s: DelaysSettings) -> Path:
-    if s.cache_dir:
-        return Path(s.cache_dir)
-    base = os.environ.get("JACKETCTL_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "jacketctl")
-    return Path(base) / "delays"
-
-
-def _key(kind: str, arrays: tuple, **inputs) -> str:
-    from . import __version__
-
-    h = hashlib.sha256(f"{kind}|{__version__}|{sorted(inputs.items())!r}".encode())
-    for M in arrays:
-        h.update(np.ascontiguousarray(M, dtype=float).tobytes())
-    return h.hexdigest()[:24]
-
-
 def _cached(s: DelaysSettings, kind: str, arrays: tuple, make: Callable[[], dict],
             verify: Callable[[dict], bool], **inputs) -> tuple[dict, bool]:
-    """A JSON-able design dict from the cache if it re-verifies, else ``make()`` (stored)."""
-    path = _cache_dir(s) / f"{kind}-{_key(kind, arrays, **inputs)}.json"
-    if s.use_cache and path.exists():
-        try:
-            d = json.loads(path.read_text(encoding="utf-8"))
-            if verify(d):
-                return d, True
-        except (OSError, ValueError, KeyError, TypeError):
-            pass  # a bad entry is recomputed
-    d = jsonable(make())
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(d), encoding="utf-8")
-    except OSError:
-        pass  # caching is an optimisation only
-    return d, False
+    """A JSON-able design dict from the design cache (:mod:`jacketctl.designcache`: keyed by
+    inputs, design code and solver versions) if it re-verifies, else ``make()`` (stored)."""
+    return cached(kind, cache_root("delays", s.cache_dir), arrays, make, verify,
+                  use_cache=s.use_cache, **inputs)
 
 
 # ------------------------------------------------------------------ designs
@@ -217,18 +188,6 @@ def _simulate(A, B, D, cases, preset, force, C) -> list[dict]:
     return rows
 
 
-def _bound(rows: list[dict], ref: list[float]) -> float | None:
-    """Largest grid tau up to which every run stays within 10 % of the tau = 0 amplitudes."""
-    ref_a = np.asarray(ref)
-    last = None
-    for r in sorted(rows, key=lambda r: r["tau_s"]):
-        if r["diverged"] or np.any(np.abs(np.asarray(r["floors_pp_m"]) / ref_a - 1.0)
-                                   > SIM_BOUND_RTOL):
-            break
-        last = r["tau_s"]
-    return last
-
-
 # ------------------------------------------------------------------ main
 def run_delays(settings: DelaysSettings = DelaysSettings(),
                log: Callable[[str], None] | None = None) -> dict[str, Any]:
@@ -281,31 +240,26 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
             "best_condition": best, "certified_delay_mu0_s": cert0,
         })
 
-    # Simulations: tau = 0, a coarse scan to 15 ms past the margin, then the fine grid.
-    coarse = 5 * step
-    cases = [(r["name"], r["gain"], 0.0) for r in rows]
-    for r in rows:
-        top = (r["delay_margin_s"] or 0.3) + 0.015
-        cases += [(r["name"], r["gain"], float(x))
-                  for x in np.round(np.arange(coarse, top + coarse / 2, coarse), 9)]
+    # Simulations: tau = 0, then each design's simulated bound (jacketctl.simbound: scan up
+    # until the floors leave the 10 % band, capped at 2 x the exact margin).
     t = time.perf_counter()
-    sims = _simulate(A, B, D, cases, preset, force, C)
-    fine = []
-    for r in rows:
-        mine = [x for x in sims if x["name"] == r["name"]]
-        base = next(x for x in mine if x["tau_s"] == 0.0)
-        lo = _bound([x for x in mine if x["tau_s"] > 0], base["floors_pp_m"]) or 0.0
-        fine += [(r["name"], r["gain"], float(x))
-                 for x in np.round(np.arange(lo + step, lo + coarse - step / 2, step), 9)]
-    sims += _simulate(A, B, D, fine, preset, force, C)
-    log(f"simulations: {len(sims)} runs ({time.perf_counter() - t:.1f} s)")
-    for r in rows:
-        mine = [x for x in sims if x["name"] == r["name"]]
-        base = next(x for x in mine if x["tau_s"] == 0.0)
-        r["tau0_floors_pp_m"] = base["floors_pp_m"]
-        r["tau0_control_range_n"] = base["control_range_n"]
-        r["simulated_bound_s"] = _bound([x for x in mine if x["tau_s"] > 0],
-                                        base["floors_pp_m"])
+    base = _simulate(A, B, D, [(r["name"], r["gain"], 0.0) for r in rows], preset, force, C)
+    n_runs = len(base)
+    for r, b0 in zip(rows, base, strict=True):
+        def run(taus, r=r):
+            return _simulate(A, B, D, [(r["name"], r["gain"], x) for x in taus], preset,
+                             force, C)
+
+        sb = scan_simulated_bound(run, b0["floors_pp_m"], grid_step_s=step,
+                                  cap_s=scan_cap(r["delay_margin_s"]))
+        n_runs += len(sb.rows)
+        r["tau0_floors_pp_m"] = b0["floors_pp_m"]
+        r["tau0_control_range_n"] = b0["control_range_n"]
+        r["simulated_bound_s"] = sb.bound_s
+        r["simulated_bound_beyond_scan"] = sb.beyond_scan
+        r["simulated_scan"] = sb.to_dict()
+    coarse = COARSE_FACTOR * step
+    log(f"simulations: {n_runs} runs ({time.perf_counter() - t:.1f} s)")
     sfc0 = np.asarray(next(r for r in rows if r["name"] == "SFC (ours)")["tau0_floors_pp_m"])
     for r in rows:
         r["tau0_floors_vs_sfc"] = float(np.max(np.asarray(r["tau0_floors_pp_m"]) / sfc0))
@@ -323,9 +277,12 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
         "simulation": {
             "duration_s": preset.duration_s, "window_s": list(preset.window_s), "x0": "zero",
             "force": force.spec, "grid_step_s": step, "coarse_step_s": coarse,
+            "cap_factor": SCAN_CAP_FACTOR,
             "criterion": "floor amplitudes within 10 % of tau = 0, no divergence, at every "
-                         "grid delay up to the bound (coarse scan to 15 ms past the exact "
-                         "margin, refined to the grid step in the first failing interval)"},
+                         "grid delay up to the bound (coarse scan upward until the first "
+                         "failure, refined to the grid step in the last interval; cap "
+                         f"{SCAN_CAP_FACTOR:g} x the exact margin, 'beyond the scan' when "
+                         "nothing failed)"},
         "analysis": {"tol_s": ANALYSIS_TOL, "conditions": list(CONDITIONS),
                      "note": "largest delay certified for the fixed K (analysis LMI, "
                              "bisection up to the exact margin); mu0: with f = 0"},

@@ -10,6 +10,8 @@ Layout (the same keys in every format)::
     [certificate]                   # SFC: P (= Pb of (8)) and Kb; DDSFC: P, Q, R of (22)
     P = [[...]]
     [provenance]                    # version, preset, solver, objective, checks ...
+    code_hash = "..."               # jacketctl.provenance.code_hash() of the design code
+    [provenance.versions]           # numpy, scipy, cvxpy, scs, clarabel, numba, jacketctl
 
 Any saved file works wherever ``--gain`` is accepted. Reading a file never trusts
 its ``certified`` flag: ``jacketctl verify`` re-checks the certificate.
@@ -83,7 +85,11 @@ def save_design(
     certificate: dict[str, Any] | None = None,
     provenance: dict[str, Any] | None = None,
 ) -> Path:
-    """Write a design; the format follows the suffix (.toml, .json, .mat)."""
+    """Write a design; the format follows the suffix (.toml, .json, .mat).
+
+    ``provenance`` gets ``versions`` (:func:`jacketctl.provenance.library_versions`) and
+    ``code_hash`` (:func:`jacketctl.provenance.code_hash`) unless it has them already.
+    """
     p = Path(path)
     suf = _suffix(p)
     doc: dict[str, Any] = {
@@ -96,8 +102,13 @@ def save_design(
         doc["mu"] = float(mu)
     if certificate:
         doc["certificate"] = {k: np.asarray(v, dtype=float) for k, v in certificate.items()}
-    if provenance:
-        doc["provenance"] = dict(provenance)
+    # Every saved design records what made it: library versions and the design code's hash.
+    from .provenance import code_hash, library_versions
+
+    prov = dict(provenance or {})
+    prov.setdefault("versions", dict(library_versions()))
+    prov.setdefault("code_hash", code_hash())
+    doc["provenance"] = prov
     data = _plain(doc)
     try:
         if suf == ".toml":

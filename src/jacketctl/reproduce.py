@@ -20,9 +20,7 @@ Designs are cached on disk keyed by their inputs (re-verified when loaded).
 
 from __future__ import annotations
 
-import hashlib
 import json
-import os
 import sys
 import time
 from collections.abc import Callable
@@ -32,7 +30,9 @@ from typing import Any
 
 import numpy as np
 
+from .designcache import cache_key, cache_root, cached
 from .jsonsafe import jsonable
+from .provenance import environment
 from .reference import (
     PAPER_CLAIMS,
     PAPER_DELAY_BOUND_NOTE,
@@ -41,12 +41,23 @@ from .reference import (
     PAPER_TABLE2_TAUS_S,
     PAPER_TABLE3_TAUS_S,
 )
+from .simbound import (
+    SCAN_CAP_FACTOR,
+    SIM_BOUND_RTOL,
+    SimulatedBound,
+    scan_cap,
+    scan_simulated_bound,
+)
 
-__all__ = ["ReproduceSettings", "run_reproduce", "FLAG_RTOL", "SIM_BOUND_RTOL"]
+__all__ = ["ReproduceSettings", "run_reproduce", "FLAG_RTOL", "SIM_BOUND_RTOL",
+           "cached_design", "SHIPPED_DDSFC", "shipped_ddsfc_path", "load_shipped_ddsfc",
+           "make_ddsfc_design", "ccl_settings", "row_role"]
 
 FLAG_RTOL = 0.05  # deviations from the source beyond 5 % are flagged
-SIM_BOUND_RTOL = 0.10  # "still working": amplitudes within 10 % of the tau = 0 level
 DDSFC_DESIGN_TAU = 0.08
+#: The DDSFC design reproduce uses unless ``redesign``: package data, made by
+#: ``scripts/make_shipped_design.py`` (its provenance inside).
+SHIPPED_DDSFC = "ddsfc_paper_calibrated_tau0.08.json"
 
 
 @dataclass(frozen=True)
@@ -58,50 +69,20 @@ class ReproduceSettings:
     solver: str = "CLARABEL"
     figures: bool = True
     cache_dir: str | None = None
+    redesign: bool = False  # design DDSFC anew instead of using the shipped design file
 
 
 # ------------------------------------------------------------------ design cache
 def _cache_dir(settings: ReproduceSettings) -> Path:
-    if settings.cache_dir:
-        return Path(settings.cache_dir)
-    base = os.environ.get("JACKETCTL_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "jacketctl")
-    return Path(base) / "designs"
+    return cache_root("designs", settings.cache_dir)
 
 
-def _key(kind: str, A, B, D, **inputs) -> str:
-    from . import __version__
-
-    h = hashlib.sha256()
-    h.update(f"{kind}|{__version__}|{sorted(inputs.items())!r}".encode())
-    for M in (A, B, D):
-        h.update(np.ascontiguousarray(M, dtype=float).tobytes())
-    return h.hexdigest()[:24]
-
-
-def _cached(kind: str, settings: ReproduceSettings, A, B, D, make: Callable[[], dict],
-            verify: Callable[[dict], bool], **inputs) -> tuple[dict, bool]:
-    """A design dict (gain, certificate, ...) from the cache if it re-verifies, else made."""
-    from .designfile import DesignFileError, load_design, save_design
-
-    path = _cache_dir(settings) / f"{kind}-{_key(kind, A, B, D, **inputs)}.json"
-    if path.exists():
-        try:
-            doc = load_design(path)
-            d = {"gain": doc["gain"], "certificate": doc["certificate"], **doc["provenance"]}
-            if verify(d):
-                return d, True
-        except (DesignFileError, KeyError, ValueError):
-            pass  # a bad cache entry is recomputed
-    d = make()
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        prov = {k: v for k, v in d.items() if k not in ("gain", "certificate")}
-        save_design(path, gain=d["gain"], kind=kind, tau_s=inputs.get("tau", 0.0),
-                    mu=inputs.get("mu"), certificate=d["certificate"], provenance=prov)
-    except OSError:
-        pass  # caching is an optimisation only
-    return d, False
+def cached_design(kind: str, settings: ReproduceSettings, A, B, D, make: Callable[[], dict],
+                  verify: Callable[[dict], bool], **inputs) -> tuple[dict, bool]:
+    """A design dict (gain, certificate, ...) from the design cache if it re-verifies, else
+    ``make()`` (stored). Keyed by ``kind``, the plant, ``inputs``, the design code and the
+    solver versions (:func:`jacketctl.designcache.cache_key`)."""
+    return cached(kind, _cache_dir(settings), (A, B, D), make, verify, **inputs)
 
 
 def _defaults(fn) -> str:
@@ -113,11 +94,103 @@ def _defaults(fn) -> str:
                        if p.default is not inspect.Parameter.empty))
 
 
+# ------------------------------------------------------------------ the DDSFC design
+def ccl_settings() -> dict[str, Any]:
+    """The settings a DDSFC design is made with: the keyword defaults of
+    :func:`jacketctl.synthesis.ddsfc.design_ddsfc` (CCL iterations, solvers, relaxation,
+    test schedule, warm start)."""
+    import inspect
+
+    from .synthesis.ddsfc import design_ddsfc
+
+    return {k: p.default for k, p in inspect.signature(design_ddsfc).parameters.items()
+            if p.default is not inspect.Parameter.empty and k not in ("mu", "progress")}
+
+
+def make_ddsfc_design(A, B, D, mu: float, tau: float = DDSFC_DESIGN_TAU,
+                      solver: str = "CLARABEL") -> dict[str, Any]:
+    """A certified DDSFC design (CCL, Proposition 3) at delay ``tau`` (s) as a dict: gain
+    (n,), certificate P, Q, R (n, n) of (22), and how it was made. Raises
+    :class:`~jacketctl.synthesis.errors.DesignError` if it does not certify."""
+    from .synthesis.ddsfc import design_ddsfc
+    from .synthesis.errors import DesignError
+
+    d = design_ddsfc(A, B, D, tau, mu, solver=solver)
+    if not d.certified:
+        raise DesignError("DDSFC design not certified: " + "; ".join(d.check.reasons))
+    return {"gain": d.gain, "certificate": {"P": d.P, "Q": d.Q, "R": d.R},
+            "solver": d.solver, "ccl_solver": d.ccl_solver, "solve_s": d.solve_s,
+            "iterations": d.iterations, "proved_by": d.proved_by,
+            "lmi_max_eig": d.lmi_max_eig, "delay_margin_s": d.delay_margin_s,
+            "condition": "(22)", "ccl_settings": {**ccl_settings(), "solver": solver}}
+
+
+def shipped_ddsfc_path() -> Path:
+    """Path of the shipped DDSFC design file (package data, read only)."""
+    return Path(__file__).resolve().parent / "data" / SHIPPED_DDSFC
+
+
+def load_shipped_ddsfc(A, B, D, mu: float, path: str | Path | None = None) -> dict[str, Any]:
+    """The shipped DDSFC design, its certificate of (22) re-checked in numpy on this plant.
+
+    Returns the design dict (``gain``, ``certificate``, its ``provenance``, ``file``,
+    ``lmi_max_eig`` of the check). Raises
+    :class:`~jacketctl.synthesis.errors.DesignError` (one line) if the file is missing or
+    unreadable, is not a DDSFC design at 0.08 s for this mu, or its certificate fails.
+    """
+    from .designfile import DesignFileError, load_design
+    from .synthesis.certificates import check_ddsfc
+    from .synthesis.errors import DesignError
+
+    path = shipped_ddsfc_path() if path is None else Path(path)
+    redo = "; run `jacketctl reproduce --redesign` to design anew"
+    try:
+        doc = load_design(path)
+    except DesignFileError as e:
+        raise DesignError(f"shipped DDSFC design: {e}{redo}") from None
+    c = doc["certificate"]
+    n = np.asarray(A).shape[0]
+    if (doc["kind"] != "ddsfc" or abs(doc["tau_s"] - DDSFC_DESIGN_TAU) > 1e-12
+            or doc["mu"] is None or abs(doc["mu"] - mu) > 1e-12
+            or doc["gain"].shape != (n,)
+            or any(c.get(k) is None or c[k].shape != (n, n) for k in "PQR")):
+        raise DesignError(f"shipped DDSFC design {path.name} is not a DDSFC design at "
+                          f"tau = {DDSFC_DESIGN_TAU} s, mu = {mu:g} for this plant{redo}")
+    chk = check_ddsfc(A, B, D, doc["gain"], c["P"], c["Q"], c["R"], DDSFC_DESIGN_TAU, mu)
+    if not chk.certified:
+        raise DesignError(f"shipped DDSFC design {path.name} fails its certificate of (22) "
+                          f"on this plant ({'; '.join(chk.reasons)}){redo}")
+    return {"gain": doc["gain"], "certificate": c, "provenance": doc["provenance"],
+            "file": path.name, "lmi_max_eig": chk.lmi_max_eig}
+
+
+def _describe_ddsfc(d: dict[str, Any]) -> str:
+    """How the DDSFC design was made (for the report), from its origin and provenance."""
+    if d["origin"] == "shipped":
+        pv = d["provenance"]
+        v = pv.get("versions", {})
+        cs = pv.get("ccl_settings", {})
+        return (f"shipped design file `{d['file']}` (package data, made by "
+                f"`{pv.get('made_by', '?')}` on {pv.get('date', '?')} with SCS "
+                f"{v.get('scs', '?')}, cvxpy {v.get('cvxpy', '?')}, Clarabel "
+                f"{v.get('clarabel', '?')}, numpy {v.get('numpy', '?')}; CCL steps by "
+                f"{cs.get('ccl_solver', '?')}, certificate by {cs.get('solver', '?')}, "
+                f"max {cs.get('max_iter', '?')} iterations, relax {cs.get('relax', '?')}; "
+                f"certified by {pv.get('proved_by', '?')} after {pv.get('iterations', '?')} "
+                f"iterations); its certificate of (22) re-checked in numpy on load (max eig "
+                f"{d['lmi_max_eig']:.3e})")
+    cs = d.get("ccl_settings", {})
+    return (f"designed in this run (`--redesign`, design cache keyed by the design code and "
+            f"solver versions): CCL steps by {cs.get('ccl_solver', '?')}, certificate by "
+            f"{cs.get('solver', '?')}, certified by {d.get('proved_by', '?')} after "
+            f"{d.get('iterations', '?')} iterations")
+
+
 def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
     from .delay import delay_margin
     from .gains import NAMED_GAINS
     from .synthesis.certificates import check_ddsfc, check_sfc
-    from .synthesis.ddsfc import design_ddsfc
+    from .synthesis.errors import DesignError
     from .synthesis.sfc import design_sfc
 
     A, B, D = P.matrices()
@@ -125,21 +198,14 @@ def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
     def make_sfc():
         d = design_sfc(A, B, D, mu, solver=settings.solver)
         if not d.certified:
-            raise RuntimeError("SFC design not certified: " + "; ".join(d.check.reasons))
+            raise DesignError("SFC design not certified: " + "; ".join(d.check.reasons))
         return {"gain": d.gain, "certificate": {"P": d.Pb, "Kb": d.Kb}, "solver": d.solver,
                 "solve_s": d.solve_s, "condition": "(8)"}
 
     def verify_sfc(d):
         c = d["certificate"]
-        return check_sfc(A, B, D, c["P"], np.asarray(d["gain"]) @ c["P"], mu).certified
-
-    def make_ddsfc():
-        d = design_ddsfc(A, B, D, DDSFC_DESIGN_TAU, mu, solver=settings.solver)
-        if not d.certified:
-            raise RuntimeError("DDSFC design not certified: " + "; ".join(d.check.reasons))
-        return {"gain": d.gain, "certificate": {"P": d.P, "Q": d.Q, "R": d.R},
-                "solver": d.solver, "solve_s": d.solve_s, "iterations": d.iterations,
-                "condition": "(22)"}
+        return check_sfc(A, B, D, c["P"], np.asarray(d["gain"]) @ np.asarray(c["P"]),
+                         mu).certified
 
     def verify_ddsfc(d):
         c = d["certificate"]
@@ -148,15 +214,30 @@ def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
 
     out: dict[str, dict] = {}
     t = time.perf_counter()
-    sfc, hit = _cached("sfc", settings, A, B, D, make_sfc, verify_sfc, mu=mu,
-                       solver=settings.solver, method=_defaults(design_sfc))
+    sfc, hit = cached_design("sfc", settings, A, B, D, make_sfc, verify_sfc, mu=mu,
+                             solver=settings.solver, method=_defaults(design_sfc))
     log(f"SFC design (LMI (8)): {'cache' if hit else 'solved'} in {time.perf_counter() - t:.1f} s")
     t = time.perf_counter()
-    dd, hit = _cached("ddsfc", settings, A, B, D, make_ddsfc, verify_ddsfc, mu=mu,
-                      tau=DDSFC_DESIGN_TAU, solver=settings.solver,
-                      method=_defaults(design_ddsfc))
-    log(f"DDSFC design at tau = {DDSFC_DESIGN_TAU} s: {'cache' if hit else 'solved'} in "
-        f"{time.perf_counter() - t:.1f} s")
+    if settings.redesign:
+        from .synthesis.ddsfc import design_ddsfc
+
+        dd, hit = cached_design(
+            "ddsfc", settings, A, B, D,
+            lambda: make_ddsfc_design(A, B, D, mu, solver=settings.solver), verify_ddsfc,
+            mu=mu, tau=DDSFC_DESIGN_TAU, solver=settings.solver,
+            method=_defaults(design_ddsfc))
+        dd = {**dd, "origin": "redesigned", "file": None}
+        log(f"DDSFC design at tau = {DDSFC_DESIGN_TAU} s (--redesign): "
+            f"{'cache' if hit else 'solved'} in {time.perf_counter() - t:.1f} s")
+    else:
+        dd = {**load_shipped_ddsfc(A, B, D, mu), "origin": "shipped", "condition": "(22)"}
+        log(f"DDSFC design at tau = {DDSFC_DESIGN_TAU} s: shipped {dd['file']}, certificate "
+            f"re-checked ({time.perf_counter() - t:.1f} s)")
+    if "lmi_max_eig" not in dd or dd["lmi_max_eig"] is None:
+        c = dd["certificate"]
+        dd["lmi_max_eig"] = check_ddsfc(A, B, D, dd["gain"], c["P"], c["Q"], c["R"],
+                                        DDSFC_DESIGN_TAU, mu).lmi_max_eig
+    dd["made"] = _describe_ddsfc(dd)
     out["SFC (ours)"] = {**sfc, "certified": True, "source": "ours"}
     out["DDSFC (ours)"] = {**dd, "certified": True, "source": "ours"}
     out["SFC (published)"] = {"gain": np.asarray(NAMED_GAINS["paper-sfc"], dtype=float),
@@ -184,7 +265,8 @@ def _certified_delays(designs: dict, P, mu: float, settings: ReproduceSettings,
     for name, d in designs.items():
         row: dict[str, Any] = {"controller": name, "delay_margin_s": d["delay_margin_s"]}
         for cond in CONDITIONS:
-            key = _key("analysis", A, B, D, cond=cond, mu=mu, gain=tuple(d["gain"]), tol=1e-4)
+            key = cache_key("analysis", (A, B, D), cond=cond, mu=mu, gain=tuple(d["gain"]),
+                            tol=1e-4)
             path = _cache_dir(settings) / f"analysis-{key}.json"
             tau = None
             if path.exists():
@@ -258,9 +340,22 @@ def _simulate(cases: list[_Case], P, preset, force, log, chunk: int = 16) -> lis
     return rows
 
 
+#: Rows the calibration fitted (``jacketctl calibrate``: wave-force scale and floor mode
+#: shapes chosen so that these reproduce the source's Table 1): (controller, tau_s).
+FITTED_ROWS = (("no control", 0.0), ("SFC (published)", 0.0))
+
+
+def row_role(controller: str, tau_s: float) -> str:
+    """``"fitted"`` for a calibration target (:data:`FITTED_ROWS`: agreement with the
+    source by construction), ``"prediction"`` for every other row."""
+    fitted = any(controller == c and abs(tau_s - t) < 1e-12 for c, t in FITTED_ROWS)
+    return "fitted" if fitted else "prediction"
+
+
 def _with_paper(row: dict, paper_floors, paper_u) -> dict:
-    """Add the source's values, relative deviations, and the >5 % flag."""
+    """Add the source's values, relative deviations, the >5 % flag and the row's role."""
     row = dict(row)
+    row["role"] = row_role(row["controller"], row["tau_s"])
     row["paper_floors_pp_m"] = None if paper_floors is None else list(paper_floors)
     row["paper_control_range_n"] = paper_u
     devs = []
@@ -293,24 +388,17 @@ def _claim(controller: str, tau: float) -> tuple[list | None, float | None]:
 
 
 # ------------------------------------------------------------------ delay bounds
-def _simulated_bound(rows: list[dict], base: dict) -> float | None:
-    """Largest grid tau up to which every run stays within 10 % of the tau = 0 amplitudes."""
-    ref = np.asarray(base["floors_pp_m"])
-    last = None
-    for r in sorted(rows, key=lambda r: r["tau_s"]):
-        amp = np.asarray(r["floors_pp_m"])
-        if r["diverged"] or np.any(np.abs(amp / ref - 1.0) > SIM_BOUND_RTOL):
-            break
-        last = r["tau_s"]
-    return last
-
-
-def _explain(margin: float | None, sim: float | None, claim: float | None,
-             step: float) -> str:
+def _explain(margin: float | None, sb: SimulatedBound, claim: float | None,
+             step: float, name: str) -> str:
     parts = []
+    sim = sb.bound_s
+    if sb.beyond_scan:
+        parts.append(f"no run of the scan left the 10 % band up to its cap {sb.cap_s:.3g} s: "
+                     "the bound lies beyond the scan")
     if margin is None:
-        return "delay-independent stable: no finite margin"
-    if sim is not None and margin is not None:
+        parts.append("delay-independent stable: no finite margin")
+        return "; ".join(parts)
+    if sim is not None and not sb.beyond_scan:
         if sim + step < margin - 1e-12:
             parts.append("the simulated bound is below the exact margin: near the margin the "
                          "loop is lightly damped and amplifies the wave response past 10 %")
@@ -319,9 +407,14 @@ def _explain(margin: float | None, sim: float | None, claim: float | None,
                          "grows slowly and a finite run still looks stable")
         else:
             parts.append("the simulated bound matches the exact margin to the grid step")
-    if claim is not None and margin is not None and abs(claim - margin) > step:
+    if claim is not None and abs(claim - margin) > step:
         parts.append(f"the source's {claim:g} s comes from simulations of unstated length "
                      "with its own wave force; " + PAPER_DELAY_BOUND_NOTE)
+    if claim is None:
+        parts.append("no source bound: the source did not publish this gain"
+                     + (f" (its {PAPER_DELAY_BOUNDS_S['DDSFC']:g} s is for its own DDSFC "
+                        "gain, designed by the same method)" if name.startswith("DDSFC")
+                        else ""))
     return "; ".join(parts)
 
 
@@ -392,26 +485,21 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
         return next(r for r in main_rows if r["controller"] == name and abs(r["tau_s"] - tau)
                     < 1e-12)
 
-    # Simulated bounds: a coarse scan (5 steps) up to 15 ms past the exact margin, then
-    # every step inside the first coarse interval that fails.
+    # Simulated bounds (jacketctl.simbound): scan up until the floors leave the 10 % band,
+    # capped at 2 x the exact margin.
     step = settings.grid_step_s
-    coarse = 5 * step
-    grid_rows: list[dict] = []
-    scan: dict[str, list[_Case]] = {}
+    sims: dict[str, SimulatedBound] = {}
+    t0 = time.perf_counter()
     for name, d in designs.items():
-        top = (d["delay_margin_s"] or 0.2) + 0.015
-        taus = np.round(np.arange(coarse, top + coarse / 2, coarse), 9)
-        scan[name] = [_Case(name, float(t), d["gain"]) for t in taus]
-    coarse_rows = _simulate([c for cs in scan.values() for c in cs], P, preset, force, log)
-    fine: list[_Case] = []
-    for name, d in designs.items():
-        mine = [r for r in coarse_rows if r["controller"] == name]
-        sb = _simulated_bound(mine, find(name, 0.0))
-        lo = 0.0 if sb is None else sb
-        for t in np.round(np.arange(lo + step, lo + coarse - step / 2, step), 9):
-            fine.append(_Case(name, float(t), d["gain"]))
-        grid_rows += mine
-    grid_rows += _simulate(fine, P, preset, force, log)
+        def run(taus, name=name, K=d["gain"]):
+            return _simulate([_Case(name, t, K) for t in taus], P, preset, force,
+                             lambda m: None)
+
+        sims[name] = scan_simulated_bound(run, find(name, 0.0)["floors_pp_m"],
+                                          grid_step_s=step,
+                                          cap_s=scan_cap(d["delay_margin_s"]))
+    log(f"simulated bounds: {sum(len(v.rows) for v in sims.values())} runs "
+        f"({time.perf_counter() - t0:.1f} s)")
 
     # Table 1
     t1 = [_with_paper(main_rows[0], PAPER_TABLE["no control"]["floors_pp_m"], None)]
@@ -435,23 +523,25 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
     # Delay bounds
     bounds = []
     for name, d in designs.items():
-        base = find(name, 0.0)
-        sim = _simulated_bound([r for r in grid_rows if r["controller"] == name], base)
-        claim_key = "SFC" if name.startswith("SFC") else "DDSFC"
-        claim = PAPER_DELAY_BOUNDS_S[claim_key]
+        sb = sims[name]
+        # The source published one gain (its SFC); for our designs it states no bound.
+        claim = PAPER_DELAY_BOUNDS_S["SFC"] if name == "SFC (published)" else None
         bounds.append({
             "controller": name,
             "delay_margin_s": d["delay_margin_s"],
-            "simulated_bound_s": sim,
+            "simulated_bound_s": sb.bound_s,
+            "simulated_bound_beyond_scan": sb.beyond_scan,
+            "simulated_first_failure_s": sb.first_failure_s,
             "simulation": {"duration_s": preset.duration_s, "window_s": list(preset.window_s),
-                           "grid_step_s": step, "coarse_step_s": coarse,
+                           "grid_step_s": step, "coarse_step_s": sb.coarse_step_s,
+                           "cap_s": sb.cap_s, "runs": len(sb.rows),
                            "criterion": "floor amplitudes within 10 % of tau = 0, no "
-                           "divergence, at every grid delay up to the bound (coarse scan, "
-                           "refined to the grid step in the first failing interval)"},
+                           "divergence, at every grid delay up to the bound (coarse scan "
+                           "upward until the first failure, refined to the grid step in the "
+                           f"last interval; cap {SCAN_CAP_FACTOR:g} x the exact margin)"},
             "paper_claim_s": claim,
-            "paper_claim_is_for": ("the source's SFC gain" if claim_key == "SFC"
-                                   else "the source's DDSFC design at 0.08 s"),
-            "explanation": _explain(d["delay_margin_s"], sim, claim, step),
+            "paper_claim_is_for": "the source's SFC gain" if claim is not None else None,
+            "explanation": _explain(d["delay_margin_s"], sb, claim, step, name),
         })
 
     certified = _certified_delays(designs, P, preset.mu, settings, log)
@@ -470,6 +560,7 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
                             "external_max": se.external_max, "motion_max": se.motion_max,
                             "summary": se.summary()})
 
+    dd = designs["DDSFC (ours)"]
     results = {
         "schema": 1,
         "version": __version__,
@@ -477,8 +568,20 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
         "measuring": {"duration_s": preset.duration_s, "window_s": list(preset.window_s),
                       "x0": "zero", "force": force.spec},
         "designs": {k: {"gain": v["gain"], "delay_margin_s": v["delay_margin_s"],
-                        "certified": v["certified"], "source": v["source"]}
+                        "certified": v["certified"], "source": v["source"],
+                        **({"origin": v["origin"], "made": v["made"]} if "origin" in v
+                           else {})}
                     for k, v in designs.items()},
+        "ddsfc_design": {
+            "used": dd["origin"], "file": dd["file"],
+            "provenance": dd.get("provenance") if dd["origin"] == "shipped" else {
+                k: dd.get(k) for k in ("solver", "ccl_solver", "iterations", "proved_by",
+                                       "ccl_settings")} | {"environment": environment()},
+            "lmi_max_eig": dd["lmi_max_eig"], "made": dd["made"]},
+        "environment": environment(),
+        "roles": {"fitted": [list(r) for r in FITTED_ROWS],
+                  "note": "fitted rows are calibration targets (agreement with the source by "
+                          "construction); every other row is a prediction"},
         "table1": _public(t1),
         "table2": _public(t2),
         "table3": _public(t3),
@@ -496,9 +599,13 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
         f"mode shapes; see the calibration section). Every run: x0 = 0, "
         f"{preset.duration_s:g} s, measured over [{preset.window_s[0]:g}, "
         f"{preset.window_s[1]:g}] s. Force: `{force.spec}`. Rows marked ! deviate from the "
-        f"source by more than {100 * FLAG_RTOL:g} %."
+        f"source by more than {100 * FLAG_RTOL:g} %. Column *role*: **fitted** rows (no "
+        "control and SFC with the published gain, at tau = 0) are the calibration's targets, "
+        "so their agreement with the source is by construction; every other row is a "
+        "**prediction**. DDSFC design used: " + dd["made"] + "."
     )
-    cols = [("controller", "Controller"), ("tau_s", "tau (s)"), ("f1", "floor 1 (m)"),
+    cols = [("controller", "Controller"), ("tau_s", "tau (s)"), ("role", "role"),
+            ("f1", "floor 1 (m)"),
             ("f2", "floor 2 (m)"), ("f3", "floor 3 (m)"), ("control_range_n", "u_r (N)"),
             ("p1", "paper floor 1"), ("p2", "paper floor 2"), ("p3", "paper floor 3"),
             ("paper_control_range_n", "paper u_r"), ("dev", "max dev."),
@@ -536,10 +643,12 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
     rep.heading("Delay bounds")
     rep.table(Table("delay_bounds", "Allowable delay", [
         ("controller", "Controller"), ("delay_margin_s", "exact margin (s)"),
-        ("simulated_bound_s", "simulated bound (s)"), ("run", "run / window"),
+        ("simulated", "simulated bound"), ("run", "run / window"),
         ("paper_claim_s", "source (s)"), ("explanation", "why they differ")],
-        [{**b, "run": f"{preset.duration_s:g} s / {preset.window_s[0]:g}-"
-          f"{preset.window_s[1]:g} s, grid {step * 1e3:g} ms"} for b in bounds],
+        [{**b, "simulated": sims[b["controller"]].describe(),
+          "run": f"{preset.duration_s:g} s / {preset.window_s[0]:g}-"
+          f"{preset.window_s[1]:g} s, grid {step * 1e3:g} ms, scan cap "
+          f"{b['simulation']['cap_s']:.3g} s"} for b in bounds],
         note=PAPER_DELAY_BOUND_NOTE))
     rep.heading("Certified delays by condition")
     rep.table(Table("certified_delays", "Largest delay certified for each gain (s), mu = "
@@ -556,6 +665,7 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
         f"margin {fmt(v['delay_margin_s'], 6)} s"
         + ("" if v["certified"] is None else
            f", certified ({v.get('condition', '')}, checked in numpy)")
+        + (f"; {v['made']}" if v.get("made") else "")
         for k, v in designs.items()))
     rep.heading("What the wave force satisfies")
     rep.text(

@@ -609,7 +609,7 @@ def _design_task(key: tuple, cache_dir: str | None) -> dict[str, Any]:
     kind, flat, mu, tau, solver = key
     try:
         from .platform import Platform
-        from .reproduce import ReproduceSettings, _cached
+        from .reproduce import ReproduceSettings, cached_design
         from .synthesis.certificates import check_ddsfc, check_sfc
 
         A, B, D = Platform.from_flat(dict(flat)).matrices()
@@ -628,7 +628,7 @@ def _design_task(key: tuple, cache_dir: str | None) -> dict[str, Any]:
                 c = d["certificate"]
                 return check_sfc(A, B, D, c["P"], np.asarray(d["gain"]) @ c["P"], mu).certified
 
-            d, _ = _cached("sfc", settings, A, B, D, make, verify, mu=mu, solver=solver)
+            d, _ = cached_design("sfc", settings, A, B, D, make, verify, mu=mu, solver=solver)
         else:
             if not tau > 0.0:
                 raise ValueError("ddsfc: the design delay must be > 0 s (tau_s = 0 with "
@@ -649,8 +649,8 @@ def _design_task(key: tuple, cache_dir: str | None) -> dict[str, Any]:
                 return check_ddsfc(A, B, D, d["gain"], c["P"], c["Q"], c["R"], tau,
                                    mu).certified
 
-            d, _ = _cached("ddsfc", settings, A, B, D, make, verify, mu=mu, tau=tau,
-                           solver=solver)
+            d, _ = cached_design("ddsfc", settings, A, B, D, make, verify, mu=mu, tau=tau,
+                                 solver=solver)
         return {"gain": [float(v) for v in np.asarray(d["gain"], dtype=float)], "error": None}
     except Exception as e:  # noqa: BLE001 - a failed design fails its cases, not the sweep
         return {"gain": None, "error": _one_line(e)}
