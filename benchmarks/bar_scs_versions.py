@@ -70,7 +70,9 @@ def _diff(a, b, path="") -> list[str]:
 
 def _make_venv(venv: Path, other_scs: str) -> Path:
     py = venv / "bin" / "python"
-    if py.exists():
+    if py.exists():  # reused: only this checkout is installed again
+        subprocess.run([str(py), "-m", "pip", "install", "-q", "--disable-pip-version-check",
+                        "--no-deps", "--force-reinstall", str(ROOT)], check=True)
         return py
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     freeze = subprocess.run([sys.executable, "-m", "pip", "freeze", "--exclude-editable"],
