@@ -34,15 +34,22 @@ _BOUNDS = {"SFC (published)": "SFC, published gain", "SFC (ours)": "SFC, our des
            "DDSFC (ours)": "DDSFC, our design at 0.08 s"}
 
 
-def _floors(v: list | None, digits: int = 4) -> str:
-    return "-" if v is None else ", ".join(f"{x:.{digits}g}" for x in v)
+def _floors(v: list | None) -> str:
+    return "-" if v is None else ", ".join(f"{x:.4f}" for x in v)
+
+
+def _force(x: float, digits: int = 3) -> str:
+    """A force (N) like 5.730e4."""
+    m, e = f"{x:.{digits}e}".split("e")
+    return f"{m}e{int(e)}"
 
 
 def _case(r: dict[str, Any]) -> str:
-    ours = _floors(r["floors_pp_m"]) + f"; {r['control_range_n']:.4g}"
+    u = r["control_range_n"]
+    ours = _floors(r["floors_pp_m"]) + ("" if not u else f"; {_force(u)}")
     src = ("-" if r.get("paper_floors_pp_m") is None else _floors(r["paper_floors_pp_m"])
            + ("" if r.get("paper_control_range_n") is None
-              else f"; {r['paper_control_range_n']:.5g}"))
+              else f"; {_force(r['paper_control_range_n'], 4)}"))
     dev = r.get("max_abs_deviation")
     dev_s = "-" if dev is None else f"{100 * dev:.1f} %"
     return f"| {_CASES[r['controller']]} | {r['role']} | {ours} | {src} | {dev_s} |"
@@ -63,9 +70,9 @@ def render(res: dict[str, Any]) -> str:
         out.append(
             f"| {names} (ours, representative of those papers' families) | prediction | "
             + " / ".join(f"{r['floors_pp_m'][0]:.3g}" for r in comp) + " (floor 1); "
-            + " / ".join(f"{r['control_range_n']:.2g}" for r in comp) + " | "
-            + " / ".join(f"{r['paper_floors_pp_m'][0]:.4g}" for r in comp) + "; "
-            + " / ".join(f"{r['paper_control_range_n']:.4g}" for r in comp) + " | - |")
+            + " / ".join(_force(r["control_range_n"], 1) for r in comp) + " | "
+            + " / ".join(f"{r['paper_floors_pp_m'][0]:.4f}" for r in comp) + "; "
+            + " / ".join(_force(r["paper_control_range_n"], 3) for r in comp) + " | - |")
     dd = res["ddsfc_design"]
     pv = dd.get("provenance") or {}
     ver = pv.get("versions") or (pv.get("environment") or {}).get("versions") or {}
@@ -98,8 +105,26 @@ def render(res: dict[str, Any]) -> str:
         out.append(f"| {_BOUNDS[b['controller']]} | {b['delay_margin_s']:.6f} s | {sim} | "
                    f"{src} |")
     out += ["", "The source states a bound only for the gain it published (its SFC); its "
-            "0.105 s for DDSFC is for its own, unpublished, DDSFC gain.",
-            "", f"Rendered by `scripts/render_readme.py` from `docs/results/results.json` "
+            "0.105 s for DDSFC is for its own, unpublished, DDSFC gain."]
+    t2 = {(r["controller"], r["tau_s"]): r for r in res["table2"]}
+    past = t2.get(("SFC (published)", 0.046))
+    pub0 = rows["SFC (published)"]
+    if past is not None:
+        out += ["", "Just past its margin the SFC loop does not blow up in simulation: the "
+                "quadratic drag bounds it in a large limit cycle (floor 1 "
+                f"{past['floors_pp_m'][0]:.3g} m peak to peak at tau = 0.046 s; the source "
+                "reports 3.7 m from a run of unstated length). The TMD stroke is "
+                f"{pub0['stroke_range_m']:.3g} m peak to peak and the peak actuator power "
+                f"{pub0['power_peak_w'] / 1e6:.2g} MW with the published SFC at tau = 0: the "
+                "source's TMD (469 kg driven by 5.7e4 N) is not a buildable device, which the "
+                "report makes visible."]
+    if comp:
+        out += ["", "The comparison controllers are tuned to a force range like the SFC's "
+                f"({_force(pub0['control_range_n'], 1)} N), not the source's "
+                f"{_force(min(r['paper_control_range_n'] for r in comp), 1)}-"
+                f"{_force(max(r['paper_control_range_n'] for r in comp), 1)} N, so their "
+                "amplitudes are not comparable to the source's rows."]
+    out += ["", f"Rendered by `scripts/render_readme.py` from `docs/results/results.json` "
             f"(SCS {res['environment']['versions'].get('scs')}, numpy "
             f"{res['environment']['versions'].get('numpy')})."]
     return "\n".join(out)

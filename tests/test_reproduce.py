@@ -20,7 +20,10 @@ def outdir(tmp_path_factory):
     old = os.environ.get("JACKETCTL_CACHE")
     os.environ["JACKETCTL_CACHE"] = str(cache)
     try:
-        assert main(["reproduce", "--quick", "--out", str(out / "r"), "--json"]) == 0
+        # --redesign: the DDSFC design is made (and cached) in the run; the shipped design
+        # (the default) is tested in test_shipped_design.py
+        assert main(["reproduce", "--quick", "--redesign", "--out", str(out / "r"),
+                     "--json"]) == 0
     finally:
         if old is None:
             os.environ.pop("JACKETCTL_CACHE")
@@ -93,3 +96,27 @@ def test_certified_delays_by_condition(outdir):
         assert r["bessel-legendre"] <= r["delay_margin_s"]
     dd = next(r for r in rows if r["controller"] == "DDSFC (ours)")
     assert dd["jensen"] >= 0.08 - 1e-4  # the design's own certificate level
+
+
+def test_provenance_roles_and_source_bounds(outdir):
+    from jacketctl.provenance import library_versions
+
+    res = json.loads((outdir / "results.json").read_text())
+    v = res["environment"]["versions"]
+    assert v == library_versions() and res["environment"]["code_hash"]
+    assert res["ddsfc_design"]["used"] == "redesigned" and res["ddsfc_design"]["file"] is None
+    assert "--redesign" in res["ddsfc_design"]["made"]
+    roles = {(r["controller"], r["tau_s"]): r["role"] for t in ("table1", "table2", "table3")
+             for r in res[t]}
+    assert roles[("no control", 0.0)] == "fitted"
+    assert roles[("SFC (published)", 0.0)] == "fitted"
+    assert {r for k, r in roles.items() if k not in (("no control", 0.0),
+                                                     ("SFC (published)", 0.0))} == {"prediction"}
+    claims = {b["controller"]: b["paper_claim_s"] for b in res["delay_bounds"]}
+    assert claims == {"SFC (published)": 0.045, "SFC (ours)": None, "DDSFC (ours)": None}
+    for b in res["delay_bounds"]:  # scanned to the first failure, below the 2 x margin cap
+        assert b["simulated_bound_beyond_scan"] is False
+        assert b["simulation"]["cap_s"] == 2 * b["delay_margin_s"]
+        assert b["simulated_first_failure_s"] > b["simulated_bound_s"]
+    md = (outdir / "report.md").read_text()
+    assert "| fitted |" in md and "| prediction |" in md and "DDSFC design used:" in md

@@ -1,7 +1,16 @@
-"""The source paper's published numbers (Section 5), for side-by-side comparison only.
+"""The source paper's published numbers (Section 5): calibration targets and reference columns.
 
-Nothing in jacketctl computes a result from these values: they are the reference
-columns that computed results are printed next to. Source: Zhang, Hu & Tang,
+Two uses, and no other:
+
+* ``jacketctl calibrate`` (:mod:`jacketctl.calibrate`) **fits** the model's free constants
+  (wave-force scale, floor mode shapes) to ``PAPER_TABLE``'s "no control" floors and "SFC
+  tau=0" floors and force range (published SFC gain). On the calibrated preset those rows
+  therefore agree with the source by construction: ``reproduce`` marks them *fitted*
+  (:data:`jacketctl.reproduce.FITTED_ROWS`).
+* Every other value is a reference column printed next to a computed result (a
+  *prediction*); no computation reads it.
+
+Source: Zhang, Hu & Tang,
 "Stabilization control for offshore steel jacket platforms with actuator
 time-delays", Nonlinear Dynamics (2012), doi 10.1007/s11071-012-0559-z.
 """

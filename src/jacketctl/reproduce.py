@@ -2,20 +2,36 @@
 
 On the ``paper-calibrated`` preset (calibrated wave force and floors, its measuring
 choices: x0 = 0, 300 s runs measured over [200, 300] s) with **our own** designs (SFC of
-LMI (8), DDSFC of Propositions 2-3 at tau = 0.08 s) and with the published SFC gain:
+LMI (8), DDSFC of Propositions 2-3 at tau = 0.08 s) and with the published SFC gain.
+Rows the calibration fitted (no control, published SFC at tau = 0) are marked *fitted*, all
+others *predictions*.
+
+The DDSFC design is the first certifiable iterate of a nonconvex (CCL) path, so it moves with
+the SCS patch version. To make the figures the same under every supported solver version,
+reproduce uses the design file shipped in the package (:data:`SHIPPED_DDSFC`, made by
+``scripts/make_shipped_design.py``, with its provenance: versions, date, CCL settings); its
+certificate of (22) is re-checked in numpy on load and the file refused if it fails.
+``redesign=True`` (``--redesign``) designs anew. results.json and the report say which.
+
 
 * Table 1: no control, SFC (ours and published) at tau = 0, DDSFC (ours) at 0.08 s; the
   comparison controllers' rows (NLC, DOFC, ISMC) are computed with representative designs
   of those families (:mod:`jacketctl.controllers`), the source's numbers beside them.
 * Table 2: SFC (published and ours) over the source's delays; Table 3: DDSFC over its delays.
 * Delay bounds per controller: the exact delay margin (:mod:`jacketctl.delay`), the bound
-  found by simulation (largest delay on a 1 ms grid up to which the floor amplitudes stay
-  within 10 % of the tau = 0 level, with the run length), and the source's claim.
+  found by simulation (:func:`jacketctl.simbound.scan_simulated_bound`: largest delay on a
+  1 ms grid up to which the floor amplitudes stay within 10 % of the tau = 0 level, scanned
+  upward until they leave the band, capped at 2 x the exact margin, "beyond the scan" if
+  nothing failed; with the run length), and the source's claim (for its published SFC gain
+  only: it published no other gain).
 * Per case also the TMD stroke range and the peak actuator power |u (zT' - xd')|.
 * Figures like the source's Figs. 2-15.
 
-Outputs in DIR: report.md, report.html, tables/*.csv, figures/*.png, results.json.
-Designs are cached on disk keyed by their inputs (re-verified when loaded).
+Outputs in DIR: report.md, report.html, tables/*.csv, figures/*.png, results.json (with the
+library versions and the design code's hash, ``environment``, and the DDSFC design used,
+``ddsfc_design``). Designs and analyses are cached on disk (:mod:`jacketctl.designcache`),
+keyed by their inputs, the design code's hash and the solver versions, and re-verified when
+loaded.
 """
 
 from __future__ import annotations
