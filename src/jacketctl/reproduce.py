@@ -2,17 +2,7 @@
 
 On the ``paper-calibrated`` preset (calibrated wave force and floors, its measuring
 choices: x0 = 0, 300 s runs measured over [200, 300] s) with **our own** designs (SFC of
-LMI (8), DDSFC of Propositions 2-3 at tau = 0.08 s) and with the published SFC gain.
-Rows the calibration fitted (no control, published SFC at tau = 0) are marked *fitted*, all
-others *predictions*.
-
-The DDSFC design is the first certifiable iterate of a nonconvex (CCL) path, so it moves with
-the SCS patch version. To make the figures the same under every supported solver version,
-reproduce uses the design file shipped in the package (:data:`SHIPPED_DDSFC`, made by
-``scripts/make_shipped_design.py``, with its provenance: versions, date, CCL settings); its
-certificate of (22) is re-checked in numpy on load and the file refused if it fails.
-``redesign=True`` (``--redesign``) designs anew. results.json and the report say which.
-
+LMI (8), DDSFC of Propositions 2-3 at tau = 0.08 s) and with the published SFC gain:
 
 * Table 1: no control, SFC (ours and published) at tau = 0, DDSFC (ours) at 0.08 s; the
   comparison controllers' rows (NLC, DOFC, ISMC) are computed with representative designs
@@ -26,6 +16,16 @@ certificate of (22) is re-checked in numpy on load and the file refused if it fa
   only: it published no other gain).
 * Per case also the TMD stroke range and the peak actuator power |u (zT' - xd')|.
 * Figures like the source's Figs. 2-15.
+
+Rows the calibration fitted (no control, published SFC at tau = 0) are marked *fitted*, all
+others *predictions*.
+
+The DDSFC design is the first certifiable iterate of a nonconvex (CCL) path, so it moves with
+the SCS patch version. To make the figures the same under every supported solver version,
+reproduce uses the design file shipped in the package (:data:`SHIPPED_DDSFC`, made by
+``scripts/make_shipped_design.py``, with its provenance: versions, date, CCL settings); its
+certificate of (22) is re-checked in numpy on load and the file refused if it fails.
+``redesign=True`` (``--redesign``) designs anew. results.json and the report say which.
 
 Outputs in DIR: report.md, report.html, tables/*.csv, figures/*.png, results.json (with the
 library versions and the design code's hash, ``environment``, and the DDSFC design used,
