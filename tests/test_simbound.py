@@ -34,7 +34,8 @@ def _fake(threshold: float, calls: list):
 def test_scan_finds_the_last_grid_delay_below_the_threshold(threshold):
     calls: list = []
     sb = scan_simulated_bound(_fake(threshold, calls), [1.0] * 3, grid_step_s=0.001, cap_s=0.3)
-    expect = math.floor(threshold / 0.001 + 1e-9) * 0.001
+    # the largest grid delay (as the scan rounds it) not above the threshold
+    expect = max(round(k * 0.001, 9) for k in range(1, 301) if round(k * 0.001, 9) <= threshold)
     assert not sb.beyond_scan
     assert sb.bound_s == pytest.approx(expect, abs=1e-9)
     assert sb.first_failure_s == pytest.approx(expect + 0.001, abs=1e-9)
