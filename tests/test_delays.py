@@ -19,6 +19,22 @@ def test_bound_stops_at_first_failure():
     assert _bound(rows, ref) is None
 
 
+def test_bound_is_the_last_delay_within_10_percent():
+    ref = [1.0, 2.0, 4.0]
+
+    def rows(*amps):  # relative amplitude of every floor at tau = 0.01, 0.02, ...
+        return [{"tau_s": 0.01 * (i + 1), "diverged": False,
+                 "floors_pp_m": [a * v for v in ref]} for i, a in enumerate(amps)]
+
+    assert _bound(rows(1.02, 1.09, 0.91, 1.2, 1.0), ref) == 0.03
+    assert _bound(rows(1.05, 1.11, 1.0), ref) == 0.01  # 11 % high fails
+    assert _bound(rows(1.05, 0.89, 1.0), ref) == 0.01  # 11 % low fails
+    assert _bound(rows(1.11), ref) is None
+    one = rows(1.0, 1.0)
+    one[1]["floors_pp_m"][0] *= 1.15  # one floor out of three is enough to fail
+    assert _bound(one, ref) == 0.01
+
+
 def test_report_tables_from_a_result():
     c = {"jensen": 0.04, "wirtinger": 0.043, "bessel-legendre": 0.044}
     res = {"mu": 0.8, "simulation": {"duration_s": 300.0, "window_s": [200.0, 300.0],

@@ -93,3 +93,50 @@ def test_certified_delays_by_condition(outdir):
         assert r["bessel-legendre"] <= r["delay_margin_s"]
     dd = next(r for r in rows if r["controller"] == "DDSFC (ours)")
     assert dd["jensen"] >= 0.08 - 1e-4  # the design's own certificate level
+
+
+# ------------------------------------------------------------------ rules on synthetic rows
+# Unit tests of the flag and the simulated-bound rule (no simulation; the module-scoped
+# ``outdir`` run above is not requested here).
+def _row(floors, u=None):
+    return {"controller": "x", "tau_s": 0.0, "floors_pp_m": floors, "control_range_n": u}
+
+
+def test_rows_beyond_5_percent_of_the_source_are_flagged():
+    from jacketctl.reproduce import _with_paper
+
+    src = [0.2, 0.3, 0.4]
+    r = _with_paper(_row([0.22, 0.3, 0.4]), src, None)  # floor 1 is 10 % high
+    assert r["flagged"] and r["max_abs_deviation"] == pytest.approx(0.10)
+    assert r["floors_pp_deviation"] == pytest.approx([0.10, 0.0, 0.0])
+    assert _with_paper(_row([0.2, 0.3, 0.4 * 0.949]), src, None)["flagged"]  # 5.1 % low
+    assert not _with_paper(_row([0.2 * 1.049, 0.3, 0.4 * 0.951]), src, None)["flagged"]
+    # the control range counts too; a floor the source does not give does not
+    r = _with_paper(_row([0.2, 0.3, 0.4], u=1.1e5), src, 1.0e5)
+    assert r["flagged"] and r["control_range_deviation"] == pytest.approx(0.10)
+    r = _with_paper(_row([0.2, 0.9, 0.4]), [0.2, None, 0.4], None)
+    assert not r["flagged"] and r["floors_pp_deviation"][1] is None
+    r = _with_paper(_row([0.2, 0.3, 0.4]), None, None)  # nothing to compare with
+    assert not r["flagged"] and r["max_abs_deviation"] is None
+
+
+def test_simulated_bound_is_the_last_delay_within_10_percent():
+    from jacketctl.reproduce import _simulated_bound
+
+    base = {"floors_pp_m": [1.0, 2.0, 4.0]}
+
+    def rows(*amps):  # relative amplitude of every floor at tau = 0.01, 0.02, ...
+        return [{"tau_s": 0.01 * (i + 1), "diverged": False,
+                 "floors_pp_m": [a * v for v in base["floors_pp_m"]]}
+                for i, a in enumerate(amps)]
+
+    assert _simulated_bound(rows(1.02, 1.09, 0.91, 1.2, 1.0), base) == 0.03
+    assert _simulated_bound(rows(1.05, 1.11, 1.0), base) == 0.01  # 11 % high fails
+    assert _simulated_bound(rows(1.05, 0.89, 1.0), base) == 0.01  # 11 % low fails
+    assert _simulated_bound(rows(1.11), base) is None
+    r = rows(1.0, 1.0, 1.0)
+    r[1]["diverged"] = True  # a diverged run ends the bound whatever its amplitudes
+    assert _simulated_bound(r, base) == 0.01
+    one = rows(1.0, 1.0)
+    one[1]["floors_pp_m"][2] *= 1.15  # one floor out of three is enough to fail
+    assert _simulated_bound(one, base) == 0.01

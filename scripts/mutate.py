@@ -1,0 +1,367 @@
+#!/usr/bin/env python
+"""Targeted mutation testing: plant known bugs, check that the tests covering them fail.
+
+Run by hand from the repository root (not part of the test suite)::
+
+    python scripts/mutate.py                   # every mutant, table on stdout
+    python scripts/mutate.py --only rk4-weight --only flag-rtol
+    python scripts/mutate.py --json out.json --update-readme
+
+Each mutant is a list of exact text edits (file, original snippet, replacement) and the
+tests that must catch it. For each mutant the script copies ``src/``, ``tests/`` and
+``pyproject.toml`` into a fresh temporary directory, applies the edits there (the working
+tree is never modified), and runs ``pytest -x -q`` on the covering tests with
+``PYTHONPATH`` at the copy's ``src`` (so neither the working tree nor an installed
+package is what is tested) and fresh numba / design caches (so a mutated jitted kernel is
+recompiled and no design computed by the unmutated code is reused).
+
+Outcomes: ``caught`` (the tests fail), ``timeout`` (they do not finish within
+``--timeout``: counted as caught), ``survived`` (they pass), ``not-applied`` (an original
+snippet no longer occurs exactly as often as expected: the table must be updated, a
+mutant must not rot silently), ``error`` (pytest could not run the tests: collection or
+usage error). Before the mutants, the same tests run once on the unmutated copy
+(``baseline``): they must pass, or no result means anything.
+
+Exit status: 0 when every mutant is caught, 1 when one survived or did not apply,
+2 when the baseline fails or the setup is broken.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+BEGIN, END = "<!-- mutation:begin -->", "<!-- mutation:end -->"
+SCHEMA, VERSION = 1, "1"
+
+
+@dataclass(frozen=True)
+class Edit:
+    """Replace ``old`` by ``new`` in ``path`` (relative to the repository root); ``old``
+    must occur exactly ``count`` times (all occurrences are replaced)."""
+
+    path: str
+    old: str
+    new: str
+    count: int = 1
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    what: str
+    edits: tuple[Edit, ...]
+    tests: tuple[str, ...]  # pytest node ids or files (relative to the repository root)
+
+
+COND = "src/jacketctl/synthesis/conditions.py"
+LKF = "src/jacketctl/synthesis/lkf.py"
+TVD = "src/jacketctl/synthesis/tvd.py"
+CERT = "src/jacketctl/synthesis/certificates.py"
+SIM = "src/jacketctl/simulate.py"
+REP = "src/jacketctl/reproduce.py"
+DLS = "src/jacketctl/delays.py"
+DLY = "src/jacketctl/delay.py"
+CAP = "bisect_certified(an, dm if tau_hi is None else tau_hi, tol)"
+
+MUTANTS: tuple[Mutant, ...] = (
+    # --- Wirtinger / Bessel-Legendre coefficients (x4)
+    Mutant("wirtinger-c1-coefficient",
+           "numpy condition: c_1 = x + x_h - 2 v_0 -> x + x_h - v_0",
+           (Edit(COND, "(1.0, 1.0, -2.0, 0.0)", "(1.0, 1.0, -1.0, 0.0)"),),
+           ("tests/test_conditions.py",)),
+    Mutant("bessel-legendre-c2-coefficient",
+           "numpy condition: c_2 = x - x_h - 6 v_1 -> x - x_h - 3 v_1",
+           (Edit(COND, "(1.0, -1.0, 0.0, -6.0)", "(1.0, -1.0, 0.0, -3.0)"),),
+           ("tests/test_conditions.py",)),
+    Mutant("legendre-weights",
+           "numpy condition: Bessel weights (2k + 1) -> (3k + 1) (Jensen's k = 0 kept)",
+           (Edit(COND, "M[sa, sb] -= (2 * k + 1) * a * b * R",
+                 "M[sa, sb] -= (3 * k + 1) * a * b * R"),),
+           ("tests/test_conditions.py",)),
+    Mutant("wirtinger-c1-coefficient-cvxpy",
+           "cvxpy form (analysis and synthesis): c_1 = x + x_h - 2 v_0 -> x + x_h - v_0",
+           (Edit(LKF, 'c.append(E["x"] + E["xh"] - 2 * E["v0"])',
+                 'c.append(E["x"] + E["xh"] - 1 * E["v0"])'),),
+           ("tests/test_conditions.py",)),
+    # --- the certified-delay search
+    Mutant("margin-cap-restored",
+           "certified-delay bisection capped at the exact margin (lkf and tvd)",
+           (Edit(LKF, CAP, "bisect_certified(an, dm, tol)"),
+            Edit(TVD, CAP, "bisect_certified(an, dm, tol)")),
+           ("tests/test_conditions.py", "tests/test_tvdelay.py", "tests/test_cli_design.py")),
+    Mutant("ddsfc-check-at-half-tau",
+           "check_ddsfc builds (22) at tau / 2",
+           (Edit(CERT, "M = lmi22(A, B, D, K, P, Q, R, tau, mu)",
+                 "M = lmi22(A, B, D, K, P, Q, R, tau / 2, mu)"),),
+           ("tests/test_certificates.py", "tests/test_cli_design.py")),
+    # --- reproduce / delays rules
+    Mutant("flag-rtol",
+           "reproduce: rows flagged beyond 50 % instead of 5 % of the source",
+           (Edit(REP, "FLAG_RTOL = 0.05", "FLAG_RTOL = 0.5"),),
+           ("tests/test_reproduce.py::test_rows_beyond_5_percent_of_the_source_are_flagged",)),
+    Mutant("sim-bound-rtol-reproduce",
+           "reproduce: simulated bound within 30 % instead of 10 % of tau = 0",
+           (Edit(REP, "SIM_BOUND_RTOL = 0.10", "SIM_BOUND_RTOL = 0.30"),),
+           ("tests/test_reproduce.py::test_simulated_bound_is_the_last_delay_within_10_percent",)),
+    Mutant("sim-bound-rtol-delays",
+           "delays: simulated bound within 30 % instead of 10 % of tau = 0",
+           (Edit(DLS, "SIM_BOUND_RTOL = 0.10", "SIM_BOUND_RTOL = 0.30"),),
+           ("tests/test_delays.py",)),
+    # --- simulator kernel
+    Mutant("rk4-weight",
+           "RK4 update k1 + 2 k2 + 2 k3 + k4 -> k1 + 3 k2 + 2 k3 + k4",
+           (Edit(SIM, "ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i]",
+                 "ks[0, i] + 3.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i]"),),
+           ("tests/test_simulate.py",)),
+    Mutant("hermite-jump-side",
+           "delayed-input interpolant on the step starting at t = tau uses x'(tau-) "
+           "(before the jump of u) instead of x'(tau+)",
+           (Edit(SIM, "d0 = kfl[ptr]\n",
+                 "d0 = kfr[ptr - 1] if ptr == idx_tau else kfl[ptr]\n"),),
+           ("tests/test_simulate.py",)),
+    # --- exact delay margin
+    Mutant("margin-crossing-direction",
+           "delay margin: crossings where |L| increases through 1 taken as destabilising",
+           (Edit(DLY, "per_freq.append((w, phase / w, _TWO_PI / w, dg < 0.0))",
+                 "per_freq.append((w, phase / w, _TWO_PI / w, dg > 0.0))"),),
+           ("tests/test_delay.py",)),
+)
+
+
+# ------------------------------------------------------------------ running
+def _copy_tree(dst: Path) -> None:
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".pytest_cache", ".hypothesis",
+                                    "*.egg-info")
+    for d in ("src", "tests"):
+        shutil.copytree(ROOT / d, dst / d, ignore=ignore)
+    shutil.copy2(ROOT / "pyproject.toml", dst / "pyproject.toml")
+
+
+def _apply(m: Mutant, dst: Path) -> list[str]:
+    """Apply the edits of ``m`` in the copy ``dst``; return the problems (empty: applied)."""
+    problems = []
+    for e in m.edits:
+        f = dst / e.path
+        if e.old == e.new:
+            problems.append(f"{e.path}: replacement equals the original")
+            continue
+        text = f.read_text() if f.exists() else ""
+        found = text.count(e.old)
+        if found != e.count:
+            problems.append(f"{e.path}: snippet {e.old!r} found {found} times, "
+                            f"expected {e.count}")
+            continue
+        f.write_text(text.replace(e.old, e.new))
+    if not problems:
+        for path in sorted({e.path for e in m.edits}):
+            r = subprocess.run([sys.executable, "-m", "py_compile", str(dst / path)],
+                               capture_output=True, text=True)
+            if r.returncode != 0:
+                problems.append(f"{path}: mutated file does not compile: {r.stderr.strip()}")
+    return problems
+
+
+def _env(dst: Path, scratch: Path) -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(dst / "src")
+    env["NUMBA_CACHE_DIR"] = str(scratch / "numba")  # a mutated kernel is compiled afresh
+    env["JACKETCTL_CACHE"] = str(scratch / "jacketctl")  # no design from unmutated code
+    env["XDG_CACHE_HOME"] = str(scratch / "xdg")
+    env["MPLBACKEND"] = "Agg"
+    env["PYTHONDONTWRITEBYTECODE"] = "1"
+    env.pop("PYTEST_ADDOPTS", None)
+    return env
+
+
+def _pytest(dst: Path, tests: Sequence[str], env: dict[str, str],
+            timeout: float) -> tuple[str, int | None, float, str]:
+    """Run pytest in the copy; (outcome, return code, seconds, last output lines)."""
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
+           "--no-header", *tests]
+    t0 = time.perf_counter()
+    # own process group: a timeout or Ctrl-C ends pytest and whatever it started
+    p = subprocess.Popen(cmd, cwd=dst, env=env, stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        out, _ = p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        out, _ = p.communicate()
+        return "timeout", None, time.perf_counter() - t0, _tail(out)
+    except BaseException:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.wait()
+        raise
+    dt = time.perf_counter() - t0
+    # pytest: 0 all passed, 1 some failed; 2-5 interrupted/internal/usage/no tests
+    outcome = {0: "passed", 1: "failed"}.get(p.returncode, "error")
+    return outcome, p.returncode, dt, _tail(out)
+
+
+def _tail(out: str, n: int = 6) -> str:
+    lines = [ln for ln in (out or "").splitlines() if ln.strip()]
+    return "\n".join(lines[-n:])
+
+
+def _check_import(dst: Path, env: dict[str, str]) -> None:
+    r = subprocess.run([sys.executable, "-c", "import jacketctl; print(jacketctl.__file__)"],
+                       cwd=dst, env=env, capture_output=True, text=True)
+    got = Path(r.stdout.strip()).resolve() if r.returncode == 0 else None
+    if got is None or not got.is_relative_to((dst / "src").resolve()):
+        raise SystemExit(f"mutate.py: jacketctl is not imported from the copy "
+                         f"({r.stdout.strip() or r.stderr.strip()})")
+
+
+def run_mutant(m: Mutant, timeout: float) -> dict:
+    with tempfile.TemporaryDirectory(prefix=f"mut-{m.name}-") as tmp:
+        dst, scratch = Path(tmp) / "repo", Path(tmp) / "scratch"
+        _copy_tree(dst)
+        problems = _apply(m, dst)
+        row = {"name": m.name, "what": m.what, "files": sorted({e.path for e in m.edits}),
+               "tests": list(m.tests)}
+        if problems:
+            return {**row, "status": "not-applied", "seconds": 0.0, "detail": problems}
+        env = _env(dst, scratch)
+        _check_import(dst, env)
+        outcome, code, dt, tail = _pytest(dst, m.tests, env, timeout)
+    status = {"failed": "caught", "passed": "survived"}.get(outcome, outcome)
+    return {**row, "status": status, "seconds": round(dt, 1), "pytest_returncode": code,
+            "detail": tail}
+
+
+def run_baseline(mutants: Sequence[Mutant], timeout: float) -> dict:
+    tests = list(dict.fromkeys(t for m in mutants for t in m.tests))
+    with tempfile.TemporaryDirectory(prefix="mut-baseline-") as tmp:
+        dst, scratch = Path(tmp) / "repo", Path(tmp) / "scratch"
+        _copy_tree(dst)
+        env = _env(dst, scratch)
+        _check_import(dst, env)
+        outcome, code, dt, tail = _pytest(dst, tests, env, timeout)
+    return {"status": outcome, "seconds": round(dt, 1), "pytest_returncode": code,
+            "tests": tests, "detail": tail}
+
+
+# ------------------------------------------------------------------ reporting
+CAUGHT = ("caught", "timeout")
+
+
+def _commit() -> str | None:
+    try:
+        r = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                           capture_output=True, text=True, check=True)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "src", "tests"],
+                               cwd=ROOT, capture_output=True, text=True).stdout.strip()
+        return r.stdout.strip() + ("+dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
+def markdown(result: dict) -> str:
+    rows = result["mutants"]
+    n_caught = sum(r["status"] in CAUGHT for r in rows)
+    base = result["baseline"]
+    base_s = "" if base["seconds"] is None else f", {base['seconds']:.0f} s"
+    lines = [
+        f"Last run: **{n_caught}/{len(rows)} mutants caught**, "
+        f"{result['total_seconds'] / 60:.1f} min in all (baseline {base['status']}{base_s}), "
+        f"commit {result['commit'] or 'unknown'}.",
+        "",
+        "| mutant | planted bug | caught by | result | s |",
+        "|---|---|---|---|---:|",
+    ]
+    for r in rows:
+        tests = ", ".join(f"`{t.removeprefix('tests/')}`" for t in r["tests"])
+        lines.append(f"| `{r['name']}` | {r['what']} | {tests} | {r['status']} | "
+                     f"{r['seconds']:.0f} |")
+    return "\n".join(lines)
+
+
+def update_readme(block: str, path: Path = README) -> None:
+    text = path.read_text()
+    pat = re.compile(re.escape(BEGIN) + r".*?" + re.escape(END), re.S)
+    if len(pat.findall(text)) != 1:
+        raise SystemExit(f"mutate.py: {path.name} needs exactly one {BEGIN} ... {END} block")
+    path.write_text(pat.sub(lambda _: f"{BEGIN}\n{block}\n{END}", text))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--only", action="append", metavar="NAME",
+                    help="run only this mutant (repeatable)")
+    ap.add_argument("--list", action="store_true", help="list the mutants and exit")
+    ap.add_argument("--timeout", type=float, default=300.0,
+                    help="seconds per pytest run (default 300)")
+    ap.add_argument("--no-baseline", action="store_true",
+                    help="skip the unmutated run of the covering tests")
+    ap.add_argument("--json", metavar="PATH", help="write the result as JSON to PATH")
+    ap.add_argument("--update-readme", action="store_true",
+                    help="rewrite the README block between the mutation markers "
+                         "(only with all mutants and the baseline)")
+    a = ap.parse_args(argv)
+
+    if a.list:
+        for m in MUTANTS:
+            print(f"{m.name:34s} {m.what}")
+        return 0
+    chosen = list(MUTANTS)
+    if a.only:
+        unknown = set(a.only) - {m.name for m in MUTANTS}
+        if unknown:
+            print(f"mutate.py: unknown mutant(s): {', '.join(sorted(unknown))}",
+                  file=sys.stderr)
+            return 2
+        chosen = [m for m in MUTANTS if m.name in a.only]
+    if a.update_readme and (a.only or a.no_baseline):
+        print("mutate.py: --update-readme records complete runs only "
+              "(no --only, no --no-baseline)", file=sys.stderr)
+        return 2
+
+    t0 = time.perf_counter()
+    baseline = {"status": "skipped", "seconds": None}
+    if not a.no_baseline:
+        print("baseline (unmutated) ...", flush=True)
+        baseline = run_baseline(chosen, a.timeout)
+        print(f"  {baseline['status']} in {baseline['seconds']:.0f} s", flush=True)
+        if baseline["status"] != "passed":
+            print(baseline["detail"], file=sys.stderr)
+            print("mutate.py: the covering tests fail without any mutation", file=sys.stderr)
+            return 2
+    rows = []
+    for m in chosen:
+        print(f"{m.name} ...", flush=True)
+        r = run_mutant(m, a.timeout)
+        rows.append(r)
+        print(f"  {r['status']} ({r['seconds']:.0f} s)", flush=True)
+        if r["status"] not in CAUGHT:
+            detail = r["detail"] if isinstance(r["detail"], str) else "\n".join(r["detail"])
+            print("    " + detail.replace("\n", "\n    "), flush=True)
+    result = {"schema": SCHEMA, "version": VERSION, "commit": _commit(),
+              "total_seconds": round(time.perf_counter() - t0, 1), "baseline": baseline,
+              "mutants": rows,
+              "all_caught": all(r["status"] in CAUGHT for r in rows)}
+    block = markdown(result)
+    print()
+    print(block)
+    if a.json:
+        Path(a.json).write_text(json.dumps(result, indent=2, allow_nan=False) + "\n")
+    if a.update_readme:
+        update_readme(block)
+    return 0 if result["all_caught"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
