@@ -76,27 +76,37 @@ REP = "src/jacketctl/reproduce.py"
 DLS = "src/jacketctl/delays.py"
 DLY = "src/jacketctl/delay.py"
 CAP = "bisect_certified(an, dm if tau_hi is None else tau_hi, tol)"
+COND_TESTS = ("tests/test_conditions.py", "tests/test_cli_design.py")
 
 MUTANTS: tuple[Mutant, ...] = (
-    # --- Wirtinger / Bessel-Legendre coefficients (x4)
-    Mutant("wirtinger-c1-coefficient",
-           "numpy condition: c_1 = x + x_h - 2 v_0 -> x + x_h - v_0",
-           (Edit(COND, "(1.0, 1.0, -2.0, 0.0)", "(1.0, 1.0, -1.0, 0.0)"),),
-           ("tests/test_conditions.py",)),
-    Mutant("bessel-legendre-c2-coefficient",
-           "numpy condition: c_2 = x - x_h - 6 v_1 -> x - x_h - 3 v_1",
-           (Edit(COND, "(1.0, -1.0, 0.0, -6.0)", "(1.0, -1.0, 0.0, -3.0)"),),
-           ("tests/test_conditions.py",)),
+    # --- Wirtinger / Bessel-Legendre coefficients (x4). Each is planted consistently in
+    # the numpy form (conditions.py, the independent check) and the cvxpy form (lkf.py:
+    # analysis and synthesis), so the test that the two forms agree cannot see it: only
+    # tests of what the conditions certify can.
+    Mutant("wirtinger-c1-v0",
+           "Wirtinger term c_1 = x + x_h - 2 v_0 -> x + x_h - v_0 (numpy and cvxpy forms)",
+           (Edit(COND, "(1.0, 1.0, -2.0, 0.0)", "(1.0, 1.0, -1.0, 0.0)"),
+            Edit(LKF, 'c.append(E["x"] + E["xh"] - 2 * E["v0"])',
+                 'c.append(E["x"] + E["xh"] - 1 * E["v0"])')),
+           COND_TESTS),
+    Mutant("bessel-legendre-c2-v1",
+           "Bessel-Legendre term c_2 = x - x_h - 6 v_1 -> x - x_h - 3 v_1 (both forms)",
+           (Edit(COND, "(1.0, -1.0, 0.0, -6.0)", "(1.0, -1.0, 0.0, -3.0)"),
+            Edit(LKF, 'c.append(E["x"] - E["xh"] - 6 * E["v1"])',
+                 'c.append(E["x"] - E["xh"] - 3 * E["v1"])')),
+           COND_TESTS),
+    Mutant("bessel-legendre-c2-xh",
+           "Bessel-Legendre term c_2 = x - x_h - 6 v_1 -> x + x_h - 6 v_1 (both forms)",
+           (Edit(COND, "(1.0, -1.0, 0.0, -6.0)", "(1.0, 1.0, 0.0, -6.0)"),
+            Edit(LKF, 'c.append(E["x"] - E["xh"] - 6 * E["v1"])',
+                 'c.append(E["x"] + E["xh"] - 6 * E["v1"])')),
+           COND_TESTS),
     Mutant("legendre-weights",
-           "numpy condition: Bessel weights (2k + 1) -> (3k + 1) (Jensen's k = 0 kept)",
+           "Bessel weights (2k + 1) -> (3k + 1), Jensen's k = 0 kept (both forms)",
            (Edit(COND, "M[sa, sb] -= (2 * k + 1) * a * b * R",
-                 "M[sa, sb] -= (3 * k + 1) * a * b * R"),),
-           ("tests/test_conditions.py",)),
-    Mutant("wirtinger-c1-coefficient-cvxpy",
-           "cvxpy form (analysis and synthesis): c_1 = x + x_h - 2 v_0 -> x + x_h - v_0",
-           (Edit(LKF, 'c.append(E["x"] + E["xh"] - 2 * E["v0"])',
-                 'c.append(E["x"] + E["xh"] - 1 * E["v0"])'),),
-           ("tests/test_conditions.py",)),
+                 "M[sa, sb] -= (3 * k + 1) * a * b * R"),
+            Edit(LKF, "- (2 * k + 1) * (c.T @ R", "- (3 * k + 1) * (c.T @ R", count=2)),
+           COND_TESTS),
     # --- the certified-delay search
     Mutant("margin-cap-restored",
            "certified-delay bisection capped at the exact margin (lkf and tvd)",
@@ -188,8 +198,9 @@ def _env(dst: Path, scratch: Path) -> dict[str, str]:
 
 
 def _pytest(dst: Path, tests: Sequence[str], env: dict[str, str],
-            timeout: float) -> tuple[str, int | None, float, str]:
-    """Run pytest in the copy; (outcome, return code, seconds, last output lines)."""
+            timeout: float) -> tuple[str, int | None, float, str, list[str]]:
+    """Run pytest in the copy; (outcome, return code, seconds, last output lines, failed
+    test ids)."""
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
            "--no-header", *tests]
     t0 = time.perf_counter()
@@ -201,7 +212,7 @@ def _pytest(dst: Path, tests: Sequence[str], env: dict[str, str],
     except subprocess.TimeoutExpired:
         os.killpg(p.pid, signal.SIGKILL)
         out, _ = p.communicate()
-        return "timeout", None, time.perf_counter() - t0, _tail(out)
+        return "timeout", None, time.perf_counter() - t0, _tail(out), []
     except BaseException:
         os.killpg(p.pid, signal.SIGKILL)
         p.wait()
@@ -209,7 +220,8 @@ def _pytest(dst: Path, tests: Sequence[str], env: dict[str, str],
     dt = time.perf_counter() - t0
     # pytest: 0 all passed, 1 some failed; 2-5 interrupted/internal/usage/no tests
     outcome = {0: "passed", 1: "failed"}.get(p.returncode, "error")
-    return outcome, p.returncode, dt, _tail(out)
+    failed = re.findall(r"^FAILED (\S+)", out or "", re.M)
+    return outcome, p.returncode, dt, _tail(out), failed
 
 
 def _tail(out: str, n: int = 6) -> str:
@@ -237,10 +249,10 @@ def run_mutant(m: Mutant, timeout: float) -> dict:
             return {**row, "status": "not-applied", "seconds": 0.0, "detail": problems}
         env = _env(dst, scratch)
         _check_import(dst, env)
-        outcome, code, dt, tail = _pytest(dst, m.tests, env, timeout)
+        outcome, code, dt, tail, failed = _pytest(dst, m.tests, env, timeout)
     status = {"failed": "caught", "passed": "survived"}.get(outcome, outcome)
     return {**row, "status": status, "seconds": round(dt, 1), "pytest_returncode": code,
-            "detail": tail}
+            "failed_tests": failed, "detail": tail}
 
 
 def run_baseline(mutants: Sequence[Mutant], timeout: float) -> dict:
@@ -250,7 +262,7 @@ def run_baseline(mutants: Sequence[Mutant], timeout: float) -> dict:
         _copy_tree(dst)
         env = _env(dst, scratch)
         _check_import(dst, env)
-        outcome, code, dt, tail = _pytest(dst, tests, env, timeout)
+        outcome, code, dt, tail, _ = _pytest(dst, tests, env, timeout)
     return {"status": outcome, "seconds": round(dt, 1), "pytest_returncode": code,
             "tests": tests, "detail": tail}
 
@@ -280,12 +292,20 @@ def markdown(result: dict) -> str:
         f"{result['total_seconds'] / 60:.1f} min in all (baseline {base['status']}{base_s}), "
         f"commit {result['commit'] or 'unknown'}.",
         "",
-        "| mutant | planted bug | caught by | result | s |",
+        "| mutant | planted bug | tests run | result | s |",
         "|---|---|---|---|---:|",
     ]
+
+    def cell(text: str) -> str:
+        return text.replace("|", "\\|")
+
     for r in rows:
-        tests = ", ".join(f"`{t.removeprefix('tests/')}`" for t in r["tests"])
-        lines.append(f"| `{r['name']}` | {r['what']} | {tests} | {r['status']} | "
+        files = dict.fromkeys(t.split("::")[0].removeprefix("tests/") for t in r["tests"])
+        tests = ", ".join(f"`{f}`" for f in files)
+        res = r["status"]
+        if r.get("failed_tests"):  # the first test that failed (-x: usually the only one)
+            res += f" by `{r['failed_tests'][0].split('::', 1)[-1]}`"
+        lines.append(f"| `{r['name']}` | {cell(r['what'])} | {tests} | {cell(res)} | "
                      f"{r['seconds']:.0f} |")
     return "\n".join(lines)
 
