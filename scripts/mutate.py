@@ -289,8 +289,9 @@ def markdown(result: dict) -> str:
     base_s = "" if base["seconds"] is None else f", {base['seconds']:.0f} s"
     lines = [
         f"Last run: **{n_caught}/{len(rows)} mutants caught**, "
-        f"{result['total_seconds'] / 60:.1f} min in all (baseline {base['status']}{base_s}), "
-        f"commit {result['commit'] or 'unknown'}.",
+        f"{result['total_seconds'] / 60:.1f} min in all (baseline {base['status']}{base_s}; "
+        f"load average {result['load_average_at_start']} on {result['cpus']} CPUs at the "
+        f"start), commit {result['commit'] or 'unknown'}.",
         "",
         "| mutant | planted bug | tests run | result | s |",
         "|---|---|---|---|---:|",
@@ -351,6 +352,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
     t0 = time.perf_counter()
+    load = round(os.getloadavg()[0], 1) if hasattr(os, "getloadavg") else None
     baseline = {"status": "skipped", "seconds": None}
     if not a.no_baseline:
         print("baseline (unmutated) ...", flush=True)
@@ -371,6 +373,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print("    " + detail.replace("\n", "\n    "), flush=True)
     result = {"schema": SCHEMA, "version": VERSION, "commit": _commit(),
               "total_seconds": round(time.perf_counter() - t0, 1), "baseline": baseline,
+              "load_average_at_start": load, "cpus": os.cpu_count(),
               "mutants": rows,
               "all_caught": all(r["status"] in CAUGHT for r in rows)}
     block = markdown(result)
@@ -384,4 +387,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:  # pytest's process group is killed, the copies removed
+        print("mutate.py: interrupted", file=sys.stderr)
+        sys.exit(130)
