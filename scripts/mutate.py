@@ -275,7 +275,8 @@ def _commit() -> str | None:
     try:
         r = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
                            capture_output=True, text=True, check=True)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "src", "tests"],
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "src", "tests",
+                                "scripts"],
                                cwd=ROOT, capture_output=True, text=True).stdout.strip()
         return r.stdout.strip() + ("+dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
