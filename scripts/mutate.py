@@ -15,14 +15,15 @@ tree is never modified), and runs ``pytest -x -q`` on the covering tests with
 package is what is tested) and fresh numba / design caches (so a mutated jitted kernel is
 recompiled and no design computed by the unmutated code is reused).
 
-Outcomes: ``caught`` (the tests fail), ``timeout`` (they do not finish within
-``--timeout``: counted as caught), ``survived`` (they pass), ``not-applied`` (an original
-snippet no longer occurs exactly as often as expected: the table must be updated, a
-mutant must not rot silently), ``error`` (pytest could not run the tests: collection or
-usage error). Before the mutants, the same tests run once on the unmutated copy
-(``baseline``): they must pass, or no result means anything.
+Outcomes: ``caught`` (the tests fail), ``survived`` (they pass), ``timeout`` (they do
+not finish within ``--timeout``: not counted as caught, a slow mutant is not a detected
+one), ``not-applied`` (an original snippet no longer occurs exactly as often as expected,
+or the mutated file does not compile: the table must be updated, a mutant must not rot
+silently), ``error`` (pytest could not run the tests: collection or usage error).
+Before the mutants, the same tests run once on the unmutated copy (``baseline``): they
+must pass, or no result means anything.
 
-Exit status: 0 when every mutant is caught, 1 when one survived or did not apply,
+Exit status: 0 when every mutant is caught, 1 when one survived, timed out or did not apply,
 2 when the baseline fails or the setup is broken.
 """
 
@@ -268,7 +269,7 @@ def run_baseline(mutants: Sequence[Mutant], timeout: float) -> dict:
 
 
 # ------------------------------------------------------------------ reporting
-CAUGHT = ("caught", "timeout")
+CAUGHT = ("caught",)
 
 
 def _commit() -> str | None:
@@ -325,8 +326,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--only", action="append", metavar="NAME",
                     help="run only this mutant (repeatable)")
     ap.add_argument("--list", action="store_true", help="list the mutants and exit")
-    ap.add_argument("--timeout", type=float, default=300.0,
-                    help="seconds per pytest run (default 300)")
+    ap.add_argument("--timeout", type=float, default=600.0,
+                    help="seconds per pytest run (default 600)")
     ap.add_argument("--no-baseline", action="store_true",
                     help="skip the unmutated run of the covering tests")
     ap.add_argument("--json", metavar="PATH", help="write the result as JSON to PATH")
