@@ -120,3 +120,28 @@ def test_provenance_roles_and_source_bounds(outdir):
         assert b["simulated_first_failure_s"] > b["simulated_bound_s"]
     md = (outdir / "report.md").read_text()
     assert "| fitted |" in md and "| prediction |" in md and "DDSFC design used:" in md
+
+
+# ------------------------------------------------------------------ rules on synthetic rows
+# Unit tests of the flag (no simulation; the module-scoped
+# ``outdir`` run above is not requested here).
+def _row(floors, u=None):
+    return {"controller": "x", "tau_s": 0.0, "floors_pp_m": floors, "control_range_n": u}
+
+
+def test_rows_beyond_5_percent_of_the_source_are_flagged():
+    from jacketctl.reproduce import _with_paper
+
+    src = [0.2, 0.3, 0.4]
+    r = _with_paper(_row([0.22, 0.3, 0.4]), src, None)  # floor 1 is 10 % high
+    assert r["flagged"] and r["max_abs_deviation"] == pytest.approx(0.10)
+    assert r["floors_pp_deviation"] == pytest.approx([0.10, 0.0, 0.0])
+    assert _with_paper(_row([0.2, 0.3, 0.4 * 0.949]), src, None)["flagged"]  # 5.1 % low
+    assert not _with_paper(_row([0.2 * 1.049, 0.3, 0.4 * 0.951]), src, None)["flagged"]
+    # the control range counts too; a floor the source does not give does not
+    r = _with_paper(_row([0.2, 0.3, 0.4], u=1.1e5), src, 1.0e5)
+    assert r["flagged"] and r["control_range_deviation"] == pytest.approx(0.10)
+    r = _with_paper(_row([0.2, 0.9, 0.4]), [0.2, None, 0.4], None)
+    assert not r["flagged"] and r["floors_pp_deviation"][1] is None
+    r = _with_paper(_row([0.2, 0.3, 0.4]), None, None)  # nothing to compare with
+    assert not r["flagged"] and r["max_abs_deviation"] is None
