@@ -1,15 +1,15 @@
-"""Make the DDSFC design file that ``jacketctl reproduce`` uses (package data).
+"""Make the DDSFC design file that ``jacketctl reproduce`` and ``delays`` use (package data).
 
 Run from a checkout (developers only; it writes into the source tree)::
 
     python scripts/make_shipped_design.py [--out FILE]   # default: the package data file
 
 Designs DDSFC at tau = 0.08 s on the ``paper-calibrated`` preset with the default CCL
-settings (:func:`jacketctl.reproduce.make_ddsfc_design`), checks its certificate of (22) in
+settings (:func:`jacketctl.shipped.make_ddsfc_design`), checks its certificate of (22) in
 numpy, and writes it with its provenance: the script, the date (UTC), the library versions
 (numpy, scipy, cvxpy, SCS, Clarabel, numba, jacketctl), the design code's hash, the CCL
-settings, the plant's hash, and how the certificate was found. ``reproduce`` re-checks the
-certificate on load and refuses the file if it fails; ``reproduce --redesign`` designs anew.
+settings, the plant's hash, and how the certificate was found. Both commands re-check the
+certificate on load and refuse the file if it fails; ``--redesign`` designs anew.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ def main() -> int:
     from jacketctl.designfile import save_design
     from jacketctl.presets import get_preset
     from jacketctl.provenance import code_hash, library_versions
-    from jacketctl.reproduce import (
+    from jacketctl.shipped import (
         DDSFC_DESIGN_TAU,
         SHIPPED_DDSFC,
         load_shipped_ddsfc,
@@ -60,7 +60,7 @@ def main() -> int:
     }
     out = save_design(a.out, gain=d["gain"], kind="ddsfc", tau_s=DDSFC_DESIGN_TAU,
                       mu=preset.mu, certificate=d["certificate"], provenance=prov)
-    back = load_shipped_ddsfc(A, B, D, preset.mu, out)  # the check reproduce runs
+    back = load_shipped_ddsfc(A, B, D, preset.mu, out)  # the check reproduce and delays run
     print(f"wrote {out}: K = [{', '.join(f'{k:.6g}' for k in d['gain'])}], exact margin "
           f"{d['delay_margin_s']:.6f} s, SCS {prov['versions']['scs']}, (22) max eig "
           f"{back['lmi_max_eig']:.3e}")

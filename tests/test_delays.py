@@ -6,6 +6,10 @@ The full run (designs, analyses, ~250 wave simulations) takes minutes; it is exe
 
 from __future__ import annotations
 
+import json
+
+import numpy as np
+
 from jacketctl.cli import main
 from jacketctl.delays import report_tables
 from jacketctl.simbound import bound_from_rows as _bound
@@ -56,3 +60,63 @@ def test_cli_rejects_config(capsys, tmp_path):
     cfg.write_text("w1 = 1.8\n")
     assert main(["delays", "--config", str(cfg), "--json"]) == 2
     assert '"schema": 1' in capsys.readouterr().out
+
+
+# ------------------------------------------------------------------ the DDSFC design
+def test_delays_uses_the_shipped_ddsfc_design(tmp_path):
+    """The DDSFC row of ``delays`` is the design file shipped in the package (the same as
+    reproduce's), re-checked on load; nothing is designed and the record says so."""
+    from jacketctl.delays import DelaysSettings, ddsfc_design
+    from jacketctl.designfile import load_design
+    from jacketctl.presets import get_preset
+    from jacketctl.shipped import SHIPPED_DDSFC, ddsfc_design_record, shipped_ddsfc_path
+
+    pre = get_preset("paper-calibrated")
+    A, B, D = pre.platform.matrices()
+    d = ddsfc_design(A, B, D, pre.mu, DelaysSettings(cache_dir=str(tmp_path)))
+    doc = load_design(shipped_ddsfc_path())
+    assert d["origin"] == "shipped" and d["file"] == SHIPPED_DDSFC
+    assert np.array_equal(d["gain"], doc["gain"]) and d["lmi_max_eig"] < 0
+    rec = ddsfc_design_record(d)
+    assert rec["used"] == "shipped" and rec["provenance"]["versions"]["scs"]
+    assert "shipped design file" in rec["made"]
+    assert not list(tmp_path.iterdir())  # nothing designed, nothing cached
+
+
+def test_delays_refuses_a_failing_shipped_design(tmp_path, monkeypatch, capsys):
+    import jacketctl.shipped as sh
+    from jacketctl.designfile import load_design, save_design
+
+    doc = load_design(sh.shipped_ddsfc_path())
+    bad = tmp_path / sh.SHIPPED_DDSFC
+    save_design(bad, gain=doc["gain"] * 3.0, kind="ddsfc", tau_s=doc["tau_s"], mu=doc["mu"],
+                certificate=doc["certificate"], provenance=doc["provenance"])
+    monkeypatch.setattr(sh, "shipped_ddsfc_path", lambda: bad)
+    monkeypatch.setenv("JACKETCTL_CACHE", str(tmp_path / "cache"))
+    assert main(["delays", "--json"]) == 3
+    out, err = capsys.readouterr()
+    msg = json.loads(out)["error"]
+    assert "fails its certificate of (22)" in msg and "jacketctl delays --redesign" in msg
+    assert "Traceback" not in err
+
+
+def test_delays_redesign_designs_anew(tmp_path):
+    """``redesign``: a new CCL design (cached), certified, recorded as redesigned."""
+    from jacketctl.delays import DelaysSettings, ddsfc_design
+    from jacketctl.presets import get_preset
+    from jacketctl.shipped import ddsfc_design_record
+    from jacketctl.synthesis.certificates import check_ddsfc
+
+    pre = get_preset("paper-calibrated")
+    A, B, D = pre.platform.matrices()
+    s = DelaysSettings(cache_dir=str(tmp_path), redesign=True)
+    d = ddsfc_design(A, B, D, pre.mu, s)
+    c = {k: np.asarray(v) for k, v in d["certificate"].items()}
+    assert check_ddsfc(A, B, D, np.asarray(d["gain"]), c["P"], c["Q"], c["R"], 0.08,
+                       pre.mu).certified
+    rec = ddsfc_design_record(d)
+    assert rec["used"] == "redesigned" and rec["file"] is None
+    assert rec["provenance"]["ccl_solver"] == "SCS" and "environment" in rec["provenance"]
+    assert len(list(tmp_path.glob("ddsfc-*.json"))) == 1
+    again = ddsfc_design(A, B, D, pre.mu, s)  # from the cache now, same gain
+    assert np.array_equal(np.asarray(again["gain"]), np.asarray(d["gain"]))

@@ -257,6 +257,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true",
                    help="5 ms delay grid for the simulated bounds (instead of 1 ms)")
     p.add_argument("--no-cache", action="store_true", help="redesign instead of using the cache")
+    p.add_argument("--redesign", action="store_true",
+                   help="design DDSFC anew instead of using the design file shipped with "
+                   "jacketctl (its certificate is re-checked either way)")
 
     p = sub.add_parser("reproduce", help="reproduce the source's Section 5 (tables, delay "
                        "bounds, figures) side by side with its numbers")
@@ -1241,7 +1244,7 @@ def cmd_delays(args) -> dict[str, Any]:
 
     _refuse_uncalibrated("delays", args.preset)
     settings = DelaysSettings(preset=args.preset, grid_step_s=0.005 if args.quick else 0.001,
-                              use_cache=not args.no_cache)
+                              use_cache=not args.no_cache, redesign=args.redesign)
     log = _stderr_log
     from .synthesis.errors import DesignError
 

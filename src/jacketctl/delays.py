@@ -4,8 +4,12 @@ Designs (on the preset's plant, mu of eq. (5) from the preset):
 
 * ``SFC (ours)``: LMI (8) (:func:`jacketctl.synthesis.sfc.design_sfc`, feasp objective);
 * ``SFC (published)``: the source's gain ``paper-sfc`` (no design, for comparison);
-* ``DDSFC (Jensen, paper)``: Propositions 2-3 by cone complementarity at tau = 0.08 s
-  (:func:`jacketctl.synthesis.ddsfc.design_ddsfc`), as in the source;
+* ``DDSFC (Jensen, paper)``: Propositions 2-3 by cone complementarity at tau = 0.08 s, as
+  in the source: the design file shipped in the package (:mod:`jacketctl.shipped`, the same
+  as ``reproduce``'s; its certificate of (22) re-checked on load), because the CCL path moves
+  with the SCS patch version; ``redesign=True`` (``--redesign``) designs anew
+  (:func:`jacketctl.synthesis.ddsfc.design_ddsfc`). The result's ``ddsfc_design`` says which
+  design was used and how it was made;
 * ``Wirtinger`` / ``Bessel-Legendre``: the design at the largest delay the
   Finsler/congruence synthesis certifies (:func:`jacketctl.synthesis.lkf.max_certified_delay`);
 * ``margin-optimal``: :func:`jacketctl.synthesis.margin_opt.design_margin_optimal` (exact delay
@@ -40,11 +44,21 @@ import numpy as np
 
 from .designcache import cache_root, cached
 from .jsonsafe import jsonable
+from .shipped import (
+    DDSFC_DESIGN_TAU,
+    ccl_settings,
+    ddsfc_design_record,
+    describe_ddsfc,
+    load_shipped_ddsfc,
+    make_ddsfc_design,
+)
 from .simbound import COARSE_FACTOR, SCAN_CAP_FACTOR, scan_cap, scan_simulated_bound
 
-__all__ = ["DelaysSettings", "run_delays", "report_tables", "DDSFC_TAU", "AMPLITUDE_FACTOR"]
+__all__ = ["DelaysSettings", "run_delays", "report_tables", "ddsfc_design", "DDSFC_TAU",
+           "AMPLITUDE_FACTOR"]
 
-DDSFC_TAU = 0.08  # s, the source's design delay
+DDSFC_TAU = DDSFC_DESIGN_TAU  # s, the source's design delay (the shipped design's)
+CONDITION_DDSFC = "(22) (CCL, Proposition 3)"
 AMPLITUDE_FACTOR = 1.1  # margin-optimal: proxy amplitudes within 10 % of the SFC's
 ANALYSIS_TOL = 1e-4  # s, bisection tolerance of the fixed-K analysis
 DESIGN_TOL = 1e-3  # s, bisection tolerance of the Wirtinger / Bessel-Legendre designs
@@ -53,13 +67,15 @@ CONDITIONS = ("jensen", "wirtinger", "bessel-legendre")
 
 @dataclass(frozen=True)
 class DelaysSettings:
-    """What to run. ``grid_step_s``: fine delay grid of the simulated bounds (s)."""
+    """What to run. ``grid_step_s``: fine delay grid of the simulated bounds (s);
+    ``redesign``: design DDSFC anew instead of loading the shipped design file."""
 
     preset: str = "paper-calibrated"
     grid_step_s: float = 0.001
     solver: str = "CLARABEL"
     cache_dir: str | None = None
     use_cache: bool = True
+    redesign: bool = False  # design DDSFC anew instead of using the shipped design file
 
 
 # ------------------------------------------------------------------ cache
@@ -72,11 +88,49 @@ def _cached(s: DelaysSettings, kind: str, arrays: tuple, make: Callable[[], dict
 
 
 # ------------------------------------------------------------------ designs
+def ddsfc_design(A, B, D, mu: float, s: DelaysSettings = DelaysSettings(),
+                 log: Callable[[str], None] = lambda m: None) -> dict[str, Any]:
+    """The DDSFC design of ``delays`` at :data:`DDSFC_TAU` (s) on the plant ``A`` (n, n),
+    ``B``, ``D`` (n,) with the bound ``mu`` of eq. (5): the shipped design file
+    (:func:`jacketctl.shipped.load_shipped_ddsfc`, certificate of (22) re-checked) unless
+    ``s.redesign``, then designed anew (design cache). The dict has ``gain`` (n,),
+    ``certificate``, ``origin`` ("shipped" / "redesigned"), ``file``, ``lmi_max_eig``,
+    ``made`` (:func:`jacketctl.shipped.describe_ddsfc`). Raises
+    :class:`~jacketctl.synthesis.errors.DesignError` if the design does not certify."""
+    from .synthesis.certificates import check_ddsfc
+
+    # The CCL path moves with the SCS patch version: the shipped file keeps DDSFC's row fixed.
+    t = time.perf_counter()
+    if s.redesign:
+        def make_dd():
+            d = make_ddsfc_design(A, B, D, mu, solver=s.solver)
+            return {**d, "design_tau_s": DDSFC_TAU, "condition": CONDITION_DDSFC}
+
+        def ver_dd(d):
+            c = d["certificate"]
+            return check_ddsfc(A, B, D, d["gain"], c["P"], c["Q"], c["R"], DDSFC_TAU,
+                               mu).certified
+
+        dd, hit = _cached(s, "ddsfc", (A, B, D), make_dd, ver_dd, mu=mu, tau=DDSFC_TAU,
+                          solver=s.solver, method=repr(sorted(ccl_settings().items())))
+        dd = {**dd, "origin": "redesigned", "file": None}
+        c = dd["certificate"]
+        dd["lmi_max_eig"] = check_ddsfc(A, B, D, dd["gain"], c["P"], c["Q"], c["R"],
+                                        DDSFC_TAU, mu).lmi_max_eig
+        how = "cache" if hit else "designed"
+    else:
+        dd = {**load_shipped_ddsfc(A, B, D, mu, command="delays"), "origin": "shipped",
+              "design_tau_s": DDSFC_TAU, "condition": CONDITION_DDSFC}
+        how = f"shipped {dd['file']}, certificate re-checked"
+    dd["made"] = describe_ddsfc(dd)
+    log(f"DDSFC at {DDSFC_TAU} s: {how} ({time.perf_counter() - t:.1f} s)")
+    return dd
+
+
 def _designs(A, B, D, mu: float, proxy, s: DelaysSettings, log) -> dict[str, dict]:
     from .gains import NAMED_GAINS
-    from .synthesis.certificates import check_ddsfc, check_sfc
+    from .synthesis.certificates import check_sfc
     from .synthesis.conditions import check_condition
-    from .synthesis.ddsfc import design_ddsfc
     from .synthesis.errors import DesignError
     from .synthesis.lkf import max_certified_delay
     from .synthesis.margin_opt import design_margin_optimal
@@ -102,24 +156,7 @@ def _designs(A, B, D, mu: float, proxy, s: DelaysSettings, log) -> dict[str, dic
     out["SFC (published)"] = {"gain": list(NAMED_GAINS["paper-sfc"]), "design_tau_s": None,
                               "condition": None, "certificate": None}
 
-    def make_dd():
-        d = design_ddsfc(A, B, D, DDSFC_TAU, mu, solver=s.solver)
-        if not d.certified:
-            raise DesignError("DDSFC not certified: " + "; ".join(d.check.reasons))
-        return {"gain": d.gain, "certificate": {"P": d.P, "Q": d.Q, "R": d.R},
-                "design_tau_s": DDSFC_TAU, "condition": "(22) (CCL, Proposition 3)",
-                "iterations": d.iterations, "solve_s": d.solve_s}
-
-    def ver_dd(d):
-        c = d["certificate"]
-        return check_ddsfc(A, B, D, d["gain"], c["P"], c["Q"], c["R"], DDSFC_TAU,
-                           mu).certified
-
-    t = time.perf_counter()
-    out["DDSFC (Jensen, paper)"], hit = _cached(s, "ddsfc", AB, make_dd, ver_dd, mu=mu,
-                                                tau=DDSFC_TAU, solver=s.solver)
-    log(f"DDSFC at {DDSFC_TAU} s: {'cache' if hit else 'designed'} "
-        f"({time.perf_counter() - t:.1f} s)")
+    out["DDSFC (Jensen, paper)"] = ddsfc_design(A, B, D, mu, s, log)
 
     for label, cond in (("Wirtinger", "wirtinger"), ("Bessel-Legendre", "bessel-legendre")):
         def make(cond=cond):
@@ -298,6 +335,7 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
             "proxy_amplitudes_ref_m", "starts", "solve_s")}
         | {"proxy": "steady-state floor peak-to-peak of the linear tau = 0 loop driven by "
                     "the external wave force f(0, t) (8 harmonics)"},
+        "ddsfc_design": ddsfc_design_record(designs["DDSFC (Jensen, paper)"]),
         "designs": rows, "conservatism": conservatism,
         "wall_s": time.perf_counter() - t_start,
     })

@@ -57,6 +57,16 @@ from .reference import (
     PAPER_TABLE2_TAUS_S,
     PAPER_TABLE3_TAUS_S,
 )
+from .shipped import (  # public home of the shipped design (shared with delays)
+    DDSFC_DESIGN_TAU,
+    SHIPPED_DDSFC,
+    ccl_settings,
+    ddsfc_design_record,
+    describe_ddsfc,
+    load_shipped_ddsfc,
+    make_ddsfc_design,
+    shipped_ddsfc_path,
+)
 from .simbound import (
     SCAN_CAP_FACTOR,
     SIM_BOUND_RTOL,
@@ -70,10 +80,6 @@ __all__ = ["ReproduceSettings", "run_reproduce", "FLAG_RTOL", "SIM_BOUND_RTOL",
            "make_ddsfc_design", "ccl_settings", "row_role"]
 
 FLAG_RTOL = 0.05  # deviations from the source beyond 5 % are flagged
-DDSFC_DESIGN_TAU = 0.08
-#: The DDSFC design reproduce uses unless ``redesign``: package data, made by
-#: ``scripts/make_shipped_design.py`` (its provenance inside).
-SHIPPED_DDSFC = "ddsfc_paper_calibrated_tau0.08.json"
 
 
 @dataclass(frozen=True)
@@ -108,98 +114,6 @@ def _defaults(fn) -> str:
 
     return repr(sorted((k, p.default) for k, p in inspect.signature(fn).parameters.items()
                        if p.default is not inspect.Parameter.empty))
-
-
-# ------------------------------------------------------------------ the DDSFC design
-def ccl_settings() -> dict[str, Any]:
-    """The settings a DDSFC design is made with: the keyword defaults of
-    :func:`jacketctl.synthesis.ddsfc.design_ddsfc` (CCL iterations, solvers, relaxation,
-    test schedule, warm start)."""
-    import inspect
-
-    from .synthesis.ddsfc import design_ddsfc
-
-    return {k: p.default for k, p in inspect.signature(design_ddsfc).parameters.items()
-            if p.default is not inspect.Parameter.empty and k not in ("mu", "progress")}
-
-
-def make_ddsfc_design(A, B, D, mu: float, tau: float = DDSFC_DESIGN_TAU,
-                      solver: str = "CLARABEL") -> dict[str, Any]:
-    """A certified DDSFC design (CCL, Proposition 3) at delay ``tau`` (s) as a dict: gain
-    (n,), certificate P, Q, R (n, n) of (22), and how it was made. Raises
-    :class:`~jacketctl.synthesis.errors.DesignError` if it does not certify."""
-    from .synthesis.ddsfc import design_ddsfc
-    from .synthesis.errors import DesignError
-
-    d = design_ddsfc(A, B, D, tau, mu, solver=solver)
-    if not d.certified:
-        raise DesignError("DDSFC design not certified: " + "; ".join(d.check.reasons))
-    return {"gain": d.gain, "certificate": {"P": d.P, "Q": d.Q, "R": d.R},
-            "solver": d.solver, "ccl_solver": d.ccl_solver, "solve_s": d.solve_s,
-            "iterations": d.iterations, "proved_by": d.proved_by,
-            "lmi_max_eig": d.lmi_max_eig, "delay_margin_s": d.delay_margin_s,
-            "condition": "(22)", "ccl_settings": {**ccl_settings(), "solver": solver}}
-
-
-def shipped_ddsfc_path() -> Path:
-    """Path of the shipped DDSFC design file (package data, read only)."""
-    return Path(__file__).resolve().parent / "data" / SHIPPED_DDSFC
-
-
-def load_shipped_ddsfc(A, B, D, mu: float, path: str | Path | None = None) -> dict[str, Any]:
-    """The shipped DDSFC design, its certificate of (22) re-checked in numpy on this plant.
-
-    Returns the design dict (``gain``, ``certificate``, its ``provenance``, ``file``,
-    ``lmi_max_eig`` of the check). Raises
-    :class:`~jacketctl.synthesis.errors.DesignError` (one line) if the file is missing or
-    unreadable, is not a DDSFC design at 0.08 s for this mu, or its certificate fails.
-    """
-    from .designfile import DesignFileError, load_design
-    from .synthesis.certificates import check_ddsfc
-    from .synthesis.errors import DesignError
-
-    path = shipped_ddsfc_path() if path is None else Path(path)
-    redo = "; run `jacketctl reproduce --redesign` to design anew"
-    try:
-        doc = load_design(path)
-    except DesignFileError as e:
-        raise DesignError(f"shipped DDSFC design: {e}{redo}") from None
-    c = doc["certificate"]
-    n = np.asarray(A).shape[0]
-    if (doc["kind"] != "ddsfc" or abs(doc["tau_s"] - DDSFC_DESIGN_TAU) > 1e-12
-            or doc["mu"] is None or abs(doc["mu"] - mu) > 1e-12
-            or doc["gain"].shape != (n,)
-            or any(c.get(k) is None or c[k].shape != (n, n) for k in "PQR")):
-        raise DesignError(f"shipped DDSFC design {path.name} is not a DDSFC design at "
-                          f"tau = {DDSFC_DESIGN_TAU} s, mu = {mu:g} for this plant{redo}")
-    chk = check_ddsfc(A, B, D, doc["gain"], c["P"], c["Q"], c["R"], DDSFC_DESIGN_TAU, mu)
-    if not chk.certified:
-        raise DesignError(f"shipped DDSFC design {path.name} fails its certificate of (22) "
-                          f"on this plant ({'; '.join(chk.reasons)}){redo}")
-    return {"gain": doc["gain"], "certificate": c, "provenance": doc["provenance"],
-            "file": path.name, "lmi_max_eig": chk.lmi_max_eig}
-
-
-def _describe_ddsfc(d: dict[str, Any]) -> str:
-    """How the DDSFC design was made (for the report), from its origin and provenance."""
-    if d["origin"] == "shipped":
-        pv = d["provenance"]
-        v = pv.get("versions", {})
-        cs = pv.get("ccl_settings", {})
-        return (f"shipped design file `{d['file']}` (package data, made by "
-                f"`{pv.get('made_by', '?')}` on {pv.get('date', '?')} with SCS "
-                f"{v.get('scs', '?')}, cvxpy {v.get('cvxpy', '?')}, Clarabel "
-                f"{v.get('clarabel', '?')}, numpy {v.get('numpy', '?')}; CCL steps by "
-                f"{cs.get('ccl_solver', '?')}, certificate by {cs.get('solver', '?')}, "
-                f"max {cs.get('max_iter', '?')} iterations, relax {cs.get('relax', '?')}; "
-                f"certified by {pv.get('proved_by', '?')} after {pv.get('iterations', '?')} "
-                f"iterations); its certificate of (22) re-checked in numpy on load (max eig "
-                f"{d['lmi_max_eig']:.3e})")
-    cs = d.get("ccl_settings", {})
-    return (f"designed in this run (`--redesign`, design cache keyed by the design code and "
-            f"solver versions): CCL steps by {cs.get('ccl_solver', '?')}, certificate by "
-            f"{cs.get('solver', '?')}, certified by {d.get('proved_by', '?')} after "
-            f"{d.get('iterations', '?')} iterations")
 
 
 def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
@@ -246,14 +160,16 @@ def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
         log(f"DDSFC design at tau = {DDSFC_DESIGN_TAU} s (--redesign): "
             f"{'cache' if hit else 'solved'} in {time.perf_counter() - t:.1f} s")
     else:
-        dd = {**load_shipped_ddsfc(A, B, D, mu), "origin": "shipped", "condition": "(22)"}
+        # this module's shipped_ddsfc_path (tests point it at a tampered file)
+        dd = {**load_shipped_ddsfc(A, B, D, mu, shipped_ddsfc_path()), "origin": "shipped",
+              "condition": "(22)"}
         log(f"DDSFC design at tau = {DDSFC_DESIGN_TAU} s: shipped {dd['file']}, certificate "
             f"re-checked ({time.perf_counter() - t:.1f} s)")
     if "lmi_max_eig" not in dd or dd["lmi_max_eig"] is None:
         c = dd["certificate"]
         dd["lmi_max_eig"] = check_ddsfc(A, B, D, dd["gain"], c["P"], c["Q"], c["R"],
                                         DDSFC_DESIGN_TAU, mu).lmi_max_eig
-    dd["made"] = _describe_ddsfc(dd)
+    dd["made"] = describe_ddsfc(dd)
     out["SFC (ours)"] = {**sfc, "certified": True, "source": "ours"}
     out["DDSFC (ours)"] = {**dd, "certified": True, "source": "ours"}
     out["SFC (published)"] = {"gain": np.asarray(NAMED_GAINS["paper-sfc"], dtype=float),
@@ -588,12 +504,7 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
                         **({"origin": v["origin"], "made": v["made"]} if "origin" in v
                            else {})}
                     for k, v in designs.items()},
-        "ddsfc_design": {
-            "used": dd["origin"], "file": dd["file"],
-            "provenance": dd.get("provenance") if dd["origin"] == "shipped" else {
-                k: dd.get(k) for k in ("solver", "ccl_solver", "iterations", "proved_by",
-                                       "ccl_settings")} | {"environment": environment()},
-            "lmi_max_eig": dd["lmi_max_eig"], "made": dd["made"]},
+        "ddsfc_design": ddsfc_design_record(dd),
         "environment": environment(),
         "roles": {"fitted": [list(r) for r in FITTED_ROWS],
                   "note": "fitted rows are calibration targets (agreement with the source by "
