@@ -1,14 +1,20 @@
-"""Render README's result numbers from the shipped ``results.json`` of ``jacketctl reproduce``.
+"""Render README's result numbers from the shipped JSON files in ``docs/results/``.
 
 Usage (from a checkout)::
 
-    python scripts/render_readme.py            # rewrite README.md's results block
-    python scripts/render_readme.py --check    # exit 1 if README.md's block is stale
+    python scripts/render_readme.py            # rewrite README.md's rendered blocks
+    python scripts/render_readme.py --check    # exit 1 if a block of README.md is stale
 
-The block is the text between ``<!-- results:begin -->`` and ``<!-- results:end -->`` in
-README.md; it is rendered from ``docs/results/results.json`` (a ``jacketctl reproduce`` run,
-copied there), so README's numbers cannot drift from the code: ``tests/test_readme_results.py``
-fails when they disagree.
+Each block is the text between ``<!-- NAME:begin -->`` and ``<!-- NAME:end -->`` in README.md:
+
+* ``results``: from ``docs/results/results.json``, a ``jacketctl reproduce`` run (its
+  ``DIR/results.json``, copied there);
+* ``delays``: from ``docs/results/delays.json``, the output of ``jacketctl delays --json``;
+* ``tvdelay`` and ``margin``: from ``docs/results/margin.json``, written by
+  ``python scripts/make_margin_numbers.py``.
+
+So README's numbers cannot drift from the code: ``tests/test_readme_results.py`` fails when
+README and the shipped files disagree, and recomputes the cheap numbers from the code.
 """
 
 from __future__ import annotations
@@ -22,7 +28,14 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 RESULTS = ROOT / "docs" / "results" / "results.json"
+DELAYS = ROOT / "docs" / "results" / "delays.json"
+MARGIN = ROOT / "docs" / "results" / "margin.json"
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
+
+
+def markers(name: str) -> tuple[str, str]:
+    """The begin/end markers of README block ``name``."""
+    return f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
 
 _CASES = {  # results.json Table 1 controller -> README label
     "no control": "no control",
@@ -130,27 +143,158 @@ def render(res: dict[str, Any]) -> str:
     return "\n".join(out)
 
 
-def replace_block(readme: str, block: str) -> str:
-    """``readme`` with the text between the markers replaced by ``block``."""
+_DELAY_ROWS = {  # delays.json design -> README label
+    "SFC (published)": "SFC, published",
+    "SFC (ours)": "SFC, ours",
+    "DDSFC (Jensen, paper)": "DDSFC (Jensen, paper's method) at 0.08 s",
+    "Wirtinger": "Wirtinger design",
+    "Bessel-Legendre": "Bessel-Legendre design",
+    "margin-optimal": "margin-optimal (decay rate >= SFC's, floors <= 1.1 x SFC's)",
+}
+
+
+def _s(x: float | None, fmt: str = ".4f") -> str:
+    """A delay (s) in the table: 4 decimals, "0" for nothing certified, "-" for None."""
+    if x is None:
+        return "-"
+    return "0" if x == 0 else f"{x:{fmt}}"
+
+
+def _pct_range(xs: list[float]) -> str:
+    lo, hi = f"{100 * min(xs):.1f}", f"{100 * max(xs):.1f}"
+    return f"{lo} %" if lo == hi else f"{lo}-{hi} %"
+
+
+def _pct_range0(xs: list[float]) -> str:
+    lo, hi = f"{100 * min(xs):.0f}", f"{100 * max(xs):.0f}"
+    return f"{lo} %" if lo == hi else f"{lo}-{hi} %"
+
+
+def render_delays(res: dict[str, Any]) -> str:
+    """The README block of ``jacketctl delays`` (Markdown, without the markers)."""
+    sim = res["simulation"]
+    an = res["analysis"]
+    rows = {r["name"]: r for r in res["designs"]}
+    out = [f"Largest delay each condition certifies for a fixed gain (mu = {res['mu']:g}, "
+           f"analysis LMI, bisection to {an['tol_s']:g} s on [0, 2 x the exact margin], so "
+           "\"certified < exact margin\" is measured, not imposed; a certificate past the "
+           "margin raises `SoundnessError`), the exact margin, and the bound by simulation "
+           f"(calibrated wave force, {sim['duration_s']:g} s runs, floors within 10 % of "
+           f"tau = 0, {sim['grid_step_s'] * 1e3:g} ms grid), delays in s:", "",
+           "| gain | Jensen (22) | Wirtinger | Bessel-Legendre | exact margin | simulated | "
+           "decay rate (1/s) |", "|---|---|---|---|---|---|---|"]
+    for name, label in _DELAY_ROWS.items():
+        r = rows[name]
+        c = r["certified_delay_s"]
+        sb = ("beyond the scan" if r.get("simulated_bound_beyond_scan")
+              else _s(r["simulated_bound_s"], ".3f"))
+        out.append(f"| {label} | {_s(c['jensen'])} | {_s(c['wirtinger'])} | "
+                   f"{_s(c['bessel-legendre'])} | {_s(r['delay_margin_s'])} | {sb} | "
+                   f"{-r['abscissa_per_s']:.3g} |")
+    # Conservatism (f = 0, the exact margin's footing), for the LMI (8)/(22) gains and for
+    # the designs made for the other conditions (their Jensen fractions are near 0).
+    cons = {c["name"]: c["fraction_of_margin"] for c in res["conservatism"]
+            if c["delay_margin_s"]}
+    own = [n for n in ("SFC (published)", "SFC (ours)", "DDSFC (Jensen, paper)") if n in cons]
+    other = [n for n in ("Wirtinger", "Bessel-Legendre", "margin-optimal") if n in cons]
+
+    def frac(names: list[str], *conds: str) -> list[float]:
+        return [cons[n][k] for n in names for k in conds]
+
+    mo, sfc = rows["margin-optimal"], rows["SFC (ours)"]
+    dd = res["ddsfc_design"]
+    pv = dd.get("provenance") or {}
+    ver = pv.get("versions") or (pv.get("environment") or {}).get("versions") or {}
+    how = (f"the design file shipped with jacketctl (`{dd['file']}`, made with SCS "
+           f"{ver.get('scs', '?')}; the same as `reproduce`'s, its certificate re-checked on "
+           "load; `jacketctl delays --redesign` designs anew)" if dd["used"] == "shipped"
+           else f"a design made in the run (`--redesign`, SCS {ver.get('scs', '?')})")
+    out += ["", "With f = 0 (mu = 0, the exact margin's footing) Wirtinger and Bessel-Legendre "
+            f"certify {_pct_range(frac(own, 'wirtinger', 'bessel-legendre'))} of the exact "
+            f"margin for the SFC and DDSFC gains, Jensen {_pct_range0(frac(own, 'jensen'))}; "
+            "for the Wirtinger, Bessel-Legendre and margin-optimal designs Wirtinger certifies "
+            f"{_pct_range(frac(other, 'wirtinger'))}, Bessel-Legendre "
+            f"{_pct_range(frac(other, 'bessel-legendre'))}, Jensen "
+            f"{_pct_range0(frac(other, 'jensen'))}. The Wirtinger and Bessel-Legendre designs "
+            "buy their margins by controlling weakly (decay rate near the open loop's); the "
+            "margin-optimal design keeps the SFC's decay rate and tau = 0 amplitudes "
+            f"({mo['tau0_floors_vs_sfc']:.2f} x) with "
+            f"{mo['delay_margin_s'] / sfc['delay_margin_s']:.2f} x its exact margin. The DDSFC "
+            f"row uses {how}."]
+    env = (res.get("environment") or {}).get("versions") or {}
+    out += ["", f"Rendered by `scripts/render_readme.py` from `docs/results/delays.json` "
+            f"(`jacketctl delays --json`, jacketctl {res['version']}"
+            + (f", Clarabel {env.get('clarabel')}, cvxpy {env.get('cvxpy')}, scipy "
+               f"{env.get('scipy')}" if env else "") + ")."]
+    return "\n".join(out)
+
+
+def render_tvdelay(m: dict[str, Any]) -> str:
+    """The README sentence on the time-varying delay certificate (paper-sfc)."""
+    tv = m["time_varying"]
+    return (f"For {m['gain_name']} (mu = {m['mu']:g}) it certifies "
+            f"{tv['d0']['max_certified_s']:.4f} s at d = 0 down to "
+            f"{tv['no_rate_bound']['max_certified_s']:.4f} s with no rate bound (constant "
+            f"delay, Jensen (22): {m['constant_delay']['max_certified_s']:.4f} s, exact margin "
+            f"{m['margin']['delay_margin_s']:.4f} s; bisection to {m['tol_s']:g} s, "
+            "`docs/results/margin.json` by `scripts/make_margin_numbers.py`).")
+
+
+def render_margin(m: dict[str, Any]) -> str:
+    """The README paragraph on the exact margin of the published SFC gain."""
+    g = m["margin"]
+    return (f"For the published SFC gain, `jacketctl margin --gain {m['gain_name']}` gives the "
+            f"exact margin **{g['delay_margin_s']:.9f} s** (roots cross at +-j "
+            f"{g['crossover_rad_s']:.3f} rad/s); the paper's 0.045 s is the largest delay that "
+            "still looked stable in its simulations of unstated length. Just above the margin "
+            f"the loop grows slowly (rate {g['growth_rate_per_s']:.3f} 1/s at "
+            f"{g['growth_at_factor']:g} x margin: the rightmost characteristic root), so a "
+            "short simulation can still look \"working\" (`docs/results/margin.json`, by "
+            "`scripts/make_margin_numbers.py`).")
+
+
+#: README blocks: name -> (shipped JSON file, renderer).
+BLOCKS = {"results": (RESULTS, render), "delays": (DELAYS, render_delays),
+          "tvdelay": (MARGIN, render_tvdelay), "margin": (MARGIN, render_margin)}
+
+
+def replace_block(readme: str, block: str, name: str = "results") -> str:
+    """``readme`` with the text between the markers of block ``name`` replaced by
+    ``block``."""
+    begin, end = markers(name)
     try:
-        a = readme.index(BEGIN) + len(BEGIN)
-        b = readme.index(END, a)
+        a = readme.index(begin) + len(begin)
+        b = readme.index(end, a)
     except ValueError:
-        raise SystemExit(f"README.md has no {BEGIN} ... {END} block") from None
+        raise SystemExit(f"README.md has no {begin} ... {end} block") from None
     return readme[:a] + "\n" + block + "\n" + readme[b:]
+
+
+def render_all(readme: str, sources: dict[str, Path] | None = None) -> str:
+    """``readme`` with every block of :data:`BLOCKS` rendered from its JSON file
+    (``sources`` overrides files by block name)."""
+    cache: dict[Path, Any] = {}
+    for name, (path, fn) in BLOCKS.items():
+        path = Path((sources or {}).get(name, path))
+        if path not in cache:
+            cache[path] = json.loads(path.read_text(encoding="utf-8"))
+        readme = replace_block(readme, fn(cache[path]), name)
+    return readme
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="exit 1 if README.md is stale")
     ap.add_argument("--results", default=str(RESULTS))
+    ap.add_argument("--delays", default=str(DELAYS))
+    ap.add_argument("--margin", default=str(MARGIN))
     a = ap.parse_args()
-    res = json.loads(Path(a.results).read_text(encoding="utf-8"))
     old = README.read_text(encoding="utf-8")
-    new = replace_block(old, render(res))
+    new = render_all(old, {"results": a.results, "delays": a.delays, "tvdelay": a.margin,
+                           "margin": a.margin})
     if a.check:
         if new != old:
-            print("README.md's results block is stale: run scripts/render_readme.py",
+            print("README.md's rendered blocks are stale: run scripts/render_readme.py",
                   file=sys.stderr)
             return 1
         return 0

@@ -44,6 +44,7 @@ import numpy as np
 
 from .designcache import cache_root, cached
 from .jsonsafe import jsonable
+from .provenance import environment
 from .shipped import (
     DDSFC_DESIGN_TAU,
     ccl_settings,
@@ -336,6 +337,7 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
         | {"proxy": "steady-state floor peak-to-peak of the linear tau = 0 loop driven by "
                     "the external wave force f(0, t) (8 harmonics)"},
         "ddsfc_design": ddsfc_design_record(designs["DDSFC (Jensen, paper)"]),
+        "environment": environment(),
         "designs": rows, "conservatism": conservatism,
         "wall_s": time.perf_counter() - t_start,
     })
