@@ -1,6 +1,7 @@
 """Benchmark: wall time of `jacketctl reproduce` cold and warm (run by hand, not a test).
 
-cold: empty numba cache and empty design cache (compile + DDSFC design + all simulations);
+cold: empty numba cache and empty design cache (compile + SFC design + certified-delay
+bisections + all simulations; DDSFC is the shipped design file, re-checked);
 warm: the same caches reused (target: under 60 s on a 2-core machine).
 
     python benchmarks/bench_reproduce.py [--quick] [--no-figures]

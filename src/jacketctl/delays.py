@@ -26,6 +26,16 @@ interval, capped at 2 x the exact margin and reported "beyond the scan" when not
 runs of the preset's length measured over its window), and the tau = 0 floor amplitudes and
 control-force range.
 
+Reproducibility across solver versions: the DDSFC row is the shipped design file, the same
+under every SCS version. SFC and the Wirtinger / Bessel-Legendre designs are convex LMI
+solves (Clarabel through cvxpy; the latter two at the end of a bisection on the design delay
+to :data:`DESIGN_TOL`): a version change moves their gains at the solver's tolerance, unless it
+flips an LMI answer within :data:`DESIGN_TOL` of the bisection's boundary. The margin-optimal
+design is path-dependent like CCL: Nelder-Mead on a nonsmooth function from the SFC (and
+DDSFC) gain, where a relative 1e-9 perturbation of the start reaches another local optimum
+(``benchmarks/bar_design_sensitivity.py``), so it moves with whatever moves the SFC gain
+(Clarabel, cvxpy, numpy) and with scipy. The result records the versions (``environment``).
+
 Designs are cached on disk (:mod:`jacketctl.designcache`: keyed by their inputs, the design
 code's hash and the solver versions; ``JACKETCTL_CACHE`` or ``~/.cache/jacketctl/delays``)
 and re-verified in numpy when loaded.
