@@ -120,3 +120,17 @@ def test_delays_redesign_designs_anew(tmp_path):
     assert len(list(tmp_path.glob("ddsfc-*.json"))) == 1
     again = ddsfc_design(A, B, D, pre.mu, s)  # from the cache now, same gain
     assert np.array_equal(np.asarray(again["gain"]), np.asarray(d["gain"]))
+
+
+def test_report_tables_say_which_ddsfc_design():
+    c = {"jensen": 0.04, "wirtinger": 0.043, "bessel-legendre": 0.044}
+    res = {"mu": 0.8, "simulation": {"duration_s": 300.0, "window_s": [200.0, 300.0],
+                                     "grid_step_s": 0.001},
+           "ddsfc_design": {"used": "shipped", "made": "shipped design file `x.json`"},
+           "designs": [{"name": "SFC", "design_tau_s": 0.0, "certified_delay_s": c,
+                        "delay_margin_s": 0.0444, "simulated_bound_s": 0.044,
+                        "abscissa_per_s": -1.2, "tau0_floors_pp_m": [0.2, 0.21, 0.22],
+                        "tau0_control_range_n": 5.7e4}],
+           "conservatism": []}
+    t1, _ = report_tables(res)
+    assert "DDSFC: shipped design file `x.json`" in t1.to_markdown()

@@ -1265,6 +1265,7 @@ def cmd_delays(args) -> dict[str, Any]:
                   f" s, simulated {'-' if sb is None else f'{sb:.3f}'} s, tau=0 floors "
                   + ", ".join(f"{v:.4f}" for v in r["tau0_floors_pp_m"])
                   + f" m, u_r {r['tau0_control_range_n']:.4g} N")
+        print(f"  DDSFC design: {res['ddsfc_design']['made']}")
     return res
 
 

@@ -373,7 +373,8 @@ def report_tables(res: dict[str, Any]) -> list:
         ("tau0_control_range_n", "u_r (N)")], rows,
         note=f"Certified: largest delay each condition proves for the fixed K. Simulated: "
              f"{sim['duration_s']:g} s runs with the wave force, window {sim['window_s']}, "
-             f"grid {sim['grid_step_s'] * 1e3:g} ms; amplitudes at tau = 0.")
+             f"grid {sim['grid_step_s'] * 1e3:g} ms; amplitudes at tau = 0."
+             + (f" DDSFC: {res['ddsfc_design']['made']}." if res.get("ddsfc_design") else ""))
     rows2 = [{"name": r["name"], "delay_margin_s": r["delay_margin_s"],
               **{k.replace("-", "_"): r["certified_mu0_s"][k] for k in CONDITIONS},
               **{f"{k.replace('-', '_')}_frac": r["fraction_of_margin"][k] for k in CONDITIONS}}
