@@ -30,7 +30,10 @@ Reproducibility across solver versions: the DDSFC row is the shipped design file
 under every SCS version. SFC and the Wirtinger / Bessel-Legendre designs are convex LMI
 solves (Clarabel through cvxpy; the latter two at the end of a bisection on the design delay
 to :data:`DESIGN_TOL`): a version change moves their gains at the solver's tolerance, unless it
-flips an LMI answer within :data:`DESIGN_TOL` of the bisection's boundary. The margin-optimal
+flips an LMI answer within :data:`DESIGN_TOL` of the bisection's boundary. Measured with SCS
+in place of Clarabel (``benchmarks/bar_design_sensitivity.py``): SFC and Wirtinger exact
+margins within 1e-6 s, Bessel-Legendre (barely controlling, less well conditioned) 0.2322 vs
+0.2307 s. The margin-optimal
 design is path-dependent like CCL: Nelder-Mead on a nonsmooth function from the SFC (and
 DDSFC) gain, where a relative 1e-9 perturbation of the start reaches another local optimum
 (``benchmarks/bar_design_sensitivity.py``), so it moves with whatever moves the SFC gain
