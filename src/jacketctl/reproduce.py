@@ -22,7 +22,8 @@ others *predictions*.
 
 The DDSFC design is the first certifiable iterate of a nonconvex (CCL) path, so it moves with
 the SCS patch version. To make the figures the same under every supported solver version,
-reproduce uses the design file shipped in the package (:data:`SHIPPED_DDSFC`, made by
+reproduce uses the design file shipped in the package (:mod:`jacketctl.shipped`, shared
+with ``delays``: :data:`SHIPPED_DDSFC`, made by
 ``scripts/make_shipped_design.py``, with its provenance: versions, date, CCL settings); its
 certificate of (22) is re-checked in numpy on load and the file refused if it fails.
 ``redesign=True`` (``--redesign``) designs anew. results.json and the report say which.
