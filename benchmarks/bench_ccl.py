@@ -96,8 +96,8 @@ def main(argv=None) -> int:
 
     import cvxpy
 
-    from jacketctl.delay import delay_margin
-    from jacketctl.presets import PRESETS
+    from jacketctl.analysis.margin import delay_margin
+    from jacketctl.model.presets import PRESETS
     from jacketctl.synthesis.ddsfc import design_ddsfc
 
     warnings.filterwarnings("ignore", message="Solution may be inaccurate")

@@ -20,9 +20,9 @@ import time
 
 import numpy as np
 
-from jacketctl.delay import delay_margin, spectral_abscissa
-from jacketctl.gains import NAMED_GAINS
-from jacketctl.presets import PRESETS
+from jacketctl.analysis.margin import delay_margin, spectral_abscissa
+from jacketctl.io.gains import NAMED_GAINS
+from jacketctl.model.presets import PRESETS
 
 
 def random_gains(A, B, n, seed, low, high):
@@ -96,7 +96,7 @@ def main(argv=None) -> int:
     print()
     print(f"{'method':<44} {'total (s)':>10} {'per gain (ms)':>14}")
     print(
-        f"{'jacketctl.delay.delay_margin (exact)':<44} {t_exact:>10.4f} "
+        f"{'jacketctl.analysis.margin.delay_margin (exact)':<44} {t_exact:>10.4f} "
         f"{1e3 * t_exact / len(gains):>14.3f}"
     )
     label = f"scan {args.step:g} s + bisection to {args.tol:g} s"

@@ -34,9 +34,9 @@ import numpy as np
 
 
 def _problem(args):
-    from jacketctl.forces import parse_force
-    from jacketctl.gains import NAMED_GAINS
-    from jacketctl.presets import PRESETS
+    from jacketctl.io.gains import NAMED_GAINS
+    from jacketctl.model.forces import parse_force
+    from jacketctl.model.presets import PRESETS
 
     P = PRESETS["paper"].platform
     A, B, D = P.matrices()
@@ -86,7 +86,7 @@ def _jitcdde_run(dde, K, tau, times, tol):
 
 # ----------------------------------------------------------------------------- jacketctl
 def _jacketctl_batch(A, B, D, K, force, taus, args, dt=None, n_jobs=None):
-    from jacketctl.simulate import simulate_batch
+    from jacketctl.simulation.kernel import simulate_batch
 
     return simulate_batch(
         A, B, D, [(K, float(tau)) for tau in taus], duration=args.duration, force=force,
@@ -110,7 +110,7 @@ def _cold_worker(args):
             _jitcdde_run(dde, K, float(tau), times, args.jitcdde_tol)
     else:
         A, B, D, K, force, taus, times = _problem(args)
-        from jacketctl import simulate as _sim  # noqa: F401  (imports numba)
+        from jacketctl.simulation import kernel as _sim  # noqa: F401  (imports numba)
 
         # The first case compiles (or loads the cache); then the other 19.
         res = _jacketctl_batch(A, B, D, K, force, taus[:1], args)
@@ -172,7 +172,7 @@ def main(argv=None) -> int:
         _cold_worker(args)
         return 0
 
-    from jacketctl.simulate import DEFAULT_DT
+    from jacketctl.simulation.kernel import DEFAULT_DT
 
     print(f"machine: {_machine()}")
     print(f"problem: paper platform, paper-sfc, x0 = 0, force {args.force}, {args.duration:g} s, "

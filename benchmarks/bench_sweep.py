@@ -27,7 +27,7 @@ from pathlib import Path
 
 
 def _config(n: int, duration: float, batch: int):
-    from jacketctl.sweep import config_from_dict
+    from jacketctl.studies.sweep import config_from_dict
 
     n_f = max(1, int(round(math.sqrt(n))))
     n_t = max(1, int(math.ceil(n / n_f)))
@@ -42,7 +42,7 @@ def _config(n: int, duration: float, batch: int):
 
 
 def _table(out: Path):
-    from jacketctl.sweep import read_results
+    from jacketctl.studies.sweep import read_results
 
     return [{k: v for k, v in r.items() if k != "wall_s"} for r in read_results(out).to_pylist()]
 
@@ -58,7 +58,7 @@ def main() -> None:
 
     from distributed import Client, LocalCluster
 
-    from jacketctl.sweep import run_sweep
+    from jacketctl.studies.sweep import run_sweep
 
     cfg, n = _config(args.n, args.duration, args.batch)
     # Compile (or load) the kernel once so the on-disk numba cache exists for the workers.

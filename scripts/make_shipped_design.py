@@ -5,7 +5,7 @@ Run from a checkout (developers only; it writes into the source tree)::
     python scripts/make_shipped_design.py [--out FILE]   # default: the package data file
 
 Designs DDSFC at tau = 0.08 s on the ``paper-calibrated`` preset with the default CCL
-settings (:func:`jacketctl.reproduce.make_ddsfc_design`), checks its certificate of (22) in
+settings (:func:`jacketctl.studies.reproduce.make_ddsfc_design`), checks its certificate of (22) in
 numpy, and writes it with its provenance: the script, the date (UTC), the library versions
 (numpy, scipy, cvxpy, SCS, Clarabel, numba, jacketctl), the design code's hash, the CCL
 settings, the plant's hash, and how the certificate was found. ``reproduce`` re-checks the
@@ -27,10 +27,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main() -> int:
     sys.path.insert(0, str(ROOT / "src"))
-    from jacketctl.designfile import save_design
-    from jacketctl.presets import get_preset
-    from jacketctl.provenance import code_hash, library_versions
-    from jacketctl.reproduce import (
+    from jacketctl.io.designfile import save_design
+    from jacketctl.io.provenance import code_hash, library_versions
+    from jacketctl.model.presets import get_preset
+    from jacketctl.studies.reproduce import (
         DDSFC_DESIGN_TAU,
         SHIPPED_DDSFC,
         load_shipped_ddsfc,

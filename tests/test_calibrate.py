@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from jacketctl import calibrate as cal
-from jacketctl.presets import get_preset
+from jacketctl.model.presets import get_preset
+from jacketctl.studies import calibrate as cal
 
 
 @pytest.fixture(scope="module")
@@ -34,9 +34,9 @@ def test_stored_residuals_reproduce(preset):
     for k, r in c["residuals"].items():
         assert sim[k] / cal.TARGETS[k] - 1.0 == pytest.approx(r, abs=1e-9)
     # and through the preset's own wave force and floor map
-    from jacketctl.gains import NAMED_GAINS
-    from jacketctl.metrics import measure
-    from jacketctl.simulate import simulate
+    from jacketctl.io.gains import NAMED_GAINS
+    from jacketctl.simulation.kernel import simulate
+    from jacketctl.simulation.metrics import measure
 
     P = preset.platform
     A, B, D = P.matrices()
@@ -58,8 +58,8 @@ def test_fit_from_stored_point_stays(preset):
 
 def test_window_is_stable(preset):
     """The measuring window gives the same figures as a later window of a longer run."""
-    from jacketctl.metrics import measure
-    from jacketctl.simulate import simulate
+    from jacketctl.simulation.kernel import simulate
+    from jacketctl.simulation.metrics import measure
 
     P = preset.platform
     A, B, D = P.matrices()

@@ -248,8 +248,8 @@ def test_check_ddsfc_builds_22_at_exactly_tau(seed, tau, mu):
 def test_tight_22_certificate_fails_just_above_its_tau():
     """A certificate from the fixed-K Jensen search (largest delay to 0.1 ms, built by the
     lkf module's own matrices) passes check_ddsfc at its tau and fails 3 % above it."""
-    from jacketctl.gains import NAMED_GAINS
-    from jacketctl.presets import PRESETS
+    from jacketctl.io.gains import NAMED_GAINS
+    from jacketctl.model.presets import PRESETS
     from jacketctl.synthesis.lkf import max_certified_delay_fixed_gain
 
     A, B, D = PRESETS["paper"].platform.matrices()

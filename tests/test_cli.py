@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from jacketctl.cli import main
-from jacketctl.presets import PRESETS
+from jacketctl.model.presets import PRESETS
 
 PAPER_SFC = "-12218,1066,44527,1782,-4894,-11949"
 

@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
+from jacketctl.analysis.margin import delay_margin
 from jacketctl.cli import main
-from jacketctl.delay import delay_margin
-from jacketctl.designfile import save_design
-from jacketctl.gains import NAMED_GAINS
-from jacketctl.presets import PRESETS
+from jacketctl.io.designfile import save_design
+from jacketctl.io.gains import NAMED_GAINS
+from jacketctl.model.presets import PRESETS
 from jacketctl.synthesis import lkf
 
 pytestmark = pytest.mark.filterwarnings("ignore:Solution may be inaccurate")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jacketctl.cli import main
-from jacketctl.designfile import load_design, save_design
+from jacketctl.io.designfile import load_design, save_design
 
 
 def run(capsys, *argv):

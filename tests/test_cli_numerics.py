@@ -46,7 +46,7 @@ def test_margin_huge_tau_max_is_cut(capsys):
 
 
 def test_margin_walk_limit_is_a_one_line_refusal(capsys, monkeypatch):
-    from jacketctl import delay
+    from jacketctl.analysis import margin as delay
 
     monkeypatch.setattr(delay, "MAX_EVENTS", 1)
     code, out, err = run(capsys, "margin", "--gain", "paper-sfc", "--tau-max", "1e9", "--json")
@@ -148,7 +148,7 @@ def test_sweep_long_delay_finishes_and_warns(capsys, tmp_path):
     d, err = run_json(capsys, "sweep", str(cfg), "--out", str(tmp_path / "o"), "--no-figures",
                       "--jobs", "1")
     assert d["failed"] == 0 and "never acts" in err and len(d["warnings"]) == 1
-    from jacketctl.sweep import read_results
+    from jacketctl.studies.sweep import read_results
 
     row = read_results(tmp_path / "o").to_pylist()[0]
     assert row["stable"] is False and row["diverged"] is False
@@ -158,9 +158,9 @@ def test_library_run_with_delay_beyond_the_run_is_open_loop():
     """tau = 1e9 s: no history sized by the delay, the control never acts (u = 0)."""
     import numpy as np
 
-    from jacketctl.gains import parse_gain
-    from jacketctl.presets import PRESETS
-    from jacketctl.simulate import simulate
+    from jacketctl.io.gains import parse_gain
+    from jacketctl.model.presets import PRESETS
+    from jacketctl.simulation.kernel import simulate
 
     A, B, D = PRESETS["paper"].platform.matrices()
     K = parse_gain("paper-sfc", 6)

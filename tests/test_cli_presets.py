@@ -64,8 +64,8 @@ def test_large_but_valid_mismatch_prints_a_short_percentage(capsys, tmp_path):
 
 
 def test_verify_json_failure_also_prints_the_stderr_line(capsys, tmp_path):
-    from jacketctl.designfile import save_design
-    from jacketctl.gains import NAMED_GAINS
+    from jacketctl.io.designfile import save_design
+    from jacketctl.io.gains import NAMED_GAINS
 
     cert = tmp_path / "cert.toml"
     save_design(cert, gain=NAMED_GAINS["paper-sfc"], kind="sfc", mu=0.8,
@@ -88,7 +88,7 @@ def _sim(capsys, preset, *extra):
 
 
 def test_preset_file_round_trips_through_every_command(capsys, tmp_path, monkeypatch):
-    from jacketctl.presets import preset_path
+    from jacketctl.model.presets import preset_path
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "jacketctl-calibrated.toml").write_text(
@@ -117,8 +117,8 @@ def quick_calibrate(monkeypatch):
     packaged preset (a real run's results: values, residuals, simulated figures), so the
     CLI's outputs and exit codes are tested in milliseconds. The real calibrate() still
     chooses between the forms. (The fit itself: tests/test_calibrate.py.)"""
-    from jacketctl import calibrate as cal
-    from jacketctl.presets import PRESETS, get_preset
+    from jacketctl.model.presets import PRESETS, get_preset
+    from jacketctl.studies import calibrate as cal
 
     stored = get_preset("paper-calibrated").calibration
     P = PRESETS["paper"].platform
@@ -166,7 +166,7 @@ def test_calibrate_writes_in_the_working_directory_only(capsys, tmp_path, monkey
     assert rep["schema"] == 1 and "version" in rep and rep["within_2_percent"] is True
     assert rep["values"] == d["values"] and rep["max_abs_residual"] <= 0.02
     # the written preset loads through --preset FILE and is the packaged one's fit
-    from jacketctl.presets import get_preset
+    from jacketctl.model.presets import get_preset
 
     mine, packaged = get_preset("./jacketctl-calibrated.toml"), get_preset("paper-calibrated")
     assert mine.wave["kinematics"] == packaged.wave["kinematics"]
@@ -218,7 +218,7 @@ def test_calibrate_missing_the_target_exits_3_and_writes_no_preset(capsys, tmp_p
 
 def test_write_preset_default_is_the_working_directory(tmp_path, monkeypatch,
                                                        quick_calibrate):
-    from jacketctl import calibrate as cal
+    from jacketctl.studies import calibrate as cal
 
     monkeypatch.chdir(tmp_path)
     chosen, fits = cal.calibrate(kinematics="potential")

@@ -7,10 +7,10 @@ import json
 
 import pytest
 
-from jacketctl import calibrate as cal
 from jacketctl.cli import build_parser, main
-from jacketctl.compare import preset_notes
-from jacketctl.presets import get_preset
+from jacketctl.model.presets import get_preset
+from jacketctl.studies import calibrate as cal
+from jacketctl.studies.compare import preset_notes
 from jacketctl.synthesis import ddsfc
 
 
@@ -158,12 +158,12 @@ def test_calibrate_progress_never_says_nan(monkeypatch, capsys):
 
 
 def test_keyboard_interrupt_in_a_command_is_one_line_and_130(monkeypatch, capfd):
-    import jacketctl.presets
+    import jacketctl.model.presets
 
     def boom(*args, **kw):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(jacketctl.presets, "resolve_platform", boom)
+    monkeypatch.setattr(jacketctl.model.presets, "resolve_platform", boom)
     for _ in range(2):  # one report per command, also for the next command
         assert main(["model", "--json"]) == 130
         o, e = capfd.readouterr()  # the report is written to the file descriptors
@@ -172,7 +172,7 @@ def test_keyboard_interrupt_in_a_command_is_one_line_and_130(monkeypatch, capfd)
 
 
 def test_sweep_window_follows_duration(tmp_path):
-    from jacketctl.sweep import config_from_dict, run_sweep
+    from jacketctl.studies.sweep import config_from_dict, run_sweep
 
     cfg = config_from_dict({"name": "w", "preset": "paper-calibrated", "duration_s": 30.0,
                             "grid": {"controller": ["passive"], "tau_s": [0.0]},

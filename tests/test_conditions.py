@@ -7,9 +7,9 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from jacketctl.delay import delay_margin
-from jacketctl.gains import NAMED_GAINS
-from jacketctl.presets import PRESETS
+from jacketctl.analysis.margin import delay_margin
+from jacketctl.io.gains import NAMED_GAINS
+from jacketctl.model.presets import PRESETS
 from jacketctl.synthesis import lkf
 from jacketctl.synthesis.certificates import lmi22
 from jacketctl.synthesis.conditions import (

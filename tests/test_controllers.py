@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from jacketctl.analysis.margin import spectral_abscissa
 from jacketctl.controllers import (
     ActuatorLimits,
     ControllerLaw,
@@ -23,9 +24,8 @@ from jacketctl.controllers.linear import (
     passive,
     performance_output,
 )
-from jacketctl.delay import spectral_abscissa
-from jacketctl.presets import get_preset
-from jacketctl.simulate import simulate, simulate_batch
+from jacketctl.model.presets import get_preset
+from jacketctl.simulation.kernel import simulate, simulate_batch
 
 PAPER_SFC = np.array([-12218.0, 1066.0, 44527.0, 1782.0, -4894.0, -11949.0])
 
@@ -244,7 +244,7 @@ def test_saturation_only_at_tau_zero(plant, wave):
 # ------------------------------------------------------------------ compare CLI
 def test_compare_cli_json(tmp_path, capsys):
     from jacketctl.cli import main
-    from jacketctl.compare import ROW_KEYS
+    from jacketctl.studies.compare import ROW_KEYS
 
     code = main(["compare", "--tau", "0,0.06", "--duration", "30", "--out", str(tmp_path),
                  "--no-figures", "--json"])

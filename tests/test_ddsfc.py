@@ -6,8 +6,8 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from jacketctl.delay import delay_margin
-from jacketctl.presets import PRESETS
+from jacketctl.analysis.margin import delay_margin
+from jacketctl.model.presets import PRESETS
 from jacketctl.synthesis import ddsfc
 from jacketctl.synthesis.certificates import check_ddsfc
 from jacketctl.synthesis.ddsfc import design_ddsfc, max_certified_delay

@@ -1,4 +1,4 @@
-"""Exact delay margin (jacketctl.delay) against independent computations."""
+"""Exact delay margin (jacketctl.analysis.margin) against independent computations."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from jacketctl.delay import (
+from jacketctl.analysis.margin import (
     Crossing,
     DelayAnalysis,
     NotStabilisingError,
@@ -19,8 +19,8 @@ from jacketctl.delay import (
     delay_margin,
     spectral_abscissa,
 )
-from jacketctl.gains import NAMED_GAINS
-from jacketctl.presets import PRESETS
+from jacketctl.io.gains import NAMED_GAINS
+from jacketctl.model.presets import PRESETS
 
 A_P, B_P, _ = PRESETS["paper"].platform.matrices()
 K_SFC = np.array(NAMED_GAINS["paper-sfc"], dtype=float)
@@ -288,7 +288,12 @@ def test_too_many_crossings_to_list_are_counted_not_listed():
     """A gain far too strong for the plant crosses over at ~1e7 rad/s: listing its root
     crossings up to 1 s would take ~4e6 events (a gain for mT = 1e-100 kg: 1e103). They are
     counted in closed form and listed up to MAX_CROSSINGS, promptly."""
-    from jacketctl.delay import MAX_CROSSINGS, NotStabilisingError, delay_analysis, delay_margin
+    from jacketctl.analysis.margin import (
+        MAX_CROSSINGS,
+        NotStabilisingError,
+        delay_analysis,
+        delay_margin,
+    )
 
     K = 1e6 * K_SFC
     res = delay_analysis(A_P, B_P, K, tau_max=1.0)

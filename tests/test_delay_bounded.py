@@ -10,15 +10,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from jacketctl import delay
-from jacketctl.delay import (
+from jacketctl.analysis import margin as delay
+from jacketctl.analysis.margin import (
     MAX_CROSSINGS,
     characteristic_roots,
     delay_analysis,
     loop_stability,
 )
-from jacketctl.gains import parse_gain
-from jacketctl.presets import PRESETS
+from jacketctl.io.gains import parse_gain
+from jacketctl.model.presets import PRESETS
 
 A_P, B_P, _ = PRESETS["paper"].platform.matrices()
 K_SFC = parse_gain("paper-sfc", 6)
@@ -193,7 +193,7 @@ def test_loop_stability_zero_gain():
 
 
 def test_sweep_uses_the_same_definition():
-    from jacketctl import sweep
+    from jacketctl.studies import sweep
 
     for tau in (0.0, 0.02, 0.05, 1e9):
         s = loop_stability(A_P, B_P, K_SFC, tau, root=False)

@@ -7,8 +7,8 @@ The full run (designs, analyses, ~250 wave simulations) takes minutes; it is exe
 from __future__ import annotations
 
 from jacketctl.cli import main
-from jacketctl.delays import report_tables
-from jacketctl.simbound import bound_from_rows as _bound
+from jacketctl.studies.delay_conditions import report_tables
+from jacketctl.studies.simbound import bound_from_rows as _bound
 
 
 def test_bound_stops_at_first_failure():

@@ -1,4 +1,4 @@
-"""The design cache (jacketctl.designcache): hits re-verify; a change of the design code's
+"""The design cache (jacketctl.studies.designcache): hits re-verify; a change of the design code's
 hash, of a solver version or of an input misses; bad entries are recomputed."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-import jacketctl.designcache as dc
+import jacketctl.studies.designcache as dc
 
 ARR = (np.eye(2), np.ones(2))
 

@@ -11,8 +11,8 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import QuadMesh  # noqa: E402
 from matplotlib.colors import to_rgba  # noqa: E402
 
-from jacketctl.compare import compare_figure  # noqa: E402
-from jacketctl.sweep_figures import (  # noqa: E402
+from jacketctl.studies.compare import compare_figure  # noqa: E402
+from jacketctl.studies.sweep_figures import (  # noqa: E402
     robustness_figure,
     stability_figure,
     value_map_figure,

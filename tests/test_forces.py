@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from jacketctl.forces import ForceError, ForceModel, Harmonic, NoForce, parse_force
+from jacketctl.model.forces import ForceError, ForceModel, Harmonic, NoForce, parse_force
 
 
 def test_none():
@@ -109,7 +109,7 @@ def test_spec_round_trip(amp, freq, n_modes, data):
 
 def test_kernel_matches_reference():
     # The compiled if-chain evaluates each kind like its pure-Python __call__.
-    from jacketctl.simulate import _force_eval
+    from jacketctl.simulation.kernel import _force_eval
 
     rng = np.random.default_rng(0)
     for model in (NoForce(), Harmonic(0.7, 1.8, 1), Harmonic(-3.0, 10.0, 2)):

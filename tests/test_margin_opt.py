@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from jacketctl.delay import delay_margin, spectral_abscissa
-from jacketctl.presets import get_preset
-from jacketctl.simulate import simulate_batch
+from jacketctl.analysis.margin import delay_margin, spectral_abscissa
+from jacketctl.model.presets import get_preset
+from jacketctl.simulation.kernel import simulate_batch
 from jacketctl.synthesis.lkf import max_certified_delay_fixed_gain
 from jacketctl.synthesis.margin_opt import WaveProxy, design_margin_optimal
 from jacketctl.synthesis.sfc import design_sfc

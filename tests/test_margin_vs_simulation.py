@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from jacketctl.delay import characteristic_roots, delay_analysis
-from jacketctl.gains import NAMED_GAINS
-from jacketctl.presets import PRESETS
-from jacketctl.simulate import simulate
+from jacketctl.analysis.margin import characteristic_roots, delay_analysis
+from jacketctl.io.gains import NAMED_GAINS
+from jacketctl.model.presets import PRESETS
+from jacketctl.simulation.kernel import simulate
 
 P = PRESETS["paper"].platform
 A, B, D = P.matrices()

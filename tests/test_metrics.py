@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from jacketctl.gains import NAMED_GAINS
-from jacketctl.metrics import Metrics, measure
-from jacketctl.presets import PRESETS
-from jacketctl.simulate import SimulationResult, simulate
+from jacketctl.io.gains import NAMED_GAINS
+from jacketctl.model.presets import PRESETS
+from jacketctl.simulation.kernel import SimulationResult, simulate
+from jacketctl.simulation.metrics import Metrics, measure
 
 
 def _result(t, x, dx, gain, duration=None) -> SimulationResult:

@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from jacketctl.platform import ConsistencyWarning, ParameterError, Platform
-from jacketctl.presets import PRESETS
+from jacketctl.model.platform import ConsistencyWarning, ParameterError, Platform
+from jacketctl.model.presets import PRESETS
 
 PAPER = PRESETS["paper"].platform
 

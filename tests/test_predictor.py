@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
+from jacketctl.analysis.margin import delay_margin
 from jacketctl.controllers import PredictorController, mismatch_analysis, simulate_predictor
 from jacketctl.controllers.predictor import (
     discrete_spectral_abscissa,
     measure_predictor,
     predictor_characteristic,
 )
-from jacketctl.delay import delay_margin
-from jacketctl.gains import parse_gain
-from jacketctl.presets import get_preset
+from jacketctl.io.gains import parse_gain
+from jacketctl.model.presets import get_preset
 
 X0 = np.array([0.1, 0.0, 0.01, 0.0, 0.05, 0.0])
 

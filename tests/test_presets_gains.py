@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from jacketctl.designfile import load_design, save_design
-from jacketctl.gains import NAMED_GAINS, GainError, parse_gain
-from jacketctl.platform import ParameterError
-from jacketctl.presets import PRESETS, ConfigError, get_preset, resolve_platform
+from jacketctl.io.designfile import load_design, save_design
+from jacketctl.io.gains import NAMED_GAINS, GainError, parse_gain
+from jacketctl.model.platform import ParameterError
+from jacketctl.model.presets import PRESETS, ConfigError, get_preset, resolve_platform
 
 
 def test_config_overrides_only_named_keys(tmp_path):
@@ -96,7 +96,7 @@ def test_gain_file_errors(tmp_path):
 
 # ------------------------------------------------------------------ preset files
 def _packaged_text():
-    from jacketctl.presets import preset_path
+    from jacketctl.model.presets import preset_path
 
     return preset_path("paper-calibrated").read_text(encoding="utf-8")
 
@@ -112,7 +112,7 @@ def test_preset_file_equals_the_packaged_preset(tmp_path):
 def _jacket_with_three_modes(path):
     from importlib import resources
 
-    from jacketctl.waves import DEFAULT_JACKET
+    from jacketctl.model.waves import DEFAULT_JACKET
 
     text = (resources.files("jacketctl") / "data" / DEFAULT_JACKET).read_text()
     text += ('\n[[modes]]\nshape = "cantilever"\norder = 3\nlength = 91.44\n'
@@ -202,7 +202,7 @@ def test_bad_preset_file_one_line_naming_file_and_key(tmp_path, text, needle):
 
 
 def test_preset_names_and_files():
-    from jacketctl.presets import is_preset_file
+    from jacketctl.model.presets import is_preset_file
 
     assert not is_preset_file("paper-calibrated")
     assert is_preset_file("x.toml") and is_preset_file("./x") and is_preset_file("d/x")

@@ -1,4 +1,4 @@
-"""Provenance (jacketctl.provenance) and what saved designs record of it."""
+"""Provenance (jacketctl.io.provenance) and what saved designs record of it."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from importlib import metadata
 
 import numpy as np
 
-from jacketctl.designfile import load_design, save_design
-from jacketctl.provenance import LIBRARIES, code_hash, environment, library_versions
+from jacketctl.io.designfile import load_design, save_design
+from jacketctl.io.provenance import LIBRARIES, code_hash, environment, library_versions
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -27,25 +27,25 @@ def test_versions_are_the_installed_ones():
 
 
 def test_code_hash_covers_the_synthesis_sources(monkeypatch, tmp_path):
-    import jacketctl.provenance as pv
+    import jacketctl.io.provenance as pv
 
     pkg = tmp_path / "pkg"
     (pkg / "synthesis").mkdir(parents=True)
     src = pkg / "synthesis" / "ddsfc.py"
     src.write_text("x = 1\n")
     monkeypatch.setattr(pv, "_design_sources", lambda: [src])
-    monkeypatch.setattr(pv, "__file__", str(pkg / "provenance.py"))
+    monkeypatch.setattr(pv, "__file__", str(pkg / "io" / "provenance.py"))
     h1 = pv.code_hash.__wrapped__()
     src.write_text("x = 2\n")
     assert pv.code_hash.__wrapped__() != h1
 
 
 def test_design_sources_include_synthesis_and_delay():
-    import jacketctl.provenance as pv
+    import jacketctl.io.provenance as pv
 
     names = {f.as_posix().split("jacketctl/")[-1] for f in pv._design_sources()}
     assert {"synthesis/ddsfc.py", "synthesis/sfc.py", "synthesis/certificates.py",
-            "delay.py"} <= names
+            "analysis/margin.py", "model/platform.py"} <= names
 
 
 def test_saved_designs_record_versions(tmp_path):

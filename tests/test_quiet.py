@@ -49,7 +49,7 @@ def _python(code: str) -> subprocess.CompletedProcess:
 def test_redirect_catches_fd1_sys_stdout_and_c_stdio_nested_and_threaded():
     r = _python("""
         import ctypes, os, sys, threading
-        from jacketctl.quiet import solver_output_to_stderr, stdout_fd
+        from jacketctl.io.quiet import solver_output_to_stderr, stdout_fd
         libc = ctypes.CDLL(None)
         print("before", flush=True)
         def noisy(tag):
@@ -146,7 +146,7 @@ def test_sigint_without_json_prints_nothing_on_stdout(tmp_path):
 def test_interrupt_policy_ends_within_deadline(blocker):
     code = textwrap.dedent(f"""
         import ctypes, hashlib, signal, sys, time
-        from jacketctl.quiet import (exit_interrupted, interrupt_exits, report_interrupt,
+        from jacketctl.io.quiet import (exit_interrupted, interrupt_exits, report_interrupt,
                                      signal_received, solver_output_to_stderr)
         libc = ctypes.CDLL(None)
         try:

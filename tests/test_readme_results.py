@@ -43,8 +43,8 @@ def test_a_changed_number_is_caught():
 
 
 def test_shipped_results_are_a_full_run_with_the_shipped_design():
-    from jacketctl.designfile import load_design
-    from jacketctl.reproduce import SHIPPED_DDSFC, shipped_ddsfc_path
+    from jacketctl.io.designfile import load_design
+    from jacketctl.studies.reproduce import SHIPPED_DDSFC, shipped_ddsfc_path
 
     res = _shipped()
     assert res["schema"] == 1 and res["preset"] == "paper-calibrated"
@@ -60,10 +60,10 @@ def test_shipped_results_are_a_full_run_with_the_shipped_design():
 def test_shipped_results_agree_with_the_code():
     """Recompute what is cheap: every design's exact margin, and the DDSFC prediction row
     (one 300 s simulation at tau = 0.08 s)."""
-    from jacketctl.delay import delay_margin
-    from jacketctl.metrics import measure
-    from jacketctl.presets import get_preset
-    from jacketctl.simulate import simulate_batch
+    from jacketctl.analysis.margin import delay_margin
+    from jacketctl.model.presets import get_preset
+    from jacketctl.simulation.kernel import simulate_batch
+    from jacketctl.simulation.metrics import measure
 
     res = _shipped()
     pre = get_preset(res["preset"])

@@ -3,7 +3,7 @@
 import csv
 import math
 
-from jacketctl.report import Figure, Report, Table, fmt
+from jacketctl.io.report import Figure, Report, Table, fmt
 
 
 def test_fmt():

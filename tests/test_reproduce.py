@@ -99,7 +99,7 @@ def test_certified_delays_by_condition(outdir):
 
 
 def test_provenance_roles_and_source_bounds(outdir):
-    from jacketctl.provenance import library_versions
+    from jacketctl.io.provenance import library_versions
 
     res = json.loads((outdir / "results.json").read_text())
     v = res["environment"]["versions"]
@@ -130,7 +130,7 @@ def _row(floors, u=None):
 
 
 def test_rows_beyond_5_percent_of_the_source_are_flagged():
-    from jacketctl.reproduce import _with_paper
+    from jacketctl.studies.reproduce import _with_paper
 
     src = [0.2, 0.3, 0.4]
     r = _with_paper(_row([0.22, 0.3, 0.4]), src, None)  # floor 1 is 10 % high

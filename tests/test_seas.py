@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from jacketctl.forces import IrregularWave, MorisonWave, parse_force
-from jacketctl.seas import (
+from jacketctl.model.forces import IrregularWave, MorisonWave, parse_force
+from jacketctl.model.seas import (
     SeaError,
     SeaState,
     jonswap,
@@ -18,7 +18,7 @@ from jacketctl.seas import (
     response_statistics,
     significant_peak_to_peak,
 )
-from jacketctl.simulate import _force_eval, simulate
+from jacketctl.simulation.kernel import _force_eval, simulate
 
 W = np.linspace(1e-3, 40.0, 400001)  # rad/s: wide and fine enough for the moments
 
@@ -142,8 +142,8 @@ def test_kernel_force_equals_reference(leg_x):
 
 
 def test_simulation_force_equals_reference_and_is_bounded():
-    from jacketctl.gains import NAMED_GAINS
-    from jacketctl.presets import PRESETS
+    from jacketctl.io.gains import NAMED_GAINS
+    from jacketctl.model.presets import PRESETS
 
     force = _force()
     A, B, D = PRESETS["paper"].platform.matrices()

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from jacketctl.delay import delay_margin
-from jacketctl.gains import NAMED_GAINS
-from jacketctl.presets import PRESETS
+from jacketctl.analysis.margin import delay_margin
+from jacketctl.io.gains import NAMED_GAINS
+from jacketctl.model.presets import PRESETS
 from jacketctl.synthesis import sfc
 from jacketctl.synthesis.certificates import check_sfc
 from jacketctl.synthesis.sfc import DesignError, InfeasibleError, design_sfc, mu_bound

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from jacketctl.cli import main
-from jacketctl.designfile import load_design, save_design
-from jacketctl.presets import get_preset
-from jacketctl.provenance import library_versions
-from jacketctl.reproduce import (
+from jacketctl.io.designfile import load_design, save_design
+from jacketctl.io.provenance import library_versions
+from jacketctl.model.presets import get_preset
+from jacketctl.studies.reproduce import (
     DDSFC_DESIGN_TAU,
     SHIPPED_DDSFC,
     load_shipped_ddsfc,
@@ -62,7 +62,7 @@ def test_shipped_file_is_package_data_with_provenance(plant):
     assert pv["ccl_settings"]["ccl_solver"] == "SCS" and pv["ccl_settings"]["max_iter"] > 0
     d = load_shipped_ddsfc(A, B, D, pre.mu)
     assert np.array_equal(d["gain"], doc["gain"]) and d["lmi_max_eig"] < 0
-    from jacketctl.delay import delay_margin
+    from jacketctl.analysis.margin import delay_margin
 
     assert MARGIN_BAND_S[0] <= delay_margin(A, B, d["gain"]) <= MARGIN_BAND_S[1]
 
@@ -89,7 +89,7 @@ def test_a_file_whose_certificate_fails_is_refused(plant, tmp_path):
 
 
 def test_cli_refuses_in_one_line(tmp_path, monkeypatch, capsys):
-    import jacketctl.reproduce as rp
+    import jacketctl.studies.reproduce as rp
 
     bad = _tampered(tmp_path, scale_gain=3.0)
     monkeypatch.setattr(rp, "shipped_ddsfc_path", lambda: bad)
@@ -105,7 +105,7 @@ def test_cli_refuses_in_one_line(tmp_path, monkeypatch, capsys):
 
 
 def test_reproduce_uses_the_shipped_design_unless_redesign(plant, tmp_path):
-    from jacketctl.reproduce import ReproduceSettings, _designs
+    from jacketctl.studies.reproduce import ReproduceSettings, _designs
 
     pre, (A, B, D) = plant
     log = []

@@ -1,4 +1,4 @@
-"""The simulated delay bound (jacketctl.simbound): the scan rule on synthetic runs, and on
+"""The simulated delay bound (jacketctl.studies.simbound): the scan rule on synthetic runs, and on
 real short runs against the exact analysis (lower: the exact margin; upper: the delay at
 which the rightmost root grows by 10 % over the run)."""
 
@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from jacketctl.simbound import (
+from jacketctl.studies.simbound import (
     SCAN_CAP_FACTOR,
     bound_from_rows,
     scan_cap,
@@ -70,7 +70,7 @@ def test_rule_and_cap():
 
 @pytest.fixture(scope="module")
 def plant():
-    from jacketctl.presets import get_preset
+    from jacketctl.model.presets import get_preset
 
     pre = get_preset("paper-calibrated")
     return pre, pre.platform.matrices(), pre.wave_force()
@@ -79,7 +79,7 @@ def plant():
 def _growth_delay(A, B, K, margin, cap, T):
     """Delay (s) past the margin at which exp(a(tau) T) = 1.1, a = rightmost root's real part
     (exact analysis, bisection)."""
-    from jacketctl.delay import spectral_abscissa
+    from jacketctl.analysis.margin import spectral_abscissa
 
     target = math.log(1.1) / T
     lo, hi = margin, cap
@@ -92,11 +92,11 @@ def _growth_delay(A, B, K, margin, cap, T):
 
 @pytest.mark.parametrize("which", ["paper-sfc", "shipped-ddsfc"])
 def test_simulated_bound_between_margin_and_growth_delay(plant, which):
-    from jacketctl.delay import delay_margin
-    from jacketctl.gains import NAMED_GAINS
-    from jacketctl.metrics import measure
-    from jacketctl.reproduce import load_shipped_ddsfc
-    from jacketctl.simulate import simulate_batch
+    from jacketctl.analysis.margin import delay_margin
+    from jacketctl.io.gains import NAMED_GAINS
+    from jacketctl.simulation.kernel import simulate_batch
+    from jacketctl.simulation.metrics import measure
+    from jacketctl.studies.reproduce import load_shipped_ddsfc
 
     pre, (A, B, D), force = plant
     P = pre.platform

@@ -11,10 +11,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from jacketctl.forces import Harmonic
-from jacketctl.gains import NAMED_GAINS
-from jacketctl.presets import PRESETS
-from jacketctl.simulate import DEFAULT_DT, SimulationResult, simulate, simulate_batch
+from jacketctl.io.gains import NAMED_GAINS
+from jacketctl.model.forces import Harmonic
+from jacketctl.model.presets import PRESETS
+from jacketctl.simulation.kernel import DEFAULT_DT, SimulationResult, simulate, simulate_batch
 
 P = PRESETS["paper"].platform
 A, B, D = P.matrices()
@@ -271,7 +271,7 @@ def test_batch_validation():
 
 
 def test_forces_module_does_not_import_numba():
-    code = "import sys, jacketctl.forces as f; f.parse_force('none', 2); " \
+    code = "import sys, jacketctl.model.forces as f; f.parse_force('none', 2); " \
            "sys.exit('numba' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
 

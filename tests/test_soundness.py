@@ -18,9 +18,9 @@ import scipy.linalg as sla
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from jacketctl.delay import delay_margin
-from jacketctl.gains import NAMED_GAINS
-from jacketctl.presets import PRESETS
+from jacketctl.analysis.margin import delay_margin
+from jacketctl.io.gains import NAMED_GAINS
+from jacketctl.model.presets import PRESETS
 from jacketctl.synthesis import lkf, tvd
 from jacketctl.synthesis.certificates import CertificateCheck
 from jacketctl.synthesis.conditions import CONDITIONS, block_layout, check_condition, lkf_lmi

@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from jacketctl.sweep import (
+from jacketctl.studies.sweep import (
     SweepConfigError,
     build_cases,
     config_from_dict,
@@ -198,9 +198,9 @@ def test_preset_file_relative_to_the_sweep_config(tmp_path, monkeypatch):
     preset file are relative to the preset file. Same rows as the packaged preset."""
     from importlib import resources
 
-    from jacketctl.presets import preset_path
-    from jacketctl.sweep import load_config
-    from jacketctl.waves import DEFAULT_JACKET
+    from jacketctl.model.presets import preset_path
+    from jacketctl.model.waves import DEFAULT_JACKET
+    from jacketctl.studies.sweep import load_config
 
     (tmp_path / "cfg" / "presets").mkdir(parents=True)
     (tmp_path / "jackets").mkdir()

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from jacketctl.delays_tv import DelayProfile, parse_tau_profile
-from jacketctl.gains import NAMED_GAINS
-from jacketctl.presets import PRESETS
-from jacketctl.simulate import SimulationResult, simulate, simulate_batch
+from jacketctl.io.gains import NAMED_GAINS
+from jacketctl.model.presets import PRESETS
+from jacketctl.simulation.delay_profiles import DelayProfile, parse_tau_profile
+from jacketctl.simulation.kernel import SimulationResult, simulate, simulate_batch
 from jacketctl.synthesis import tvd
 from jacketctl.synthesis.lkf import max_certified_delay_fixed_gain
 

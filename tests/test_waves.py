@@ -1,4 +1,4 @@
-"""Tests of the self-excited Morison wave force (jacketctl.waves, forces.MorisonWave).
+"""Tests of the self-excited Morison wave force (jacketctl.model.waves, forces.MorisonWave).
 
 Hand values use the source's wave (spec section 1, "Wave environment"): H = 12.19 m,
 h = 76.2 m, lambda = 182.88 m (so k h = 2 pi 250/600 = 5 pi / 6 exactly), w = 1.8 rad/s.
@@ -13,11 +13,10 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from jacketctl.forces import ForceError, MorisonWave, parse_force
-from jacketctl.gains import NAMED_GAINS
-from jacketctl.presets import PRESETS
-from jacketctl.simulate import _force_eval, simulate
-from jacketctl.waves import (
+from jacketctl.io.gains import NAMED_GAINS
+from jacketctl.model.forces import ForceError, MorisonWave, parse_force
+from jacketctl.model.presets import PRESETS
+from jacketctl.model.waves import (
     Floor,
     Jacket,
     ModeShape,
@@ -30,6 +29,7 @@ from jacketctl.waves import (
     morison_per_length,
     self_excitation,
 )
+from jacketctl.simulation.kernel import _force_eval, simulate
 
 P = PRESETS["paper"].platform
 A, B, D = P.matrices()

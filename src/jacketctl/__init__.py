@@ -9,6 +9,10 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from . import _moved
+
+_moved.install()  # the moved modules' old paths (jacketctl.simulate, ...) as deprecation shims
+
 try:
     from importlib.metadata import PackageNotFoundError, version
 
@@ -17,23 +21,23 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0.0.0+unknown"
 
 _API = {
-    "Platform": "platform",
-    "Preset": "presets",
-    "PRESETS": "presets",
-    "get_preset": "presets",
-    "resolve_platform": "presets",
-    "NAMED_GAINS": "gains",
-    "parse_gain": "gains",
-    "delay_margin": "delay",
-    "delay_analysis": "delay",
-    "characteristic_roots": "delay",
-    "simulate": "simulate",
-    "simulate_batch": "simulate",
-    "measure": "metrics",
-    "NoForce": "forces",
-    "Harmonic": "forces",
-    "MorisonWave": "forces",
-    "parse_force": "forces",
+    "Platform": "model.platform",
+    "Preset": "model.presets",
+    "PRESETS": "model.presets",
+    "get_preset": "model.presets",
+    "resolve_platform": "model.presets",
+    "NAMED_GAINS": "io.gains",
+    "parse_gain": "io.gains",
+    "delay_margin": "analysis.margin",
+    "delay_analysis": "analysis.margin",
+    "characteristic_roots": "analysis.margin",
+    "simulate": "simulation.kernel",
+    "simulate_batch": "simulation.kernel",
+    "measure": "simulation.metrics",
+    "NoForce": "model.forces",
+    "Harmonic": "model.forces",
+    "MorisonWave": "model.forces",
+    "parse_force": "model.forces",
     "design_sfc": "synthesis.sfc",
     "design_ddsfc": "synthesis.ddsfc",
     "check_sfc": "synthesis.certificates",

@@ -45,7 +45,7 @@ def _version() -> str:
 
 # ---------------------------------------------------------------- JSON output
 def _dumps(obj: Any) -> str:
-    from .jsonsafe import jsonable
+    from .io.jsonsafe import jsonable
 
     return json.dumps(jsonable(obj), allow_nan=False, indent=2)
 
@@ -324,7 +324,7 @@ def _scalar(text: str | None, what: str, *, positive: bool = False,
 
 # ---------------------------------------------------------------- commands
 def _platform(args):
-    from .presets import get_preset, resolve_platform
+    from .model.presets import get_preset, resolve_platform
 
     preset = get_preset(args.preset)
     with warnings.catch_warnings(record=True) as caught:
@@ -338,7 +338,7 @@ def _platform(args):
 
 
 def _gain(spec: str, n: int):
-    from .gains import parse_gain
+    from .io.gains import parse_gain
 
     return parse_gain(spec, n)
 
@@ -384,7 +384,7 @@ def _state_names(n_modes: int) -> list[str]:
 
 
 def cmd_margin(args) -> dict[str, Any]:
-    from . import delay
+    from .analysis import margin as delay
 
     _, plat, msgs = _platform(args)
     A, B, _ = plat.matrices()
@@ -451,7 +451,7 @@ def _simulation_inputs(args, preset, plat):
     if getattr(args, "tau_profile", None) is not None:
         if args.tau is not None:
             raise UserError("give --tau or --tau-profile, not both")
-        from .delays_tv import parse_tau_profile
+        from .simulation.delay_profiles import parse_tau_profile
 
         try:
             taus = [parse_tau_profile(args.tau_profile)]
@@ -486,7 +486,7 @@ _MAX_STEP_HALVINGS = 4
 def _loop_stability(A, B, K, tau):
     """Exact stability of the linear loop at a constant delay (delay.loop_stability);
     None for a time-varying delay or where no exact analysis applies."""
-    from .delay import loop_stability
+    from .analysis.margin import loop_stability
 
     if not isinstance(tau, float):
         return None  # time-varying delay profile: no exact analysis
@@ -499,7 +499,7 @@ def _loop_stability(A, B, K, tau):
 def _retry_unstable_step(A, B, D, K, tau, r, stab, *, duration, x0, force):
     """A run that diverged although its loop is exactly stable: halve the step and rerun
     (up to _MAX_STEP_HALVINGS times); (result, halvings) or ComputationError naming --dt."""
-    from .simulate import simulate
+    from .simulation.kernel import simulate
 
     dt = r.dt
     for k in range(1, _MAX_STEP_HALVINGS + 1):
@@ -533,8 +533,8 @@ def _step_note(r, dt_requested: float, duration: float, step_halvings: int) -> s
 
 
 def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, warn=()):
-    from .metrics import measure
-    from .simulate import DEFAULT_DT, simulate_batch
+    from .simulation.kernel import DEFAULT_DT, simulate_batch
+    from .simulation.metrics import measure
 
     A, B, D = plat.matrices()
     results = simulate_batch(A, B, D, [(K, t) for t in taus], duration=duration, x0=x0,
@@ -669,7 +669,7 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
 
 def _force(spec: str, preset, plat):
     """The --force model; plain ``wave`` is the preset's wave force."""
-    from .forces import ForceError, parse_force
+    from .model.forces import ForceError, parse_force
 
     if spec.strip() == "wave":
         try:
@@ -682,7 +682,7 @@ def _force(spec: str, preset, plat):
 
 
 def cmd_calibrate(args) -> dict[str, Any]:
-    from . import calibrate as cal
+    from .studies import calibrate as cal
 
     if args.preset != "paper":
         raise UserError("calibrate fits the 'paper' preset; --preset does not apply")
@@ -748,13 +748,13 @@ def cmd_calibrate(args) -> dict[str, Any]:
 
 def cmd_sweep(args) -> dict[str, Any]:
     """Run or resume a sweep (see :mod:`jacketctl.sweep`)."""
-    from .sweep import copy_config, load_config, run_sweep
+    from .studies.sweep import copy_config, load_config, run_sweep
 
     if args.scheduler is not None and args.backend != "dask":
         raise UserError("--scheduler: needs --backend dask")
     cfg = load_config(args.sweep_config)
     out = Path(args.out if args.out is not None else f"sweep-{cfg.name}")
-    from .presets import get_preset
+    from .model.presets import get_preset
 
     duration = cfg.duration_s if cfg.duration_s is not None else get_preset(cfg.preset).duration_s
     sweep_warn = [f"grid.tau_s = {t:g} s >= duration {duration:g} s: the delayed control "
@@ -799,7 +799,7 @@ def _refuse_uncalibrated(command: str, preset: str) -> None:
 
 def cmd_reproduce(args) -> dict[str, Any]:
     """The source's Section 5 end to end (see :mod:`jacketctl.reproduce`)."""
-    from .reproduce import ReproduceSettings, run_reproduce
+    from .studies.reproduce import ReproduceSettings, run_reproduce
 
     _refuse_uncalibrated("reproduce", args.preset)
     preset = args.preset
@@ -864,7 +864,7 @@ def _check_payload(chk) -> dict[str, Any]:
 def cmd_verify(args) -> dict[str, Any]:
     import numpy as np
 
-    from .designfile import DesignFileError, load_design
+    from .io.designfile import DesignFileError, load_design
     from .synthesis.certificates import check_ddsfc, check_sfc
 
     preset, plat, msgs = _platform(args)
@@ -921,7 +921,7 @@ def cmd_verify(args) -> dict[str, Any]:
 
 
 def cmd_certify(args) -> dict[str, Any]:
-    from .delay import delay_margin
+    from .analysis.margin import delay_margin
     from .synthesis import lkf
     from .synthesis.conditions import condition_order
     from .synthesis.errors import SoundnessError
@@ -1000,7 +1000,7 @@ def _provenance(preset, plat, **extra) -> dict[str, Any]:
 
 
 def _save(args, **kw) -> str | None:
-    from .designfile import DesignFileError, save_design
+    from .io.designfile import DesignFileError, save_design
 
     if args.save is None:
         return None
@@ -1198,7 +1198,7 @@ def _save_ddsfc(args, preset, plat, d, mu):
 
 def cmd_compare(args) -> dict[str, Any]:
     """Comparison controllers under delay (see :mod:`jacketctl.compare`)."""
-    from .compare import DEFAULT_TAUS, run_compare
+    from .studies.compare import DEFAULT_TAUS, run_compare
 
     taus = DEFAULT_TAUS if args.tau is None else _floats(args.tau, "--tau")
     if any(t < 0 for t in taus):
@@ -1237,7 +1237,7 @@ def cmd_compare(args) -> dict[str, Any]:
 
 def cmd_delays(args) -> dict[str, Any]:
     """Delay tolerance of every design (see :mod:`jacketctl.delays`)."""
-    from .delays import DelaysSettings, run_delays
+    from .studies.delay_conditions import DelaysSettings, run_delays
 
     _refuse_uncalibrated("delays", args.preset)
     settings = DelaysSettings(preset=args.preset, grid_step_s=0.005 if args.quick else 0.001,
@@ -1274,13 +1274,13 @@ _COMMANDS["certify"] = cmd_certify
 
 
 def _user_error_types() -> tuple[type[BaseException], ...]:
-    from .gains import GainError
-    from .platform import ParameterError
-    from .presets import ConfigError
+    from .io.gains import GainError
+    from .model.platform import ParameterError
+    from .model.presets import ConfigError
 
     types: list[type[BaseException]] = [UserError, GainError, ParameterError, ConfigError]
     try:
-        from .forces import ForceError
+        from .model.forces import ForceError
 
         types.append(ForceError)
     except ImportError:  # pragma: no cover
@@ -1292,7 +1292,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     want_json = "--json" in argv
     parser = build_parser()
-    from .quiet import (
+    from .io.quiet import (
         INTERRUPT_EXIT,
         exit_interrupted,
         interrupt_exits,
@@ -1318,7 +1318,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as e:  # noqa: BLE001 - classify, then one line, no traceback
         user = isinstance(e, _user_error_types())
         if not user and not isinstance(e, ComputationError):
-            from .delay import NotStabilisingError
+            from .analysis.margin import NotStabilisingError
             from .synthesis.errors import SoundnessError
 
             if isinstance(e, (NotStabilisingError, SoundnessError)):

@@ -27,7 +27,7 @@ import math
 import numba
 import numpy as np
 
-from ..simulate import _force_eval
+from ..simulation.kernel import _force_eval
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

@@ -345,7 +345,7 @@ def simulate_controller_batch(A, B, D, cases: Sequence[tuple[ControllerLaw, floa
                               ) -> list[ControlledRun]:
     """:func:`simulate_controller` for each (controller, tau), on threads (all cores: -1)."""
 
-    from .. import simulate as sim
+    from ..simulation import kernel as sim
 
     limits = ActuatorLimits() if limits is None else limits
     A, B, D = sim._check_system(A, B, D)
@@ -405,7 +405,7 @@ def measure_controller(run: ControlledRun, C, s, window: tuple[float, float] | N
     """Measures of ``run`` over ``window`` (default: the whole run; cut where a diverged run
     stopped). C (n_out, n) floors, s (n,) stroke vector (``Platform.output_matrix`` /
     ``stroke_vector``)."""
-    from ..metrics import measure
+    from ..simulation.metrics import measure
 
     r = run.result
     N = r.x.shape[1]
@@ -452,7 +452,7 @@ def controller_delay_analysis(A, B, controller: ControllerLaw, tau_max: float = 
     Raises ValueError for a switching law (use ``controller.linearised()`` for its
     small-signal loop inside the boundary layer).
     """
-    from ..delay import delay_analysis_loop
+    from ..analysis.margin import delay_analysis_loop
 
     if not controller.is_linear:
         raise ValueError(f"{controller.name}: not a linear law; no exact delay margin")

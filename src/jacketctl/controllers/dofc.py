@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..quiet import solver_output_to_stderr
+from ..io.quiet import solver_output_to_stderr
 from .base import ControllerLaw
 from .linear import _scales, hinf_norm
 

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from ..quiet import solver_output_to_stderr
+from ..io.quiet import solver_output_to_stderr
 from .base import ControllerLaw, state_feedback
 
 __all__ = [

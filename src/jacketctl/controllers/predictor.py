@@ -285,7 +285,7 @@ def simulate_predictor_batch(A, B, D, cases: Sequence[tuple[PredictorController,
                              n_jobs: int = -1) -> list[PredictorRun]:
     """:func:`simulate_predictor` for each (controller, tau), on threads (-1: all cores)."""
 
-    from .. import simulate as sim
+    from ..simulation import kernel as sim
     from ._predictor_kernel import predictor_kernel
 
     A, B, D = sim._check_system(A, B, D)
@@ -353,7 +353,7 @@ def measure_predictor(run: PredictorRun, C, s, window: tuple[float, float] | Non
     Floors and stroke on the Hermite interpolant (:func:`jacketctl.metrics.measure`); the
     force range max - min of the applied force sampled at the mesh points (N).
     """
-    from ..metrics import measure
+    from ..simulation.metrics import measure
     from .base import ControlMetrics
 
     if window is None:
@@ -532,7 +532,7 @@ def discrete_loop_matrix(A, B, controller: PredictorController, tau: float,
     (no force, steady state k >= N + tau / step + 3) of :func:`simulate_predictor`: RK4 with
     the Lagrange-interpolated delayed input and the quadrature (P) on the same mesh, on
     Z_k = [x_k; u_k, u_{k-1}, ..., u_{k-M}]."""
-    from ..simulate import DEFAULT_DT
+    from ..simulation.kernel import DEFAULT_DT
 
     A = np.asarray(A, float)
     B = np.asarray(B, float).reshape(-1)

@@ -47,8 +47,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from ..delay import NotStabilisingError, delay_margin
-from ..quiet import solver_output_to_stderr
+from ..analysis.margin import NotStabilisingError, delay_margin
+from ..io.quiet import solver_output_to_stderr
 from ._bisect import bisect_largest
 from ._inputs import plant_arrays
 from .certificates import CertificateCheck, check_ddsfc, check_ddsfc_barred

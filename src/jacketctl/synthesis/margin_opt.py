@@ -39,7 +39,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import minimize
 
-from ..delay import NotStabilisingError, delay_margin
+from ..analysis.margin import NotStabilisingError, delay_margin
 
 __all__ = [
     "MarginOptimalDesign",

@@ -69,8 +69,8 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
-from ..delay import delay_margin
-from ..quiet import solver_output_to_stderr
+from ..analysis.margin import delay_margin
+from ..io.quiet import solver_output_to_stderr
 from ._inputs import plant_arrays
 from .certificates import CertificateCheck, check_sfc
 

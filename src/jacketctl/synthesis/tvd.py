@@ -67,7 +67,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..delay import delay_margin
+from ..analysis.margin import delay_margin
 from .certificates import MARGIN_RTOL, PD_RTOL, CertificateCheck
 from .lkf import _gain_vec, _number, _plant, _pow2_balance, _solve, _solver, bisect_certified
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .simulate import SimulationResult
+from .kernel import SimulationResult
 
 __all__ = ["Metrics", "measure"]
 

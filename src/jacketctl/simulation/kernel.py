@@ -69,8 +69,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from .delays_tv import DelayProfile
-from .forces import (
+from ..model.forces import (
     KIND_HARMONIC,
     KIND_MORISON,
     KIND_NONE,
@@ -79,6 +78,7 @@ from .forces import (
     NoForce,
     parse_force,
 )
+from .delay_profiles import DelayProfile
 
 __all__ = ["DEFAULT_DT", "DelayProfile", "SimulationResult", "simulate", "simulate_batch"]
 

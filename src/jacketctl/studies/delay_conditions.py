@@ -38,8 +38,8 @@ from typing import Any
 
 import numpy as np
 
+from ..io.jsonsafe import jsonable
 from .designcache import cache_root, cached
-from .jsonsafe import jsonable
 from .simbound import COARSE_FACTOR, SCAN_CAP_FACTOR, scan_cap, scan_simulated_bound
 
 __all__ = ["DelaysSettings", "run_delays", "report_tables", "DDSFC_TAU", "AMPLITUDE_FACTOR"]
@@ -73,14 +73,14 @@ def _cached(s: DelaysSettings, kind: str, arrays: tuple, make: Callable[[], dict
 
 # ------------------------------------------------------------------ designs
 def _designs(A, B, D, mu: float, proxy, s: DelaysSettings, log) -> dict[str, dict]:
-    from .gains import NAMED_GAINS
-    from .synthesis.certificates import check_ddsfc, check_sfc
-    from .synthesis.conditions import check_condition
-    from .synthesis.ddsfc import design_ddsfc
-    from .synthesis.errors import DesignError
-    from .synthesis.lkf import max_certified_delay
-    from .synthesis.margin_opt import design_margin_optimal
-    from .synthesis.sfc import design_sfc
+    from ..io.gains import NAMED_GAINS
+    from ..synthesis.certificates import check_ddsfc, check_sfc
+    from ..synthesis.conditions import check_condition
+    from ..synthesis.ddsfc import design_ddsfc
+    from ..synthesis.errors import DesignError
+    from ..synthesis.lkf import max_certified_delay
+    from ..synthesis.margin_opt import design_margin_optimal
+    from ..synthesis.sfc import design_sfc
 
     AB = (A, B, D)
     out: dict[str, dict] = {}
@@ -168,8 +168,8 @@ def _designs(A, B, D, mu: float, proxy, s: DelaysSettings, log) -> dict[str, dic
 
 # ------------------------------------------------------------------ simulations
 def _simulate(A, B, D, cases, preset, force, C) -> list[dict]:
-    from .metrics import measure
-    from .simulate import simulate_batch
+    from ..simulation.kernel import simulate_batch
+    from ..simulation.metrics import measure
 
     rows = []
     for i in range(0, len(cases), 16):  # chunks: memory
@@ -195,10 +195,10 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
 
     Returns a JSON-able dict (without ``schema``/``version``; the CLI adds them).
     """
-    from .delay import delay_margin
-    from .presets import get_preset
-    from .synthesis.lkf import max_certified_delay_fixed_gain
-    from .synthesis.margin_opt import WaveProxy
+    from ..analysis.margin import delay_margin
+    from ..model.presets import get_preset
+    from ..synthesis.lkf import max_certified_delay_fixed_gain
+    from ..synthesis.margin_opt import WaveProxy
 
     log = log or (lambda m: print(m, file=sys.stderr))
     t_start = time.perf_counter()
@@ -305,7 +305,7 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
 
 def report_tables(res: dict[str, Any]) -> list:
     """:class:`jacketctl.report.Table` objects of a :func:`run_delays` result (for reports)."""
-    from .report import Table
+    from ..io.report import Table
 
     sim = res["simulation"]
     rows = []

@@ -46,9 +46,9 @@ from typing import Any
 
 import numpy as np
 
+from ..io.jsonsafe import jsonable
+from ..io.provenance import environment
 from .designcache import cache_key, cache_root, cached
-from .jsonsafe import jsonable
-from .provenance import environment
 from .reference import (
     PAPER_CLAIMS,
     PAPER_DELAY_BOUND_NOTE,
@@ -117,7 +117,7 @@ def ccl_settings() -> dict[str, Any]:
     test schedule, warm start)."""
     import inspect
 
-    from .synthesis.ddsfc import design_ddsfc
+    from ..synthesis.ddsfc import design_ddsfc
 
     return {k: p.default for k, p in inspect.signature(design_ddsfc).parameters.items()
             if p.default is not inspect.Parameter.empty and k not in ("mu", "progress")}
@@ -128,8 +128,8 @@ def make_ddsfc_design(A, B, D, mu: float, tau: float = DDSFC_DESIGN_TAU,
     """A certified DDSFC design (CCL, Proposition 3) at delay ``tau`` (s) as a dict: gain
     (n,), certificate P, Q, R (n, n) of (22), and how it was made. Raises
     :class:`~jacketctl.synthesis.errors.DesignError` if it does not certify."""
-    from .synthesis.ddsfc import design_ddsfc
-    from .synthesis.errors import DesignError
+    from ..synthesis.ddsfc import design_ddsfc
+    from ..synthesis.errors import DesignError
 
     d = design_ddsfc(A, B, D, tau, mu, solver=solver)
     if not d.certified:
@@ -143,7 +143,7 @@ def make_ddsfc_design(A, B, D, mu: float, tau: float = DDSFC_DESIGN_TAU,
 
 def shipped_ddsfc_path() -> Path:
     """Path of the shipped DDSFC design file (package data, read only)."""
-    return Path(__file__).resolve().parent / "data" / SHIPPED_DDSFC
+    return Path(__file__).resolve().parent.parent / "data" / SHIPPED_DDSFC
 
 
 def load_shipped_ddsfc(A, B, D, mu: float, path: str | Path | None = None) -> dict[str, Any]:
@@ -154,9 +154,9 @@ def load_shipped_ddsfc(A, B, D, mu: float, path: str | Path | None = None) -> di
     :class:`~jacketctl.synthesis.errors.DesignError` (one line) if the file is missing or
     unreadable, is not a DDSFC design at 0.08 s for this mu, or its certificate fails.
     """
-    from .designfile import DesignFileError, load_design
-    from .synthesis.certificates import check_ddsfc
-    from .synthesis.errors import DesignError
+    from ..io.designfile import DesignFileError, load_design
+    from ..synthesis.certificates import check_ddsfc
+    from ..synthesis.errors import DesignError
 
     path = shipped_ddsfc_path() if path is None else Path(path)
     redo = "; run `jacketctl reproduce --redesign` to design anew"
@@ -203,11 +203,11 @@ def _describe_ddsfc(d: dict[str, Any]) -> str:
 
 
 def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
-    from .delay import delay_margin
-    from .gains import NAMED_GAINS
-    from .synthesis.certificates import check_ddsfc, check_sfc
-    from .synthesis.errors import DesignError
-    from .synthesis.sfc import design_sfc
+    from ..analysis.margin import delay_margin
+    from ..io.gains import NAMED_GAINS
+    from ..synthesis.certificates import check_ddsfc, check_sfc
+    from ..synthesis.errors import DesignError
+    from ..synthesis.sfc import design_sfc
 
     A, B, D = P.matrices()
 
@@ -235,7 +235,7 @@ def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
     log(f"SFC design (LMI (8)): {'cache' if hit else 'solved'} in {time.perf_counter() - t:.1f} s")
     t = time.perf_counter()
     if settings.redesign:
-        from .synthesis.ddsfc import design_ddsfc
+        from ..synthesis.ddsfc import design_ddsfc
 
         dd, hit = cached_design(
             "ddsfc", settings, A, B, D,
@@ -271,9 +271,9 @@ def _certified_delays(designs: dict, P, mu: float, settings: ReproduceSettings,
                       log) -> list[dict]:
     """Largest delay each condition certifies for each gain (fixed-K analysis LMI,
     bisection to 0.1 ms); cached by inputs, the stored certificate re-checked on load."""
-    from .designfile import DesignFileError, load_design, save_design
-    from .synthesis.conditions import check_condition
-    from .synthesis.lkf import max_certified_delay_fixed_gain
+    from ..io.designfile import DesignFileError, load_design, save_design
+    from ..synthesis.conditions import check_condition
+    from ..synthesis.lkf import max_certified_delay_fixed_gain
 
     A, B, D = P.matrices()
     rows = []
@@ -323,8 +323,8 @@ class _Case:
 
 def _simulate(cases: list[_Case], P, preset, force, log, chunk: int = 16) -> list[dict]:
     """Run all cases in chunks (memory), returning one metrics row per case."""
-    from .metrics import measure
-    from .simulate import simulate_batch
+    from ..simulation.kernel import simulate_batch
+    from ..simulation.metrics import measure
 
     A, B, D = P.matrices()
     C, s, sv = P.output_matrix(), P.stroke_vector(), P.stroke_velocity_vector()
@@ -441,7 +441,7 @@ def _figure(name: str, caption: str, row: dict, P, window):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .report import Figure
+    from ..io.report import Figure
 
     r = row["_run"]
     fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
@@ -465,9 +465,9 @@ def _figure(name: str, caption: str, row: dict, P, window):
 def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettings(),
                   log: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run everything and write the report to ``out``; returns the results.json payload."""
-    from . import __version__
-    from .presets import get_preset
-    from .report import Report, Table, fmt
+    from .. import __version__
+    from ..io.report import Report, Table, fmt
+    from ..model.presets import get_preset
 
     log = log or (lambda msg: print(msg, file=sys.stderr))
     t_start = time.perf_counter()
@@ -563,7 +563,7 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
     certified = _certified_delays(designs, P, preset.mu, settings, log)
 
     # What the wave force satisfies along the runs (bound (5) vs the model)
-    from .waves import self_excitation
+    from ..model.waves import self_excitation
 
     model_bound = []
     for name, tau in (("no control", 0.0), ("SFC (published)", 0.0),
@@ -732,8 +732,8 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
 
 def _comparison_rows(preset, log) -> list[dict]:
     """Table 1 rows NLC, DOFC, ISMC computed with :mod:`jacketctl.controllers` at tau = 0."""
+    from ..controllers import measure_controller, simulate_controller
     from .compare import design_controllers
-    from .controllers import measure_controller, simulate_controller
 
     P = preset.platform
     C, s = P.output_matrix(), P.stroke_vector()

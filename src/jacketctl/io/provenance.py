@@ -3,8 +3,9 @@
 :func:`library_versions` names the versions of the numerical stack a design or result depends
 on (numpy, scipy, cvxpy, SCS, Clarabel, numba, jacketctl); :func:`code_hash` is a SHA-256 of
 the sources that make and certify designs (``jacketctl/synthesis/*.py`` and the modules they
-use). Both go into every saved design, every ``results.json`` and every design-cache key, so a
-change of code or solver never reuses a stale design.
+use: ``analysis/margin.py``, ``model/platform.py``). Both go into every saved design, every
+``results.json`` and every design-cache key, so a change of code or solver never reuses a stale
+design.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ LIBRARIES = ("numpy", "scipy", "cvxpy", "scs", "clarabel", "numba", "jacketctl")
 
 #: Modules outside ``synthesis/`` whose code changes a design or its certificate (package
 #: relative paths): the exact delay margin and the plant model.
-DESIGN_MODULES = ("delay.py", "platform.py")
+DESIGN_MODULES = ("analysis/margin.py", "model/platform.py")
 
 
 @functools.lru_cache(maxsize=1)
@@ -35,14 +36,19 @@ def library_versions() -> dict[str, str | None]:
         except metadata.PackageNotFoundError:
             out[name] = None
     if out["jacketctl"] is None:  # running from a source tree
-        from . import __version__
+        from .. import __version__
 
         out["jacketctl"] = __version__
     return out
 
 
+def _package_root() -> Path:
+    """The ``jacketctl`` folder (this module lives in ``jacketctl/io/``)."""
+    return Path(__file__).resolve().parent.parent
+
+
 def _design_sources() -> list[Path]:
-    pkg = Path(__file__).resolve().parent
+    pkg = _package_root()
     files = sorted((pkg / "synthesis").glob("*.py")) + [pkg / m for m in DESIGN_MODULES]
     return [f for f in files if f.is_file()]
 
@@ -50,7 +56,7 @@ def _design_sources() -> list[Path]:
 @functools.lru_cache(maxsize=1)
 def code_hash() -> str:
     """SHA-256 (hex, 16 digits) of the design code: each file's package path and bytes."""
-    pkg = Path(__file__).resolve().parent
+    pkg = _package_root()
     h = hashlib.sha256()
     for f in _design_sources():
         h.update(f.relative_to(pkg).as_posix().encode() + b"\0")

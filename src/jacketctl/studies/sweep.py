@@ -498,7 +498,7 @@ def load_config(path: str | Path) -> SweepConfig:
         data = tomllib.loads(text.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
         raise SweepConfigError(f"{p}: not valid TOML ({e})") from None
-    from .presets import is_preset_file
+    from ..model.presets import is_preset_file
 
     preset = data.get("preset") if isinstance(data, dict) else None
     if isinstance(preset, str) and is_preset_file(preset):
@@ -547,7 +547,7 @@ def _case_id(inputs: dict[str, Any], settings: dict[str, Any]) -> str:
 
 def build_cases(cfg: SweepConfig) -> list[Case]:
     """Every case of the sweep, in a fixed order (sample, controller, mu, wave, tau)."""
-    from .presets import get_preset
+    from ..model.presets import get_preset
 
     preset = get_preset(cfg.preset)
     flat = preset.platform.to_flat()
@@ -581,7 +581,7 @@ def build_cases(cfg: SweepConfig) -> list[Case]:
 # ------------------------------------------------------------------ platform, designs
 def _platform_of(preset, inputs: dict[str, Any], tmd_consistent: bool):
     """The case's (perturbed) platform."""
-    from .platform import Platform
+    from ..model.platform import Platform
 
     base = preset.platform.to_flat()
     flat = dict(base)
@@ -617,14 +617,14 @@ def _design_task(key: tuple, cache_dir: str | None) -> dict[str, Any]:
     """Make (or load from the cache) one design; never raises (the error is returned)."""
     kind, flat, mu, tau, solver = key
     try:
-        from .platform import Platform
+        from ..model.platform import Platform
+        from ..synthesis.certificates import check_ddsfc, check_sfc
         from .reproduce import ReproduceSettings, cached_design
-        from .synthesis.certificates import check_ddsfc, check_sfc
 
         A, B, D = Platform.from_flat(dict(flat)).matrices()
         settings = ReproduceSettings(solver=solver, cache_dir=cache_dir)
         if kind == "sfc":
-            from .synthesis.sfc import design_sfc
+            from ..synthesis.sfc import design_sfc
 
             def make():
                 d = design_sfc(A, B, D, mu, solver=solver)
@@ -642,7 +642,7 @@ def _design_task(key: tuple, cache_dir: str | None) -> dict[str, Any]:
             if not tau > 0.0:
                 raise ValueError("ddsfc: the design delay must be > 0 s (tau_s = 0 with "
                                  "design.redesign = [\"tau\"])")
-            from .synthesis.ddsfc import design_ddsfc
+            from ..synthesis.ddsfc import design_ddsfc
 
             def make():
                 d = design_ddsfc(A, B, D, tau, mu, solver=solver)
@@ -681,9 +681,9 @@ def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
                                      "tp_s", "gamma", "sea_seed", "components")))
     if key in _FORCE_CACHE:
         return _FORCE_CACHE[key]
-    from .forces import IrregularWave, MorisonWave, NoForce
-    from .presets import get_preset
-    from .seas import SeaState
+    from ..model.forces import IrregularWave, MorisonWave, NoForce
+    from ..model.presets import get_preset
+    from ..model.seas import SeaState
 
     kind = inputs.get("wave_kind", "regular")
     if kind == "none":
@@ -715,7 +715,7 @@ def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
 def _stability(A, B, K, tau: float) -> tuple[float | None, bool]:
     """(exact delay margin s or None if delay-independent, stable at tau) of the linear loop
     (:func:`jacketctl.delay.loop_stability`, the definition ``simulate`` reports too)."""
-    from .delay import loop_stability
+    from ..analysis.margin import loop_stability
 
     res = loop_stability(A, B, K, tau, root=False)
     return res.delay_margin, res.stable
@@ -723,10 +723,10 @@ def _stability(A, B, K, tau: float) -> tuple[float | None, bool]:
 
 def _run_case(task: dict[str, Any]) -> dict[str, Any]:
     """Simulate and measure one case; errors become the row's ``error``."""
-    from .metrics import measure
-    from .presets import get_preset
-    from .seas import response_statistics
-    from .simulate import simulate
+    from ..model.presets import get_preset
+    from ..model.seas import response_statistics
+    from ..simulation.kernel import simulate
+    from ..simulation.metrics import measure
 
     inputs = task["inputs"]
     row: dict[str, Any] = {"case_id": task["case_id"], **inputs, "error": None}
@@ -783,7 +783,9 @@ def _run_batch(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
     from threadpoolctl import threadpool_limits
 
     # Load every BLAS first (scipy bundles its own): the limits reach loaded libraries only.
-    from . import delay, metrics, seas, simulate  # noqa: F401
+    from ..analysis import margin  # noqa: F401
+    from ..model import seas  # noqa: F401
+    from ..simulation import kernel, metrics  # noqa: F401
 
     with threadpool_limits(limits=1):
         return [_run_case(t) for t in tasks]
@@ -980,8 +982,8 @@ def run_sweep(
     retry_failed : run again the cases recorded with an error
     figures : write the PNG figures
     """
-    from .gains import parse_gain
-    from .presets import get_preset
+    from ..io.gains import parse_gain
+    from ..model.presets import get_preset
 
     log = log or (lambda msg: None)
     t_start = time.perf_counter()

@@ -144,7 +144,7 @@ class CalibrationFit:
 
 
 def _mode2_floor_shape(platform) -> np.ndarray:
-    from .forces import MorisonWave
+    from ..model.forces import MorisonWave
 
     return MorisonWave.for_platform(platform).floor_matrix()[:, 1]
 
@@ -161,8 +161,8 @@ class _Forward:
     """Simulations cached by (cd, cm); floor maps re-measure the stored runs."""
 
     def __init__(self, kinematics: str, platform, gain) -> None:
-        from .gains import NAMED_GAINS
-        from .presets import PRESETS
+        from ..io.gains import NAMED_GAINS
+        from ..model.presets import PRESETS
 
         self.kin = kinematics
         self.P = PRESETS["paper"].platform if platform is None else platform
@@ -172,8 +172,8 @@ class _Forward:
         self.cache: dict[tuple[float, float], tuple] = {}
 
     def runs(self, cd: float, cm: float):
-        from .forces import MorisonWave
-        from .simulate import simulate_batch
+        from ..model.forces import MorisonWave
+        from ..simulation.kernel import simulate_batch
 
         key = (cd, cm)
         if key not in self.cache:
@@ -185,7 +185,7 @@ class _Forward:
         return self.cache[key]
 
     def simulate(self, theta: dict[str, float]) -> dict[str, float]:
-        from .metrics import measure
+        from ..simulation.metrics import measure
 
         floors = _floor_map(theta, self.P, self.mode2)
         C = np.zeros((3, self.P.n_states))
@@ -337,7 +337,7 @@ def _fit_record(f: CalibrationFit) -> dict[str, Any]:
 
 def preset_document(chosen: CalibrationFit, fits: list[CalibrationFit]) -> dict[str, Any]:
     """The TOML layout of the ``paper-calibrated`` preset (see presets.preset_from_dict)."""
-    from . import __version__
+    from .. import __version__
 
     flagged = not chosen.within_tolerance
     ident = dict(chosen.identifiability)
@@ -411,7 +411,7 @@ def worst_residual(f: CalibrationFit) -> tuple[str, float]:
 def fit_report(chosen: CalibrationFit, fits: list[CalibrationFit]) -> dict[str, Any]:
     """The fit report (JSON layout, docs/presets.md): chosen fit, every fit tried, targets,
     bounds, identifiability; ``within_2_percent`` says whether a preset may be written."""
-    from . import __version__
+    from .. import __version__
 
     name, r = worst_residual(chosen)
     return {
@@ -443,7 +443,7 @@ def write_report(chosen: CalibrationFit, fits: list[CalibrationFit],
     """Write :func:`fit_report` as strict JSON (non-finite numbers become null)."""
     import json
 
-    from .jsonsafe import jsonable
+    from ..io.jsonsafe import jsonable
 
     p = Path(path)
     p.write_text(json.dumps(jsonable(fit_report(chosen, fits)), allow_nan=False, indent=2)

@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from .jsonsafe import jsonable
-from .provenance import code_hash, environment, library_versions
+from ..io.jsonsafe import jsonable
+from ..io.provenance import code_hash, environment, library_versions
 
 __all__ = ["cache_root", "cache_key", "cached"]
 
