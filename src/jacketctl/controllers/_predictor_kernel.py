@@ -27,7 +27,7 @@ import math
 import numba
 import numpy as np
 
-from ..simulation.kernel import _force_eval
+from ..simulation.kernel import force_eval
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -107,7 +107,7 @@ def _substep(A, B, D, uc, tau, dt, k, on, ta, hs, xa, xb, fkind, fpar, ks, xs, f
         ud = _delayed(uc, ts, tau, dt, k, on)
         if st == 0:
             u0 = ud
-        _force_eval(fkind, fpar, xs, ts, fb)
+        force_eval(fkind, fpar, xs, ts, fb)
         _rhs(A, B, D, xs, ud, fb, ks[st])
     for i in range(n):
         xb[i] = xa[i] + hs / 6.0 * (ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i])
@@ -196,7 +196,7 @@ def predictor_kernel(
         uc[k + 1] = _ctl(Kp, W, N, uc, xe, k + 1)
         # x'(t1-) for the dense output
         ud = _delayed(uc, t1, tau, dt, k, on or split)
-        _force_eval(fkind, fpar, xe, t1, fb)
+        force_eval(fkind, fpar, xe, t1, fb)
         _rhs(A, B, D, xe, ud, fb, dv)
         for i in range(n):
             dxr[k, i] = dv[i]
@@ -204,7 +204,7 @@ def predictor_kernel(
             fm[k + 1, i] = fb[i]
         ua[k + 1] = ud
         if k == 0:
-            _force_eval(fkind, fpar, x[0], 0.0, fb)
+            force_eval(fkind, fpar, x[0], 0.0, fb)
             for i in range(nf):
                 fm[0, i] = fb[i]
         if big > limit:

@@ -20,9 +20,9 @@ system in the augmented state X = [x; xc] (n + nc)::
     X' = [[A, 0], [Bc Cy, Ac]] X + [B; 0] u_c(t - tau) + [D; 0] f(x, t),
     u_c = [Dc Cy, Cc] X + a sat([Sy Cy, Sc] X / phi),
 
-so it runs in the existing compiled kernel of :mod:`jacketctl.simulate` (batch, delay,
+so it runs in the existing compiled kernel of :mod:`jacketctl.simulation.kernel` (batch, delay,
 wave force, no Python call per step); the plant state comes first, so the force models
-read it unchanged. State feedback through this path equals :func:`jacketctl.simulate.
+read it unchanged. State feedback through this path equals :func:`jacketctl.simulation.kernel.
 simulate` bit for bit. Actuator limits (:class:`ActuatorLimits`) are applied in the kernel:
 saturation of the applied force, and a force-rate limit modelled as a rate-limited
 actuator state (u_a' = clip(k_r (u_d - u_a), +-r)); the TMD stroke limit is reported only
@@ -31,7 +31,7 @@ actuator state (u_a' = clip(k_r (u_d - u_a), +-r)); the TMD stroke limit is repo
 Exact delay margin of a linear law (a = 0): the loop transfer is
 L(s) = C(s) G(s) with G(s) = Cy (sI - A)^-1 B and C(s) = Cc (sI - Ac)^-1 Bc + Dc; it equals
 Ka (sI - Aa)^-1 Ba of the augmented realisation above, so
-:func:`jacketctl.delay.delay_analysis_loop` is exact for it.
+:func:`jacketctl.analysis.margin.delay_analysis_loop` is exact for it.
 """
 
 from __future__ import annotations
@@ -48,6 +48,7 @@ __all__ = [
     "ControlledRun",
     "ControlMetrics",
     "state_feedback",
+    "state_labels",
     "simulate_controller",
     "simulate_controller_batch",
     "measure_controller",
@@ -209,13 +210,14 @@ def state_feedback(K, name: str = "SF", reference: str = "", info: dict | None =
     """u = K x (K (n,), N per unit state): no internal state, measures the full state."""
     K = np.asarray(K, dtype=float).reshape(-1)
     n = K.size
-    labels = _state_labels(n)
+    labels = state_labels(n)
     return ControllerLaw(name=name, measures=labels, Cy=np.eye(n), Ac=np.zeros((0, 0)),
                          Bc=np.zeros((0, n)), Cc=np.zeros(0), Dc=K, reference=reference,
                          info=dict(info or {}, gain=K.tolist()))
 
 
-def _state_labels(n: int) -> tuple[str, ...]:
+def state_labels(n: int) -> tuple[str, ...]:
+    """Names of the n states of the platform model: z1, z1', ..., then the TMD's."""
     nm = (n - 2) // 2
     out = []
     for i in range(nm):
@@ -260,7 +262,7 @@ class ActuatorLimits:
 class ControlledRun:
     """A simulation with a :class:`ControllerLaw`.
 
-    result : the kernel's :class:`~jacketctl.simulate.SimulationResult` in the augmented
+    result : the kernel's :class:`~jacketctl.simulation.kernel.SimulationResult` in the augmented
         state X = [x; xc; (u_a if rate limited)]; ``result.u`` is the force on the structure
     controller, limits, n : the law, the limits, the plant order n
     """
@@ -348,7 +350,7 @@ def simulate_controller_batch(A, B, D, cases: Sequence[tuple[ControllerLaw, floa
     from ..simulation import kernel as sim
 
     limits = ActuatorLimits() if limits is None else limits
-    A, B, D = sim._check_system(A, B, D)
+    A, B, D = sim.check_system(A, B, D)
     n = A.shape[0]
     prepared = []
     for i, case in enumerate(cases):
@@ -358,20 +360,21 @@ def simulate_controller_batch(A, B, D, cases: Sequence[tuple[ControllerLaw, floa
             raise ValueError(f"cases[{i}]: expected a (controller, tau) pair") from None
         if not isinstance(ctrl, ControllerLaw):
             raise ValueError(f"cases[{i}]: expected a ControllerLaw, got {type(ctrl).__name__}")
-        tau = sim._check_tau(tau)
+        tau = sim.check_tau(tau)
         Aa, Ba, Da, Ka, cs, ctl = _prepare(A, B, D, ctrl, limits)
         X0 = _x0(ctrl, limits, x0, n)
-        dur, X0, frc, step = sim._check_common(Aa.shape[0], D.shape[1], duration, X0, force, dt)
+        dur, X0, frc, step = sim.check_common(Aa.shape[0], D.shape[1], duration, X0, force, dt)
         if limits.rate_max is not None:
             step = min(step, 1.0 / limits.rate_bandwidth)
         prepared.append((ctrl, tau, Aa, Ba, Da, Ka, cs, ctl, X0, dur, frc, step))
 
     def one(c):
         ctrl, tau, Aa, Ba, Da, Ka, cs, ctl, X0, dur, frc, step = c
-        r = sim._run(Aa, Ba, Da, Ka, tau, dur, X0, frc, step, cs=cs, ctl=ctl)
+        r = sim.run_kernel(Aa, Ba, Da, Ka, tau, dur, X0, frc, step, cs=cs, ctl=ctl)
         return ControlledRun(result=r, controller=ctrl, limits=limits, n=n)
 
-    return sim.map_on_threads(one, prepared, n_jobs, first_serial=not sim._kernel.signatures)
+    return sim.map_on_threads(one, prepared, n_jobs,
+                              first_serial=not sim.compiled_kernel.signatures)
 
 
 # ------------------------------------------------------------------ metrics
@@ -447,7 +450,7 @@ def measure_controller(run: ControlledRun, C, s, window: tuple[float, float] | N
 
 
 def controller_delay_analysis(A, B, controller: ControllerLaw, tau_max: float = 1.0):
-    """Exact delay analysis (:class:`jacketctl.delay.DelayAnalysis`) of a linear law.
+    """Exact delay analysis (:class:`jacketctl.analysis.margin.DelayAnalysis`) of a linear law.
 
     Raises ValueError for a switching law (use ``controller.linearised()`` for its
     small-signal loop inside the boundary layer).

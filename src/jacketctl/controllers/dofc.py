@@ -42,7 +42,7 @@ import numpy as np
 
 from ..io.quiet import solver_output_to_stderr
 from .base import ControllerLaw
-from .linear import _scales, hinf_norm
+from .linear import coordinate_scales, hinf_norm
 
 __all__ = ["DOFCDesign", "design_dofc", "check_dofc", "displacement_outputs"]
 
@@ -112,7 +112,7 @@ def design_dofc(platform, u_ref: float = 5e4, y_ref: float = 0.1, noise: float =
     C2, names = displacement_outputs(platform)
     Cz = platform.output_matrix() / y_ref
     n = A.shape[0]
-    T, c = _scales(A, B, Cz)
+    T, c = coordinate_scales(A, B, Cz)
     Ti = np.diag(1.0 / np.diag(T))
     B1, D21, C1, D12 = _plant(A, B, D, C2, Cz, u_ref, noise)
     As, B2s, B1s = Ti @ A @ T, (Ti @ B * c).reshape(-1, 1), Ti @ B1

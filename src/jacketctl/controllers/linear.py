@@ -38,6 +38,7 @@ __all__ = [
     "passive",
     "bare_matrices",
     "bryson_weights",
+    "coordinate_scales",
     "design_lqr",
     "hinf_norm",
     "HinfSFDesign",
@@ -203,14 +204,14 @@ def check_hinf_sf(A, B, D, Cz, du, X, W, gamma, margin_rtol: float = 1e-8
                   ) -> tuple[bool, float]:
     """numpy check of the LMI at (X, W, gamma): (certified, max eig of the LMI).
 
-    Evaluated after the congruence x = T xs, u = c us of :func:`_scales` (definiteness is
+    Evaluated after the congruence x = T xs, u = c us of :func:`coordinate_scales` (definiteness is
     invariant under congruence; unscaled, the entries span ~1e10 and the eigenvalue test
     would measure rounding). X (n, n), W (n,) in the original coordinates.
     """
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float).reshape(-1)
     Cz = np.atleast_2d(np.asarray(Cz, dtype=float))
-    T, c = _scales(A, B, Cz)
+    T, c = coordinate_scales(A, B, Cz)
     Ti = np.diag(1.0 / np.diag(T))
     Xs = Ti @ np.asarray(X) @ Ti
     Ws = np.asarray(W).reshape(-1) @ Ti / c
@@ -243,7 +244,7 @@ def design_hinf_sf(A, B, D, Cz, u_ref: float = 5e4, *, pole_radius: float | None
     n = A.shape[0]
     du = 1.0 / float(u_ref)
     # Scaling: modal coordinates ~ 1e2 when floors ~ 0.1 m; B ~ 3e-3 1/N.
-    T, c = _scales(A, B, Cz)
+    T, c = coordinate_scales(A, B, Cz)
     Ti = np.diag(1.0 / np.diag(T))
     As, Bs, Ds, Czs = Ti @ A @ T, Ti @ B * c, Ti @ D, Cz @ T
     X = cp.Variable((n, n), symmetric=True)
@@ -288,7 +289,7 @@ def design_hinf_sf(A, B, D, Cz, u_ref: float = 5e4, *, pole_radius: float | None
                         lmi_max_eig=lmax, certified=ok and hinf <= gam * (1 + 1e-6), Cz=Cz, du=du)
 
 
-def _scales(A, B, Cz) -> tuple[np.ndarray, float]:
+def coordinate_scales(A, B, Cz) -> tuple[np.ndarray, float]:
     """State scaling T (diag) and input scale c (power of two) for a well-scaled SDP.
 
     Displacement-type states (even indices, and the TMD) are scaled so that the largest

@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from .base import ControllerLaw, _state_labels
+from .base import ControllerLaw, state_labels
 from .sliding import matched_projection
 
 __all__ = ["design_nlc"]
@@ -58,7 +58,7 @@ def design_nlc(platform, rho: float, y_ref: float = 0.1, u_ref: float = 5e4,
     n = A.shape[0]
     G = matched_projection(B)
     return ControllerLaw(
-        name=name, measures=_state_labels(n), Cy=np.eye(n), Ac=np.zeros((0, 0)),
+        name=name, measures=state_labels(n), Cy=np.eye(n), Ac=np.zeros((0, 0)),
         Bc=np.zeros((0, n)), Cc=np.zeros(0), Dc=-k * g, switch_gain=-rho, switch_y=g,
         boundary=phi,
         reference="Lyapunov redesign (damping injection + saturated switching), in the spirit "

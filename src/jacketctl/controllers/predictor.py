@@ -148,9 +148,9 @@ class PredictorController:
     @property
     def measures(self) -> tuple[str, ...]:
         """Full state (like :func:`jacketctl.controllers.state_feedback`)."""
-        from .base import _state_labels
+        from .base import state_labels
 
-        return _state_labels(self.gain.size)
+        return state_labels(self.gain.size)
 
     @property
     def is_linear(self) -> bool:
@@ -236,7 +236,7 @@ def _gregory(L: int) -> np.ndarray:
 # ------------------------------------------------------------------ simulation
 @dataclass(frozen=True, eq=False)
 class PredictorRun:
-    """One predictor run (the attributes :mod:`jacketctl.metrics` reads, plus ``uc``).
+    """One predictor run (the attributes :mod:`jacketctl.simulation.metrics` reads, plus ``uc``).
 
     t (m,) s; x (m, n); u (m,) applied force u(t - tau), N; uc (m,) controller output u(t),
     N; f (m, N); dx_left/dx_right (m-1, n): x' at the step ends (Hermite dense output);
@@ -273,8 +273,8 @@ def simulate_predictor(A, B, D, controller: PredictorController, tau: float, *,
 
     A (n, n), B (n,), D (n, N): the plant (may differ from the controller's model);
     duration > 0 s; x0 (n,) (default 0); force: ForceModel or spec string; dt: step bound,
-    s (default :data:`jacketctl.simulate.DEFAULT_DT`); the step used is h / N <= dt. The mesh
-    is uniform and runs to the first mesh point >= duration.
+    s (default :data:`jacketctl.simulation.kernel.DEFAULT_DT`); the step used is h / N <= dt.
+    The mesh is uniform and runs to the first mesh point >= duration.
     """
     return simulate_predictor_batch(A, B, D, [(controller, tau)], duration=duration, x0=x0,
                                     force=force, dt=dt, n_jobs=1)[0]
@@ -288,9 +288,9 @@ def simulate_predictor_batch(A, B, D, cases: Sequence[tuple[PredictorController,
     from ..simulation import kernel as sim
     from ._predictor_kernel import predictor_kernel
 
-    A, B, D = sim._check_system(A, B, D)
+    A, B, D = sim.check_system(A, B, D)
     n = A.shape[0]
-    duration, x0, force, dtb = sim._check_common(n, D.shape[1], duration, x0, force, dt)
+    duration, x0, force, dtb = sim.check_common(n, D.shape[1], duration, x0, force, dt)
     prepared = []
     for i, case in enumerate(cases):
         try:
@@ -301,7 +301,7 @@ def simulate_predictor_batch(A, B, D, cases: Sequence[tuple[PredictorController,
             raise ValueError(f"cases[{i}]: expected a PredictorController")
         if ctrl.gain.size != n:
             raise ValueError(f"cases[{i}]: controller for {ctrl.gain.size} states, plant {n}")
-        prepared.append((ctrl, sim._check_tau(tau)))
+        prepared.append((ctrl, sim.check_tau(tau)))
     limit = _DIVERGENCE_FACTOR * max(float(np.max(np.abs(x0))), force.magnitude(), 1.0)
     fpar = np.ascontiguousarray(force.params(), dtype=float)
 
@@ -350,7 +350,7 @@ def simulate_predictor_batch(A, B, D, cases: Sequence[tuple[PredictorController,
 def measure_predictor(run: PredictorRun, C, s, window: tuple[float, float] | None = None):
     """:class:`jacketctl.controllers.ControlMetrics` of a predictor run over ``window`` (s).
 
-    Floors and stroke on the Hermite interpolant (:func:`jacketctl.metrics.measure`); the
+    Floors and stroke on the Hermite interpolant (:func:`jacketctl.simulation.metrics.measure`); the
     force range max - min of the applied force sampled at the mesh points (N).
     """
     from ..simulation.metrics import measure

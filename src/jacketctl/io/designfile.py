@@ -10,7 +10,7 @@ Layout (the same keys in every format)::
     [certificate]                   # SFC: P (= Pb of (8)) and Kb; DDSFC: P, Q, R of (22)
     P = [[...]]
     [provenance]                    # version, preset, solver, objective, checks ...
-    code_hash = "..."               # jacketctl.provenance.code_hash() of the design code
+    code_hash = "..."               # jacketctl.io.provenance.code_hash() of the design code
     [provenance.versions]           # numpy, scipy, cvxpy, scs, clarabel, numba, jacketctl
 
 Any saved file works wherever ``--gain`` is accepted. Reading a file never trusts
@@ -87,8 +87,8 @@ def save_design(
 ) -> Path:
     """Write a design; the format follows the suffix (.toml, .json, .mat).
 
-    ``provenance`` gets ``versions`` (:func:`jacketctl.provenance.library_versions`) and
-    ``code_hash`` (:func:`jacketctl.provenance.code_hash`) unless it has them already.
+    ``provenance`` gets ``versions`` (:func:`jacketctl.io.provenance.library_versions`) and
+    ``code_hash`` (:func:`jacketctl.io.provenance.code_hash`) unless it has them already.
     """
     p = Path(path)
     suf = _suffix(p)

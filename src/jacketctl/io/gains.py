@@ -39,7 +39,7 @@ def _check(values, n: int | None, where: str) -> np.ndarray:
 
 
 def load_gain_file(path: str | Path, n: int | None = None) -> np.ndarray:
-    """The gain of a saved design (.toml, .json or .mat, see :mod:`jacketctl.designfile`)
+    """The gain of a saved design (.toml, .json or .mat, see :mod:`jacketctl.io.designfile`)
     or of any TOML file with ``gain = [...]``."""
     from .designfile import FORMATS, DesignFileError, load_design
 

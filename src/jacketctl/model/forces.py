@@ -1,7 +1,7 @@
 """External (wave) force models f(x, t) of eq. (3).
 
 A force model is a small object that plugs into the compiled simulation kernel
-(:mod:`jacketctl.simulate`) through an integer ``kind`` code and a float64
+(:mod:`jacketctl.simulation.kernel`) through an integer ``kind`` code and a float64
 parameter array; the kernel evaluates it with one if-chain over the kinds, so no
 Python call happens per step. Each model also has a pure-Python ``__call__``
 (the reference evaluation used by tests) and a ``spec`` string that
@@ -13,14 +13,14 @@ per unit mass-normalised modal coordinate).
 
 Kinds: ``none``, ``harmonic``, ``wave`` (:class:`MorisonWave`, the motion-dependent
 Morison force that the spec's "self-excited" f(x, t) calls for; model in
-:mod:`jacketctl.waves`) and ``sea`` (:class:`IrregularWave`: the same Morison force under
-an irregular sea of :mod:`jacketctl.seas`). Adding a kind takes one subclass here (new
+:mod:`jacketctl.model.waves`) and ``sea`` (:class:`IrregularWave`: the same Morison force under
+an irregular sea of :mod:`jacketctl.model.seas`). Adding a kind takes one subclass here (new
 ``KIND``, ``params()``, ``__call__``, ``spec``, a branch in :func:`parse_force`) and one branch in
-``jacketctl.simulate._force_eval``; a motion-dependent kind sets
+``jacketctl.simulation.kernel.force_eval``; a motion-dependent kind sets
 ``DEPENDS_ON_STATE = True`` (otherwise the kernel reuses f between the RK4 stages
 that share a time).
 
-This module imports only numpy (and :mod:`jacketctl.waves`, numpy + tomllib): parsing a
+This module imports only numpy (and :mod:`jacketctl.model.waves`, numpy + tomllib): parsing a
 ``--force`` option must not pay for numba.
 """
 
@@ -46,7 +46,7 @@ __all__ = [
     "KIND_SEA",
 ]
 
-#: Kind codes understood by the compiled kernel (``jacketctl.simulate._force_eval``).
+#: Kind codes understood by the compiled kernel (``jacketctl.simulation.kernel.force_eval``).
 KIND_NONE = 0
 KIND_HARMONIC = 1
 KIND_MORISON = 2
@@ -195,13 +195,13 @@ class MorisonWave(ForceModel):
 
     f_i(x, t) = sum_legs int_0^h Phi_i(s) [rho Cd D |v_r| v_r / 2 + rho Cm (pi D^2/4) a] ds,
     v_r = U_ow + U(s) cos(w t - k X_leg) - sum_j Phi_j(s) z_j' (the model, its named choices
-    and the units: :mod:`jacketctl.waves`). Depends on the modal velocities of x, so the
+    and the units: :mod:`jacketctl.model.waves`). Depends on the modal velocities of x, so the
     kernel evaluates it at every RK4 stage (``DEPENDS_ON_STATE``).
 
     Parameters
     ----------
-    wave : :class:`~jacketctl.waves.WaveSpec`, or None for the one in ``source``
-    jacket : :class:`~jacketctl.waves.Jacket`, or None for the one in ``source``
+    wave : :class:`~jacketctl.model.waves.WaveSpec`, or None for the one in ``source``
+    jacket : :class:`~jacketctl.model.waves.Jacket`, or None for the one in ``source``
     source : path of the jacket TOML the description came from (None: the packaged
         ``data/jacket_paper.toml``); :attr:`spec` names it and the values that differ.
     """
@@ -324,14 +324,14 @@ class IrregularWave(ForceModel):
 
     The force of :class:`MorisonWave` (relative-velocity drag + inertia on the legs,
     projected on the modes), with the water kinematics summed over the components of a
-    :class:`jacketctl.seas.SeaState` (equal-energy discretisation, k from dispersion; see
-    :mod:`jacketctl.seas`). The jacket (legs, Cd, Cm, mode shapes) and the water (depth,
+    :class:`jacketctl.model.seas.SeaState` (equal-energy discretisation, k from dispersion; see
+    :mod:`jacketctl.model.seas`). The jacket (legs, Cd, Cm, mode shapes) and the water (depth,
     current, rho, g) come from ``base``, the regular-wave force whose wave it replaces: so a
     preset's calibrated force keeps its Cd, Cm (``base = preset.wave_force()``).
 
     Parameters
     ----------
-    sea : :class:`jacketctl.seas.SeaState`
+    sea : :class:`jacketctl.model.seas.SeaState`
     base : :class:`MorisonWave` (None: the packaged description)
     """
 

@@ -1,6 +1,6 @@
 """Built-in parameter sets (presets) and TOML configuration overrides.
 
-A preset is a :class:`~jacketctl.platform.Platform` plus the measuring choices a
+A preset is a :class:`~jacketctl.model.platform.Platform` plus the measuring choices a
 study needs (simulation length). ``--config FILE`` overrides the preset's values
 for the flat keys it names (``w1, w2, xi1, xi2, wT, xiT, mT, KT, CT, phi1, phi2``,
 optionally ``floors`` and ``floor_names``).
@@ -53,7 +53,7 @@ class Preset:
         Settings of the ``wave`` force for this preset: ``source`` (a jacket
         description: an absolute path or a file of the package's data directory; absent:
         the packaged default) and overrides (``cd``, ``cm``,
-        ``kinematics``, ...) of :meth:`jacketctl.forces.MorisonWave.from_source`.
+        ``kinematics``, ...) of :meth:`jacketctl.model.forces.MorisonWave.from_source`.
     calibration : dict or None
         Provenance of calibrated values (targets, residuals, method), if any.
     """
@@ -94,7 +94,7 @@ class Preset:
         return (self.window_s[0] * f, min(self.window_s[1] * f, duration_s))
 
     def wave_force(self, platform: Platform | None = None):
-        """The preset's Morison wave force (:class:`~jacketctl.forces.MorisonWave`)."""
+        """The preset's Morison wave force (:class:`~jacketctl.model.forces.MorisonWave`)."""
         from .forces import MorisonWave
 
         plat = self.platform if platform is None else platform
@@ -149,7 +149,7 @@ PRESET_SCHEMA = "jacketctl.preset/1"
 _TOP_KEYS = ("schema", "name", "base", "description", "generated_by", "duration_s",
              "window_s", "mu", "platform", "wave", "calibration")
 #: ``[wave]`` keys of a preset file: ``source`` (a jacket description TOML) and the
-#: overrides of :meth:`jacketctl.forces.MorisonWave.from_source` (``phi`` comes from the
+#: overrides of :meth:`jacketctl.model.forces.MorisonWave.from_source` (``phi`` comes from the
 #: platform).
 WAVE_KEYS = ("source", "height", "depth", "wavelength", "wavenumber", "frequency", "current",
              "rho", "g", "kinematics", "diameter", "cd", "cm", "tmd_elevation",

@@ -32,7 +32,7 @@ the components where the variance is, and its frequencies are incommensurate, so
 does not repeat with period 2 pi / dw as an equal-spacing one does (with 64 components over
 the energetic band that period would be ~250 s, the length of one run). Default N = 64.
 k_n comes from the linear dispersion relation w^2 = g k tanh(k h): each component is a
-proper Airy wave, so both kinematics forms of :mod:`jacketctl.waves` agree (the regular
+proper Airy wave, so both kinematics forms of :mod:`jacketctl.model.waves` agree (the regular
 wave's off-dispersion choice does not arise).
 
 Random-response statistics
@@ -291,7 +291,7 @@ def response_statistics(result, C, window: tuple[float, float] | None = None
     """Statistics of the floors y = C x and the applied force u over ``window`` (s).
 
     Uses the mesh samples (the default step 0.0025 s resolves the response's ~3.5 s cycles
-    to ~1e-6 of their height); ``jacketctl.metrics.measure`` gives the exact interpolant
+    to ~1e-6 of their height); ``jacketctl.simulation.metrics.measure`` gives the exact interpolant
     extremes for the regular-wave measures.
     """
     t = result.t

@@ -1,6 +1,6 @@
 """Self-excited wave loading: Airy kinematics + Morison force on the jacket's legs.
 
-This is the model behind the ``wave`` force kind (:class:`jacketctl.forces.MorisonWave`),
+This is the model behind the ``wave`` force kind (:class:`jacketctl.model.forces.MorisonWave`),
 our reconstruction of the force f(x, t) of eq. (3) that the source takes from an appendix
 we do not have (spec, section 1, "The nonlinear self-excited wave force").
 
@@ -552,7 +552,7 @@ def load_description(path: str | Path | None = None) -> tuple[WaveSpec, Jacket]:
 
 # --------------------------------------------------------------------------- packing
 def pack_params(wave: WaveSpec, jacket: Jacket) -> np.ndarray:
-    """The float64 array read by ``jacketctl.simulate._force_eval`` (kind ``wave``).
+    """The float64 array read by ``jacketctl.simulation.kernel.force_eval`` (kind ``wave``).
 
     Layout: [w, U_ow, rho Cd D / 2, rho Cm (pi D^2 / 4) w], then one entry of 4 + N values
     per (leg group, Gauss node): [legs * weight (m), U(s_q) (m/s), cos(k X), sin(k X),
@@ -656,7 +656,7 @@ def self_excitation(force, run, x=None, *, mu: float | None = None, stride: int 
 
     Parameters
     ----------
-    force : a ``jacketctl.forces.MorisonWave``
+    force : a ``jacketctl.model.forces.MorisonWave``
     run : a ``SimulationResult`` (its t, x are used), or the times t (m,), s, with ``x``
     x : (m, n) states when ``run`` is the times
     mu : the bound of eq. (5) the controller was designed for (reported next to the ratio)
@@ -742,9 +742,9 @@ def sea_components(sea, wave: WaveSpec) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 
 def pack_irregular_params(sea, wave: WaveSpec, jacket: Jacket) -> np.ndarray:
-    """The float64 array read by ``jacketctl.simulate._force_eval`` (kind ``sea``).
+    """The float64 array read by ``jacketctl.simulation.kernel.force_eval`` (kind ``sea``).
 
-    ``sea`` is a :class:`jacketctl.seas.SeaState`; from ``wave`` only depth, current, rho
+    ``sea`` is a :class:`jacketctl.model.seas.SeaState`; from ``wave`` only depth, current, rho
     and g are used (height, frequency and kinematics belong to the regular wave).
 
     Layout: [M, E, rho Cd D / 2, rho Cm pi D^2 / 4, U_ow, w_1 .. w_M], then E entries (leg

@@ -1,4 +1,5 @@
-"""Time-varying actuator delays tau(t) for the simulator (:func:`jacketctl.simulate.simulate`).
+"""Time-varying actuator delays tau(t) for the simulator
+(:func:`jacketctl.simulation.kernel.simulate`).
 
 Kinds (all in seconds; ``w`` in rad/s):
 

@@ -2,7 +2,7 @@
 
 The source's Section 5 tables report peak-to-peak floor displacements and the
 control-force range u_r (spec section 3); this module computes those (and RMS
-values) over a time window of a :class:`~jacketctl.simulate.SimulationResult`.
+values) over a time window of a :class:`~jacketctl.simulation.kernel.SimulationResult`.
 
 Floors y = C x and the TMD stroke zT - xd = s @ x are measured on the run's cubic
 Hermite interpolant (the same one the solver uses for delayed values): extremes

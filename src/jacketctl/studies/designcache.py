@@ -1,8 +1,8 @@
 """On-disk cache of designs and analyses, keyed by inputs, design code and solver versions.
 
 A cached entry is found by a key made of its kind, its inputs (plant arrays, mu, delay,
-solver, method settings), :func:`jacketctl.provenance.code_hash` (the design code) and
-:func:`jacketctl.provenance.library_versions` (numpy, scipy, cvxpy, SCS, Clarabel, numba,
+solver, method settings), :func:`jacketctl.io.provenance.code_hash` (the design code) and
+:func:`jacketctl.io.provenance.library_versions` (numpy, scipy, cvxpy, SCS, Clarabel, numba,
 jacketctl): a change of code or of a solver version misses the cache and redesigns. A hit is
 also re-verified by the caller's ``verify`` (e.g. the numpy check of its certificate) before
 it is used; a bad entry is recomputed. Caching is an optimisation only: an unwritable

@@ -2,11 +2,11 @@
 
 Two uses, and no other:
 
-* ``jacketctl calibrate`` (:mod:`jacketctl.calibrate`) **fits** the model's free constants
+* ``jacketctl calibrate`` (:mod:`jacketctl.studies.calibrate`) **fits** the model's free constants
   (wave-force scale, floor mode shapes) to ``PAPER_TABLE``'s "no control" floors and "SFC
   tau=0" floors and force range (published SFC gain). On the calibrated preset those rows
   therefore agree with the source by construction: ``reproduce`` marks them *fitted*
-  (:data:`jacketctl.reproduce.FITTED_ROWS`).
+  (:data:`jacketctl.studies.reproduce.FITTED_ROWS`).
 * Every other value is a reference column printed next to a computed result (a
   *prediction*); no computation reads it.
 

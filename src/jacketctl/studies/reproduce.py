@@ -8,8 +8,8 @@ LMI (8), DDSFC of Propositions 2-3 at tau = 0.08 s) and with the published SFC g
   comparison controllers' rows (NLC, DOFC, ISMC) are computed with representative designs
   of those families (:mod:`jacketctl.controllers`), the source's numbers beside them.
 * Table 2: SFC (published and ours) over the source's delays; Table 3: DDSFC over its delays.
-* Delay bounds per controller: the exact delay margin (:mod:`jacketctl.delay`), the bound
-  found by simulation (:func:`jacketctl.simbound.scan_simulated_bound`: largest delay on a
+* Delay bounds per controller: the exact delay margin (:mod:`jacketctl.analysis.margin`), the bound
+  found by simulation (:func:`jacketctl.studies.simbound.scan_simulated_bound`: largest delay on a
   1 ms grid up to which the floor amplitudes stay within 10 % of the tau = 0 level, scanned
   upward until they leave the band, capped at 2 x the exact margin, "beyond the scan" if
   nothing failed; with the run length), and the source's claim (for its published SFC gain
@@ -29,7 +29,7 @@ certificate of (22) is re-checked in numpy on load and the file refused if it fa
 
 Outputs in DIR: report.md, report.html, tables/*.csv, figures/*.png, results.json (with the
 library versions and the design code's hash, ``environment``, and the DDSFC design used,
-``ddsfc_design``). Designs and analyses are cached on disk (:mod:`jacketctl.designcache`),
+``ddsfc_design``). Designs and analyses are cached on disk (:mod:`jacketctl.studies.designcache`),
 keyed by their inputs, the design code's hash and the solver versions, and re-verified when
 loaded.
 """
@@ -97,7 +97,7 @@ def cached_design(kind: str, settings: ReproduceSettings, A, B, D, make: Callabl
                   verify: Callable[[dict], bool], **inputs) -> tuple[dict, bool]:
     """A design dict (gain, certificate, ...) from the design cache if it re-verifies, else
     ``make()`` (stored). Keyed by ``kind``, the plant, ``inputs``, the design code and the
-    solver versions (:func:`jacketctl.designcache.cache_key`)."""
+    solver versions (:func:`jacketctl.studies.designcache.cache_key`)."""
     return cached(kind, _cache_dir(settings), (A, B, D), make, verify, **inputs)
 
 
@@ -501,7 +501,7 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
         return next(r for r in main_rows if r["controller"] == name and abs(r["tau_s"] - tau)
                     < 1e-12)
 
-    # Simulated bounds (jacketctl.simbound): scan up until the floors leave the 10 % band,
+    # Simulated bounds (jacketctl.studies.simbound): scan up until the floors leave the 10 % band,
     # capped at 2 x the exact margin.
     step = settings.grid_step_s
     sims: dict[str, SimulatedBound] = {}

@@ -63,7 +63,7 @@ floor<j>_pp_m, floor<j>_rms_m (``metrics.measure``: exact extremes and RMS of th
 interpolant), floor<j>_sig_pp_m (significant peak-to-peak, mean of the highest third of the
 zero-up-crossing cycles) and floor<j>_max_m (max |y|) (``seas.response_statistics``);
 control_range_n, control_rms_n, stroke_range_m, stroke_rms_m; diverged, diverged_at_s;
-delay_margin_s and stable (exact, :func:`jacketctl.delay.loop_stability` of the case's
+delay_margin_s and stable (exact, :func:`jacketctl.analysis.margin.loop_stability` of the case's
 linear loop at its delay: the robustness criterion, which no run length can fake); gain_1..n;
 steps, wall_s, error (empty when the case succeeded).
 
@@ -100,7 +100,7 @@ version) and, for designs, the design cache is local to wherever a design ran (s
 
       from dask_jobqueue import SLURMCluster
       from distributed import Client
-      from jacketctl.sweep import load_config, run_sweep
+      from jacketctl.studies.sweep import load_config, run_sweep
 
       cluster = SLURMCluster(cores=8, processes=8, memory="16GB", walltime="02:00:00",
                              job_extra_directives=["--partition=compute"])
@@ -212,7 +212,7 @@ class WaveAxes:
     """The sea-state axes of the grid.
 
     kind : ``"regular"`` (the preset's Morison wave with height_m, frequency_rad_s varied),
-        ``"jonswap"`` / ``"pm"`` (:class:`jacketctl.seas.SeaState`) or ``"none"`` (no force)
+        ``"jonswap"`` / ``"pm"`` (:class:`jacketctl.model.seas.SeaState`) or ``"none"`` (no force)
     height_m, frequency_rad_s : regular-wave H (m) and w (rad/s); () = the preset's
     wavenumber : ``"preset"`` (the preset's wavelength, as the source pairs it) or
         ``"dispersion"`` (k from linear dispersion for each frequency)
@@ -714,7 +714,7 @@ def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
 
 def _stability(A, B, K, tau: float) -> tuple[float | None, bool]:
     """(exact delay margin s or None if delay-independent, stable at tau) of the linear loop
-    (:func:`jacketctl.delay.loop_stability`, the definition ``simulate`` reports too)."""
+    (:func:`jacketctl.analysis.margin.loop_stability`, the definition ``simulate`` reports too)."""
     from ..analysis.margin import loop_stability
 
     res = loop_stability(A, B, K, tau, root=False)

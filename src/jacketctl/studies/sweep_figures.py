@@ -1,4 +1,4 @@
-"""Figures of a sweep's tidy table (:mod:`jacketctl.sweep`): PNG files, matplotlib Agg.
+"""Figures of a sweep's tidy table (:mod:`jacketctl.studies.sweep`): PNG files, matplotlib Agg.
 
 * ``amplitude_map``: top-floor amplitude (peak-to-peak for a regular wave, significant
   peak-to-peak for an irregular sea) over tau x the wave axis (frequency, Tp or height), one

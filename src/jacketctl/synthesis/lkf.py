@@ -45,19 +45,25 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
 
 from ..analysis.margin import NotStabilisingError, delay_analysis, delay_margin
-from ..io.quiet import solver_output_to_stderr
 from ._bisect import bisect_largest
-from ._inputs import plant_arrays
 from .certificates import CertificateCheck
 from .conditions import CONDITIONS, BlockLayout, block_layout, check_condition, condition_order
 from .errors import InfeasibleError, NotConvergedError, SoundnessError
+from .lmi import (
+    SOLVERS,
+    check_gain,
+    check_number,
+    check_plant,
+    check_solver,
+    pow2_balance,
+    solve,
+)
 
 __all__ = [
     "CONDITIONS",
@@ -76,7 +82,6 @@ __all__ = [
     "SOLVERS",
 ]
 
-SOLVERS = ("CLARABEL", "SCS", "MOSEK")
 #: (e1, e2) Finsler multipliers on x and x_h (the one on x' is 1), in scaled coordinates,
 #: likeliest first (measured on the paper's platform).
 EPS_GRID: tuple[tuple[float, float], ...] = (
@@ -201,55 +206,6 @@ class DesignDelay:
     solve_s: float = 0.0
 
 
-# ------------------------------------------------------------------ validation
-def _number(name: str, v, *, positive: bool = False, allow_zero: bool = True) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} must be a number, got {v!r}")
-    f = float(v)
-    if not math.isfinite(f) or f < 0 or (f == 0 and (positive or not allow_zero)):
-        rel = "> 0" if positive else ">= 0"
-        raise ValueError(f"{name} must be finite and {rel}, got {v!r}")
-    return f
-
-
-def _plant(A, B, D) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return plant_arrays(A, B, D)
-
-
-def _gain_vec(K, n: int) -> np.ndarray:
-    try:
-        K = np.asarray(K, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise ValueError("K must be a real numeric array") from None
-    if K.shape != (n,) or not np.all(np.isfinite(K)):
-        raise ValueError(f"K must be {n} finite numbers, got shape {K.shape}")
-    return K
-
-
-def _solver(solver) -> str:
-    if not isinstance(solver, str) or solver.upper() not in SOLVERS:
-        raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
-    return solver.upper()
-
-
-def _pow2_balance(M: np.ndarray) -> np.ndarray:
-    """Diagonal of T (powers of two) balancing M (matrix_balance, no permutation)."""
-    _, (t, _) = sla.matrix_balance(M, permute=False, separate=True)
-    return np.asarray(t, dtype=float)
-
-
-def _solve(prob, solver: str) -> bool:
-    import cvxpy as cp
-
-    with warnings.catch_warnings(), solver_output_to_stderr():
-        warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-        try:
-            prob.solve(solver=solver)
-        except cp.SolverError:
-            return False
-    return prob.status in ("optimal", "optimal_inaccurate")
-
-
 def _sym(M):
     return 0.5 * (M + M.T)
 
@@ -328,7 +284,7 @@ class _Analysis:
         self.cp, self.solver, self.condition, self.mu = cp, solver, condition, mu
         n = A.shape[0]
         Ad = np.outer(B, K)
-        self.t = t = _pow2_balance(np.abs(A) + np.abs(Ad))
+        self.t = t = pow2_balance(np.abs(A) + np.abs(Ad))
         As, Ads, Ds = A * t[None, :] / t[:, None], Ad * t[None, :] / t[:, None], D / t[:, None]
         self.L = L = block_layout(condition, n, D.shape[1], mu)
         self.tau = cp.Parameter(nonneg=True)
@@ -350,7 +306,7 @@ class _Analysis:
 
     def __call__(self, tau: float) -> ConditionCertificate | None:
         self.tau.value = tau
-        if not _solve(self.problem, self.solver) or self.P.value is None:
+        if not solve(self.problem, self.solver) or self.P.value is None:
             return None
         t = self.t
         tx = np.tile(t, self.L.order + 1)
@@ -371,9 +327,9 @@ class _Analysis:
 def _common(condition, A, B, D, mu, solver):
     condition = condition.lower() if isinstance(condition, str) else condition
     condition_order(condition)
-    A, B, D = _plant(A, B, D)
-    mu = _number("mu", mu)
-    return condition, A, B, D, mu, _solver(solver)
+    A, B, D = check_plant(A, B, D)
+    mu = check_number("mu", mu)
+    return condition, A, B, D, mu, check_solver(solver)
 
 
 def certify_delay(condition: str, A, B, D, K, tau: float, mu: float = 0.8, *,
@@ -395,8 +351,8 @@ def certify_delay(condition: str, A, B, D, K, tau: float, mu: float = 0.8, *,
         stable at tau (a bug, not a result).
     """
     condition, A, B, D, mu, solver = _common(condition, A, B, D, mu, solver)
-    K = _gain_vec(K, A.shape[0])
-    tau = _number("tau", tau)
+    K = check_gain(K, A.shape[0])
+    tau = check_number("tau", tau)
     out = _Analysis(condition, A, B, D, K, mu, solver)(tau)
     if lift and (out is None or not out.certified):
         for weak in reversed(CONDITIONS[:condition_order(condition)]):
@@ -433,7 +389,7 @@ def lift_certificate(cert: ConditionCertificate, condition: str, A, B,
         raise ValueError(f"cannot lift a {cert.condition} certificate to the weaker {condition}")
     if new == old:
         return cert
-    A, B, D = _plant(A, B, D)
+    A, B, D = check_plant(A, B, D)
     n = A.shape[0]
     Pxx = cert.P[:n, :n]
     for e in _LIFT_PAD:
@@ -468,10 +424,10 @@ def max_certified_delay_fixed_gain(condition: str, A, B, D, K, mu: float = 0.8, 
         A delay at or beyond the exact margin was certified (a bug, not a result).
     """
     condition, A, B, D, mu, solver = _common(condition, A, B, D, mu, solver)
-    K = _gain_vec(K, A.shape[0])
-    tol = _number("tol", tol, positive=True)
+    K = check_gain(K, A.shape[0])
+    tol = check_number("tol", tol, positive=True)
     if tau_hi is not None:
-        tau_hi = _number("tau_hi", tau_hi, positive=True)
+        tau_hi = check_number("tau_hi", tau_hi, positive=True)
     t0 = time.perf_counter()
     dm = delay_margin(A, B, K)  # raises NotStabilisingError if A + BK is not Hurwitz
     an = _Analysis(condition, A, B, D, K, mu, solver)
@@ -544,7 +500,7 @@ class _Finsler:
 
         self.cp, self.solver = cp, solver
         n = A.shape[0]
-        self.t = t = _pow2_balance(A)
+        self.t = t = pow2_balance(A)
         Bs = B / t
         self.beta = beta = 2.0 ** -round(math.log2(np.linalg.norm(Bs))) if np.any(Bs) else 1.0
         As, Bs, Ds = A * t[None, :] / t[:, None], (Bs * beta).reshape(n, 1), D / t[:, None]
@@ -587,7 +543,7 @@ class _Finsler:
     def __call__(self, e1: float, e2: float) -> np.ndarray | None:
         """Candidate K (original coordinates) for the multipliers (e1, e2), or None."""
         self.e1.value, self.e2.value = e1, e2
-        if not _solve(self.problem, self.solver) or self.W.value is None:
+        if not solve(self.problem, self.solver) or self.W.value is None:
             return None
         if not float(self.tt.value) < 0:
             return None
@@ -619,7 +575,7 @@ def design_condition(condition: str, A, B, D, tau: float, mu: float = 0.8, *,
         the smallest t* of the analysis LMI, > 0 or failing the numpy check).
     """
     condition, A, B, D, mu, solver = _common(condition, A, B, D, mu, solver)
-    tau = _number("tau", tau, positive=True)
+    tau = check_number("tau", tau, positive=True)
     if not eps_grid:
         raise ValueError("eps_grid must contain at least one (e1, e2) pair")
     grid = []
@@ -677,9 +633,9 @@ def max_certified_delay(condition: str, A, B, D, mu: float = 0.8, *, tol: float 
     only as good as the (local) method.
     """
     condition, A, B, D, mu, solver = _common(condition, A, B, D, mu, solver)
-    tol = _number("tol", tol, positive=True)
+    tol = check_number("tol", tol, positive=True)
     if tau_hi is not None:
-        tau_hi = _number("tau_hi", tau_hi, positive=True)
+        tau_hi = check_number("tau_hi", tau_hi, positive=True)
     t0 = time.perf_counter()
     attempts: list[tuple[float, bool]] = []
 

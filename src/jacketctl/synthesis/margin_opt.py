@@ -13,7 +13,7 @@ x' = (A + B K) x + D f_ext(t) to the external part f_ext(t) = f(0, t) of the pre
 Morison force (periodic at the wave frequency; its first :data:`N_HARMONICS` harmonics, by
 FFT of one period), y = C x, peak to peak on a fine grid of the period. It leaves out the
 motion-dependent (hydrodynamic damping) part of f; the simulated amplitudes of the final
-design are reported next to it (:mod:`jacketctl.delays`).
+design are reported next to it (:mod:`jacketctl.studies.delay_conditions`).
 
 Method: tau_m(K) is the minimum over gain crossings of (phase / frequency) and jumps when
 crossings appear, so it is nonsmooth. Nelder-Mead (derivative free) on the exact penalty

@@ -143,7 +143,7 @@ class SFCDesign:
     lmi_max_eig : float
         Largest eigenvalue of the symmetrised left side of (8) at (Pb, Kb).
     delay_margin_s : float or None
-        Exact delay margin (s) of K (:func:`jacketctl.delay.delay_margin`); None if stable
+        Exact delay margin (s) of K (:func:`jacketctl.analysis.margin.delay_margin`); None if stable
         for every delay (or, with a message, when it cannot be computed), 0.0 if
         A + B K is not Hurwitz.
     solve_s : float

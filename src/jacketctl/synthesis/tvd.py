@@ -69,7 +69,8 @@ import numpy as np
 
 from ..analysis.margin import delay_margin
 from .certificates import MARGIN_RTOL, PD_RTOL, CertificateCheck
-from .lkf import _gain_vec, _number, _plant, _pow2_balance, _solve, _solver, bisect_certified
+from .lkf import bisect_certified
+from .lmi import check_gain, check_number, check_plant, check_solver, pow2_balance, solve
 
 __all__ = [
     "TV_CONDITIONS",
@@ -95,7 +96,7 @@ def _order(condition: str) -> int:
 def _rate(d) -> float | None:
     if d is None:
         return None
-    return _number("d", d)
+    return check_number("d", d)
 
 
 @dataclass(frozen=True)
@@ -306,7 +307,7 @@ class _TVAnalysis:
         self.A, self.B, self.D, self.K, self.mu, self.d, self.solver = A, B, D, K, mu, d, solver
         n = A.shape[0]
         Ad = np.outer(B, K)
-        self.t = t = _pow2_balance(np.abs(A) + np.abs(Ad))
+        self.t = t = pow2_balance(np.abs(A) + np.abs(Ad))
         As, Ads, Ds = A * t[None, :] / t[:, None], Ad * t[None, :] / t[:, None], D / t[:, None]
         nf = D.shape[1] if mu > 0 else 0
         order = self.order
@@ -362,7 +363,7 @@ class _TVAnalysis:
 
     def __call__(self, tau_max: float) -> TVCertificate | None:
         self.tau.value = tau_max
-        if not _solve(self.problem, self.solver) or self.P.value is None:
+        if not solve(self.problem, self.solver) or self.P.value is None:
             return None
         lam = float(self.lam.value) if self.lam is not None else 1.0
         if not lam > 0:
@@ -387,9 +388,9 @@ class _TVAnalysis:
 def _common(condition, A, B, D, K, mu, d, solver):
     condition = condition.lower() if isinstance(condition, str) else condition
     _order(condition)
-    A, B, D = _plant(A, B, D)
-    return (condition, A, B, D, _gain_vec(K, A.shape[0]), _number("mu", mu), _rate(d),
-            _solver(solver))
+    A, B, D = check_plant(A, B, D)
+    return (condition, A, B, D, check_gain(K, A.shape[0]), check_number("mu", mu), _rate(d),
+            check_solver(solver))
 
 
 def certify_delay_tv(A, B, D, K, tau_max: float, mu: float = 0.8, d: float | None = 0.0, *,
@@ -401,7 +402,7 @@ def certify_delay_tv(A, B, D, K, tau_max: float, mu: float = 0.8, d: float | Non
     d = None: no rate bound. Raises ValueError on invalid arguments.
     """
     condition, A, B, D, K, mu, d, solver = _common(condition, A, B, D, K, mu, d, solver)
-    tau_max = _number("tau_max", tau_max)
+    tau_max = check_number("tau_max", tau_max)
     return _TVAnalysis(condition, A, B, D, K, mu, d, solver)(tau_max)
 
 
@@ -421,9 +422,9 @@ def max_certified_delay_tv(A, B, D, K, mu: float = 0.8, d: float | None = 0.0, *
     a bug, not a result).
     """
     condition, A, B, D, K, mu, d, solver = _common(condition, A, B, D, K, mu, d, solver)
-    tol = _number("tol", tol, positive=True)
+    tol = check_number("tol", tol, positive=True)
     if tau_hi is not None:
-        tau_hi = _number("tau_hi", tau_hi, positive=True)
+        tau_hi = check_number("tau_hi", tau_hi, positive=True)
     t0 = time.perf_counter()
     dm = delay_margin(A, B, K)
     an = _TVAnalysis(condition, A, B, D, K, mu, d, solver)
