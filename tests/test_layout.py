@@ -259,7 +259,7 @@ def test_unknown_submodules_still_fail():
 
 
 # ------------------------------------------------------------------ light commands
-@pytest.mark.parametrize("argv", [["--help"], ["model", "--json"],
+@pytest.mark.parametrize("argv", [["--help"], ["model", "--json"], ["simulate", "--help"],
                                   ["margin", "--gain", "paper-sfc", "--json"]])
 def test_light_commands_leave_heavy_dependencies_unloaded(argv):
     code = (

@@ -702,6 +702,18 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
     )
 
 
+# ------------------------------------------------------------------ shared entry points
+# The controllers' runners (jacketctl.controllers.base and .predictor, whose compiled kernel
+# evaluates the same force models) use the validators, the one-run driver, the compiled kernel
+# and the force evaluation under these public names.
+check_system = _check_system
+check_tau = _check_tau
+check_common = _check_common
+run_kernel = _run
+compiled_kernel = _kernel
+force_eval = _force_eval
+
+
 def simulate(
     A,
     B,
@@ -800,14 +812,3 @@ def map_on_threads(one, items: Sequence, n_jobs: int = -1, *, first_serial: bool
             out.extend(pool.map(one, rest))
     return out
 
-
-# ------------------------------------------------------------------ shared entry points
-# The controllers' runners (jacketctl.controllers.base and .predictor, whose compiled kernel
-# evaluates the same force models) use the validators, the one-run driver, the compiled kernel
-# and the force evaluation under these public names.
-check_system = _check_system
-check_tau = _check_tau
-check_common = _check_common
-run_kernel = _run
-compiled_kernel = _kernel
-force_eval = _force_eval
