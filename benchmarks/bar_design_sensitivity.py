@@ -33,11 +33,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main() -> int:
     sys.path.insert(0, str(ROOT / "src"))
-    from jacketctl.delay import delay_margin
-    from jacketctl.delays import AMPLITUDE_FACTOR, DESIGN_TOL
-    from jacketctl.presets import get_preset
-    from jacketctl.provenance import library_versions
-    from jacketctl.shipped import load_shipped_ddsfc
+    from jacketctl.analysis.margin import delay_margin
+    from jacketctl.io.provenance import library_versions
+    from jacketctl.model.presets import get_preset
+    from jacketctl.studies.delay_conditions import AMPLITUDE_FACTOR, DESIGN_TOL
+    from jacketctl.studies.shipped import load_shipped_ddsfc
     from jacketctl.synthesis.errors import DesignError
     from jacketctl.synthesis.lkf import design_condition, max_certified_delay
     from jacketctl.synthesis.margin_opt import WaveProxy, design_margin_optimal

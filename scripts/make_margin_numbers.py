@@ -42,11 +42,11 @@ TOL_S = 1e-4  # bisection tolerance of the certified delays (s)
 def compute(preset_name: str = PRESET, gain: str = GAIN) -> dict:
     """The payload of ``margin.json`` (strict JSON, ``schema`` and ``version``)."""
     from jacketctl import __version__
-    from jacketctl.delay import delay_analysis, spectral_abscissa
-    from jacketctl.gains import parse_gain
-    from jacketctl.jsonsafe import jsonable
-    from jacketctl.presets import get_preset
-    from jacketctl.provenance import environment
+    from jacketctl.analysis.margin import delay_analysis, spectral_abscissa
+    from jacketctl.io.gains import parse_gain
+    from jacketctl.io.jsonsafe import jsonable
+    from jacketctl.io.provenance import environment
+    from jacketctl.model.presets import get_preset
     from jacketctl.synthesis.lkf import max_certified_delay_fixed_gain
     from jacketctl.synthesis.tvd import max_certified_delay_tv
 

@@ -11,8 +11,8 @@ import json
 import numpy as np
 
 from jacketctl.cli import main
-from jacketctl.delays import report_tables
-from jacketctl.simbound import bound_from_rows as _bound
+from jacketctl.studies.delay_conditions import report_tables
+from jacketctl.studies.simbound import bound_from_rows as _bound
 
 
 def test_bound_stops_at_first_failure():
@@ -66,10 +66,10 @@ def test_cli_rejects_config(capsys, tmp_path):
 def test_delays_uses_the_shipped_ddsfc_design(tmp_path):
     """The DDSFC row of ``delays`` is the design file shipped in the package (the same as
     reproduce's), re-checked on load; nothing is designed and the record says so."""
-    from jacketctl.delays import DelaysSettings, ddsfc_design
-    from jacketctl.designfile import load_design
-    from jacketctl.presets import get_preset
-    from jacketctl.shipped import SHIPPED_DDSFC, ddsfc_design_record, shipped_ddsfc_path
+    from jacketctl.io.designfile import load_design
+    from jacketctl.model.presets import get_preset
+    from jacketctl.studies.delay_conditions import DelaysSettings, ddsfc_design
+    from jacketctl.studies.shipped import SHIPPED_DDSFC, ddsfc_design_record, shipped_ddsfc_path
 
     pre = get_preset("paper-calibrated")
     A, B, D = pre.platform.matrices()
@@ -84,8 +84,8 @@ def test_delays_uses_the_shipped_ddsfc_design(tmp_path):
 
 
 def test_delays_refuses_a_failing_shipped_design(tmp_path, monkeypatch, capsys):
-    import jacketctl.shipped as sh
-    from jacketctl.designfile import load_design, save_design
+    import jacketctl.studies.shipped as sh
+    from jacketctl.io.designfile import load_design, save_design
 
     doc = load_design(sh.shipped_ddsfc_path())
     bad = tmp_path / sh.SHIPPED_DDSFC
@@ -102,9 +102,9 @@ def test_delays_refuses_a_failing_shipped_design(tmp_path, monkeypatch, capsys):
 
 def test_delays_redesign_designs_anew(tmp_path):
     """``redesign``: a new CCL design (cached), certified, recorded as redesigned."""
-    from jacketctl.delays import DelaysSettings, ddsfc_design
-    from jacketctl.presets import get_preset
-    from jacketctl.shipped import ddsfc_design_record
+    from jacketctl.model.presets import get_preset
+    from jacketctl.studies.delay_conditions import DelaysSettings, ddsfc_design
+    from jacketctl.studies.shipped import ddsfc_design_record
     from jacketctl.synthesis.certificates import check_ddsfc
 
     pre = get_preset("paper-calibrated")

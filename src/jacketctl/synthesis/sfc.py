@@ -69,8 +69,8 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
-from ..delay import delay_margin
-from ..quiet import solver_output_to_stderr
+from ..analysis.margin import delay_margin
+from ..io.quiet import solver_output_to_stderr
 from ._inputs import plant_arrays
 from .certificates import CertificateCheck, check_sfc
 
@@ -143,7 +143,7 @@ class SFCDesign:
     lmi_max_eig : float
         Largest eigenvalue of the symmetrised left side of (8) at (Pb, Kb).
     delay_margin_s : float or None
-        Exact delay margin (s) of K (:func:`jacketctl.delay.delay_margin`); None if stable
+        Exact delay margin (s) of K (:func:`jacketctl.analysis.margin.delay_margin`); None if stable
         for every delay (or, with a message, when it cannot be computed), 0.0 if
         A + B K is not Hurwitz.
     solve_s : float

@@ -8,8 +8,8 @@ LMI (8), DDSFC of Propositions 2-3 at tau = 0.08 s) and with the published SFC g
   comparison controllers' rows (NLC, DOFC, ISMC) are computed with representative designs
   of those families (:mod:`jacketctl.controllers`), the source's numbers beside them.
 * Table 2: SFC (published and ours) over the source's delays; Table 3: DDSFC over its delays.
-* Delay bounds per controller: the exact delay margin (:mod:`jacketctl.delay`), the bound
-  found by simulation (:func:`jacketctl.simbound.scan_simulated_bound`: largest delay on a
+* Delay bounds per controller: the exact delay margin (:mod:`jacketctl.analysis.margin`), the bound
+  found by simulation (:func:`jacketctl.studies.simbound.scan_simulated_bound`: largest delay on a
   1 ms grid up to which the floor amplitudes stay within 10 % of the tau = 0 level, scanned
   upward until they leave the band, capped at 2 x the exact margin, "beyond the scan" if
   nothing failed; with the run length), and the source's claim (for its published SFC gain
@@ -22,7 +22,7 @@ others *predictions*.
 
 The DDSFC design is the first certifiable iterate of a nonconvex (CCL) path, so it moves with
 the SCS patch version. To make the figures the same under every supported solver version,
-reproduce uses the design file shipped in the package (:mod:`jacketctl.shipped`, shared
+reproduce uses the design file shipped in the package (:mod:`jacketctl.studies.shipped`, shared
 with ``delays``: :data:`SHIPPED_DDSFC`, made by
 ``scripts/make_shipped_design.py``, with its provenance: versions, date, CCL settings); its
 certificate of (22) is re-checked in numpy on load and the file refused if it fails.
@@ -30,7 +30,7 @@ certificate of (22) is re-checked in numpy on load and the file refused if it fa
 
 Outputs in DIR: report.md, report.html, tables/*.csv, figures/*.png, results.json (with the
 library versions and the design code's hash, ``environment``, and the DDSFC design used,
-``ddsfc_design``). Designs and analyses are cached on disk (:mod:`jacketctl.designcache`),
+``ddsfc_design``). Designs and analyses are cached on disk (:mod:`jacketctl.studies.designcache`),
 keyed by their inputs, the design code's hash and the solver versions, and re-verified when
 loaded.
 """
@@ -47,9 +47,9 @@ from typing import Any
 
 import numpy as np
 
+from ..io.jsonsafe import jsonable
+from ..io.provenance import environment
 from .designcache import cache_key, cache_root, cached
-from .jsonsafe import jsonable
-from .provenance import environment
 from .reference import (
     PAPER_CLAIMS,
     PAPER_DELAY_BOUND_NOTE,
@@ -104,7 +104,7 @@ def cached_design(kind: str, settings: ReproduceSettings, A, B, D, make: Callabl
                   verify: Callable[[dict], bool], **inputs) -> tuple[dict, bool]:
     """A design dict (gain, certificate, ...) from the design cache if it re-verifies, else
     ``make()`` (stored). Keyed by ``kind``, the plant, ``inputs``, the design code and the
-    solver versions (:func:`jacketctl.designcache.cache_key`)."""
+    solver versions (:func:`jacketctl.studies.designcache.cache_key`)."""
     return cached(kind, _cache_dir(settings), (A, B, D), make, verify, **inputs)
 
 
@@ -118,11 +118,11 @@ def _defaults(fn) -> str:
 
 
 def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
-    from .delay import delay_margin
-    from .gains import NAMED_GAINS
-    from .synthesis.certificates import check_ddsfc, check_sfc
-    from .synthesis.errors import DesignError
-    from .synthesis.sfc import design_sfc
+    from ..analysis.margin import delay_margin
+    from ..io.gains import NAMED_GAINS
+    from ..synthesis.certificates import check_ddsfc, check_sfc
+    from ..synthesis.errors import DesignError
+    from ..synthesis.sfc import design_sfc
 
     A, B, D = P.matrices()
 
@@ -150,7 +150,7 @@ def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
     log(f"SFC design (LMI (8)): {'cache' if hit else 'solved'} in {time.perf_counter() - t:.1f} s")
     t = time.perf_counter()
     if settings.redesign:
-        from .synthesis.ddsfc import design_ddsfc
+        from ..synthesis.ddsfc import design_ddsfc
 
         dd, hit = cached_design(
             "ddsfc", settings, A, B, D,
@@ -188,9 +188,9 @@ def _certified_delays(designs: dict, P, mu: float, settings: ReproduceSettings,
                       log) -> list[dict]:
     """Largest delay each condition certifies for each gain (fixed-K analysis LMI,
     bisection to 0.1 ms); cached by inputs, the stored certificate re-checked on load."""
-    from .designfile import DesignFileError, load_design, save_design
-    from .synthesis.conditions import check_condition
-    from .synthesis.lkf import max_certified_delay_fixed_gain
+    from ..io.designfile import DesignFileError, load_design, save_design
+    from ..synthesis.conditions import check_condition
+    from ..synthesis.lkf import max_certified_delay_fixed_gain
 
     A, B, D = P.matrices()
     rows = []
@@ -240,8 +240,8 @@ class _Case:
 
 def _simulate(cases: list[_Case], P, preset, force, log, chunk: int = 16) -> list[dict]:
     """Run all cases in chunks (memory), returning one metrics row per case."""
-    from .metrics import measure
-    from .simulate import simulate_batch
+    from ..simulation.kernel import simulate_batch
+    from ..simulation.metrics import measure
 
     A, B, D = P.matrices()
     C, s, sv = P.output_matrix(), P.stroke_vector(), P.stroke_velocity_vector()
@@ -358,7 +358,7 @@ def _figure(name: str, caption: str, row: dict, P, window):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .report import Figure
+    from ..io.report import Figure
 
     r = row["_run"]
     fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
@@ -382,9 +382,9 @@ def _figure(name: str, caption: str, row: dict, P, window):
 def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettings(),
                   log: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run everything and write the report to ``out``; returns the results.json payload."""
-    from . import __version__
-    from .presets import get_preset
-    from .report import Report, Table, fmt
+    from .. import __version__
+    from ..io.report import Report, Table, fmt
+    from ..model.presets import get_preset
 
     log = log or (lambda msg: print(msg, file=sys.stderr))
     t_start = time.perf_counter()
@@ -418,7 +418,7 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
         return next(r for r in main_rows if r["controller"] == name and abs(r["tau_s"] - tau)
                     < 1e-12)
 
-    # Simulated bounds (jacketctl.simbound): scan up until the floors leave the 10 % band,
+    # Simulated bounds (jacketctl.studies.simbound): scan up until the floors leave the 10 % band,
     # capped at 2 x the exact margin.
     step = settings.grid_step_s
     sims: dict[str, SimulatedBound] = {}
@@ -480,7 +480,7 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
     certified = _certified_delays(designs, P, preset.mu, settings, log)
 
     # What the wave force satisfies along the runs (bound (5) vs the model)
-    from .waves import self_excitation
+    from ..model.waves import self_excitation
 
     model_bound = []
     for name, tau in (("no control", 0.0), ("SFC (published)", 0.0),
@@ -644,8 +644,8 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
 
 def _comparison_rows(preset, log) -> list[dict]:
     """Table 1 rows NLC, DOFC, ISMC computed with :mod:`jacketctl.controllers` at tau = 0."""
+    from ..controllers import measure_controller, simulate_controller
     from .compare import design_controllers
-    from .controllers import measure_controller, simulate_controller
 
     P = preset.platform
     C, s = P.output_matrix(), P.stroke_vector()

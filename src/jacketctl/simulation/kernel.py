@@ -69,8 +69,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from .delays_tv import DelayProfile
-from .forces import (
+from ..model.forces import (
     KIND_HARMONIC,
     KIND_MORISON,
     KIND_NONE,
@@ -79,6 +78,7 @@ from .forces import (
     NoForce,
     parse_force,
 )
+from .delay_profiles import DelayProfile
 
 __all__ = ["DEFAULT_DT", "DelayProfile", "SimulationResult", "simulate", "simulate_batch"]
 
@@ -702,6 +702,18 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
     )
 
 
+# ------------------------------------------------------------------ shared entry points
+# The controllers' runners (jacketctl.controllers.base and .predictor, whose compiled kernel
+# evaluates the same force models) use the validators, the one-run driver, the compiled kernel
+# and the force evaluation under these public names.
+check_system = _check_system
+check_tau = _check_tau
+check_common = _check_common
+run_kernel = _run
+compiled_kernel = _kernel
+force_eval = _force_eval
+
+
 def simulate(
     A,
     B,
@@ -799,3 +811,4 @@ def map_on_threads(one, items: Sequence, n_jobs: int = -1, *, first_serial: bool
         with ThreadPoolExecutor(max_workers=workers) as pool:
             out.extend(pool.map(one, rest))
     return out
+

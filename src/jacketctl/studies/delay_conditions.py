@@ -5,7 +5,7 @@ Designs (on the preset's plant, mu of eq. (5) from the preset):
 * ``SFC (ours)``: LMI (8) (:func:`jacketctl.synthesis.sfc.design_sfc`, feasp objective);
 * ``SFC (published)``: the source's gain ``paper-sfc`` (no design, for comparison);
 * ``DDSFC (Jensen, paper)``: Propositions 2-3 by cone complementarity at tau = 0.08 s, as
-  in the source: the design file shipped in the package (:mod:`jacketctl.shipped`, the same
+  in the source: the design file shipped in the package (:mod:`jacketctl.studies.shipped`, the same
   as ``reproduce``'s; its certificate of (22) re-checked on load), because the CCL path moves
   with the SCS patch version; ``redesign=True`` (``--redesign``) designs anew
   (:func:`jacketctl.synthesis.ddsfc.design_ddsfc`). The result's ``ddsfc_design`` says which
@@ -55,9 +55,9 @@ from typing import Any
 
 import numpy as np
 
+from ..io.jsonsafe import jsonable
+from ..io.provenance import environment
 from .designcache import cache_root, cached
-from .jsonsafe import jsonable
-from .provenance import environment
 from .shipped import (
     DDSFC_DESIGN_TAU,
     ccl_settings,
@@ -106,12 +106,12 @@ def ddsfc_design(A, B, D, mu: float, s: DelaysSettings = DelaysSettings(),
                  log: Callable[[str], None] = lambda m: None) -> dict[str, Any]:
     """The DDSFC design of ``delays`` at :data:`DDSFC_TAU` (s) on the plant ``A`` (n, n),
     ``B``, ``D`` (n,) with the bound ``mu`` of eq. (5): the shipped design file
-    (:func:`jacketctl.shipped.load_shipped_ddsfc`, certificate of (22) re-checked) unless
+    (:func:`jacketctl.studies.shipped.load_shipped_ddsfc`, certificate of (22) re-checked) unless
     ``s.redesign``, then designed anew (design cache). The dict has ``gain`` (n,),
     ``certificate``, ``origin`` ("shipped" / "redesigned"), ``file``, ``lmi_max_eig``,
-    ``made`` (:func:`jacketctl.shipped.describe_ddsfc`). Raises
+    ``made`` (:func:`jacketctl.studies.shipped.describe_ddsfc`). Raises
     :class:`~jacketctl.synthesis.errors.DesignError` if the design does not certify."""
-    from .synthesis.certificates import check_ddsfc
+    from ..synthesis.certificates import check_ddsfc
 
     # The CCL path moves with the SCS patch version: the shipped file keeps DDSFC's row fixed.
     t = time.perf_counter()
@@ -142,13 +142,13 @@ def ddsfc_design(A, B, D, mu: float, s: DelaysSettings = DelaysSettings(),
 
 
 def _designs(A, B, D, mu: float, proxy, s: DelaysSettings, log) -> dict[str, dict]:
-    from .gains import NAMED_GAINS
-    from .synthesis.certificates import check_sfc
-    from .synthesis.conditions import check_condition
-    from .synthesis.errors import DesignError
-    from .synthesis.lkf import max_certified_delay
-    from .synthesis.margin_opt import design_margin_optimal
-    from .synthesis.sfc import design_sfc
+    from ..io.gains import NAMED_GAINS
+    from ..synthesis.certificates import check_sfc
+    from ..synthesis.conditions import check_condition
+    from ..synthesis.errors import DesignError
+    from ..synthesis.lkf import max_certified_delay
+    from ..synthesis.margin_opt import design_margin_optimal
+    from ..synthesis.sfc import design_sfc
 
     AB = (A, B, D)
     out: dict[str, dict] = {}
@@ -219,8 +219,8 @@ def _designs(A, B, D, mu: float, proxy, s: DelaysSettings, log) -> dict[str, dic
 
 # ------------------------------------------------------------------ simulations
 def _simulate(A, B, D, cases, preset, force, C) -> list[dict]:
-    from .metrics import measure
-    from .simulate import simulate_batch
+    from ..simulation.kernel import simulate_batch
+    from ..simulation.metrics import measure
 
     rows = []
     for i in range(0, len(cases), 16):  # chunks: memory
@@ -246,10 +246,10 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
 
     Returns a JSON-able dict (without ``schema``/``version``; the CLI adds them).
     """
-    from .delay import delay_margin
-    from .presets import get_preset
-    from .synthesis.lkf import max_certified_delay_fixed_gain
-    from .synthesis.margin_opt import WaveProxy
+    from ..analysis.margin import delay_margin
+    from ..model.presets import get_preset
+    from ..synthesis.lkf import max_certified_delay_fixed_gain
+    from ..synthesis.margin_opt import WaveProxy
 
     log = log or (lambda m: print(m, file=sys.stderr))
     t_start = time.perf_counter()
@@ -358,7 +358,7 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
 
 def report_tables(res: dict[str, Any]) -> list:
     """:class:`jacketctl.report.Table` objects of a :func:`run_delays` result (for reports)."""
-    from .report import Table
+    from ..io.report import Table
 
     sim = res["simulation"]
     rows = []
