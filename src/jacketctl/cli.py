@@ -322,6 +322,20 @@ def _scalar(text: str | None, what: str, *, positive: bool = False,
     return v
 
 
+#: Finest bisection tolerance on a delay, s: finer ones cannot end (a bisection stops at
+#: the float spacing of the delay, far above 1e-300) or cost solves for digits the LMI
+#: solvers (~1e-8 relative) do not carry.
+_MIN_TOL = 1e-6
+
+
+def _tolerance(text: str) -> float:
+    tol = _scalar(text, "--tol", positive=True)
+    if tol < _MIN_TOL:
+        raise UserError(f"--tol: must be >= {_MIN_TOL:g} s (the finest delay resolution "
+                        f"the bisection resolves), got {tol:g}")
+    return tol
+
+
 # ---------------------------------------------------------------- commands
 def _platform(args):
     from .presets import get_preset, resolve_platform
@@ -337,10 +351,24 @@ def _platform(args):
     return preset, plat, msgs
 
 
+#: Largest magnitude of a gain or initial-state entry: beyond it the products the analyses
+#: and the divergence test form (B K, K x, 1e6 |x0|, squares) overflow double precision.
+_MAX_MAGNITUDE = 1e100
+
+
+def _bounded(values, what: str):
+    import numpy as np
+
+    if np.max(np.abs(values), initial=0.0) > _MAX_MAGNITUDE:
+        raise UserError(f"{what}: entries above {_MAX_MAGNITUDE:g} in magnitude overflow "
+                        "double precision in the analyses")
+    return values
+
+
 def _gain(spec: str, n: int):
     from .gains import parse_gain
 
-    return parse_gain(spec, n)
+    return _bounded(parse_gain(spec, n), "gain")
 
 
 def cmd_model(args) -> dict[str, Any]:
@@ -466,7 +494,7 @@ def _simulation_inputs(args, preset, plat):
             raise UserError(f"--tau: delays must be >= 0, got {t:g}")
     duration = _scalar(args.duration, "--duration", positive=True) or preset.duration_s
     dt = _scalar(args.dt, "--dt", positive=True)
-    x0 = None if args.x0 is None else _floats(args.x0, "--x0", n)
+    x0 = None if args.x0 is None else _bounded(_floats(args.x0, "--x0", n), "--x0")
     window = preset.window_for(duration)  # the preset's window scaled with the run
     if args.window is not None:
         a, b = _floats(args.window, "--window", 2)
@@ -499,11 +527,18 @@ def _loop_stability(A, B, K, tau):
 def _retry_unstable_step(A, B, D, K, tau, r, stab, *, duration, x0, force):
     """A run that diverged although its loop is exactly stable: halve the step and rerun
     (up to _MAX_STEP_HALVINGS times); (result, halvings) or ComputationError naming --dt."""
-    from .simulate import simulate
+    from .simulate import check_steps, simulate
 
     dt = r.dt
     for k in range(1, _MAX_STEP_HALVINGS + 1):
         dt *= 0.5
+        try:
+            check_steps(duration, dt)
+        except ValueError as e:
+            raise ComputationError(
+                f"simulate: the run at tau = {tau:g} s diverges with dt = {2 * dt:g} s although "
+                f"the linear loop is exactly stable, and halving the step again exceeds the "
+                f"step limit ({e}); give a shorter --duration or a smaller --dt") from None
         r2 = simulate(A, B, D, K, tau, duration=duration, x0=x0, force=force, dt=dt)
         if not r2.diverged:
             return r2, k
@@ -537,8 +572,11 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
     from .simulate import DEFAULT_DT, simulate_batch
 
     A, B, D = plat.matrices()
-    results = simulate_batch(A, B, D, [(K, t) for t in taus], duration=duration, x0=x0,
-                             force=force, dt=dt, n_jobs=jobs)
+    try:
+        results = simulate_batch(A, B, D, [(K, t) for t in taus], duration=duration, x0=x0,
+                                 force=force, dt=dt, n_jobs=jobs)
+    except RuntimeError as e:  # e.g. the in-step fixed point did not converge: exit 3
+        raise ComputationError(str(e)) from None
     C = plat.output_matrix()
     s = plat.stroke_vector()
     dt_req = DEFAULT_DT if dt is None else dt
@@ -937,7 +975,7 @@ def cmd_certify(args) -> dict[str, Any]:
     mu = _scalar(args.mu, "--mu", nonnegative=True)
     mu = preset.mu if mu is None else mu
     tau = _scalar(args.tau, "--tau", nonnegative=True)
-    tol = _scalar(args.tol, "--tol", positive=True)
+    tol = _tolerance(args.tol)
     base = {"condition": args.condition, "gain": K, "mu": mu, "solver": args.solver,
             "warnings": msgs}
     try:
@@ -1051,6 +1089,12 @@ def cmd_design(args) -> dict[str, Any]:
     mu = _scalar(args.mu, "--mu", positive=True)
     mu = preset.mu if mu is None else mu
     solver = args.solver.upper()
+    if args.save is not None:  # fail now, not after the design
+        save = Path(args.save)
+        if not save.parent.is_dir():
+            raise UserError(f"--save: directory {save.parent} does not exist")
+        if save.is_dir():
+            raise UserError(f"--save: {save} is a directory")
     from .synthesis.errors import DesignError
 
     try:
@@ -1117,7 +1161,7 @@ def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
     if args.max_tau:
         if args.tau is not None:
             raise UserError("--max-tau searches the delay: do not give --tau too")
-        tol = _scalar(args.tol, "--tol", positive=True)
+        tol = _tolerance(args.tol)
         def step(tau: float, certified: bool, iterations: int) -> None:
             _stderr_log(f"DDSFC --max-tau: tau = {tau:.6g} s "
                         + (f"certified ({iterations} iterations)" if certified
@@ -1204,6 +1248,10 @@ def cmd_compare(args) -> dict[str, Any]:
     if any(t < 0 for t in taus):
         raise UserError("--tau: delays must be >= 0 s")
     duration = _scalar(args.duration, "--duration", positive=True)
+    if duration is not None:  # refuse a run too long to store now, not after the designs
+        from .simulate import DEFAULT_DT, check_steps
+
+        check_steps(duration, DEFAULT_DT, "compare: --duration")
     log = _stderr_log
     if args.out is not None:
         try:  # fail now, not after the simulations, if DIR cannot be written
@@ -1288,6 +1336,23 @@ def _user_error_types() -> tuple[type[BaseException], ...]:
     return tuple(types)
 
 
+#: Exit code when stdout is closed before the output is written (128 + SIGPIPE, as a shell
+#: reports a program ended by a broken pipe).
+BROKEN_PIPE_EXIT = 141
+
+
+def _broken_pipe() -> int:
+    """Point stdout at /dev/null so the interpreter's final flush does not fail again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no real file descriptor (tests)
+        pass
+    return BROKEN_PIPE_EXIT
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     want_json = "--json" in argv
@@ -1315,6 +1380,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return INTERRUPT_EXIT
     except SystemExit as e:  # --help / --version
         return int(e.code or 0)
+    except BrokenPipeError:  # stdout closed early (e.g. `| head`): no traceback
+        return _broken_pipe()
     except Exception as e:  # noqa: BLE001 - classify, then one line, no traceback
         user = isinstance(e, _user_error_types())
         if not user and not isinstance(e, ComputationError):
@@ -1339,10 +1406,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2 if user else 3
     code = payload.pop("_exit", 0) if isinstance(payload, dict) else 0
     if args.json:
-        if isinstance(payload, list):
-            print(_dumps([_envelope(p) for p in payload]))
-        else:
-            print(_dumps(_envelope(payload)))
+        try:
+            if isinstance(payload, list):
+                print(_dumps([_envelope(p) for p in payload]))
+            else:
+                print(_dumps(_envelope(payload)))
+            sys.stdout.flush()
+        except BrokenPipeError:
+            return _broken_pipe()
     if code and isinstance(payload, dict) and "error" in payload:  # --json too: one line
         print(f"jacketctl: error: {str(payload['error']).splitlines()[0]}", file=sys.stderr)
     return code

@@ -80,7 +80,8 @@ from .forces import (
     parse_force,
 )
 
-__all__ = ["DEFAULT_DT", "DelayProfile", "SimulationResult", "simulate", "simulate_batch"]
+__all__ = ["DEFAULT_DT", "MAX_STEPS", "DelayProfile", "SimulationResult", "check_steps",
+           "simulate", "simulate_batch"]
 
 #: Default step bound, s. Measured on the paper model (paper-sfc gain, 200 s, x0 != 0,
 #: harmonic force 0.5 sin(1.8 t) on mode 1) against a dt = 0.0005 s reference, error
@@ -90,6 +91,10 @@ __all__ = ["DEFAULT_DT", "DelayProfile", "SimulationResult", "simulate", "simula
 #: margin needs the smaller step for 1e-6, so the default is 0.0025 s
 #: (tests/test_simulate.py::test_default_dt_accuracy checks it).
 DEFAULT_DT = 0.0025
+
+#: Most mesh steps of one run (each mesh point stores x, x' left and right, u, f: about
+#: 180 bytes for the 6-state model, so ~0.36 GB); a longer run is refused (ValueError).
+MAX_STEPS = 2_000_000
 
 _DROP_FRACTION = 0.1  # grid points this close (in units of h) to a breakpoint are dropped
 _DIVERGENCE_FACTOR = 1e6
@@ -402,6 +407,18 @@ def _kernel(
 
 
 # --------------------------------------------------------------------------- mesh
+def check_steps(duration: float, dt: float, what: str = "simulate", step: str = "step") -> int:
+    """Number of mesh steps of a run of ``duration`` s with step bound ``dt`` s; ValueError
+    (naming :data:`MAX_STEPS`) above the limit, before anything is allocated."""
+    n = math.ceil(duration / dt * (1.0 - 1e-12))
+    if not n <= MAX_STEPS:
+        raise ValueError(
+            f"{what}: duration {duration:g} s with {step} {dt:g} s needs {float(n):.3g} steps, "
+            f"above the limit of {MAX_STEPS:.0e} steps per run (memory): shorten the duration "
+            f"or give a larger {'dt' if step == 'step' else step}")
+    return max(1, n)
+
+
 def _mesh(duration: float, dt: float, tau: float) -> tuple[np.ndarray, int]:
     """Mesh times (m,) and the index of t = tau in it (m when tau is not reached)."""
     n_steps = max(1, math.ceil(duration / dt * (1.0 - 1e-12)))
@@ -623,7 +640,10 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
     plain state feedback u = K x. ``tau``: a float (s) or a non-constant DelayProfile."""
     start = time.perf_counter()
     profile = tau if isinstance(tau, DelayProfile) else None
+    check_steps(duration, dt)
     if profile is not None:
+        if profile.kind == "random":  # its knots are generated (and stored) for the run
+            check_steps(duration, float(profile.params[4]), "tau profile", "knot spacing")
         tkind, tpar = profile.pack(duration)
         tkind = np.int64(tkind)
         chain = profile.breakpoints(duration)
@@ -668,6 +688,11 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
             break
         # The in-step fixed point (tau < h) did not contract: halve the step.
         h_bound *= 0.5
+        try:
+            check_steps(duration, h_bound)
+        except ValueError as e:
+            raise RuntimeError(f"simulate: in-step fixed point did not converge; halving "
+                               f"the step further: {e}") from None
     else:
         raise RuntimeError(
             f"simulate: in-step fixed point did not converge for tau = "
@@ -675,7 +700,8 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
             f"even with dt = {h_bound * 2:g} s"
         )
     if direct:
-        um = x @ K  # the applied force is the undelayed K x
+        with np.errstate(over="ignore", invalid="ignore"):  # a diverged run's last point
+            um = x @ K  # the applied force is the undelayed K x
     diverged = status == _STATUS_DIVERGED
     k = n_valid  # points kept: all finite ones (a too-large finite point is kept)
     at = float(tm[bad]) if diverged else None
