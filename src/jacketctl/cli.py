@@ -186,6 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write the trajectory (t, x1..xn, u, f1..fN); one file per tau")
     p.add_argument("--jobs", type=int, default=-1, metavar="N",
                    help="parallel workers for several taus (default: all cores)")
+    _limit_options(p)
 
     p = sub.add_parser("design", help="design a certified state feedback (SFC or DDSFC)")
     dsub = p.add_subparsers(dest="design_kind", metavar="KIND", parser_class=_Parser)
@@ -301,13 +302,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write compare.json/.csv/.md/.png here")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
+    _limit_options(p)
+    return parser
+
+
+def _limit_options(p: argparse.ArgumentParser) -> None:
+    """--force-max, --rate-max, --stroke-max (simulate, compare)."""
     p.add_argument("--force-max", default=None, metavar="N",
                    help="actuator force limit |u| <= N (saturation)")
     p.add_argument("--rate-max", default=None, metavar="N/S",
                    help="actuator force-rate limit |du/dt| <= N/s")
     p.add_argument("--stroke-max", default=None, metavar="M",
                    help="TMD stroke limit |zT - xd| <= M (reported when hit)")
-    return parser
+
+
+def _limits(args):
+    """The ActuatorLimits of --force-max / --rate-max / --stroke-max (None: none given)."""
+    lim = [_scalar(v, name, positive=True) for v, name in
+           ((args.force_max, "--force-max"), (args.rate_max, "--rate-max"),
+            (args.stroke_max, "--stroke-max"))]
+    if all(v is None for v in lim):
+        return None
+    from .controllers import ActuatorLimits
+
+    return ActuatorLimits(force_max=lim[0], rate_max=lim[1], stroke_max=lim[2])
 
 
 def _scalar(text: str | None, what: str, *, positive: bool = False,
@@ -524,10 +542,20 @@ def _loop_stability(A, B, K, tau):
         return None
 
 
-def _retry_unstable_step(A, B, D, K, tau, r, stab, *, duration, x0, force):
+def _retry_unstable_step(A, B, D, K, tau, r, stab, *, duration, x0, force, limits=None):
     """A run that diverged although its loop is exactly stable: halve the step and rerun
-    (up to _MAX_STEP_HALVINGS times); (result, halvings) or ComputationError naming --dt."""
-    from .simulate import check_steps, simulate
+    (up to _MAX_STEP_HALVINGS times); (result, halvings) or ComputationError naming --dt.
+    With actuator ``limits`` the loop is nonlinear (the exact verdict is the unlimited
+    loop's): when no halving helps, (the diverged run, -halvings tried) -- physics."""
+    from .simulate import check_steps
+    from .simulate import simulate as simulate_linear
+
+    def simulate(A, B, D, K, tau, **kw):
+        if limits is None:
+            return simulate_linear(A, B, D, K, tau, **kw)
+        from .controllers import simulate_controller, state_feedback
+
+        return simulate_controller(A, B, D, state_feedback(K), tau, limits=limits, **kw).result
 
     dt = r.dt
     for k in range(1, _MAX_STEP_HALVINGS + 1):
@@ -542,6 +570,8 @@ def _retry_unstable_step(A, B, D, K, tau, r, stab, *, duration, x0, force):
         r2 = simulate(A, B, D, K, tau, duration=duration, x0=x0, force=force, dt=dt)
         if not r2.diverged:
             return r2, k
+    if limits is not None:
+        return r, -_MAX_STEP_HALVINGS
     z = stab.rightmost_root
     root = "" if z is None else f", rightmost root {z.real:+.3g} 1/s"
     raise ComputationError(
@@ -567,14 +597,49 @@ def _step_note(r, dt_requested: float, duration: float, step_halvings: int) -> s
     return "; ".join(notes) or None
 
 
-def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, warn=()):
+def _limited_measures(r, limits, C, s, win) -> dict[str, Any]:
+    """Force range / RMS sampled at the mesh points (the applied force is saturated or rate
+    limited, not K x) and the limit hits (controllers.measure_controller)."""
+    import numpy as np
+
+    from .controllers import ControlledRun, measure_controller, state_feedback
+
+    n = C.shape[1]
+    run = ControlledRun(result=r, controller=state_feedback(r.gain[:n]), limits=limits, n=n)
+    mc = measure_controller(run, C, s, win)
+    a, b = mc.window
+    sel = (r.t >= a) & (r.t <= b)
+    t, u = r.t[sel], r.u[sel]
+    # u = 0 until the actuator starts and jumps there (the mesh value at the jump is the
+    # right limit): integrate from the first nonzero value on, not across the jump.
+    nz = np.flatnonzero(u)
+    t, u = (t[nz[0]:], u[nz[0]:]) if nz.size else (t[:0], u[:0])
+    rms = float(np.sqrt(np.trapezoid(u * u, t) / (b - a))) if b > a else None
+    return {"control_range_n": mc.control_range, "control_rms_n": rms,
+            "stroke_peak_m": mc.stroke_peak, "stroke_limit_hit": mc.stroke_limit_hit,
+            "saturated_fraction": mc.saturated_fraction,
+            "rate_limited_fraction": mc.rate_limited_fraction}
+
+
+def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, warn=(),
+                     limits=None):
+    import numpy as np
+
     from .metrics import measure
     from .simulate import DEFAULT_DT, simulate_batch
 
     A, B, D = plat.matrices()
     try:
-        results = simulate_batch(A, B, D, [(K, t) for t in taus], duration=duration, x0=x0,
-                                 force=force, dt=dt, n_jobs=jobs)
+        if limits is None:
+            results = simulate_batch(A, B, D, [(K, t) for t in taus], duration=duration,
+                                     x0=x0, force=force, dt=dt, n_jobs=jobs)
+        else:  # the same kernel with the limits applied (controllers.simulate_controller)
+            from .controllers import simulate_controller_batch, state_feedback
+
+            runs = simulate_controller_batch(
+                A, B, D, [(state_feedback(K), t) for t in taus], duration=duration, x0=x0,
+                force=force, dt=dt, limits=limits, n_jobs=jobs)
+            results = [run.result for run in runs]
     except RuntimeError as e:  # e.g. the in-step fixed point did not converge: exit 3
         raise ComputationError(str(e)) from None
     C = plat.output_matrix()
@@ -587,11 +652,18 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
         halvings = 0
         if r.diverged and stab is not None and stab.stable:
             r, halvings = _retry_unstable_step(A, B, D, K, tau, r, stab, duration=duration,
-                                               x0=x0, force=force)
+                                               x0=x0, force=force, limits=limits)
             results[i] = r
+        limited_diverged = halvings < 0  # with limits: no halving helped (physics)
+        halvings = max(halvings, 0)
         note = _step_note(r, dt_req, duration, halvings)
         if halvings:
             row_warn.append(f"tau = {tau:g} s: {note}")
+        if limited_diverged:
+            row_warn.append(f"tau = {tau:g} s: the run diverges with the actuator limits "
+                            f"at every step down to dt / {2 ** _MAX_STEP_HALVINGS}, although "
+                            "the unlimited linear loop is exactly stable: the limits "
+                            "destabilise it")
         if isinstance(tau, float) and tau >= duration:
             row_warn.append(f"tau = {tau:g} s >= duration {duration:g} s: the delayed control "
                             "never acts during the run (an uncontrolled run)")
@@ -603,7 +675,10 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
             # Measure over what exists; the window is clipped to the run.
             end = float(r.t[-1])
             win = (min(win[0], end), min(win[1], end))
-        m = measure(r, C, s, win if win[0] < win[1] else None)
+        nx = r.x.shape[1]  # with a rate limit: one more state, the actuator force
+        Cp, sp = np.pad(C, ((0, 0), (0, nx - C.shape[1]))), np.pad(s, (0, nx - s.size))
+        m = measure(r, Cp, sp, win if win[0] < win[1] else None)
+        lim = None if limits is None else _limited_measures(r, limits, C, s, m.window)
         rows.append(
             {
                 "tau_s": tau if r.profile is None else r.tau,  # time-varying: upper bound
@@ -631,8 +706,22 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
                 "step_halvings": halvings,
                 "dt_note": note,
                 "warnings": row_warn,
+                # Actuator limits (--force-max, --rate-max, --stroke-max); null without.
+                "limits": None if limits is None else {
+                    "force_max_n": limits.force_max, "rate_max_n_s": limits.rate_max,
+                    "stroke_max_m": limits.stroke_max,
+                    "note": "force and rate limits applied in the simulation (force range "
+                    "and RMS sampled at the mesh points); the stroke limit is reported "
+                    "only; stable / rightmost_root_per_s are the unlimited linear loop's"},
+                "stroke_peak_m": None if lim is None else lim["stroke_peak_m"],
+                "stroke_limit_hit": None if lim is None else lim["stroke_limit_hit"],
+                "saturated_fraction": None if lim is None else lim["saturated_fraction"],
+                "rate_limited_fraction": None if lim is None else lim["rate_limited_fraction"],
             }
         )
+        if lim is not None:
+            rows[-1]["control_range_n"] = lim["control_range_n"]
+            rows[-1]["control_rms_n"] = lim["control_rms_n"]
     return results, rows
 
 
@@ -640,6 +729,9 @@ def _status(row: dict[str, Any]) -> str:
     """Text status of a simulate row: the run (ok / DIVERGED) and the loop's exact stability."""
     z = row["rightmost_root_per_s"]
     root = "" if z is None else f" (root {z[0]:+.3g} 1/s)"
+    if row.get("limits"):  # the exact verdict is the unlimited linear loop's
+        root = (" (unlimited linear loop)" if z is None else
+                f" (unlimited linear loop: root {z[0]:+.3g} 1/s)")
     if row["diverged"]:
         status = f"DIVERGED at t = {row['diverged_at_s']:.4f} s"
         return status + (f"; unstable{root}" if row["stable"] is False else "")
@@ -651,9 +743,9 @@ def _status(row: dict[str, Any]) -> str:
 def _write_csv(path: Path, r, n_modes: int) -> None:
     import numpy as np
 
-    n = r.x.shape[1]
+    n = 2 * n_modes + 2  # the plant states (a rate limit's actuator state is not one)
     header = ["t"] + [f"x{i + 1}" for i in range(n)] + ["u"] + [f"f{i + 1}" for i in range(n_modes)]
-    data = np.column_stack([r.t, r.x, r.u, r.f])
+    data = np.column_stack([r.t, r.x[:, :n], r.u, r.f])
     try:
         np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
     except OSError as e:
@@ -681,8 +773,10 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
         out_dir = Path(args.output).parent
         if not out_dir.is_dir():
             raise UserError(f"--output: directory {out_dir} does not exist")
+    limits = _limits(args)
     results, rows = _run_simulations(plat, K, taus, duration=duration, x0=x0, force=force,
-                                     dt=dt, window=window, jobs=args.jobs, warn=msgs)
+                                     dt=dt, window=window, jobs=args.jobs, warn=msgs,
+                                     limits=limits)
     if args.output is not None:
         for path, r, row in zip(_csv_paths(args.output, taus), results, rows, strict=True):
             _write_csv(path, r, plat.n_modes)
@@ -696,6 +790,12 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
         print(head)
         for row in rows:
             status = _status(row)
+            if row["stroke_limit_hit"]:
+                status += "; STROKE LIMIT HIT"
+            for key, what in (("saturated_fraction", "saturated"),
+                              ("rate_limited_fraction", "rate limited")):
+                if row[key]:
+                    status += f"; {what} {100 * row[key]:.3g} % of the time"
             pp = " ".join(f"{v:16.6g}" for v in row["floors_pp_m"])
             print(f"{row['tau_s']:10.6g} {pp} {row['control_range_n']:14.6g} "
                   f"{row['stroke_range_m']:12.6g}  {status}")
@@ -1258,14 +1358,7 @@ def cmd_compare(args) -> dict[str, Any]:
             Path(args.out).mkdir(parents=True, exist_ok=True)
         except OSError as e:
             raise UserError(f"--out: cannot create {args.out}: {e.strerror}") from None
-    lim = [_scalar(v, name, positive=True) for v, name in
-           ((args.force_max, "--force-max"), (args.rate_max, "--rate-max"),
-            (args.stroke_max, "--stroke-max"))]
-    limits = None
-    if any(v is not None for v in lim):
-        from .controllers import ActuatorLimits
-
-        limits = ActuatorLimits(force_max=lim[0], rate_max=lim[1], stroke_max=lim[2])
+    limits = _limits(args)
     res = run_compare(taus, args.out, preset_name=args.preset, duration=duration,
                       figures=not args.no_figures, log=log, limits=limits)
     res.pop("schema", None)
