@@ -581,9 +581,10 @@ def _retry_unstable_step(A, B, D, K, tau, r, stab, *, duration, x0, force, limit
     )
 
 
-def _step_note(r, dt_requested: float, duration: float, step_halvings: int) -> str | None:
+def _step_note(r, dt_requested: float, duration: float, step_halvings: int,
+               auto_note: str | None = None) -> str | None:
     """Why the step used differs from the one asked for (None: it does not)."""
-    notes = []
+    notes = [] if auto_note is None else [auto_note]
     if dt_requested > duration:
         notes.append(f"the step is capped to the run length ({duration:g} s < dt "
                      f"{dt_requested:g} s)")
@@ -626,9 +627,23 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
     import numpy as np
 
     from .metrics import measure
-    from .simulate import DEFAULT_DT, simulate_batch
+    from .simulate import DEFAULT_DT, auto_step, check_steps, simulate_batch
 
     A, B, D = plat.matrices()
+    auto_note = None
+    automatic = dt is None
+    if dt is None:  # no --dt: the default step, capped where the system needs a smaller one
+        dt, auto_note = auto_step(A, B, K, DEFAULT_DT)
+        if auto_note is not None:
+            try:
+                check_steps(duration, dt)
+            except ValueError:
+                from .simulate import MAX_STEPS
+
+                raise UserError(
+                    f"simulate: the {auto_note} needs {duration / dt:.3g} steps for "
+                    f"{duration:g} s, above the limit of {MAX_STEPS:.0e} steps per run: give "
+                    "a shorter --duration, or --dt to override") from None
     try:
         if limits is None:
             results = simulate_batch(A, B, D, [(K, t) for t in taus], duration=duration,
@@ -644,7 +659,7 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
         raise ComputationError(str(e)) from None
     C = plat.output_matrix()
     s = plat.stroke_vector()
-    dt_req = DEFAULT_DT if dt is None else dt
+    dt_req = dt
     rows = []
     for i, (tau, r) in enumerate(zip(taus, results, strict=True)):
         row_warn = list(warn)
@@ -656,7 +671,7 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
             results[i] = r
         limited_diverged = halvings < 0  # with limits: no halving helped (physics)
         halvings = max(halvings, 0)
-        note = _step_note(r, dt_req, duration, halvings)
+        note = _step_note(r, dt_req, duration, halvings, auto_note)
         if halvings:
             row_warn.append(f"tau = {tau:g} s: {note}")
         if limited_diverged:
@@ -702,6 +717,8 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
                 "stable": None if stab is None else stab.stable,
                 "rightmost_root_per_s": None if z is None else [z.real, z.imag],
                 "dt_requested_s": dt_req,
+                # No --dt: the step was chosen from the system (simulate.auto_step).
+                "dt_automatic": automatic,
                 "step_s": r.grid_step,
                 "step_halvings": halvings,
                 "dt_note": note,

@@ -80,8 +80,8 @@ from .forces import (
     parse_force,
 )
 
-__all__ = ["DEFAULT_DT", "MAX_STEPS", "DelayProfile", "SimulationResult", "check_steps",
-           "simulate", "simulate_batch"]
+__all__ = ["DEFAULT_DT", "MAX_STEPS", "DelayProfile", "SimulationResult", "auto_step",
+           "check_steps", "simulate", "simulate_batch"]
 
 #: Default step bound, s. Measured on the paper model (paper-sfc gain, 200 s, x0 != 0,
 #: harmonic force 0.5 sin(1.8 t) on mode 1) against a dt = 0.0005 s reference, error
@@ -91,6 +91,16 @@ __all__ = ["DEFAULT_DT", "MAX_STEPS", "DelayProfile", "SimulationResult", "check
 #: margin needs the smaller step for 1e-6, so the default is 0.0025 s
 #: (tests/test_simulate.py::test_default_dt_accuracy checks it).
 DEFAULT_DT = 0.0025
+
+#: Radius of the half-disk {|z| <= r, Re z <= 0} inside the stability region of classical
+#: RK4, |1 + z + z^2/2 + z^3/6 + z^4/24| <= 1 (computed: 2.6157; the region reaches 2.785
+#: on the real axis, 2.828 on the imaginary one).
+RK4_STABLE_RADIUS = 2.6
+#: Safety factor on that radius for the automatic step (:func:`auto_step`).
+STEP_SAFETY = 0.5
+#: Steps per period of the fastest oscillatory mode for the automatic step (RK4 phase error
+#: ~ (w h)^5 / 120 per step: ~8e-5 rad per period at 32 steps).
+STEPS_PER_PERIOD = 32
 
 #: Most mesh steps of one run (each mesh point stores x, x' left and right, u, f: about
 #: 180 bytes for the 6-state model, so ~0.36 GB); a longer run is refused (ValueError).
@@ -407,6 +417,38 @@ def _kernel(
 
 
 # --------------------------------------------------------------------------- mesh
+def auto_step(A, B, K, dt: float = DEFAULT_DT) -> tuple[float, str | None]:
+    """The step bound (s) for ``dt`` (default :data:`DEFAULT_DT`) capped by the system.
+
+    Over the eigenvalues lambda (1/s) of A (the plant before the delayed control acts) and
+    of A + B K (the delay-free loop): stability of classical RK4,
+    |lambda| h <= STEP_SAFETY * RK4_STABLE_RADIUS, and accuracy, STEPS_PER_PERIOD steps per
+    period 2 pi / |Im lambda| of the fastest oscillatory mode. Never larger than ``dt``, so
+    a system slow enough for ``dt`` (the paper model: |lambda| <= 17.1 1/s, 10.9 rad/s) keeps
+    it exactly. Returns (step, why it is capped or None). A (n, n), B (n,), K (n,).
+    """
+    A = np.asarray(A, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        ev = np.concatenate([np.linalg.eigvals(A), np.linalg.eigvals(
+            A + np.outer(np.asarray(B, dtype=float).reshape(-1),
+                         np.asarray(K, dtype=float).reshape(-1)))])
+    ev = ev[np.isfinite(ev)]
+    rho = float(np.max(np.abs(ev), initial=0.0))
+    w = float(np.max(np.abs(ev.imag), initial=0.0))
+    h_stab = STEP_SAFETY * RK4_STABLE_RADIUS / rho if rho > 0 else math.inf
+    h_acc = 2.0 * math.pi / (STEPS_PER_PERIOD * w) if w > 0 else math.inf
+    h = min(dt, h_stab, h_acc)
+    if h == dt:
+        return dt, None
+    if h_stab <= h_acc:
+        why = (f"RK4 stability: |lambda| h <= {STEP_SAFETY * RK4_STABLE_RADIUS:g} for the "
+               f"fastest eigenvalue of A and A + B K, |lambda| = {rho:.4g} 1/s")
+    else:
+        why = (f"accuracy: {STEPS_PER_PERIOD} steps per period of the fastest oscillatory "
+               f"mode of A and A + B K, {w:.4g} rad/s")
+    return h, f"automatic step {h:.4g} s (the default {dt:g} s capped by {why})"
+
+
 def check_steps(duration: float, dt: float, what: str = "simulate", step: str = "step") -> int:
     """Number of mesh steps of a run of ``duration`` s with step bound ``dt`` s; ValueError
     (naming :data:`MAX_STEPS`) above the limit, before anything is allocated."""
