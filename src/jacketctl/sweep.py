@@ -123,7 +123,6 @@ import itertools
 import json
 import math
 import os
-import shutil
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -498,6 +497,13 @@ def load_config(path: str | Path) -> SweepConfig:
         data = tomllib.loads(text.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
         raise SweepConfigError(f"{p}: not valid TOML ({e})") from None
+    resolve_preset_path(data, p)
+    return config_from_dict(data, str(p), default_name=p.stem)
+
+
+def resolve_preset_path(data: Any, path: str | Path) -> None:
+    """In a sweep config's TOML ``data`` read from ``path``: a ``preset`` naming a preset
+    file is made absolute, resolved from the config's directory (in place)."""
     from .presets import is_preset_file
 
     preset = data.get("preset") if isinstance(data, dict) else None
@@ -505,8 +511,8 @@ def load_config(path: str | Path) -> SweepConfig:
         # a preset file named relative to the sweep config (absolute: workers may run
         # in another directory)
         pp = Path(preset).expanduser()
-        data["preset"] = str((pp if pp.is_absolute() else p.resolve().parent / pp).resolve())
-    return config_from_dict(data, str(p), default_name=p.stem)
+        data["preset"] = str((pp if pp.is_absolute() else
+                              Path(path).resolve().parent / pp).resolve())
 
 
 # ------------------------------------------------------------------ cases
@@ -1109,6 +1115,21 @@ def _write_outputs(cfg: SweepConfig, out: Path, rows: list[dict[str, Any]],
 
 
 def copy_config(src: str | Path, out: str | Path) -> None:
-    """Keep the configuration next to its results (``out/config.toml``)."""
+    """Keep the configuration next to its results (``out/config.toml``), written so that it
+    re-runs identically from there: a relative preset file (relative to ``src``) and a
+    relative ``design.cache_dir`` (relative to the working directory) become absolute, and
+    the default ``name`` (the file's stem) is written out; everything else is kept (comments
+    are not)."""
+    import tomli_w
+
+    dst = Path(out) / "config.toml"
     Path(out).mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(src, Path(out) / "config.toml")
+    data = tomllib.loads(Path(src).read_text(encoding="utf-8"))
+    resolve_preset_path(data, src)
+    data.setdefault("name", Path(src).stem)  # the default name is the file's stem
+    design = data.get("design")
+    if isinstance(design, dict) and isinstance(design.get("cache_dir"), str):
+        design["cache_dir"] = str(Path(design["cache_dir"]).expanduser().resolve())
+    text = (f"# jacketctl sweep: the configuration of this run, from {Path(src).name}; "
+            "relative paths made absolute\n" + tomli_w.dumps(data))
+    dst.write_text(text, encoding="utf-8")
