@@ -72,3 +72,30 @@ def test_broken_pipe_is_no_traceback():
     err = p.stderr.read().decode()
     p.wait(timeout=60)
     assert "Traceback" not in err and p.returncode == 141, err
+
+
+SWEEP_BAD = [
+    ('name = 5\n', "name: expected a non-empty string"),
+    ('name = "../../etc"\n', "no path"),
+    ('duration_s = 1e12\n', "limit of 2e+06 steps"),
+    ('dt = 1e-12\n', "limit of 2e+06 steps"),
+    ('[grid]\ncontroller = [[1, 2]]\n', "grid.controller[0]: expected a string"),
+    ('[monte_carlo]\nsamples = 100000000\n', "above the limit of 1e+06"),
+    ('[grid]\ntau_s = []\n', "must not be empty"),
+    ('duration_s = "x"\n', "expected a number"),
+]
+
+
+@pytest.mark.parametrize("text,needle", SWEEP_BAD, ids=[t for t, _ in SWEEP_BAD])
+def test_bad_sweep_config_is_one_line_exit_2(capsys, tmp_path, monkeypatch, text, needle):
+    monkeypatch.chdir(tmp_path)
+    cfg = tmp_path / "s.toml"
+    cfg.write_text(text)
+    t0 = time.perf_counter()
+    code = main(["sweep", str(cfg), "--json", "--no-figures", "--jobs", "1"])
+    out, err = capsys.readouterr()
+    assert time.perf_counter() - t0 < 10.0, "refused too slowly"
+    assert code == 2, err
+    assert len(err.strip().splitlines()) == 1 and needle in err, err
+    assert needle in json.loads(out)["error"]
+    assert list(tmp_path.iterdir()) == [cfg]  # nothing written

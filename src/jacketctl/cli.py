@@ -912,6 +912,9 @@ def cmd_sweep(args) -> dict[str, Any]:
     from .presets import get_preset
 
     duration = cfg.duration_s if cfg.duration_s is not None else get_preset(cfg.preset).duration_s
+    from .simulate import DEFAULT_DT, check_steps
+
+    check_steps(duration, cfg.dt or DEFAULT_DT, "sweep")  # refused now, not in every case
     sweep_warn = [f"grid.tau_s = {t:g} s >= duration {duration:g} s: the delayed control "
                   "never acts during those runs" for t in cfg.tau_s if t >= duration]
     for w in sweep_warn:

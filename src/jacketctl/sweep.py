@@ -163,6 +163,10 @@ class SweepConfigError(ValueError):
 
 
 # ------------------------------------------------------------------ validation helpers
+#: Most cases of one sweep (the case list is built in memory before anything runs).
+MAX_CASES = 1_000_000
+
+
 def _num(name: str, v: Any, *, lo: float | None = None, strict: bool = False) -> float:
     if isinstance(v, bool):
         raise SweepConfigError(f"{name}: expected a number, got {v!r}")
@@ -391,6 +395,9 @@ class SweepConfig:
         set_ = object.__setattr__
         if not isinstance(self.name, str) or not self.name:
             raise SweepConfigError("name: expected a non-empty string")
+        if "/" in self.name or "\\" in self.name or self.name in (".", ".."):
+            # the default output directory is sweep-NAME: a path would write elsewhere
+            raise SweepConfigError(f"name: expected a plain name (no path), got {self.name!r}")
         if self.duration_s is not None:
             set_(self, "duration_s", _num("duration_s", self.duration_s, lo=0.0, strict=True))
         if self.window_s is not None:
@@ -402,7 +409,12 @@ class SweepConfig:
         if self.dt is not None:
             set_(self, "dt", _num("dt", self.dt, lo=0.0, strict=True))
         set_(self, "batch_size", _int("batch_size", self.batch_size, 1))
-        ctl = tuple(str(c).strip() for c in _list("grid.controller", self.controller))
+        for i, c in enumerate(_list("grid.controller", self.controller)):
+            if not isinstance(c, str):
+                raise SweepConfigError(
+                    f"grid.controller[{i}]: expected a string (a name, a gain file or "
+                    f"\"k1,...,k6\"), got {c!r}")
+        ctl = tuple(c.strip() for c in _list("grid.controller", self.controller))
         if len(set(ctl)) != len(ctl):
             raise SweepConfigError("grid.controller: listed twice")
         set_(self, "controller", ctl)
@@ -467,7 +479,7 @@ def config_from_dict(data: dict[str, Any], src: str = "<dict>",
             design["redesign"] != [] else ()
     try:
         return SweepConfig(
-            name=str(data.get("name", default_name)),
+            name=data.get("name", default_name),
             preset=str(data.get("preset", "paper-calibrated")),
             duration_s=data.get("duration_s"),
             window_s=None if data.get("window_s") is None else tuple(data["window_s"]),
@@ -572,6 +584,11 @@ def build_cases(cfg: SweepConfig) -> list[Case]:
             pt["frequency_rad_s"] = w0.w if pt["frequency_rad_s"] is None else pt[
                 "frequency_rad_s"]
     cases = []
+    n_cases = (max(cfg.monte_carlo.samples, 1) * len(cfg.controller) * len(mus) * len(points)
+               * len(cfg.tau_s))
+    if n_cases > MAX_CASES:  # refuse before drawing: a huge sweep would hang here
+        raise SweepConfigError(f"the sweep has {n_cases:.3g} cases, above the limit of "
+                               f"{MAX_CASES:.0e}: fewer samples or grid points")
     grid = list(itertools.product(cfg.controller, mus, points, cfg.tau_s))
     for draw in cfg.monte_carlo.draws():
         for ctl, mu, wave, tau in grid:
