@@ -429,6 +429,10 @@ def _state_names(n_modes: int) -> list[str]:
     return names + ["zT", "zT'"]
 
 
+#: Most Chebyshev intervals of delay.characteristic_roots (its adaptive collocation).
+_ROOT_NODES = 192
+
+
 def cmd_margin(args) -> dict[str, Any]:
     from . import delay
 
@@ -465,6 +469,18 @@ def cmd_margin(args) -> dict[str, Any]:
     }
     roots = None
     if roots_at is not None:
+        import numpy as np
+
+        # As delay.loop_stability: for long delays the roots crowd the band |Im s| <= w_top
+        # with spacing 2 pi / tau; the collocation (up to 192 intervals) resolves w_top tau
+        # <= 192 only (beyond: overflow warnings and roots that are not the rightmost).
+        w_top = max((*res.crossing_frequencies, *np.abs(np.linalg.eigvals(A).imag)),
+                    default=0.0)
+        if np.any(K) and w_top * roots_at > _ROOT_NODES:
+            raise UserError(
+                f"--roots-at: at most {_ROOT_NODES / w_top:.4g} s for this loop (the roots "
+                f"crowd |Im s| <= {w_top:.4g} rad/s with spacing 2 pi / tau; the collocation "
+                f"resolves w tau <= {_ROOT_NODES}), got {roots_at:g}")
         roots = delay.characteristic_roots(A, B, K, roots_at, n_roots=args.n_roots)
         payload["roots_at_s"] = roots_at
         payload["roots"] = [[z.real, z.imag] for z in roots]
