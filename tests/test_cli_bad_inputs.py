@@ -38,6 +38,8 @@ BAD = [
     (SIM + ["--tau", "0", "--dt", "nan"], "not a finite number"),
     (SIM + ["--tau", "0", "--duration", "10", "--window", "20,30"], "--window"),
     (["margin", "--gain", "1,2,3,4,5,6,7"], "expected 6"),
+    (SIM + ["--tau", "0.01,0.01", "--duration", "1", "--output", "/tmp/jacketctl-o.csv"],
+     "same file name"),
     (["margin", "--gain", "paper-sfc", "--roots-at", "1e12"], "--roots-at: at most 6.408 s"),
 ]
 

@@ -806,6 +806,10 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
         out_dir = Path(args.output).parent
         if not out_dir.is_dir():
             raise UserError(f"--output: directory {out_dir} does not exist")
+        paths = _csv_paths(args.output, taus)
+        if len(set(paths)) != len(paths):  # one file per tau: the same name would overwrite
+            raise UserError("--output: two delays give the same file name (a delay listed "
+                            "twice?)")
     limits = _limits(args)
     results, rows = _run_simulations(plat, K, taus, duration=duration, x0=x0, force=force,
                                      dt=dt, window=window, jobs=args.jobs, warn=msgs,
