@@ -178,7 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", default="none", metavar="SPEC",
                    help="external force: none | harmonic:AMP:FREQ:MODE | wave (the preset's "
                    "Morison wave force) | wave:FILE:key=value... (default none)")
-    p.add_argument("--dt", default=None, metavar="DT", help="integration step, s")
+    p.add_argument("--dt", default=None, metavar="DT",
+                   help="integration step bound, s (default: 0.0025, capped where the system "
+                   "needs a smaller step for RK4 stability or accuracy; dt_note says why)")
     p.add_argument("--window", default=None, metavar="A,B",
                    help="measuring window, s (default: the preset's window scaled with the "
                    "run length -- paper-calibrated: the last third; paper: the whole run)")
