@@ -82,3 +82,9 @@ def test_bad_limit_is_one_line(capsys, opt, bad):
     code = main([*BASE[:-1], opt, bad])
     _, err = capsys.readouterr()
     assert code == 2 and len(err.strip().splitlines()) == 1 and opt in err
+
+
+def test_rate_limit_step_cap_is_stated(capsys):
+    (r,) = rows(capsys, "--rate-max", "5000", "--dt", "0.01")
+    assert r["dt_requested_s"] == 0.01 and r["dt_s"] == 1 / 400
+    assert "rate-limited actuator" in r["dt_note"]

@@ -662,6 +662,11 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
                     f"simulate: the {auto_note} needs {duration / dt:.3g} steps for "
                     f"{duration:g} s, above the limit of {MAX_STEPS:.0e} steps per run: give "
                     "a shorter --duration, or --dt to override") from None
+    if limits is not None and limits.rate_max is not None and dt > 1 / limits.rate_bandwidth:
+        # controllers.simulate_controller bounds the step by the actuator state's bandwidth
+        cap = (f"step capped to 1 / {limits.rate_bandwidth:g} s by the rate-limited "
+               "actuator state (its bandwidth)")
+        auto_note = cap if auto_note is None else f"{auto_note}; {cap}"
     try:
         if limits is None:
             results = simulate_batch(A, B, D, [(K, t) for t in taus], duration=duration,
