@@ -41,6 +41,7 @@ BAD = [
     (SIM + ["--tau", "0.01,0.01", "--duration", "1", "--output", "/tmp/jacketctl-o.csv"],
      "same file name"),
     (["margin", "--gain", "paper-sfc", "--roots-at", "1e12"], "--roots-at: at most 6.408 s"),
+    (["margin", "--gain", "paper-sfc", "--tau-max", "1e300"], "--tau-max: at most 1e+12 s"),
 ]
 
 

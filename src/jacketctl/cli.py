@@ -431,6 +431,9 @@ def _state_names(n_modes: int) -> list[str]:
     return names + ["zT", "zT'"]
 
 
+#: Largest --tau-max, s: a delay near 1e12 s is resolved to 1.2e-4 s in double precision.
+_MAX_TAU_MAX = 1e12
+
 #: Most Chebyshev intervals of delay.characteristic_roots (its adaptive collocation).
 _ROOT_NODES = 192
 
@@ -442,6 +445,10 @@ def cmd_margin(args) -> dict[str, Any]:
     A, B, _ = plat.matrices()
     K = _gain(args.gain, plat.n_states)
     tau_max = _scalar(args.tau_max, "--tau-max", positive=True)
+    if tau_max > _MAX_TAU_MAX:
+        raise UserError(f"--tau-max: at most {_MAX_TAU_MAX:g} s (beyond, a delay's float "
+                        "spacing nears the crossings' spacing 2 pi / w and their count "
+                        f"is not exact), got {tau_max:g}")
     roots_at = _scalar(args.roots_at, "--roots-at", nonnegative=True)
     if args.n_roots < 1:
         raise UserError("--n-roots: must be >= 1")
