@@ -178,7 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", default="none", metavar="SPEC",
                    help="external force: none | harmonic:AMP:FREQ:MODE | wave (the preset's "
                    "Morison wave force) | wave:FILE:key=value... (default none)")
-    p.add_argument("--dt", default=None, metavar="DT", help="integration step, s")
+    p.add_argument("--dt", default=None, metavar="DT",
+                   help="integration step bound, s (default: 0.0025, capped where the system "
+                   "needs a smaller step for RK4 stability or accuracy; dt_note says why)")
     p.add_argument("--window", default=None, metavar="A,B",
                    help="measuring window, s (default: the preset's window scaled with the "
                    "run length -- paper-calibrated: the last third; paper: the whole run)")
@@ -186,6 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write the trajectory (t, x1..xn, u, f1..fN); one file per tau")
     p.add_argument("--jobs", type=int, default=-1, metavar="N",
                    help="parallel workers for several taus (default: all cores)")
+    _limit_options(p)
 
     p = sub.add_parser("design", help="design a certified state feedback (SFC or DDSFC)")
     dsub = p.add_subparsers(dest="design_kind", metavar="KIND", parser_class=_Parser)
@@ -304,13 +307,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write compare.json/.csv/.md/.png here")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
+    _limit_options(p)
+    return parser
+
+
+def _limit_options(p: argparse.ArgumentParser) -> None:
+    """--force-max, --rate-max, --stroke-max (simulate, compare)."""
     p.add_argument("--force-max", default=None, metavar="N",
                    help="actuator force limit |u| <= N (saturation)")
     p.add_argument("--rate-max", default=None, metavar="N/S",
                    help="actuator force-rate limit |du/dt| <= N/s")
     p.add_argument("--stroke-max", default=None, metavar="M",
                    help="TMD stroke limit |zT - xd| <= M (reported when hit)")
-    return parser
+
+
+def _limits(args):
+    """The ActuatorLimits of --force-max / --rate-max / --stroke-max (None: none given)."""
+    lim = [_scalar(v, name, positive=True) for v, name in
+           ((args.force_max, "--force-max"), (args.rate_max, "--rate-max"),
+            (args.stroke_max, "--stroke-max"))]
+    if all(v is None for v in lim):
+        return None
+    from .controllers import ActuatorLimits
+
+    return ActuatorLimits(force_max=lim[0], rate_max=lim[1], stroke_max=lim[2])
 
 
 def _scalar(text: str | None, what: str, *, positive: bool = False,
@@ -323,6 +343,20 @@ def _scalar(text: str | None, what: str, *, positive: bool = False,
     if nonnegative and v < 0:
         raise UserError(f"{what}: must be >= 0, got {v:g}")
     return v
+
+
+#: Finest bisection tolerance on a delay, s: finer ones cannot end (a bisection stops at
+#: the float spacing of the delay, far above 1e-300) or cost solves for digits the LMI
+#: solvers (~1e-8 relative) do not carry.
+_MIN_TOL = 1e-6
+
+
+def _tolerance(text: str) -> float:
+    tol = _scalar(text, "--tol", positive=True)
+    if tol < _MIN_TOL:
+        raise UserError(f"--tol: must be >= {_MIN_TOL:g} s (the finest delay resolution "
+                        f"the bisection resolves), got {tol:g}")
+    return tol
 
 
 # ---------------------------------------------------------------- commands
@@ -340,10 +374,24 @@ def _platform(args):
     return preset, plat, msgs
 
 
+#: Largest magnitude of a gain or initial-state entry: beyond it the products the analyses
+#: and the divergence test form (B K, K x, 1e6 |x0|, squares) overflow double precision.
+_MAX_MAGNITUDE = 1e100
+
+
+def _bounded(values, what: str):
+    import numpy as np
+
+    if np.max(np.abs(values), initial=0.0) > _MAX_MAGNITUDE:
+        raise UserError(f"{what}: entries above {_MAX_MAGNITUDE:g} in magnitude overflow "
+                        "double precision in the analyses")
+    return values
+
+
 def _gain(spec: str, n: int):
     from .io.gains import parse_gain
 
-    return parse_gain(spec, n)
+    return _bounded(parse_gain(spec, n), "gain")
 
 
 def cmd_model(args) -> dict[str, Any]:
@@ -386,6 +434,13 @@ def _state_names(n_modes: int) -> list[str]:
     return names + ["zT", "zT'"]
 
 
+#: Largest --tau-max, s: a delay near 1e12 s is resolved to 1.2e-4 s in double precision.
+_MAX_TAU_MAX = 1e12
+
+#: Most Chebyshev intervals of delay.characteristic_roots (its adaptive collocation).
+_ROOT_NODES = 192
+
+
 def cmd_margin(args) -> dict[str, Any]:
     from .analysis import margin as delay
 
@@ -393,6 +448,10 @@ def cmd_margin(args) -> dict[str, Any]:
     A, B, _ = plat.matrices()
     K = _gain(args.gain, plat.n_states)
     tau_max = _scalar(args.tau_max, "--tau-max", positive=True)
+    if tau_max > _MAX_TAU_MAX:
+        raise UserError(f"--tau-max: at most {_MAX_TAU_MAX:g} s (beyond, a delay's float "
+                        "spacing nears the crossings' spacing 2 pi / w and their count "
+                        f"is not exact), got {tau_max:g}")
     roots_at = _scalar(args.roots_at, "--roots-at", nonnegative=True)
     if args.n_roots < 1:
         raise UserError("--n-roots: must be >= 1")
@@ -422,6 +481,18 @@ def cmd_margin(args) -> dict[str, Any]:
     }
     roots = None
     if roots_at is not None:
+        import numpy as np
+
+        # As delay.loop_stability: for long delays the roots crowd the band |Im s| <= w_top
+        # with spacing 2 pi / tau; the collocation (up to 192 intervals) resolves w_top tau
+        # <= 192 only (beyond: overflow warnings and roots that are not the rightmost).
+        w_top = max((*res.crossing_frequencies, *np.abs(np.linalg.eigvals(A).imag)),
+                    default=0.0)
+        if np.any(K) and w_top * roots_at > _ROOT_NODES:
+            raise UserError(
+                f"--roots-at: at most {_ROOT_NODES / w_top:.4g} s for this loop (the roots "
+                f"crowd |Im s| <= {w_top:.4g} rad/s with spacing 2 pi / tau; the collocation "
+                f"resolves w tau <= {_ROOT_NODES}), got {roots_at:g}")
         roots = delay.characteristic_roots(A, B, K, roots_at, n_roots=args.n_roots)
         payload["roots_at_s"] = roots_at
         payload["roots"] = [[z.real, z.imag] for z in roots]
@@ -469,7 +540,7 @@ def _simulation_inputs(args, preset, plat):
             raise UserError(f"--tau: delays must be >= 0, got {t:g}")
     duration = _scalar(args.duration, "--duration", positive=True) or preset.duration_s
     dt = _scalar(args.dt, "--dt", positive=True)
-    x0 = None if args.x0 is None else _floats(args.x0, "--x0", n)
+    x0 = None if args.x0 is None else _bounded(_floats(args.x0, "--x0", n), "--x0")
     window = preset.window_for(duration)  # the preset's window scaled with the run
     if args.window is not None:
         a, b = _floats(args.window, "--window", 2)
@@ -499,17 +570,36 @@ def _loop_stability(A, B, K, tau):
         return None
 
 
-def _retry_unstable_step(A, B, D, K, tau, r, stab, *, duration, x0, force):
+def _retry_unstable_step(A, B, D, K, tau, r, stab, *, duration, x0, force, limits=None):
     """A run that diverged although its loop is exactly stable: halve the step and rerun
-    (up to _MAX_STEP_HALVINGS times); (result, halvings) or ComputationError naming --dt."""
-    from .simulation.kernel import simulate
+    (up to _MAX_STEP_HALVINGS times); (result, halvings) or ComputationError naming --dt.
+    With actuator ``limits`` the loop is nonlinear (the exact verdict is the unlimited
+    loop's): when no halving helps, (the diverged run, -halvings tried) -- physics."""
+    from .simulation.kernel import check_steps
+    from .simulation.kernel import simulate as simulate_linear
+
+    def simulate(A, B, D, K, tau, **kw):
+        if limits is None:
+            return simulate_linear(A, B, D, K, tau, **kw)
+        from .controllers import simulate_controller, state_feedback
+
+        return simulate_controller(A, B, D, state_feedback(K), tau, limits=limits, **kw).result
 
     dt = r.dt
     for k in range(1, _MAX_STEP_HALVINGS + 1):
         dt *= 0.5
+        try:
+            check_steps(duration, dt)
+        except ValueError as e:
+            raise ComputationError(
+                f"simulate: the run at tau = {tau:g} s diverges with dt = {2 * dt:g} s although "
+                f"the linear loop is exactly stable, and halving the step again exceeds the "
+                f"step limit ({e}); give a shorter --duration or a smaller --dt") from None
         r2 = simulate(A, B, D, K, tau, duration=duration, x0=x0, force=force, dt=dt)
         if not r2.diverged:
             return r2, k
+    if limits is not None:
+        return r, -_MAX_STEP_HALVINGS
     z = stab.rightmost_root
     root = "" if z is None else f", rightmost root {z.real:+.3g} 1/s"
     raise ComputationError(
@@ -519,9 +609,10 @@ def _retry_unstable_step(A, B, D, K, tau, r, stab, *, duration, x0, force):
     )
 
 
-def _step_note(r, dt_requested: float, duration: float, step_halvings: int) -> str | None:
+def _step_note(r, dt_requested: float, duration: float, step_halvings: int,
+               auto_note: str | None = None) -> str | None:
     """Why the step used differs from the one asked for (None: it does not)."""
-    notes = []
+    notes = [] if auto_note is None else [auto_note]
     if dt_requested > duration:
         notes.append(f"the step is capped to the run length ({duration:g} s < dt "
                      f"{dt_requested:g} s)")
@@ -535,16 +626,73 @@ def _step_note(r, dt_requested: float, duration: float, step_halvings: int) -> s
     return "; ".join(notes) or None
 
 
-def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, warn=()):
-    from .simulation.kernel import DEFAULT_DT, simulate_batch
+def _limited_measures(r, limits, C, s, win) -> dict[str, Any]:
+    """Force range / RMS sampled at the mesh points (the applied force is saturated or rate
+    limited, not K x) and the limit hits (controllers.measure_controller)."""
+    import numpy as np
+
+    from .controllers import ControlledRun, measure_controller, state_feedback
+
+    n = C.shape[1]
+    run = ControlledRun(result=r, controller=state_feedback(r.gain[:n]), limits=limits, n=n)
+    mc = measure_controller(run, C, s, win)
+    a, b = mc.window
+    sel = (r.t >= a) & (r.t <= b)
+    t, u = r.t[sel], r.u[sel]
+    # u = 0 until the actuator starts and jumps there (the mesh value at the jump is the
+    # right limit): integrate from the first nonzero value on, not across the jump.
+    nz = np.flatnonzero(u)
+    t, u = (t[nz[0]:], u[nz[0]:]) if nz.size else (t[:0], u[:0])
+    rms = float(np.sqrt(np.trapezoid(u * u, t) / (b - a))) if b > a else None
+    return {"control_range_n": mc.control_range, "control_rms_n": rms,
+            "stroke_peak_m": mc.stroke_peak, "stroke_limit_hit": mc.stroke_limit_hit,
+            "saturated_fraction": mc.saturated_fraction,
+            "rate_limited_fraction": mc.rate_limited_fraction}
+
+
+def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, warn=(),
+                     limits=None):
+    import numpy as np
+
+    from .simulation.kernel import DEFAULT_DT, auto_step, check_steps, simulate_batch
     from .simulation.metrics import measure
 
     A, B, D = plat.matrices()
-    results = simulate_batch(A, B, D, [(K, t) for t in taus], duration=duration, x0=x0,
-                             force=force, dt=dt, n_jobs=jobs)
+    auto_note = None
+    automatic = dt is None
+    if dt is None:  # no --dt: the default step, capped where the system needs a smaller one
+        dt, auto_note = auto_step(A, B, K, DEFAULT_DT)
+        if auto_note is not None:
+            try:
+                check_steps(duration, dt)
+            except ValueError:
+                from .simulation.kernel import MAX_STEPS
+
+                raise UserError(
+                    f"simulate: the {auto_note} needs {duration / dt:.3g} steps for "
+                    f"{duration:g} s, above the limit of {MAX_STEPS:.0e} steps per run: give "
+                    "a shorter --duration, or --dt to override") from None
+    if limits is not None and limits.rate_max is not None and dt > 1 / limits.rate_bandwidth:
+        # controllers.simulate_controller bounds the step by the actuator state's bandwidth
+        cap = (f"step capped to 1 / {limits.rate_bandwidth:g} s by the rate-limited "
+               "actuator state (its bandwidth)")
+        auto_note = cap if auto_note is None else f"{auto_note}; {cap}"
+    try:
+        if limits is None:
+            results = simulate_batch(A, B, D, [(K, t) for t in taus], duration=duration,
+                                     x0=x0, force=force, dt=dt, n_jobs=jobs)
+        else:  # the same kernel with the limits applied (controllers.simulate_controller)
+            from .controllers import simulate_controller_batch, state_feedback
+
+            runs = simulate_controller_batch(
+                A, B, D, [(state_feedback(K), t) for t in taus], duration=duration, x0=x0,
+                force=force, dt=dt, limits=limits, n_jobs=jobs)
+            results = [run.result for run in runs]
+    except RuntimeError as e:  # e.g. the in-step fixed point did not converge: exit 3
+        raise ComputationError(str(e)) from None
     C = plat.output_matrix()
     s = plat.stroke_vector()
-    dt_req = DEFAULT_DT if dt is None else dt
+    dt_req = dt
     rows = []
     for i, (tau, r) in enumerate(zip(taus, results, strict=True)):
         row_warn = list(warn)
@@ -552,11 +700,18 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
         halvings = 0
         if r.diverged and stab is not None and stab.stable:
             r, halvings = _retry_unstable_step(A, B, D, K, tau, r, stab, duration=duration,
-                                               x0=x0, force=force)
+                                               x0=x0, force=force, limits=limits)
             results[i] = r
-        note = _step_note(r, dt_req, duration, halvings)
+        limited_diverged = halvings < 0  # with limits: no halving helped (physics)
+        halvings = max(halvings, 0)
+        note = _step_note(r, dt_req, duration, halvings, auto_note)
         if halvings:
             row_warn.append(f"tau = {tau:g} s: {note}")
+        if limited_diverged:
+            row_warn.append(f"tau = {tau:g} s: the run diverges with the actuator limits "
+                            f"at every step down to dt / {2 ** _MAX_STEP_HALVINGS}, although "
+                            "the unlimited linear loop is exactly stable: the limits "
+                            "destabilise it")
         if isinstance(tau, float) and tau >= duration:
             row_warn.append(f"tau = {tau:g} s >= duration {duration:g} s: the delayed control "
                             "never acts during the run (an uncontrolled run)")
@@ -568,7 +723,10 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
             # Measure over what exists; the window is clipped to the run.
             end = float(r.t[-1])
             win = (min(win[0], end), min(win[1], end))
-        m = measure(r, C, s, win if win[0] < win[1] else None)
+        nx = r.x.shape[1]  # with a rate limit: one more state, the actuator force
+        Cp, sp = np.pad(C, ((0, 0), (0, nx - C.shape[1]))), np.pad(s, (0, nx - s.size))
+        m = measure(r, Cp, sp, win if win[0] < win[1] else None)
+        lim = None if limits is None else _limited_measures(r, limits, C, s, m.window)
         rows.append(
             {
                 "tau_s": tau if r.profile is None else r.tau,  # time-varying: upper bound
@@ -592,12 +750,28 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
                 "stable": None if stab is None else stab.stable,
                 "rightmost_root_per_s": None if z is None else [z.real, z.imag],
                 "dt_requested_s": dt_req,
+                # No --dt: the step was chosen from the system (simulate.auto_step).
+                "dt_automatic": automatic,
                 "step_s": r.grid_step,
                 "step_halvings": halvings,
                 "dt_note": note,
                 "warnings": row_warn,
+                # Actuator limits (--force-max, --rate-max, --stroke-max); null without.
+                "limits": None if limits is None else {
+                    "force_max_n": limits.force_max, "rate_max_n_s": limits.rate_max,
+                    "stroke_max_m": limits.stroke_max,
+                    "note": "force and rate limits applied in the simulation (force range "
+                    "and RMS sampled at the mesh points); the stroke limit is reported "
+                    "only; stable / rightmost_root_per_s are the unlimited linear loop's"},
+                "stroke_peak_m": None if lim is None else lim["stroke_peak_m"],
+                "stroke_limit_hit": None if lim is None else lim["stroke_limit_hit"],
+                "saturated_fraction": None if lim is None else lim["saturated_fraction"],
+                "rate_limited_fraction": None if lim is None else lim["rate_limited_fraction"],
             }
         )
+        if lim is not None:
+            rows[-1]["control_range_n"] = lim["control_range_n"]
+            rows[-1]["control_rms_n"] = lim["control_rms_n"]
     return results, rows
 
 
@@ -605,6 +779,9 @@ def _status(row: dict[str, Any]) -> str:
     """Text status of a simulate row: the run (ok / DIVERGED) and the loop's exact stability."""
     z = row["rightmost_root_per_s"]
     root = "" if z is None else f" (root {z[0]:+.3g} 1/s)"
+    if row.get("limits"):  # the exact verdict is the unlimited linear loop's
+        root = (" (unlimited linear loop)" if z is None else
+                f" (unlimited linear loop: root {z[0]:+.3g} 1/s)")
     if row["diverged"]:
         status = f"DIVERGED at t = {row['diverged_at_s']:.4f} s"
         return status + (f"; unstable{root}" if row["stable"] is False else "")
@@ -616,9 +793,9 @@ def _status(row: dict[str, Any]) -> str:
 def _write_csv(path: Path, r, n_modes: int) -> None:
     import numpy as np
 
-    n = r.x.shape[1]
+    n = 2 * n_modes + 2  # the plant states (a rate limit's actuator state is not one)
     header = ["t"] + [f"x{i + 1}" for i in range(n)] + ["u"] + [f"f{i + 1}" for i in range(n_modes)]
-    data = np.column_stack([r.t, r.x, r.u, r.f])
+    data = np.column_stack([r.t, r.x[:, :n], r.u, r.f])
     try:
         np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
     except OSError as e:
@@ -646,8 +823,14 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
         out_dir = Path(args.output).parent
         if not out_dir.is_dir():
             raise UserError(f"--output: directory {out_dir} does not exist")
+        paths = _csv_paths(args.output, taus)
+        if len(set(paths)) != len(paths):  # one file per tau: the same name would overwrite
+            raise UserError("--output: two delays give the same file name (a delay listed "
+                            "twice?)")
+    limits = _limits(args)
     results, rows = _run_simulations(plat, K, taus, duration=duration, x0=x0, force=force,
-                                     dt=dt, window=window, jobs=args.jobs, warn=msgs)
+                                     dt=dt, window=window, jobs=args.jobs, warn=msgs,
+                                     limits=limits)
     if args.output is not None:
         for path, r, row in zip(_csv_paths(args.output, taus), results, rows, strict=True):
             _write_csv(path, r, plat.n_modes)
@@ -661,6 +844,12 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
         print(head)
         for row in rows:
             status = _status(row)
+            if row["stroke_limit_hit"]:
+                status += "; STROKE LIMIT HIT"
+            for key, what in (("saturated_fraction", "saturated"),
+                              ("rate_limited_fraction", "rate limited")):
+                if row[key]:
+                    status += f"; {what} {100 * row[key]:.3g} % of the time"
             pp = " ".join(f"{v:16.6g}" for v in row["floors_pp_m"])
             print(f"{row['tau_s']:10.6g} {pp} {row['control_range_n']:14.6g} "
                   f"{row['stroke_range_m']:12.6g}  {status}")
@@ -760,6 +949,9 @@ def cmd_sweep(args) -> dict[str, Any]:
     from .model.presets import get_preset
 
     duration = cfg.duration_s if cfg.duration_s is not None else get_preset(cfg.preset).duration_s
+    from .simulation.kernel import DEFAULT_DT, check_steps
+
+    check_steps(duration, cfg.dt or DEFAULT_DT, "sweep")  # refused now, not in every case
     sweep_warn = [f"grid.tau_s = {t:g} s >= duration {duration:g} s: the delayed control "
                   "never acts during those runs" for t in cfg.tau_s if t >= duration]
     for w in sweep_warn:
@@ -940,7 +1132,7 @@ def cmd_certify(args) -> dict[str, Any]:
     mu = _scalar(args.mu, "--mu", nonnegative=True)
     mu = preset.mu if mu is None else mu
     tau = _scalar(args.tau, "--tau", nonnegative=True)
-    tol = _scalar(args.tol, "--tol", positive=True)
+    tol = _tolerance(args.tol)
     base = {"condition": args.condition, "gain": K, "mu": mu, "solver": args.solver,
             "warnings": msgs}
     try:
@@ -1054,6 +1246,12 @@ def cmd_design(args) -> dict[str, Any]:
     mu = _scalar(args.mu, "--mu", positive=True)
     mu = preset.mu if mu is None else mu
     solver = args.solver.upper()
+    if args.save is not None:  # fail now, not after the design
+        save = Path(args.save)
+        if not save.parent.is_dir():
+            raise UserError(f"--save: directory {save.parent} does not exist")
+        if save.is_dir():
+            raise UserError(f"--save: {save} is a directory")
     from .synthesis.errors import DesignError
 
     try:
@@ -1120,7 +1318,7 @@ def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
     if args.max_tau:
         if args.tau is not None:
             raise UserError("--max-tau searches the delay: do not give --tau too")
-        tol = _scalar(args.tol, "--tol", positive=True)
+        tol = _tolerance(args.tol)
         def step(tau: float, certified: bool, iterations: int) -> None:
             _stderr_log(f"DDSFC --max-tau: tau = {tau:.6g} s "
                         + (f"certified ({iterations} iterations)" if certified
@@ -1207,20 +1405,17 @@ def cmd_compare(args) -> dict[str, Any]:
     if any(t < 0 for t in taus):
         raise UserError("--tau: delays must be >= 0 s")
     duration = _scalar(args.duration, "--duration", positive=True)
+    if duration is not None:  # refuse a run too long to store now, not after the designs
+        from .simulation.kernel import DEFAULT_DT, check_steps
+
+        check_steps(duration, DEFAULT_DT, "compare: --duration")
     log = _stderr_log
     if args.out is not None:
         try:  # fail now, not after the simulations, if DIR cannot be written
             Path(args.out).mkdir(parents=True, exist_ok=True)
         except OSError as e:
             raise UserError(f"--out: cannot create {args.out}: {e.strerror}") from None
-    lim = [_scalar(v, name, positive=True) for v, name in
-           ((args.force_max, "--force-max"), (args.rate_max, "--rate-max"),
-            (args.stroke_max, "--stroke-max"))]
-    limits = None
-    if any(v is not None for v in lim):
-        from .controllers import ActuatorLimits
-
-        limits = ActuatorLimits(force_max=lim[0], rate_max=lim[1], stroke_max=lim[2])
+    limits = _limits(args)
     res = run_compare(taus, args.out, preset_name=args.preset, duration=duration,
                       figures=not args.no_figures, log=log, limits=limits)
     res.pop("schema", None)
@@ -1292,6 +1487,23 @@ def _user_error_types() -> tuple[type[BaseException], ...]:
     return tuple(types)
 
 
+#: Exit code when stdout is closed before the output is written (128 + SIGPIPE, as a shell
+#: reports a program ended by a broken pipe).
+BROKEN_PIPE_EXIT = 141
+
+
+def _broken_pipe() -> int:
+    """Point stdout at /dev/null so the interpreter's final flush does not fail again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no real file descriptor (tests)
+        pass
+    return BROKEN_PIPE_EXIT
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     want_json = "--json" in argv
@@ -1319,6 +1531,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return INTERRUPT_EXIT
     except SystemExit as e:  # --help / --version
         return int(e.code or 0)
+    except BrokenPipeError:  # stdout closed early (e.g. `| head`): no traceback
+        return _broken_pipe()
     except Exception as e:  # noqa: BLE001 - classify, then one line, no traceback
         user = isinstance(e, _user_error_types())
         if not user and not isinstance(e, ComputationError):
@@ -1343,10 +1557,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2 if user else 3
     code = payload.pop("_exit", 0) if isinstance(payload, dict) else 0
     if args.json:
-        if isinstance(payload, list):
-            print(_dumps([_envelope(p) for p in payload]))
-        else:
-            print(_dumps(_envelope(payload)))
+        try:
+            if isinstance(payload, list):
+                print(_dumps([_envelope(p) for p in payload]))
+            else:
+                print(_dumps(_envelope(payload)))
+            sys.stdout.flush()
+        except BrokenPipeError:
+            return _broken_pipe()
     if code and isinstance(payload, dict) and "error" in payload:  # --json too: one line
         print(f"jacketctl: error: {str(payload['error']).splitlines()[0]}", file=sys.stderr)
     return code

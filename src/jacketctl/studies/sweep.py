@@ -123,7 +123,6 @@ import itertools
 import json
 import math
 import os
-import shutil
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -164,6 +163,10 @@ class SweepConfigError(ValueError):
 
 
 # ------------------------------------------------------------------ validation helpers
+#: Most cases of one sweep (the case list is built in memory before anything runs).
+MAX_CASES = 1_000_000
+
+
 def _num(name: str, v: Any, *, lo: float | None = None, strict: bool = False) -> float:
     if isinstance(v, bool):
         raise SweepConfigError(f"{name}: expected a number, got {v!r}")
@@ -392,6 +395,9 @@ class SweepConfig:
         set_ = object.__setattr__
         if not isinstance(self.name, str) or not self.name:
             raise SweepConfigError("name: expected a non-empty string")
+        if "/" in self.name or "\\" in self.name or self.name in (".", ".."):
+            # the default output directory is sweep-NAME: a path would write elsewhere
+            raise SweepConfigError(f"name: expected a plain name (no path), got {self.name!r}")
         if self.duration_s is not None:
             set_(self, "duration_s", _num("duration_s", self.duration_s, lo=0.0, strict=True))
         if self.window_s is not None:
@@ -403,7 +409,12 @@ class SweepConfig:
         if self.dt is not None:
             set_(self, "dt", _num("dt", self.dt, lo=0.0, strict=True))
         set_(self, "batch_size", _int("batch_size", self.batch_size, 1))
-        ctl = tuple(str(c).strip() for c in _list("grid.controller", self.controller))
+        for i, c in enumerate(_list("grid.controller", self.controller)):
+            if not isinstance(c, str):
+                raise SweepConfigError(
+                    f"grid.controller[{i}]: expected a string (a name, a gain file or "
+                    f"\"k1,...,k6\"), got {c!r}")
+        ctl = tuple(c.strip() for c in _list("grid.controller", self.controller))
         if len(set(ctl)) != len(ctl):
             raise SweepConfigError("grid.controller: listed twice")
         set_(self, "controller", ctl)
@@ -468,7 +479,7 @@ def config_from_dict(data: dict[str, Any], src: str = "<dict>",
             design["redesign"] != [] else ()
     try:
         return SweepConfig(
-            name=str(data.get("name", default_name)),
+            name=data.get("name", default_name),
             preset=str(data.get("preset", "paper-calibrated")),
             duration_s=data.get("duration_s"),
             window_s=None if data.get("window_s") is None else tuple(data["window_s"]),
@@ -498,6 +509,13 @@ def load_config(path: str | Path) -> SweepConfig:
         data = tomllib.loads(text.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
         raise SweepConfigError(f"{p}: not valid TOML ({e})") from None
+    resolve_preset_path(data, p)
+    return config_from_dict(data, str(p), default_name=p.stem)
+
+
+def resolve_preset_path(data: Any, path: str | Path) -> None:
+    """In a sweep config's TOML ``data`` read from ``path``: a ``preset`` naming a preset
+    file is made absolute, resolved from the config's directory (in place)."""
     from ..model.presets import is_preset_file
 
     preset = data.get("preset") if isinstance(data, dict) else None
@@ -505,8 +523,8 @@ def load_config(path: str | Path) -> SweepConfig:
         # a preset file named relative to the sweep config (absolute: workers may run
         # in another directory)
         pp = Path(preset).expanduser()
-        data["preset"] = str((pp if pp.is_absolute() else p.resolve().parent / pp).resolve())
-    return config_from_dict(data, str(p), default_name=p.stem)
+        data["preset"] = str((pp if pp.is_absolute() else
+                              Path(path).resolve().parent / pp).resolve())
 
 
 # ------------------------------------------------------------------ cases
@@ -566,6 +584,11 @@ def build_cases(cfg: SweepConfig) -> list[Case]:
             pt["frequency_rad_s"] = w0.w if pt["frequency_rad_s"] is None else pt[
                 "frequency_rad_s"]
     cases = []
+    n_cases = (max(cfg.monte_carlo.samples, 1) * len(cfg.controller) * len(mus) * len(points)
+               * len(cfg.tau_s))
+    if n_cases > MAX_CASES:  # refuse before drawing: a huge sweep would hang here
+        raise SweepConfigError(f"the sweep has {n_cases:.3g} cases, above the limit of "
+                               f"{MAX_CASES:.0e}: fewer samples or grid points")
     grid = list(itertools.product(cfg.controller, mus, points, cfg.tau_s))
     for draw in cfg.monte_carlo.draws():
         for ctl, mu, wave, tau in grid:
@@ -1111,6 +1134,21 @@ def _write_outputs(cfg: SweepConfig, out: Path, rows: list[dict[str, Any]],
 
 
 def copy_config(src: str | Path, out: str | Path) -> None:
-    """Keep the configuration next to its results (``out/config.toml``)."""
+    """Keep the configuration next to its results (``out/config.toml``), written so that it
+    re-runs identically from there: a relative preset file (relative to ``src``) and a
+    relative ``design.cache_dir`` (relative to the working directory) become absolute, and
+    the default ``name`` (the file's stem) is written out; everything else is kept (comments
+    are not)."""
+    import tomli_w
+
+    dst = Path(out) / "config.toml"
     Path(out).mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(src, Path(out) / "config.toml")
+    data = tomllib.loads(Path(src).read_text(encoding="utf-8"))
+    resolve_preset_path(data, src)
+    data.setdefault("name", Path(src).stem)  # the default name is the file's stem
+    design = data.get("design")
+    if isinstance(design, dict) and isinstance(design.get("cache_dir"), str):
+        design["cache_dir"] = str(Path(design["cache_dir"]).expanduser().resolve())
+    text = (f"# jacketctl sweep: the configuration of this run, from {Path(src).name}; "
+            "relative paths made absolute\n" + tomli_w.dumps(data))
+    dst.write_text(text, encoding="utf-8")
