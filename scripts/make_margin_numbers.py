@@ -8,9 +8,10 @@ For the gain ``paper-sfc`` on the ``paper-calibrated`` preset's plant (mu of eq.
 preset), with the library only:
 
 * ``margin``: the exact delay margin (s) and the crossing frequency (rad/s)
-  (:func:`jacketctl.delay.delay_analysis`), and the spectral abscissa (1/s, the growth rate)
+  (:func:`jacketctl.analysis.margin.delay_analysis`), and the spectral abscissa (1/s, the
+  growth rate)
   just above the margin, at :data:`GROWTH_AT` x the margin
-  (:func:`jacketctl.delay.spectral_abscissa`);
+  (:func:`jacketctl.analysis.margin.spectral_abscissa`);
 * ``constant_delay``: the largest constant delay Jensen (22) certifies for the fixed gain
   (:func:`jacketctl.synthesis.lkf.max_certified_delay_fixed_gain`, bisection to ``tol_s``);
 * ``time_varying``: the largest tau_max certified for 0 <= tau(t) <= tau_max with

@@ -35,7 +35,7 @@ or ||x||_inf > 1e6 * max(||x0||_inf, ||f||, 1) (the scale is the initial state o
 excitation's size ``force.magnitude()``, or 1 in state units when both are zero); the
 result then says ``diverged`` and ``diverged_at``.
 
-Time-varying delay (``tau`` a :class:`~jacketctl.delays_tv.DelayProfile`): the input is
+Time-varying delay (``tau`` a :class:`~.delay_profiles.DelayProfile`): the input is
 u(t - tau(t)) with a rate bound |tau'| <= d < 1 (larger rates are rejected with ValueError),
 so the delayed argument t - tau(t) is strictly increasing: the monotone pointer and the
 in-step fixed point work unchanged (overlap is tested at the step's right end, where
@@ -122,7 +122,7 @@ _STATUS_NOT_CONVERGED = 2
 def _force_eval(kind, p, x, t, out):
     """f(x, t) into ``out`` (N,) for the force ``kind`` with parameters ``p``.
 
-    One branch per kind (codes in jacketctl.forces); a motion-dependent force
+    One branch per kind (codes in jacketctl.model.forces); a motion-dependent force
     (Morison) reads ``x`` here.
     """
     for i in range(out.size):
@@ -206,7 +206,7 @@ def _ctl_out(K, cs, ctl, xv, dv):
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _tau_eval(tkind, tp, t):
-    """Time-varying delay tau(t) (s) of kind ``tkind`` (jacketctl.delays_tv): 1 sinusoidal
+    """Time-varying delay tau(t) (s) of kind ``tkind`` (simulation.delay_profiles): 1 sinusoidal
     tp = [tau0, a, w]; 2 piecewise linear on uniform knots tp = [dt_k, tau_0, ...]."""
     if tkind == 1:
         return tp[0] + tp[1] * math.sin(tp[2] * t)
@@ -547,7 +547,7 @@ class SimulationResult:
         right end (left limit): with ``x`` they define the Hermite interpolant.
     gain : (n,) the feedback gain K: the applied force is u(t) = K x(t - tau) for
         t >= tau and 0 before.
-    profile : the time-varying delay (:class:`~jacketctl.delays_tv.DelayProfile`) or None
+    profile : the time-varying delay (:class:`~.delay_profiles.DelayProfile`) or None
         for a constant one; with a profile ``tau`` is its upper bound (s) and u(t) =
         K x(t - tau(t)) from the start-up instant t* (t* = tau(t*)) on, 0 before.
     grid_step : the uniform grid step h = duration / ceil(duration / dt) <= dt, s (h =
@@ -796,7 +796,7 @@ def simulate(
 ) -> SimulationResult:
     """Simulate x' = A x + B u(t - tau) + D f(x, t), u = K x, u = 0 before t = 0 (eq. (3)).
 
-    With a time-varying delay (``tau`` a :class:`~jacketctl.delays_tv.DelayProfile`) the
+    With a time-varying delay (``tau`` a :class:`~.delay_profiles.DelayProfile`) the
     input is u(t - tau(t)) (module docstring, "Time-varying delay").
 
     Parameters
@@ -809,7 +809,7 @@ def simulate(
         (constant: the same run as the float; sinusoidal / random: tau(t), rate bound < 1)
     duration : length of the run, s (> 0)
     x0 : (n,) initial state (default 0)
-    force : a :class:`~jacketctl.forces.ForceModel`, a spec string
+    force : a :class:`~jacketctl.model.forces.ForceModel`, a spec string
         (``parse_force``) or None (no force)
     dt : step bound, s (default :data:`DEFAULT_DT`)
 
@@ -836,7 +836,7 @@ def simulate_batch(
     n_jobs: int = -1,
 ) -> list[SimulationResult]:
     """Run :func:`simulate` for each ``(K, tau)`` in ``cases`` on a thread pool
-    (``tau`` a float, s, or a :class:`~jacketctl.delays_tv.DelayProfile`).
+    (``tau`` a float, s, or a :class:`~.delay_profiles.DelayProfile`).
 
     The compiled kernel releases the GIL, so cases run in parallel on
     ``n_jobs`` threads (-1: all cores). Results are in the order of ``cases`` and

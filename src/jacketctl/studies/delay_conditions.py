@@ -19,7 +19,7 @@ Designs (on the preset's plant, mu of eq. (5) from the preset):
 Per design: the largest delay each condition (Jensen (22), Wirtinger, Bessel-Legendre)
 certifies for its K with mu (analysis LMI, K fixed) and with mu = 0 (f = 0: the same footing
 as the exact margin, to measure conservatism), the exact delay margin, the bound found by
-simulation with the preset's wave force (:func:`jacketctl.simbound.scan_simulated_bound`:
+simulation with the preset's wave force (:func:`jacketctl.studies.simbound.scan_simulated_bound`:
 largest delay of the grid up to which every run's floor amplitudes stay within 10 % of
 tau = 0; coarse 5 ms scan upward until the first failure, refined to 1 ms in the last
 interval, capped at 2 x the exact margin and reported "beyond the scan" when nothing failed;
@@ -39,7 +39,7 @@ DDSFC) gain, where a relative 1e-9 perturbation of the start reaches another loc
 (``benchmarks/bar_design_sensitivity.py``), so it moves with whatever moves the SFC gain
 (Clarabel, cvxpy, numpy) and with scipy. The result records the versions (``environment``).
 
-Designs are cached on disk (:mod:`jacketctl.designcache`: keyed by their inputs, the design
+Designs are cached on disk (:mod:`jacketctl.studies.designcache`: keyed by their inputs, the design
 code's hash and the solver versions; ``JACKETCTL_CACHE`` or ``~/.cache/jacketctl/delays``)
 and re-verified in numpy when loaded.
 """
@@ -95,7 +95,7 @@ class DelaysSettings:
 # ------------------------------------------------------------------ cache
 def _cached(s: DelaysSettings, kind: str, arrays: tuple, make: Callable[[], dict],
             verify: Callable[[dict], bool], **inputs) -> tuple[dict, bool]:
-    """A JSON-able design dict from the design cache (:mod:`jacketctl.designcache`: keyed by
+    """A JSON-able design dict from the design cache (:mod:`jacketctl.studies.designcache`: keyed by
     inputs, design code and solver versions) if it re-verifies, else ``make()`` (stored)."""
     return cached(kind, cache_root("delays", s.cache_dir), arrays, make, verify,
                   use_cache=s.use_cache, **inputs)
@@ -295,7 +295,7 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
             "certified_status": status,
         })
 
-    # Simulations: tau = 0, then each design's simulated bound (jacketctl.simbound: scan up
+    # Simulations: tau = 0, then each design's simulated bound (jacketctl.studies.simbound: scan up
     # until the floors leave the 10 % band, capped at 2 x the exact margin).
     t = time.perf_counter()
     log(f"simulations: tau = 0 and an upward scan on the {step * 1e3:g} ms grid for "
@@ -357,7 +357,7 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
 
 
 def report_tables(res: dict[str, Any]) -> list:
-    """:class:`jacketctl.report.Table` objects of a :func:`run_delays` result (for reports)."""
+    """:class:`jacketctl.io.report.Table` objects of a :func:`run_delays` result (for reports)."""
     from ..io.report import Table
 
     sim = res["simulation"]
