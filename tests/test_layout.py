@@ -198,7 +198,7 @@ def test_scan_sees_planted_violations(tmp_path):
 
 def test_every_module_has_a_layer_and_the_docs_list_the_layers():
     assert all(layer_of(m) is not None for m in _modules(SRC))
-    doc = (SRC.parents[1] / "docs" / "architecture.md").read_text()
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "architecture.md").read_text()
     table = dict(re.findall(r"^\| `(\w+)/?` \| (\d) \|", doc, re.M))
     assert {k: int(v) for k, v in table.items()} == LAYERS
     moved = dict(re.findall(r"^\| `jacketctl\.(\w+)` \| `jacketctl\.([\w.]+)` \|", doc, re.M))
