@@ -39,7 +39,7 @@ LAYERS = {
     "cli": 5,
 }
 #: top-level modules -> their layer (everything else lives in a layer's folder).
-TOP_LEVEL = {"cli": "cli", "__main__": "cli", "_moved": "root"}
+TOP_LEVEL = {"__main__": "cli", "_moved": "root"}
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ def layer_of(module: str) -> str | None:
     parts = module.split(".")
     if len(parts) == 1:
         return "root"
-    if parts[1] in LAYERS and parts[1] != "cli":
+    if parts[1] in LAYERS:
         return parts[1]
     return TOP_LEVEL.get(parts[1]) if len(parts) == 2 else None
 
@@ -156,7 +156,7 @@ def test_layers_import_downward_only_and_no_private_names_cross_modules():
 
 def _plant(tmp_path: Path, files: dict[str, str]) -> Path:
     root = tmp_path / "jacketctl"
-    for rel, text in {"__init__.py": "", "cli.py": "", "model/__init__.py": "",
+    for rel, text in {"__init__.py": "", "cli/__init__.py": "", "model/__init__.py": "",
                       "model/platform.py": "", "io/__init__.py": "", "io/jsonsafe.py": "",
                       "studies/__init__.py": "", "studies/sweep.py": "def run_sweep(): pass\n",
                       "simulation/__init__.py": "", "simulation/kernel.py": "_kernel = 1\n",
@@ -176,7 +176,7 @@ def test_scan_sees_planted_violations(tmp_path):
                              "from ..synthesis._bisect import x\n"
                              "def run_sweep():\n    return sim._kernel\n"),
         # an old (moved) path, an absolute import
-        "cli.py": "def main():\n    import jacketctl.simulate\n",
+        "cli/__init__.py": "def main():\n    import jacketctl.simulate\n",
         # independent layers of equal rank
         "simulation/kernel.py": "from ..synthesis import _bisect\n",
     })

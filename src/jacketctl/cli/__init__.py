@@ -38,14 +38,14 @@ class ComputationError(Exception):
 
 
 def _version() -> str:
-    from . import __version__
+    from .. import __version__
 
     return __version__
 
 
 # ---------------------------------------------------------------- JSON output
 def _dumps(obj: Any) -> str:
-    from .io.jsonsafe import jsonable
+    from ..io.jsonsafe import jsonable
 
     return json.dumps(jsonable(obj), allow_nan=False, indent=2)
 
@@ -328,7 +328,7 @@ def _limits(args):
             (args.stroke_max, "--stroke-max"))]
     if all(v is None for v in lim):
         return None
-    from .controllers import ActuatorLimits
+    from ..controllers import ActuatorLimits
 
     return ActuatorLimits(force_max=lim[0], rate_max=lim[1], stroke_max=lim[2])
 
@@ -361,7 +361,7 @@ def _tolerance(text: str) -> float:
 
 # ---------------------------------------------------------------- commands
 def _platform(args):
-    from .model.presets import get_preset, resolve_platform
+    from ..model.presets import get_preset, resolve_platform
 
     preset = get_preset(args.preset)
     with warnings.catch_warnings(record=True) as caught:
@@ -389,7 +389,7 @@ def _bounded(values, what: str):
 
 
 def _gain(spec: str, n: int):
-    from .io.gains import parse_gain
+    from ..io.gains import parse_gain
 
     return _bounded(parse_gain(spec, n), "gain")
 
@@ -442,7 +442,7 @@ _ROOT_NODES = 192
 
 
 def cmd_margin(args) -> dict[str, Any]:
-    from .analysis import margin as delay
+    from ..analysis import margin as delay
 
     _, plat, msgs = _platform(args)
     A, B, _ = plat.matrices()
@@ -525,7 +525,7 @@ def _simulation_inputs(args, preset, plat):
     if getattr(args, "tau_profile", None) is not None:
         if args.tau is not None:
             raise UserError("give --tau or --tau-profile, not both")
-        from .simulation.delay_profiles import parse_tau_profile
+        from ..simulation.delay_profiles import parse_tau_profile
 
         try:
             taus = [parse_tau_profile(args.tau_profile)]
@@ -560,7 +560,7 @@ _MAX_STEP_HALVINGS = 4
 def _loop_stability(A, B, K, tau):
     """Exact stability of the linear loop at a constant delay (delay.loop_stability);
     None for a time-varying delay or where no exact analysis applies."""
-    from .analysis.margin import loop_stability
+    from ..analysis.margin import loop_stability
 
     if not isinstance(tau, float):
         return None  # time-varying delay profile: no exact analysis
@@ -575,13 +575,13 @@ def _retry_unstable_step(A, B, D, K, tau, r, stab, *, duration, x0, force, limit
     (up to _MAX_STEP_HALVINGS times); (result, halvings) or ComputationError naming --dt.
     With actuator ``limits`` the loop is nonlinear (the exact verdict is the unlimited
     loop's): when no halving helps, (the diverged run, -halvings tried) -- physics."""
-    from .simulation.kernel import check_steps
-    from .simulation.kernel import simulate as simulate_linear
+    from ..simulation.kernel import check_steps
+    from ..simulation.kernel import simulate as simulate_linear
 
     def simulate(A, B, D, K, tau, **kw):
         if limits is None:
             return simulate_linear(A, B, D, K, tau, **kw)
-        from .controllers import simulate_controller, state_feedback
+        from ..controllers import simulate_controller, state_feedback
 
         return simulate_controller(A, B, D, state_feedback(K), tau, limits=limits, **kw).result
 
@@ -631,7 +631,7 @@ def _limited_measures(r, limits, C, s, win) -> dict[str, Any]:
     limited, not K x) and the limit hits (controllers.measure_controller)."""
     import numpy as np
 
-    from .controllers import ControlledRun, measure_controller, state_feedback
+    from ..controllers import ControlledRun, measure_controller, state_feedback
 
     n = C.shape[1]
     run = ControlledRun(result=r, controller=state_feedback(r.gain[:n]), limits=limits, n=n)
@@ -654,8 +654,8 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
                      limits=None):
     import numpy as np
 
-    from .simulation.kernel import DEFAULT_DT, auto_step, check_steps, simulate_batch
-    from .simulation.metrics import measure
+    from ..simulation.kernel import DEFAULT_DT, auto_step, check_steps, simulate_batch
+    from ..simulation.metrics import measure
 
     A, B, D = plat.matrices()
     auto_note = None
@@ -666,7 +666,7 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
             try:
                 check_steps(duration, dt)
             except ValueError:
-                from .simulation.kernel import MAX_STEPS
+                from ..simulation.kernel import MAX_STEPS
 
                 raise UserError(
                     f"simulate: the {auto_note} needs {duration / dt:.3g} steps for "
@@ -682,7 +682,7 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
             results = simulate_batch(A, B, D, [(K, t) for t in taus], duration=duration,
                                      x0=x0, force=force, dt=dt, n_jobs=jobs)
         else:  # the same kernel with the limits applied (controllers.simulate_controller)
-            from .controllers import simulate_controller_batch, state_feedback
+            from ..controllers import simulate_controller_batch, state_feedback
 
             runs = simulate_controller_batch(
                 A, B, D, [(state_feedback(K), t) for t in taus], duration=duration, x0=x0,
@@ -861,7 +861,7 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
 
 def _force(spec: str, preset, plat):
     """The --force model; plain ``wave`` is the preset's wave force."""
-    from .model.forces import ForceError, parse_force
+    from ..model.forces import ForceError, parse_force
 
     if spec.strip() == "wave":
         try:
@@ -874,7 +874,7 @@ def _force(spec: str, preset, plat):
 
 
 def cmd_calibrate(args) -> dict[str, Any]:
-    from .studies import calibrate as cal
+    from ..studies import calibrate as cal
 
     if args.preset != "paper":
         raise UserError("calibrate fits the 'paper' preset; --preset does not apply")
@@ -940,16 +940,16 @@ def cmd_calibrate(args) -> dict[str, Any]:
 
 def cmd_sweep(args) -> dict[str, Any]:
     """Run or resume a sweep (see :mod:`jacketctl.sweep`)."""
-    from .studies.sweep import copy_config, load_config, run_sweep
+    from ..studies.sweep import copy_config, load_config, run_sweep
 
     if args.scheduler is not None and args.backend != "dask":
         raise UserError("--scheduler: needs --backend dask")
     cfg = load_config(args.sweep_config)
     out = Path(args.out if args.out is not None else f"sweep-{cfg.name}")
-    from .model.presets import get_preset
+    from ..model.presets import get_preset
 
     duration = cfg.duration_s if cfg.duration_s is not None else get_preset(cfg.preset).duration_s
-    from .simulation.kernel import DEFAULT_DT, check_steps
+    from ..simulation.kernel import DEFAULT_DT, check_steps
 
     check_steps(duration, cfg.dt or DEFAULT_DT, "sweep")  # refused now, not in every case
     sweep_warn = [f"grid.tau_s = {t:g} s >= duration {duration:g} s: the delayed control "
@@ -994,7 +994,7 @@ def _refuse_uncalibrated(command: str, preset: str) -> None:
 
 def cmd_reproduce(args) -> dict[str, Any]:
     """The source's Section 5 end to end (see :mod:`jacketctl.reproduce`)."""
-    from .studies.reproduce import ReproduceSettings, run_reproduce
+    from ..studies.reproduce import ReproduceSettings, run_reproduce
 
     _refuse_uncalibrated("reproduce", args.preset)
     preset = args.preset
@@ -1005,7 +1005,7 @@ def cmd_reproduce(args) -> dict[str, Any]:
     settings = ReproduceSettings(preset=preset, grid_step_s=0.005 if args.quick else 0.001,
                                  figures=not args.no_figures, redesign=args.redesign)
     log = _stderr_log
-    from .synthesis.errors import DesignError
+    from ..synthesis.errors import DesignError
 
     try:
         res = run_reproduce(args.out, settings, log=log)
@@ -1059,8 +1059,8 @@ def _check_payload(chk) -> dict[str, Any]:
 def cmd_verify(args) -> dict[str, Any]:
     import numpy as np
 
-    from .io.designfile import DesignFileError, load_design
-    from .synthesis.certificates import check_ddsfc, check_sfc
+    from ..io.designfile import DesignFileError, load_design
+    from ..synthesis.certificates import check_ddsfc, check_sfc
 
     preset, plat, msgs = _platform(args)
     A, B, D = plat.matrices()
@@ -1116,10 +1116,10 @@ def cmd_verify(args) -> dict[str, Any]:
 
 
 def cmd_certify(args) -> dict[str, Any]:
-    from .analysis.margin import delay_margin
-    from .synthesis import lkf
-    from .synthesis.conditions import condition_order
-    from .synthesis.errors import SoundnessError
+    from ..analysis.margin import delay_margin
+    from ..synthesis import lkf
+    from ..synthesis.conditions import condition_order
+    from ..synthesis.errors import SoundnessError
 
     preset, plat, msgs = _platform(args)
     A, B, D = plat.matrices()
@@ -1195,7 +1195,7 @@ def _provenance(preset, plat, **extra) -> dict[str, Any]:
 
 
 def _save(args, **kw) -> str | None:
-    from .io.designfile import DesignFileError, save_design
+    from ..io.designfile import DesignFileError, save_design
 
     if args.save is None:
         return None
@@ -1252,7 +1252,7 @@ def cmd_design(args) -> dict[str, Any]:
             raise UserError(f"--save: directory {save.parent} does not exist")
         if save.is_dir():
             raise UserError(f"--save: {save} is a directory")
-    from .synthesis.errors import DesignError
+    from ..synthesis.errors import DesignError
 
     try:
         if args.design_kind == "sfc":
@@ -1263,7 +1263,7 @@ def cmd_design(args) -> dict[str, Any]:
 
 
 def _design_sfc(args, preset, plat, A, B, D, mu, solver, msgs):
-    from .synthesis.sfc import design_sfc
+    from ..synthesis.sfc import design_sfc
 
     d = design_sfc(A, B, D, mu, objective=args.objective, solver=solver)
     payload = {
@@ -1311,7 +1311,7 @@ def _print_margin(margin) -> None:
 
 
 def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
-    from .synthesis.ddsfc import design_ddsfc, max_certified_delay
+    from ..synthesis.ddsfc import design_ddsfc, max_certified_delay
 
     if args.max_iter < 1:
         raise UserError("--max-iter: must be >= 1")
@@ -1399,14 +1399,14 @@ def _save_ddsfc(args, preset, plat, d, mu):
 
 def cmd_compare(args) -> dict[str, Any]:
     """Comparison controllers under delay (see :mod:`jacketctl.compare`)."""
-    from .studies.compare import DEFAULT_TAUS, run_compare
+    from ..studies.compare import DEFAULT_TAUS, run_compare
 
     taus = DEFAULT_TAUS if args.tau is None else _floats(args.tau, "--tau")
     if any(t < 0 for t in taus):
         raise UserError("--tau: delays must be >= 0 s")
     duration = _scalar(args.duration, "--duration", positive=True)
     if duration is not None:  # refuse a run too long to store now, not after the designs
-        from .simulation.kernel import DEFAULT_DT, check_steps
+        from ..simulation.kernel import DEFAULT_DT, check_steps
 
         check_steps(duration, DEFAULT_DT, "compare: --duration")
     log = _stderr_log
@@ -1435,13 +1435,13 @@ def cmd_compare(args) -> dict[str, Any]:
 
 def cmd_delays(args) -> dict[str, Any]:
     """Delay tolerance of every design (see :mod:`jacketctl.delays`)."""
-    from .studies.delay_conditions import DelaysSettings, run_delays
+    from ..studies.delay_conditions import DelaysSettings, run_delays
 
     _refuse_uncalibrated("delays", args.preset)
     settings = DelaysSettings(preset=args.preset, grid_step_s=0.005 if args.quick else 0.001,
                               use_cache=not args.no_cache, redesign=args.redesign)
     log = _stderr_log
-    from .synthesis.errors import DesignError
+    from ..synthesis.errors import DesignError
 
     try:
         res = run_delays(settings, log=log)
@@ -1473,13 +1473,13 @@ _COMMANDS["certify"] = cmd_certify
 
 
 def _user_error_types() -> tuple[type[BaseException], ...]:
-    from .io.gains import GainError
-    from .model.platform import ParameterError
-    from .model.presets import ConfigError
+    from ..io.gains import GainError
+    from ..model.platform import ParameterError
+    from ..model.presets import ConfigError
 
     types: list[type[BaseException]] = [UserError, GainError, ParameterError, ConfigError]
     try:
-        from .model.forces import ForceError
+        from ..model.forces import ForceError
 
         types.append(ForceError)
     except ImportError:  # pragma: no cover
@@ -1508,7 +1508,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     want_json = "--json" in argv
     parser = build_parser()
-    from .io.quiet import (
+    from ..io.quiet import (
         INTERRUPT_EXIT,
         exit_interrupted,
         interrupt_exits,
@@ -1536,8 +1536,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as e:  # noqa: BLE001 - classify, then one line, no traceback
         user = isinstance(e, _user_error_types())
         if not user and not isinstance(e, ComputationError):
-            from .analysis.margin import NotStabilisingError
-            from .synthesis.errors import SoundnessError
+            from ..analysis.margin import NotStabilisingError
+            from ..synthesis.errors import SoundnessError
 
             if isinstance(e, (NotStabilisingError, SoundnessError)):
                 user = False
@@ -1569,6 +1569,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"jacketctl: error: {str(payload['error']).splitlines()[0]}", file=sys.stderr)
     return code
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
