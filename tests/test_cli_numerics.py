@@ -98,7 +98,7 @@ def test_simulate_numerical_divergence_refused_naming_dt(capsys):
 
 
 def test_simulate_halving_bound(capsys, monkeypatch):
-    monkeypatch.setattr(cli, "_MAX_STEP_HALVINGS", 0)
+    monkeypatch.setattr(cli.simulate, "_MAX_STEP_HALVINGS", 0)  # the simulate command module
     code, _, err = run(capsys, "simulate", "--gain", "paper-sfc", "--tau", "0", "--dt", "0.3",
                        "--x0", X0, "--duration", "50")
     assert code == 3 and "--dt" in err

@@ -179,6 +179,11 @@ def test_scan_sees_planted_violations(tmp_path):
         "cli/__init__.py": "def main():\n    import jacketctl.simulate\n",
         # independent layers of equal rank
         "simulation/kernel.py": "from ..synthesis import _bisect\n",
+        # the cli folder is the top layer: nothing below imports it, and its command
+        # modules share public names only
+        "io/jsonsafe.py": "def f():\n    from ..cli.args import UserError\n",
+        "cli/args.py": "_helper = 1\n",
+        "cli/model.py": "from .args import _helper\n",
     })
     got = {(v.module, v.what.split()[0]) for v in scan(root)}
     assert ("jacketctl.model.platform", "layer") in got
@@ -186,12 +191,16 @@ def test_scan_sees_planted_violations(tmp_path):
     assert ("jacketctl.studies.sweep", "imports") in got  # _bisect from studies
     assert ("jacketctl.cli", "imports") in got  # unknown module jacketctl.simulate
     assert ("jacketctl.simulation.kernel", "layer") in got  # simulation -> synthesis
+    assert ("jacketctl.io.jsonsafe", "layer") in got  # io -> cli
+    assert ("jacketctl.cli.model", "imports") in got  # _helper of cli.args
     assert len([v for v in scan(root) if v.module == "jacketctl.studies.sweep"]) == 2
     # the same tree with the downward imports only is clean
     clean = _plant(tmp_path / "ok", {
         "studies/sweep.py": ("from ..model import platform\nfrom ..io.jsonsafe import x\n"
                              "def run_sweep():\n    from .. import __version__\n"),
         "model/platform.py": "def f():\n    from ..io import jsonsafe\n",
+        "cli/args.py": "helper = 1\n",
+        "cli/model.py": "from .args import helper\nfrom ..studies import sweep\n",
     })
     assert scan(clean) == []
 
