@@ -39,7 +39,7 @@ LAYERS = {
     "cli": 5,
 }
 #: top-level modules -> their layer (everything else lives in a layer's folder).
-TOP_LEVEL = {"cli": "cli", "__main__": "cli", "_moved": "root"}
+TOP_LEVEL = {"__main__": "cli", "_moved": "root"}
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ def layer_of(module: str) -> str | None:
     parts = module.split(".")
     if len(parts) == 1:
         return "root"
-    if parts[1] in LAYERS and parts[1] != "cli":
+    if parts[1] in LAYERS:
         return parts[1]
     return TOP_LEVEL.get(parts[1]) if len(parts) == 2 else None
 
@@ -156,7 +156,7 @@ def test_layers_import_downward_only_and_no_private_names_cross_modules():
 
 def _plant(tmp_path: Path, files: dict[str, str]) -> Path:
     root = tmp_path / "jacketctl"
-    for rel, text in {"__init__.py": "", "cli.py": "", "model/__init__.py": "",
+    for rel, text in {"__init__.py": "", "cli/__init__.py": "", "model/__init__.py": "",
                       "model/platform.py": "", "io/__init__.py": "", "io/jsonsafe.py": "",
                       "studies/__init__.py": "", "studies/sweep.py": "def run_sweep(): pass\n",
                       "simulation/__init__.py": "", "simulation/kernel.py": "_kernel = 1\n",
@@ -176,9 +176,14 @@ def test_scan_sees_planted_violations(tmp_path):
                              "from ..synthesis._bisect import x\n"
                              "def run_sweep():\n    return sim._kernel\n"),
         # an old (moved) path, an absolute import
-        "cli.py": "def main():\n    import jacketctl.simulate\n",
+        "cli/__init__.py": "def main():\n    import jacketctl.simulate\n",
         # independent layers of equal rank
         "simulation/kernel.py": "from ..synthesis import _bisect\n",
+        # the cli folder is the top layer: nothing below imports it, and its command
+        # modules share public names only
+        "io/jsonsafe.py": "def f():\n    from ..cli.args import UserError\n",
+        "cli/args.py": "_helper = 1\n",
+        "cli/model.py": "from .args import _helper\n",
     })
     got = {(v.module, v.what.split()[0]) for v in scan(root)}
     assert ("jacketctl.model.platform", "layer") in got
@@ -186,12 +191,16 @@ def test_scan_sees_planted_violations(tmp_path):
     assert ("jacketctl.studies.sweep", "imports") in got  # _bisect from studies
     assert ("jacketctl.cli", "imports") in got  # unknown module jacketctl.simulate
     assert ("jacketctl.simulation.kernel", "layer") in got  # simulation -> synthesis
+    assert ("jacketctl.io.jsonsafe", "layer") in got  # io -> cli
+    assert ("jacketctl.cli.model", "imports") in got  # _helper of cli.args
     assert len([v for v in scan(root) if v.module == "jacketctl.studies.sweep"]) == 2
     # the same tree with the downward imports only is clean
     clean = _plant(tmp_path / "ok", {
         "studies/sweep.py": ("from ..model import platform\nfrom ..io.jsonsafe import x\n"
                              "def run_sweep():\n    from .. import __version__\n"),
         "model/platform.py": "def f():\n    from ..io import jsonsafe\n",
+        "cli/args.py": "helper = 1\n",
+        "cli/model.py": "from .args import helper\nfrom ..studies import sweep\n",
     })
     assert scan(clean) == []
 
