@@ -516,7 +516,7 @@ def load_config(path: str | Path) -> SweepConfig:
 def resolve_preset_path(data: Any, path: str | Path) -> None:
     """In a sweep config's TOML ``data`` read from ``path``: a ``preset`` naming a preset
     file is made absolute, resolved from the config's directory (in place)."""
-    from ..model.presets import is_preset_file
+    from ...model.presets import is_preset_file
 
     preset = data.get("preset") if isinstance(data, dict) else None
     if isinstance(preset, str) and is_preset_file(preset):
@@ -565,7 +565,7 @@ def _case_id(inputs: dict[str, Any], settings: dict[str, Any]) -> str:
 
 def build_cases(cfg: SweepConfig) -> list[Case]:
     """Every case of the sweep, in a fixed order (sample, controller, mu, wave, tau)."""
-    from ..model.presets import get_preset
+    from ...model.presets import get_preset
 
     preset = get_preset(cfg.preset)
     flat = preset.platform.to_flat()
@@ -604,7 +604,7 @@ def build_cases(cfg: SweepConfig) -> list[Case]:
 # ------------------------------------------------------------------ platform, designs
 def _platform_of(preset, inputs: dict[str, Any], tmd_consistent: bool):
     """The case's (perturbed) platform."""
-    from ..model.platform import Platform
+    from ...model.platform import Platform
 
     base = preset.platform.to_flat()
     flat = dict(base)
@@ -640,14 +640,14 @@ def _design_task(key: tuple, cache_dir: str | None) -> dict[str, Any]:
     """Make (or load from the cache) one design; never raises (the error is returned)."""
     kind, flat, mu, tau, solver = key
     try:
-        from ..model.platform import Platform
-        from ..synthesis.certificates import check_ddsfc, check_sfc
-        from .reproduce import ReproduceSettings, cached_design
+        from ...model.platform import Platform
+        from ...synthesis.certificates import check_ddsfc, check_sfc
+        from ..reproduce import ReproduceSettings, cached_design
 
         A, B, D = Platform.from_flat(dict(flat)).matrices()
         settings = ReproduceSettings(solver=solver, cache_dir=cache_dir)
         if kind == "sfc":
-            from ..synthesis.sfc import design_sfc
+            from ...synthesis.sfc import design_sfc
 
             def make():
                 d = design_sfc(A, B, D, mu, solver=solver)
@@ -665,7 +665,7 @@ def _design_task(key: tuple, cache_dir: str | None) -> dict[str, Any]:
             if not tau > 0.0:
                 raise ValueError("ddsfc: the design delay must be > 0 s (tau_s = 0 with "
                                  "design.redesign = [\"tau\"])")
-            from ..synthesis.ddsfc import design_ddsfc
+            from ...synthesis.ddsfc import design_ddsfc
 
             def make():
                 d = design_ddsfc(A, B, D, tau, mu, solver=solver)
@@ -704,9 +704,9 @@ def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
                                      "tp_s", "gamma", "sea_seed", "components")))
     if key in _FORCE_CACHE:
         return _FORCE_CACHE[key]
-    from ..model.forces import IrregularWave, MorisonWave, NoForce
-    from ..model.presets import get_preset
-    from ..model.seas import SeaState
+    from ...model.forces import IrregularWave, MorisonWave, NoForce
+    from ...model.presets import get_preset
+    from ...model.seas import SeaState
 
     kind = inputs.get("wave_kind", "regular")
     if kind == "none":
@@ -738,7 +738,7 @@ def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
 def _stability(A, B, K, tau: float) -> tuple[float | None, bool]:
     """(exact delay margin s or None if delay-independent, stable at tau) of the linear loop
     (:func:`jacketctl.analysis.margin.loop_stability`, the definition ``simulate`` reports too)."""
-    from ..analysis.margin import loop_stability
+    from ...analysis.margin import loop_stability
 
     res = loop_stability(A, B, K, tau, root=False)
     return res.delay_margin, res.stable
@@ -746,10 +746,10 @@ def _stability(A, B, K, tau: float) -> tuple[float | None, bool]:
 
 def _run_case(task: dict[str, Any]) -> dict[str, Any]:
     """Simulate and measure one case; errors become the row's ``error``."""
-    from ..model.presets import get_preset
-    from ..model.seas import response_statistics
-    from ..simulation.kernel import simulate
-    from ..simulation.metrics import measure
+    from ...model.presets import get_preset
+    from ...model.seas import response_statistics
+    from ...simulation.kernel import simulate
+    from ...simulation.metrics import measure
 
     inputs = task["inputs"]
     row: dict[str, Any] = {"case_id": task["case_id"], **inputs, "error": None}
@@ -806,9 +806,9 @@ def _run_batch(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
     from threadpoolctl import threadpool_limits
 
     # Load every BLAS first (scipy bundles its own): the limits reach loaded libraries only.
-    from ..analysis import margin  # noqa: F401
-    from ..model import seas  # noqa: F401
-    from ..simulation import kernel, metrics  # noqa: F401
+    from ...analysis import margin  # noqa: F401
+    from ...model import seas  # noqa: F401
+    from ...simulation import kernel, metrics  # noqa: F401
 
     with threadpool_limits(limits=1):
         return [_run_case(t) for t in tasks]
@@ -1005,8 +1005,8 @@ def run_sweep(
     retry_failed : run again the cases recorded with an error
     figures : write the PNG figures
     """
-    from ..io.gains import parse_gain
-    from ..model.presets import get_preset
+    from ...io.gains import parse_gain
+    from ...model.presets import get_preset
 
     log = log or (lambda msg: None)
     t_start = time.perf_counter()
@@ -1126,7 +1126,7 @@ def _write_outputs(cfg: SweepConfig, out: Path, rows: list[dict[str, Any]],
                         for v in r.values()])
     files = {"parquet": str(out / "results.parquet"), "csv": str(out / "results.csv")}
     if figures:
-        from .sweep_figures import write_figures
+        from ..sweep_figures import write_figures
 
         for name, path in write_figures(rows, out / "figures").items():
             files[f"figure_{name}"] = str(path)
