@@ -118,10 +118,7 @@ worker process per core, or ``--jobs N``).
 
 from __future__ import annotations
 
-import hashlib
-import itertools
 import json
-import math
 import os
 import sys
 import time
@@ -137,6 +134,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
+from .cases import MAX_CASES, Case, build_cases, design_key, run_settings  # noqa: F401
 from .config import (  # noqa: F401 - the package's names, re-exported
     DESIGNED,
     RANGE_AXES,
@@ -151,6 +149,8 @@ from .config import (  # noqa: F401 - the package's names, re-exported
     load_config,
     resolve_preset_path,
 )
+from .worker import run_batch, run_design
+from .worker import stability as _stability  # noqa: F401 - the name tests reach
 
 __all__ = [
     "SweepConfigError",
@@ -166,297 +166,6 @@ __all__ = [
     "run_sweep",
     "read_results",
 ]
-
-# ------------------------------------------------------------------ cases
-#: Most cases of one sweep (the case list is built in memory before anything runs).
-MAX_CASES = 1_000_000
-
-
-@dataclass(frozen=True)
-class Case:
-    """One simulation of the sweep: ``inputs`` (column values) and its stable ``case_id``."""
-
-    index: int
-    case_id: str
-    inputs: dict[str, Any]
-
-
-def _settings_of(cfg: SweepConfig, preset) -> dict[str, Any]:
-    """The run settings every case id includes (a change re-runs the cases)."""
-    return {"preset": cfg.preset,
-            "duration_s": cfg.duration_s if cfg.duration_s is not None else preset.duration_s,
-            "window_s": list(_window(cfg, preset)) if _window(cfg, preset) else None,
-            "dt": cfg.dt, "wavenumber": cfg.wave.wavenumber,
-            "tmd_consistent": cfg.monte_carlo.tmd_consistent,
-            "redesign": list(cfg.design.redesign), "design_mu": cfg.design.mu,
-            "ddsfc_tau_s": cfg.design.ddsfc_tau_s, "solver": cfg.design.solver}
-
-
-def _window(cfg: SweepConfig, preset) -> tuple[float, float] | None:
-    duration = cfg.duration_s if cfg.duration_s is not None else preset.duration_s
-    # Default: the preset's window scaled with the run length (Preset.window_for).
-    w = cfg.window_s if cfg.window_s is not None else preset.window_for(duration)
-    if w is not None and w[1] > duration:
-        raise SweepConfigError(f"window_s: ends at {w[1]:g} s, after duration_s = "
-                               f"{duration:g} s")
-    return None if w is None else (float(w[0]), float(w[1]))
-
-
-def _case_id(inputs: dict[str, Any], settings: dict[str, Any]) -> str:
-    text = json.dumps({"inputs": inputs, "settings": settings}, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:20]
-
-
-def build_cases(cfg: SweepConfig) -> list[Case]:
-    """Every case of the sweep, in a fixed order (sample, controller, mu, wave, tau)."""
-    from ...model.presets import get_preset
-
-    preset = get_preset(cfg.preset)
-    flat = preset.platform.to_flat()
-    for k, _ in cfg.monte_carlo.perturb:
-        if k not in flat or k in ("floors", "floor_names"):
-            known = [q for q in flat if q not in ("floors", "floor_names")]
-            raise SweepConfigError(f"monte_carlo.perturb.{k}: not a platform parameter "
-                                   f"(known: {', '.join(known)})")
-    settings = _settings_of(cfg, preset)
-    mus = cfg.mu or (preset.mu,)
-    points = cfg.wave.points()
-    if cfg.wave.kind == "regular":  # the preset's values stand where an axis is not swept
-        w0 = preset.wave_force().wave
-        for pt in points:
-            pt["height_m"] = w0.height if pt["height_m"] is None else pt["height_m"]
-            pt["frequency_rad_s"] = w0.w if pt["frequency_rad_s"] is None else pt[
-                "frequency_rad_s"]
-    cases = []
-    n_cases = (max(cfg.monte_carlo.samples, 1) * len(cfg.controller) * len(mus) * len(points)
-               * len(cfg.tau_s))
-    if n_cases > MAX_CASES:  # refuse before drawing: a huge sweep would hang here
-        raise SweepConfigError(f"the sweep has {n_cases:.3g} cases, above the limit of "
-                               f"{MAX_CASES:.0e}: fewer samples or grid points")
-    grid = list(itertools.product(cfg.controller, mus, points, cfg.tau_s))
-    for draw in cfg.monte_carlo.draws():
-        for ctl, mu, wave, tau in grid:
-            inputs: dict[str, Any] = {"sample": draw["sample"], "controller": ctl,
-                                      "tau_s": float(tau), "mu": float(mu), **wave}
-            for k, v in draw.items():
-                if k != "sample":
-                    inputs[k] = v
-            cases.append(Case(len(cases), _case_id(inputs, settings), inputs))
-    return cases
-
-
-# ------------------------------------------------------------------ platform, designs
-def _platform_of(preset, inputs: dict[str, Any], tmd_consistent: bool):
-    """The case's (perturbed) platform."""
-    from ...model.platform import Platform
-
-    base = preset.platform.to_flat()
-    flat = dict(base)
-    scales = {k[6:]: v for k, v in inputs.items() if k.startswith("scale_")}
-    for k, s in scales.items():
-        flat[k] = base[k] * s
-    if tmd_consistent and scales:
-        sK, sM, sC = scales.get("KT", 1.0), scales.get("mT", 1.0), scales.get("CT", 1.0)
-        flat["wT"] = flat["wT"] * math.sqrt(sK / sM)
-        flat["xiT"] = flat["xiT"] * sC / math.sqrt(sK * sM)
-    return Platform.from_flat(flat)
-
-
-def _design_key(cfg: SweepConfig, preset, inputs: dict[str, Any]) -> tuple | None:
-    """(kind, design platform flat, mu, tau, solver) for a designed controller, else None."""
-    kind = inputs["controller"]
-    if kind not in DESIGNED:
-        return None
-    red = cfg.design.redesign
-    plat = _platform_of(preset, inputs, cfg.monte_carlo.tmd_consistent) if "platform" in red \
-        else preset.platform
-    mu = inputs["mu"] if "mu" in red else (cfg.design.mu or preset.mu)
-    tau = 0.0
-    if kind == "ddsfc":
-        tau = inputs["tau_s"] if "tau" in red else cfg.design.ddsfc_tau_s
-    flat = plat.to_flat()
-    flat.pop("floors", None)
-    flat.pop("floor_names", None)
-    return (kind, tuple(sorted(flat.items())), float(mu), float(tau), cfg.design.solver)
-
-
-def _design_task(key: tuple, cache_dir: str | None) -> dict[str, Any]:
-    """Make (or load from the cache) one design; never raises (the error is returned)."""
-    kind, flat, mu, tau, solver = key
-    try:
-        from ...model.platform import Platform
-        from ...synthesis.certificates import check_ddsfc, check_sfc
-        from ..reproduce import ReproduceSettings, cached_design
-
-        A, B, D = Platform.from_flat(dict(flat)).matrices()
-        settings = ReproduceSettings(solver=solver, cache_dir=cache_dir)
-        if kind == "sfc":
-            from ...synthesis.sfc import design_sfc
-
-            def make():
-                d = design_sfc(A, B, D, mu, solver=solver)
-                if not d.certified:
-                    raise RuntimeError("SFC design not certified: " + "; ".join(d.check.reasons))
-                return {"gain": d.gain, "certificate": {"P": d.Pb, "Kb": d.Kb},
-                        "solver": d.solver, "solve_s": d.solve_s, "condition": "(8)"}
-
-            def verify(d):
-                c = d["certificate"]
-                return check_sfc(A, B, D, c["P"], np.asarray(d["gain"]) @ c["P"], mu).certified
-
-            d, _ = cached_design("sfc", settings, A, B, D, make, verify, mu=mu, solver=solver)
-        else:
-            if not tau > 0.0:
-                raise ValueError("ddsfc: the design delay must be > 0 s (tau_s = 0 with "
-                                 "design.redesign = [\"tau\"])")
-            from ...synthesis.ddsfc import design_ddsfc
-
-            def make():
-                d = design_ddsfc(A, B, D, tau, mu, solver=solver)
-                if not d.certified:
-                    raise RuntimeError("DDSFC design not certified: "
-                                       + "; ".join(d.check.reasons))
-                return {"gain": d.gain, "certificate": {"P": d.P, "Q": d.Q, "R": d.R},
-                        "solver": d.solver, "solve_s": d.solve_s, "iterations": d.iterations,
-                        "condition": "(22)"}
-
-            def verify(d):
-                c = d["certificate"]
-                return check_ddsfc(A, B, D, d["gain"], c["P"], c["Q"], c["R"], tau,
-                                   mu).certified
-
-            d, _ = cached_design("ddsfc", settings, A, B, D, make, verify, mu=mu, tau=tau,
-                                 solver=solver)
-        return {"gain": [float(v) for v in np.asarray(d["gain"], dtype=float)], "error": None}
-    except Exception as e:  # noqa: BLE001 - a failed design fails its cases, not the sweep
-        return {"gain": None, "error": _one_line(e)}
-
-
-def _one_line(e: BaseException) -> str:
-    msg = str(e).splitlines()[0] if str(e) else ""
-    return f"{type(e).__name__}: {msg}" if msg else type(e).__name__
-
-
-# ------------------------------------------------------------------ the worker side
-_FORCE_CACHE: dict[tuple, Any] = {}
-
-
-def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
-    """The case's force model (cached per worker: many cases share one)."""
-    key = (preset_name, tuple(plat.phi), wavenumber,
-           *(inputs.get(k) for k in ("wave_kind", "height_m", "frequency_rad_s", "hs_m",
-                                     "tp_s", "gamma", "sea_seed", "components")))
-    if key in _FORCE_CACHE:
-        return _FORCE_CACHE[key]
-    from ...model.forces import IrregularWave, MorisonWave, NoForce
-    from ...model.presets import get_preset
-    from ...model.seas import SeaState
-
-    kind = inputs.get("wave_kind", "regular")
-    if kind == "none":
-        force = NoForce()
-    else:
-        preset = get_preset(preset_name)
-        settings = dict(preset.wave)
-        settings.pop("source", None)
-        path = preset.wave_source()
-        if kind == "regular":
-            if inputs.get("height_m") is not None:
-                settings["height"] = inputs["height_m"]
-            if inputs.get("frequency_rad_s") is not None:
-                settings["frequency"] = inputs["frequency_rad_s"]
-                if wavenumber == "dispersion":
-                    settings["wavenumber"] = None
-            force = MorisonWave.for_platform(plat, path, **settings)
-        else:
-            base = MorisonWave.for_platform(plat, path, **settings)
-            sea = SeaState(kind, inputs["hs_m"], inputs["tp_s"], inputs["gamma"],
-                           seed=inputs["sea_seed"], components=inputs["components"])
-            force = IrregularWave(sea, base)
-    if len(_FORCE_CACHE) > 64:
-        _FORCE_CACHE.clear()
-    _FORCE_CACHE[key] = force
-    return force
-
-
-def _stability(A, B, K, tau: float) -> tuple[float | None, bool]:
-    """(exact delay margin s or None if delay-independent, stable at tau) of the linear loop
-    (:func:`jacketctl.analysis.margin.loop_stability`, the definition ``simulate`` reports too)."""
-    from ...analysis.margin import loop_stability
-
-    res = loop_stability(A, B, K, tau, root=False)
-    return res.delay_margin, res.stable
-
-
-def _run_case(task: dict[str, Any]) -> dict[str, Any]:
-    """Simulate and measure one case; errors become the row's ``error``."""
-    from ...model.presets import get_preset
-    from ...model.seas import response_statistics
-    from ...simulation.kernel import simulate
-    from ...simulation.metrics import measure
-
-    inputs = task["inputs"]
-    row: dict[str, Any] = {"case_id": task["case_id"], **inputs, "error": None}
-    t0 = time.perf_counter()
-    try:
-        if task.get("design_error"):
-            raise RuntimeError(f"design failed: {task['design_error']}")
-        preset = get_preset(task["preset"])
-        plat = _platform_of(preset, inputs, task["tmd_consistent"])
-        A, B, D = plat.matrices()
-        K = np.asarray(task["gain"], dtype=float)
-        for i, k in enumerate(K):
-            row[f"gain_{i + 1}"] = float(k)
-        row["design_mu"] = task.get("design_mu")
-        row["design_tau_s"] = task.get("design_tau_s")
-        force = _force_of(task["preset"], plat, inputs, task["wavenumber"])
-        tau = float(inputs["tau_s"])
-        duration = float(task["duration_s"])
-        r = simulate(A, B, D, K, tau, duration=duration, force=force, dt=task["dt"])
-        win = task["window_s"] or (0.0, duration)
-        a, b = win
-        end = float(r.t[-1])
-        if end < b:  # diverged: the same window length, ending where the run stopped
-            a, b = max(0.0, end - (b - a)), end
-        C, s = plat.output_matrix(), plat.stroke_vector()
-        m = measure(r, C, s, (a, b))
-        st = response_statistics(r, C, (a, b))
-        for j, name in enumerate(plat.floor_names):
-            row[f"{name}_pp_m"] = float(m.floors_pp[j])
-            row[f"{name}_rms_m"] = float(m.floors_rms[j])
-            row[f"{name}_sig_pp_m"] = float(st.floors_sig_pp[j])
-            row[f"{name}_max_m"] = float(st.floors_max[j])
-        row.update(control_range_n=float(m.control_range), control_rms_n=float(m.control_rms),
-                   stroke_range_m=float(m.stroke_range), stroke_rms_m=float(m.stroke_rms),
-                   diverged=bool(r.diverged), diverged_at_s=r.diverged_at,
-                   window_start_s=float(a), window_end_s=float(b), steps=int(r.t.size - 1))
-        margin, stable = _stability(A, B, K, tau)
-        row["delay_margin_s"] = margin
-        row["stable"] = stable
-    except Exception as e:  # noqa: BLE001 - recorded, the other cases go on
-        row["error"] = _one_line(e)
-    row["wall_s"] = time.perf_counter() - t0
-    return row
-
-
-def _run_batch(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One backend task: many simulations (amortises scheduling and imports).
-
-    BLAS is held to one thread: its reductions are ordered by the thread count, so the
-    eigenvalues behind ``delay_margin_s`` differed in the last bit between the driver
-    process (multi-threaded BLAS) and worker processes (joblib and Dask limit them to one),
-    measured; with one thread everywhere every backend gives bit-identical tables.
-    """
-    from threadpoolctl import threadpool_limits
-
-    # Load every BLAS first (scipy bundles its own): the limits reach loaded libraries only.
-    from ...analysis import margin  # noqa: F401
-    from ...model import seas  # noqa: F401
-    from ...simulation import kernel, metrics  # noqa: F401
-
-    with threadpool_limits(limits=1):
-        return [_run_case(t) for t in tasks]
-
 
 def _indexed(i: int, fn: Callable, arg: Any) -> tuple[int, Any]:
     return i, fn(arg)
@@ -660,7 +369,7 @@ def run_sweep(
         raise SweepConfigError(f"--jobs: expected a nonzero integer, got {n_jobs!r}")
     preset = get_preset(cfg.preset)
     cases = build_cases(cfg)
-    settings = _settings_of(cfg, preset)
+    settings = run_settings(cfg, preset)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     parts = out / "parts"
@@ -680,7 +389,7 @@ def run_sweep(
             fixed[ctl] = parse_gain(ctl, n)  # named gain, gain file or numbers: user error
     eng = None
     try:
-        keys = sorted({k for c in pending if (k := _design_key(cfg, preset, c.inputs))},
+        keys = sorted({k for c in pending if (k := design_key(cfg, preset, c.inputs))},
                       key=repr)
         designs: dict[tuple, dict[str, Any]] = {}
         if keys:
@@ -688,7 +397,7 @@ def run_sweep(
                 scheduler, client, n_jobs)
             log(f"designs: {len(keys)} ({', '.join(sorted({k[0] for k in keys}))})")
             items = [(k, cfg.design.cache_dir) for k in keys]
-            for i, d in eng.map(_design_star, items):
+            for i, d in eng.map(run_design, items):
                 designs[keys[i]] = d
         tasks = []
         for c in pending:
@@ -697,7 +406,7 @@ def run_sweep(
                 "duration_s": settings["duration_s"], "dt": cfg.dt,
                 "window_s": settings["window_s"], "wavenumber": cfg.wave.wavenumber,
                 "tmd_consistent": cfg.monte_carlo.tmd_consistent}
-            key = _design_key(cfg, preset, c.inputs)
+            key = design_key(cfg, preset, c.inputs)
             if key is None:
                 t["gain"] = fixed[c.inputs["controller"]].tolist()
             else:
@@ -712,7 +421,7 @@ def run_sweep(
                 eng = _LocalBackend(n_jobs) if backend == "local" else _DaskBackend(
                     scheduler, client, n_jobs)
             try:
-                for _, rows in eng.map(_run_batch, batches):
+                for _, rows in eng.map(run_batch, batches):
                     _write_part(parts, rows)
                     for r in rows:
                         reusable[r["case_id"]] = r
@@ -735,7 +444,7 @@ def run_sweep(
     wall = time.perf_counter() - t_start
     summary = {"name": cfg.name, "cases": len(cases), "run": len(pending),
                "reused": len(cases) - len(pending), "failed": n_failed,
-               "designs": len({_design_key(cfg, preset, c.inputs) for c in cases} - {None}),
+               "designs": len({design_key(cfg, preset, c.inputs) for c in cases} - {None}),
                "backend": backend, "wall_s": wall, "settings": settings, "files": files}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str),
                                       encoding="utf-8")
@@ -744,13 +453,6 @@ def run_sweep(
                        n_reused=len(cases) - len(pending), n_failed=n_failed,
                        n_designs=summary["designs"], files=files, wall_s=wall,
                        backend=backend, rows=rows)
-
-
-def _design_star(item: tuple) -> dict[str, Any]:
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1):  # as in _run_batch: the same design on every backend
-        return _design_task(*item)
 
 
 def _write_outputs(cfg: SweepConfig, out: Path, rows: list[dict[str, Any]],

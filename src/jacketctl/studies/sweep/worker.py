@@ -1,0 +1,202 @@
+"""The worker side of a sweep: what a backend runs. One design per design key
+(:func:`run_design`, through the design cache) and one batch of simulations
+(:func:`run_batch`: simulate, measure, the exact delay margin); every failure becomes the
+result's ``error``, never an exception."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from .cases import perturbed_platform
+
+__all__ = ["run_design", "stability", "run_batch"]
+
+
+def _design_task(key: tuple, cache_dir: str | None) -> dict[str, Any]:
+    """Make (or load from the cache) one design; never raises (the error is returned)."""
+    kind, flat, mu, tau, solver = key
+    try:
+        from ...model.platform import Platform
+        from ...synthesis.certificates import check_ddsfc, check_sfc
+        from ..reproduce import ReproduceSettings, cached_design
+
+        A, B, D = Platform.from_flat(dict(flat)).matrices()
+        settings = ReproduceSettings(solver=solver, cache_dir=cache_dir)
+        if kind == "sfc":
+            from ...synthesis.sfc import design_sfc
+
+            def make():
+                d = design_sfc(A, B, D, mu, solver=solver)
+                if not d.certified:
+                    raise RuntimeError("SFC design not certified: " + "; ".join(d.check.reasons))
+                return {"gain": d.gain, "certificate": {"P": d.Pb, "Kb": d.Kb},
+                        "solver": d.solver, "solve_s": d.solve_s, "condition": "(8)"}
+
+            def verify(d):
+                c = d["certificate"]
+                return check_sfc(A, B, D, c["P"], np.asarray(d["gain"]) @ c["P"], mu).certified
+
+            d, _ = cached_design("sfc", settings, A, B, D, make, verify, mu=mu, solver=solver)
+        else:
+            if not tau > 0.0:
+                raise ValueError("ddsfc: the design delay must be > 0 s (tau_s = 0 with "
+                                 "design.redesign = [\"tau\"])")
+            from ...synthesis.ddsfc import design_ddsfc
+
+            def make():
+                d = design_ddsfc(A, B, D, tau, mu, solver=solver)
+                if not d.certified:
+                    raise RuntimeError("DDSFC design not certified: "
+                                       + "; ".join(d.check.reasons))
+                return {"gain": d.gain, "certificate": {"P": d.P, "Q": d.Q, "R": d.R},
+                        "solver": d.solver, "solve_s": d.solve_s, "iterations": d.iterations,
+                        "condition": "(22)"}
+
+            def verify(d):
+                c = d["certificate"]
+                return check_ddsfc(A, B, D, d["gain"], c["P"], c["Q"], c["R"], tau,
+                                   mu).certified
+
+            d, _ = cached_design("ddsfc", settings, A, B, D, make, verify, mu=mu, tau=tau,
+                                 solver=solver)
+        return {"gain": [float(v) for v in np.asarray(d["gain"], dtype=float)], "error": None}
+    except Exception as e:  # noqa: BLE001 - a failed design fails its cases, not the sweep
+        return {"gain": None, "error": _one_line(e)}
+
+
+def _one_line(e: BaseException) -> str:
+    msg = str(e).splitlines()[0] if str(e) else ""
+    return f"{type(e).__name__}: {msg}" if msg else type(e).__name__
+
+
+# ------------------------------------------------------------------ the worker side
+_FORCE_CACHE: dict[tuple, Any] = {}
+
+
+def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
+    """The case's force model (cached per worker: many cases share one)."""
+    key = (preset_name, tuple(plat.phi), wavenumber,
+           *(inputs.get(k) for k in ("wave_kind", "height_m", "frequency_rad_s", "hs_m",
+                                     "tp_s", "gamma", "sea_seed", "components")))
+    if key in _FORCE_CACHE:
+        return _FORCE_CACHE[key]
+    from ...model.forces import IrregularWave, MorisonWave, NoForce
+    from ...model.presets import get_preset
+    from ...model.seas import SeaState
+
+    kind = inputs.get("wave_kind", "regular")
+    if kind == "none":
+        force = NoForce()
+    else:
+        preset = get_preset(preset_name)
+        settings = dict(preset.wave)
+        settings.pop("source", None)
+        path = preset.wave_source()
+        if kind == "regular":
+            if inputs.get("height_m") is not None:
+                settings["height"] = inputs["height_m"]
+            if inputs.get("frequency_rad_s") is not None:
+                settings["frequency"] = inputs["frequency_rad_s"]
+                if wavenumber == "dispersion":
+                    settings["wavenumber"] = None
+            force = MorisonWave.for_platform(plat, path, **settings)
+        else:
+            base = MorisonWave.for_platform(plat, path, **settings)
+            sea = SeaState(kind, inputs["hs_m"], inputs["tp_s"], inputs["gamma"],
+                           seed=inputs["sea_seed"], components=inputs["components"])
+            force = IrregularWave(sea, base)
+    if len(_FORCE_CACHE) > 64:
+        _FORCE_CACHE.clear()
+    _FORCE_CACHE[key] = force
+    return force
+
+
+def stability(A, B, K, tau: float) -> tuple[float | None, bool]:
+    """(exact delay margin s or None if delay-independent, stable at tau) of the linear loop
+    (:func:`jacketctl.analysis.margin.loop_stability`, the definition ``simulate`` reports too)."""
+    from ...analysis.margin import loop_stability
+
+    res = loop_stability(A, B, K, tau, root=False)
+    return res.delay_margin, res.stable
+
+
+def _run_case(task: dict[str, Any]) -> dict[str, Any]:
+    """Simulate and measure one case; errors become the row's ``error``."""
+    from ...model.presets import get_preset
+    from ...model.seas import response_statistics
+    from ...simulation.kernel import simulate
+    from ...simulation.metrics import measure
+
+    inputs = task["inputs"]
+    row: dict[str, Any] = {"case_id": task["case_id"], **inputs, "error": None}
+    t0 = time.perf_counter()
+    try:
+        if task.get("design_error"):
+            raise RuntimeError(f"design failed: {task['design_error']}")
+        preset = get_preset(task["preset"])
+        plat = perturbed_platform(preset, inputs, task["tmd_consistent"])
+        A, B, D = plat.matrices()
+        K = np.asarray(task["gain"], dtype=float)
+        for i, k in enumerate(K):
+            row[f"gain_{i + 1}"] = float(k)
+        row["design_mu"] = task.get("design_mu")
+        row["design_tau_s"] = task.get("design_tau_s")
+        force = _force_of(task["preset"], plat, inputs, task["wavenumber"])
+        tau = float(inputs["tau_s"])
+        duration = float(task["duration_s"])
+        r = simulate(A, B, D, K, tau, duration=duration, force=force, dt=task["dt"])
+        win = task["window_s"] or (0.0, duration)
+        a, b = win
+        end = float(r.t[-1])
+        if end < b:  # diverged: the same window length, ending where the run stopped
+            a, b = max(0.0, end - (b - a)), end
+        C, s = plat.output_matrix(), plat.stroke_vector()
+        m = measure(r, C, s, (a, b))
+        st = response_statistics(r, C, (a, b))
+        for j, name in enumerate(plat.floor_names):
+            row[f"{name}_pp_m"] = float(m.floors_pp[j])
+            row[f"{name}_rms_m"] = float(m.floors_rms[j])
+            row[f"{name}_sig_pp_m"] = float(st.floors_sig_pp[j])
+            row[f"{name}_max_m"] = float(st.floors_max[j])
+        row.update(control_range_n=float(m.control_range), control_rms_n=float(m.control_rms),
+                   stroke_range_m=float(m.stroke_range), stroke_rms_m=float(m.stroke_rms),
+                   diverged=bool(r.diverged), diverged_at_s=r.diverged_at,
+                   window_start_s=float(a), window_end_s=float(b), steps=int(r.t.size - 1))
+        margin, stable = stability(A, B, K, tau)
+        row["delay_margin_s"] = margin
+        row["stable"] = stable
+    except Exception as e:  # noqa: BLE001 - recorded, the other cases go on
+        row["error"] = _one_line(e)
+    row["wall_s"] = time.perf_counter() - t0
+    return row
+
+
+def run_batch(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One backend task: many simulations (amortises scheduling and imports).
+
+    BLAS is held to one thread: its reductions are ordered by the thread count, so the
+    eigenvalues behind ``delay_margin_s`` differed in the last bit between the driver
+    process (multi-threaded BLAS) and worker processes (joblib and Dask limit them to one),
+    measured; with one thread everywhere every backend gives bit-identical tables.
+    """
+    from threadpoolctl import threadpool_limits
+
+    # Load every BLAS first (scipy bundles its own): the limits reach loaded libraries only.
+    from ...analysis import margin  # noqa: F401
+    from ...model import seas  # noqa: F401
+    from ...simulation import kernel, metrics  # noqa: F401
+
+    with threadpool_limits(limits=1):
+        return [_run_case(t) for t in tasks]
+
+
+def run_design(item: tuple) -> dict[str, Any]:
+    """One backend task: the design of ``item = (design key, cache_dir)``: ``{"gain": [...],
+    "error": None}`` or ``{"gain": None, "error": "..."}``."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):  # as in run_batch: the same design on every backend
+        return _design_task(*item)
