@@ -119,21 +119,15 @@ worker process per core, or ``--jobs N``).
 from __future__ import annotations
 
 import json
-import os
-import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
-
+from .backends import batches, make_backend, progress_bar
 from .cases import MAX_CASES, Case, build_cases, design_key, run_settings  # noqa: F401
 from .config import (  # noqa: F401 - the package's names, re-exported
     DESIGNED,
@@ -149,6 +143,7 @@ from .config import (  # noqa: F401 - the package's names, re-exported
     load_config,
     resolve_preset_path,
 )
+from .storage import copy_config, read_parts, read_results, write_outputs, write_part  # noqa: F401
 from .worker import run_batch, run_design
 from .worker import stability as _stability  # noqa: F401 - the name tests reach
 
@@ -166,140 +161,6 @@ __all__ = [
     "run_sweep",
     "read_results",
 ]
-
-def _indexed(i: int, fn: Callable, arg: Any) -> tuple[int, Any]:
-    return i, fn(arg)
-
-
-# ------------------------------------------------------------------ backends
-class _LocalBackend:
-    """joblib (loky processes) on n_jobs cores; n_jobs = 1 runs in this process."""
-
-    name = "local"
-
-    def __init__(self, n_jobs: int) -> None:
-        self.n_jobs = (os.cpu_count() or 1) if n_jobs < 0 else n_jobs
-
-    def map(self, fn: Callable, items: list) -> Iterator[tuple[int, Any]]:
-        if self.n_jobs == 1 or len(items) <= 1:
-            for i, x in enumerate(items):
-                yield i, fn(x)
-            return
-        from joblib import Parallel, delayed
-
-        par = Parallel(n_jobs=min(self.n_jobs, len(items)), return_as="generator_unordered")
-        yield from par(delayed(_indexed)(i, fn, x) for i, x in enumerate(items))
-
-    def close(self) -> None:
-        pass
-
-
-class _DaskBackend:
-    """A Dask distributed client: the given one, one at ``scheduler``, or a LocalCluster."""
-
-    name = "dask"
-
-    def __init__(self, scheduler: str | None, client, n_jobs: int) -> None:
-        try:
-            from distributed import Client, LocalCluster
-        except ImportError:
-            raise SweepConfigError("--backend dask needs dask[distributed] (pip install "
-                                   "'jacketctl[cluster]')") from None
-        self._own: list = []
-        if client is not None:
-            self.client = client
-        elif scheduler:
-            try:
-                self.client = Client(scheduler, timeout="20s")
-            except OSError as e:
-                raise SweepConfigError(f"--scheduler {scheduler}: cannot connect ({e})") from None
-            self._own = [self.client]
-        else:
-            n = (os.cpu_count() or 1) if n_jobs < 0 else n_jobs
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0")
-            self.client = Client(cluster)
-            self._own = [self.client, cluster]
-
-    def map(self, fn: Callable, items: list) -> Iterator[tuple[int, Any]]:
-        from distributed import as_completed
-
-        if not items:
-            return
-        futs = self.client.map(_indexed, list(range(len(items))), [fn] * len(items), items,
-                               pure=False)
-        for fut in as_completed(futs):
-            yield fut.result()
-
-    def close(self) -> None:
-        for obj in self._own:
-            obj.close()
-
-
-# ------------------------------------------------------------------ storage
-_STR_COLS = {"case_id", "controller", "wave_kind", "error"}
-_INT_COLS = {"case_index", "sample", "sea_seed", "components", "steps"}
-_BOOL_COLS = {"diverged", "stable"}
-
-
-def _column_order(rows: list[dict[str, Any]]) -> list[str]:
-    first = ["case_index", "case_id", "sample", "controller", "tau_s", "mu", "wave_kind",
-             "height_m", "frequency_rad_s", "hs_m", "tp_s", "gamma", "sea_seed", "components"]
-    seen = dict.fromkeys(first)
-    for r in rows:
-        for k in r:
-            seen.setdefault(k, None)
-    tail = ["error", "wall_s"]
-    cols = [c for c in seen if c not in tail] + tail
-    return cols
-
-
-def _arrow_table(rows: list[dict[str, Any]], columns: list[str] | None = None):
-    import pyarrow as pa
-
-    cols = columns or _column_order(rows)
-    fields = []
-    for c in cols:
-        t = (pa.string() if c in _STR_COLS else pa.int64() if c in _INT_COLS else
-             pa.bool_() if c in _BOOL_COLS else pa.float64())
-        fields.append(pa.field(c, t))
-    schema = pa.schema(fields)
-    data = {c: [r.get(c) for r in rows] for c in cols}
-    return pa.Table.from_pydict(data, schema=schema)
-
-
-def _write_part(parts: Path, rows: list[dict[str, Any]]) -> None:
-    import pyarrow.parquet as pq
-
-    parts.mkdir(parents=True, exist_ok=True)
-    name = f"part-{time.time_ns():020d}-{os.getpid()}"
-    tmp = parts / f".{name}.tmp"
-    pq.write_table(_arrow_table(rows), tmp)
-    os.replace(tmp, parts / f"{name}.parquet")  # atomic: an interrupted write leaves no part
-
-
-def _read_parts(parts: Path) -> dict[str, dict[str, Any]]:
-    """Rows on disk by case id (a later part wins; unreadable parts are ignored)."""
-    import pyarrow.parquet as pq
-
-    done: dict[str, dict[str, Any]] = {}
-    if not parts.is_dir():
-        return done
-    for p in sorted(parts.glob("part-*.parquet")):
-        try:
-            rows = pq.read_table(p).to_pylist()
-        except Exception:  # noqa: BLE001 - a damaged part is re-run
-            continue
-        for r in rows:
-            done[r["case_id"]] = r
-    return done
-
-
-def read_results(out: str | Path):
-    """The sweep's tidy table (a ``pyarrow.Table``) from ``out/results.parquet``."""
-    import pyarrow.parquet as pq
-
-    return pq.read_table(Path(out) / "results.parquet")
 
 
 # ------------------------------------------------------------------ driver
@@ -323,16 +184,6 @@ class SweepResult:
     wall_s: float
     backend: str
     rows: list[dict[str, Any]] = field(repr=False)
-
-
-def _progress(total: int, enabled: bool | None, desc: str):
-    if enabled is None:
-        enabled = sys.stderr.isatty()
-    if not enabled or total == 0:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=desc, unit="sim", file=sys.stderr, smoothing=0.1)
 
 
 def run_sweep(
@@ -373,7 +224,7 @@ def run_sweep(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     parts = out / "parts"
-    done = _read_parts(parts)
+    done = read_parts(parts)
     wanted = {c.case_id for c in cases}
     reusable = {k: v for k, v in done.items() if k in wanted and
                 not (retry_failed and v.get("error"))}
@@ -393,8 +244,7 @@ def run_sweep(
                       key=repr)
         designs: dict[tuple, dict[str, Any]] = {}
         if keys:
-            eng = _LocalBackend(n_jobs) if backend == "local" else _DaskBackend(
-                scheduler, client, n_jobs)
+            eng = make_backend(backend, scheduler, client, n_jobs)
             log(f"designs: {len(keys)} ({', '.join(sorted({k[0] for k in keys}))})")
             items = [(k, cfg.design.cache_dir) for k in keys]
             for i, d in eng.map(run_design, items):
@@ -414,15 +264,14 @@ def run_sweep(
                 t["gain"], t["design_error"] = d["gain"], d["error"]
                 t["design_mu"], t["design_tau_s"] = key[2], key[3]
             tasks.append(t)
-        batches = [tasks[i : i + cfg.batch_size] for i in range(0, len(tasks), cfg.batch_size)]
-        bar = _progress(len(tasks), progress, f"sweep {cfg.name}")
-        if batches:
+        chunks = batches(tasks, cfg.batch_size)
+        bar = progress_bar(len(tasks), progress, f"sweep {cfg.name}")
+        if chunks:
             if eng is None:
-                eng = _LocalBackend(n_jobs) if backend == "local" else _DaskBackend(
-                    scheduler, client, n_jobs)
+                eng = make_backend(backend, scheduler, client, n_jobs)
             try:
-                for _, rows in eng.map(run_batch, batches):
-                    _write_part(parts, rows)
+                for _, rows in eng.map(run_batch, chunks):
+                    write_part(parts, rows)
                     for r in rows:
                         reusable[r["case_id"]] = r
                     if bar is not None:
@@ -439,7 +288,7 @@ def run_sweep(
         r = dict(reusable[c.case_id])
         r["case_index"] = c.index
         rows.append(r)
-    files = _write_outputs(cfg, out, rows, figures)
+    files = write_outputs(cfg, out, rows, figures)
     n_failed = sum(1 for r in rows if r.get("error"))
     wall = time.perf_counter() - t_start
     summary = {"name": cfg.name, "cases": len(cases), "run": len(pending),
@@ -453,48 +302,3 @@ def run_sweep(
                        n_reused=len(cases) - len(pending), n_failed=n_failed,
                        n_designs=summary["designs"], files=files, wall_s=wall,
                        backend=backend, rows=rows)
-
-
-def _write_outputs(cfg: SweepConfig, out: Path, rows: list[dict[str, Any]],
-                   figures: bool) -> dict[str, str]:
-    import csv
-
-    import pyarrow.parquet as pq
-
-    table = _arrow_table(rows)
-    pq.write_table(table, out / "results.parquet")
-    # csv module rather than pyarrow's writer: a plain header, floats as repr (round-trip)
-    with (out / "results.csv").open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(table.column_names)
-        for r in table.to_pylist():
-            w.writerow(["" if v is None else repr(v) if isinstance(v, float) else v
-                        for v in r.values()])
-    files = {"parquet": str(out / "results.parquet"), "csv": str(out / "results.csv")}
-    if figures:
-        from ..sweep_figures import write_figures
-
-        for name, path in write_figures(rows, out / "figures").items():
-            files[f"figure_{name}"] = str(path)
-    return files
-
-
-def copy_config(src: str | Path, out: str | Path) -> None:
-    """Keep the configuration next to its results (``out/config.toml``), written so that it
-    re-runs identically from there: a relative preset file (relative to ``src``) and a
-    relative ``design.cache_dir`` (relative to the working directory) become absolute, and
-    the default ``name`` (the file's stem) is written out; everything else is kept (comments
-    are not)."""
-    import tomli_w
-
-    dst = Path(out) / "config.toml"
-    Path(out).mkdir(parents=True, exist_ok=True)
-    data = tomllib.loads(Path(src).read_text(encoding="utf-8"))
-    resolve_preset_path(data, src)
-    data.setdefault("name", Path(src).stem)  # the default name is the file's stem
-    design = data.get("design")
-    if isinstance(design, dict) and isinstance(design.get("cache_dir"), str):
-        design["cache_dir"] = str(Path(design["cache_dir"]).expanduser().resolve())
-    text = (f"# jacketctl sweep: the configuration of this run, from {Path(src).name}; "
-            "relative paths made absolute\n" + tomli_w.dumps(data))
-    dst.write_text(text, encoding="utf-8")
