@@ -114,6 +114,19 @@ version) and, for designs, the design cache is local to wherever a design ran (s
 
 Without ``--scheduler``, ``--backend dask`` starts a ``LocalCluster`` (one single-threaded
 worker process per core, or ``--jobs N``).
+
+Modules
+-------
+This package holds :func:`run_sweep` (the driver) and re-exports the public names of its
+modules, so ``from jacketctl.studies.sweep import ...`` reaches all of them:
+
+* :mod:`.config`: :class:`SweepConfig` and its parts, :func:`load_config`,
+  :func:`config_from_dict`, validation (:class:`SweepConfigError`);
+* :mod:`.cases`: :class:`Case`, :func:`build_cases` (grid and Monte Carlo expansion), case
+  hashes, the perturbed platform of a sample, design keys;
+* :mod:`.worker`: what a backend runs: one design, one batch of simulations;
+* :mod:`.backends`: joblib and Dask execution, batching, the progress bar;
+* :mod:`.storage`: the table (Parquet, CSV), ``parts/`` for resuming, the copied config.
 """
 
 from __future__ import annotations
