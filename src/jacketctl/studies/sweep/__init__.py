@@ -1,0 +1,317 @@
+"""Sweeps at scale: grids and Monte Carlo over delay, controller, sea state and model uncertainty.
+
+``jacketctl sweep CONFIG.toml [--backend local|dask] [--scheduler ADDRESS] [--out DIR]``
+runs every case of a configuration (below) and writes a tidy table (one row per case, every
+input and metric a column) and figures. The same code runs on all local cores (joblib,
+processes) or on a Dask distributed cluster; the results are identical whichever backend ran
+them (every case is deterministic given its inputs: the Monte Carlo draws are made once, in
+the driver, from the configuration's seed, and designs are computed once per design key and
+cached on disk).
+
+Configuration (TOML; SI units; every key optional unless said otherwise)
+-----------------------------------------------------------------------
+::
+
+    name = "example"               # default: the file's stem
+    preset = "paper-calibrated"    # platform, wave force, duration and window; or a preset
+                                   # file FILE.toml (relative to this config file)
+    duration_s = 300.0             # default: the preset's
+    window_s = [200.0, 300.0]      # measuring window, s; default: the preset's window
+                                   # scaled with duration_s (else the whole run)
+    dt = 0.0025                    # step bound, s (default: simulate.DEFAULT_DT)
+    batch_size = 25                # simulations per task (one task carries many)
+
+    [grid]                         # the Cartesian product of these
+    controller = ["paper-sfc", "sfc", "ddsfc", "passive"]   # or a gain file / 6 numbers
+    tau_s = [0.0, 0.02, 0.04]
+    mu = [0.8]                     # bound of eq. (5): enters the designs only
+
+    [wave]
+    kind = "regular"               # "regular" | "jonswap" | "pm" | "none"
+    height_m = [12.19]             # regular: H, m (default: the preset's)
+    frequency_rad_s = [1.6, 1.8]   # regular: w, rad/s (default: the preset's)
+    wavenumber = "preset"          # "preset": keep the preset's wavelength; "dispersion"
+    # jonswap / pm: hs_m = [8.0], tp_s = [3.5], gamma = [3.3], seed = [1, 2], components = 64
+
+    [monte_carlo]
+    samples = 20                   # perturbed platforms (0: none)
+    seed = 1                       # of the draws (numpy PCG64)
+    distribution = "uniform"       # "uniform": factor in [1 - r, 1 + r]; "normal": 1 + r N(0, 1)
+    include_nominal = true         # sample 0 is the unperturbed platform
+    tmd_consistent = false         # true: wT, xiT follow the drawn mT, KT, CT
+    [monte_carlo.perturb]          # relative size r per platform parameter
+    w1 = 0.10
+    mT = 0.10
+    [monte_carlo.ranges]           # a grid axis drawn uniformly per sample instead
+    # tau_s = [0.0, 0.1]           # (tau_s, height_m, frequency_rad_s, hs_m, tp_s, gamma)
+
+    [design]
+    redesign = []                  # any of "mu", "platform", "tau": redesign per point
+    mu = 0.8                       # design mu when "mu" is not redesigned (default: preset)
+    ddsfc_tau_s = 0.08             # DDSFC design delay when "tau" is not redesigned
+    solver = "CLARABEL"
+    cache_dir = ".cache"           # design cache (default: the shared jacketctl cache)
+
+A case's inputs: sample (Monte Carlo index, -1 without), controller, tau_s, mu, the wave
+point, the platform scale factors. Designs (``sfc``: LMI (8); ``ddsfc``: Propositions 2-3)
+are computed per *design key* (kind, design platform, design mu, design delay, solver):
+held at the nominal platform / mu / ``ddsfc_tau_s`` unless ``redesign`` names the input.
+
+Metrics per case (columns)
+--------------------------
+floor<j>_pp_m, floor<j>_rms_m (``metrics.measure``: exact extremes and RMS of the Hermite
+interpolant), floor<j>_sig_pp_m (significant peak-to-peak, mean of the highest third of the
+zero-up-crossing cycles) and floor<j>_max_m (max |y|) (``seas.response_statistics``);
+control_range_n, control_rms_n, stroke_range_m, stroke_rms_m; diverged, diverged_at_s;
+delay_margin_s and stable (exact, :func:`jacketctl.analysis.margin.loop_stability` of the case's
+linear loop at its delay: the robustness criterion, which no run length can fake); gain_1..n;
+steps, wall_s, error (empty when the case succeeded).
+
+Output (DIR, default ``sweep-<name>``)
+--------------------------------------
+``results.parquet`` and ``results.csv`` (the tidy table), ``figures/*.png`` (amplitude and
+force-range maps tau vs wave frequency or Tp per controller, stability region, robustness
+curve), ``summary.json``, ``config.toml`` (a copy), ``parts/`` (one Parquet file per
+finished task: what a resumed sweep reads), ``designs/`` is not used (designs go to the
+design cache).
+
+Resuming: cases are identified by a hash of their inputs and the run settings (not their
+position), so re-running a configuration (even an extended one) skips every case already in
+``parts/``; a failed case is recorded with its error and skipped too (``retry_failed`` runs
+it again).
+
+Running on a cluster
+--------------------
+The driver (the machine running ``jacketctl sweep``) builds the case list, writes the table
+and needs the output directory; the workers need only ``jacketctl`` installed (the same
+version) and, for designs, the design cache is local to wherever a design ran (so point
+``design.cache_dir`` at a shared file system to reuse designs across workers).
+
+* An existing Dask scheduler::
+
+      dask scheduler                       # on the head node (port 8786)
+      dask worker tcp://HEAD:8786 --nthreads 1 --nworkers 4     # on each node
+      jacketctl sweep sweep.toml --backend dask --scheduler tcp://HEAD:8786 --out results/
+
+  One thread per worker process: the kernel releases the GIL, but the per-case numpy work
+  does not, and processes scale cleanly.
+
+* Slurm through dask-jobqueue (``pip install dask-jobqueue``), from Python::
+
+      from dask_jobqueue import SLURMCluster
+      from distributed import Client
+      from jacketctl.studies.sweep import load_config, run_sweep
+
+      cluster = SLURMCluster(cores=8, processes=8, memory="16GB", walltime="02:00:00",
+                             job_extra_directives=["--partition=compute"])
+      cluster.scale(jobs=10)              # 10 Slurm jobs x 8 single-threaded workers
+      with Client(cluster) as client:
+          run_sweep(load_config("sweep.toml"), "results/", backend="dask", client=client)
+
+  (or start the scheduler in one Slurm job and ``dask worker`` in others, then use
+  ``--scheduler``). ``batch_size`` trades scheduling overhead (a few ms per task) against
+  load balance: about 10-100 simulations per task; a 200 s regular-wave case takes ~0.2-0.4 s.
+
+Without ``--scheduler``, ``--backend dask`` starts a ``LocalCluster`` (one single-threaded
+worker process per core, or ``--jobs N``).
+
+Modules
+-------
+This package holds :func:`run_sweep` (the driver) and re-exports the public names of its
+modules, so ``from jacketctl.studies.sweep import ...`` reaches all of them:
+
+* :mod:`.config`: :class:`SweepConfig` and its parts, :func:`load_config`,
+  :func:`config_from_dict`, validation (:class:`SweepConfigError`);
+* :mod:`.cases`: :class:`Case`, :func:`build_cases` (grid and Monte Carlo expansion), case
+  hashes, the perturbed platform of a sample, design keys;
+* :mod:`.worker`: what a backend runs: one design, one batch of simulations;
+* :mod:`.backends`: joblib and Dask execution, batching, the progress bar;
+* :mod:`.storage`: the table (Parquet, CSV), ``parts/`` for resuming, the copied config.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .backends import batches, make_backend, progress_bar
+from .cases import MAX_CASES, Case, build_cases, design_key, run_settings  # noqa: F401
+from .config import (  # noqa: F401 - the package's names, re-exported
+    DESIGNED,
+    RANGE_AXES,
+    REDESIGN,
+    WAVE_KINDS,
+    DesignSettings,
+    MonteCarlo,
+    SweepConfig,
+    SweepConfigError,
+    WaveAxes,
+    config_from_dict,
+    load_config,
+    resolve_preset_path,
+)
+from .storage import copy_config, read_parts, read_results, write_outputs, write_part  # noqa: F401
+from .worker import run_batch, run_design
+from .worker import stability as _stability  # noqa: F401 - the name tests reach
+
+__all__ = [
+    "SweepConfigError",
+    "WaveAxes",
+    "MonteCarlo",
+    "DesignSettings",
+    "SweepConfig",
+    "Case",
+    "SweepResult",
+    "load_config",
+    "config_from_dict",
+    "build_cases",
+    "run_sweep",
+    "read_results",
+]
+
+
+# ------------------------------------------------------------------ driver
+@dataclass(frozen=True)
+class SweepResult:
+    """What :func:`run_sweep` did.
+
+    out : output directory; n_cases : cases in the configuration; n_run : simulated now;
+    n_reused : taken from ``parts/``; n_failed : rows with an error; n_designs : design keys;
+    files : written paths by role; wall_s : s; backend : "local" or "dask";
+    rows : the table as a list of dicts (case order)
+    """
+
+    out: Path
+    n_cases: int
+    n_run: int
+    n_reused: int
+    n_failed: int
+    n_designs: int
+    files: dict[str, str]
+    wall_s: float
+    backend: str
+    rows: list[dict[str, Any]] = field(repr=False)
+
+
+def run_sweep(
+    cfg: SweepConfig,
+    out: str | Path,
+    *,
+    backend: str = "local",
+    scheduler: str | None = None,
+    client=None,
+    n_jobs: int = -1,
+    progress: bool | None = None,
+    retry_failed: bool = False,
+    figures: bool = True,
+    log: Callable[[str], None] | None = None,
+) -> SweepResult:
+    """Run (or resume) the sweep ``cfg`` into directory ``out``.
+
+    Parameters
+    ----------
+    backend : ``"local"`` (joblib processes, ``n_jobs`` cores, -1 all) or ``"dask"``
+        (``client``, or a client of ``scheduler``, or a LocalCluster of ``n_jobs`` workers)
+    progress : progress bar with ETA on stderr (None: only when stderr is a terminal)
+    retry_failed : run again the cases recorded with an error
+    figures : write the PNG figures
+    """
+    from ...io.gains import parse_gain
+    from ...model.presets import get_preset
+
+    log = log or (lambda msg: None)
+    t_start = time.perf_counter()
+    if backend not in ("local", "dask"):
+        raise SweepConfigError(f"--backend: expected local or dask, got {backend!r}")
+    if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs == 0:
+        raise SweepConfigError(f"--jobs: expected a nonzero integer, got {n_jobs!r}")
+    preset = get_preset(cfg.preset)
+    cases = build_cases(cfg)
+    settings = run_settings(cfg, preset)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    parts = out / "parts"
+    done = read_parts(parts)
+    wanted = {c.case_id for c in cases}
+    reusable = {k: v for k, v in done.items() if k in wanted and
+                not (retry_failed and v.get("error"))}
+    pending = [c for c in cases if c.case_id not in reusable]
+    log(f"sweep {cfg.name}: {len(cases)} cases, {len(reusable)} on disk, {len(pending)} to run")
+
+    n = preset.platform.n_states
+    fixed: dict[str, np.ndarray] = {}
+    for ctl in cfg.controller:
+        if ctl == "passive":
+            fixed[ctl] = np.zeros(n)
+        elif ctl not in DESIGNED:
+            fixed[ctl] = parse_gain(ctl, n)  # named gain, gain file or numbers: user error
+    eng = None
+    try:
+        keys = sorted({k for c in pending if (k := design_key(cfg, preset, c.inputs))},
+                      key=repr)
+        designs: dict[tuple, dict[str, Any]] = {}
+        if keys:
+            eng = make_backend(backend, scheduler, client, n_jobs)
+            log(f"designs: {len(keys)} ({', '.join(sorted({k[0] for k in keys}))})")
+            items = [(k, cfg.design.cache_dir) for k in keys]
+            for i, d in eng.map(run_design, items):
+                designs[keys[i]] = d
+        tasks = []
+        for c in pending:
+            t: dict[str, Any] = {
+                "case_id": c.case_id, "inputs": c.inputs, "preset": cfg.preset,
+                "duration_s": settings["duration_s"], "dt": cfg.dt,
+                "window_s": settings["window_s"], "wavenumber": cfg.wave.wavenumber,
+                "tmd_consistent": cfg.monte_carlo.tmd_consistent}
+            key = design_key(cfg, preset, c.inputs)
+            if key is None:
+                t["gain"] = fixed[c.inputs["controller"]].tolist()
+            else:
+                d = designs[key]
+                t["gain"], t["design_error"] = d["gain"], d["error"]
+                t["design_mu"], t["design_tau_s"] = key[2], key[3]
+            tasks.append(t)
+        chunks = batches(tasks, cfg.batch_size)
+        bar = progress_bar(len(tasks), progress, f"sweep {cfg.name}")
+        if chunks:
+            if eng is None:
+                eng = make_backend(backend, scheduler, client, n_jobs)
+            try:
+                for _, rows in eng.map(run_batch, chunks):
+                    write_part(parts, rows)
+                    for r in rows:
+                        reusable[r["case_id"]] = r
+                    if bar is not None:
+                        bar.update(len(rows))
+            finally:
+                if bar is not None:
+                    bar.close()
+    finally:
+        if eng is not None:
+            eng.close()
+
+    rows = []
+    for c in cases:
+        r = dict(reusable[c.case_id])
+        r["case_index"] = c.index
+        rows.append(r)
+    files = write_outputs(cfg, out, rows, figures)
+    n_failed = sum(1 for r in rows if r.get("error"))
+    wall = time.perf_counter() - t_start
+    summary = {"name": cfg.name, "cases": len(cases), "run": len(pending),
+               "reused": len(cases) - len(pending), "failed": n_failed,
+               "designs": len({design_key(cfg, preset, c.inputs) for c in cases} - {None}),
+               "backend": backend, "wall_s": wall, "settings": settings, "files": files}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str),
+                                      encoding="utf-8")
+    files["summary"] = str(out / "summary.json")
+    return SweepResult(out=out, n_cases=len(cases), n_run=len(pending),
+                       n_reused=len(cases) - len(pending), n_failed=n_failed,
+                       n_designs=summary["designs"], files=files, wall_s=wall,
+                       backend=backend, rows=rows)
