@@ -42,6 +42,10 @@ _API = {
     "design_ddsfc": "synthesis.ddsfc",
     "check_sfc": "synthesis.certificates",
     "check_ddsfc": "synthesis.certificates",
+    "ClosedLoop": "controllers.loop",
+    "LoopResult": "controllers.loop",
+    "ActuatorLimits": "controllers.base",
+    "force_from_spec": "model.presets",
 }
 
 __all__ = ["__version__", *_API]
@@ -56,3 +60,13 @@ def __getattr__(name: str) -> Any:
 
 def __dir__() -> list[str]:
     return sorted(__all__)
+
+
+def _loop_of_design(design: Any, tau: Any, platform: Any) -> Any:
+    # ``design.loop(tau)`` of the synthesis layer's designs: the root package is the
+    # composition root, so it plugs the upper layer's ClosedLoop into the lower layer's hook
+    # (jacketctl.synthesis.designs), resolved on first use like the curated API.
+    return __getattr__("ClosedLoop").from_design(design, tau, platform)
+
+
+importlib.import_module(".synthesis.designs", __name__).register_loop_factory(_loop_of_design)

@@ -27,7 +27,8 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 __all__ = ["Preset", "PRESETS", "get_preset", "load_config", "resolve_platform", "ConfigError",
-           "load_preset_file", "preset_from_dict", "is_preset_file", "PRESET_SCHEMA"]
+           "load_preset_file", "preset_from_dict", "is_preset_file", "PRESET_SCHEMA",
+           "force_from_spec"]
 
 
 class ConfigError(ValueError):
@@ -154,6 +155,48 @@ _TOP_KEYS = ("schema", "name", "base", "description", "generated_by", "duration_
 WAVE_KEYS = ("source", "height", "depth", "wavelength", "wavenumber", "frequency", "current",
              "rho", "g", "kinematics", "diameter", "cd", "cm", "tmd_elevation",
              "quadrature_points")
+
+
+def force_from_spec(spec, platform: Platform, preset: Preset | None = None):
+    """The force model a ``--force`` spec names, for ``platform`` (N modes).
+
+    Parameters
+    ----------
+    spec : str, ForceModel or None
+        ``None`` or ``"none"``: no force; plain ``"wave"``: the wave force of ``preset``
+        (:meth:`Preset.wave_force`, its Morison constants and jacket description; no preset:
+        the packaged jacket description, the ``paper`` preset's wave); any other spec string
+        as :func:`jacketctl.model.forces.parse_force` reads it (``harmonic:AMP:FREQ:MODE``,
+        ``wave:...``, ``sea:...``); a ``ForceModel`` is checked against the N modes and
+        returned as is.
+    platform : Platform
+        The platform the force acts on (its ``phi`` scales the wave force's mode shapes).
+    preset : Preset or None
+        Where plain ``"wave"`` takes its settings from.
+
+    Returns a :class:`~jacketctl.model.forces.ForceModel`; raises ``ForceError`` (a
+    ``ValueError``) with a one-line message for a bad spec.
+    """
+    from .forces import ForceError, ForceModel, NoForce, parse_force
+
+    if spec is None:
+        return NoForce()
+    if isinstance(spec, ForceModel):
+        spec.validate(platform.n_modes)
+        return spec
+    if isinstance(spec, str) and spec.strip() == "wave":
+        if preset is None:
+            preset = PRESETS["paper"]
+        try:
+            return preset.wave_force(platform)
+        except ForceError:
+            raise
+        except ValueError as e:
+            raise ForceError(f"force wave: {e}") from None
+    if not isinstance(spec, str):
+        raise ForceError(f"force: expected a ForceModel, a spec string or None, got "
+                         f"{type(spec).__name__}")
+    return parse_force(spec, platform.n_modes)
 
 
 def is_preset_file(name: str) -> bool:

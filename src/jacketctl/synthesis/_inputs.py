@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+
+from ..model.platform import Platform
 
 
 def plant_arrays(A, B, D) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -29,3 +33,18 @@ def plant_arrays(A, B, D) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if not np.all(np.isfinite(M)):
             raise ValueError(f"{name} must contain only finite numbers")
     return A, B.ravel(), D
+
+
+def plant_of(A, B, D) -> tuple[np.ndarray, np.ndarray, np.ndarray, Any]:
+    """(A, B, D, platform) of a design's plant argument: ``A`` a
+    :class:`~jacketctl.model.platform.Platform` with B, D omitted (its matrices, eq. (4)),
+    or the arrays A (n, n), B (n,), D (n, N) (platform None). One-line ValueError otherwise.
+    """
+    if isinstance(A, Platform):
+        if B is not None or D is not None:
+            raise ValueError("a design from a Platform takes no B, D (give the other "
+                             "arguments by keyword, e.g. mu=0.8)")
+        return (*A.matrices(), A)
+    if B is None or D is None:
+        raise ValueError("give a Platform, or the arrays A, B and D")
+    return (*plant_arrays(A, B, D), None)

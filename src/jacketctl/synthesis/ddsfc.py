@@ -42,16 +42,18 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
 
 from ..analysis.margin import NotStabilisingError, delay_margin
 from ..io.quiet import solver_output_to_stderr
+from ..model.platform import Platform
 from ._bisect import bisect_largest
-from ._inputs import plant_arrays
+from ._inputs import plant_arrays, plant_of
 from .certificates import CertificateCheck, check_ddsfc, check_ddsfc_barred
+from .designs import LoopDesign
 from .errors import DesignError, InfeasibleError, NotConvergedError, SoundnessError
 
 __all__ = [
@@ -70,7 +72,7 @@ _EPS_GRID = (0.1, 0.178, 0.0562, 0.316, 0.0316)  # eps for the warm start, likel
 
 
 @dataclass(frozen=True)
-class DDSFCDesign:
+class DDSFCDesign(LoopDesign):
     """A DDSFC gain with its certificate of (22) in the original variables.
 
     Attributes
@@ -99,6 +101,12 @@ class DDSFCDesign:
         CCL objective (29) (linearised) and residual Tr(Sbar S + Lbar Pb + Mbar Rb) - 3 n.
     ccl_solver : str
         Solver of the CCL steps (``solver`` is the one of the (22) certificate).
+    platform : Platform or None
+        The platform designed for (``design_ddsfc(platform, tau=...)``); None for bare
+        matrices.
+
+    ``design.loop()`` is the :class:`jacketctl.ClosedLoop` of ``gain`` at the design delay
+    (``design.loop(tau)`` at another delay, s).
     """
 
     gain: np.ndarray
@@ -117,6 +125,7 @@ class DDSFCDesign:
     solve_s: float
     history: tuple[tuple[int, float, float], ...]
     ccl_solver: str = ""
+    platform: Platform | None = field(default=None, repr=False, compare=False)
 
 
 @dataclass(frozen=True)
@@ -482,9 +491,9 @@ _TEST_OVERSHOOT = 1.5  # aim past the linear prediction: a late test costs ~1 CC
 
 def design_ddsfc(
     A,
-    B,
-    D,
-    tau: float,
+    B=None,
+    D=None,
+    tau: float | None = None,
     mu: float = 0.8,
     *,
     max_iter: int = 500,
@@ -500,9 +509,11 @@ def design_ddsfc(
     Parameters
     ----------
     A, B, D : arrays (n, n), (n,), (n, N)
-        Plant of eq. (3).
+        Plant of eq. (3); or A a :class:`~jacketctl.model.platform.Platform` with B, D
+        omitted (the other arguments by keyword): its matrices, and the design remembers
+        it (``design.loop()``).
     tau : float
-        Design delay (s), > 0.
+        Design delay (s), > 0 (required).
     mu : float
         Bound of eq. (5), > 0.
     max_iter : int
@@ -536,6 +547,9 @@ def design_ddsfc(
         No certificate after ``max_iter`` iterations (carries the best residual). With the
         adaptive test schedule only the tested iterates (and the last) went through (22).
     """
+    A, B, D, platform = plant_of(A, B, D)
+    if tau is None:
+        raise ValueError("tau: the design delay (s) is required")
     A, B, D = _validate(A, B, D, tau, mu, max_iter, solver)
     tau, mu, solver = float(tau), float(mu), solver.upper()
     if ccl_solver is not None and (not isinstance(ccl_solver, str)
@@ -585,6 +599,7 @@ def design_ddsfc(
             check=chk, certified=chk.certified, lmi_max_eig=chk.lmi_max_eig,
             iterations=iterations, proved_by=proved_by, solver=solver, delay_margin_s=dm,
             solve_s=solve_s, history=tuple(history), ccl_solver=ccl_solver,
+            platform=platform,
         )
 
     if warm_start:

@@ -54,6 +54,7 @@ from ..analysis.margin import NotStabilisingError, delay_analysis, delay_margin
 from ._bisect import bisect_largest
 from .certificates import CertificateCheck
 from .conditions import CONDITIONS, BlockLayout, block_layout, check_condition, condition_order
+from .designs import LoopDesign
 from .errors import InfeasibleError, NotConvergedError, SoundnessError
 from .lmi import (
     SOLVERS,
@@ -174,8 +175,12 @@ class FixedGainDelay:
 
 
 @dataclass(frozen=True)
-class ConditionDesign:
-    """A gain designed with ``condition`` at delay ``tau`` (s), with its certificate."""
+class ConditionDesign(LoopDesign):
+    """A gain designed with ``condition`` at delay ``tau`` (s), with its certificate.
+
+    ``design.loop(platform=...)`` is the :class:`jacketctl.ClosedLoop` of ``gain`` at the
+    design delay (the design is made from matrices: the platform is given there).
+    """
 
     condition: str
     gain: np.ndarray

@@ -63,7 +63,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cvxpy as cp
 import numpy as np
@@ -71,8 +71,10 @@ import scipy.linalg as sla
 
 from ..analysis.margin import delay_margin
 from ..io.quiet import solver_output_to_stderr
-from ._inputs import plant_arrays
+from ..model.platform import Platform
+from ._inputs import plant_arrays, plant_of
 from .certificates import CertificateCheck, check_sfc
+from .designs import LoopDesign
 
 __all__ = [
     "DesignError",
@@ -113,7 +115,7 @@ except ImportError:  # pragma: no cover - the shared module is absent
 
 
 @dataclass(frozen=True)
-class SFCDesign:
+class SFCDesign(LoopDesign):
     """An SFC gain with its certificate of (8).
 
     Attributes
@@ -148,6 +150,11 @@ class SFCDesign:
         A + B K is not Hurwitz.
     solve_s : float
         Wall time (s) from problem set-up to the certificate verified.
+    platform : Platform or None
+        The platform designed for (``design_sfc(platform)``); None for bare matrices.
+
+    ``design.loop(tau)`` is the :class:`jacketctl.ClosedLoop` of ``gain`` at delay tau (s)
+    (:class:`~jacketctl.synthesis.designs.LoopDesign`).
     """
 
     gain: np.ndarray
@@ -164,6 +171,7 @@ class SFCDesign:
     lmi_max_eig: float
     delay_margin_s: float | None
     solve_s: float
+    platform: Platform | None = field(default=None, repr=False, compare=False)
 
 
 # ------------------------------------------------------------------------ validation
@@ -309,8 +317,8 @@ def _run(A, B, D, mu, objective, c, radius, eps, name):
 # ---------------------------------------------------------------------------- design
 def design_sfc(
     A,
-    B,
-    D,
+    B=None,
+    D=None,
     mu: float = 0.8,
     *,
     objective: str = "feasp",
@@ -322,8 +330,10 @@ def design_sfc(
 
     Parameters
     ----------
-    A : array (n, n)
-        State matrix (1/s), eq. (4).
+    A : array (n, n) or Platform
+        State matrix (1/s), eq. (4); or a :class:`~jacketctl.model.platform.Platform`
+        (B, D omitted, the other arguments by keyword): its matrices, and the design
+        remembers it (``design.loop(tau)``).
     B : array (n,)
         Input vector (state units per N s), eq. (4).
     D : array (n, N)
@@ -358,6 +368,7 @@ def design_sfc(
     DesignError
         Every solver failed.
     """
+    A, B, D, platform = plant_of(A, B, D)
     A, B, D, mu = _validate(A, B, D, mu)
     if objective not in OBJECTIVES:
         raise ValueError(
@@ -443,4 +454,5 @@ def design_sfc(
         lmi_max_eig=float(chk.lmi_max_eig),
         delay_margin_s=None if dm is None else float(dm),
         solve_s=solve_s,
+        platform=platform,
     )

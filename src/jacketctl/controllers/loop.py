@@ -1,0 +1,440 @@
+"""The closed loop as one object: platform + controller + actuator delay.
+
+:class:`ClosedLoop` puts the library's functions behind one object, in the spirit of
+python-control: ``ClosedLoop(platform, K, tau).margin()`` is
+:func:`jacketctl.analysis.margin.delay_margin` of the platform's A, B (eq. (4)) and K,
+``.simulate(...)`` is :func:`jacketctl.simulation.kernel.simulate` (or
+:func:`~jacketctl.controllers.simulate_controller` for a controller law), and the
+:class:`LoopResult` it returns knows its platform, so ``result.metrics(window)`` is
+:func:`jacketctl.simulation.metrics.measure` without the matrices C, s. Nothing is computed
+here that the functions do not compute: the objects only hold the arguments.
+
+The controller is a static gain K (n,) (u = K x, N per unit state), a
+:class:`~jacketctl.controllers.base.ControllerLaw` (LQR, H-infinity, DOFC, ISMC, NLC: the
+exact analyses use the augmented realisation X = [x; xc] of :mod:`.base`, exact for a
+linear law) or a :class:`~jacketctl.controllers.predictor.PredictorController`
+(simulation only).
+
+The designs of :mod:`jacketctl.synthesis` return this object from ``design.loop(tau)``
+(the factory mechanism of :mod:`jacketctl.synthesis.designs`, docs/architecture.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..analysis.margin import (
+    NotStabilisingError,
+    characteristic_roots,
+    delay_margin,
+    loop_stability,
+)
+from ..model.forces import ForceModel
+from ..model.platform import Platform
+from ..model.presets import Preset, force_from_spec, get_preset
+from .base import (
+    ActuatorLimits,
+    ControlledRun,
+    ControllerLaw,
+    controller_delay_analysis,
+    measure_controller,
+    simulate_controller,
+    state_labels,
+)
+from .predictor import PredictorController, PredictorRun, measure_predictor, simulate_predictor
+
+__all__ = ["ClosedLoop", "LoopResult", "PandasMissingError", "loop_from_design"]
+
+
+class PandasMissingError(ImportError):
+    """``to_dataframe`` needs pandas, an optional dependency."""
+
+
+def _pandas():
+    try:
+        import pandas as pd  # optional: only the tables need it
+    except ImportError:
+        raise PandasMissingError("to_dataframe needs pandas: pip install pandas") from None
+    return pd
+
+
+def _delay(tau: Any) -> float:
+    if isinstance(tau, bool):
+        raise ValueError(f"tau: expected a delay in s, got {tau!r}")
+    try:
+        t = float(tau)
+    except (TypeError, ValueError):
+        raise ValueError(f"tau: expected a delay in s, got {tau!r}") from None
+    if not (math.isfinite(t) and t >= 0.0):
+        raise ValueError(f"tau: must be a finite delay >= 0 s, got {tau!r}")
+    return t
+
+
+@dataclass(frozen=True, eq=False)
+class ClosedLoop:
+    """The platform under a controller with actuator delay tau, eq. (3).
+
+    ``ClosedLoop(platform, controller, tau)``; frozen, validated at construction (one-line
+    ``ValueError``).
+
+    Parameters
+    ----------
+    platform : Platform, Preset or str
+        The plant (eqs. (1)-(4)): a :class:`~jacketctl.model.platform.Platform`, a
+        :class:`~jacketctl.model.presets.Preset` or a preset name (``"paper"``,
+        ``"paper-calibrated"``, a preset file). With a preset, ``simulate`` takes its run
+        length and ``force="wave"`` its wave force. Stored as the Platform; the preset in
+        ``preset``.
+    controller : array (n,), ControllerLaw or PredictorController
+        A static gain K, u = K x (N per unit state, n = 2 N + 2 states), or a controller law
+        of :mod:`jacketctl.controllers` (its plant order must be n).
+    tau : float
+        Actuator delay, s (>= 0): the structure receives u(t - tau).
+    preset : Preset or None
+        Set from ``platform`` when that is a preset or a preset name.
+    limits : ActuatorLimits or None
+        Actuator limits applied in ``simulate`` (:class:`~jacketctl.controllers.ActuatorLimits`;
+        not with a predictor). The exact analyses are the unlimited linear loop's.
+    """
+
+    platform: Platform
+    controller: Any
+    tau: float
+    preset: Preset | None = None
+    limits: ActuatorLimits | None = None
+    _gain: np.ndarray | None = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        plat, preset = self.platform, self.preset
+        if isinstance(plat, str):
+            preset = get_preset(plat)  # ConfigError (a ValueError) for an unknown name
+            plat = preset.platform
+        elif isinstance(plat, Preset):
+            preset, plat = plat, plat.platform
+        if not isinstance(plat, Platform):
+            raise ValueError(f"platform: expected a Platform, a Preset or a preset name, got "
+                             f"{type(plat).__name__}")
+        if preset is not None and not isinstance(preset, Preset):
+            raise ValueError(f"preset: expected a Preset or None, got {type(preset).__name__}")
+        n = plat.n_states
+        ctrl = self.controller
+        gain = None
+        if isinstance(ctrl, ControllerLaw):
+            if ctrl.n_plant != n:
+                raise ValueError(f"controller {ctrl.name}: measures a {ctrl.n_plant}-state "
+                                 f"plant, the platform has {n} states")
+        elif isinstance(ctrl, PredictorController):
+            if ctrl.gain.size != n:
+                raise ValueError(f"controller {ctrl.name}: a {ctrl.gain.size}-state model, "
+                                 f"the platform has {n} states")
+            if self.limits is not None:
+                raise ValueError("limits: not supported with a predictor controller")
+        else:
+            try:
+                gain = np.array(ctrl, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"controller: expected a gain K ({n},), a ControllerLaw or a "
+                                 f"PredictorController, got {type(ctrl).__name__}") from None
+            if gain.shape not in ((n,), (1, n)):
+                raise ValueError(f"controller: a gain K needs shape ({n},), got {gain.shape}")
+            gain = gain.reshape(n)
+            if not np.all(np.isfinite(gain)):
+                raise ValueError("controller: gain entries must be finite")
+            gain.setflags(write=False)
+            ctrl = gain
+        if self.limits is not None and not isinstance(self.limits, ActuatorLimits):
+            raise ValueError(f"limits: expected ActuatorLimits or None, got "
+                             f"{type(self.limits).__name__}")
+        object.__setattr__(self, "platform", plat)
+        object.__setattr__(self, "preset", preset)
+        object.__setattr__(self, "controller", ctrl)
+        object.__setattr__(self, "_gain", gain)
+        object.__setattr__(self, "tau", _delay(self.tau))
+
+    # ------------------------------------------------------------------ views
+    @classmethod
+    def from_design(cls, design: Any, tau: float | None = None, platform: Any = None
+                    ) -> ClosedLoop:
+        """The loop of a design's gain (``design.gain`` (n,)) at delay ``tau`` (s).
+
+        tau None: the design's own delay (``design.tau``; an SFC design has none). platform
+        None: the design's (``design.platform``, set when it was designed from a Platform).
+        """
+        return loop_from_design(design, tau, platform)
+
+    @property
+    def gain(self) -> np.ndarray | None:
+        """K (n,), N per unit state, of a static-gain loop; None for a controller law."""
+        return self._gain
+
+    @property
+    def n_states(self) -> int:
+        """n = 2 N + 2, the plant's state count."""
+        return self.platform.n_states
+
+    def with_delay(self, tau: float) -> ClosedLoop:
+        """The same loop at another delay ``tau`` (s)."""
+        return ClosedLoop(self.platform, self.controller, tau, preset=self.preset,
+                          limits=self.limits)
+
+    def _linear_realisation(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(A, B, K) of x' = A x + B K x(t - tau) whose characteristic function is the loop's:
+        the plant's for a gain, the augmented X = [x; xc] of a linear law (.base)."""
+        A, B, D = self.platform.matrices()
+        if self._gain is not None:
+            return A, B, self._gain
+        c = self.controller
+        if isinstance(c, PredictorController):
+            raise ValueError("a predictor loop has no finite-dimensional realisation here: use "
+                             "jacketctl.controllers.mismatch_analysis for its exact stability")
+        if not c.is_linear:
+            raise ValueError(f"{c.name}: a switching law has no exact delay analysis; use "
+                             f"ClosedLoop(platform, law.linearised(), tau) for its small-"
+                             "signal loop")
+        Aa, Ba, _, Ka, _ = c.augmented(A, B, D)
+        return Aa, Ba, Ka
+
+    # ------------------------------------------------------------------ analyses
+    def margin(self) -> float | None:
+        """Exact delay margin, s: the loop is stable for every delay 0 <= tau < margin.
+
+        :func:`jacketctl.analysis.margin.delay_margin` (eq. (22)'s exact counterpart) of
+        A, B, K, or of the augmented realisation of a linear law
+        (:func:`~jacketctl.controllers.controller_delay_analysis`). None: stable for every
+        delay. Independent of ``tau``. Raises ``NotStabilisingError`` (a ``ValueError``) when
+        the delay-free loop is not Hurwitz, ``ValueError`` for a switching law or a
+        predictor.
+        """
+        A, B, K = self._linear_realisation()
+        if self._gain is not None:
+            return delay_margin(A, B, K)
+        res = controller_delay_analysis(*self.platform.matrices()[:2], self.controller)
+        if not res.stable_at_zero:
+            alpha = float(np.max(np.linalg.eigvals(A + np.outer(B, K)).real))
+            raise NotStabilisingError(
+                f"the delay-free loop is not Hurwitz (spectral abscissa {alpha:.6g} 1/s >= 0): "
+                "no delay margin")
+        return res.delay_margin
+
+    def stability(self):
+        """Exact stability at ``tau``: :class:`jacketctl.analysis.margin.LoopStability`
+        (``stable``, ``delay_margin`` s, ``rightmost_root`` 1/s) of
+        :func:`~jacketctl.analysis.margin.loop_stability`."""
+        return loop_stability(*self._linear_realisation(), self.tau)
+
+    def roots(self, n_roots: int = 6) -> np.ndarray:
+        """Rightmost characteristic roots (1/s) at ``tau``, by real part descending.
+
+        :func:`jacketctl.analysis.margin.characteristic_roots` of
+        det(sI - A - B K e^{-s tau}) = 0 (of the augmented realisation for a linear law).
+        Returns a complex array of shape (min(n_roots, available),).
+        """
+        return characteristic_roots(*self._linear_realisation(), self.tau, n_roots=n_roots)
+
+    def statespace(self):
+        """The delay-free loop (tau = 0) as a python-control ``StateSpace``.
+
+        States: x (n,) for a gain, [x; xc] (n + nc,) for a linear law; dynamics A + B K
+        (augmented: Aa + Ba Ka). Inputs: the external force f (N,) through D (eq. (3));
+        outputs: the floor displacements y = C x (n_out,), m. Its poles are eig(A + B K).
+        """
+        import control  # lazy: python-control is only needed here
+
+        A, B, K = self._linear_realisation()
+        _, _, D = self.platform.matrices()
+        C = self.platform.output_matrix()
+        extra = A.shape[0] - D.shape[0]  # the controller's states
+        Dp = np.vstack([D, np.zeros((extra, D.shape[1]))])
+        Cp = np.hstack([C, np.zeros((C.shape[0], extra))])
+        return control.ss(A + np.outer(B, K), Dp, Cp, np.zeros((C.shape[0], D.shape[1])))
+
+    # ------------------------------------------------------------------ simulation
+    def force(self, force: Any = None) -> ForceModel:
+        """The force model of ``force`` for this platform: a ForceModel, a spec string
+        (``"none"``, ``"harmonic:AMP:FREQ:MODE"``, ``"wave"`` (the preset's wave force),
+        ``"wave:..."``, ``"sea:..."``) or None (no force);
+        :func:`jacketctl.model.presets.force_from_spec`."""
+        return force_from_spec(force, self.platform, self.preset)
+
+    def simulate(self, duration: float | None = None, *, force: Any = None, x0: Any = None,
+                 dt: float | None = None) -> LoopResult:
+        """Simulate eq. (3) with this controller and delay.
+
+        Parameters
+        ----------
+        duration : float or None
+            Run length, s (> 0). None: the preset's (``preset.duration_s``); required
+            without a preset.
+        force : ForceModel, str or None
+            External force (:meth:`force`): e.g. ``"wave"`` or ``"harmonic:0.5:1.8:1"``.
+        x0 : array (n,) or None
+            Initial plant state (m, m/s per the state layout; default 0).
+        dt : float or None
+            Step bound, s (default :data:`jacketctl.simulation.kernel.DEFAULT_DT`).
+
+        Returns
+        -------
+        LoopResult
+            The run, bit for bit that of :func:`jacketctl.simulation.kernel.simulate`
+            (a gain), :func:`~jacketctl.controllers.simulate_controller` (a law) or
+            :func:`~jacketctl.controllers.simulate_predictor` (a predictor).
+        """
+        if duration is None:
+            if self.preset is None:
+                raise ValueError("duration: required (s) when the loop has no preset")
+            duration = self.preset.duration_s
+        frc = self.force(force)
+        A, B, D = self.platform.matrices()
+        c = self.controller
+        run: Any
+        if self._gain is not None and self.limits is None:
+            from ..simulation.kernel import simulate  # heavy (numba): only when simulating
+
+            run = simulate(A, B, D, self._gain, self.tau, duration=duration, x0=x0,
+                           force=frc, dt=dt)
+        elif isinstance(c, PredictorController):
+            run = simulate_predictor(A, B, D, c, self.tau, duration=duration, x0=x0,
+                                     force=frc, dt=dt)
+        else:
+            from .base import state_feedback
+
+            law = state_feedback(self._gain) if self._gain is not None else c
+            run = simulate_controller(A, B, D, law, self.tau, duration=duration, x0=x0,
+                                      force=frc, dt=dt, limits=self.limits)
+        return LoopResult(loop=self, run=run, force=frc)
+
+
+def loop_from_design(design: Any, tau: float | None = None, platform: Any = None
+                     ) -> ClosedLoop:
+    """:meth:`ClosedLoop.from_design` (also the factory behind ``design.loop``)."""
+    gain = getattr(design, "gain", None)
+    if gain is None:
+        controller = getattr(design, "controller", None)  # DOFC, ISMC, H-infinity designs
+        if controller is None:
+            raise ValueError(f"{type(design).__name__}: has no gain or controller")
+        gain = controller
+    if tau is None:
+        tau = getattr(design, "tau", None)
+        if tau is None:
+            raise ValueError(f"{type(design).__name__}.loop: give tau (s); the design has no "
+                             "delay of its own")
+    if platform is None:
+        platform = getattr(design, "platform", None)
+        if platform is None:
+            raise ValueError(f"{type(design).__name__}.loop: give platform=; the design was "
+                             "made from bare matrices")
+    return ClosedLoop(platform, gain, tau)
+
+
+@dataclass(frozen=True, eq=False)
+class LoopResult:
+    """One run of a :class:`ClosedLoop`: the kernel's result plus the loop that made it.
+
+    Attributes
+    ----------
+    loop : ClosedLoop
+    run : SimulationResult, ControlledRun or PredictorRun
+        What the simulation function returned (``result`` is the kernel's record).
+    force : ForceModel
+        The force the run used.
+    """
+
+    loop: ClosedLoop
+    run: Any
+    force: ForceModel
+
+    @property
+    def result(self):
+        """The kernel's :class:`~jacketctl.simulation.kernel.SimulationResult` (or the
+        predictor's run), in the augmented state for a controller law."""
+        return self.run.result if isinstance(self.run, (ControlledRun, PredictorRun)) \
+            else self.run
+
+    @property
+    def platform(self) -> Platform:
+        return self.loop.platform
+
+    @property
+    def t(self) -> np.ndarray:
+        """(m,) mesh times, s."""
+        return self.result.t
+
+    @property
+    def x(self) -> np.ndarray:
+        """(m, n) plant states (m, m/s per the state layout of the platform)."""
+        return self.result.x[:, : self.loop.n_states]
+
+    @property
+    def u(self) -> np.ndarray:
+        """(m,) force applied to the structure u(t - tau), N."""
+        return self.result.u
+
+    @property
+    def f(self) -> np.ndarray:
+        """(m, N) external force f(x, t) (units of f in eq. (3))."""
+        return self.result.f
+
+    @property
+    def floors(self) -> np.ndarray:
+        """(m, n_out) floor displacements y = C x, m (``platform.floor_names``)."""
+        return self.x @ self.platform.output_matrix().T
+
+    @property
+    def stroke(self) -> np.ndarray:
+        """(m,) TMD stroke zT - xd, m."""
+        return self.x @ self.platform.stroke_vector()
+
+    @property
+    def diverged(self) -> bool:
+        return bool(self.result.diverged)
+
+    def metrics(self, window: tuple[float, float] | None = None):
+        """Response measures over ``window`` = (a, b), s (default: the whole run).
+
+        A gain or a linear law without limits:
+        :func:`jacketctl.simulation.metrics.measure` with the platform's C and s
+        (:class:`~jacketctl.simulation.metrics.Metrics`: floors_pp (n_out,) m, control_range
+        N, stroke_range m, RMS values). A switching law or limits:
+        :func:`~jacketctl.controllers.measure_controller`; a predictor:
+        :func:`~jacketctl.controllers.predictor.measure_predictor`
+        (:class:`~jacketctl.controllers.ControlMetrics`).
+        """
+        from ..simulation.metrics import measure
+
+        C, s = self.platform.output_matrix(), self.platform.stroke_vector()
+        run = self.run
+        if isinstance(run, PredictorRun):
+            return measure_predictor(run, C, s, window)
+        if isinstance(run, ControlledRun):
+            if not run.controller.is_linear or run.limits.any:
+                return measure_controller(run, C, s, window)
+            N = run.result.x.shape[1]  # the law's states: zero columns in C, s
+            C = np.pad(C, ((0, 0), (0, N - C.shape[1])))
+            s = np.pad(s, (0, N - s.size))
+            return measure(run.result, C, s, window)
+        return measure(run, C, s, window)
+
+    def to_dataframe(self):
+        """The run as a ``pandas.DataFrame``, one row per mesh time.
+
+        Columns: ``t`` (s), the states (``z1``, ``z1'``, ..., ``zT``, ``zT'``), ``u`` (N),
+        ``f1`` .. ``fN``, one ``y_<floor name>`` (m) per floor and ``stroke`` (m). Raises
+        :class:`PandasMissingError` (an ``ImportError``) without pandas.
+        """
+        pd = _pandas()
+        plat = self.platform
+        cols: dict[str, np.ndarray] = {"t": self.t}
+        for j, name in enumerate(state_labels(plat.n_states)):
+            cols[name] = self.x[:, j]
+        cols["u"] = self.u
+        for j in range(self.f.shape[1]):
+            cols[f"f{j + 1}"] = self.f[:, j]
+        y = self.floors
+        for j, name in enumerate(plat.floor_names):
+            cols[f"y_{name}"] = y[:, j]
+        cols["stroke"] = self.stroke
+        return pd.DataFrame(cols)
