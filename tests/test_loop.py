@@ -208,6 +208,19 @@ def test_dynamic_law_uses_the_augmented_loop():
     assert np.array_equal(got.metrics().floors_pp, ref_m.floors_pp)
 
 
+def test_dofc_design_loop():
+    from jacketctl.controllers import controller_delay_analysis
+    from jacketctl.controllers.dofc import design_dofc
+
+    d = design_dofc(PLAT)
+    lp = d.loop(TAU)
+    assert lp.controller is d.controller and lp.controller.n_states == PLAT.n_states
+    assert lp.margin() == controller_delay_analysis(A, B, d.controller).delay_margin
+    got = lp.simulate(3.0, force=FORCE, x0=X0)
+    _same_run(got.result, simulate_controller(A, B, D, d.controller, TAU, duration=3.0,
+                                              x0=X0, force=FORCE).result)
+
+
 def test_switching_law_and_predictor_simulate_but_have_no_exact_margin():
     sw = dataclasses.replace(_filtered_law(), switch_gain=10.0, switch_y=np.ones(6))
     lp = ClosedLoop(PLAT, sw, TAU)

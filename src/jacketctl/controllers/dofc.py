@@ -36,11 +36,13 @@ H-infinity norm by Hamiltonian bisection.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from ..io.quiet import solver_output_to_stderr
+from ..synthesis.designs import LoopDesign
 from .base import ControllerLaw
 from .linear import coordinate_scales, hinf_norm
 
@@ -56,10 +58,11 @@ def displacement_outputs(platform) -> tuple[np.ndarray, tuple[str, ...]]:
 
 
 @dataclass(frozen=True, eq=False)
-class DOFCDesign:
+class DOFCDesign(LoopDesign):
     """controller: the law; gamma: LMI bound; hinf: closed-loop norm w -> z (bisection);
     certified: every numpy check passed; checks: their details; matrices of the scaled
-    certificate (X, Y, Ah, Bh, Ch, T, c)."""
+    certificate (X, Y, Ah, Bh, Ch, T, c); platform: the platform designed for.
+    ``design.loop(tau)``: the :class:`jacketctl.ClosedLoop` of the law at delay tau (s)."""
 
     controller: ControllerLaw
     gamma: float
@@ -67,6 +70,7 @@ class DOFCDesign:
     certified: bool
     checks: dict
     certificate: dict
+    platform: Any = field(default=None, repr=False, compare=False)
 
 
 def _plant(A, B, D, C2, Cz, u_ref, noise):
@@ -156,7 +160,7 @@ def design_dofc(platform, u_ref: float = 5e4, y_ref: float = 0.1, noise: float =
             "gamma": float(g.value)}
     ok, checks = check_dofc(platform, ctrl, cert, u_ref=u_ref, y_ref=y_ref, noise=noise)
     return DOFCDesign(controller=ctrl, gamma=float(g.value), hinf=checks["hinf"],
-                      certified=ok, checks=checks, certificate=cert)
+                      certified=ok, checks=checks, certificate=cert, platform=platform)
 
 
 def check_dofc(platform, ctrl: ControllerLaw, cert: dict, *, u_ref: float, y_ref: float,

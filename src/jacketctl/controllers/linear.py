@@ -32,6 +32,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..io.quiet import solver_output_to_stderr
+from ..synthesis.designs import LoopDesign
 from .base import ControllerLaw, state_feedback
 
 __all__ = [
@@ -169,9 +170,11 @@ def hinf_norm(A, Bw, Cz, rtol: float = 1e-7) -> float:
 
 # ----------------------------------------------------------------- H-infinity SF
 @dataclass(frozen=True, eq=False)
-class HinfSFDesign:
+class HinfSFDesign(LoopDesign):
     """H-infinity state feedback. gamma: the LMI's bound; hinf: the closed loop's norm
-    by :func:`hinf_norm`; X, W: the certificate (K = W X^-1); controller: the law."""
+    by :func:`hinf_norm`; X, W: the certificate (K = W X^-1); controller: the law.
+    ``design.loop(tau, platform)``: the :class:`jacketctl.ClosedLoop` of the gain (designed
+    from matrices: the platform is given there)."""
 
     controller: ControllerLaw
     gain: np.ndarray

@@ -29,10 +29,12 @@ tau * rho / phi of order 1 destroys the sliding mode; that is measured, not hidd
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
+from ..synthesis.designs import LoopDesign
 from .base import ControllerLaw
 
 __all__ = ["ISMCDesign", "design_ismc", "matched_projection", "matched_force_peak"]
@@ -51,9 +53,11 @@ def matched_force_peak(B, D, f_samples) -> float:
 
 
 @dataclass(frozen=True, eq=False)
-class ISMCDesign:
+class ISMCDesign(LoopDesign):
     """controller: the law; nominal: the H-infinity design of K; G: the projection;
-    rho (N), phi (units of sigma, N per N... = N/N * m: G x units), bandwidth rho/phi (rad/s)."""
+    rho (N), phi (units of sigma, N per N... = N/N * m: G x units), bandwidth rho/phi (rad/s);
+    platform: the platform designed for. ``design.loop(tau)``: the
+    :class:`jacketctl.ClosedLoop` of the (switching) law at delay tau (s)."""
 
     controller: ControllerLaw
     nominal: object
@@ -61,6 +65,7 @@ class ISMCDesign:
     rho: float
     phi: float
     bandwidth: float
+    platform: Any = field(default=None, repr=False, compare=False)
 
 
 def design_ismc(platform, rho: float, bandwidth: float = 20.0, u_ref: float = 5e4,
@@ -92,4 +97,5 @@ def design_ismc(platform, rho: float, bandwidth: float = 20.0, u_ref: float = 5e
         info={"rho": rho, "phi": phi, "bandwidth": bandwidth, "nominal_gain": K.tolist(),
               "nominal_gamma": nom.gamma, "nominal_certified": nom.certified},
     )
-    return ISMCDesign(controller=ctrl, nominal=nom, G=G, rho=rho, phi=phi, bandwidth=bandwidth)
+    return ISMCDesign(controller=ctrl, nominal=nom, G=G, rho=rho, phi=phi, bandwidth=bandwidth,
+                      platform=platform)
