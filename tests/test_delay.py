@@ -306,3 +306,21 @@ def test_too_many_crossings_to_list_are_counted_not_listed():
     # an unstable delay-free loop has no margin, and says so
     with pytest.raises(NotStabilisingError, match="not Hurwitz"):
         delay_margin(A_P, B_P, np.array([0, 0, 0, 0, 0, 1e9]))
+
+
+@pytest.mark.parametrize("tau", [1e-300, 1e-50, 1e-12, 1e-9])
+def test_roots_at_tiny_delays_are_the_perturbed_eigenvalues(tau):
+    """Collocation's generator has entries ~ 1/tau: at tiny delays it gave spurious roots
+    (+2.88 1/s at 1e-12 s for a loop whose rightmost root is -1.17). The rightmost roots are
+    eig(A + BK) moved by O(tau), and roots of the characteristic equation."""
+    from jacketctl.analysis.margin import characteristic_roots, loop_stability
+
+    r = characteristic_roots(A_P, B_P, K_SFC, tau, n_roots=4)
+    ev = characteristic_roots(A_P, B_P, K_SFC, 0.0, n_roots=4)
+    assert np.allclose(r, ev, rtol=0, atol=1e-6)
+    A1 = np.outer(B_P, K_SFC)
+    for s in r:
+        M = s * np.eye(6) - A_P - A1 * np.exp(-s * tau)
+        assert abs(np.linalg.det(M)) <= 1e-9 * abs(np.linalg.det(s * np.eye(6) - A_P)) + 1e-9
+    ls = loop_stability(A_P, B_P, K_SFC, tau)
+    assert ls.stable and ls.rightmost_root is None or ls.rightmost_root.real < 0

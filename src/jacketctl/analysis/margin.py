@@ -58,6 +58,7 @@ __all__ = [
     "delay_crossings",
     "characteristic_roots",
     "spectral_abscissa",
+    "SMALL_DELAY",
     "LoopStability",
     "loop_stability",
     "MAX_CROSSINGS",
@@ -623,6 +624,29 @@ def _settled(a: np.ndarray, b: np.ndarray, tol: float, floor: float) -> bool:
     return bool(np.all(d <= np.maximum(tol * (1.0 + np.abs(a)), floor)))
 
 
+#: Below this tau x (largest of |eig(A + BK)|, ||BK||), :func:`characteristic_roots` refines
+#: the eigenvalues of A + BK instead of collocating (the generator is ill-conditioned there).
+SMALL_DELAY = 1e-6
+
+
+def _small_delay_roots(A, A1, tau: float, m: int, refine: bool) -> np.ndarray | None:
+    """The rightmost roots at a tiny delay (tau |loop| < SMALL_DELAY), else None.
+
+    The collocated generator's entries grow like 1/tau, so it loses every digit as tau -> 0
+    (spurious roots of 1e36 1/s at 1e-50 s). The roots that matter are then the eigenvalues
+    of A + BK moved by O(tau); all others lie beyond Re s ~ -log(1/(tau |BK|)) / tau.
+    Newton on the true equation from eig(A + BK).
+    """
+    ev0 = np.linalg.eigvals(A + A1)
+    scale = max(float(np.max(np.abs(ev0))), float(np.linalg.norm(A1, 2)), _EPS)
+    if not tau * scale < SMALL_DELAY:
+        return None
+    cand = _rightmost(ev0, m)
+    if refine:
+        cand = _refine(A, A1, tau, cand, ev0)
+    return _sort_roots(np.concatenate([cand, np.conj(cand[cand.imag > 0])]))
+
+
 def characteristic_roots(
     A,
     B,
@@ -643,7 +667,9 @@ def characteristic_roots(
     A, B, K : arrays (n, n), (n,), (n,)
         As in :func:`delay_analysis`.
     tau : float
-        Delay (s), >= 0. At tau = 0 the result is the eigenvalues of A + BK.
+        Delay (s), >= 0. At tau = 0 the result is the eigenvalues of A + BK; below
+        :data:`SMALL_DELAY` / (the loop's largest rate) they are Newton-refined on the
+        characteristic equation (at most n roots).
     n_roots : int
         How many roots to return (at most n when tau = 0). Conjugate pairs are listed
         with the positive imaginary part first.
@@ -674,6 +700,9 @@ def characteristic_roots(
         return _sort_roots(ev)[:n_roots]
 
     m = n_roots + 4  # a few extra candidates: refinement may reorder the tail
+    small = _small_delay_roots(A, A1, tau, m, refine)
+    if small is not None:
+        return small[:n_roots]
     if n_nodes is not None:
         ev = _collocation_eigs(A, A1, tau, int(n_nodes))
         cand = _rightmost(ev, m)
@@ -797,9 +826,12 @@ def loop_stability(A, B, K, tau: float, *, root: bool = True,
     z: complex | None = None
     if root:
         A1 = np.outer(B, K)
+        small = None if tau == 0.0 else _small_delay_roots(A, A1, tau, 5, True)
         if tau == 0.0 or not np.any(K):
             ev = np.linalg.eigvals(A + A1)
             z = complex(_sort_roots(ev)[0])
+        elif small is not None:
+            z = complex(small[0])
         else:
             # N Chebyshev intervals resolve roots with |s| tau up to about N. For long
             # delays the roots crowd the band |Im s| <= w_top (crossings, poles of L) with
