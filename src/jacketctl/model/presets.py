@@ -13,18 +13,13 @@ writes. Relative paths inside a preset file resolve against that file's director
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from ..io.tomlfile import read_toml
 from .platform import ParameterError, Platform
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 __all__ = ["Preset", "PRESETS", "get_preset", "load_config", "resolve_platform", "ConfigError",
            "load_preset_file", "preset_from_dict", "is_preset_file", "PRESET_SCHEMA",
@@ -336,16 +331,7 @@ def load_preset_file(path: str | Path) -> Preset:
     """Read a preset TOML file (docs/presets.md); relative paths inside it resolve
     against the file's directory. Errors are one-line :class:`ConfigError`."""
     p = Path(path).expanduser()
-    try:
-        text = p.read_bytes()
-    except FileNotFoundError:
-        raise ConfigError(f"preset file not found: {p}") from None
-    except OSError as e:
-        raise ConfigError(f"cannot read preset file {p}: {e.strerror}") from None
-    try:
-        data = tomllib.loads(text.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
-        raise ConfigError(f"{p}: not valid TOML ({str(e).splitlines()[0]})") from None
+    data = read_toml(p, ConfigError, "preset file")
     return preset_from_dict(data, str(p), base_dir=p.resolve().parent, default_name=p.stem)
 
 
@@ -378,16 +364,7 @@ def get_preset(name: str) -> Preset:
 def load_config(path: str | Path) -> dict[str, Any]:
     """Read a flat TOML file into a dict (errors are :class:`ConfigError`)."""
     p = Path(path)
-    try:
-        text = p.read_bytes()
-    except FileNotFoundError:
-        raise ConfigError(f"config file not found: {p}") from None
-    except OSError as e:
-        raise ConfigError(f"cannot read config file {p}: {e.strerror}") from None
-    try:
-        data = tomllib.loads(text.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
-        raise ConfigError(f"{p}: not valid TOML ({e})") from None
+    data = read_toml(p, ConfigError, "config file")
     for k, v in data.items():
         if isinstance(v, dict):
             raise ConfigError(f"{p}: {k}: tables are not allowed, use flat top-level keys")

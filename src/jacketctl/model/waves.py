@@ -55,13 +55,13 @@ mu ||x||, so (5) cannot hold for f itself. The motion-dependent part is bounded 
 which is <= mu ||x|| only on a bounded set of states and only if the linear hydrodynamic
 damping c1 is below mu. :func:`self_excitation` measures the ratio along a trajectory.
 
-This module imports only numpy (and tomllib): parsing ``--force wave`` stays light.
+This module imports only numpy (and tomllib, through jacketctl.io.tomlfile): parsing
+``--force wave`` stays light.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
@@ -69,10 +69,7 @@ from typing import Any
 
 import numpy as np
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
+from ..io.tomlfile import parse_toml
 
 __all__ = [
     "WaveError",
@@ -543,11 +540,7 @@ def load_description(path: str | Path | None = None) -> tuple[WaveSpec, Jacket]:
             text = Path(path).read_bytes()
         except OSError as e:
             raise WaveError(f"cannot read jacket file {src}: {e.strerror}") from None
-    try:
-        data = tomllib.loads(text.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
-        raise WaveError(f"{src}: not valid TOML ({e})") from None
-    return description_from_dict(data, src)
+    return description_from_dict(parse_toml(text, src, WaveError), src)
 
 
 # --------------------------------------------------------------------------- packing

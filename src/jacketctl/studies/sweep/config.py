@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import sys
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,10 +12,7 @@ from typing import Any
 
 import numpy as np
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
+from ...io.tomlfile import read_toml
 
 __all__ = [
     "WAVE_KINDS",
@@ -376,16 +372,7 @@ def config_from_dict(data: dict[str, Any], src: str = "<dict>",
 def load_config(path: str | Path) -> SweepConfig:
     """Read a sweep TOML file (errors are :class:`SweepConfigError`, one line)."""
     p = Path(path)
-    try:
-        text = p.read_bytes()
-    except FileNotFoundError:
-        raise SweepConfigError(f"sweep config not found: {p}") from None
-    except OSError as e:
-        raise SweepConfigError(f"cannot read sweep config {p}: {e.strerror}") from None
-    try:
-        data = tomllib.loads(text.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
-        raise SweepConfigError(f"{p}: not valid TOML ({e})") from None
+    data = read_toml(p, SweepConfigError, "sweep config")
     resolve_preset_path(data, p)
     return config_from_dict(data, str(p), default_name=p.stem)
 
