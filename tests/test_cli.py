@@ -8,22 +8,10 @@ import sys
 import numpy as np
 import pytest
 
-from jacketctl.cli import main
+from cli_run import run, run_json
 from jacketctl.model.presets import PRESETS
 
 PAPER_SFC = "-12218,1066,44527,1782,-4894,-11949"
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def run_json(capsys, *argv):
-    code, out, err = run(capsys, *argv, "--json")
-    assert code == 0, err
-    return json.loads(out)
 
 
 def test_model_json(capsys):

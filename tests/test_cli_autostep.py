@@ -3,23 +3,15 @@ paper model keeps the default step bit for bit."""
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
+from cli_run import run_json
 from jacketctl.cli import main
 from jacketctl.io.gains import parse_gain
 from jacketctl.model.presets import get_preset
 from jacketctl.simulation.kernel import DEFAULT_DT, RK4_STABLE_RADIUS, STEP_SAFETY, auto_step
 
 X0 = "0.1,0,0,0,0,0"
-
-
-def run_json(capsys, *argv):
-    code = main([*argv, "--json"])
-    out, err = capsys.readouterr()
-    assert code == 0, err
-    return json.loads(out)
 
 
 @pytest.mark.parametrize("preset", ["paper", "paper-calibrated"])

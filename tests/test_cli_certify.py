@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
+from cli_run import run, run_json
 from jacketctl.analysis.margin import delay_margin
-from jacketctl.cli import main
 from jacketctl.io.designfile import save_design
 from jacketctl.io.gains import NAMED_GAINS
 from jacketctl.model.presets import PRESETS
@@ -16,18 +16,6 @@ pytestmark = pytest.mark.filterwarnings("ignore:Solution may be inaccurate")
 
 A, B, D = PRESETS["paper"].platform.matrices()
 K = np.asarray(NAMED_GAINS["paper-sfc"], dtype=float)
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def run_json(capsys, *argv, code=0):
-    c, out, err = run(capsys, *argv, "--json")
-    assert c == code, err
-    return json.loads(out)
 
 
 def test_certify_one_delay(capsys):

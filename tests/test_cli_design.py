@@ -5,20 +5,9 @@ import json
 import numpy as np
 import pytest
 
+from cli_run import run, run_json
 from jacketctl.cli import main
 from jacketctl.io.designfile import load_design, save_design
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def run_json(capsys, *argv, code=0):
-    c, out, err = run(capsys, *argv, "--json")
-    assert c == code, err
-    return json.loads(out)
 
 
 @pytest.fixture(scope="module")

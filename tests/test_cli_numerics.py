@@ -8,16 +8,10 @@ import math
 
 import pytest
 
+from cli_run import run
 from jacketctl import cli
-from jacketctl.cli import main
 
 X0 = "0.1,0,0,0,0,0"
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def run_json(capsys, *argv):

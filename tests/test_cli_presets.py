@@ -8,14 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from jacketctl.cli import main
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
+from cli_run import run
 
 # ------------------------------------------------------------------ extreme values
 EXTREMES = [("w1 = 1e308", "w1"), ("mT = 1e-300", "mT"), ("xi1 = 1e6", "xi1"),
