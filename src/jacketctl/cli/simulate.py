@@ -101,17 +101,16 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
 
 
 def _force(spec: str, preset, plat):
-    """The --force model; plain ``wave`` is the preset's wave force."""
-    from ..model.forces import ForceError, parse_force
+    """The --force model (:func:`jacketctl.model.presets.force_from_spec`); plain ``wave``
+    is the preset's wave force."""
+    from ..model.forces import ForceError
+    from ..model.presets import force_from_spec
 
-    if spec.strip() == "wave":
-        try:
-            return preset.wave_force(plat)
-        except ForceError:
-            raise
-        except ValueError as e:
-            raise UserError(f"--force wave: {e}") from None
-    return parse_force(spec, plat.n_modes)
+    try:
+        return force_from_spec(spec, plat, preset)
+    except ForceError as e:
+        msg = str(e)
+        raise UserError(f"--{msg}" if msg.startswith("force wave:") else msg) from None
 
 
 def _simulation_inputs(args, preset, plat):
