@@ -2,7 +2,7 @@
 
 Exit codes: 0 success, 2 user mistake (bad option, file, gain, preset, value),
 3 computation that fails (e.g. a gain that does not stabilise the delay-free loop),
-130 interrupted (Ctrl-C: one line on stderr, see :mod:`jacketctl.quiet`).
+130 interrupted (Ctrl-C: one line on stderr, see :mod:`jacketctl.io.quiet`).
 Every command has ``--json`` (strict JSON: non-finite numbers become ``null``);
 every JSON object carries ``"schema": 1`` and ``"version"``.
 

@@ -104,6 +104,13 @@ CALIBRATED_ONLY = ("parameter set (default: paper-calibrated, the calibrated wav
                     "or a preset file FILE.toml with them")
 
 
+def add_redesign_option(p: argparse.ArgumentParser) -> None:
+    """--redesign of the studies that use the shipped DDSFC design (reproduce, delays)."""
+    p.add_argument("--redesign", action="store_true",
+                   help="design DDSFC anew instead of using the design file shipped with "
+                   "jacketctl (its certificate is re-checked either way)")
+
+
 def add_limit_options(p: argparse.ArgumentParser) -> None:
     """--force-max, --rate-max, --stroke-max (simulate, compare)."""
     p.add_argument("--force-max", default=None, metavar="N",

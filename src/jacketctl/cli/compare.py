@@ -37,7 +37,7 @@ def add_parser(sub: Any) -> None:
 
 
 def cmd_compare(args) -> dict[str, Any]:
-    """Comparison controllers under delay (see :mod:`jacketctl.compare`)."""
+    """Comparison controllers under delay (see :mod:`jacketctl.studies.compare`)."""
     from ..studies.compare import DEFAULT_TAUS, run_compare
 
     taus = DEFAULT_TAUS if args.tau is None else parse_floats(args.tau, "--tau")

@@ -5,7 +5,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from .args import CALIBRATED_ONLY, ComputationError, add_common, refuse_uncalibrated, stderr_log
+from .args import (
+    CALIBRATED_ONLY,
+    ComputationError,
+    add_common,
+    add_redesign_option,
+    refuse_uncalibrated,
+    stderr_log,
+)
 
 
 def add_parser(sub: Any) -> None:
@@ -16,13 +23,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--quick", action="store_true",
                    help="5 ms delay grid for the simulated bounds (instead of 1 ms)")
     p.add_argument("--no-cache", action="store_true", help="redesign instead of using the cache")
-    p.add_argument("--redesign", action="store_true",
-                   help="design DDSFC anew instead of using the design file shipped with "
-                   "jacketctl (its certificate is re-checked either way)")
+    add_redesign_option(p)
 
 
 def cmd_delays(args) -> dict[str, Any]:
-    """Delay tolerance of every design (see :mod:`jacketctl.delays`)."""
+    """Delay tolerance of every design (see :mod:`jacketctl.studies.delay_conditions`)."""
     from ..studies.delay_conditions import DelaysSettings, run_delays
 
     refuse_uncalibrated("delays", args.preset)

@@ -11,6 +11,7 @@ from .args import (
     ComputationError,
     UserError,
     add_common,
+    add_redesign_option,
     refuse_uncalibrated,
     stderr_log,
 )
@@ -26,13 +27,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--quick", action="store_true",
                    help="5 ms delay grids for the simulated bounds (instead of 1 ms)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    p.add_argument("--redesign", action="store_true",
-                   help="design DDSFC anew instead of using the design file shipped with "
-                   "jacketctl (its certificate is re-checked either way)")
+    add_redesign_option(p)
 
 
 def cmd_reproduce(args) -> dict[str, Any]:
-    """The source's Section 5 end to end (see :mod:`jacketctl.reproduce`)."""
+    """The source's Section 5 end to end (see :mod:`jacketctl.studies.reproduce`)."""
     from ..studies.reproduce import ReproduceSettings, run_reproduce
 
     refuse_uncalibrated("reproduce", args.preset)

@@ -59,7 +59,7 @@ def add_parser(sub: Any) -> None:
 
 
 def cmd_sweep(args) -> dict[str, Any]:
-    """Run or resume a sweep (see :mod:`jacketctl.sweep`)."""
+    """Run or resume a sweep (see :mod:`jacketctl.studies.sweep`)."""
     from ..studies.sweep import copy_config, load_config, run_sweep
 
     if args.scheduler is not None and args.backend != "dask":
