@@ -13,17 +13,21 @@ writes. Relative paths inside a preset file resolve against that file's director
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
-from ..io.tomlfile import read_toml
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
+
+from ..io.tomlfile import NonNegative, Number, Positive, Section, key_error, read_toml, validate
 from .platform import ParameterError, Platform
 
 __all__ = ["Preset", "PRESETS", "get_preset", "load_config", "resolve_platform", "ConfigError",
            "load_preset_file", "preset_from_dict", "is_preset_file", "PRESET_SCHEMA",
-           "force_from_spec"]
+           "force_from_spec", "PresetFileSchema", "OverrideSchema", "WaveSettings",
+           "OverrideError", "WAVE_KEYS"]
 
 
 class ConfigError(ValueError):
@@ -142,16 +146,6 @@ PRESET_FILES: dict[str, str] = {"paper-calibrated": "preset_paper_calibrated.tom
 #: The ``schema`` value of a preset file (docs/presets.md).
 PRESET_SCHEMA = "jacketctl.preset/1"
 
-_TOP_KEYS = ("schema", "name", "base", "description", "generated_by", "duration_s",
-             "window_s", "mu", "platform", "wave", "calibration")
-#: ``[wave]`` keys of a preset file: ``source`` (a jacket description TOML) and the
-#: overrides of :meth:`jacketctl.model.forces.MorisonWave.from_source` (``phi`` comes from the
-#: platform).
-WAVE_KEYS = ("source", "height", "depth", "wavelength", "wavenumber", "frequency", "current",
-             "rho", "g", "kinematics", "diameter", "cd", "cm", "tmd_elevation",
-             "quadrature_points")
-
-
 def force_from_spec(spec, platform: Platform, preset: Preset | None = None):
     """The force model a ``--force`` spec names, for ``platform`` (N modes).
 
@@ -199,91 +193,199 @@ def is_preset_file(name: str) -> bool:
     return "/" in name or "\\" in name or name.lower().endswith(".toml")
 
 
-def _number(src: str, key: str, v: Any, *, positive: bool = False) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ConfigError(f"{src}: {key}: expected a number, got {v!r}")
-    f = float(v)
-    if not math.isfinite(f):
-        raise ConfigError(f"{src}: {key}: must be a finite number, got {v!r}")
-    if positive and f <= 0.0:
-        raise ConfigError(f"{src}: {key}: must be > 0, got {f:g}")
-    return f
+_MODE_KEY = re.compile(r"(w|xi|phi)[1-9][0-9]*")
+_MODE_KEYS_HELP = "w<i>, xi<i>, phi<i> for mode i"
 
 
-def _table(src: str, data: dict[str, Any], key: str) -> dict[str, Any]:
-    v = data.get(key, {})
-    if not isinstance(v, dict):
-        raise ConfigError(f"{src}: {key}: expected a table [{key}], got {v!r}")
-    return dict(v)
+class OverrideError(ConfigError, ParameterError):
+    """A value of a ``--config`` file (or a preset's ``[platform]``) that the schema refuses:
+    both a bad configuration file and a bad parameter."""
+
+
+class OverrideSchema(BaseModel):
+    """A flat platform override: the ``--config FILE`` layout and a preset file's
+    ``[platform]`` table (SI units). Per mode i: ``w<i>`` (rad/s, > 0), ``xi<i>`` (-, >= 0),
+    ``phi<i>`` (-, finite); N, the number of modes, is the largest i with ``w<i>``. Every key
+    is optional: what is not given keeps the preset's value. No tables; unknown keys are
+    errors. Physical admissibility (docs/presets.md, "Admissible range") is checked when the
+    platform is built."""
+
+    model_config = ConfigDict(
+        extra="allow", frozen=True,
+        json_schema_extra={"patternProperties": {
+            "^w[1-9][0-9]*$": {"type": "number", "exclusiveMinimum": 0,
+                               "description": "natural frequency of mode i, rad/s"},
+            "^xi[1-9][0-9]*$": {"type": "number", "minimum": 0,
+                                "description": "damping ratio of mode i, -"},
+            "^phi[1-9][0-9]*$": {"type": "number",
+                                 "description": "mode-i shape value at the TMD, eq. (1), -"},
+        }})
+    #: the per-mode keys ``w<i>``, ``xi<i>``, ``phi<i>`` (finite numbers)
+    __pydantic_extra__: dict[str, Number] = Field(init=False)
+
+    wT: Positive | None = Field(None, description="TMD natural frequency, rad/s (> 0)")
+    xiT: NonNegative | None = Field(None, description="TMD damping ratio, - (>= 0)")
+    mT: Positive | None = Field(None, description="TMD mass, kg (> 0)")
+    KT: Positive | None = Field(
+        None, description="TMD stiffness as it enters the structure rows of eq. (1), N/m (> 0)")
+    CT: NonNegative | None = Field(
+        None, description="TMD damping as it enters the structure rows of eq. (1), N s/m (>= 0)")
+    floors: list[list[Number]] | None = Field(
+        None, description="output map, one row of N values per floor: floor j's displacement "
+        "(m) is sum_i floors[j][i] z_i; default: one output, the structure at the TMD (phi)")
+    floor_names: list[str] | None = Field(
+        None, description="output names, one per row of floors")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _flat_keys(cls, data: Any) -> Any:
+        if isinstance(data, dict):
+            for k, v in data.items():
+                if isinstance(v, dict):
+                    raise key_error(k, "tables are not allowed, use flat top-level keys")
+                if k not in cls.model_fields and not _MODE_KEY.fullmatch(str(k)):
+                    known = ", ".join(cls.model_fields)
+                    raise key_error(k, f"unknown key (known: {known}, {_MODE_KEYS_HELP})")
+        return data
+
+    @model_validator(mode="after")
+    def _mode_values(self) -> OverrideSchema:
+        for k, v in (self.__pydantic_extra__ or {}).items():
+            if k.startswith("w") and v <= 0.0:
+                raise key_error(k, f"must be > 0, got {v:g}")
+            if k.startswith("xi") and v < 0.0:
+                raise key_error(k, f"must be >= 0, got {v:g}")
+        return self
+
+    def flat(self) -> dict[str, Any]:
+        """The keys given, in :meth:`Platform.from_flat`'s spelling."""
+        return self.model_dump(exclude_none=True)
+
+
+def _count_ge1(v: Any) -> Any:
+    return int(v) if isinstance(v, float) and v.is_integer() else v
+
+
+class WaveSettings(Section):
+    """A preset file's ``[wave]`` table: the Morison wave force of ``--force wave``
+    (:meth:`jacketctl.model.forces.MorisonWave.from_source`); SI units; what is not given
+    comes from the jacket description. The mode shapes' scale at the TMD comes from the
+    platform's ``phi``."""
+
+    source: str | None = Field(
+        None, description="jacket/wave description TOML (path), relative to the preset file; "
+        "default: the packaged jacket_paper.toml. Its [[modes]] must number N")
+    kinematics: Literal["engineering", "potential"] | None = Field(
+        None, description="form of the velocity amplitude U(s) (module jacketctl.model.waves)")
+    height: Positive | None = Field(None, description="wave height H, m (> 0)")
+    depth: Positive | None = Field(None, description="water depth h, m (> 0)")
+    wavelength: Positive | None = Field(
+        None, description="wavelength, m (> 0; sets k = 2 pi / wavelength)")
+    wavenumber: Positive | None = Field(None, description="wave number k, 1/m (> 0)")
+    frequency: Positive | None = Field(None, description="wave frequency w, rad/s (> 0)")
+    current: Number | None = Field(None, description="uniform current U_ow, m/s")
+    rho: Positive | None = Field(None, description="water density, kg/m^3 (> 0)")
+    g: Positive | None = Field(None, description="gravity, m/s^2 (> 0)")
+    diameter: Positive | None = Field(None, description="effective leg diameter D, m (> 0)")
+    cd: NonNegative | None = Field(None, description="Morison drag coefficient, - (>= 0)")
+    cm: NonNegative | None = Field(None, description="Morison inertia coefficient, - (>= 0)")
+    tmd_elevation: Positive | None = Field(
+        None, description="height of the TMD above the seabed, m (> 0; mode shapes are "
+        "scaled to phi there)")
+    quadrature_points: Annotated[int, BeforeValidator(_count_ge1), Field(strict=True, ge=1)] \
+        | None = Field(None, description="Gauss-Legendre nodes over the depth (>= 1)")
+
+
+def _start_end(v: Any) -> Any:
+    if not isinstance(v, (list, tuple)) or len(v) != 2:
+        raise ValueError(f"expected [start, end] in s, got {v!r}")
+    return v
+
+
+class PresetFileSchema(Section):
+    """A preset file (``jacketctl.preset/1``, docs/presets.md): a base preset, platform
+    overrides, the measuring choices, the wave force's settings and calibration provenance.
+    SI units. Unknown keys are errors at every level except ``[calibration]``."""
+
+    schema_: Literal[PRESET_SCHEMA] = Field(  # type: ignore[valid-type]
+        PRESET_SCHEMA, alias="schema", description="file format and version")
+    name: str | None = Field(
+        None, description="shown in outputs (\"preset\" in JSON); default: the file's stem")
+    base: str = Field(
+        "paper", description="built-in preset the file starts from: its platform, duration_s, "
+        "mu, window_s apply unless the file gives them; \"none\": start from nothing (then "
+        "[platform] must be complete and duration_s, mu are required)")
+    description: str | None = Field(None, description="one line for humans")
+    generated_by: str | None = Field(
+        None, description="provenance, e.g. \"jacketctl 0.1.0 calibrate\"; not interpreted")
+    duration_s: Positive | None = Field(
+        None, description="default run length, s (> 0); required with base = \"none\"")
+    window_s: Annotated[tuple[Number, Number], BeforeValidator(_start_end)] | None = Field(
+        None, description="default measuring window [start, end], s, with 0 <= start < end "
+        "<= duration_s; default: the base's (none: the whole run)")
+    mu: Positive | None = Field(
+        None, description="bound of the motion-dependent force, eq. (5), - (> 0); required "
+        "with base = \"none\"")
+    platform: OverrideSchema = Field(
+        default_factory=OverrideSchema,
+        description="platform values overriding the base's key by key (the --config keys)")
+    wave: WaveSettings | None = Field(None, description="the wave force's settings")
+    calibration: dict[str, Any] | None = Field(
+        None, description="provenance of calibrated values; free form, not interpreted")
+
+    @field_validator("base")
+    @classmethod
+    def _known_base(cls, v: str) -> str:
+        if v != "none" and v not in PRESETS:
+            raise ValueError(f"unknown preset {v!r} (built-in: {', '.join(PRESETS)}, or "
+                             "'none')")
+        return v
+
+    @model_validator(mode="after")
+    def _complete(self) -> PresetFileSchema:
+        base = None if self.base == "none" else PRESETS[self.base]
+        if base is None:
+            for k in ("duration_s", "mu"):
+                if getattr(self, k) is None:
+                    raise key_error(k, "missing (required with base = 'none')")
+        duration = self.duration_s if self.duration_s is not None else base.duration_s
+        if self.window_s is not None:
+            a, b = self.window_s
+            if not 0.0 <= a < b <= duration:
+                raise key_error("window_s", f"need 0 <= start < end <= duration_s "
+                                f"({duration:g} s), got [{a:g}, {b:g}]")
+        return self
+
+
+#: ``[wave]`` keys of a preset file: ``source`` (a jacket description TOML) and the
+#: overrides of :meth:`jacketctl.model.forces.MorisonWave.from_source` (``phi`` comes from the
+#: platform).
+WAVE_KEYS = tuple(WaveSettings.model_fields)
 
 
 def preset_from_dict(data: dict[str, Any], src: str = "<dict>",
                      base_dir: str | Path | None = None, default_name: str = "preset") -> Preset:
-    """A preset from its TOML layout (docs/presets.md): ``base`` preset + ``[platform]``
-    flat overrides, ``duration_s``, ``window_s``, ``mu``, ``[wave]`` settings,
-    ``[calibration]`` provenance.
+    """A preset from its TOML layout (docs/presets.md, :class:`PresetFileSchema`): ``base``
+    preset + ``[platform]`` flat overrides, ``duration_s``, ``window_s``, ``mu``, ``[wave]``
+    settings, ``[calibration]`` provenance.
 
     ``base_dir``: where a relative ``wave.source`` is looked up (the preset file's
     directory; None: the package's data directory). Every error is a one-line
     :class:`ConfigError` naming ``src`` and the key.
     """
-    if not isinstance(data, dict):
-        raise ConfigError(f"{src}: expected a TOML table")
-    for k in data:
-        if k not in _TOP_KEYS:
-            raise ConfigError(f"{src}: {k}: unknown key (known: {', '.join(_TOP_KEYS)})")
-    schema = data.get("schema", PRESET_SCHEMA)
-    if schema != PRESET_SCHEMA:
-        raise ConfigError(f"{src}: schema: expected {PRESET_SCHEMA!r}, got {schema!r}")
-    for k in ("name", "base", "description", "generated_by"):
-        if k in data and not isinstance(data[k], str):
-            raise ConfigError(f"{src}: {k}: expected a string, got {data[k]!r}")
-    base_name = data.get("base", "paper")
-    if base_name == "none":
-        base = None
-        for k in ("duration_s", "mu"):
-            if k not in data:
-                raise ConfigError(f"{src}: {k}: missing (required with base = 'none')")
-    elif base_name in PRESETS:
-        base = PRESETS[base_name]
-    else:
-        raise ConfigError(f"{src}: base: unknown preset {base_name!r} (built-in: "
-                          f"{', '.join(PRESETS)}, or 'none')")
-    plat_keys = _table(src, data, "platform")
-    names = plat_keys.get("floor_names")
-    if names is not None and (not isinstance(names, list)
-                              or not all(isinstance(x, str) for x in names)):
-        raise ConfigError(f"{src}: platform.floor_names: expected a list of strings, "
-                          f"got {names!r}")
+    doc = validate(PresetFileSchema, data, src, ConfigError)
+    base = None if doc.base == "none" else PRESETS[doc.base]
     flat = {} if base is None else base.platform.to_flat()
-    flat.update(plat_keys)
+    flat.update(doc.platform.flat())
     try:
         platform = Platform.from_flat(flat)
     except ParameterError as e:
         raise ConfigError(f"{src}: platform.{e}") from None
-    duration = (_number(src, "duration_s", data["duration_s"], positive=True)
-                if "duration_s" in data else base.duration_s)  # type: ignore[union-attr]
-    mu = (_number(src, "mu", data["mu"], positive=True) if "mu" in data
-          else base.mu)  # type: ignore[union-attr]
-    window = None if base is None else base.window_s
-    if "window_s" in data:
-        w = data["window_s"]
-        if not isinstance(w, list) or len(w) != 2:
-            raise ConfigError(f"{src}: window_s: expected [start, end] in s, got {w!r}")
-        a, b = (_number(src, "window_s", v) for v in w)
-        if not 0.0 <= a < b <= duration:
-            raise ConfigError(f"{src}: window_s: need 0 <= start < end <= duration_s "
-                              f"({duration:g} s), got [{a:g}, {b:g}]")
-        window = (a, b)
-    wave = _table(src, data, "wave")
-    for k, v in wave.items():
-        if k not in WAVE_KEYS:
-            raise ConfigError(f"{src}: wave.{k}: unknown key (known: {', '.join(WAVE_KEYS)})")
-        if k in ("source", "kinematics"):
-            if not isinstance(v, str):
-                raise ConfigError(f"{src}: wave.{k}: expected a string, got {v!r}")
-        else:
-            _number(src, f"wave.{k}", v)
+    duration = doc.duration_s if doc.duration_s is not None else base.duration_s  # type: ignore[union-attr]
+    mu = doc.mu if doc.mu is not None else base.mu  # type: ignore[union-attr]
+    window = doc.window_s if doc.window_s is not None else (
+        None if base is None else base.window_s)
+    wave = {} if doc.wave is None else doc.wave.model_dump(exclude_none=True)
     if "source" in wave:
         sp = Path(wave["source"]).expanduser()
         if not sp.is_absolute():
@@ -293,20 +395,17 @@ def preset_from_dict(data: dict[str, Any], src: str = "<dict>",
         if not sp.is_file():
             raise ConfigError(f"{src}: wave.source: jacket description not found: {sp}")
         wave["source"] = str(sp.resolve())
-    calibration = data.get("calibration")
-    if calibration is not None and not isinstance(calibration, dict):
-        raise ConfigError(f"{src}: calibration: expected a table [calibration]")
     preset = Preset(
-        name=str(data.get("name", default_name)),
+        name=doc.name if doc.name is not None else default_name,
         platform=platform,
         duration_s=duration,
         mu=mu,
-        description=str(data.get("description", "")),
-        window_s=window,
+        description=doc.description or "",
+        window_s=None if window is None else (float(window[0]), float(window[1])),
         wave=wave,
-        calibration=calibration,
+        calibration=None if doc.calibration is None else dict(doc.calibration),
     )
-    if data.get("wave") is not None:
+    if doc.wave is not None:
         # Check the wave settings now, so that a typo fails here, naming the file.
         from .forces import ForceError
 
@@ -362,13 +461,13 @@ def get_preset(name: str) -> Preset:
 
 
 def load_config(path: str | Path) -> dict[str, Any]:
-    """Read a flat TOML file into a dict (errors are :class:`ConfigError`)."""
+    """Read a flat TOML override file (:class:`OverrideSchema`) into a dict: the keys it
+    gives, numbers as float. A value the schema refuses raises :class:`OverrideError` (a
+    :class:`ConfigError` and a ``ParameterError``), a missing or invalid file
+    :class:`ConfigError`; one line naming the file and the key."""
     p = Path(path)
     data = read_toml(p, ConfigError, "config file")
-    for k, v in data.items():
-        if isinstance(v, dict):
-            raise ConfigError(f"{p}: {k}: tables are not allowed, use flat top-level keys")
-    return data
+    return validate(OverrideSchema, data, str(p), OverrideError).flat()
 
 
 def resolve_platform(preset: str = "paper", config: str | Path | None = None) -> Platform:
