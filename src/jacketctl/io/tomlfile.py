@@ -26,7 +26,7 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 __all__ = ["parse_toml", "read_toml", "validate", "key_error", "error_message", "Section",
-           "Number", "Positive", "NonNegative", "Count", "one_or_more"]
+           "Number", "Positive", "NonNegative", "Count", "PositiveCount", "one_or_more"]
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -70,16 +70,18 @@ Positive = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0)]
 NonNegative = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0)]
 #: An integer >= 0 (an integral float such as 2.0 passes; a bool does not).
 Count = Annotated[int, BeforeValidator(_integral), Field(strict=True, ge=0)]
+#: An integer >= 1.
+PositiveCount = Annotated[int, BeforeValidator(_integral), Field(strict=True, ge=1)]
 
 
 def _as_list(v: Any) -> Any:
     return list(v) if isinstance(v, (list, tuple)) else [v]
 
 
-def one_or_more(item: Any) -> Any:
-    """A list of ``item`` where a single value stands for a list of one (``tau_s = 0.02``
-    is ``tau_s = [0.02]``)."""
-    return Annotated[list[item], BeforeValidator(_as_list)]
+def one_or_more(item: Any, min_length: int = 1) -> Any:
+    """A list of ``item`` (at least ``min_length``) where a single value stands for a list
+    of one (``tau_s = 0.02`` is ``tau_s = [0.02]``)."""
+    return Annotated[list[item], BeforeValidator(_as_list), Field(min_length=min_length)]
 
 
 class Section(BaseModel):
@@ -194,12 +196,17 @@ def _describe(err: dict[str, Any], keys: list[str], schema: type[BaseModel]) -> 
 
 
 def error_message(exc: ValidationError, data: Any, schema: type[BaseModel],
-                  src: str | None = None) -> str:
+                  src: str | None = None, at: str = "", src_last: bool = False) -> str:
     """One line for pydantic's ``exc`` raised checking ``data`` against ``schema``:
-    ``SRC: KEY: WHAT`` for the first error, ``(and N more)`` when there are more."""
+    ``SRC: KEY: WHAT`` for the first error, ``(and N more)`` when there are more
+    (``src_last``: ``KEY: WHAT (in SRC)``, the message starting with the key). ``at``: the key
+    path of ``data`` inside its file (``"wave"`` for a ``[wave]`` table checked on its own),
+    put before every key."""
     errors = exc.errors(include_url=False)
     first = errors[0]
     path, keys = _where(tuple(first["loc"]), data)
+    if at:
+        path = f"{at}.{path}" if path else at
     if first["type"] == "jacketctl_key":
         ctx = first.get("ctx") or {}
         sub = str(ctx.get("key", ""))
@@ -209,18 +216,22 @@ def error_message(exc: ValidationError, data: Any, schema: type[BaseModel],
     else:
         what = _describe(first, keys, schema)
     msg = f"{path}: {what}" if path else what
-    if src:
+    notes = [f"and {len(errors) - 1} more"] if len(errors) > 1 else []
+    if src and src_last:
+        notes.append(f"in {src}")
+    elif src:
         msg = f"{src}: {msg}"
-    if len(errors) > 1:
-        msg += f" (and {len(errors) - 1} more)"
+    if notes:
+        msg += f" ({', '.join(notes)})"
     return " ".join(msg.split("\n"))
 
 
 def validate(schema: type[M], data: Any, src: str | None, error: type[Exception],
-             context: dict[str, Any] | None = None) -> M:
-    """``data`` (a parsed TOML document) checked against ``schema``; an invalid document
-    raises ``error`` with one line naming ``src`` and the key (:func:`error_message`)."""
+             at: str = "", src_last: bool = False) -> M:
+    """``data`` (a parsed TOML document, or the table at key path ``at`` of one) checked
+    against ``schema``; an invalid document raises ``error`` with one line naming ``src``
+    and the key (:func:`error_message`)."""
     try:
-        return schema.model_validate(data, context=context)
+        return schema.model_validate(data)
     except ValidationError as e:
-        raise error(error_message(e, data, schema, src)) from None
+        raise error(error_message(e, data, schema, src, at, src_last)) from None

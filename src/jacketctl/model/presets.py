@@ -21,7 +21,16 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
 
-from ..io.tomlfile import NonNegative, Number, Positive, Section, key_error, read_toml, validate
+from ..io.tomlfile import (
+    NonNegative,
+    Number,
+    Positive,
+    PositiveCount,
+    Section,
+    key_error,
+    read_toml,
+    validate,
+)
 from .platform import ParameterError, Platform
 
 __all__ = ["Preset", "PRESETS", "get_preset", "load_config", "resolve_platform", "ConfigError",
@@ -262,10 +271,6 @@ class OverrideSchema(BaseModel):
         return self.model_dump(exclude_none=True)
 
 
-def _count_ge1(v: Any) -> Any:
-    return int(v) if isinstance(v, float) and v.is_integer() else v
-
-
 class WaveSettings(Section):
     """A preset file's ``[wave]`` table: the Morison wave force of ``--force wave``
     (:meth:`jacketctl.model.forces.MorisonWave.from_source`); SI units; what is not given
@@ -292,8 +297,8 @@ class WaveSettings(Section):
     tmd_elevation: Positive | None = Field(
         None, description="height of the TMD above the seabed, m (> 0; mode shapes are "
         "scaled to phi there)")
-    quadrature_points: Annotated[int, BeforeValidator(_count_ge1), Field(strict=True, ge=1)] \
-        | None = Field(None, description="Gauss-Legendre nodes over the depth (>= 1)")
+    quadrature_points: PositiveCount | None = Field(
+        None, description="Gauss-Legendre nodes over the depth (>= 1)")
 
 
 def _start_end(v: Any) -> Any:

@@ -1,18 +1,30 @@
 """The sweep's configuration: the TOML layout (see :mod:`jacketctl.studies.sweep`), its
-validation (every error a one-line :class:`SweepConfigError` naming the field) and loading."""
+schema (:class:`SweepFileSchema`, pydantic; every error a one-line :class:`SweepConfigError`
+naming the file and the key) and the configuration objects built from it."""
 
 from __future__ import annotations
 
 import itertools
-import math
-from collections.abc import Iterable
-from dataclasses import dataclass, field
+import typing
+from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import BeforeValidator, Field, StrictBool, field_validator, model_validator
 
-from ...io.tomlfile import read_toml
+from ...io.tomlfile import (
+    Count,
+    NonNegative,
+    Number,
+    Positive,
+    PositiveCount,
+    Section,
+    key_error,
+    one_or_more,
+    read_toml,
+    validate,
+)
 
 __all__ = [
     "WAVE_KINDS",
@@ -24,62 +36,257 @@ __all__ = [
     "MonteCarlo",
     "DesignSettings",
     "SweepConfig",
+    "SweepFileSchema",
+    "GridSchema",
+    "WaveSchema",
+    "MonteCarloSchema",
+    "DesignSchema",
     "config_from_dict",
     "load_config",
     "resolve_preset_path",
 ]
 
-WAVE_KINDS = ("regular", "jonswap", "pm", "none")
-REDESIGN = ("mu", "platform", "tau")
+WaveKind = Literal["regular", "jonswap", "pm", "none"]
+Redesign = Literal["mu", "platform", "tau"]
+RangeAxis = Literal["tau_s", "height_m", "frequency_rad_s", "hs_m", "tp_s", "gamma"]
+WAVE_KINDS: tuple[str, ...] = typing.get_args(WaveKind)
+REDESIGN: tuple[str, ...] = typing.get_args(Redesign)
 DESIGNED = ("sfc", "ddsfc")
-RANGE_AXES = ("tau_s", "height_m", "frequency_rad_s", "hs_m", "tp_s", "gamma")
+RANGE_AXES: tuple[str, ...] = typing.get_args(RangeAxis)
 
 
 class SweepConfigError(ValueError):
     """A sweep configuration that is not valid (the message names the field)."""
 
 
-# ------------------------------------------------------------------ validation helpers
-def _num(name: str, v: Any, *, lo: float | None = None, strict: bool = False) -> float:
-    if isinstance(v, bool):
-        raise SweepConfigError(f"{name}: expected a number, got {v!r}")
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise SweepConfigError(f"{name}: expected a number, got {v!r}") from None
-    if not math.isfinite(f):
-        raise SweepConfigError(f"{name}: must be finite, got {v!r}")
-    if lo is not None and (f <= lo if strict else f < lo):
-        raise SweepConfigError(f"{name}: must be {'>' if strict else '>='} {lo:g}, got {f:g}")
-    return f
+# ------------------------------------------------------------------ the file's schema
+def _pair(what: str):
+    def check(v: Any) -> Any:
+        if not isinstance(v, (list, tuple)) or len(v) != 2:
+            raise ValueError(f"expected {what}, got {v!r}")
+        return v
+    return BeforeValidator(check)
 
 
-def _int(name: str, v: Any, lo: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or int(v) != v:
-        raise SweepConfigError(f"{name}: expected an integer, got {v!r}")
-    if int(v) < lo:
-        raise SweepConfigError(f"{name}: must be >= {lo}, got {int(v)}")
-    return int(v)
+class GridSchema(Section):
+    """``[grid]``: the Cartesian product of controllers, delays and design mu. A single
+    value stands for a list of one."""
+
+    controller: one_or_more(str) = Field(  # type: ignore[valid-type]
+        ["paper-sfc"], description="controllers: paper-sfc, sfc, ddsfc, passive, a gain "
+        "file or \"k1,...,k6\" (6 gains)")
+    tau_s: one_or_more(NonNegative) = Field(  # type: ignore[valid-type]
+        [0.0], description="actuator delays, s (>= 0)")
+    mu: one_or_more(Positive) | None = Field(  # type: ignore[valid-type]
+        None, description="bound of eq. (5), - (> 0): enters the designs only (default: "
+        "the preset's)")
+
+    @model_validator(mode="after")
+    def _distinct(self) -> GridSchema:
+        ctl = [c.strip() for c in self.controller]
+        if len(set(ctl)) != len(ctl):
+            raise key_error("controller", "listed twice")
+        return self
 
 
-def _list(name: str, v: Any) -> list:
-    if isinstance(v, (list, tuple)):
-        if not v:
-            raise SweepConfigError(f"{name}: must not be empty")
-        return list(v)
-    return [v]
+class WaveSchema(Section):
+    """``[wave]``: the sea-state axes of the grid (a single value stands for a list of
+    one)."""
+
+    kind: WaveKind = Field(
+        "regular", description="regular: the preset's Morison wave with height_m, "
+        "frequency_rad_s varied; jonswap / pm: an irregular sea (JONSWAP, Pierson-Moskowitz); "
+        "none: no force")
+    height_m: one_or_more(Positive) | None = Field(  # type: ignore[valid-type]
+        None, description="regular wave heights H, m (> 0; default: the preset's)")
+    frequency_rad_s: one_or_more(Positive) | None = Field(  # type: ignore[valid-type]
+        None, description="regular wave frequencies w, rad/s (> 0; default: the preset's)")
+    wavenumber: Literal["preset", "dispersion"] = Field(
+        "preset", description="preset: keep the preset's wavelength (as the source pairs it); "
+        "dispersion: k from linear dispersion for each frequency")
+    hs_m: one_or_more(Positive) | None = Field(  # type: ignore[valid-type]
+        None, description="irregular sea: significant wave heights Hs, m (> 0)")
+    tp_s: one_or_more(Positive) | None = Field(  # type: ignore[valid-type]
+        None, description="irregular sea: peak periods Tp, s (> 0)")
+    gamma: one_or_more(Annotated[float, Field(strict=True, allow_inf_nan=False, ge=1)]) = \
+        Field([3.3], description="JONSWAP peak enhancement factors, - (>= 1)")  # type: ignore[valid-type]
+    seed: one_or_more(Count) = Field(  # type: ignore[valid-type]
+        [0], description="phase seeds of the irregular seas (integers >= 0)")
+    components: PositiveCount = Field(64, description="Airy components per irregular sea")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> WaveSchema:
+        irregular = self.kind in ("jonswap", "pm")
+        if irregular and not (self.hs_m and self.tp_s):
+            raise key_error("hs_m", f"an irregular sea ({self.kind}) needs hs_m and tp_s")
+        if self.kind == "pm" and self.gamma != [3.3] and set(self.gamma) != {1.0}:
+            raise key_error("gamma", "Pierson-Moskowitz has no peak enhancement")
+        if self.kind != "regular" and (self.height_m or self.frequency_rad_s):
+            raise key_error("height_m", f"only a regular wave has height_m and "
+                            f"frequency_rad_s (kind is {self.kind!r})")
+        if not irregular and (self.hs_m or self.tp_s):
+            raise key_error("hs_m", f"hs_m and tp_s belong to an irregular sea (kind is "
+                            f"{self.kind!r})")
+        return self
+
+    def values(self) -> dict[str, Any]:
+        """The keyword arguments of :class:`WaveAxes`."""
+        return {"kind": self.kind, "height_m": tuple(self.height_m or ()),
+                "frequency_rad_s": tuple(self.frequency_rad_s or ()),
+                "wavenumber": self.wavenumber, "hs_m": tuple(self.hs_m or ()),
+                "tp_s": tuple(self.tp_s or ()), "gamma": tuple(self.gamma),
+                "seed": tuple(self.seed), "components": self.components}
 
 
-def _nums(name: str, v: Any, **kw) -> tuple[float, ...]:
-    return tuple(_num(f"{name}[{i}]", x, **kw) for i, x in enumerate(_list(name, v)))
+class MonteCarloSchema(Section):
+    """``[monte_carlo]``: draws shared by every grid point (common random numbers)."""
+
+    samples: Count = Field(0, description="perturbed platforms (0: none)")
+    seed: Count = Field(0, description="seed of the draws (numpy's default_rng, PCG64)")
+    distribution: Literal["uniform", "normal"] = Field(
+        "uniform", description="uniform: factor 1 + r U[-1, 1]; normal: 1 + r N(0, 1)")
+    perturb: dict[str, Positive] = Field(
+        {}, description="[monte_carlo.perturb] NAME = r: relative size r (> 0) per platform "
+        "parameter (flat names w1, xi1, mT, ...)")
+    ranges: dict[RangeAxis, Annotated[tuple[Number, Number], _pair("[lo, hi]")]] = Field(
+        {}, description="[monte_carlo.ranges] AXIS = [lo, hi]: a grid axis drawn uniformly "
+        "per sample instead (tau_s in s, height_m in m, frequency_rad_s in rad/s, hs_m in m, "
+        "tp_s in s, gamma)")
+    include_nominal: StrictBool = Field(
+        True, description="sample 0 is the unperturbed platform (ranges at mid-point)")
+    tmd_consistent: StrictBool = Field(
+        False, description="true: wT = wT0 sqrt(sK / sM), xiT = xiT0 sC / sqrt(sK sM) follow "
+        "the drawn mT, KT, CT")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> MonteCarloSchema:
+        for k, (lo, hi) in self.ranges.items():
+            if not lo <= hi:
+                raise key_error(f"ranges.{k}", f"need lo <= hi, got [{lo:g}, {hi:g}]")
+        return self
+
+    def values(self) -> dict[str, Any]:
+        """The keyword arguments of :class:`MonteCarlo`."""
+        return {"samples": self.samples, "seed": self.seed, "distribution": self.distribution,
+                "perturb": tuple(sorted(self.perturb.items())),
+                "ranges": tuple(sorted((k, lo, hi) for k, (lo, hi) in self.ranges.items())),
+                "include_nominal": self.include_nominal, "tmd_consistent": self.tmd_consistent}
 
 
-def _no_unknown(sec: dict, known: Iterable[str], where: str) -> None:
-    known = tuple(known)
-    for k in sec:
-        if k not in known:
-            prefix = f"{where}." if where else ""
-            raise SweepConfigError(f"{prefix}{k}: unknown key (known: {', '.join(known)})")
+class DesignSchema(Section):
+    """``[design]``: which inputs trigger a redesign and how designs are made."""
+
+    redesign: one_or_more(Redesign, min_length=0) = Field(  # type: ignore[valid-type]
+        [], description="any of mu, platform, tau: redesign per grid point (default: none, "
+        "designs at the nominal platform, mu and ddsfc_tau_s)")
+    mu: Positive | None = Field(
+        None, description="design mu, - (> 0), when mu is not redesigned (default: the "
+        "preset's)")
+    ddsfc_tau_s: Positive = Field(
+        0.08, description="DDSFC design delay, s (> 0), when tau is not redesigned")
+    solver: str = Field("CLARABEL", min_length=1, description="cvxpy solver name")
+    cache_dir: str | None = Field(
+        None, description="design cache directory (default: the shared jacketctl cache)")
+
+    def values(self) -> dict[str, Any]:
+        """The keyword arguments of :class:`DesignSettings`."""
+        return {"redesign": tuple(sorted(set(self.redesign))), "mu": self.mu,
+                "ddsfc_tau_s": self.ddsfc_tau_s, "solver": self.solver.upper(),
+                "cache_dir": self.cache_dir}
+
+
+class SweepFileSchema(Section):
+    """A sweep configuration file (``jacketctl sweep CONFIG.toml``; docs/sweep.md). SI
+    units, frequencies in rad/s; every key optional; unknown keys are errors."""
+
+    name: str | None = Field(
+        None, description="the sweep's name (default: the file's stem); the default output "
+        "directory is sweep-NAME")
+    preset: str = Field(
+        "paper-calibrated", description="platform, wave force, run length and window: a "
+        "preset name or a preset file FILE.toml (relative to this file)")
+    duration_s: Positive | None = Field(None, description="run length, s (default: the "
+                                        "preset's)")
+    window_s: Annotated[tuple[NonNegative, Number], _pair("[a, b] with 0 <= a < b")] | None \
+        = Field(None, description="measuring window [a, b], s (default: the preset's window "
+                "scaled with duration_s, else the whole run)")
+    dt: Positive | None = Field(None, description="integration step bound, s (default: "
+                                "simulate.DEFAULT_DT)")
+    batch_size: PositiveCount = Field(25, description="simulations per task")
+    grid: GridSchema = Field(default_factory=GridSchema, description="[grid]")
+    wave: WaveSchema = Field(default_factory=WaveSchema, description="[wave]")
+    monte_carlo: MonteCarloSchema = Field(default_factory=MonteCarloSchema,
+                                          description="[monte_carlo]")
+    design: DesignSchema = Field(default_factory=DesignSchema, description="[design]")
+
+    @field_validator("name", mode="before")
+    @classmethod
+    def _plain_name(cls, v: Any) -> Any:
+        if not isinstance(v, str) or not v:
+            raise ValueError(f"expected a non-empty string, got {v!r}")
+        if "/" in v or "\\" in v or v in (".", ".."):
+            # the default output directory is sweep-NAME: a path would write elsewhere
+            raise ValueError(f"expected a plain name (no path), got {v!r}")
+        return v
+
+    @model_validator(mode="after")
+    def _consistent(self) -> SweepFileSchema:
+        if self.window_s is not None and not self.window_s[0] < self.window_s[1]:
+            raise key_error("window_s", f"expected [a, b] with 0 <= a < b, got "
+                            f"{list(self.window_s)}")
+        if self.grid.mu and len(self.grid.mu) > 1 and "mu" not in self.design.redesign:
+            raise key_error("grid.mu", "mu enters the designs only; sweeping it needs "
+                            "design.redesign to include \"mu\"")
+        wave = self.wave.values()
+        for k in self.monte_carlo.ranges:
+            if k == "tau_s" and self.grid.tau_s != [0.0]:
+                raise key_error("monte_carlo.ranges.tau_s", "tau_s is also a grid axis")
+            if k in ("height_m", "frequency_rad_s") and self.wave.kind != "regular":
+                raise key_error(f"monte_carlo.ranges.{k}", "needs wave.kind = 'regular'")
+            if k in ("hs_m", "tp_s", "gamma") and self.wave.kind not in ("jonswap", "pm"):
+                raise key_error(f"monte_carlo.ranges.{k}", "needs an irregular sea")
+            if k != "tau_s" and len(wave[k]) > 1:
+                raise key_error(f"monte_carlo.ranges.{k}", f"{k} is also a grid axis")
+        return self
+
+    def to_config(self, default_name: str = "sweep") -> SweepConfig:
+        """The :class:`SweepConfig` this file describes (``name`` absent: ``default_name``)."""
+        return SweepConfig(
+            name=self.name if self.name is not None else default_name,
+            preset=self.preset, duration_s=self.duration_s,
+            window_s=None if self.window_s is None else tuple(self.window_s),
+            dt=self.dt, batch_size=self.batch_size,
+            controller=tuple(c.strip() for c in self.grid.controller),
+            tau_s=tuple(self.grid.tau_s), mu=tuple(self.grid.mu or ()),
+            wave=WaveAxes(**self.wave.values()),
+            monte_carlo=MonteCarlo(**self.monte_carlo.values()),
+            design=DesignSettings(**self.design.values()))
+
+
+def _layout(obj: Any) -> dict[str, Any]:
+    """A configuration object's fields in the file's spelling (tuples as lists; empty
+    optional axes and None left out)."""
+    out: dict[str, Any] = {}
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        if v is None or (isinstance(v, tuple) and not v and f.default == ()):
+            continue
+        out[f.name] = [list(x) if isinstance(x, tuple) else x for x in v] \
+            if isinstance(v, tuple) else v
+    return out
+
+
+def _sections_layout(obj: Any) -> dict[str, Any]:
+    layout = _layout(obj)
+    if isinstance(obj, MonteCarlo):  # stored as sorted pairs / triples, written as tables
+        layout["perturb"] = dict(obj.perturb)
+        layout["ranges"] = {k: [lo, hi] for k, lo, hi in obj.ranges}
+    return layout
+
+
+def _adopt(obj: Any, values: dict[str, Any]) -> None:
+    for k, v in values.items():
+        object.__setattr__(obj, k, v)
 
 
 # ------------------------------------------------------------------ configuration
@@ -107,31 +314,9 @@ class WaveAxes:
     components: int = 64
 
     def __post_init__(self) -> None:
-        set_ = object.__setattr__
-        if self.kind not in WAVE_KINDS:
-            raise SweepConfigError(f"wave.kind: expected one of {', '.join(WAVE_KINDS)}, "
-                                   f"got {self.kind!r}")
-        for name in ("height_m", "frequency_rad_s", "hs_m", "tp_s"):
-            vals = getattr(self, name)
-            set_(self, name, _nums(f"wave.{name}", vals, lo=0.0, strict=True) if vals else ())
-        set_(self, "gamma", _nums("wave.gamma", self.gamma, lo=1.0))
-        set_(self, "seed", tuple(_int(f"wave.seed[{i}]", s, 0)
-                                 for i, s in enumerate(_list("wave.seed", self.seed))))
-        set_(self, "components", _int("wave.components", self.components, 1))
-        if self.wavenumber not in ("preset", "dispersion"):
-            raise SweepConfigError(f"wave.wavenumber: expected 'preset' or 'dispersion', got "
-                                   f"{self.wavenumber!r}")
-        if self.kind in ("jonswap", "pm") and not (self.hs_m and self.tp_s):
-            raise SweepConfigError(f"wave.hs_m: an irregular sea ({self.kind}) needs hs_m and "
-                                   "tp_s")
-        if self.kind == "pm" and self.gamma != (3.3,) and set(self.gamma) != {1.0}:
-            raise SweepConfigError("wave.gamma: Pierson-Moskowitz has no peak enhancement")
-        if self.kind != "regular" and (self.height_m or self.frequency_rad_s):
-            raise SweepConfigError(f"wave.height_m: only a regular wave has height_m and "
-                                   f"frequency_rad_s (kind is {self.kind!r})")
-        if self.kind in ("regular", "none") and (self.hs_m or self.tp_s):
-            raise SweepConfigError(f"wave.hs_m: hs_m and tp_s belong to an irregular sea "
-                                   f"(kind is {self.kind!r})")
+        # checked (and normalized) by the file's schema, also when built directly in Python
+        _adopt(self, validate(WaveSchema, _layout(self), None, SweepConfigError,
+                              "wave").values())
 
     def points(self) -> list[dict[str, Any]]:
         """The wave part of each grid point (None where an axis does not apply)."""
@@ -170,30 +355,15 @@ class MonteCarlo:
     tmd_consistent: bool = False
 
     def __post_init__(self) -> None:
-        set_ = object.__setattr__
-        set_(self, "samples", _int("monte_carlo.samples", self.samples, 0))
-        set_(self, "seed", _int("monte_carlo.seed", self.seed, 0))
-        if self.distribution not in ("uniform", "normal"):
-            raise SweepConfigError(f"monte_carlo.distribution: expected 'uniform' or 'normal', "
-                                   f"got {self.distribution!r}")
-        set_(self, "perturb", tuple(sorted(
-            (str(k), _num(f"monte_carlo.perturb.{k}", r, lo=0.0, strict=True))
-            for k, r in self.perturb)))
-        rng = []
-        for k, lo, hi in self.ranges:
-            if k not in RANGE_AXES:
-                raise SweepConfigError(f"monte_carlo.ranges.{k}: not a drawable axis (known: "
-                                       f"{', '.join(RANGE_AXES)})")
-            lo_, hi_ = _num(f"monte_carlo.ranges.{k}[0]", lo), _num(
-                f"monte_carlo.ranges.{k}[1]", hi)
-            if not lo_ <= hi_:
-                raise SweepConfigError(f"monte_carlo.ranges.{k}: need lo <= hi, got "
-                                       f"[{lo_:g}, {hi_:g}]")
-            rng.append((str(k), lo_, hi_))
-        set_(self, "ranges", tuple(sorted(rng)))
-        for name in ("include_nominal", "tmd_consistent"):
-            if not isinstance(getattr(self, name), bool):
-                raise SweepConfigError(f"monte_carlo.{name}: expected true or false")
+        layout = _layout(self)
+        try:
+            layout["perturb"] = dict(self.perturb)
+            layout["ranges"] = {k: [lo, hi] for k, lo, hi in self.ranges}
+        except (TypeError, ValueError):
+            raise SweepConfigError("monte_carlo.perturb: expected (name, r) pairs and "
+                                   "(axis, lo, hi) ranges") from None
+        _adopt(self, validate(MonteCarloSchema, layout, None, SweepConfigError,
+                              "monte_carlo").values())
 
     def draws(self) -> list[dict[str, Any]]:
         """One dict per sample: ``sample``, ``scale_<param>`` factors, drawn range axes."""
@@ -230,21 +400,8 @@ class DesignSettings:
     cache_dir: str | None = None
 
     def __post_init__(self) -> None:
-        set_ = object.__setattr__
-        red = tuple(sorted(set(_list("design.redesign", self.redesign)))) if self.redesign \
-            else ()
-        for r in red:
-            if r not in REDESIGN:
-                raise SweepConfigError(f"design.redesign: {r!r} is not one of "
-                                       f"{', '.join(REDESIGN)}")
-        set_(self, "redesign", red)
-        if self.mu is not None:
-            set_(self, "mu", _num("design.mu", self.mu, lo=0.0, strict=True))
-        set_(self, "ddsfc_tau_s", _num("design.ddsfc_tau_s", self.ddsfc_tau_s, lo=0.0,
-                                       strict=True))
-        if not isinstance(self.solver, str) or not self.solver:
-            raise SweepConfigError("design.solver: expected a solver name")
-        set_(self, "solver", self.solver.upper())
+        _adopt(self, validate(DesignSchema, _layout(self), None, SweepConfigError,
+                              "design").values())
 
 
 @dataclass(frozen=True)
@@ -265,108 +422,27 @@ class SweepConfig:
     design: DesignSettings = field(default_factory=DesignSettings)
 
     def __post_init__(self) -> None:
-        set_ = object.__setattr__
-        if not isinstance(self.name, str) or not self.name:
-            raise SweepConfigError("name: expected a non-empty string")
-        if "/" in self.name or "\\" in self.name or self.name in (".", ".."):
-            # the default output directory is sweep-NAME: a path would write elsewhere
-            raise SweepConfigError(f"name: expected a plain name (no path), got {self.name!r}")
-        if self.duration_s is not None:
-            set_(self, "duration_s", _num("duration_s", self.duration_s, lo=0.0, strict=True))
-        if self.window_s is not None:
-            w = _nums("window_s", self.window_s)
-            if len(w) != 2 or not 0.0 <= w[0] < w[1]:
-                raise SweepConfigError(f"window_s: expected [a, b] with 0 <= a < b, got "
-                                       f"{list(w)}")
-            set_(self, "window_s", (w[0], w[1]))
-        if self.dt is not None:
-            set_(self, "dt", _num("dt", self.dt, lo=0.0, strict=True))
-        set_(self, "batch_size", _int("batch_size", self.batch_size, 1))
-        for i, c in enumerate(_list("grid.controller", self.controller)):
-            if not isinstance(c, str):
-                raise SweepConfigError(
-                    f"grid.controller[{i}]: expected a string (a name, a gain file or "
-                    f"\"k1,...,k6\"), got {c!r}")
-        ctl = tuple(c.strip() for c in _list("grid.controller", self.controller))
-        if len(set(ctl)) != len(ctl):
-            raise SweepConfigError("grid.controller: listed twice")
-        set_(self, "controller", ctl)
-        set_(self, "tau_s", _nums("grid.tau_s", self.tau_s, lo=0.0))
+        top = {k: v for k, v in _layout(self).items()
+               if k not in ("controller", "tau_s", "mu", "wave", "monte_carlo", "design")}
+        top["grid"] = {"controller": list(self.controller), "tau_s": list(self.tau_s)}
         if self.mu:
-            set_(self, "mu", _nums("grid.mu", self.mu, lo=0.0, strict=True))
-        if len(self.mu) > 1 and "mu" not in self.design.redesign:
-            raise SweepConfigError("grid.mu: mu enters the designs only; sweeping it needs "
-                                   "design.redesign to include \"mu\"")
-        for k, _, _ in self.monte_carlo.ranges:
-            if k == "tau_s" and self.tau_s != (0.0,):
-                raise SweepConfigError("monte_carlo.ranges.tau_s: tau_s is also a grid axis")
-            if k in ("height_m", "frequency_rad_s") and self.wave.kind != "regular":
-                raise SweepConfigError(f"monte_carlo.ranges.{k}: needs wave.kind = 'regular'")
-            if k in ("hs_m", "tp_s", "gamma") and self.wave.kind not in ("jonswap", "pm"):
-                raise SweepConfigError(f"monte_carlo.ranges.{k}: needs an irregular sea")
-            if k != "tau_s" and getattr(self.wave, k) not in ((), (3.3,)) and len(
-                    getattr(self.wave, k)) > 1:
-                raise SweepConfigError(f"monte_carlo.ranges.{k}: {k} is also a grid axis")
+            top["grid"]["mu"] = list(self.mu)
+        for name in ("wave", "monte_carlo", "design"):
+            top[name] = _sections_layout(getattr(self, name))
+        doc = validate(SweepFileSchema, top, None, SweepConfigError)
+        _adopt(self, {"window_s": None if doc.window_s is None else tuple(doc.window_s),
+                      "controller": tuple(c.strip() for c in doc.grid.controller),
+                      "tau_s": tuple(doc.grid.tau_s), "mu": tuple(doc.grid.mu or ())})
 
 
 def config_from_dict(data: dict[str, Any], src: str = "<dict>",
                      default_name: str = "sweep") -> SweepConfig:
-    """Build a :class:`SweepConfig` from the parsed TOML layout (module docstring)."""
-    if not isinstance(data, dict):
-        raise SweepConfigError(f"{src}: expected a TOML table")
-    top = ("name", "preset", "duration_s", "window_s", "dt", "batch_size", "grid", "wave",
-           "monte_carlo", "design")
-    _no_unknown(data, top, "")
-
-    def sec(name: str) -> dict:
-        s = data.get(name, {})
-        if not isinstance(s, dict):
-            raise SweepConfigError(f"{name}: expected a table [{name}]")
-        return dict(s)
-
-    grid = sec("grid")
-    _no_unknown(grid, ("controller", "tau_s", "mu"), "grid")
-    wave = sec("wave")
-    _no_unknown(wave, ("kind", "height_m", "frequency_rad_s", "wavenumber", "hs_m", "tp_s",
-                       "gamma", "seed", "components"), "wave")
-    for k in ("height_m", "frequency_rad_s", "hs_m", "tp_s", "gamma", "seed"):
-        if k in wave:
-            wave[k] = tuple(_list(f"wave.{k}", wave[k]))
-    mc = sec("monte_carlo")
-    _no_unknown(mc, ("samples", "seed", "distribution", "perturb", "ranges", "include_nominal",
-                     "tmd_consistent"), "monte_carlo")
-    perturb = mc.pop("perturb", {})
-    ranges = mc.pop("ranges", {})
-    if not isinstance(perturb, dict) or not isinstance(ranges, dict):
-        raise SweepConfigError("monte_carlo.perturb: expected tables [monte_carlo.perturb] and "
-                               "[monte_carlo.ranges]")
-    rng = []
-    for k, v in ranges.items():
-        if not isinstance(v, (list, tuple)) or len(v) != 2:
-            raise SweepConfigError(f"monte_carlo.ranges.{k}: expected [lo, hi]")
-        rng.append((k, v[0], v[1]))
-    design = sec("design")
-    _no_unknown(design, ("redesign", "mu", "ddsfc_tau_s", "solver", "cache_dir"), "design")
-    if "redesign" in design:
-        design["redesign"] = tuple(_list("design.redesign", design["redesign"])) if \
-            design["redesign"] != [] else ()
-    try:
-        return SweepConfig(
-            name=data.get("name", default_name),
-            preset=str(data.get("preset", "paper-calibrated")),
-            duration_s=data.get("duration_s"),
-            window_s=None if data.get("window_s") is None else tuple(data["window_s"]),
-            dt=data.get("dt"),
-            batch_size=data.get("batch_size", 25),
-            controller=tuple(_list("grid.controller", grid.get("controller", "paper-sfc"))),
-            tau_s=tuple(_list("grid.tau_s", grid.get("tau_s", 0.0))),
-            mu=tuple(_list("grid.mu", grid["mu"])) if "mu" in grid else (),
-            wave=WaveAxes(**wave),
-            monte_carlo=MonteCarlo(perturb=tuple(perturb.items()), ranges=tuple(rng), **mc),
-            design=DesignSettings(**design),
-        )
-    except TypeError as e:  # a wrongly typed table entry
-        raise SweepConfigError(f"{src}: {e}") from None
+    """Build a :class:`SweepConfig` from the parsed TOML layout (:class:`SweepFileSchema`,
+    docs/sweep.md); an invalid layout raises a one-line :class:`SweepConfigError` naming
+    the key first, then ``src`` (``grid.tau_s[1]: must be >= 0, got -0.1 (in s.toml)``)."""
+    where = None if src == "<dict>" else src
+    return validate(SweepFileSchema, data, where, SweepConfigError,
+                    src_last=True).to_config(default_name)
 
 
 def load_config(path: str | Path) -> SweepConfig:
