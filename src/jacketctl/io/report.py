@@ -7,21 +7,26 @@ A :class:`Report` collects sections of text, tables and figures and writes::
     DIR/tables/*.csv     one file per table
     DIR/figures/*.png    one file per figure
 
-matplotlib is imported only when a figure is added (Agg backend, no screen).
+The HTML page is the jinja2 template ``templates/report.html.j2`` (package data, autoescaped);
+the Markdown of text sections is rendered by markdown-it-py (CommonMark, raw HTML escaped).
+Both outputs are deterministic: the same report gives the same bytes. matplotlib is imported
+only when a figure is written (the caller made it; Agg backend, no screen).
 """
 
 from __future__ import annotations
 
 import base64
 import csv
-import html
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Table", "Figure", "Report", "fmt"]
+import jinja2
+from markdown_it import MarkdownIt
+from markupsafe import Markup
+
+__all__ = ["Table", "Figure", "Report", "fmt", "markdown_html"]
 
 
 def fmt(v: Any, digits: int = 5) -> str:
@@ -75,16 +80,18 @@ class Table:
             lines += ["", self.note]
         return "\n".join(lines)
 
+    def view(self) -> dict[str, Any]:
+        """What the HTML template shows: title, headings, rows of cell strings (flagged or
+        not), note."""
+        return {"kind": "table", "title": self.title, "note": self.note,
+                "headings": [h for _, h in self.columns],
+                "rows": [{"flag": bool(self.flag and r.get(self.flag)),
+                          "cells": [self.cell(r, k) for k, _ in self.columns]}
+                         for r in self.rows]}
+
     def to_html(self) -> str:
-        head = "".join(f"<th>{html.escape(h)}</th>" for _, h in self.columns)
-        body = []
-        for r in self.rows:
-            cls = ' class="flag"' if self.flag and r.get(self.flag) else ""
-            cells = "".join(f"<td>{html.escape(self.cell(r, k))}</td>" for k, _ in self.columns)
-            body.append(f"<tr{cls}>{cells}</tr>")
-        note = f"<p class='note'>{html.escape(self.note)}</p>" if self.note else ""
-        return (f"<h3>{html.escape(self.title)}</h3><table><thead><tr>{head}</tr></thead>"
-                f"<tbody>{''.join(body)}</tbody></table>{note}")
+        """The table as an HTML fragment (the template's ``table`` macro; escaped)."""
+        return _TEMPLATE.render(only_table=self.view())
 
 
 def _csv_value(v: Any) -> Any:
@@ -131,18 +138,18 @@ class Report:
         (out / "tables").mkdir(parents=True, exist_ok=True)
         (out / "figures").mkdir(parents=True, exist_ok=True)
         md = [f"# {self.title}", ""]
-        body = [f"<h1>{html.escape(self.title)}</h1>"]
+        views: list[dict[str, Any]] = []
         for kind, item in self.items:
             if kind == "h":
                 md += [f"## {item}", ""]
-                body.append(f"<h2>{html.escape(item)}</h2>")
+                views.append({"kind": "heading", "text": item})
             elif kind == "p":
                 md += [item, ""]
-                body.append(_md_paragraphs_to_html(item))
+                views.append({"kind": "text", "html": markdown_html(item)})
             elif kind == "t":
                 item.to_csv(out / "tables" / f"{item.name}.csv")
                 md += [item.to_markdown(), "", f"(CSV: `tables/{item.name}.csv`)", ""]
-                body.append(item.to_html())
+                views.append(item.view())
             else:
                 png = out / "figures" / f"{item.name}.png"
                 item.fig.savefig(png, dpi=110, bbox_inches="tight",
@@ -151,17 +158,10 @@ class Report:
 
                 plt.close(item.fig)
                 md += [f"![{item.caption}](figures/{item.name}.png)", "", f"*{item.caption}*", ""]
-                b64 = base64.b64encode(png.read_bytes()).decode("ascii")
-                body.append(f"<figure><img alt='{html.escape(item.caption)}' "
-                            f"src='data:image/png;base64,{b64}'/><figcaption>"
-                            f"{html.escape(item.caption)}</figcaption></figure>")
+                views.append({"kind": "figure", "caption": item.caption,
+                              "png_base64": base64.b64encode(png.read_bytes()).decode("ascii")})
         (out / "report.md").write_text("\n".join(md), encoding="utf-8")
-        page = (
-            "<!DOCTYPE html><html><head><meta charset='utf-8'>"
-            f"<title>{html.escape(self.title)}</title><style>{_CSS}</style></head><body>"
-            + "\n".join(body)
-            + "</body></html>"
-        )
+        page = _TEMPLATE.render(title=self.title, css=Markup(_CSS), items=views)
         (out / "report.html").write_text(page, encoding="utf-8")
         return {"md": out / "report.md", "html": out / "report.html"}
 
@@ -174,20 +174,19 @@ _CSS = (
 )
 
 
-def _md_paragraphs_to_html(md: str) -> str:
-    out = []
-    for para in md.split("\n\n"):
-        lines = para.strip().splitlines()
-        if lines and all(ln.lstrip().startswith("- ") for ln in lines):
-            items = "".join(f"<li>{_inline(ln.lstrip()[2:])}</li>" for ln in lines)
-            out.append(f"<ul>{items}</ul>")
-        elif lines:
-            out.append(f"<p>{_inline(' '.join(lines))}</p>")
-    return "\n".join(out)
+#: CommonMark without raw HTML: a ``<`` in a report's text is shown, never interpreted.
+_MARKDOWN = MarkdownIt("commonmark", {"html": False})
 
 
-def _inline(text: str) -> str:
-    t = html.escape(text)
-    t = re.sub(r"`([^`]+)`", r"<code>\1</code>", t)
-    t = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", t)
-    return t
+def markdown_html(md: str) -> Markup:
+    """The HTML of a Markdown text section (paragraphs, lists, ``code``, **bold**)."""
+    return Markup(_MARKDOWN.render(md))
+
+
+_ENV = jinja2.Environment(
+    loader=jinja2.PackageLoader("jacketctl.io", "templates"),
+    autoescape=True,  # every value the template shows is escaped unless marked Markup
+    undefined=jinja2.StrictUndefined,
+    keep_trailing_newline=True,
+)
+_TEMPLATE = _ENV.get_template("report.html.j2")
