@@ -155,6 +155,7 @@ PRESET_FILES: dict[str, str] = {"paper-calibrated": "preset_paper_calibrated.tom
 #: The ``schema`` value of a preset file (docs/presets.md).
 PRESET_SCHEMA = "jacketctl.preset/1"
 
+
 def force_from_spec(spec, platform: Platform, preset: Preset | None = None):
     """The force model a ``--force`` spec names, for ``platform`` (N modes).
 
