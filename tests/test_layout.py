@@ -284,3 +284,276 @@ def test_light_commands_leave_heavy_dependencies_unloaded(argv):
                        capture_output=True, text=True, check=True)
     last = r.stdout.strip().splitlines()[-1]
     assert last == "HEAVY= EXIT=0", (last, r.stderr[-2000:])
+
+
+# ------------------------------------------------------------------ imports at the top
+#: Third-party libraries imported only inside the function that needs them (docs/architecture.md,
+#: "Heavy optional dependencies"): each costs >= 50 ms to import on top of numpy and
+#: scipy.linalg (the light commands' own cost), or is optional (pandas). A name covers its
+#: submodules (``matplotlib`` covers ``matplotlib.pyplot``).
+HEAVY_LIBRARIES = frozenset({"numba", "cvxpy", "matplotlib", "dask", "distributed", "control",
+                             "pandas", "scipy.optimize"})
+#: Lean packages, imported for light work: the cli (``build_parser`` imports every command
+#: module, for ``--help`` and the argument parsing) and the sweep package (its config loader,
+#: the dask workers); their modules load numpy at most (tests/test_sweep_package.py): for them
+#: the other libraries are heavy too.
+LEAN_PACKAGES = ("jacketctl.cli", "jacketctl.studies.sweep")
+LEAN_HEAVY = HEAVY_LIBRARIES | {"scipy", "pyarrow", "joblib", "tqdm", "tomli_w", "threadpoolctl"}
+#: PENDING: modules whose light function-local imports are not hoisted yet, because other
+#: branches of issue 11 rewrite them at the same time; the lead hoists them after merging and
+#: empties this set (a module listed here without a violation fails the test below).
+PENDING = frozenset({
+    "jacketctl.controllers.base",
+    "jacketctl.controllers.predictor",
+    "jacketctl.model.presets",
+    "jacketctl.studies.sweep.config",
+})
+
+
+def _is_type_checking(test: ast.expr) -> bool:
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+
+
+def _import_statements(tree: ast.AST):
+    """Yield (import node, when) of every import statement: when is "import" (runs when the
+    module is imported: module body, class bodies, try/if blocks), "call" (inside a function
+    or lambda) or "never" (under ``if TYPE_CHECKING:``)."""
+    def walk(nodes, when):
+        for node in nodes:
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                yield node, when
+            elif isinstance(node, ast.If) and _is_type_checking(node.test):
+                yield from walk(node.body, "never")
+                yield from walk(node.orelse, when)
+            else:
+                inner = when
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+                    inner = "call" if when == "import" else when
+                yield from walk(ast.iter_child_nodes(node), inner)
+    yield from walk([tree], "import")
+
+
+def _targets(node: ast.Import | ast.ImportFrom, module: str, is_pkg: bool,
+             modules: dict[str, Path]) -> list[str]:
+    """The dotted modules an import statement loads (the package's relative ones resolved;
+    ``from m import name`` gives ``m.name``: the submodule or, for a package's own module
+    when ``name`` is not a module, ``m``)."""
+    top = module.split(".")[0]
+    if isinstance(node, ast.Import):
+        return [a.name for a in node.names]
+    if node.level:
+        base = (module if is_pkg else module.rpartition(".")[0]).split(".")
+        base = base[:len(base) - (node.level - 1)]
+        mod = ".".join(base + ([node.module] if node.module else []))
+    else:
+        mod = node.module or ""
+    own = mod.split(".")[0] == top
+    return [f"{mod}.{a.name}" if not own or f"{mod}.{a.name}" in modules else mod
+            for a in node.names]
+
+
+def _lean(module: str) -> bool:
+    return any(module == p or module.startswith(p + ".") for p in LEAN_PACKAGES)
+
+
+def _hits(names, libraries) -> set[str]:
+    """The libraries of ``libraries`` that the dotted module names ``names`` load."""
+    return {lib for lib in libraries for n in names if n == lib or n.startswith(lib + ".")}
+
+
+@dataclass
+class ImportGraph:
+    modules: dict[str, Path]
+    loads: dict[str, set[str]]  # module -> external modules its import loads (transitively)
+    local: dict[str, list[tuple[int, str]]]  # module -> (line, target) of function-local imports
+    top: dict[str, set[str]]  # module -> the package's modules imported at its top
+
+    def libraries_for(self, module: str) -> frozenset[str]:
+        """The libraries heavy for ``module`` (LEAN_HEAVY in a lean package)."""
+        return LEAN_HEAVY if _lean(module) else HEAVY_LIBRARIES
+
+    def heavy(self, module: str, libraries=HEAVY_LIBRARIES) -> set[str]:
+        """The heavy libraries that importing ``module`` loads."""
+        return _hits(self.loads[module], libraries)
+
+
+def import_graph(root: Path, pending=frozenset()) -> ImportGraph:
+    """What importing each module of the package folder ``root`` loads (its top-level imports,
+    transitively, parent packages included), and its function-local imports. The modules of
+    ``pending`` count as hoisted: their function-local imports of light targets (by
+    HEAVY_LIBRARIES) count as top-level ones."""
+    modules = _modules(root)
+    ext: dict[str, set[str]] = {}
+    top: dict[str, set[str]] = {}
+    local: dict[str, list[tuple[int, str]]] = {}
+    for module, file in modules.items():
+        parts = module.split(".")
+        # importing a module runs its parent packages' __init__ first
+        top[module] = {".".join(parts[:i]) for i in range(1, len(parts))}
+        ext[module], local[module] = set(), []
+        for node, when in _import_statements(ast.parse(file.read_text(), str(file))):
+            for t in _targets(node, module, file.name == "__init__.py", modules):
+                own = t.split(".")[0] == root.name
+                if when == "call":
+                    local[module].append((node.lineno, t))
+                elif when == "import" and own:
+                    tp = t.split(".")
+                    top[module] |= {".".join(tp[:i]) for i in range(1, len(tp) + 1)} & set(modules)
+                elif when == "import":
+                    ext[module].add(t)
+    def closure() -> dict[str, set[str]]:
+        loads = {}
+        for module in modules:
+            seen, todo = {module}, [module]
+            while todo:
+                for dep in top[todo.pop()] - seen:
+                    seen.add(dep)
+                    todo.append(dep)
+            loads[module] = set().union(*(ext[m] for m in seen))
+        return loads
+
+    loads = closure()
+    if pending:  # hoisting light imports leaves the HEAVY_LIBRARIES of every module as they are
+        for module in pending:
+            for _, t in local[module]:
+                if t.split(".")[0] != root.name:
+                    if not _hits([t], HEAVY_LIBRARIES):
+                        ext[module].add(t)
+                elif t in modules and not _hits(loads[t], HEAVY_LIBRARIES):
+                    tp = t.split(".")
+                    top[module] |= {".".join(tp[:i]) for i in range(1, len(tp) + 1)} & set(modules)
+        loads = closure()
+    return ImportGraph(modules, loads, local, top)
+
+
+def local_import_violations(root: Path, pending=frozenset()) -> list[Violation]:
+    """Every function-local import in the package folder ``root`` that saves its module no
+    heavy library: its target loads none of the module's heavy libraries (HEAVY_LIBRARIES;
+    LEAN_HEAVY in a lean package) that the module does not load at its top anyway.
+    Modules of ``pending`` are skipped, and count as hoisted."""
+    g = import_graph(root, pending)
+    found = []
+    for module, imports in g.local.items():
+        if module in pending:
+            continue
+        libs = g.libraries_for(module)
+        own = g.heavy(module, libs)
+        for line, target in sorted(set(imports)):
+            if target.split(".")[0] == root.name:
+                saved = (g.heavy(target, libs) if target in g.modules else set()) - own
+            else:
+                saved = _hits([target], libs) - own
+            if not saved:
+                found.append(Violation(module, line, f"imports {target} inside a function but "
+                                                     "it is light: import it at the top"))
+    return found
+
+
+def light_module_violations(root: Path, pending=frozenset()) -> list[Violation]:
+    """Modules that must stay light and do not: the modules of the lean packages load none of
+    LEAN_HEAVY at import; the root package (lazy) imports none of its layers and no
+    third-party library at its top (the modules of ``pending`` count as hoisted)."""
+    g = import_graph(root, pending)
+    found = []
+    for module in g.modules:
+        if _lean(module):
+            heavy = g.heavy(module, LEAN_HEAVY)
+            if heavy:
+                found.append(Violation(module, 0, f"loads {', '.join(sorted(heavy))} at import"))
+    rootmod = root.name
+    for dep in sorted(g.top[rootmod] - {rootmod, f"{rootmod}._moved"}):
+        found.append(Violation(rootmod, 0, f"imports {dep} at its top: the root stays lazy"))
+    third = {n for n in g.loads[rootmod] if n.split(".")[0] not in sys.stdlib_module_names}
+    if third:
+        found.append(Violation(rootmod, 0, f"loads {', '.join(sorted(third))} at import: the "
+                                           "root stays lazy"))
+    return found
+
+
+def test_function_local_imports_are_of_heavy_modules_only():
+    bad = local_import_violations(SRC, PENDING)
+    assert not bad, "\n".join(map(str, bad))
+
+
+def test_pending_modules_are_still_pending():
+    # the lead hoists these after merging the branches of issue 11: then PENDING is emptied
+    g = import_graph(SRC)
+    assert PENDING <= set(g.modules)
+    still = {v.module for v in local_import_violations(SRC)}
+    assert PENDING <= still, f"hoisted, remove from PENDING: {sorted(PENDING - still)}"
+
+
+def test_light_modules_stay_light():
+    bad = light_module_violations(SRC, PENDING)
+    assert not bad, "\n".join(map(str, bad))
+
+
+def test_the_scan_s_light_modules_really_load_no_heavy_library():
+    # the static graph against the interpreter: import every module the scan calls light in a
+    # fresh interpreter (a third-party library that imports a heavy one would show here)
+    g = import_graph(SRC)
+    light = sorted(m for m in g.modules if not g.heavy(m) and not m.endswith("__main__"))
+    assert {"jacketctl.cli", "jacketctl.analysis.margin", "jacketctl.studies.reproduce"} <= \
+        set(light)
+    code = ("import importlib, sys\n"
+            f"for m in {light!r}:\n    importlib.import_module(m)\n"
+            f"print(','.join(m for m in {sorted(HEAVY_LIBRARIES)!r} if m in sys.modules))\n")
+    r = subprocess.run([sys.executable, "-W", "error:jacketctl:DeprecationWarning", "-c", code],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip() == "", r.stdout
+
+
+def test_the_root_package_stays_lazy():
+    code = ("import sys, jacketctl\n"
+            "print(' '.join(sorted(m for m in sys.modules if m.startswith('jacketctl')"
+            " or m.split('.')[0] in ('numpy', 'scipy'))))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    # the composition root registers the design.loop hook (synthesis.designs, standard
+    # library only); nothing else of the package, nothing of numpy, is imported
+    assert r.stdout.split() == ["jacketctl", "jacketctl._moved", "jacketctl.synthesis",
+                                "jacketctl.synthesis.designs"], r.stdout
+
+
+def test_import_scan_sees_planted_violations(tmp_path):
+    root = _plant(tmp_path, {
+        "simulation/kernel.py": "import numba\n",  # heavy: numba at its top
+        "simulation/metrics.py": "from .kernel import run\n",  # heavy through the kernel
+        "model/platform.py": ("def f():\n    import control\n"  # heavy: fine
+                              "def g():\n    import json\n"  # standard library: hoist
+                              "def h():\n    from . import seas\n"),  # light module: hoist
+        "model/seas.py": "import numpy\n",
+        "io/jsonsafe.py": ("def f():\n    from scipy.optimize import brentq\n"  # heavy: fine
+                           "def g():\n    from scipy.linalg import solve\n"),  # light: hoist
+        "studies/sweep/__init__.py": ("def f():\n    import scipy.linalg\n"  # heavy for sweep
+                                      "def g():\n    import tomllib\n"),  # light
+        "studies/reproduce.py": ("def f():\n    from ..simulation.metrics import measure\n"
+                                 "def g():\n    from ..simulation import kernel\n"
+                                 "def h():\n    import scipy.linalg\n"  # light outside sweep
+                                 "def i():\n    from .. import __version__\n"),  # light root
+        "synthesis/sfc.py": ("import cvxpy\n"
+                             "def f():\n    import cvxpy as cp\n"),  # already at its top
+        "synthesis/lkf.py": ("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
+                             "    from ..simulation.kernel import run\n"  # never runs: light
+                             "def f():\n    from . import sfc\n"),  # heavy: fine
+        # the cli is lean (numpy at most) and stays so; the root stays lazy
+        "cli/model.py": "from ..synthesis import sfc\n",
+        "cli/args.py": ("def f():\n    import scipy.linalg\n"  # heavy for the cli: fine
+                        "def g():\n    from ..model import seas\n"),  # numpy only: hoist
+        "__init__.py": "import numpy\nfrom .model import platform\n",
+    })
+    (root / "studies/sweep.py").unlink()  # the package replaces the module of _plant
+    got = {(v.module, v.line) for v in local_import_violations(root)}
+    assert got == {("jacketctl.model.platform", 4), ("jacketctl.model.platform", 6),
+                   ("jacketctl.io.jsonsafe", 4), ("jacketctl.studies.sweep", 4),
+                   ("jacketctl.studies.reproduce", 6), ("jacketctl.studies.reproduce", 8),
+                   ("jacketctl.synthesis.sfc", 3), ("jacketctl.cli.args", 4)}, got
+    pending = local_import_violations(root, frozenset({"jacketctl.model.platform"}))
+    assert {v.module for v in pending} == {v for v, _ in got} - {"jacketctl.model.platform"}
+    light = {(v.module, v.what.split()[1]) for v in light_module_violations(root)}
+    assert light == {("jacketctl.cli.model", "cvxpy"), ("jacketctl", "jacketctl.model"),
+                     ("jacketctl", "jacketctl.model.platform"), ("jacketctl", "numpy")}, light
+    g = import_graph(root)
+    assert g.heavy("jacketctl.simulation.metrics") == {"numba"}
+    assert g.heavy("jacketctl.synthesis.lkf") == set()

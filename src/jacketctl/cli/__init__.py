@@ -19,9 +19,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 
+from ..io.quiet import (
+    INTERRUPT_EXIT,
+    exit_interrupted,
+    interrupt_exits,
+    report_interrupt,
+    signal_received,
+)
+from ..model.forces import ForceError
+from ..model.platform import ParameterError
+from ..model.presets import ConfigError
+from ..synthesis.errors import SoundnessError
 from . import (
     calibrate,
     certify,
@@ -100,18 +112,9 @@ _COMMANDS["certify"] = cmd_certify
 
 
 def _user_error_types() -> tuple[type[BaseException], ...]:
-    from ..io.gains import GainError
-    from ..model.platform import ParameterError
-    from ..model.presets import ConfigError
+    from ..io.gains import GainError  # lean cli: io.gains loads scipy (design files)
 
-    types: list[type[BaseException]] = [UserError, GainError, ParameterError, ConfigError]
-    try:
-        from ..model.forces import ForceError
-
-        types.append(ForceError)
-    except ImportError:  # pragma: no cover
-        pass
-    return tuple(types)
+    return (UserError, GainError, ParameterError, ConfigError, ForceError)
 
 
 #: Exit code when stdout is closed before the output is written (128 + SIGPIPE, as a shell
@@ -121,8 +124,6 @@ BROKEN_PIPE_EXIT = 141
 
 def _broken_pipe() -> int:
     """Point stdout at /dev/null so the interpreter's final flush does not fail again."""
-    import os
-
     try:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
@@ -135,14 +136,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     want_json = "--json" in argv
     parser = build_parser()
-    from ..io.quiet import (
-        INTERRUPT_EXIT,
-        exit_interrupted,
-        interrupt_exits,
-        report_interrupt,
-        signal_received,
-    )
-
     try:
         with interrupt_exits(want_json, package_version()):
             args = parser.parse_args(glue_values(argv))
@@ -164,7 +157,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         user = isinstance(e, _user_error_types())
         if not user and not isinstance(e, ComputationError):
             from ..analysis.margin import NotStabilisingError
-            from ..synthesis.errors import SoundnessError
 
             if isinstance(e, (NotStabilisingError, SoundnessError)):
                 user = False

@@ -12,9 +12,16 @@ import argparse
 import json
 import math
 import sys
+import time
 import warnings
 from collections.abc import Sequence
 from typing import Any
+
+import numpy as np
+
+from .. import __version__
+from ..io.jsonsafe import jsonable
+from ..model.presets import get_preset, resolve_platform
 
 SCHEMA = 1
 
@@ -34,15 +41,11 @@ class ComputationError(Exception):
 
 
 def package_version() -> str:
-    from .. import __version__
-
     return __version__
 
 
 # ---------------------------------------------------------------- JSON output
 def dumps(obj: Any) -> str:
-    from ..io.jsonsafe import jsonable
-
     return json.dumps(jsonable(obj), allow_nan=False, indent=2)
 
 
@@ -161,8 +164,6 @@ def parse_tolerance(text: str) -> float:
 
 # ------------------------------------------------------ preset, platform, gain
 def load_platform(args):
-    from ..model.presets import get_preset, resolve_platform
-
     preset = get_preset(args.preset)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -180,8 +181,6 @@ MAX_MAGNITUDE = 1e100
 
 
 def bounded(values, what: str):
-    import numpy as np
-
     if np.max(np.abs(values), initial=0.0) > MAX_MAGNITUDE:
         raise UserError(f"{what}: entries above {MAX_MAGNITUDE:g} in magnitude overflow "
                         "double precision in the analyses")
@@ -221,8 +220,6 @@ class Progress:
     def line(self, text: str) -> None:
         if not self.enabled:
             return
-        import time
-
         if self.tty:
             print(f"\r{self.label}: {text}", end="", file=sys.stderr, flush=True)
             self._open = True

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from ..synthesis.conditions import condition_order
+from ..synthesis.errors import SoundnessError
 from .args import (
     ComputationError,
     UserError,
@@ -38,8 +40,6 @@ def add_parser(sub: Any) -> None:
 def cmd_certify(args) -> dict[str, Any]:
     from ..analysis.margin import delay_margin
     from ..synthesis import lkf
-    from ..synthesis.conditions import condition_order
-    from ..synthesis.errors import SoundnessError
 
     preset, plat, msgs = load_platform(args)
     A, B, D = plat.matrices()

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from ..synthesis.errors import DesignError
 from .args import (
     CALIBRATED_ONLY,
     ComputationError,
@@ -34,8 +35,6 @@ def cmd_delays(args) -> dict[str, Any]:
     settings = DelaysSettings(preset=args.preset, grid_step_s=0.005 if args.quick else 0.001,
                               use_cache=not args.no_cache, redesign=args.redesign)
     log = stderr_log
-    from ..synthesis.errors import DesignError
-
     try:
         res = run_delays(settings, log=log)
     except DesignError as e:  # a design that did not certify: exit 3

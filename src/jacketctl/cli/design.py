@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from ..synthesis.errors import DesignError
 from .args import (
     ComputationError,
     Parser,
@@ -65,8 +66,6 @@ def cmd_design(args) -> dict[str, Any]:
             raise UserError(f"--save: directory {save.parent} does not exist")
         if save.is_dir():
             raise UserError(f"--save: {save} is a directory")
-    from ..synthesis.errors import DesignError
-
     try:
         if args.design_kind == "sfc":
             return _design_sfc(args, preset, plat, A, B, D, mu, solver, msgs)

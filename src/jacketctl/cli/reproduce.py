@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from ..synthesis.errors import DesignError
 from .args import (
     CALIBRATED_ONLY,
     ComputationError,
@@ -43,8 +44,6 @@ def cmd_reproduce(args) -> dict[str, Any]:
     settings = ReproduceSettings(preset=preset, grid_step_s=0.005 if args.quick else 0.001,
                                  figures=not args.no_figures, redesign=args.redesign)
     log = stderr_log
-    from ..synthesis.errors import DesignError
-
     try:
         res = run_reproduce(args.out, settings, log=log)
     except DesignError as e:  # a design that does not certify (shipped or new): exit 3

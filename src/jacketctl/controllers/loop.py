@@ -43,6 +43,7 @@ from .base import (
     controller_delay_analysis,
     measure_controller,
     simulate_controller,
+    state_feedback,
     state_labels,
 )
 from .predictor import PredictorController, PredictorRun, measure_predictor, simulate_predictor
@@ -300,8 +301,6 @@ class ClosedLoop:
             run = simulate_predictor(A, B, D, c, self.tau, duration=duration, x0=x0,
                                      force=frc, dt=dt)
         else:
-            from .base import state_feedback
-
             law = state_feedback(self._gain) if self._gain is not None else c
             run = simulate_controller(A, B, D, law, self.tau, duration=duration, x0=x0,
                                       force=frc, dt=dt, limits=self.limits)

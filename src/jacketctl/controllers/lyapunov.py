@@ -33,6 +33,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .base import ControllerLaw, state_labels
+from .linear import bryson_weights, hinf_norm
 from .sliding import matched_projection
 
 __all__ = ["design_nlc"]
@@ -41,8 +42,6 @@ __all__ = ["design_nlc"]
 def design_nlc(platform, rho: float, y_ref: float = 0.1, u_ref: float = 5e4,
                layer_gain: float = 1.0, name: str = "NLC") -> ControllerLaw:
     """NLC of the module docstring; rho (N) > sup |G D f|; y_ref (m), u_ref (N): Bryson Q, R."""
-    from .linear import bryson_weights
-
     A, B, D = platform.matrices()
     rho = float(rho)
     if not (np.isfinite(rho) and rho > 0 and layer_gain > 0):
@@ -70,8 +69,6 @@ def design_nlc(platform, rho: float, y_ref: float = 0.1, u_ref: float = 5e4,
 
 def _best_gain(A, B, D, g, Cz, du, k0) -> float:
     """argmin over k > 0 of ||f -> [Cz x; du u]||_inf with u = -k g x (log grid + golden)."""
-    from .linear import hinf_norm
-
     def cost(lk):
         K = -(10.0**lk) * g
         return hinf_norm(A + np.outer(B, K), D, np.vstack([Cz, du * K[None, :]]), rtol=1e-6)

@@ -36,6 +36,7 @@ import numpy as np
 
 from ..synthesis.designs import LoopDesign
 from .base import ControllerLaw
+from .linear import design_hinf_sf, performance_output
 
 __all__ = ["ISMCDesign", "design_ismc", "matched_projection", "matched_force_peak"]
 
@@ -73,8 +74,6 @@ def design_ismc(platform, rho: float, bandwidth: float = 20.0, u_ref: float = 5e
     """ISMC of the module docstring. rho (N) > sup |G D f| (e.g. 1.2 x
     :func:`matched_force_peak` of a nominal run); bandwidth (rad/s) = rho / phi sets the
     boundary layer phi; u_ref, y_ref: weights of the nominal H-infinity design."""
-    from .linear import design_hinf_sf, performance_output
-
     rho = float(rho)
     bandwidth = float(bandwidth)
     if not (np.isfinite(rho) and rho > 0 and np.isfinite(bandwidth) and bandwidth > 0):

@@ -26,6 +26,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomli_w
+from scipy.io import loadmat, savemat
+
+from .provenance import code_hash, library_versions
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -103,8 +107,6 @@ def save_design(
     if certificate:
         doc["certificate"] = {k: np.asarray(v, dtype=float) for k, v in certificate.items()}
     # Every saved design records what made it: library versions and the design code's hash.
-    from .provenance import code_hash, library_versions
-
     prov = dict(provenance or {})
     prov.setdefault("versions", dict(library_versions()))
     prov.setdefault("code_hash", code_hash())
@@ -112,14 +114,10 @@ def save_design(
     data = _plain(doc)
     try:
         if suf == ".toml":
-            import tomli_w
-
             p.write_text(tomli_w.dumps(data), encoding="utf-8")
         elif suf == ".json":
             p.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
         else:
-            from scipy.io import savemat
-
             mat = {k: v for k, v in data.items() if k not in ("certificate", "provenance")}
             mat["gain"] = np.asarray(data["gain"], dtype=float).reshape(1, -1)
             for k, v in data.get("certificate", {}).items():
@@ -138,8 +136,6 @@ def load_design(path: str | Path) -> dict[str, Any]:
     suf = _suffix(p)
     try:
         if suf == ".mat":
-            from scipy.io import loadmat
-
             try:
                 raw = loadmat(p)
             except (ValueError, TypeError, NotImplementedError) as e:

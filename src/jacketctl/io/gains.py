@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .designfile import FORMATS, DesignFileError, load_design
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
@@ -41,8 +43,6 @@ def _check(values, n: int | None, where: str) -> np.ndarray:
 def load_gain_file(path: str | Path, n: int | None = None) -> np.ndarray:
     """The gain of a saved design (.toml, .json or .mat, see :mod:`jacketctl.io.designfile`)
     or of any TOML file with ``gain = [...]``."""
-    from .designfile import FORMATS, DesignFileError, load_design
-
     p = Path(path)
     try:
         design = load_design(p) if p.suffix.lower() in FORMATS else _load_toml_gain(p)

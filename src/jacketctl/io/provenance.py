@@ -12,7 +12,10 @@ from __future__ import annotations
 
 import functools
 import hashlib
+from importlib import metadata
 from pathlib import Path
+
+from .. import __version__
 
 __all__ = ["LIBRARIES", "library_versions", "code_hash", "environment", "DESIGN_MODULES"]
 
@@ -27,8 +30,6 @@ DESIGN_MODULES = ("analysis/margin.py", "model/platform.py")
 @functools.lru_cache(maxsize=1)
 def library_versions() -> dict[str, str | None]:
     """``{name: version}`` for :data:`LIBRARIES` (None: not installed)."""
-    from importlib import metadata
-
     out: dict[str, str | None] = {}
     for name in LIBRARIES:
         try:
@@ -36,8 +37,6 @@ def library_versions() -> dict[str, str | None]:
         except metadata.PackageNotFoundError:
             out[name] = None
     if out["jacketctl"] is None:  # running from a source tree
-        from .. import __version__
-
         out["jacketctl"] = __version__
     return out
 

@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from . import seas as _seas
 from . import waves as _waves
 
 __all__ = [
@@ -339,8 +340,6 @@ class IrregularWave(ForceModel):
     DEPENDS_ON_STATE = True
 
     def __init__(self, sea, base: MorisonWave | None = None) -> None:
-        from . import seas as _seas
-
         if not isinstance(sea, _seas.SeaState):
             raise ForceError("sea: expected a seas.SeaState")
         base = MorisonWave() if base is None else base
@@ -390,8 +389,6 @@ class IrregularWave(ForceModel):
 
 
 def _parse_sea(spec: str) -> IrregularWave:
-    from . import seas as _seas
-
     parts = [p.strip() for p in spec.strip().split(":")]
     if len(parts) < 2 or "=" in parts[1]:
         raise ForceError(f"force {spec!r}: expected sea:SPECTRUM:hs=H:tp=T[:gamma=G][:seed=S]"

@@ -52,6 +52,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .waves import dispersion_k
+
 __all__ = [
     "SPECTRA",
     "SeaError",
@@ -229,8 +231,6 @@ class SeaState:
         if x != 0.0:
             if depth is None:
                 raise SeaError("elevation: give the water depth for x != 0")
-            from .waves import dispersion_k
-
             k = np.array([dispersion_k(wi, depth, g) for wi in w])
         th = w * t[..., None] - k * x + ph
         return np.cos(th) @ a

@@ -46,6 +46,7 @@ recorded.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Callable
@@ -54,7 +55,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomli_w
 
+from .. import __version__
+from ..io.gains import NAMED_GAINS
+from ..io.jsonsafe import jsonable
+from ..model.forces import MorisonWave
+from ..model.presets import PRESETS
 from .reference import PAPER_TABLE
 
 __all__ = [
@@ -144,8 +151,6 @@ class CalibrationFit:
 
 
 def _mode2_floor_shape(platform) -> np.ndarray:
-    from ..model.forces import MorisonWave
-
     return MorisonWave.for_platform(platform).floor_matrix()[:, 1]
 
 
@@ -161,9 +166,6 @@ class _Forward:
     """Simulations cached by (cd, cm); floor maps re-measure the stored runs."""
 
     def __init__(self, kinematics: str, platform, gain) -> None:
-        from ..io.gains import NAMED_GAINS
-        from ..model.presets import PRESETS
-
         self.kin = kinematics
         self.P = PRESETS["paper"].platform if platform is None else platform
         self.K = np.asarray(NAMED_GAINS["paper-sfc"] if gain is None else gain, dtype=float)
@@ -172,7 +174,6 @@ class _Forward:
         self.cache: dict[tuple[float, float], tuple] = {}
 
     def runs(self, cd: float, cm: float):
-        from ..model.forces import MorisonWave
         from ..simulation.kernel import simulate_batch
 
         key = (cd, cm)
@@ -337,8 +338,6 @@ def _fit_record(f: CalibrationFit) -> dict[str, Any]:
 
 def preset_document(chosen: CalibrationFit, fits: list[CalibrationFit]) -> dict[str, Any]:
     """The TOML layout of the ``paper-calibrated`` preset (see presets.preset_from_dict)."""
-    from .. import __version__
-
     flagged = not chosen.within_tolerance
     ident = dict(chosen.identifiability)
     ident.pop("correlation", None)
@@ -411,8 +410,6 @@ def worst_residual(f: CalibrationFit) -> tuple[str, float]:
 def fit_report(chosen: CalibrationFit, fits: list[CalibrationFit]) -> dict[str, Any]:
     """The fit report (JSON layout, docs/presets.md): chosen fit, every fit tried, targets,
     bounds, identifiability; ``within_2_percent`` says whether a preset may be written."""
-    from .. import __version__
-
     name, r = worst_residual(chosen)
     return {
         "schema": 1,
@@ -441,10 +438,6 @@ def fit_report(chosen: CalibrationFit, fits: list[CalibrationFit]) -> dict[str, 
 def write_report(chosen: CalibrationFit, fits: list[CalibrationFit],
                  path: str | Path) -> Path:
     """Write :func:`fit_report` as strict JSON (non-finite numbers become null)."""
-    import json
-
-    from ..io.jsonsafe import jsonable
-
     p = Path(path)
     p.write_text(json.dumps(jsonable(fit_report(chosen, fits)), allow_nan=False, indent=2)
                  + "\n", encoding="utf-8")
@@ -456,8 +449,6 @@ def write_preset(chosen: CalibrationFit, fits: list[CalibrationFit],
     """Write the preset TOML (default: :data:`DEFAULT_PRESET_FILE` in the working directory;
     never the installed package). Refuses a fit that missed the 2 % target: such a file
     would claim a calibration that did not happen."""
-    import tomli_w
-
     if not chosen.within_tolerance:
         name, r = worst_residual(chosen)
         raise ValueError(f"the fit missed the {100 * TOLERANCE:g} % target (worst residual "

@@ -34,6 +34,35 @@ from typing import Any
 
 import numpy as np
 
+from .. import __version__
+from ..controllers import (
+    controller_delay_analysis,
+    measure_controller,
+    simulate_controller,
+    simulate_controller_batch,
+    state_feedback,
+)
+from ..controllers.dofc import design_dofc
+from ..controllers.linear import (
+    bare_matrices,
+    bryson_weights,
+    design_hinf_sf,
+    design_lqr,
+    passive,
+    performance_output,
+)
+from ..controllers.lyapunov import design_nlc
+from ..controllers.predictor import (
+    PredictorController,
+    measure_predictor,
+    mismatch_analysis,
+    simulate_predictor_batch,
+)
+from ..controllers.sliding import design_ismc, matched_force_peak
+from ..io.gains import parse_gain
+from ..io.jsonsafe import jsonable
+from ..model.presets import get_preset
+
 __all__ = ["DEFAULT_TAUS", "RHO_FACTOR", "design_controllers", "run_compare", "ROW_KEYS",
            "compare_figure", "controller_colours", "preset_notes"]
 
@@ -48,20 +77,6 @@ ROW_KEYS = ("controller", "tau_s", "floors_pp_m", "control_range_n", "diverged",
 def design_controllers(preset, log: Callable[[str], None] = lambda m: None) -> list[dict]:
     """Design every controller on ``preset``; a list of dicts with ``law``, ``plant``
     (A, B, D), ``delay_margin_s``, ``linearised_margin_s``, ``certified``, ``notes``."""
-    from ..controllers import controller_delay_analysis, simulate_controller, state_feedback
-    from ..controllers.dofc import design_dofc
-    from ..controllers.linear import (
-        bare_matrices,
-        bryson_weights,
-        design_hinf_sf,
-        design_lqr,
-        passive,
-        performance_output,
-    )
-    from ..controllers.lyapunov import design_nlc
-    from ..controllers.sliding import design_ismc, matched_force_peak
-    from ..io.gains import parse_gain
-
     P = preset.platform
     A, B, D = P.matrices()
     plant = (A, B, D)
@@ -112,8 +127,6 @@ def design_controllers(preset, log: Callable[[str], None] = lambda m: None) -> l
     add(nlc, notes=f"rho {rho:.4g} N, k {nlc.info['k']:.4g}, phi {nlc.boundary:.4g}")
     # Predictor feedback (controllers.predictor) on the published SFC gain: with the delay
     # known (h = tau in each run) and with a fixed assumed delay (mismatch elsewhere).
-    from ..controllers.predictor import PredictorController, mismatch_analysis
-
     Ks = parse_gain("paper-sfc")
     out.append({"law": PredictorController(Ks, 0.0, A, B, name="Predictor SFC (h = tau)"),
                 "plant": plant, "delay_margin_s": None, "linearised_margin_s": None,
@@ -171,15 +184,6 @@ def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = N
     controller-law run (force saturation, rate limit, stroke limit reported); the predictor
     rows run without limits (their loop does not model them) and say so.
     """
-    from .. import __version__
-    from ..controllers import measure_controller, simulate_controller_batch
-    from ..controllers.predictor import (
-        PredictorController,
-        measure_predictor,
-        simulate_predictor_batch,
-    )
-    from ..model.presets import get_preset
-
     t0 = time.perf_counter()
     taus = [float(t) for t in taus]
     if not taus or any(not (math.isfinite(t) and t >= 0) for t in taus):
@@ -235,8 +239,6 @@ def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = N
 
 
 def _write(out: Path, result: dict, figures: bool) -> dict[str, str]:
-    from ..io.jsonsafe import jsonable  # strict JSON (non-finite -> null)
-
     out.mkdir(parents=True, exist_ok=True)
     files = {"json": str(out / "compare.json"), "csv": str(out / "compare.csv"),
              "md": str(out / "compare.md")}

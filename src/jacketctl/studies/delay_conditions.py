@@ -55,8 +55,16 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.margin import delay_margin
+from ..io.gains import NAMED_GAINS
 from ..io.jsonsafe import jsonable
 from ..io.provenance import environment
+from ..io.report import Table
+from ..model.presets import get_preset
+from ..synthesis.certificates import check_ddsfc, check_sfc
+from ..synthesis.conditions import check_condition
+from ..synthesis.errors import DesignError
+from ..synthesis.lkf import max_certified_delay, max_certified_delay_fixed_gain
 from .designcache import cache_root, cached
 from .shipped import (
     DDSFC_DESIGN_TAU,
@@ -111,8 +119,6 @@ def ddsfc_design(A, B, D, mu: float, s: DelaysSettings = DelaysSettings(),
     ``certificate``, ``origin`` ("shipped" / "redesigned"), ``file``, ``lmi_max_eig``,
     ``made`` (:func:`jacketctl.studies.shipped.describe_ddsfc`). Raises
     :class:`~jacketctl.synthesis.errors.DesignError` if the design does not certify."""
-    from ..synthesis.certificates import check_ddsfc
-
     # The CCL path moves with the SCS patch version: the shipped file keeps DDSFC's row fixed.
     t = time.perf_counter()
     if s.redesign:
@@ -142,11 +148,6 @@ def ddsfc_design(A, B, D, mu: float, s: DelaysSettings = DelaysSettings(),
 
 
 def _designs(A, B, D, mu: float, proxy, s: DelaysSettings, log) -> dict[str, dict]:
-    from ..io.gains import NAMED_GAINS
-    from ..synthesis.certificates import check_sfc
-    from ..synthesis.conditions import check_condition
-    from ..synthesis.errors import DesignError
-    from ..synthesis.lkf import max_certified_delay
     from ..synthesis.margin_opt import design_margin_optimal
     from ..synthesis.sfc import design_sfc
 
@@ -246,9 +247,6 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
 
     Returns a JSON-able dict (without ``schema``/``version``; the CLI adds them).
     """
-    from ..analysis.margin import delay_margin
-    from ..model.presets import get_preset
-    from ..synthesis.lkf import max_certified_delay_fixed_gain
     from ..synthesis.margin_opt import WaveProxy
 
     log = log or (lambda m: print(m, file=sys.stderr))
@@ -358,8 +356,6 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
 
 def report_tables(res: dict[str, Any]) -> list:
     """:class:`jacketctl.io.report.Table` objects of a :func:`run_delays` result (for reports)."""
-    from ..io.report import Table
-
     sim = res["simulation"]
     rows = []
     for r in res["designs"]:

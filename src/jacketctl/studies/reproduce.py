@@ -37,6 +37,7 @@ loaded.
 
 from __future__ import annotations
 
+import inspect
 import json
 import sys
 import time
@@ -47,8 +48,22 @@ from typing import Any
 
 import numpy as np
 
+from .. import __version__
+from ..analysis.margin import delay_margin
+from ..controllers import measure_controller, simulate_controller
+from ..io.designfile import DesignFileError, load_design, save_design
+from ..io.gains import NAMED_GAINS
 from ..io.jsonsafe import jsonable
 from ..io.provenance import environment
+from ..io.report import Figure, Report, Table, fmt
+from ..model.presets import get_preset
+from ..model.waves import self_excitation
+from ..synthesis.certificates import check_ddsfc, check_sfc
+from ..synthesis.conditions import check_condition
+from ..synthesis.ddsfc import design_ddsfc
+from ..synthesis.errors import DesignError
+from ..synthesis.lkf import max_certified_delay_fixed_gain
+from .compare import design_controllers
 from .designcache import cache_key, cache_root, cached
 from .reference import (
     PAPER_CLAIMS,
@@ -111,17 +126,11 @@ def cached_design(kind: str, settings: ReproduceSettings, A, B, D, make: Callabl
 def _defaults(fn) -> str:
     """The keyword defaults of a design routine: part of the cache key, so that a change
     of method (not only of inputs) invalidates cached designs."""
-    import inspect
-
     return repr(sorted((k, p.default) for k, p in inspect.signature(fn).parameters.items()
                        if p.default is not inspect.Parameter.empty))
 
 
 def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
-    from ..analysis.margin import delay_margin
-    from ..io.gains import NAMED_GAINS
-    from ..synthesis.certificates import check_ddsfc, check_sfc
-    from ..synthesis.errors import DesignError
     from ..synthesis.sfc import design_sfc
 
     A, B, D = P.matrices()
@@ -150,8 +159,6 @@ def _designs(P, mu: float, settings: ReproduceSettings, log) -> dict[str, dict]:
     log(f"SFC design (LMI (8)): {'cache' if hit else 'solved'} in {time.perf_counter() - t:.1f} s")
     t = time.perf_counter()
     if settings.redesign:
-        from ..synthesis.ddsfc import design_ddsfc
-
         dd, hit = cached_design(
             "ddsfc", settings, A, B, D,
             lambda: make_ddsfc_design(A, B, D, mu, solver=settings.solver), verify_ddsfc,
@@ -188,10 +195,6 @@ def _certified_delays(designs: dict, P, mu: float, settings: ReproduceSettings,
                       log) -> list[dict]:
     """Largest delay each condition certifies for each gain (fixed-K analysis LMI,
     bisection to 0.1 ms); cached by inputs, the stored certificate re-checked on load."""
-    from ..io.designfile import DesignFileError, load_design, save_design
-    from ..synthesis.conditions import check_condition
-    from ..synthesis.lkf import max_certified_delay_fixed_gain
-
     A, B, D = P.matrices()
     rows = []
     t0 = time.perf_counter()
@@ -358,8 +361,6 @@ def _figure(name: str, caption: str, row: dict, P, window):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..io.report import Figure
-
     r = row["_run"]
     fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
     y = r.x @ P.output_matrix().T
@@ -382,10 +383,6 @@ def _figure(name: str, caption: str, row: dict, P, window):
 def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettings(),
                   log: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run everything and write the report to ``out``; returns the results.json payload."""
-    from .. import __version__
-    from ..io.report import Report, Table, fmt
-    from ..model.presets import get_preset
-
     log = log or (lambda msg: print(msg, file=sys.stderr))
     t_start = time.perf_counter()
     out = Path(out)
@@ -480,8 +477,6 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
     certified = _certified_delays(designs, P, preset.mu, settings, log)
 
     # What the wave force satisfies along the runs (bound (5) vs the model)
-    from ..model.waves import self_excitation
-
     model_bound = []
     for name, tau in (("no control", 0.0), ("SFC (published)", 0.0),
                       ("DDSFC (ours)", DDSFC_DESIGN_TAU)):
@@ -644,9 +639,6 @@ def run_reproduce(out: str | Path, settings: ReproduceSettings = ReproduceSettin
 
 def _comparison_rows(preset, log) -> list[dict]:
     """Table 1 rows NLC, DOFC, ISMC computed with :mod:`jacketctl.controllers` at tau = 0."""
-    from ..controllers import measure_controller, simulate_controller
-    from .compare import design_controllers
-
     P = preset.platform
     C, s = P.output_matrix(), P.stroke_vector()
     laws = {e["law"].name: e for e in design_controllers(preset)

@@ -20,7 +20,11 @@ from typing import Any
 
 import numpy as np
 
+from ..io.designfile import DesignFileError, load_design
 from ..io.provenance import environment
+from ..synthesis.certificates import check_ddsfc
+from ..synthesis.ddsfc import design_ddsfc
+from ..synthesis.errors import DesignError
 
 __all__ = ["DDSFC_DESIGN_TAU", "SHIPPED_DDSFC", "shipped_ddsfc_path", "load_shipped_ddsfc",
            "make_ddsfc_design", "ccl_settings", "describe_ddsfc", "ddsfc_design_record"]
@@ -36,8 +40,6 @@ def ccl_settings() -> dict[str, Any]:
     """The settings a DDSFC design is made with: the keyword defaults of
     :func:`jacketctl.synthesis.ddsfc.design_ddsfc` (CCL iterations, solvers, relaxation,
     test schedule, warm start)."""
-    from ..synthesis.ddsfc import design_ddsfc
-
     return {k: p.default for k, p in inspect.signature(design_ddsfc).parameters.items()
             if p.default is not inspect.Parameter.empty and k not in ("mu", "progress")}
 
@@ -47,9 +49,6 @@ def make_ddsfc_design(A, B, D, mu: float, tau: float = DDSFC_DESIGN_TAU,
     """A certified DDSFC design (CCL, Proposition 3) at delay ``tau`` (s) as a dict: gain
     (n,), certificate P, Q, R (n, n) of (22), and how it was made. Raises
     :class:`~jacketctl.synthesis.errors.DesignError` if it does not certify."""
-    from ..synthesis.ddsfc import design_ddsfc
-    from ..synthesis.errors import DesignError
-
     d = design_ddsfc(A, B, D, tau, mu, solver=solver)
     if not d.certified:
         raise DesignError("DDSFC design not certified: " + "; ".join(d.check.reasons))
@@ -78,10 +77,6 @@ def load_shipped_ddsfc(A, B, D, mu: float, path: str | Path | None = None,
     :class:`~jacketctl.synthesis.errors.DesignError` (one line) if the file is missing or
     unreadable, is not a DDSFC design at 0.08 s for this mu, or its certificate fails.
     """
-    from ..io.designfile import DesignFileError, load_design
-    from ..synthesis.certificates import check_ddsfc
-    from ..synthesis.errors import DesignError
-
     path = shipped_ddsfc_path() if path is None else Path(path)
     redo = f"; run `jacketctl {command} --redesign` to design anew"
     try:

@@ -46,6 +46,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sps
+import scs
 
 from ..analysis.margin import NotStabilisingError, delay_margin
 from ..io.quiet import solver_output_to_stderr
@@ -340,9 +342,6 @@ class _SCSCCL:
 
     def __init__(self, s: _Scaled, tau: float, mu: float, *, eps: float = 1e-3,
                  max_iters: int = 5000) -> None:
-        import scipy.sparse as sps
-        import scs
-
         n, N = s.D.shape
         self.n, self.ntri = n, n * (n + 1) // 2
         self.iu = np.triu_indices(n)

@@ -140,6 +140,7 @@ from typing import Any
 
 import numpy as np
 
+from ...model.presets import get_preset
 from .backends import batches, make_backend, progress_bar
 from .cases import MAX_CASES, Case, build_cases, design_key, run_settings  # noqa: F401
 from .config import (  # noqa: F401 - the package's names, re-exported
@@ -223,7 +224,6 @@ def run_sweep(
     figures : write the PNG figures
     """
     from ...io.gains import parse_gain
-    from ...model.presets import get_preset
 
     log = log or (lambda msg: None)
     t_start = time.perf_counter()

@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from ...model.platform import Platform
+from ...model.presets import get_preset
 from .config import DESIGNED, SweepConfig, SweepConfigError
 
 __all__ = ["MAX_CASES", "Case", "run_settings", "measuring_window", "case_hash", "build_cases",
@@ -61,8 +63,6 @@ def case_hash(inputs: dict[str, Any], settings: dict[str, Any]) -> str:
 
 def build_cases(cfg: SweepConfig) -> list[Case]:
     """Every case of the sweep, in a fixed order (sample, controller, mu, wave, tau)."""
-    from ...model.presets import get_preset
-
     preset = get_preset(cfg.preset)
     flat = preset.platform.to_flat()
     for k, _ in cfg.monte_carlo.perturb:
@@ -100,8 +100,6 @@ def build_cases(cfg: SweepConfig) -> list[Case]:
 # ------------------------------------------------------------------ platform, designs
 def perturbed_platform(preset, inputs: dict[str, Any], tmd_consistent: bool):
     """The case's (perturbed) platform."""
-    from ...model.platform import Platform
-
     base = preset.platform.to_flat()
     flat = dict(base)
     scales = {k[6:]: v for k, v in inputs.items() if k.startswith("scale_")}

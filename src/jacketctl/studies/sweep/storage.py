@@ -4,11 +4,14 @@ configuration. pyarrow is imported only when used."""
 
 from __future__ import annotations
 
+import csv
 import os
 import sys
 import time
 from pathlib import Path
 from typing import Any
+
+from ..sweep_figures import write_figures
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -89,8 +92,6 @@ def write_outputs(cfg: SweepConfig, out: Path, rows: list[dict[str, Any]],
                    figures: bool) -> dict[str, str]:
     """The tidy table ``rows`` as ``out/results.parquet`` and ``out/results.csv`` and, with
     ``figures``, the PNG figures; returns the written paths by role."""
-    import csv
-
     import pyarrow.parquet as pq
 
     table = _arrow_table(rows)
@@ -104,8 +105,6 @@ def write_outputs(cfg: SweepConfig, out: Path, rows: list[dict[str, Any]],
                         for v in r.values()])
     files = {"parquet": str(out / "results.parquet"), "csv": str(out / "results.csv")}
     if figures:
-        from ..sweep_figures import write_figures
-
         for name, path in write_figures(rows, out / "figures").items():
             files[f"figure_{name}"] = str(path)
     return files

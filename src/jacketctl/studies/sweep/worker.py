@@ -10,6 +10,11 @@ from typing import Any
 
 import numpy as np
 
+from ...model.forces import IrregularWave, MorisonWave, NoForce
+from ...model.platform import Platform
+from ...model.presets import get_preset
+from ...model.seas import SeaState, response_statistics
+from ...synthesis.certificates import check_ddsfc, check_sfc
 from .cases import perturbed_platform
 
 __all__ = ["run_design", "stability", "run_batch"]
@@ -19,8 +24,6 @@ def _design_task(key: tuple, cache_dir: str | None) -> dict[str, Any]:
     """Make (or load from the cache) one design; never raises (the error is returned)."""
     kind, flat, mu, tau, solver = key
     try:
-        from ...model.platform import Platform
-        from ...synthesis.certificates import check_ddsfc, check_sfc
         from ..reproduce import ReproduceSettings, cached_design
 
         A, B, D = Platform.from_flat(dict(flat)).matrices()
@@ -83,10 +86,6 @@ def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
                                      "tp_s", "gamma", "sea_seed", "components")))
     if key in _FORCE_CACHE:
         return _FORCE_CACHE[key]
-    from ...model.forces import IrregularWave, MorisonWave, NoForce
-    from ...model.presets import get_preset
-    from ...model.seas import SeaState
-
     kind = inputs.get("wave_kind", "regular")
     if kind == "none":
         force = NoForce()
@@ -125,8 +124,6 @@ def stability(A, B, K, tau: float) -> tuple[float | None, bool]:
 
 def _run_case(task: dict[str, Any]) -> dict[str, Any]:
     """Simulate and measure one case; errors become the row's ``error``."""
-    from ...model.presets import get_preset
-    from ...model.seas import response_statistics
     from ...simulation.kernel import simulate
     from ...simulation.metrics import measure
 
@@ -186,7 +183,6 @@ def run_batch(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
     # Load every BLAS first (scipy bundles its own): the limits reach loaded libraries only.
     from ...analysis import margin  # noqa: F401
-    from ...model import seas  # noqa: F401
     from ...simulation import kernel, metrics  # noqa: F401
 
     with threadpool_limits(limits=1):
