@@ -299,7 +299,7 @@ def test_to_dataframe_without_pandas(run, monkeypatch):
     with pytest.raises(ImportError) as e:
         run.to_dataframe()
     assert isinstance(e.value, PandasMissingError)
-    assert str(e.value) == "to_dataframe needs pandas: pip install pandas"
+    assert str(e.value) == "to_dataframe() needs pandas: pip install 'jacketctl[pandas]'"
 
 
 # ------------------------------------------------------------------ bad input

@@ -48,6 +48,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from ..io.tables import frame
+
 __all__ = [
     "NotStabilisingError",
     "Crossing",
@@ -153,6 +155,15 @@ class DelayAnalysis:
     def delay_independent(self) -> bool:
         """Stable for every delay tau >= 0 (stable at zero, no gain crossing)."""
         return self.stable_at_zero and self.delay_margin is None
+
+    def to_dataframe(self):
+        """The stability switches as a ``pandas.DataFrame``, one row per :class:`Crossing`
+        (sorted by tau): ``tau_s`` (s), ``omega_rad_s`` (rad/s), ``direction``
+        (``"destabilising"`` / ``"stabilising"``). Raises
+        :class:`jacketctl.io.tables.PandasMissingError` (an ``ImportError``) without pandas.
+        """
+        return frame([{"tau_s": c.tau, "omega_rad_s": c.omega, "direction": c.direction}
+                      for c in self.crossings], ["tau_s", "omega_rad_s", "direction"])
 
 
 # --------------------------------------------------------------------- validation

@@ -21,7 +21,7 @@ import numpy as np
 
 from .. import __version__
 from ..io.jsonsafe import jsonable
-from ..model.presets import get_preset, resolve_platform
+from ..model import presets  # by module: tests patch presets.resolve_platform
 
 SCHEMA = 1
 
@@ -164,10 +164,10 @@ def parse_tolerance(text: str) -> float:
 
 # ------------------------------------------------------ preset, platform, gain
 def load_platform(args):
-    preset = get_preset(args.preset)
+    preset = presets.get_preset(args.preset)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        plat = resolve_platform(args.preset, args.config)
+        plat = presets.resolve_platform(args.preset, args.config)
         plat.check_consistency()
     msgs = [str(w.message) for w in caught]
     for m in msgs:

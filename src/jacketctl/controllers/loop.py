@@ -33,6 +33,7 @@ from ..analysis.margin import (
     delay_margin,
     loop_stability,
 )
+from ..io.tables import PandasMissingError, require_pandas
 from ..model.forces import ForceModel
 from ..model.platform import Platform
 from ..model.presets import Preset, force_from_spec, get_preset
@@ -49,18 +50,6 @@ from .base import (
 from .predictor import PredictorController, PredictorRun, measure_predictor, simulate_predictor
 
 __all__ = ["ClosedLoop", "LoopResult", "PandasMissingError", "loop_from_design"]
-
-
-class PandasMissingError(ImportError):
-    """``to_dataframe`` needs pandas, an optional dependency."""
-
-
-def _pandas():
-    try:
-        import pandas as pd  # optional: only the tables need it
-    except ImportError:
-        raise PandasMissingError("to_dataframe needs pandas: pip install pandas") from None
-    return pd
 
 
 def _delay(tau: Any) -> float:
@@ -422,9 +411,9 @@ class LoopResult:
 
         Columns: ``t`` (s), the states (``z1``, ``z1'``, ..., ``zT``, ``zT'``), ``u`` (N),
         ``f1`` .. ``fN``, one ``y_<floor name>`` (m) per floor and ``stroke`` (m). Raises
-        :class:`PandasMissingError` (an ``ImportError``) without pandas.
+        :class:`~jacketctl.io.tables.PandasMissingError` (an ``ImportError``) without pandas.
         """
-        pd = _pandas()
+        pd = require_pandas()
         plat = self.platform
         cols: dict[str, np.ndarray] = {"t": self.t}
         for j, name in enumerate(state_labels(plat.n_states)):

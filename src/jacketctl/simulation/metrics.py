@@ -17,10 +17,12 @@ past input): over a window [a, b] it is the same interpolant of K x over
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..io.tables import frame
 from .kernel import SimulationResult
 
 __all__ = ["Metrics", "measure"]
@@ -56,6 +58,22 @@ class Metrics:
     stroke_range: float
     stroke_rms: float
     power_peak: float | None = None
+
+    def to_dataframe(self, floor_names: Sequence[str] | None = None):
+        """The floor measures as a ``pandas.DataFrame``, one row per output of y = C x.
+
+        Columns: ``floor`` (``floor_names``, default 1, 2, ...), ``peak_to_peak_m``
+        (= ``floors_pp``), ``rms_m`` (= ``floors_rms``). The scalar measures (control range,
+        stroke) stay attributes. Raises :class:`jacketctl.io.tables.PandasMissingError` (an
+        ``ImportError``) without pandas.
+        """
+        n = self.floors_pp.size
+        names = list(range(1, n + 1)) if floor_names is None else list(floor_names)
+        if len(names) != n:
+            raise ValueError(f"floor_names: {n} outputs, got {len(names)} names")
+        return frame([{"floor": f, "peak_to_peak_m": float(p), "rms_m": float(r)}
+                      for f, p, r in zip(names, self.floors_pp, self.floors_rms, strict=True)],
+                     ["floor", "peak_to_peak_m", "rms_m"])
 
 
 def _hermite(s, h, y0, d0, y1, d1):

@@ -61,10 +61,11 @@ from ..controllers.predictor import (
 from ..controllers.sliding import design_ismc, matched_force_peak
 from ..io.gains import parse_gain
 from ..io.jsonsafe import jsonable
+from ..io.tables import flat_rows, frame
 from ..model.presets import get_preset
 
 __all__ = ["DEFAULT_TAUS", "RHO_FACTOR", "design_controllers", "run_compare", "ROW_KEYS",
-           "compare_figure", "controller_colours", "preset_notes"]
+           "compare_figure", "controller_colours", "preset_notes", "to_dataframe"]
 
 DEFAULT_TAUS = tuple(round(0.01 * k, 2) for k in range(13))
 RHO_FACTOR = 1.2
@@ -154,6 +155,31 @@ def preset_notes(preset, force) -> list[str]:
     return [f"preset {preset.name!r} has no calibrated wave force: its Morison constants "
             f"(cd = {force.jacket.cd:g}, cm = {force.jacket.cm:g}) are the jacket file's "
             "placeholders, so amplitudes are not comparable with the source's"]
+
+
+#: (row key, column) of :func:`to_dataframe` (the floors spread over ``floor<i>_pp_m``, the
+#: columns of ``compare.csv`` first).
+ROW_COLUMNS = (
+    ("controller", "controller"), ("tau_s", "tau_s"), ("floors_pp_m", "floor{i}_pp_m"),
+    ("control_range_n", "control_range_n"), ("stroke_range_m", "stroke_range_m"),
+    ("diverged", "diverged"), ("delay_margin_s", "delay_margin_s"),
+    ("diverged_at_s", "diverged_at_s"), ("sigma_peak", "sigma_peak"),
+    ("boundary_layer", "boundary_layer"), ("stroke_limit_hit", "stroke_limit_hit"),
+    ("saturated_fraction", "saturated_fraction"),
+)
+
+
+def to_dataframe(result: dict[str, Any]):
+    """The rows of a :func:`run_compare` result as a ``pandas.DataFrame``, one row per
+    controller and delay (``result["rows"]``, in order).
+
+    Columns (:data:`ROW_COLUMNS`): ``controller``, ``tau_s``, ``floor<i>_pp_m``,
+    ``control_range_n``, ``stroke_range_m``, ``diverged``, ``delay_margin_s``,
+    ``diverged_at_s``, ``sigma_peak`` and ``boundary_layer`` (switching laws; units of the
+    sliding variable), ``stroke_limit_hit``, ``saturated_fraction``. Raises
+    :class:`jacketctl.io.tables.PandasMissingError` (an ``ImportError``) without pandas.
+    """
+    return frame(*flat_rows(result["rows"], ROW_COLUMNS))
 
 
 def _row(entry: dict, tau: float, m, run) -> dict:

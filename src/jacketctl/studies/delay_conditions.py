@@ -60,6 +60,7 @@ from ..io.gains import NAMED_GAINS
 from ..io.jsonsafe import jsonable
 from ..io.provenance import environment
 from ..io.report import Table
+from ..io.tables import flat_rows, frame
 from ..model.presets import get_preset
 from ..synthesis.certificates import check_ddsfc, check_sfc
 from ..synthesis.conditions import check_condition
@@ -77,7 +78,7 @@ from .shipped import (
 from .simbound import COARSE_FACTOR, SCAN_CAP_FACTOR, scan_cap, scan_simulated_bound
 
 __all__ = ["DelaysSettings", "run_delays", "report_tables", "ddsfc_design", "DDSFC_TAU",
-           "AMPLITUDE_FACTOR"]
+           "AMPLITUDE_FACTOR", "to_dataframe"]
 
 DDSFC_TAU = DDSFC_DESIGN_TAU  # s, the source's design delay (the shipped design's)
 CONDITION_DDSFC = "(22) (CCL, Proposition 3)"
@@ -385,3 +386,32 @@ def report_tables(res: dict[str, Any]) -> list:
         ("bessel_legendre", "Bessel-Legendre (s)"), ("bessel_legendre_frac", "/ margin")],
         rows2)
     return [t1, t2]
+
+
+#: (result key, column) of :func:`to_dataframe`: lists and dicts spread over columns
+#: (:func:`jacketctl.io.tables.flat_rows`).
+DESIGN_COLUMNS = (
+    ("name", "name"), ("design_condition", "design_condition"),
+    ("design_tau_s", "design_tau_s"), ("abscissa_per_s", "abscissa_per_s"),
+    ("delay_margin_s", "delay_margin_s"), ("certified_delay_s", "certified_{k}_s"),
+    ("largest_certified_delay_s", "largest_certified_delay_s"),
+    ("best_condition", "best_condition"), ("certified_delay_mu0_s", "certified_mu0_{k}_s"),
+    ("tau0_floors_pp_m", "tau0_floor{i}_pp_m"), ("tau0_control_range_n", "tau0_control_range_n"),
+    ("tau0_floors_vs_sfc", "tau0_floors_vs_sfc"), ("simulated_bound_s", "simulated_bound_s"),
+    ("simulated_bound_beyond_scan", "simulated_bound_beyond_scan"),
+)
+
+
+def to_dataframe(res: dict[str, Any]):
+    """The designs of a :func:`run_delays` result as a ``pandas.DataFrame``, one row per
+    design (``res["designs"]``, in order).
+
+    Columns (:data:`DESIGN_COLUMNS`): ``name``, ``design_condition``, ``design_tau_s``,
+    ``abscissa_per_s`` (1/s), ``delay_margin_s``, ``certified_<condition>_s`` (``jensen``,
+    ``wirtinger``, ``bessel_legendre``), ``largest_certified_delay_s``, ``best_condition``,
+    ``certified_mu0_<condition>_s``, ``tau0_floor<i>_pp_m``, ``tau0_control_range_n``,
+    ``tau0_floors_vs_sfc``, ``simulated_bound_s``, ``simulated_bound_beyond_scan``. Raises
+    :class:`jacketctl.io.tables.PandasMissingError` (an ``ImportError``) without pandas.
+    """
+    return frame(*flat_rows(res["designs"], DESIGN_COLUMNS))
+

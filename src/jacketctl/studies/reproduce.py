@@ -56,6 +56,7 @@ from ..io.gains import NAMED_GAINS
 from ..io.jsonsafe import jsonable
 from ..io.provenance import environment
 from ..io.report import Figure, Report, Table, fmt
+from ..io.tables import flat_rows, frame
 from ..model.presets import get_preset
 from ..model.waves import self_excitation
 from ..synthesis.certificates import check_ddsfc, check_sfc
@@ -93,7 +94,7 @@ from .simbound import (
 
 __all__ = ["ReproduceSettings", "run_reproduce", "FLAG_RTOL", "SIM_BOUND_RTOL",
            "cached_design", "SHIPPED_DDSFC", "shipped_ddsfc_path", "load_shipped_ddsfc",
-           "make_ddsfc_design", "ccl_settings", "row_role"]
+           "make_ddsfc_design", "ccl_settings", "row_role", "to_dataframe"]
 
 FLAG_RTOL = 0.05  # deviations from the source beyond 5 % are flagged
 
@@ -667,4 +668,52 @@ def _comparison_rows(preset, log) -> list[dict]:
 def _public(rows: list[dict]) -> list[dict]:
     return [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows]
 
+
+_RUN_COLUMNS = (
+    ("controller", "controller"), ("tau_s", "tau_s"), ("role", "role"),
+    ("floors_pp_m", "floor{i}_pp_m"), ("control_range_n", "control_range_n"),
+    ("stroke_range_m", "stroke_range_m"), ("power_peak_w", "power_peak_w"),
+    ("diverged", "diverged"), ("diverged_at_s", "diverged_at_s"),
+    ("paper_floors_pp_m", "paper_floor{i}_pp_m"),
+    ("paper_control_range_n", "paper_control_range_n"),
+    ("floors_pp_deviation", "floor{i}_pp_deviation"), ("max_abs_deviation", "max_abs_deviation"),
+    ("flagged", "flagged"),
+)
+#: table -> (row key, column) of :func:`to_dataframe` (lists and dicts spread over columns,
+#: :func:`jacketctl.io.tables.flat_rows`).
+TABLE_COLUMNS = {
+    "table1": _RUN_COLUMNS, "table2": _RUN_COLUMNS, "table3": _RUN_COLUMNS,
+    "delay_bounds": (
+        ("controller", "controller"), ("delay_margin_s", "delay_margin_s"),
+        ("simulated_bound_s", "simulated_bound_s"),
+        ("simulated_bound_beyond_scan", "simulated_bound_beyond_scan"),
+        ("simulated_first_failure_s", "simulated_first_failure_s"),
+        ("paper_claim_s", "paper_claim_s"), ("paper_claim_is_for", "paper_claim_is_for"),
+        ("explanation", "explanation")),
+    "certified_delays": (
+        ("controller", "controller"), ("delay_margin_s", "delay_margin_s"),
+        ("jensen", "certified_jensen_s"), ("wirtinger", "certified_wirtinger_s"),
+        ("bessel-legendre", "certified_bessel_legendre_s")),
+    "model_bound": (
+        ("controller", "controller"), ("tau_s", "tau_s"), ("max_ratio", "max_ratio"),
+        ("mu", "mu"), ("within_mu", "within_mu"), ("external_max", "external_max"),
+        ("motion_max", "motion_max")),
+}
+
+
+def to_dataframe(result: dict[str, Any], table: str = "table1"):
+    """One table of a :func:`run_reproduce` result (``results.json``) as a
+    ``pandas.DataFrame``, one row per entry of ``result[table]``, in order.
+
+    ``table``: ``"table1"``, ``"table2"``, ``"table3"`` (columns ``controller``, ``tau_s``,
+    ``role``, ``floor<i>_pp_m``, ``control_range_n``, ``stroke_range_m``, ``power_peak_w``,
+    ``diverged``, ``diverged_at_s``, ``paper_floor<i>_pp_m``, ``paper_control_range_n``,
+    ``floor<i>_pp_deviation`` (relative), ``max_abs_deviation``, ``flagged``),
+    ``"delay_bounds"``, ``"certified_delays"`` (``certified_<condition>_s``) or
+    ``"model_bound"`` (:data:`TABLE_COLUMNS`). Raises ``ValueError`` for another name,
+    :class:`jacketctl.io.tables.PandasMissingError` (an ``ImportError``) without pandas.
+    """
+    if table not in TABLE_COLUMNS:
+        raise ValueError(f"table: expected one of {', '.join(TABLE_COLUMNS)}, got {table!r}")
+    return frame(*flat_rows(result[table], TABLE_COLUMNS[table]))
 

@@ -140,6 +140,7 @@ from typing import Any
 
 import numpy as np
 
+from ...io.tables import frame
 from ...model.presets import get_preset
 from .backends import batches, make_backend, progress_bar
 from .cases import MAX_CASES, Case, build_cases, design_key, run_settings  # noqa: F401
@@ -157,7 +158,14 @@ from .config import (  # noqa: F401 - the package's names, re-exported
     load_config,
     resolve_preset_path,
 )
-from .storage import copy_config, read_parts, read_results, write_outputs, write_part  # noqa: F401
+from .storage import (  # noqa: F401
+    column_order,
+    copy_config,
+    read_parts,
+    read_results,
+    write_outputs,
+    write_part,
+)
 from .worker import run_batch, run_design
 from .worker import stability as _stability  # noqa: F401 - the name tests reach
 
@@ -198,6 +206,14 @@ class SweepResult:
     wall_s: float
     backend: str
     rows: list[dict[str, Any]] = field(repr=False)
+
+    def to_dataframe(self):
+        """The sweep's tidy table (``rows``, one row per case, case order) as a
+        ``pandas.DataFrame``, with the columns of ``results.parquet`` in its order (units in
+        the names: ``tau_s``, ``floor1_pp_m``, ...). Raises
+        :class:`jacketctl.io.tables.PandasMissingError` (an ``ImportError``) without pandas.
+        """
+        return frame(self.rows, column_order(self.rows))
 
 
 def run_sweep(

@@ -20,14 +20,17 @@ else:  # pragma: no cover - Python 3.10
 
 from .config import SweepConfig, resolve_preset_path
 
-__all__ = ["write_part", "read_parts", "read_results", "write_outputs", "copy_config"]
+__all__ = ["write_part", "read_parts", "read_results", "write_outputs", "copy_config",
+           "column_order"]
 
 _STR_COLS = {"case_id", "controller", "wave_kind", "error"}
 _INT_COLS = {"case_index", "sample", "sea_seed", "components", "steps"}
 _BOOL_COLS = {"diverged", "stable"}
 
 
-def _column_order(rows: list[dict[str, Any]]) -> list[str]:
+def column_order(rows: list[dict[str, Any]]) -> list[str]:
+    """The table's columns: the case's inputs first, then the rest as first seen, then
+    ``error`` and ``wall_s`` (the order of ``results.parquet``)."""
     first = ["case_index", "case_id", "sample", "controller", "tau_s", "mu", "wave_kind",
              "height_m", "frequency_rad_s", "hs_m", "tp_s", "gamma", "sea_seed", "components"]
     seen = dict.fromkeys(first)
@@ -42,7 +45,7 @@ def _column_order(rows: list[dict[str, Any]]) -> list[str]:
 def _arrow_table(rows: list[dict[str, Any]], columns: list[str] | None = None):
     import pyarrow as pa
 
-    cols = columns or _column_order(rows)
+    cols = columns or column_order(rows)
     fields = []
     for c in cols:
         t = (pa.string() if c in _STR_COLS else pa.int64() if c in _INT_COLS else
