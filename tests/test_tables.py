@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 import jacketctl
 from jacketctl.analysis.margin import delay_analysis
@@ -52,6 +54,16 @@ def test_flat_rows_spreads_lists_and_dicts():
     assert rows[0] == {"a_s": 1.0, "floor1_pp_m": 2.0, "floor2_pp_m": 3.0,
                        "certified_bessel_legendre_s": 4.0, "certified_jensen_s": 5.0}
     assert rows[1] == {"a_s": None, "floor1_pp_m": 6.0, "floor2_pp_m": 7.0, "floor3_pp_m": 8.0}
+
+
+@given(st.lists(st.lists(st.floats(allow_nan=False), max_size=5), max_size=6))
+def test_flat_rows_keeps_every_list_entry_in_order(lists):
+    rows, cols = flat_rows([{"v": v, "n": j} for j, v in enumerate(lists)],
+                           [("n", "n"), ("v", "v{i}_m")])
+    width = max((len(v) for v in lists), default=0)
+    assert cols == (["n"] if lists else []) + [f"v{i + 1}_m" for i in range(width)]
+    for j, (r, v) in enumerate(zip(rows, lists, strict=True)):
+        assert r == {"n": j, **{f"v{i + 1}_m": x for i, x in enumerate(v)}}
 
 
 def test_require_pandas_without_pandas_is_one_line_naming_the_extra(monkeypatch):
