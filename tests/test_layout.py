@@ -295,8 +295,8 @@ HEAVY_LIBRARIES = frozenset({"numba", "cvxpy", "matplotlib", "dask", "distribute
                              "pandas", "scipy.optimize"})
 #: Lean packages, imported for light work: the cli (``build_parser`` imports every command
 #: module, for ``--help`` and the argument parsing) and the sweep package (its config loader,
-#: the dask workers); their modules load numpy at most (tests/test_sweep_package.py): for them
-#: the other libraries are heavy too.
+#: the dask workers); their modules load at most numpy and what reading presets and configs
+#: needs (tests/test_sweep_package.py): for them these libraries are heavy too.
 LEAN_PACKAGES = ("jacketctl.cli", "jacketctl.studies.sweep")
 LEAN_HEAVY = HEAVY_LIBRARIES | {"scipy", "pyarrow", "joblib", "tqdm", "tomli_w", "threadpoolctl"}
 #: PENDING: modules whose light function-local imports are not hoisted yet, because other
