@@ -2,8 +2,9 @@
 another module's private names, the moved modules' old paths are deprecation shims, and the
 light commands stay light.
 
-The import scan walks every module's whole AST, so function-local imports (most of the
-package's) count as much as top-level ones.
+The import scan walks every module's whole AST, so function-local imports count as much as
+top-level ones; a function-local import is only for a heavy dependency (the one pattern of
+docs/architecture.md, checked below).
 """
 
 from __future__ import annotations
