@@ -55,8 +55,17 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.margin import delay_margin
+from ..io.gains import NAMED_GAINS
 from ..io.jsonsafe import jsonable
 from ..io.provenance import environment
+from ..io.report import Table
+from ..io.tables import flat_rows, frame
+from ..model.presets import get_preset
+from ..synthesis.certificates import check_ddsfc, check_sfc
+from ..synthesis.conditions import check_condition
+from ..synthesis.errors import DesignError
+from ..synthesis.lkf import max_certified_delay, max_certified_delay_fixed_gain
 from .designcache import cache_root, cached
 from .shipped import (
     DDSFC_DESIGN_TAU,
@@ -69,7 +78,7 @@ from .shipped import (
 from .simbound import COARSE_FACTOR, SCAN_CAP_FACTOR, scan_cap, scan_simulated_bound
 
 __all__ = ["DelaysSettings", "run_delays", "report_tables", "ddsfc_design", "DDSFC_TAU",
-           "AMPLITUDE_FACTOR"]
+           "AMPLITUDE_FACTOR", "to_dataframe"]
 
 DDSFC_TAU = DDSFC_DESIGN_TAU  # s, the source's design delay (the shipped design's)
 CONDITION_DDSFC = "(22) (CCL, Proposition 3)"
@@ -111,8 +120,6 @@ def ddsfc_design(A, B, D, mu: float, s: DelaysSettings = DelaysSettings(),
     ``certificate``, ``origin`` ("shipped" / "redesigned"), ``file``, ``lmi_max_eig``,
     ``made`` (:func:`jacketctl.studies.shipped.describe_ddsfc`). Raises
     :class:`~jacketctl.synthesis.errors.DesignError` if the design does not certify."""
-    from ..synthesis.certificates import check_ddsfc
-
     # The CCL path moves with the SCS patch version: the shipped file keeps DDSFC's row fixed.
     t = time.perf_counter()
     if s.redesign:
@@ -142,11 +149,6 @@ def ddsfc_design(A, B, D, mu: float, s: DelaysSettings = DelaysSettings(),
 
 
 def _designs(A, B, D, mu: float, proxy, s: DelaysSettings, log) -> dict[str, dict]:
-    from ..io.gains import NAMED_GAINS
-    from ..synthesis.certificates import check_sfc
-    from ..synthesis.conditions import check_condition
-    from ..synthesis.errors import DesignError
-    from ..synthesis.lkf import max_certified_delay
     from ..synthesis.margin_opt import design_margin_optimal
     from ..synthesis.sfc import design_sfc
 
@@ -246,9 +248,6 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
 
     Returns a JSON-able dict (without ``schema``/``version``; the CLI adds them).
     """
-    from ..analysis.margin import delay_margin
-    from ..model.presets import get_preset
-    from ..synthesis.lkf import max_certified_delay_fixed_gain
     from ..synthesis.margin_opt import WaveProxy
 
     log = log or (lambda m: print(m, file=sys.stderr))
@@ -358,8 +357,6 @@ def run_delays(settings: DelaysSettings = DelaysSettings(),
 
 def report_tables(res: dict[str, Any]) -> list:
     """:class:`jacketctl.io.report.Table` objects of a :func:`run_delays` result (for reports)."""
-    from ..io.report import Table
-
     sim = res["simulation"]
     rows = []
     for r in res["designs"]:
@@ -389,3 +386,32 @@ def report_tables(res: dict[str, Any]) -> list:
         ("bessel_legendre", "Bessel-Legendre (s)"), ("bessel_legendre_frac", "/ margin")],
         rows2)
     return [t1, t2]
+
+
+#: (result key, column) of :func:`to_dataframe`: lists and dicts spread over columns
+#: (:func:`jacketctl.io.tables.flat_rows`).
+DESIGN_COLUMNS = (
+    ("name", "name"), ("design_condition", "design_condition"),
+    ("design_tau_s", "design_tau_s"), ("abscissa_per_s", "abscissa_per_s"),
+    ("delay_margin_s", "delay_margin_s"), ("certified_delay_s", "certified_{k}_s"),
+    ("largest_certified_delay_s", "largest_certified_delay_s"),
+    ("best_condition", "best_condition"), ("certified_delay_mu0_s", "certified_mu0_{k}_s"),
+    ("tau0_floors_pp_m", "tau0_floor{i}_pp_m"), ("tau0_control_range_n", "tau0_control_range_n"),
+    ("tau0_floors_vs_sfc", "tau0_floors_vs_sfc"), ("simulated_bound_s", "simulated_bound_s"),
+    ("simulated_bound_beyond_scan", "simulated_bound_beyond_scan"),
+)
+
+
+def to_dataframe(res: dict[str, Any]):
+    """The designs of a :func:`run_delays` result as a ``pandas.DataFrame``, one row per
+    design (``res["designs"]``, in order).
+
+    Columns (:data:`DESIGN_COLUMNS`): ``name``, ``design_condition``, ``design_tau_s``,
+    ``abscissa_per_s`` (1/s), ``delay_margin_s``, ``certified_<condition>_s`` (``jensen``,
+    ``wirtinger``, ``bessel_legendre``), ``largest_certified_delay_s``, ``best_condition``,
+    ``certified_mu0_<condition>_s``, ``tau0_floor<i>_pp_m``, ``tau0_control_range_n``,
+    ``tau0_floors_vs_sfc``, ``simulated_bound_s``, ``simulated_bound_beyond_scan``. Raises
+    :class:`jacketctl.io.tables.PandasMissingError` (an ``ImportError``) without pandas.
+    """
+    return frame(*flat_rows(res["designs"], DESIGN_COLUMNS))
+
