@@ -109,12 +109,12 @@ def test_spec_round_trip(amp, freq, n_modes, data):
 
 def test_kernel_matches_reference():
     # The compiled if-chain evaluates each kind like its pure-Python __call__.
-    from jacketctl.simulation.kernel import _force_eval
+    from jacketctl.simulation.kernel import force_eval
 
     rng = np.random.default_rng(0)
     for model in (NoForce(), Harmonic(0.7, 1.8, 1), Harmonic(-3.0, 10.0, 2)):
         for _ in range(5):
             x, t = rng.normal(size=6), float(rng.uniform(0, 100))
             out = np.full(2, np.nan)
-            _force_eval(model.KIND, model.params(), x, t, out)
+            force_eval(model.KIND, model.params(), x, t, out)
             np.testing.assert_allclose(out, model(x, t), rtol=1e-15, atol=0)

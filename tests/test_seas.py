@@ -18,7 +18,7 @@ from jacketctl.model.seas import (
     response_statistics,
     significant_peak_to_peak,
 )
-from jacketctl.simulation.kernel import _force_eval, simulate
+from jacketctl.simulation.kernel import force_eval, simulate
 
 W = np.linspace(1e-3, 40.0, 400001)  # rad/s: wide and fine enough for the moments
 
@@ -136,7 +136,7 @@ def test_kernel_force_equals_reference(leg_x):
         x = rng.normal(size=6) * np.array([30, 50, 1, 10, 0.5, 1])
         t = rng.uniform(0.0, 500.0)
         out = np.empty(2)
-        _force_eval(np.int64(force.KIND), p, x, t, out)
+        force_eval(np.int64(force.KIND), p, x, t, out)
         ref = force(x, t)
         np.testing.assert_allclose(out, ref, rtol=1e-11, atol=1e-11 * np.max(np.abs(ref)))
 

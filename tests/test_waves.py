@@ -29,7 +29,7 @@ from jacketctl.model.waves import (
     morison_per_length,
     self_excitation,
 )
-from jacketctl.simulation.kernel import _force_eval, simulate
+from jacketctl.simulation.kernel import force_eval, simulate
 
 P = PRESETS["paper"].platform
 A, B, D = P.matrices()
@@ -221,7 +221,7 @@ def test_kernel_force_eval_equals_reference():
     for _ in range(20):
         x = rng.normal(size=6) * np.array([100, 300, 10, 50, 1, 1])
         t = float(rng.uniform(0, 50))
-        _force_eval(np.int64(force.KIND), p, x, t, out)
+        force_eval(np.int64(force.KIND), p, x, t, out)
         np.testing.assert_allclose(out, force(x, t), rtol=1e-12, atol=1e-12 * force.magnitude())
     # legs at different positions (several phase groups) and the potential form
     wv, jac = load_description()
@@ -230,7 +230,7 @@ def test_kernel_force_eval_equals_reference():
     for _ in range(5):
         x = rng.normal(size=6) * 50
         t = float(rng.uniform(0, 50))
-        _force_eval(np.int64(other.KIND), other.params(), x, t, out)
+        force_eval(np.int64(other.KIND), other.params(), x, t, out)
         np.testing.assert_allclose(out, other(x, t), rtol=1e-12,
                                    atol=1e-12 * other.magnitude())
 

@@ -347,7 +347,7 @@ def simulate_controller_batch(A, B, D, cases: Sequence[tuple[ControllerLaw, floa
                               ) -> list[ControlledRun]:
     """:func:`simulate_controller` for each (controller, tau), on threads (all cores: -1)."""
 
-    from ..simulation import kernel as sim
+    from ..simulation import kernel as sim  # heavy (numba): only when simulating
 
     limits = ActuatorLimits() if limits is None else limits
     A, B, D = sim.check_system(A, B, D)

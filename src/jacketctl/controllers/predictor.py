@@ -81,9 +81,6 @@ __all__ = [
 ]
 
 _QUADRATURES = ("gregory", "rectangle")
-_FP_TOL = 1e-13
-_FP_MAXIT = 60
-_DIVERGENCE_FACTOR = 1e6
 
 REFERENCE = ("predictor feedback / finite spectrum assignment (Manitius & Olbrot 1979; Artstein "
              "1982); integral on the simulation mesh with the Gregory rule (safe "
@@ -239,8 +236,10 @@ class PredictorRun:
     """One predictor run (the attributes :mod:`jacketctl.simulation.metrics` reads, plus ``uc``).
 
     t (m,) s; x (m, n); u (m,) applied force u(t - tau), N; uc (m,) controller output u(t),
-    N; f (m, N); dx_left/dx_right (m-1, n): x' at the step ends (Hermite dense output);
-    tau: true delay, s; dt: step used, s; controller; diverged, diverged_at (s).
+    N (the u history of (P)); f (m, N); dx_left/dx_right (m-1, n): x' at the step ends
+    (Hermite dense output); tau: true delay, s (a profile's upper bound); dt: step used, s;
+    controller; diverged, diverged_at (s); profile: the time-varying true delay
+    (:class:`~jacketctl.simulation.delay_profiles.DelayProfile`) or None.
     ``gain`` is zero (the applied force is not K x(t - tau); use ``u``).
     """
 
@@ -259,6 +258,7 @@ class PredictorRun:
     dx_right: np.ndarray = field(repr=False)
     gain: np.ndarray = field(repr=False)
     controller: PredictorController | None = field(default=None, repr=False)
+    profile: object | None = field(default=None, repr=False)
 
     @property
     def result(self) -> PredictorRun:
@@ -266,27 +266,30 @@ class PredictorRun:
         return self
 
 
-def simulate_predictor(A, B, D, controller: PredictorController, tau: float, *,
+def simulate_predictor(A, B, D, controller: PredictorController, tau, *,
                        duration: float, x0=None, force=None, dt: float | None = None
                        ) -> PredictorRun:
-    """Simulate eq. (3) with the predictor ``controller`` and true delay ``tau`` (s).
+    """Simulate eq. (3) with the predictor ``controller`` and true delay ``tau``.
 
-    A (n, n), B (n,), D (n, N): the plant (may differ from the controller's model);
-    duration > 0 s; x0 (n,) (default 0); force: ForceModel or spec string; dt: step bound,
-    s (default :data:`jacketctl.simulation.kernel.DEFAULT_DT`); the step used is h / N <= dt.
-    The mesh is uniform and runs to the first mesh point >= duration.
+    A (n, n), B (n,), D (n, N): the plant (may differ from the controller's model); tau:
+    the true delay, s (>= 0), or a time-varying
+    :class:`~jacketctl.simulation.delay_profiles.DelayProfile` (u(t - tau(t)), rate bound
+    < 1; the controller still assumes its constant h); duration > 0 s; x0 (n,) (default 0);
+    force: ForceModel or spec string; dt: step bound, s (default
+    :data:`jacketctl.simulation.kernel.DEFAULT_DT`); the step used is h / N <= dt. The mesh
+    is uniform and runs to the first mesh point >= duration. The loop runs in the one
+    compiled kernel (:func:`jacketctl.simulation.kernel.run_kernel`, predictor law).
     """
     return simulate_predictor_batch(A, B, D, [(controller, tau)], duration=duration, x0=x0,
                                     force=force, dt=dt, n_jobs=1)[0]
 
 
-def simulate_predictor_batch(A, B, D, cases: Sequence[tuple[PredictorController, float]], *,
+def simulate_predictor_batch(A, B, D, cases: Sequence[tuple[PredictorController, object]], *,
                              duration: float, x0=None, force=None, dt: float | None = None,
                              n_jobs: int = -1) -> list[PredictorRun]:
     """:func:`simulate_predictor` for each (controller, tau), on threads (-1: all cores)."""
 
-    from ..simulation import kernel as sim
-    from ._predictor_kernel import predictor_kernel
+    from ..simulation import kernel as sim  # heavy (numba): only when simulating
 
     A, B, D = sim.check_system(A, B, D)
     n = A.shape[0]
@@ -302,49 +305,21 @@ def simulate_predictor_batch(A, B, D, cases: Sequence[tuple[PredictorController,
         if ctrl.gain.size != n:
             raise ValueError(f"cases[{i}]: controller for {ctrl.gain.size} states, plant {n}")
         prepared.append((ctrl, sim.check_tau(tau)))
-    limit = _DIVERGENCE_FACTOR * max(float(np.max(np.abs(x0))), force.magnitude(), 1.0)
-    fpar = np.ascontiguousarray(force.params(), dtype=float)
 
     def one(case):
         ctrl, tau = case
         start = time.perf_counter()
         step, W = ctrl.weights(dtb)
-        m = math.ceil(duration / step * (1.0 - 1e-12)) + 1
-        r = tau / step
-        if tau == 0.0:
-            k_on, k_split = 0, -1
-        elif abs(r - round(r)) <= 1e-9 * max(1.0, r):
-            k_on, k_split = int(round(r)), -1
-        else:
-            k_split = int(math.floor(r))
-            k_on = k_split + 1
-        x = np.empty((m, n))
-        dxl = np.empty((m - 1, n))
-        dxr = np.empty((m - 1, n))
-        ua = np.zeros(m)
-        uc = np.zeros(m)
-        fm = np.zeros((m, D.shape[1]))
-        nv, status, bad = predictor_kernel(
-            A, B, D, np.ascontiguousarray(ctrl.prediction_gain), W, step, tau,
-            np.int64(k_on), np.int64(k_split), x0, np.int64(force.KIND), fpar, limit,
-            _FP_TOL, np.int64(_FP_MAXIT), x, dxl, dxr, ua, uc, fm,
-        )  # fmt: skip
-        if status == 2:
-            raise RuntimeError(f"predictor: in-step fixed point did not converge (tau = "
-                               f"{tau:g} s < step {step:g} s)")
-        t = np.arange(m) * step
-        diverged = status == 1
-        if nv < m:
-            t, x, ua, uc, fm = t[:nv], x[:nv], ua[:nv], uc[:nv], fm[:nv]
-            dxl, dxr = dxl[: nv - 1], dxr[: nv - 1]
-        return PredictorRun(t=t, x=x, u=ua, uc=uc, f=fm, tau=tau, dt=step,
-                            duration=duration, diverged=diverged,
-                            diverged_at=float(bad * step) if diverged else None,
-                            wall_s=time.perf_counter() - start, dx_left=dxl, dx_right=dxr,
-                            gain=np.zeros(n), controller=ctrl)
+        r = sim.run_kernel(A, B, D, np.ascontiguousarray(ctrl.prediction_gain), tau, duration,
+                           x0, force, step, weights=W)
+        return PredictorRun(t=r.t, x=r.x, u=r.u, uc=r.output, f=r.f, tau=r.tau, dt=step,
+                            duration=duration, diverged=r.diverged, diverged_at=r.diverged_at,
+                            wall_s=time.perf_counter() - start, dx_left=r.dx_left,
+                            dx_right=r.dx_right, gain=r.gain, controller=ctrl,
+                            profile=r.profile)
 
-    return sim.map_on_threads(one, prepared, n_jobs,
-                              first_serial=not predictor_kernel.signatures)
+    # The first case alone: the kernel's predictor specialisation compiles (or loads) once.
+    return sim.map_on_threads(one, prepared, n_jobs, first_serial=True)
 
 
 def measure_predictor(run: PredictorRun, C, s, window: tuple[float, float] | None = None):

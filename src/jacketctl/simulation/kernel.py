@@ -52,9 +52,27 @@ keeps order 4 (tests/test_tvdelay.py). tau(0) > 0 is required. The delay is eval
 the kernel (kind code + parameters, like the forces); the constant path is unchanged bit for
 bit.
 
-The hot loop is one numba function compiled with ``cache=True`` (on disk) and
-``nogil=True`` (so :func:`simulate_batch` runs cases on threads); the built-in
-forces are evaluated inside it (``_force_eval``), no Python call per step.
+Predictor law (``jacketctl.controllers.predictor``, run by :func:`run_kernel` with
+``weights``): the controller output at the mesh points t_k = k dt of a *uniform* mesh (the
+*u history*) is
+
+    u_k = Kp x_k + sum_{i=0}^{L} W[L, i] u_{k-i},   L = min(k, N),             (P)
+
+with Kp = K e^{A h} and W the quadrature weights of the prediction integral (built in the
+predictor module; W[L, 0] makes (P) implicit in u_k and is solved for exactly). The same
+RK4 stages, force models, delay (constant or a profile) and actuator limits as above; the
+delayed input at a stage time ts is the cubic Lagrange interpolant of the u history at
+ts - tau (4 nodes around the point, shifted back so as to use only known values; when
+tau < dt the step's own u_{k+1} enters and the step is iterated to a fixed point from the
+history's cubic extrapolation). The mesh stays uniform (the quadrature runs on it), so the
+onset (t = tau, or t* = tau(t*) for a profile), where u(t - tau) jumps from 0 to u_0, is
+not put on it: if it is a mesh point, which side a step sees is decided by index;
+otherwise the step containing it is split there into two RK4 sub-steps, so the
+right-hand side is smooth on every (sub-)step.
+
+The hot loop is one numba function (:func:`compiled_kernel`) compiled with ``cache=True``
+(on disk) and ``nogil=True`` (so :func:`simulate_batch` runs cases on threads); the
+built-in forces are evaluated inside it (:func:`force_eval`), no Python call per step.
 """
 
 from __future__ import annotations
@@ -119,7 +137,7 @@ _STATUS_NOT_CONVERGED = 2
 
 # --------------------------------------------------------------------------- kernel
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _force_eval(kind, p, x, t, out):
+def force_eval(kind, p, x, t, out):
     """f(x, t) into ``out`` (N,) for the force ``kind`` with parameters ``p``.
 
     One branch per kind (codes in jacketctl.model.forces); a motion-dependent force
@@ -176,7 +194,7 @@ def _force_eval(kind, p, x, t, out):
 def _ctl_out(K, cs, ctl, xv, dv):
     """Controller output u = K xv + a sat(cs xv / phi) and its rate along dv (= xv').
 
-    ``ctl`` = [a, phi, ...] (see :func:`_kernel`); a = 0 is plain state feedback and
+    ``ctl`` = [a, phi, ...] (see :func:`compiled_kernel`); a = 0 is plain state feedback and
     gives exactly the sums K xv, K dv (same order: bit-identical to the linear path).
     """
     u = 0.0
@@ -219,30 +237,57 @@ def _tau_eval(tkind, tp, t):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _kernel(
-    A, B, D, K, cs, ctl, tau, tkind, tpar, tm, idx_tau, x0, fkind, fpar, fstatic, limit, tol,
-    maxit, x, dxl, dxr, um, fm,
+def _predictor_out(K, W, kx, xv, k):
+    """Predictor output u_k of (P) at mesh index ``k`` (module docstring, "Predictor law"):
+    Kp x_k (``K`` = Kp, ``xv`` = x_k) plus the quadrature over the history ``kx``, with the
+    implicit own term W[L, 0] u_k solved for exactly; N."""
+    N = W.shape[0] - 1
+    L = k if k < N else N
+    acc = 0.0
+    for i in range(K.size):
+        acc += K[i] * xv[i]
+    for i in range(1, L + 1):
+        acc += W[L, i] * kx[k - i]
+    return acc / (1.0 - W[L, 0])
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def compiled_kernel(
+    A, B, D, K, cs, ctl, W, tau, tkind, tpar, tm, idx_tau, ksplit, t_on, x0, fkind, fpar,
+    fstatic, limit, tol, maxit, x, dxl, dxr, um, kx, fm,
 ):  # fmt: skip
-    """RK4 over the mesh ``tm`` for x' = A x + B u(t - tau) + D f; fills x, dxl, dxr, um, fm.
+    """RK4 over the mesh ``tm`` (m,) for x' = A x + B u(t - tau) + D f, eq. (3); fills x (m, n),
+    dxl, dxr (m - 1, n), um (m,), kx (m,) and fm (m, N) (see :func:`run_kernel`).
 
-    Returns (n_valid, status, index of the offending mesh point).
+    Returns (n_valid, status, index of the offending mesh point); status 0 ok, 1 diverged,
+    2 in-step fixed point not converged.
 
-    ``idx_tau`` is the mesh index of t = tau: steps j < idx_tau see u = 0 along
-    their whole delayed window, steps j >= idx_tau see K x(. - tau) (decided by
-    index, not by comparing floats). Pass idx_tau = m for no delayed input (the
-    tau = 0 loop is integrated as A + B K by the caller).
+    ``idx_tau`` is the mesh index of the onset t = tau: steps j < idx_tau see u = 0 along
+    their whole delayed window, steps j >= idx_tau see the delayed controller output
+    (decided by index, not by comparing floats). Pass idx_tau = m for no delayed input
+    (the tau = 0 loop is integrated as A + B K by the caller). ``kx`` receives the
+    controller output at the mesh points.
 
-    Written as one function with the right-hand side, the Hermite interpolant and
-    the stage loop inline: each separate jitted helper and each array expression
-    adds type-inference time to the first (uncached) compile.
+    Written as one function with the right-hand side, the interpolants and the stage
+    loop inline: each separate jitted helper and each array expression adds
+    type-inference time to the first (uncached) compile. Two arguments may be None, and
+    each None compiles a specialisation with the branches it turns off pruned:
 
-    Controller and actuator (``jacketctl.controllers``): the delayed scalar is the
-    controller output u_c = K x + a sat(cs x / phi) (:func:`_ctl_out`; x may be the
-    plant state augmented by the controller's), ``ctl`` = [a, phi, umax, rate, kr,
-    inst]: umax > 0 saturates the applied force at +-umax (N); rate > 0 makes the last
-    state the actuator force u_a with u_a' = clip(kr (u_d - u_a), +-rate) (a rate-limited
-    actuator tracking the delayed command u_d, N/s, 1/s) and the plant sees u_a;
-    inst = 1 applies u_c(t) undelayed (tau = 0 with a nonlinear law or limits).
+    ``ctl`` (controller and actuator, ``jacketctl.controllers``): the delayed scalar is the
+    controller output u_c = K x + a sat(cs x / phi) (:func:`_ctl_out`; x may be the plant
+    state augmented by the controller's), ``ctl`` = [a, phi, umax, rate, kr, inst]: umax > 0
+    saturates the applied force at +-umax (N); rate > 0 makes the last state the actuator
+    force u_a with u_a' = clip(kr (u_d - u_a), +-rate) (a rate-limited actuator tracking the
+    delayed command u_d, N/s, 1/s) and the plant sees u_a; inst = 1 applies u_c(t) undelayed
+    (tau = 0 with a nonlinear law or limits). None: plain state feedback u_c = K x.
+
+    ``W`` (the predictor law, module docstring): None for the laws above, whose output is
+    interpolated by Hermite cubics (K x and K x' at the mesh points). Otherwise the
+    (N + 1, N + 1) weights of (P), ``K`` = Kp, and the mesh is uniform (tm[k] = k dt): the
+    output u_k (the *u history*, in ``kx``) comes from the recursion (P), the delayed input
+    from the cubic Lagrange interpolant of that history, stage 1 is recomputed every step
+    (no FSAL: it reads the updated history), and the onset is not a mesh point: step
+    ``ksplit`` (-1: none) is split at ``t_on`` into two RK4 sub-steps.
     """
     # ctl = None (plain state feedback) compiles a specialisation with the controller and
     # actuator branches pruned: a faster first compile and a faster loop for the common case.
@@ -261,16 +306,21 @@ def _kernel(
     m = tm.size
     n = x0.size
     nf = fm.shape[1]
-    kx = np.empty(m)  # K x at mesh points
     kfl = np.empty(m)  # K x' at each step's left end (right limit)
     kfr = np.empty(m)  # K x' at each step's right end (left limit)
     ks = np.zeros((5, n))  # RK4 stages k1..k4, then x'(t1-) at the new point (zeroed: see st = 0)
     xs = np.empty(n)
+    xa = np.empty(n)  # state at the start of the current (sub-)step
+    k0 = np.empty(n)  # x'(t0+) of the first part of a split step
     fb = np.empty(nf)
+    dtp = tm[1] - tm[0]  # the predictor's uniform step
 
     for i in range(n):
         x[0, i] = x0[i]
-    kx[0], acc = _ctl_out(K, cs, ctl, x0, x0)
+    if W is None:
+        kx[0], acc = _ctl_out(K, cs, ctl, x0, x0)
+    else:
+        kx[0] = _predictor_out(K, W, kx, x0, 0)
     ptr = 0  # monotone pointer: past step holding the current delayed argument
     pkx = 0.0  # provisional K x(t1), K x'(t1-) of the current step (tau < step)
     pkf = 0.0
@@ -280,120 +330,189 @@ def _kernel(
         t1 = tm[j + 1]
         h = t1 - t0
         on = j >= idx_tau
-        if tkind == 0:
-            overlap = on and t1 - tau > t0  # some delayed arguments fall inside this step
-        else:  # t - tau(t) is increasing (rate bound < 1): its largest value is at t1
-            overlap = on and t1 - _tau_eval(tkind, tpar, t1) > t0
-        # k1 is x'(t0+) = the previous step's x'(t1-) (FSAL) except at t = 0 and at
-        # t = tau, where u(t - tau) switches on.
-        first = 0 if (j == 0 or j == idx_tau) else 1
-        if first == 1:
-            for i in range(n):
-                ks[0, i] = ks[4, i]
-            kfl[j] = kfr[j - 1]
-        if overlap:
-            # Start the fixed point from the previous step's interpolant extrapolated.
-            hp = tm[j] - tm[j - 1]
-            sx = 1.0 + h / hp
-            s2 = sx * sx
-            s3 = s2 * sx
-            y0 = kx[j - 1]
-            y1 = kx[j]
-            d0 = kfl[j - 1]
-            d1 = kfr[j - 1]
-            pkx = (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (3.0 * s2 - 2.0 * s3) * y1 + hp * (
-                (s3 - 2.0 * s2 + sx) * d0 + (s3 - s2) * d1
-            )
-            pkf = (6.0 * s2 - 6.0 * sx) * (y0 - y1) / hp + (3.0 * s2 - 4.0 * sx + 1.0) * d0 + (
-                3.0 * s2 - 2.0 * sx
-            ) * d1
+        split = False
+        if W is None:
+            if tkind == 0:
+                overlap = on and t1 - tau > t0  # some delayed arguments fall inside this step
+            else:  # t - tau(t) is increasing (rate bound < 1): its largest value is at t1
+                overlap = on and t1 - _tau_eval(tkind, tpar, t1) > t0
+            # k1 is x'(t0+) = the previous step's x'(t1-) (FSAL) except at t = 0 and at
+            # t = tau, where u(t - tau) switches on.
+            first = 0 if (j == 0 or j == idx_tau) else 1
+            if first == 1:
+                for i in range(n):
+                    ks[0, i] = ks[4, i]
+                kfl[j] = kfr[j - 1]
+            if overlap:
+                # Start the fixed point from the previous step's interpolant extrapolated.
+                hp = tm[j] - tm[j - 1]
+                sx = 1.0 + h / hp
+                s2 = sx * sx
+                s3 = s2 * sx
+                y0 = kx[j - 1]
+                y1 = kx[j]
+                d0 = kfl[j - 1]
+                d1 = kfr[j - 1]
+                pkx = (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (3.0 * s2 - 2.0 * s3) * y1 + hp * (
+                    (s3 - 2.0 * s2 + sx) * d0 + (s3 - s2) * d1
+                )
+                pkf = (6.0 * s2 - 6.0 * sx) * (y0 - y1) / hp + (3.0 * s2 - 4.0 * sx + 1.0) * d0 + (
+                    3.0 * s2 - 2.0 * sx
+                ) * d1
+        else:
+            first = 0  # no FSAL: stage 1 reads the history, updated at t0
+            split = j == ksplit
+            a1 = t1 - tau if tkind == 0 else t1 - _tau_eval(tkind, tpar, t1)
+            # does this step read its own (not yet known) right-end output u_{j+1}?
+            overlap = (on or split) and a1 / dtp > j + 1e-12
+            if overlap:  # start from the cubic extrapolation of the history
+                if j >= 3:
+                    kx[j + 1] = 4.0 * kx[j] - 6.0 * kx[j - 1] + 4.0 * kx[j - 2] - kx[j - 3]
+                else:
+                    kx[j + 1] = kx[j]
         ptr0 = ptr
         it = 0
         while True:
             ptr = ptr0
-            for st in range(first, 5):
-                # stage state and time
-                if st < 4:
-                    c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
-                    hc = h * c
-                    for i in range(n):
-                        xs[i] = x[j, i] + hc * ks[st - 1, i]  # st = 0: hc = 0, ks[-1] finite
-                else:
-                    c = 1.0
-                    for i in range(n):
-                        xs[i] = x[j, i] + h / 6.0 * (
-                            ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i]
-                        )
-                ts = t1 if c == 1.0 else t0 + c * h
-                # delayed input u(ts - tau) from the Hermite interpolant of K x
-                ud = 0.0
-                if on:
-                    a = ts - tau if tkind == 0 else ts - _tau_eval(tkind, tpar, ts)
-                    if overlap and a >= t0:
-                        hp = h
-                        y0 = kx[j]
-                        d0 = kfl[j]
-                        y1 = pkx
-                        d1 = pkf
-                        sa = (a - t0) / h
+            for i in range(n):
+                xa[i] = x[j, i]
+            ta = t0
+            hs = h
+            tend = t1
+            son = on
+            nsub = 2 if split else 1
+            for sub in range(nsub):
+                if split:  # the predictor's onset step: off before t_on, on after
+                    if sub == 0:
+                        hs = t_on - t0
+                        tend = t_on
+                        son = False
                     else:
-                        while ptr < j - 1 and a > tm[ptr + 1]:
-                            ptr += 1
-                        hp = tm[ptr + 1] - tm[ptr]
-                        y0 = kx[ptr]
-                        d0 = kfl[ptr]
-                        y1 = kx[ptr + 1]
-                        d1 = kfr[ptr]
-                        sa = (a - tm[ptr]) / hp
-                    s2 = sa * sa
-                    s3 = s2 * sa
-                    ud = (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (3.0 * s2 - 2.0 * s3) * y1 + hp * (
-                        (s3 - 2.0 * s2 + sa) * d0 + (s3 - s2) * d1
-                    )
-                if inst:  # undelayed controller output (tau = 0, nonlinear law or limits)
-                    ud, acc = _ctl_out(K, cs, ctl, xs, xs)
-                if umax > 0.0:  # force saturation
-                    ud = min(max(ud, -umax), umax)
-                ua = ud  # force acting on the structure
-                if rate > 0.0:  # rate-limited actuator: its force is the last state
-                    ua = xs[n - 1]
-                # external force: a time-only force is the same at stages 2 and 3 and
-                # at stage 4 and the end point
-                if not (fstatic and (st == 2 or st == 4)):
-                    _force_eval(fkind, fpar, xs, ts, fb)
-                # right-hand side, eq. (3)
-                for i in range(n):
-                    r = B[i] * ua
-                    for q in range(n):
-                        r += A[i, q] * xs[q]
-                    for q in range(nf):
-                        r += D[i, q] * fb[q]
-                    ks[st, i] = r
-                if rate > 0.0:
-                    ks[st, n - 1] = min(max(kr * (ud - ua), -rate), rate)
-                if st == 0:
-                    acc, kfl[j] = _ctl_out(K, cs, ctl, x[j], ks[0])
-                    um[j] = ua
-                    for i in range(nf):
-                        fm[j, i] = fb[i]
-                if st == 4:
-                    um[j + 1] = ua
+                        ta = t_on
+                        hs = t1 - t_on
+                        tend = t1
+                        son = True
+                last = sub == nsub - 1
+                for st in range(first if sub == 0 else 0, 5):
+                    # stage state and time
+                    if st < 4:
+                        c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
+                        hc = hs * c
+                        for i in range(n):
+                            xs[i] = xa[i] + hc * ks[st - 1, i]  # st = 0: hc = 0, ks[-1] finite
+                    else:
+                        c = 1.0
+                        for i in range(n):
+                            xs[i] = xa[i] + hs / 6.0 * (
+                                ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i]
+                            )
+                    ts = tend if c == 1.0 else ta + c * hs
+                    # delayed input: the controller output interpolated at ts - tau
+                    ud = 0.0
+                    if son:
+                        a = ts - tau if tkind == 0 else ts - _tau_eval(tkind, tpar, ts)
+                        if W is None:  # Hermite cubic of K x on the mesh
+                            if overlap and a >= t0:
+                                hp = h
+                                y0 = kx[j]
+                                d0 = kfl[j]
+                                y1 = pkx
+                                d1 = pkf
+                                sa = (a - t0) / h
+                            else:
+                                while ptr < j - 1 and a > tm[ptr + 1]:
+                                    ptr += 1
+                                hp = tm[ptr + 1] - tm[ptr]
+                                y0 = kx[ptr]
+                                d0 = kfl[ptr]
+                                y1 = kx[ptr + 1]
+                                d1 = kfr[ptr]
+                                sa = (a - tm[ptr]) / hp
+                            s2 = sa * sa
+                            s3 = s2 * sa
+                            ud = (
+                                (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (3.0 * s2 - 2.0 * s3) * y1
+                                + hp * ((s3 - 2.0 * s2 + sa) * d0 + (s3 - s2) * d1)
+                            )
+                        else:  # cubic Lagrange of the u history: 4 nodes around the
+                            # point, shifted back so as to use only known values
+                            rk = a / dtp  # mesh coordinate of the delayed argument
+                            if rk < 0.0:  # rounding at the onset sub-step's left end
+                                rk = 0.0
+                            kmax = j if rk <= j + 1e-12 else j + 1
+                            if kmax <= 0:
+                                ud = kx[0]
+                            else:
+                                p = min(max(int(math.floor(rk)), 0), kmax - 1)
+                                lo = max(min(p - 1, kmax - 3), 0)
+                                hi = min(lo + 3, kmax)
+                                for i in range(lo, hi + 1):
+                                    w = 1.0
+                                    for q in range(lo, hi + 1):
+                                        if q != i:
+                                            w *= (rk - q) / (i - q)
+                                    ud += w * kx[i]
+                    if W is None:
+                        if inst:  # undelayed controller output (tau = 0, nonlinear law or limits)
+                            ud, acc = _ctl_out(K, cs, ctl, xs, xs)
+                    if umax > 0.0:  # force saturation
+                        ud = min(max(ud, -umax), umax)
+                    ua = ud  # force acting on the structure
+                    if rate > 0.0:  # rate-limited actuator: its force is the last state
+                        ua = xs[n - 1]
+                    # external force: a time-only force is the same at stages 2 and 3 and
+                    # at stage 4 and the end point
+                    if not (fstatic and (st == 2 or st == 4)):
+                        force_eval(fkind, fpar, xs, ts, fb)
+                    # right-hand side, eq. (3)
+                    for i in range(n):
+                        r = B[i] * ua
+                        for q in range(n):
+                            r += A[i, q] * xs[q]
+                        for q in range(nf):
+                            r += D[i, q] * fb[q]
+                        ks[st, i] = r
+                    if rate > 0.0:
+                        ks[st, n - 1] = min(max(kr * (ud - ua), -rate), rate)
+                    if st == 0 and sub == 0:
+                        if W is None:
+                            acc, kfl[j] = _ctl_out(K, cs, ctl, x[j], ks[0])
+                        um[j] = ua
+                        for i in range(nf):
+                            fm[j, i] = fb[i]
+                    if st == 4 and last:
+                        um[j + 1] = ua
+                if not last:  # the end of a split step's first part starts the second
+                    for i in range(n):
+                        k0[i] = ks[0, i]
+                        xa[i] = xs[i]
             if not overlap:
                 break
             # fixed point on this step's own right-end values
-            nkx, nkf = _ctl_out(K, cs, ctl, xs, ks[4])
-            scale = 1e-300 + sw
-            for i in range(n):
-                scale += abs(K[i]) * (abs(xs[i]) + h * abs(ks[4, i]))
-            err = abs(nkx - pkx) + h * abs(nkf - pkf)
-            pkx = nkx
-            pkf = nkf
+            if W is None:
+                nkx, nkf = _ctl_out(K, cs, ctl, xs, ks[4])
+                scale = 1e-300 + sw
+                for i in range(n):
+                    scale += abs(K[i]) * (abs(xs[i]) + h * abs(ks[4, i]))
+                err = abs(nkx - pkx) + h * abs(nkf - pkf)
+                pkx = nkx
+                pkf = nkf
+            else:
+                nkx = _predictor_out(K, W, kx, xs, j + 1)
+                scale = 1e-300 + abs(nkx)
+                for i in range(n):
+                    scale += abs(K[i] * xs[i])
+                err = abs(nkx - kx[j + 1])
+                kx[j + 1] = nkx
             it += 1
             if err <= tol * scale:
                 break
             if it >= maxit:
                 return j + 1, 2, j
 
+        if split:  # x'(t0+) is the first part's
+            for i in range(n):
+                ks[0, i] = k0[i]
         big = 0.0
         finite = True
         for i in range(n):
@@ -406,7 +525,10 @@ def _kernel(
                 finite = False
             elif av > big:
                 big = av
-        kx[j + 1], kfr[j] = _ctl_out(K, cs, ctl, xs, ks[4])
+        if W is None:
+            kx[j + 1], kfr[j] = _ctl_out(K, cs, ctl, xs, ks[4])
+        else:
+            kx[j + 1] = _predictor_out(K, W, kx, xs, j + 1)
         for i in range(nf):
             fm[j + 1, i] = fb[i]
         if not finite:
@@ -554,6 +676,9 @@ class SimulationResult:
         duration when dt > duration); None if unknown
     fixed_point_halvings : how many times ``dt`` was halved because the in-step fixed
         point (tau shorter than the step) did not converge (``dt`` is the halved bound)
+    output : (m,) controller output at the mesh points, N, for the predictor law (its u
+        history, eq. (P) of the module docstring; ``gain`` is then zero); None for the laws
+        whose output is K x (+ a switching term)
     """
 
     t: np.ndarray
@@ -572,6 +697,7 @@ class SimulationResult:
     profile: DelayProfile | None = None
     grid_step: float | None = None
     fixed_point_halvings: int = 0
+    output: np.ndarray | None = field(default=None, repr=False)
 
     def dense(self, t) -> np.ndarray:
         """Hermite-interpolated state at times ``t`` (s): (n,) for a scalar, else (k, n).
@@ -622,7 +748,12 @@ def _positive(name: str, v) -> float:
     return f
 
 
-def _check_system(A, B, D):
+def check_system(A, B, D) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Validated, contiguous float copies of the plant of eq. (3): A (n, n), B (n,), D (n, N).
+
+    B may be given as (n,) or (n, 1) (per N); D's N >= 1 columns are the force inputs.
+    ValueError (one line naming the argument) on a wrong shape or non-finite entries.
+    """
     A = _as_matrix("A", A)
     if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
         raise ValueError(f"A: expected a square (n, n) matrix, got shape {A.shape}")
@@ -643,9 +774,9 @@ def _check_gain(K, n: int) -> np.ndarray:
     return np.ascontiguousarray(K.reshape(n))
 
 
-def _check_tau(tau) -> float | DelayProfile:
-    """A constant delay (s, float) or a time-varying :class:`DelayProfile` (a constant
-    profile becomes its float, so the constant path is used)."""
+def check_tau(tau) -> float | DelayProfile:
+    """A constant delay (s, float >= 0) or a time-varying :class:`DelayProfile` (a constant
+    profile becomes its float, so the constant path is used). ValueError otherwise."""
     if isinstance(tau, DelayProfile):
         return float(tau.params[0]) if tau.is_constant else tau
     try:
@@ -657,7 +788,13 @@ def _check_tau(tau) -> float | DelayProfile:
     return t
 
 
-def _check_common(n, n_modes, duration, x0, force, dt):
+def check_common(n: int, n_modes: int, duration, x0, force, dt
+                 ) -> tuple[float, np.ndarray, ForceModel, float]:
+    """(duration, x0, force, dt) validated for an n-state run with ``n_modes`` force inputs.
+
+    duration > 0 s; x0 (n,) (None: zeros); force a ForceModel, a spec string (``parse_force``)
+    or None (no force); dt > 0 s (None: :data:`DEFAULT_DT`). ValueError otherwise.
+    """
     duration = _positive("duration", duration)
     dt = DEFAULT_DT if dt is None else _positive("dt", dt)
     x0 = np.zeros(n) if x0 is None else _as_matrix("x0", x0, (n,))
@@ -671,22 +808,56 @@ def _check_common(n, n_modes, duration, x0, force, dt):
     return duration, x0, force, dt
 
 
-#: ``ctl`` of plain state feedback: no switching term, no actuator limits (see _kernel).
+#: ``ctl`` of plain state feedback: no switching term, no actuator limits (see compiled_kernel).
 _CTL_LINEAR = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
 _NO_TPAR = np.zeros(1)  # delay-profile parameters of a constant delay (unused)
+_NO_SPLIT = np.int64(-1)  # no split onset step (the Hermite laws put the onset on the mesh)
 
 
-def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> SimulationResult:
-    """One run of the kernel. ``cs`` (n,), ``ctl`` (6,): controller switching term and
-    actuator limits (layout in :func:`_kernel`; set by jacketctl.controllers), default
-    plain state feedback u = K x. ``tau``: a float (s) or a non-constant DelayProfile."""
+def _onset(t_on: float, step: float, m: int) -> tuple[int, int]:
+    """(k_on, k_split) of the predictor's uniform mesh t_k = k step (m points) for the onset
+    t_on (s): steps k >= k_on see the delayed input; step k_split (-1: none) holds t_on
+    strictly inside and is split there. An onset within 1e-9 steps of a mesh point is on it."""
+    if not t_on < step * m:  # never within the run (also t_on = inf)
+        return m, -1
+    r = t_on / step
+    if t_on == 0.0:
+        return 0, -1
+    if abs(r - round(r)) <= 1e-9 * max(1.0, r):
+        return int(round(r)), -1
+    k = int(math.floor(r))
+    return k + 1, k
+
+
+def run_kernel(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None, weights=None
+               ) -> SimulationResult:
+    """One run of :func:`compiled_kernel` on validated input (:func:`check_system`,
+    :func:`check_tau`, :func:`check_common`); the drivers of :func:`simulate` and of the
+    controllers (``jacketctl.controllers``).
+
+    A (n, n), B (n,), D (n, N): the plant, eq. (3) (possibly augmented by controller and
+    actuator states, the plant's first); K (n,): the gain of the controller output (N per
+    unit state); tau: a float (s) or a non-constant :class:`DelayProfile`; duration, s;
+    x0 (n,); force: a ForceModel; dt: step bound, s.
+
+    cs (n,), ctl (6,): the controller's switching term and the actuator limits (layout in
+    :func:`compiled_kernel`), default plain state feedback u = K x.
+
+    weights (N + 1, N + 1): the predictor law instead (module docstring, "Predictor law"):
+    K is then Kp = K e^{A h}, ``dt`` is the predictor's step (exactly; the mesh is t_k = k dt
+    up to the first point >= duration, no breakpoints, no step halving: RuntimeError when
+    the in-step fixed point does not converge), and the result's ``output`` holds the u
+    history and its ``gain`` is zero.
+    """
     start = time.perf_counter()
     profile = tau if isinstance(tau, DelayProfile) else None
+    pred = weights is not None
     check_steps(duration, dt)
     if profile is not None:
         if profile.kind == "random":  # its knots are generated (and stored) for the run
             check_steps(duration, float(profile.params[4]), "tau profile", "knot spacing")
-        tkind, tpar = profile.pack(duration)
+        # the predictor's uniform mesh may end up to one step past duration
+        tkind, tpar = profile.pack(duration + dt if pred else duration)
         tkind = np.int64(tkind)
         chain = profile.breakpoints(duration)
         kinks = profile.knot_times(duration)
@@ -700,17 +871,26 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
     fpar = np.ascontiguousarray(force.params(), dtype=float)
     ctl = _CTL_LINEAR.copy() if ctl is None else np.array(ctl, dtype=float)
     cs = np.zeros(n) if cs is None else np.ascontiguousarray(cs, dtype=float)
+    W = np.ascontiguousarray(weights, dtype=float) if pred else None
     linear = ctl[0] == 0.0 and ctl[2] == 0.0 and ctl[3] == 0.0
-    direct = tau == 0.0 and linear
-    # tau = 0 with a nonlinear law or limits: the kernel applies u_c(t) undelayed.
-    ctl[5] = 1.0 if (tau == 0.0 and not linear) else 0.0
+    direct = tau == 0.0 and linear and not pred
+    # tau = 0 with a nonlinear law or limits: the kernel applies u_c(t) undelayed (the
+    # predictor's tau = 0 is its recursion with the current output, never undelayed K x).
+    ctl[5] = 1.0 if (tau == 0.0 and not linear and not pred) else 0.0
     plain = linear and ctl[5] == 0.0 and ctl[4] == 0.0  # runs the ctl = None specialisation
     # tau = 0: u(t) = K x(t) is the ODE with A + B K (no delayed input in the kernel).
     with np.errstate(over="ignore", invalid="ignore"):  # a huge K just diverges
         A_run = np.ascontiguousarray(A + np.outer(B, K)) if direct else A
     h_bound = dt
     for halvings in range(_MAX_HALVINGS + 1):  # noqa: B007 - reported in the result
-        if profile is None:
+        ksplit, t_on = _NO_SPLIT, 0.0
+        if pred:
+            m = check_steps(duration, dt) + 1
+            tm = np.arange(m) * dt
+            t_on = tau if profile is None else (float(chain[0]) if chain.size else math.inf)
+            idx, k = _onset(t_on, dt, m)
+            ksplit = np.int64(k)
+        elif profile is None:
             tm, idx = _mesh(duration, h_bound, tau)
         else:
             tm, idx = _mesh_tv(duration, h_bound, chain, kinks)
@@ -719,15 +899,19 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
         dxl = np.empty((m - 1, n))
         dxr = np.empty((m - 1, n))
         um = np.empty(m)
+        kx = np.zeros(m)
         fm = np.empty((m, nf))
-        n_valid, status, bad = _kernel(
-            A_run, B, D, K, cs, None if plain else ctl, tau, tkind, tpar, tm,
-            np.int64(m if tau == 0.0 else idx), x0,
+        n_valid, status, bad = compiled_kernel(
+            A_run, B, D, K, cs, None if plain else ctl, W, tau, tkind, tpar, tm,
+            np.int64(m if (tau == 0.0 and not pred) else idx), ksplit, t_on, x0,
             np.int64(force.KIND), fpar, not force.DEPENDS_ON_STATE, limit,
-            _FIXED_POINT_TOL, np.int64(_FIXED_POINT_MAXIT), x, dxl, dxr, um, fm,
+            _FIXED_POINT_TOL, np.int64(_FIXED_POINT_MAXIT), x, dxl, dxr, um, kx, fm,
         )  # fmt: skip
         if status != _STATUS_NOT_CONVERGED:
             break
+        if pred:  # the weights belong to the step: no halving
+            raise RuntimeError(f"predictor: in-step fixed point did not converge (tau = "
+                               f"{profile.spec if profile else f'{tau:g}'} s < step {dt:g} s)")
         # The in-step fixed point (tau < h) did not contract: halve the step.
         h_bound *= 0.5
         try:
@@ -749,6 +933,7 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
     at = float(tm[bad]) if diverged else None
     if k < m:  # keep only what was computed (copies, so the big buffers can go)
         tm, x, um, fm = tm[:k].copy(), x[:k].copy(), um[:k].copy(), fm[:k].copy()
+        kx = kx[:k].copy()
         dxl, dxr = dxl[: max(k - 1, 0)].copy(), dxr[: max(k - 1, 0)].copy()
     return SimulationResult(
         t=tm,
@@ -763,23 +948,12 @@ def _run(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None) -> Simulat
         wall_s=time.perf_counter() - start,
         dx_left=dxl,
         dx_right=dxr,
-        gain=K.copy(),
+        gain=np.zeros(n) if pred else K.copy(),
         profile=profile,
-        grid_step=duration / max(1, math.ceil(duration / h_bound * (1.0 - 1e-12))),
+        grid_step=dt if pred else duration / check_steps(duration, h_bound),
         fixed_point_halvings=halvings,
+        output=kx if pred else None,
     )
-
-
-# ------------------------------------------------------------------ shared entry points
-# The controllers' runners (jacketctl.controllers.base and .predictor, whose compiled kernel
-# evaluates the same force models) use the validators, the one-run driver, the compiled kernel
-# and the force evaluation under these public names.
-check_system = _check_system
-check_tau = _check_tau
-check_common = _check_common
-run_kernel = _run
-compiled_kernel = _kernel
-force_eval = _force_eval
 
 
 def simulate(
@@ -815,12 +989,12 @@ def simulate(
 
     Returns a :class:`SimulationResult`. Invalid input raises ``ValueError``.
     """
-    A, B, D = _check_system(A, B, D)
+    A, B, D = check_system(A, B, D)
     n = A.shape[0]
     K = _check_gain(K, n)
-    tau = _check_tau(tau)
-    duration, x0, force, dt = _check_common(n, D.shape[1], duration, x0, force, dt)
-    return _run(A, B, D, K, tau, duration, x0, force, dt)
+    tau = check_tau(tau)
+    duration, x0, force, dt = check_common(n, D.shape[1], duration, x0, force, dt)
+    return run_kernel(A, B, D, K, tau, duration, x0, force, dt)
 
 
 def simulate_batch(
@@ -842,20 +1016,20 @@ def simulate_batch(
     ``n_jobs`` threads (-1: all cores). Results are in the order of ``cases`` and
     bit-identical to serial runs (each case is independent and deterministic).
     """
-    A, B, D = _check_system(A, B, D)
+    A, B, D = check_system(A, B, D)
     n = A.shape[0]
-    duration, x0, force, dt = _check_common(n, D.shape[1], duration, x0, force, dt)
+    duration, x0, force, dt = check_common(n, D.shape[1], duration, x0, force, dt)
     checked = []
     for i, case in enumerate(cases):
         try:
             K, tau = case
         except (TypeError, ValueError):
             raise ValueError(f"cases[{i}]: expected a (K, tau) pair") from None
-        checked.append((_check_gain(K, n), _check_tau(tau)))
+        checked.append((_check_gain(K, n), check_tau(tau)))
     if isinstance(n_jobs, bool) or not isinstance(n_jobs, (int, np.integer)) or n_jobs == 0:
         raise ValueError(f"n_jobs: expected a nonzero integer, got {n_jobs!r}")
-    return map_on_threads(lambda c: _run(A, B, D, c[0], c[1], duration, x0, force, dt),
-                          checked, n_jobs, first_serial=not _kernel.signatures)
+    return map_on_threads(lambda c: run_kernel(A, B, D, c[0], c[1], duration, x0, force, dt),
+                          checked, n_jobs, first_serial=not compiled_kernel.signatures)
 
 
 def map_on_threads(one, items: Sequence, n_jobs: int = -1, *, first_serial: bool = False
