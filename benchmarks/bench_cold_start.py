@@ -13,7 +13,8 @@ compiled code). In each interpreter, timed in this order:
 * ``controller``: the first :func:`jacketctl.controllers.simulate_controller` call (the same
   gain as a law with a force limit: the kernel's controller/actuator specialisation).
 
-Each figure is the minimum over ``--repeat`` runs (the machine may be shared). Run by hand,
+Each figure is the minimum over ``--repeat`` runs (the machine may be shared); ``--cpu``
+reports the process's CPU time instead of wall time. Run by hand,
 from the repository root with the sources on the path::
 
     PYTHONPATH=src python benchmarks/bench_cold_start.py [--repeat 3]
@@ -39,39 +40,40 @@ STAGES = ("import", "simulate", "predictor", "controller")
 
 _WORKER = r"""
 import json, time
-t0 = time.perf_counter()
+clock = time.process_time if CPU else time.perf_counter
+t0 = clock()
 import numpy as np
 from jacketctl.controllers import (ActuatorLimits, PredictorController, simulate_controller,
                                    simulate_predictor, state_feedback)
 from jacketctl.io.gains import parse_gain
 from jacketctl.model.presets import get_preset
 from jacketctl.simulation.kernel import simulate
-t1 = time.perf_counter()
+t1 = clock()
 P = get_preset("paper").platform
 A, B, D = P.matrices()
 K = parse_gain("paper-sfc")
 x0 = np.array([0.1, 0.0, 0.01, 0.0, 0.05, 0.0])
 force = "harmonic:0.5:1.8:1"
-t2 = time.perf_counter()
+t2 = clock()
 simulate(A, B, D, K, 0.02, duration=2.0, x0=x0, force=force)
-t3 = time.perf_counter()
+t3 = clock()
 simulate_predictor(A, B, D, PredictorController(K, 0.08, A, B), 0.08, duration=2.0, x0=x0,
                    force=force)
-t4 = time.perf_counter()
+t4 = clock()
 simulate_controller(A, B, D, state_feedback(K), 0.02, duration=2.0, x0=x0, force=force,
                     limits=ActuatorLimits(force_max=1e5))
-t5 = time.perf_counter()
+t5 = clock()
 print(json.dumps({"import": t1 - t0, "simulate": t3 - t2, "predictor": t4 - t3,
                   "controller": t5 - t4}))
 """
 
 
-def _run_worker(cache: str, src: str | None) -> dict[str, float]:
+def _run_worker(cache: str, src: str | None, cpu: bool) -> dict[str, float]:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache)
     if src is not None:
         env["PYTHONPATH"] = os.path.abspath(src)
-    out = subprocess.run([sys.executable, "-c", _WORKER], env=env, capture_output=True,
-                         text=True, check=True)
+    out = subprocess.run([sys.executable, "-c", f"CPU = {cpu}\n" + _WORKER], env=env,
+                         capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -90,6 +92,9 @@ def _table(cold: dict[str, list[float]], warm: dict[str, list[float]]) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per figure (min is reported)")
+    ap.add_argument("--cpu", action="store_true",
+                    help="CPU time of the process (time.process_time) instead of wall time: "
+                         "steadier on a loaded machine (the compile is single-threaded)")
     ap.add_argument("--src", action="append", default=None, metavar="DIR",
                     help="source directory to time (repeatable; default: the environment's)")
     args = ap.parse_args(argv)
@@ -100,12 +105,13 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(args.repeat):
         for d in srcs:
             with tempfile.TemporaryDirectory(prefix="numba-cold-") as cache:
-                for s, v in _run_worker(cache, d).items():  # empty cache: compiles
+                for s, v in _run_worker(cache, d, args.cpu).items():  # empty cache: compiles
                     cold[d][s].append(v)
-                for s, v in _run_worker(cache, d).items():  # the cache just written: loads
+                for s, v in _run_worker(cache, d, args.cpu).items():  # the cache written: loads
                     warm[d][s].append(v)
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} cpus, min of {args.repeat} runs "
-          f"({time.perf_counter() - start:.0f} s in all)")
+          f"({time.perf_counter() - start:.0f} s in all), {'CPU' if args.cpu else 'wall'} "
+          f"time")
     for d in srcs:
         if d is not None:
             print(f"\n{d}:")

@@ -310,10 +310,11 @@ def compiled_kernel(
     kfr = np.empty(m)  # K x' at each step's right end (left limit)
     ks = np.zeros((5, n))  # RK4 stages k1..k4, then x'(t1-) at the new point (zeroed: see st = 0)
     xs = np.empty(n)
-    xa = np.empty(n)  # state at the start of the current (sub-)step
-    k0 = np.empty(n)  # x'(t0+) of the first part of a split step
     fb = np.empty(nf)
-    dtp = tm[1] - tm[0]  # the predictor's uniform step
+    if W is not None:
+        dtp = tm[1] - tm[0]  # the predictor's uniform step
+        xm = np.empty(n)  # state at a split step's onset t_on
+        k0 = np.empty(n)  # x'(t0+) of the first part of a split step
 
     for i in range(n):
         x[0, i] = x0[i]
@@ -330,7 +331,6 @@ def compiled_kernel(
         t1 = tm[j + 1]
         h = t1 - t0
         on = j >= idx_tau
-        split = False
         if W is None:
             if tkind == 0:
                 overlap = on and t1 - tau > t0  # some delayed arguments fall inside this step
@@ -372,120 +372,131 @@ def compiled_kernel(
                     kx[j + 1] = kx[j]
         ptr0 = ptr
         it = 0
+        sub = 0  # a split step's part (0, then 1); the fixed point repeats both
         while True:
-            ptr = ptr0
-            for i in range(n):
-                xa[i] = x[j, i]
-            ta = t0
-            hs = h
-            tend = t1
-            son = on
-            nsub = 2 if split else 1
-            for sub in range(nsub):
+            if W is None:
+                ptr = ptr0
+                xa = x[j]
+                ta = t0
+                hs = h
+                tend = t1
+                son = on
+                last = True
+            elif sub == 0:
+                xa = x[j]
+                ta = t0
+                hs = h
+                tend = t1
+                son = on
+                last = not split
                 if split:  # the predictor's onset step: off before t_on, on after
-                    if sub == 0:
-                        hs = t_on - t0
-                        tend = t_on
-                        son = False
-                    else:
-                        ta = t_on
-                        hs = t1 - t_on
-                        tend = t1
-                        son = True
-                last = sub == nsub - 1
-                for st in range(first if sub == 0 else 0, 5):
-                    # stage state and time
-                    if st < 4:
-                        c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
-                        hc = hs * c
-                        for i in range(n):
-                            xs[i] = xa[i] + hc * ks[st - 1, i]  # st = 0: hc = 0, ks[-1] finite
-                    else:
-                        c = 1.0
-                        for i in range(n):
-                            xs[i] = xa[i] + hs / 6.0 * (
-                                ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i]
-                            )
-                    ts = tend if c == 1.0 else ta + c * hs
-                    # delayed input: the controller output interpolated at ts - tau
-                    ud = 0.0
-                    if son:
-                        a = ts - tau if tkind == 0 else ts - _tau_eval(tkind, tpar, ts)
-                        if W is None:  # Hermite cubic of K x on the mesh
-                            if overlap and a >= t0:
-                                hp = h
-                                y0 = kx[j]
-                                d0 = kfl[j]
-                                y1 = pkx
-                                d1 = pkf
-                                sa = (a - t0) / h
-                            else:
-                                while ptr < j - 1 and a > tm[ptr + 1]:
-                                    ptr += 1
-                                hp = tm[ptr + 1] - tm[ptr]
-                                y0 = kx[ptr]
-                                d0 = kfl[ptr]
-                                y1 = kx[ptr + 1]
-                                d1 = kfr[ptr]
-                                sa = (a - tm[ptr]) / hp
-                            s2 = sa * sa
-                            s3 = s2 * sa
-                            ud = (
-                                (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (3.0 * s2 - 2.0 * s3) * y1
-                                + hp * ((s3 - 2.0 * s2 + sa) * d0 + (s3 - s2) * d1)
-                            )
-                        else:  # cubic Lagrange of the u history: 4 nodes around the
-                            # point, shifted back so as to use only known values
-                            rk = a / dtp  # mesh coordinate of the delayed argument
-                            if rk < 0.0:  # rounding at the onset sub-step's left end
-                                rk = 0.0
-                            kmax = j if rk <= j + 1e-12 else j + 1
-                            if kmax <= 0:
-                                ud = kx[0]
-                            else:
-                                p = min(max(int(math.floor(rk)), 0), kmax - 1)
-                                lo = max(min(p - 1, kmax - 3), 0)
-                                hi = min(lo + 3, kmax)
-                                for i in range(lo, hi + 1):
-                                    w = 1.0
-                                    for q in range(lo, hi + 1):
-                                        if q != i:
-                                            w *= (rk - q) / (i - q)
-                                    ud += w * kx[i]
-                    if W is None:
-                        if inst:  # undelayed controller output (tau = 0, nonlinear law or limits)
-                            ud, acc = _ctl_out(K, cs, ctl, xs, xs)
-                    if umax > 0.0:  # force saturation
-                        ud = min(max(ud, -umax), umax)
-                    ua = ud  # force acting on the structure
-                    if rate > 0.0:  # rate-limited actuator: its force is the last state
-                        ua = xs[n - 1]
-                    # external force: a time-only force is the same at stages 2 and 3 and
-                    # at stage 4 and the end point
-                    if not (fstatic and (st == 2 or st == 4)):
-                        force_eval(fkind, fpar, xs, ts, fb)
-                    # right-hand side, eq. (3)
+                    hs = t_on - t0
+                    tend = t_on
+                    son = False
+            else:
+                ta = t_on
+                hs = t1 - t_on
+                tend = t1
+                son = True
+                last = True
+            for st in range(first, 5):  # first = 0 for the predictor (both parts)
+                # stage state and time
+                if st < 4:
+                    c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
+                    hc = hs * c
                     for i in range(n):
-                        r = B[i] * ua
-                        for q in range(n):
-                            r += A[i, q] * xs[q]
-                        for q in range(nf):
-                            r += D[i, q] * fb[q]
-                        ks[st, i] = r
-                    if rate > 0.0:
-                        ks[st, n - 1] = min(max(kr * (ud - ua), -rate), rate)
-                    if st == 0 and sub == 0:
-                        if W is None:
-                            acc, kfl[j] = _ctl_out(K, cs, ctl, x[j], ks[0])
-                        um[j] = ua
-                        for i in range(nf):
-                            fm[j, i] = fb[i]
-                    if st == 4 and last:
-                        um[j + 1] = ua
+                        xs[i] = xa[i] + hc * ks[st - 1, i]  # st = 0: hc = 0, ks[-1] finite
+                else:
+                    c = 1.0
+                    for i in range(n):
+                        xs[i] = xa[i] + hs / 6.0 * (
+                            ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i]
+                        )
+                ts = tend if c == 1.0 else ta + c * hs
+                # delayed input: the controller output interpolated at ts - tau
+                ud = 0.0
+                if son:
+                    a = ts - tau if tkind == 0 else ts - _tau_eval(tkind, tpar, ts)
+                    if W is None:  # Hermite cubic of K x on the mesh
+                        if overlap and a >= t0:
+                            hp = h
+                            y0 = kx[j]
+                            d0 = kfl[j]
+                            y1 = pkx
+                            d1 = pkf
+                            sa = (a - t0) / h
+                        else:
+                            while ptr < j - 1 and a > tm[ptr + 1]:
+                                ptr += 1
+                            hp = tm[ptr + 1] - tm[ptr]
+                            y0 = kx[ptr]
+                            d0 = kfl[ptr]
+                            y1 = kx[ptr + 1]
+                            d1 = kfr[ptr]
+                            sa = (a - tm[ptr]) / hp
+                        s2 = sa * sa
+                        s3 = s2 * sa
+                        ud = (
+                            (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (3.0 * s2 - 2.0 * s3) * y1
+                            + hp * ((s3 - 2.0 * s2 + sa) * d0 + (s3 - s2) * d1)
+                        )
+                    else:  # cubic Lagrange of the u history: 4 nodes around the
+                        # point, shifted back so as to use only known values
+                        rk = a / dtp  # mesh coordinate of the delayed argument
+                        if rk < 0.0:  # rounding at the onset sub-step's left end
+                            rk = 0.0
+                        kmax = j if rk <= j + 1e-12 else j + 1
+                        if kmax <= 0:
+                            ud = kx[0]
+                        else:
+                            p = min(max(int(math.floor(rk)), 0), kmax - 1)
+                            lo = max(min(p - 1, kmax - 3), 0)
+                            hi = min(lo + 3, kmax)
+                            for i in range(lo, hi + 1):
+                                w = 1.0
+                                for q in range(lo, hi + 1):
+                                    if q != i:
+                                        w *= (rk - q) / (i - q)
+                                ud += w * kx[i]
+                if W is None:
+                    if inst:  # undelayed controller output (tau = 0, nonlinear law or limits)
+                        ud, acc = _ctl_out(K, cs, ctl, xs, xs)
+                if umax > 0.0:  # force saturation
+                    ud = min(max(ud, -umax), umax)
+                ua = ud  # force acting on the structure
+                if rate > 0.0:  # rate-limited actuator: its force is the last state
+                    ua = xs[n - 1]
+                # external force: a time-only force is the same at stages 2 and 3 and
+                # at stage 4 and the end point
+                if not (fstatic and (st == 2 or st == 4)):
+                    force_eval(fkind, fpar, xs, ts, fb)
+                # right-hand side, eq. (3)
+                for i in range(n):
+                    r = B[i] * ua
+                    for q in range(n):
+                        r += A[i, q] * xs[q]
+                    for q in range(nf):
+                        r += D[i, q] * fb[q]
+                    ks[st, i] = r
+                if rate > 0.0:
+                    ks[st, n - 1] = min(max(kr * (ud - ua), -rate), rate)
+                if st == 0 and sub == 0:
+                    if W is None:
+                        acc, kfl[j] = _ctl_out(K, cs, ctl, x[j], ks[0])
+                    um[j] = ua
+                    for i in range(nf):
+                        fm[j, i] = fb[i]
+                if st == 4 and last:
+                    um[j + 1] = ua
+            if W is not None:
                 if not last:  # the end of a split step's first part starts the second
                     for i in range(n):
                         k0[i] = ks[0, i]
-                        xa[i] = xs[i]
+                        xm[i] = xs[i]
+                    xa = xm
+                    sub = 1
+                    continue
+                sub = 0
             if not overlap:
                 break
             # fixed point on this step's own right-end values
@@ -510,9 +521,10 @@ def compiled_kernel(
             if it >= maxit:
                 return j + 1, 2, j
 
-        if split:  # x'(t0+) is the first part's
-            for i in range(n):
-                ks[0, i] = k0[i]
+        if W is not None:
+            if split:  # x'(t0+) is the first part's
+                for i in range(n):
+                    ks[0, i] = k0[i]
         big = 0.0
         finite = True
         for i in range(n):
