@@ -178,3 +178,145 @@ def test_validation(plant):
         PredictorController(K[:3], 0.1, A, B)
     with pytest.raises(ValueError):
         mismatch_analysis(A, B, np.zeros(6) + 1e5, 0.1)
+
+
+# ------------------------------------------------------------ the one compiled kernel
+def _reference_loop(A, B, D, ctrl, tau_of, t_on, step, m, x0, force):
+    """Pure-numpy re-implementation of the implemented predictor loop (module docstring of
+    jacketctl.simulation.kernel, "Predictor law"), written from its description: RK4 on
+    t_k = k step, delayed input by cubic Lagrange interpolation of the u history at
+    t - tau(t), u_k from (P) with the implicit W[L, 0] term solved for, the onset step
+    split at t_on, the in-step fixed point when a step reads its own u_{k+1}.
+    Returns (x (m, n), u history (m,))."""
+    _, W = ctrl.weights(step)
+    N = W.shape[0] - 1
+    Kp = ctrl.prediction_gain
+    n = A.shape[0]
+    x = np.zeros((m, n))
+    uc = np.zeros(m)
+
+    def out(k, xk):  # (P)
+        L = min(k, N)
+        hist = uc[k - L:k][::-1]  # u_{k-1}, ..., u_{k-L}
+        return (Kp @ xk + W[L, 1:L + 1] @ hist) / (1.0 - W[L, 0])
+
+    def delayed(ts, k, on):
+        if not on:
+            return 0.0
+        r = max((ts - tau_of(ts)) / step, 0.0)
+        kmax = k if r <= k + 1e-12 else k + 1
+        if kmax <= 0:
+            return uc[0]
+        p = min(max(math.floor(r), 0), kmax - 1)
+        lo = max(min(p - 1, kmax - 3), 0)
+        nodes = range(lo, min(lo + 3, kmax) + 1)
+        return sum(math.prod((r - q) / (i - q) for q in nodes if q != i) * uc[i]
+                   for i in nodes)
+
+    def rk4(xa, ta, hs, k, on):
+        ks = []
+        for c in (0.0, 0.5, 0.5, 1.0):
+            xs = xa + c * hs * (ks[-1] if ks else 0.0)
+            ts = ta + c * hs
+            ks.append(A @ xs + B * delayed(ts, k, on) + D @ force(xs, ts))
+        return xa + hs / 6.0 * (ks[0] + 2 * ks[1] + 2 * ks[2] + ks[3])
+
+    r_on = t_on / step
+    if t_on == 0.0:
+        k_on, k_split = 0, -1
+    elif abs(r_on - round(r_on)) <= 1e-9 * max(1.0, r_on):
+        k_on, k_split = round(r_on), -1
+    else:
+        k_split = math.floor(r_on)
+        k_on = k_split + 1
+    x[0] = x0
+    uc[0] = out(0, x0)
+    for k in range(m - 1):
+        t0, t1 = k * step, (k + 1) * step
+        on, split = k >= k_on, k == k_split
+        fp = (on or split) and (t1 - tau_of(t1)) / step > k + 1e-12
+        if fp:
+            uc[k + 1] = 4 * uc[k] - 6 * uc[k - 1] + 4 * uc[k - 2] - uc[k - 3] if k >= 3 else uc[k]
+        for _ in range(60):
+            if split:
+                xe = rk4(rk4(x[k], t0, t_on - t0, k, False), t_on, t1 - t_on, k, True)
+            else:
+                xe = rk4(x[k], t0, step, k, on)
+            if not fp:
+                break
+            new = out(k + 1, xe)
+            err = abs(new - uc[k + 1])
+            uc[k + 1] = new
+            if err <= 1e-13 * (abs(new) + np.sum(np.abs(Kp * xe))):
+                break
+        x[k + 1] = xe
+        uc[k + 1] = out(k + 1, xe)
+    return x, uc
+
+
+@pytest.mark.parametrize("h, tau", [
+    (0.05, 0.05),  # matched, onset on the mesh
+    (0.05, 0.0437),  # onset inside a step: split
+    (0.05, 0.001),  # tau < step: in-step fixed point
+    (0.05, 0.0),  # no delay: the fixed point at every step
+    (0.05, "sin:0.045:0.01:3"),  # time-varying true delay
+])
+def test_kernel_matches_numpy_reference(plant, h, tau):
+    """The predictor law of the one compiled kernel equals an independent pure-numpy
+    implementation of the same discretisation to rounding (forced, x0 != 0, 1 s)."""
+    from scipy.optimize import brentq
+
+    from jacketctl.model.forces import parse_force
+    from jacketctl.simulation.delay_profiles import parse_tau_profile
+
+    _, A, B, D, K = plant
+    force = parse_force("harmonic:0.5:1.8:1", 2)
+    ctrl = PredictorController(K, h, A, B)
+    if isinstance(tau, str):
+        prof = parse_tau_profile(tau)
+        tau0, amp, w = prof.params
+
+        def tau_of(t):
+            return tau0 + amp * math.sin(w * t)
+
+        t_on = brentq(lambda t: t - tau_of(t), 0.0, 1.0, xtol=1e-15)  # t* = tau(t*)
+        tau = prof
+    else:
+        def tau_of(t):
+            return tau
+
+        t_on = tau
+    r = simulate_predictor(A, B, D, ctrl, tau, duration=1.0, x0=X0, force=force, dt=0.01)
+    x, uc = _reference_loop(A, B, D, ctrl, tau_of, t_on, r.dt, r.t.size, X0,
+                            lambda x, t: force(x, t))
+    assert r.t.size == 101 and not r.diverged
+    scale = np.max(np.abs(x), axis=0)
+    assert np.max(np.abs(r.x - x) / scale) < 1e-11
+    assert np.max(np.abs(r.uc - uc)) < 1e-11 * np.max(np.abs(uc))
+
+
+def test_steady_state_is_the_discrete_loop_matrix(plant):
+    """Past the start-up, the simulated loop (no force) is Z_{k+1} = M Z_k with M the exact
+    one-step map of :func:`discrete_loop_matrix`, derived independently (state-space form
+    of RK4 + Lagrange + quadrature): 300 steps propagated by M match the simulation."""
+    from jacketctl.controllers.predictor import discrete_loop_matrix
+
+    _, A, B, D, K = plant
+    for h, tau in ((0.1, 0.1), (0.1, 0.0937), (0.05, 0.001)):
+        ctrl = PredictorController(K, h, A, B)
+        M, step = discrete_loop_matrix(A, B, ctrl, tau)
+        r = simulate_predictor(A, B, D, ctrl, tau, duration=1.5, x0=X0)
+        assert r.dt == step
+        n = A.shape[0]
+        nm = M.shape[0] - n
+        k0 = nm + math.ceil(tau / step) + 4  # past the start-up window
+        Z = np.concatenate([r.x[k0], r.uc[k0 - nm + 1:k0 + 1][::-1]])
+        xs, us = [], []
+        for _ in range(300):
+            Z = M @ Z
+            xs.append(Z[:n])
+            us.append(Z[n])
+        xs, us = np.array(xs), np.array(us)
+        sim_x, sim_u = r.x[k0 + 1:k0 + 301], r.uc[k0 + 1:k0 + 301]
+        assert np.max(np.abs(sim_x - xs)) < 1e-10 * np.max(np.abs(sim_x))
+        assert np.max(np.abs(sim_u - us)) < 1e-10 * np.max(np.abs(sim_u))
