@@ -320,3 +320,33 @@ def test_steady_state_is_the_discrete_loop_matrix(plant):
         sim_x, sim_u = r.x[k0 + 1:k0 + 301], r.uc[k0 + 1:k0 + 301]
         assert np.max(np.abs(sim_x - xs)) < 1e-10 * np.max(np.abs(sim_x))
         assert np.max(np.abs(sim_u - us)) < 1e-10 * np.max(np.abs(sim_u))
+
+
+def test_actuator_limits_act_on_the_predictor(plant):
+    """The kernel's actuator limits serve the predictor law too: a force limit clips the
+    delayed command (u_k = clip(uc_{k - tau/step}) on the mesh, tau a mesh multiple), a rate
+    limit bounds du/dt; a limit never reached leaves the run unchanged."""
+    from jacketctl.controllers import ActuatorLimits
+
+    _, A, B, D, K = plant
+    ctrl = PredictorController(K, 0.08, A, B)
+    kw = dict(duration=4.0, x0=X0, force="harmonic:0.5:1.8:1")
+    free = simulate_predictor(A, B, D, ctrl, 0.08, **kw)
+    umax = 0.3 * np.max(np.abs(free.u))
+    sat = simulate_predictor(A, B, D, ctrl, 0.08, limits=ActuatorLimits(force_max=umax), **kw)
+    lag = round(0.08 / sat.dt)
+    assert lag * sat.dt == pytest.approx(0.08, rel=1e-12)
+    assert np.max(np.abs(sat.u)) <= umax * (1 + 1e-12)
+    np.testing.assert_allclose(sat.u[lag:], np.clip(sat.uc[:-lag], -umax, umax), rtol=0,
+                               atol=1e-9 * umax)
+    assert np.max(np.abs(sat.x - free.x)) > 1e-3 * np.max(np.abs(free.x))
+    P = get_preset("paper-calibrated").platform
+    m = measure_predictor(sat, P.output_matrix(), P.stroke_vector())
+    assert 0.0 < m.saturated_fraction < 0.5  # the start-up transient hits the limit
+    big = simulate_predictor(A, B, D, ctrl, 0.08, limits=ActuatorLimits(force_max=1e12), **kw)
+    np.testing.assert_allclose(big.x, free.x, rtol=0, atol=1e-14 * np.max(np.abs(free.x)))
+    rmax = 0.3 * np.max(np.abs(np.diff(free.u) / free.dt))
+    rl = simulate_predictor(A, B, D, ctrl, 0.08, limits=ActuatorLimits(rate_max=rmax), **kw)
+    assert rl.x.shape == (rl.t.size, 6) and rl.dt <= 1.0 / 400.0
+    assert np.max(np.abs(np.diff(rl.u) / rl.dt)) <= rmax * (1 + 1e-9)
+    assert np.max(np.abs(rl.x - free.x)) > 1e-3 * np.max(np.abs(free.x))

@@ -256,6 +256,30 @@ class ActuatorLimits:
     def any(self) -> bool:
         return self.force_max is not None or self.rate_max is not None
 
+    def kernel_ctl(self, switch_gain: float = 0.0, boundary: float = 1.0) -> np.ndarray:
+        """The compiled kernel's ``ctl`` (6,) = [a, phi, umax, rate, kr, inst] for these
+        limits and a switching term a sat(sigma / phi) (a in N, phi in units of sigma; 0: no
+        limit; see :func:`jacketctl.simulation.kernel.compiled_kernel`)."""
+        return np.array([switch_gain, boundary, self.force_max or 0.0, self.rate_max or 0.0,
+                         self.rate_bandwidth, 0.0])
+
+    def with_actuator_state(self, A, B, D, K, cs, x0):
+        """(A, B, D, K, cs, x0) with the rate-limited actuator's force u_a appended as the last
+        state (zero row and column, zero input and gain entries, u_a(0) = 0; the kernel
+        integrates it), or unchanged without a rate limit. A (n, n), B, K, cs, x0 (n,),
+        D (n, N); returns contiguous float arrays."""
+        A, B, D, K, cs, x0 = (np.asarray(v, dtype=float) for v in (A, B, D, K, cs, x0))
+        if self.rate_max is not None:
+            A = np.pad(A, ((0, 1), (0, 1)))
+            D = np.pad(D, ((0, 1), (0, 0)))
+            B, K, cs, x0 = (np.concatenate([v, [0.0]]) for v in (B, K, cs, x0))
+        return tuple(np.ascontiguousarray(v) for v in (A, B, D, K, cs, x0))
+
+    def step_bound(self, dt: float) -> float:
+        """The step bound dt (s) capped by 1 / rate_bandwidth with a rate limit (RK4 on the
+        stiff actuator state: k_r h <= 1 keeps it monotone)."""
+        return min(dt, 1.0 / self.rate_bandwidth) if self.rate_max is not None else dt
+
 
 # ------------------------------------------------------------------ simulation
 @dataclass(frozen=True, eq=False)
@@ -302,30 +326,15 @@ class ControlledRun:
         return bool(self.result.diverged)
 
 
-def _prepare(A, B, D, controller: ControllerLaw, limits: ActuatorLimits):
-    Aa, Ba, Da, Ka, cs = controller.augmented(A, B, D)
-    ctl = np.array([controller.switch_gain, controller.boundary,
-                    limits.force_max or 0.0, limits.rate_max or 0.0, limits.rate_bandwidth, 0.0])
-    if limits.rate_max is not None:  # one more state: the actuator force u_a
-        m = Aa.shape[0]
-        Aa = np.pad(Aa, ((0, 1), (0, 1)))
-        Da = np.pad(Da, ((0, 1), (0, 0)))
-        Ba = np.concatenate([Ba, [0.0]])
-        Ka = np.concatenate([Ka, [0.0]])
-        cs = np.concatenate([cs, [0.0]])
-        assert Aa.shape[0] == m + 1
-    return (np.ascontiguousarray(Aa), np.ascontiguousarray(Ba), np.ascontiguousarray(Da),
-            np.ascontiguousarray(Ka), np.ascontiguousarray(cs), ctl)
-
-
-def _x0(controller: ControllerLaw, limits: ActuatorLimits, x0, n: int) -> np.ndarray:
+def _prepare(A, B, D, controller: ControllerLaw, limits: ActuatorLimits, x0, n: int):
+    """The kernel's arrays (Aa, Ba, Da, Ka, cs, ctl, X0) of plant + controller (+ actuator)."""
     x0 = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float).reshape(-1)
     if x0.shape != (n,) or not np.all(np.isfinite(x0)):
         raise ValueError(f"x0: expected {n} finite numbers")
-    parts = [x0, controller.reset(x0)]
-    if limits.rate_max is not None:
-        parts.append([0.0])
-    return np.concatenate(parts)
+    Aa, Ba, Da, Ka, cs = controller.augmented(A, B, D)
+    X0 = np.concatenate([x0, controller.reset(x0)])
+    Aa, Ba, Da, Ka, cs, X0 = limits.with_actuator_state(Aa, Ba, Da, Ka, cs, X0)
+    return Aa, Ba, Da, Ka, cs, limits.kernel_ctl(controller.switch_gain, controller.boundary), X0
 
 
 def simulate_controller(A, B, D, controller: ControllerLaw, tau: float, *, duration: float,
@@ -361,11 +370,9 @@ def simulate_controller_batch(A, B, D, cases: Sequence[tuple[ControllerLaw, floa
         if not isinstance(ctrl, ControllerLaw):
             raise ValueError(f"cases[{i}]: expected a ControllerLaw, got {type(ctrl).__name__}")
         tau = sim.check_tau(tau)
-        Aa, Ba, Da, Ka, cs, ctl = _prepare(A, B, D, ctrl, limits)
-        X0 = _x0(ctrl, limits, x0, n)
+        Aa, Ba, Da, Ka, cs, ctl, X0 = _prepare(A, B, D, ctrl, limits, x0, n)
         dur, X0, frc, step = sim.check_common(Aa.shape[0], D.shape[1], duration, X0, force, dt)
-        if limits.rate_max is not None:
-            step = min(step, 1.0 / limits.rate_bandwidth)
+        step = limits.step_bound(step)
         prepared.append((ctrl, tau, Aa, Ba, Da, Ka, cs, ctl, X0, dur, frc, step))
 
     def one(c):

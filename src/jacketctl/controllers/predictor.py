@@ -67,6 +67,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .base import ActuatorLimits, ControlMetrics, state_labels
+
 __all__ = [
     "PredictorController",
     "PredictorRun",
@@ -145,8 +147,6 @@ class PredictorController:
     @property
     def measures(self) -> tuple[str, ...]:
         """Full state (like :func:`jacketctl.controllers.state_feedback`)."""
-        from .base import state_labels
-
         return state_labels(self.gain.size)
 
     @property
@@ -239,7 +239,9 @@ class PredictorRun:
     N (the u history of (P)); f (m, N); dx_left/dx_right (m-1, n): x' at the step ends
     (Hermite dense output); tau: true delay, s (a profile's upper bound); dt: step used, s;
     controller; diverged, diverged_at (s); profile: the time-varying true delay
-    (:class:`~jacketctl.simulation.delay_profiles.DelayProfile`) or None.
+    (:class:`~jacketctl.simulation.delay_profiles.DelayProfile`) or None; limits: the
+    actuator's :class:`~jacketctl.controllers.ActuatorLimits` (``u`` is the force after
+    them; ``uc`` the controller's command).
     ``gain`` is zero (the applied force is not K x(t - tau); use ``u``).
     """
 
@@ -259,6 +261,7 @@ class PredictorRun:
     gain: np.ndarray = field(repr=False)
     controller: PredictorController | None = field(default=None, repr=False)
     profile: object | None = field(default=None, repr=False)
+    limits: ActuatorLimits = field(default_factory=ActuatorLimits, repr=False)
 
     @property
     def result(self) -> PredictorRun:
@@ -267,8 +270,8 @@ class PredictorRun:
 
 
 def simulate_predictor(A, B, D, controller: PredictorController, tau, *,
-                       duration: float, x0=None, force=None, dt: float | None = None
-                       ) -> PredictorRun:
+                       duration: float, x0=None, force=None, dt: float | None = None,
+                       limits: ActuatorLimits | None = None) -> PredictorRun:
     """Simulate eq. (3) with the predictor ``controller`` and true delay ``tau``.
 
     A (n, n), B (n,), D (n, N): the plant (may differ from the controller's model); tau:
@@ -277,23 +280,32 @@ def simulate_predictor(A, B, D, controller: PredictorController, tau, *,
     < 1; the controller still assumes its constant h); duration > 0 s; x0 (n,) (default 0);
     force: ForceModel or spec string; dt: step bound, s (default
     :data:`jacketctl.simulation.kernel.DEFAULT_DT`); the step used is h / N <= dt. The mesh
-    is uniform and runs to the first mesh point >= duration. The loop runs in the one
-    compiled kernel (:func:`jacketctl.simulation.kernel.run_kernel`, predictor law).
+    is uniform and runs to the first mesh point >= duration. limits: the actuator's
+    :class:`~jacketctl.controllers.ActuatorLimits` (saturation and rate limit act on the
+    delayed command, as for every law; the prediction (P) integrates the command history,
+    which is what the controller knows). The loop runs in the one compiled kernel
+    (:func:`jacketctl.simulation.kernel.run_kernel`, predictor law).
     """
     return simulate_predictor_batch(A, B, D, [(controller, tau)], duration=duration, x0=x0,
-                                    force=force, dt=dt, n_jobs=1)[0]
+                                    force=force, dt=dt, n_jobs=1, limits=limits)[0]
 
 
 def simulate_predictor_batch(A, B, D, cases: Sequence[tuple[PredictorController, object]], *,
                              duration: float, x0=None, force=None, dt: float | None = None,
-                             n_jobs: int = -1) -> list[PredictorRun]:
+                             n_jobs: int = -1, limits: ActuatorLimits | None = None
+                             ) -> list[PredictorRun]:
     """:func:`simulate_predictor` for each (controller, tau), on threads (-1: all cores)."""
 
     from ..simulation import kernel as sim  # heavy (numba): only when simulating
 
+    limits = ActuatorLimits() if limits is None else limits
+    if not isinstance(limits, ActuatorLimits):
+        raise ValueError(f"limits: expected ActuatorLimits, got {type(limits).__name__}")
     A, B, D = sim.check_system(A, B, D)
     n = A.shape[0]
     duration, x0, force, dtb = sim.check_common(n, D.shape[1], duration, x0, force, dt)
+    dtb = limits.step_bound(dtb)
+    ctl = limits.kernel_ctl() if limits.any else None  # None: the plain specialisation
     prepared = []
     for i, case in enumerate(cases):
         try:
@@ -310,13 +322,16 @@ def simulate_predictor_batch(A, B, D, cases: Sequence[tuple[PredictorController,
         ctrl, tau = case
         start = time.perf_counter()
         step, W = ctrl.weights(dtb)
-        r = sim.run_kernel(A, B, D, np.ascontiguousarray(ctrl.prediction_gain), tau, duration,
-                           x0, force, step, weights=W)
-        return PredictorRun(t=r.t, x=r.x, u=r.u, uc=r.output, f=r.f, tau=r.tau, dt=step,
+        # a rate limit appends the actuator force as the last state (Kp reads the plant's)
+        Aa, Ba, Da, Kp, _, X0 = limits.with_actuator_state(A, B, D, ctrl.prediction_gain,
+                                                           np.zeros(n), x0)
+        r = sim.run_kernel(Aa, Ba, Da, Kp, tau, duration, X0, force, step, ctl=ctl,
+                           weights=W)
+        return PredictorRun(t=r.t, x=r.x[:, :n], u=r.u, uc=r.output, f=r.f, tau=r.tau, dt=step,
                             duration=duration, diverged=r.diverged, diverged_at=r.diverged_at,
-                            wall_s=time.perf_counter() - start, dx_left=r.dx_left,
-                            dx_right=r.dx_right, gain=r.gain, controller=ctrl,
-                            profile=r.profile)
+                            wall_s=time.perf_counter() - start, dx_left=r.dx_left[:, :n],
+                            dx_right=r.dx_right[:, :n], gain=np.zeros(n), controller=ctrl,
+                            profile=r.profile, limits=limits)
 
     # The first case alone: the kernel's predictor specialisation compiles (or loads) once.
     return sim.map_on_threads(one, prepared, n_jobs, first_serial=True)
@@ -326,10 +341,12 @@ def measure_predictor(run: PredictorRun, C, s, window: tuple[float, float] | Non
     """:class:`jacketctl.controllers.ControlMetrics` of a predictor run over ``window`` (s).
 
     Floors and stroke on the Hermite interpolant (:func:`jacketctl.simulation.metrics.measure`); the
-    force range max - min of the applied force sampled at the mesh points (N).
+    force range max - min of the applied force sampled at the mesh points (N); with a force
+    limit the share of mesh points at it (``saturated_fraction``; ``rate_limited_fraction``
+    is not computed for a predictor run: None). C (n_out, n), s (n,) as for
+    :func:`jacketctl.controllers.measure_controller`.
     """
-    from ..simulation.metrics import measure
-    from .base import ControlMetrics
+    from ..simulation.metrics import measure  # the kernel's module (numba): only when measuring
 
     if window is None:
         window = (0.0, float(run.duration))
@@ -341,12 +358,16 @@ def measure_predictor(run: PredictorRun, C, s, window: tuple[float, float] | Non
     sel = (run.t >= a) & (run.t <= b)
     u = run.u[sel]
     stroke = run.x[sel] @ np.asarray(s, dtype=float)
+    fmax = run.limits.force_max
+    sat = None if fmax is None else float(np.mean(np.abs(u) >= fmax * (1 - 1e-12)))
+    peak = float(np.max(np.abs(stroke), initial=0.0))
+    smax = run.limits.stroke_max
     return ControlMetrics(
         window=(a, b), floors_pp=np.asarray(m.floors_pp),
         control_range=float(u.max() - u.min()) if u.size else math.nan,
-        stroke_range=float(m.stroke_range),
-        stroke_peak=float(np.max(np.abs(stroke), initial=0.0)), stroke_limit_hit=None,
-        saturated_fraction=None, rate_limited_fraction=None, sigma_peak=None,
+        stroke_range=float(m.stroke_range), stroke_peak=peak,
+        stroke_limit_hit=None if smax is None else bool(peak > smax),
+        saturated_fraction=sat, rate_limited_fraction=None, sigma_peak=None,
     )
 
 
