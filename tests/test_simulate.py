@@ -310,3 +310,18 @@ def test_large_bounded_forced_response_is_not_divergence():
     r = simulate(A, B, D, np.zeros(6), 0.0, duration=60.0, force=Harmonic(1e7, 1.8, 1))
     assert np.abs(r.x).max() > 1e6
     assert not r.diverged
+
+
+def test_kernel_public_names_are_definitions():
+    """The kernel's shared entry points are defined under their public names (no private
+    original with a public alias), and the old private spellings are gone."""
+    import jacketctl.simulation.kernel as k
+
+    names = ("check_system", "check_tau", "check_common", "run_kernel", "compiled_kernel",
+             "force_eval")
+    for name in names:
+        obj = getattr(k, name)
+        assert getattr(obj, "py_func", obj).__name__ == name
+    for old in ("_check_system", "_check_tau", "_check_common", "_run", "_kernel",
+                "_force_eval"):
+        assert not hasattr(k, old), old

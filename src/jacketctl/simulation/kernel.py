@@ -138,10 +138,12 @@ _STATUS_NOT_CONVERGED = 2
 # --------------------------------------------------------------------------- kernel
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def force_eval(kind, p, x, t, out):
-    """f(x, t) into ``out`` (N,) for the force ``kind`` with parameters ``p``.
+    """The external force f(x, t) of eq. (3) into ``out`` (N,), for the force ``kind`` (int
+    code of jacketctl.model.forces) with the float parameters ``p`` (``ForceModel.params()``),
+    at the state ``x`` (n,) and time ``t`` (s).
 
-    One branch per kind (codes in jacketctl.model.forces); a motion-dependent force
-    (Morison) reads ``x`` here.
+    One branch per kind; a motion-dependent force (Morison on the relative velocity) reads
+    ``x`` here.
     """
     for i in range(out.size):
         out[i] = 0.0
@@ -192,7 +194,8 @@ def force_eval(kind, p, x, t, out):
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _ctl_out(K, cs, ctl, xv, dv):
-    """Controller output u = K xv + a sat(cs xv / phi) and its rate along dv (= xv').
+    """Controller output u = K xv + a sat(cs xv / phi) (N) and its rate along dv (= xv', N/s);
+    K, cs, xv, dv (n,).
 
     ``ctl`` = [a, phi, ...] (see :func:`compiled_kernel`); a = 0 is plain state feedback and
     gives exactly the sums K xv, K dv (same order: bit-identical to the linear path).
