@@ -67,6 +67,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..simulation.delay_profiles import DelayProfile
 from .base import ActuatorLimits, ControlMetrics, state_labels
 
 __all__ = [
@@ -260,7 +261,7 @@ class PredictorRun:
     dx_right: np.ndarray = field(repr=False)
     gain: np.ndarray = field(repr=False)
     controller: PredictorController | None = field(default=None, repr=False)
-    profile: object | None = field(default=None, repr=False)
+    profile: DelayProfile | None = field(default=None, repr=False)
     limits: ActuatorLimits = field(default_factory=ActuatorLimits, repr=False)
 
     @property
@@ -269,7 +270,7 @@ class PredictorRun:
         return self
 
 
-def simulate_predictor(A, B, D, controller: PredictorController, tau, *,
+def simulate_predictor(A, B, D, controller: PredictorController, tau: float | DelayProfile, *,
                        duration: float, x0=None, force=None, dt: float | None = None,
                        limits: ActuatorLimits | None = None) -> PredictorRun:
     """Simulate eq. (3) with the predictor ``controller`` and true delay ``tau``.
@@ -290,7 +291,8 @@ def simulate_predictor(A, B, D, controller: PredictorController, tau, *,
                                     force=force, dt=dt, n_jobs=1, limits=limits)[0]
 
 
-def simulate_predictor_batch(A, B, D, cases: Sequence[tuple[PredictorController, object]], *,
+def simulate_predictor_batch(A, B, D,
+                             cases: Sequence[tuple[PredictorController, float | DelayProfile]], *,
                              duration: float, x0=None, force=None, dt: float | None = None,
                              n_jobs: int = -1, limits: ActuatorLimits | None = None
                              ) -> list[PredictorRun]:
