@@ -300,16 +300,6 @@ HEAVY_LIBRARIES = frozenset({"numba", "cvxpy", "matplotlib", "dask", "distribute
 #: needs (tests/test_sweep_package.py): for them these libraries are heavy too.
 LEAN_PACKAGES = ("jacketctl.cli", "jacketctl.studies.sweep")
 LEAN_HEAVY = HEAVY_LIBRARIES | {"scipy", "pyarrow", "joblib", "tqdm", "tomli_w", "threadpoolctl"}
-#: PENDING: modules whose light function-local imports are not hoisted yet, because other
-#: branches of issue 11 rewrite them at the same time; the lead hoists them after merging and
-#: empties this set (a module listed here without a violation fails the test below).
-PENDING = frozenset({
-    "jacketctl.controllers.base",
-    "jacketctl.controllers.predictor",
-    "jacketctl.model.presets",
-    "jacketctl.studies.sweep.config",
-})
-
 
 def _is_type_checking(test: ast.expr) -> bool:
     return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
@@ -473,20 +463,12 @@ def light_module_violations(root: Path, pending=frozenset()) -> list[Violation]:
 
 
 def test_function_local_imports_are_of_heavy_modules_only():
-    bad = local_import_violations(SRC, PENDING)
+    bad = local_import_violations(SRC)
     assert not bad, "\n".join(map(str, bad))
 
 
-def test_pending_modules_are_still_pending():
-    # the lead hoists these after merging the branches of issue 11: then PENDING is emptied
-    g = import_graph(SRC)
-    assert PENDING <= set(g.modules)
-    still = {v.module for v in local_import_violations(SRC)}
-    assert PENDING <= still, f"hoisted, remove from PENDING: {sorted(PENDING - still)}"
-
-
 def test_light_modules_stay_light():
-    bad = light_module_violations(SRC, PENDING)
+    bad = light_module_violations(SRC)
     assert not bad, "\n".join(map(str, bad))
 
 

@@ -27,6 +27,7 @@ from jacketctl.analysis.margin import (
     loop_stability,
 )
 from jacketctl.controllers import (
+    ActuatorLimits,
     ControllerLaw,
     PredictorController,
     simulate_controller,
@@ -236,6 +237,19 @@ def test_switching_law_and_predictor_simulate_but_have_no_exact_margin():
     assert np.array_equal(got.x, ref.x) and np.array_equal(got.u, ref.u)
     assert got.metrics().floors_pp.shape == (1,)
 
+
+
+def test_predictor_loop_passes_its_actuator_limits():
+    # the predictor is a law of the one kernel: ClosedLoop hands it the same limits object
+    pred = PredictorController(gain=K, h=TAU, A=A, B=B)
+    free = ClosedLoop(PLAT, pred, TAU).simulate(3.0, force=FORCE, x0=X0)
+    cap = 0.5 * float(np.max(np.abs(free.u)))
+    lim = ActuatorLimits(force_max=cap)
+    got = ClosedLoop(PLAT, pred, TAU, limits=lim).simulate(3.0, force=FORCE, x0=X0)
+    ref = simulate_predictor(A, B, D, pred, TAU, duration=3.0, x0=X0, force=FORCE, limits=lim)
+    assert np.array_equal(got.x, ref.x) and np.array_equal(got.u, ref.u)
+    assert np.max(np.abs(got.u)) <= cap * (1 + 1e-12)
+    assert got.metrics().saturated_fraction > 0
 
 # ------------------------------------------------------------------ designs
 @pytest.fixture(scope="module")

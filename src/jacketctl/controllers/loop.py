@@ -121,8 +121,6 @@ class ClosedLoop:
             if ctrl.gain.size != n:
                 raise ValueError(f"controller {ctrl.name}: a {ctrl.gain.size}-state model, "
                                  f"the platform has {n} states")
-            if self.limits is not None:
-                raise ValueError("limits: not supported with a predictor controller")
         else:
             try:
                 gain = np.array(ctrl, dtype=float)
@@ -288,7 +286,7 @@ class ClosedLoop:
                            force=frc, dt=dt)
         elif isinstance(c, PredictorController):
             run = simulate_predictor(A, B, D, c, self.tau, duration=duration, x0=x0,
-                                     force=frc, dt=dt)
+                                     force=frc, dt=dt, limits=self.limits)
         else:
             law = state_feedback(self._gain) if self._gain is not None else c
             run = simulate_controller(A, B, D, law, self.tau, duration=duration, x0=x0,

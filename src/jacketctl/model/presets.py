@@ -31,6 +31,7 @@ from ..io.tomlfile import (
     read_toml,
     validate,
 )
+from .forces import ForceError, ForceModel, MorisonWave, NoForce, parse_force
 from .platform import ParameterError, Platform
 
 __all__ = ["Preset", "PRESETS", "get_preset", "load_config", "resolve_platform", "ConfigError",
@@ -104,8 +105,6 @@ class Preset:
 
     def wave_force(self, platform: Platform | None = None):
         """The preset's Morison wave force (:class:`~jacketctl.model.forces.MorisonWave`)."""
-        from .forces import MorisonWave
-
         plat = self.platform if platform is None else platform
         settings = dict(self.wave)
         settings.pop("source", None)
@@ -176,8 +175,6 @@ def force_from_spec(spec, platform: Platform, preset: Preset | None = None):
     Returns a :class:`~jacketctl.model.forces.ForceModel`; raises ``ForceError`` (a
     ``ValueError``) with a one-line message for a bad spec.
     """
-    from .forces import ForceError, ForceModel, NoForce, parse_force
-
     if spec is None:
         return NoForce()
     if isinstance(spec, ForceModel):
@@ -413,8 +410,6 @@ def preset_from_dict(data: dict[str, Any], src: str = "<dict>",
     )
     if doc.wave is not None:
         # Check the wave settings now, so that a typo fails here, naming the file.
-        from .forces import ForceError
-
         try:
             preset.wave_force()
         except (ForceError, ValueError) as e:

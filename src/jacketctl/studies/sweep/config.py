@@ -25,6 +25,7 @@ from ...io.tomlfile import (
     read_toml,
     validate,
 )
+from ...model.presets import is_preset_file
 
 __all__ = [
     "WAVE_KINDS",
@@ -456,8 +457,6 @@ def load_config(path: str | Path) -> SweepConfig:
 def resolve_preset_path(data: Any, path: str | Path) -> None:
     """In a sweep config's TOML ``data`` read from ``path``: a ``preset`` naming a preset
     file is made absolute, resolved from the config's directory (in place)."""
-    from ...model.presets import is_preset_file
-
     preset = data.get("preset") if isinstance(data, dict) else None
     if isinstance(preset, str) and is_preset_file(preset):
         # a preset file named relative to the sweep config (absolute: workers may run
