@@ -141,6 +141,10 @@ MUTANTS: tuple[Mutant, ...] = (
            (Edit(SIM, "d0 = kfl[ptr]\n",
                  "d0 = kfr[ptr - 1] if ptr == idx_tau else kfl[ptr]\n"),),
            ("tests/test_simulate.py",)),
+    Mutant("predictor-implicit-term",
+           "predictor law (P): the implicit own term W[L, 0] u_k dropped",
+           (Edit(SIM, "    return acc / (1.0 - W[L, 0])", "    return acc"),),
+           ("tests/test_predictor.py",)),
     # --- exact delay margin
     Mutant("margin-crossing-direction",
            "delay margin: crossings where |L| increases through 1 taken as destabilising",
