@@ -46,6 +46,13 @@ _API = {
     "LoopResult": "controllers.loop",
     "ActuatorLimits": "controllers.base",
     "force_from_spec": "model.presets",
+    # the errors a user catches: bad parameters or files, a design that failed, a
+    # certificate that contradicts the exact margin
+    "ParameterError": "model.platform",
+    "ConfigError": "model.presets",
+    "DesignError": "synthesis.errors",
+    "InfeasibleError": "synthesis.errors",
+    "SoundnessError": "synthesis.errors",
 }
 
 __all__ = ["__version__", *_API]

@@ -75,6 +75,7 @@ from ..model.platform import Platform
 from ._inputs import plant_arrays, plant_of
 from .certificates import CertificateCheck, check_sfc
 from .designs import LoopDesign
+from .errors import DesignError, InfeasibleError
 
 __all__ = [
     "DesignError",
@@ -99,19 +100,6 @@ MIN_GAIN_EPS = 1e-2
 SCS_OPTIONS = {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 200_000}
 # Fallback order when the requested solver is missing or fails (never silent).
 _FALLBACK = ("CLARABEL", "SCS")
-
-
-# One class hierarchy for every design module, so that ``except DesignError`` (the CLI's
-# exit 3) catches SFC and DDSFC failures alike: the shared module when it is there.
-try:
-    from .errors import DesignError, InfeasibleError
-except ImportError:  # pragma: no cover - the shared module is absent
-
-    class DesignError(RuntimeError):
-        """A controller design that could not be carried out (solver failure, ...)."""
-
-    class InfeasibleError(DesignError):
-        """The design's matrix inequality has no solution (for the stated objective)."""
 
 
 @dataclass(frozen=True)
