@@ -230,6 +230,8 @@ def state_labels(n: int) -> tuple[str, ...]:
 class ActuatorLimits:
     """Limits of the built actuator (None: no limit).
 
+    Attributes
+    ----------
     force_max : |u| <= force_max, N (saturation of the applied force)
     rate_max : |du/dt| <= rate_max, N/s. Modelled as an actuator state that tracks the
         delayed command with bandwidth ``rate_bandwidth`` (1/s) and a slew limit: the
@@ -262,6 +264,8 @@ class ActuatorLimits:
 class ControlledRun:
     """A simulation with a :class:`ControllerLaw`.
 
+    Attributes
+    ----------
     result : the kernel's :class:`~jacketctl.simulation.kernel.SimulationResult` in the augmented
         state X = [x; xc; (u_a if rate limited)]; ``result.u`` is the force on the structure
     controller, limits, n : the law, the limits, the plant order n
@@ -382,6 +386,8 @@ def simulate_controller_batch(A, B, D, cases: Sequence[tuple[ControllerLaw, floa
 class ControlMetrics:
     """Measures of a :class:`ControlledRun` over ``window`` (s).
 
+    Attributes
+    ----------
     floors_pp : (n_out,) peak to peak of each floor, m (exact on the Hermite interpolant)
     control_range : max - min of the force applied to the structure, N (exact on the
         interpolant for a linear law without limits, otherwise sampled at the mesh points)

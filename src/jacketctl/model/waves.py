@@ -446,7 +446,7 @@ class Jacket:
         return len(self.modes)
 
     def mode_shapes(self, s) -> np.ndarray:
-        """Phi (N, *s.shape): mass-normalised shapes at heights s (m); Phi_i(s_TMD) = phi_i."""
+        """Phi ``(N, *s.shape)``: mass-normalised shapes at heights s (m); Phi_i(s_TMD) = phi_i."""
         s = np.asarray(s, dtype=float)
         out = np.empty((self.n_modes, *s.shape))
         for i, m in enumerate(self.modes):

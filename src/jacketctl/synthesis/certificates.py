@@ -74,8 +74,8 @@ def _arrays(A, B, D):
 
 
 def lmi8(A, B, D, Pb, Kb, mu: float) -> np.ndarray:
-    """Left-hand side of (8): [[A Pb + Pb A^T + B Kb + Kb^T B^T, D, mu Pb], [*, -I, 0],
-    [*, *, -I]], size (2 n + N)."""
+    """Left-hand side of (8): ``[[A Pb + Pb A^T + B Kb + Kb^T B^T, D, mu Pb], [*, -I, 0],
+    [*, *, -I]]``, size (2 n + N)."""
     A, B, D = _arrays(A, B, D)
     n, N = D.shape
     Pb = np.asarray(Pb, dtype=float)

@@ -1,7 +1,7 @@
 """Delay-margin-optimal state feedback under a performance floor (nonsmooth optimisation).
 
 Maximising the exact delay margin alone is ill-posed here (A is Hurwitz, K = 0 tolerates
-every delay). The problem solved is
+every delay). The problem solved is::
 
     maximise   tau_m(K)                      exact delay margin, s (:func:`delay_margin`)
     subject to alpha(A + B K) <= alpha_ref   decay rate at least the reference's (1/s)

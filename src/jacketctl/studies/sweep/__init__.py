@@ -9,7 +9,7 @@ the driver, from the configuration's seed, and designs are computed once per des
 cached on disk).
 
 Configuration (TOML; SI units; every key optional unless said otherwise)
------------------------------------------------------------------------
+------------------------------------------------------------------------
 ::
 
     name = "example"               # default: the file's stem

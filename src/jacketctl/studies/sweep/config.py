@@ -87,6 +87,8 @@ def _no_unknown(sec: dict, known: Iterable[str], where: str) -> None:
 class WaveAxes:
     """The sea-state axes of the grid.
 
+    Attributes
+    ----------
     kind : ``"regular"`` (the preset's Morison wave with height_m, frequency_rad_s varied),
         ``"jonswap"`` / ``"pm"`` (:class:`jacketctl.model.seas.SeaState`) or ``"none"`` (no force)
     height_m, frequency_rad_s : regular-wave H (m) and w (rad/s); () = the preset's
@@ -152,6 +154,8 @@ class WaveAxes:
 class MonteCarlo:
     """Monte Carlo draws shared by every grid point (common random numbers).
 
+    Attributes
+    ----------
     samples : number of samples (0: none); seed : of numpy's default_rng
     distribution : ``"uniform"`` (factor 1 + r U[-1, 1]) or ``"normal"`` (1 + r N(0, 1))
     perturb : relative size r (> 0) per platform parameter (flat names w1, xi1, mT, ...)
@@ -218,6 +222,8 @@ class MonteCarlo:
 class DesignSettings:
     """Which inputs trigger a redesign and how designs are made.
 
+    Attributes
+    ----------
     redesign : subset of ("mu", "platform", "tau"); mu : design mu when "mu" is not in it
         (None: the preset's); ddsfc_tau_s : DDSFC design delay (s) when "tau" is not in it;
     solver : cvxpy solver name; cache_dir : design cache (None: the shared jacketctl cache)
