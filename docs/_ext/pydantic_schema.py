@@ -67,8 +67,9 @@ def type_text(prop: dict[str, Any]) -> str:
         elif kind == "object" and isinstance(prop.get("additionalProperties"), dict):
             kind = f"table of {type_text(prop['additionalProperties'])}"
         text = kind
+    skip = ("minItems", "maxItems") if "prefixItems" in prop else ()  # a fixed-length tuple
     bounds = [f"{op} {json.dumps(prop[key]) if key == 'pattern' else prop[key]}"
-              for key, op in _BOUNDS if key in prop]
+              for key, op in _BOUNDS if key in prop and key not in skip]
     return f"{text} ({', '.join(bounds)})" if bounds else text
 
 

@@ -121,6 +121,8 @@ _PAPER = Platform(
     CT=256.0,
 )
 
+#: The built-in presets, by name (``paper``: the source's Section 5.1); the presets stored
+#: as files in the package (``paper-calibrated``) are in :data:`PRESET_FILES`.
 PRESETS: dict[str, Preset] = {
     "paper": Preset(
         name="paper",
