@@ -44,6 +44,10 @@ autodoc_member_order = "bysource"
 autodoc_typehints = "description"
 autodoc_typehints_description_target = "documented"
 autodoc_default_options = {"members": True, "show-inheritance": True}
+# A reference to a jacketctl name that does not exist (a renamed function, a moved module)
+# fails the build; names of other libraries are not linked (offline: no inventories).
+nitpicky = True
+nitpick_ignore_regex = [(r"py:.*", r"(?!jacketctl\b).*")]
 
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3

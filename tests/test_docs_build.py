@@ -246,3 +246,43 @@ def test_the_schemas_page_names_the_three_schema_classes():
                    "jacketctl.model.presets:OverrideSchema",
                    "jacketctl.studies.sweep.config:SweepFileSchema"):
         assert f"{{pydantic-schema}} {target}" in text, target
+
+
+def test_a_reexport_path_resolves_to_the_home():
+    import jacketctl_api
+
+    assert jacketctl_api.home_path("jacketctl.ClosedLoop") == \
+        "jacketctl.controllers.loop.ClosedLoop"
+    assert jacketctl_api.home_path("jacketctl.controllers.simulate_controller") == \
+        "jacketctl.controllers.base.simulate_controller"
+    assert jacketctl_api.home_path("jacketctl.controllers.base.simulate_controller") is None
+    assert jacketctl_api.home_path("jacketctl.controllers.no_such_name") is None
+
+
+@pytest.mark.parametrize("target, resolves", [
+    ("jacketctl.io.gains.parse_gain", True),     # documented at its home
+    ("jacketctl.parse_gain", True),              # the curated path of the same function
+    ("jacketctl.io.gains.no_such_gain", False),  # a renamed or removed name
+    ("jacketctl.no_such_module.parse_gain", False),
+])
+def test_a_reference_to_a_missing_jacketctl_name_fails_the_build(tmp_path, target, resolves):
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "conf.py").write_text(
+        "import runpy, sys\n"
+        f"sys.path.insert(0, {str(EXT)!r})\n"
+        f"real = runpy.run_path({str(DOCS / 'conf.py')!r})\n"
+        "nitpicky, nitpick_ignore_regex = real['nitpicky'], real['nitpick_ignore_regex']\n"
+        "extensions = ['sphinx.ext.autodoc', 'numpy_docstrings', 'jacketctl_api']\n",
+        encoding="utf-8")
+    (src / "index.rst").write_text(
+        "Page\n====\n\n.. py:function:: jacketctl.io.gains.parse_gain(spec, n)\n\n"
+        f"See :func:`{target}` and :class:`numpy.ndarray` (not linked, not an error).\n",
+        encoding="utf-8")
+    res = _sphinx(src, tmp_path / "html")
+    assert (res.returncode == 0) is resolves, res.stdout + res.stderr
+    if not resolves:
+        assert f"reference target not found: {target}" in res.stderr
+    else:
+        raw = (tmp_path / "html" / "index.html").read_text("utf-8")
+        assert 'href="#jacketctl.io.gains.parse_gain"' in raw

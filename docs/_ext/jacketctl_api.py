@@ -7,6 +7,12 @@ anyone editing a page. Modules and packages whose name starts with ``_`` are pri
 
 ``.. curated-api:: jacketctl`` lists the curated namespace (``jacketctl.__all__``): each name,
 a link to its documented home in a layer module, and the first paragraph of its docstring.
+
+A reference to a name by another import path than its home (``jacketctl.ClosedLoop``,
+``jacketctl.controllers.simulate_controller``: the curated namespace and the packages'
+re-exports) resolves to the home's entry (:func:`resolve_alias`), so docstrings may name
+any path a user imports from; a path that imports nothing stays unresolved, and with
+``nitpicky`` the build fails on it.
 """
 
 from __future__ import annotations
@@ -141,7 +147,42 @@ class CuratedApi(SphinxDirective):
         return list(node.children)
 
 
+def home_path(target: str) -> str | None:
+    """The full name at its defining module of the object that ``target`` (a dotted import
+    path under jacketctl) names, or None if it imports nothing or is already there."""
+    parts = target.split(".")
+    for i in range(len(parts) - 1, 0, -1):
+        try:
+            obj: Any = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        try:
+            for attr in parts[i:]:
+                obj = getattr(obj, attr)
+        except AttributeError:
+            return None
+        module, qualname = getattr(obj, "__module__", None), getattr(obj, "__qualname__", None)
+        if not (isinstance(module, str) and isinstance(qualname, str)):
+            return None
+        home = f"{module}.{qualname}"
+        return None if home == target else home
+    return None
+
+
+def resolve_alias(app: Sphinx, env: Any, node: Any, contnode: Any) -> Any:
+    """``missing-reference``: a jacketctl name by a re-export path -> its home's entry."""
+    target = node.get("reftarget", "")
+    if node.get("refdomain") != "py" or not target.startswith("jacketctl."):
+        return None
+    home = home_path(target)
+    if home is None:
+        return None
+    return env.get_domain("py").resolve_xref(env, node["refdoc"], app.builder,
+                                             node["reftype"], home, node, contnode)
+
+
 def setup(app: Sphinx) -> dict[str, Any]:
+    app.connect("missing-reference", resolve_alias)
     app.add_directive("layer-modules", LayerModules)
     app.add_directive("curated-api", CuratedApi)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

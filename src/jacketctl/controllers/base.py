@@ -22,8 +22,9 @@ system in the augmented state X = [x; xc] (n + nc)::
 
 so it runs in the existing compiled kernel of :mod:`jacketctl.simulation.kernel` (batch, delay,
 wave force, no Python call per step); the plant state comes first, so the force models
-read it unchanged. State feedback through this path equals :func:`jacketctl.simulation.kernel.
-simulate` bit for bit. Actuator limits (:class:`ActuatorLimits`) are applied in the kernel:
+read it unchanged. State feedback through this path equals
+:func:`jacketctl.simulation.kernel.simulate` bit for bit. Actuator limits
+(:class:`ActuatorLimits`) are applied in the kernel:
 saturation of the applied force, and a force-rate limit modelled as a rate-limited
 actuator state (u_a' = clip(k_r (u_d - u_a), +-r)); the TMD stroke limit is reported only
 (no end-stop model).

@@ -6,7 +6,7 @@ Two uses, and no other:
   (wave-force scale, floor mode shapes) to ``PAPER_TABLE``'s "no control" floors and "SFC
   tau=0" floors and force range (published SFC gain). On the calibrated preset those rows
   therefore agree with the source by construction: ``reproduce`` marks them *fitted*
-  (:data:`jacketctl.studies.reproduce.FITTED_ROWS`).
+  (``FITTED_ROWS`` of :mod:`jacketctl.studies.reproduce`).
 * Every other value is a reference column printed next to a computed result (a
   *prediction*); no computation reads it.
 
