@@ -26,7 +26,8 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 __all__ = ["parse_toml", "read_toml", "validate", "key_error", "error_message", "Section",
-           "Number", "Positive", "NonNegative", "Count", "PositiveCount", "one_or_more"]
+           "Number", "Positive", "NonNegative", "Count", "PositiveCount", "one_or_more",
+           "integral_to_int"]
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -55,8 +56,10 @@ def read_toml(path: str | Path, error: type[Exception], what: str) -> dict[str, 
 
 
 # ------------------------------------------------------------------ schema building blocks
-def _integral(v: Any) -> Any:
-    # TOML and JSON writers may spell a count 2.0; a bool is never a count
+def integral_to_int(v: Any) -> Any:
+    """An integral float (2.0) as the int 2, anything else unchanged: TOML and JSON writers
+    may spell a count 2.0, and pydantic's strict int then checks the rest (a bool is never a
+    count)."""
     if isinstance(v, float) and v.is_integer():
         return int(v)
     return v
@@ -69,9 +72,9 @@ Positive = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0)]
 #: A finite number >= 0.
 NonNegative = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0)]
 #: An integer >= 0 (an integral float such as 2.0 passes; a bool does not).
-Count = Annotated[int, BeforeValidator(_integral), Field(strict=True, ge=0)]
+Count = Annotated[int, BeforeValidator(integral_to_int), Field(strict=True, ge=0)]
 #: An integer >= 1.
-PositiveCount = Annotated[int, BeforeValidator(_integral), Field(strict=True, ge=1)]
+PositiveCount = Annotated[int, BeforeValidator(integral_to_int), Field(strict=True, ge=1)]
 
 
 def _as_list(v: Any) -> Any:

@@ -99,7 +99,10 @@ from ..model.forces import (
 from .delay_profiles import DelayProfile
 
 __all__ = ["DEFAULT_DT", "MAX_STEPS", "DelayProfile", "SimulationResult", "auto_step",
-           "check_steps", "simulate", "simulate_batch"]
+           "check_steps", "simulate", "simulate_batch",
+           # the entry points and validators the controllers' runners share
+           "check_system", "check_tau", "check_common", "run_kernel", "compiled_kernel",
+           "force_eval"]
 
 #: Default step bound, s. Measured on the paper model (paper-sfc gain, 200 s, x0 != 0,
 #: harmonic force 0.5 sin(1.8 t) on mode 1) against a dt = 0.0005 s reference, error
