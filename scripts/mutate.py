@@ -79,7 +79,7 @@ SBD = "src/jacketctl/studies/simbound.py"
 # The search's upper end: 2 x the exact margin; the mutant stops it at the margin itself.
 CAP = "hi0 = tau_hi if tau_hi is not None else (None if dm is None else 2.0 * dm)"
 CAPPED = "hi0 = tau_hi if tau_hi is not None else dm"
-COND_TESTS = ("tests/test_soundness.py", "tests/test_conditions.py")
+COND_TESTS = ("tests/synthesis/test_soundness.py", "tests/synthesis/test_conditions.py")
 
 MUTANTS: tuple[Mutant, ...] = (
     # --- Wirtinger / Bessel-Legendre coefficients (x4). Each is planted consistently in
@@ -114,43 +114,44 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("margin-cap-restored",
            "certified-delay bisection capped at the exact margin (lkf and tvd)",
            (Edit(LKF, CAP, CAPPED), Edit(TVD, CAP, CAPPED)),
-           ("tests/test_soundness.py", "tests/test_conditions.py", "tests/test_tvdelay.py")),
+           ("tests/synthesis/test_soundness.py", "tests/synthesis/test_conditions.py",
+            "tests/simulation/test_delay_profiles.py")),
     Mutant("ddsfc-check-at-half-tau",
            "check_ddsfc builds (22) at tau / 2",
            (Edit(CERT, "M = lmi22(A, B, D, K, P, Q, R, tau, mu)",
                  "M = lmi22(A, B, D, K, P, Q, R, tau / 2, mu)"),),
-           ("tests/test_certificates.py", "tests/test_cli_certify.py")),
+           ("tests/synthesis/test_certificates.py", "tests/cli/test_cli_certify.py")),
     # --- reproduce / delays rules
     Mutant("flag-rtol",
            "reproduce: rows flagged beyond 50 % instead of 5 % of the source",
            (Edit(REP, "FLAG_RTOL = 0.05", "FLAG_RTOL = 0.5"),),
-           ("tests/test_reproduce.py::test_rows_beyond_5_percent_of_the_source_are_flagged",)),
+           ("tests/studies/test_reproduce.py::test_rows_beyond_5_percent_of_the_source_are_flagged",)),
     Mutant("sim-bound-rtol",
            "simulated bound (reproduce, delays) within 30 % instead of 10 % of tau = 0",
            (Edit(SBD, "SIM_BOUND_RTOL = 0.10", "SIM_BOUND_RTOL = 0.30"),),
-           ("tests/test_delays.py", "tests/test_simbound.py")),
+           ("tests/studies/test_delay_conditions.py", "tests/studies/test_simbound.py")),
     # --- simulator kernel
     Mutant("rk4-weight",
            "RK4 update k1 + 2 k2 + 2 k3 + k4 -> k1 + 3 k2 + 2 k3 + k4",
            (Edit(SIM, "ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i]",
                  "ks[0, i] + 3.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i]"),),
-           ("tests/test_simulate.py",)),
+           ("tests/simulation/test_kernel.py",)),
     Mutant("hermite-jump-side",
            "delayed-input interpolant on the step starting at t = tau uses x'(tau-) "
            "(before the jump of u) instead of x'(tau+)",
            (Edit(SIM, "d0 = kfl[ptr]\n",
                  "d0 = kfr[ptr - 1] if ptr == idx_tau else kfl[ptr]\n"),),
-           ("tests/test_simulate.py",)),
+           ("tests/simulation/test_kernel.py",)),
     Mutant("predictor-implicit-term",
            "predictor law (P): the implicit own term W[L, 0] u_k dropped",
            (Edit(SIM, "    return acc / (1.0 - W[L, 0])", "    return acc"),),
-           ("tests/test_predictor.py",)),
+           ("tests/controllers/test_predictor.py",)),
     # --- exact delay margin
     Mutant("margin-crossing-direction",
            "delay margin: crossings where |L| increases through 1 taken as destabilising",
            (Edit(DLY, "per_freq.append((w, phase / w, _TWO_PI / w, dg < 0.0))",
                  "per_freq.append((w, phase / w, _TWO_PI / w, dg > 0.0))"),),
-           ("tests/test_delay.py",)),
+           ("tests/analysis/test_margin.py",)),
 )
 
 

@@ -297,9 +297,13 @@ HEAVY_LIBRARIES = frozenset({"numba", "cvxpy", "matplotlib", "dask", "distribute
 #: Lean packages, imported for light work: the cli (``build_parser`` imports every command
 #: module, for ``--help`` and the argument parsing) and the sweep package (its config loader,
 #: the dask workers); their modules load at most numpy and what reading presets and configs
-#: needs (tests/test_sweep_package.py): for them these libraries are heavy too.
-LEAN_PACKAGES = ("jacketctl.cli", "jacketctl.studies.sweep")
+#: needs (tests/studies/test_sweep_package.py): for them these libraries are heavy too.
 LEAN_HEAVY = HEAVY_LIBRARIES | {"scipy", "pyarrow", "joblib", "tqdm", "tomli_w", "threadpoolctl"}
+#: The cli loads not even numpy at its top: ``jacketctl`` blocks SIGINT (the Ctrl-C policy of
+#: jacketctl.io.quiet) before any library starts a thread, and numpy starts OpenBLAS's pool
+#: when it loads; a thread started earlier could take a Ctrl-C meant for the watcher, and a
+#: conic solver's own handler would then swallow it (tests/io/test_quiet.py).
+LEAN_PACKAGES = {"jacketctl.cli": LEAN_HEAVY | {"numpy"}, "jacketctl.studies.sweep": LEAN_HEAVY}
 
 def _is_type_checking(test: ast.expr) -> bool:
     return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
@@ -344,8 +348,12 @@ def _targets(node: ast.Import | ast.ImportFrom, module: str, is_pkg: bool,
             for a in node.names]
 
 
-def _lean(module: str) -> bool:
-    return any(module == p or module.startswith(p + ".") for p in LEAN_PACKAGES)
+def _lean(module: str) -> frozenset[str] | None:
+    """The heavy libraries of the lean package holding ``module``; None outside them."""
+    for p, libs in LEAN_PACKAGES.items():
+        if module == p or module.startswith(p + "."):
+            return frozenset(libs)
+    return None
 
 
 def _hits(names, libraries) -> set[str]:
@@ -362,7 +370,7 @@ class ImportGraph:
 
     def libraries_for(self, module: str) -> frozenset[str]:
         """The libraries heavy for ``module`` (LEAN_HEAVY in a lean package)."""
-        return LEAN_HEAVY if _lean(module) else HEAVY_LIBRARIES
+        return _lean(module) or HEAVY_LIBRARIES
 
     def heavy(self, module: str, libraries=HEAVY_LIBRARIES) -> set[str]:
         """The heavy libraries that importing ``module`` loads."""
@@ -449,7 +457,7 @@ def light_module_violations(root: Path, pending=frozenset()) -> list[Violation]:
     found = []
     for module in g.modules:
         if _lean(module):
-            heavy = g.heavy(module, LEAN_HEAVY)
+            heavy = g.heavy(module, _lean(module))
             if heavy:
                 found.append(Violation(module, 0, f"loads {', '.join(sorted(heavy))} at import"))
     rootmod = root.name
@@ -520,10 +528,10 @@ def test_import_scan_sees_planted_violations(tmp_path):
         "synthesis/lkf.py": ("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
                              "    from ..simulation.kernel import run\n"  # never runs: light
                              "def f():\n    from . import sfc\n"),  # heavy: fine
-        # the cli is lean (numpy at most) and stays so; the root stays lazy
+        # the cli is lean (not even numpy) and stays so; the root stays lazy
         "cli/model.py": "from ..synthesis import sfc\n",
         "cli/args.py": ("def f():\n    import scipy.linalg\n"  # heavy for the cli: fine
-                        "def g():\n    from ..model import seas\n"),  # numpy only: hoist
+                        "def h():\n    import json\n"),  # standard library: hoist
         "__init__.py": "import numpy\nfrom .model import platform\n",
     })
     (root / "studies/sweep.py").unlink()  # the package replaces the module of _plant
@@ -535,8 +543,34 @@ def test_import_scan_sees_planted_violations(tmp_path):
     pending = local_import_violations(root, frozenset({"jacketctl.model.platform"}))
     assert {v.module for v in pending} == {v for v, _ in got} - {"jacketctl.model.platform"}
     light = {(v.module, v.what.split()[1]) for v in light_module_violations(root)}
-    assert light == {("jacketctl.cli.model", "cvxpy"), ("jacketctl", "jacketctl.model"),
+    # the planted root imports numpy, so every cli module loads it
+    assert light == {("jacketctl.cli.model", "cvxpy,"), ("jacketctl.cli", "numpy"),
+                     ("jacketctl.cli.args", "numpy"), ("jacketctl", "jacketctl.model"),
                      ("jacketctl", "jacketctl.model.platform"), ("jacketctl", "numpy")}, light
     g = import_graph(root)
     assert g.heavy("jacketctl.simulation.metrics") == {"numba"}
     assert g.heavy("jacketctl.synthesis.lkf") == set()
+
+
+# ------------------------------------------------------------------ the test tree mirrors it
+TESTS = Path(__file__).resolve().parent
+
+
+def test_layer_folders_of_the_tests_mirror_the_package():
+    # tests/<layer>/ exists only for a layer of the package, and every test file in it imports
+    # that layer (a test filed in the wrong room, or a room with no layer, fails here)
+    layers = {p.name for p in SRC.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
+    rooms = {p.name for p in TESTS.iterdir() if p.is_dir() and not p.name.startswith((".", "_"))}
+    assert rooms <= layers, f"test folders without a layer: {sorted(rooms - layers)}"
+    stray = []
+    for room in sorted(rooms):
+        for f in sorted((TESTS / room).glob("test_*.py")):
+            tree = ast.parse(f.read_text())
+            mods = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+            mods |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+            if room == "cli" and "cli_run" in mods:  # tests/cli_run.py: the CLI in process
+                continue
+            if not any(m == f"jacketctl.{room}" or m.startswith(f"jacketctl.{room}.")
+                       for m in mods):
+                stray.append(f"{room}/{f.name}")
+    assert not stray, f"test files that do not import their folder's layer: {stray}"

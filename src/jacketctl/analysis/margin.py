@@ -273,7 +273,7 @@ def _gain_crossings(A, B, K) -> tuple[list[float], list[float]]:
     Bs, Ks = B * c, K / c
     n = A.shape[0]
     # H has j w as an eigenvalue iff |L(j w)| = 1 (gamma = 1, no feedthrough): it is the
-    # state matrix of 1 / (1 - L(-s) L(s)). Checked numerically in tests/test_delay.py.
+    # state matrix of 1 / (1 - L(-s) L(s)). Checked numerically in tests/analysis/test_margin.py.
     H = np.block([[A, np.outer(Bs, Bs)], [-np.outer(Ks, Ks), -A.T]])
     ev = np.linalg.eigvals(H)
     scale = np.linalg.norm(H, 1)

@@ -30,9 +30,6 @@ from ..io.quiet import (
     report_interrupt,
     signal_received,
 )
-from ..model.forces import ForceError
-from ..model.platform import ParameterError
-from ..model.presets import ConfigError
 from ..synthesis.errors import SoundnessError
 from . import (
     calibrate,
@@ -112,7 +109,11 @@ _COMMANDS["certify"] = cmd_certify
 
 
 def _user_error_types() -> tuple[type[BaseException], ...]:
-    from ..io.gains import GainError  # lean cli: io.gains loads scipy (design files)
+    # numpy-loading modules: inside the function (the CLI's lean rule, docs/architecture.md)
+    from ..io.gains import GainError
+    from ..model.forces import ForceError
+    from ..model.platform import ParameterError
+    from ..model.presets import ConfigError
 
     return (UserError, GainError, ParameterError, ConfigError, ForceError)
 
@@ -136,6 +137,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     want_json = "--json" in argv
     parser = build_parser()
+
     try:
         with interrupt_exits(want_json, package_version()):
             args = parser.parse_args(glue_values(argv))

@@ -17,11 +17,7 @@ import warnings
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
-
 from .. import __version__
-from ..io.jsonsafe import jsonable
-from ..model import presets  # by module: tests patch presets.resolve_platform
 
 SCHEMA = 1
 
@@ -46,6 +42,8 @@ def package_version() -> str:
 
 # ---------------------------------------------------------------- JSON output
 def dumps(obj: Any) -> str:
+    from ..io.jsonsafe import jsonable
+
     return json.dumps(jsonable(obj), allow_nan=False, indent=2)
 
 
@@ -164,10 +162,12 @@ def parse_tolerance(text: str) -> float:
 
 # ------------------------------------------------------ preset, platform, gain
 def load_platform(args):
-    preset = presets.get_preset(args.preset)
+    from ..model.presets import get_preset, resolve_platform
+
+    preset = get_preset(args.preset)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        plat = presets.resolve_platform(args.preset, args.config)
+        plat = resolve_platform(args.preset, args.config)
         plat.check_consistency()
     msgs = [str(w.message) for w in caught]
     for m in msgs:
@@ -181,6 +181,8 @@ MAX_MAGNITUDE = 1e100
 
 
 def bounded(values, what: str):
+    import numpy as np
+
     if np.max(np.abs(values), initial=0.0) > MAX_MAGNITUDE:
         raise UserError(f"{what}: entries above {MAX_MAGNITUDE:g} in magnitude overflow "
                         "double precision in the analyses")

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..synthesis.conditions import condition_order
 from ..synthesis.errors import SoundnessError
 from .args import (
     ComputationError,
@@ -40,7 +39,7 @@ def add_parser(sub: Any) -> None:
 def cmd_certify(args) -> dict[str, Any]:
     from ..analysis.margin import delay_margin
     from ..synthesis import lkf
-
+    from ..synthesis.conditions import condition_order
     preset, plat, msgs = load_platform(args)
     A, B, D = plat.matrices()
     K = read_gain(args.gain, plat.n_states)

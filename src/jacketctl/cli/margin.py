@@ -5,8 +5,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from .args import ComputationError, UserError, add_common, load_platform, parse_scalar, read_gain
 
 
@@ -72,6 +70,8 @@ def cmd_margin(args) -> dict[str, Any]:
     }
     roots = None
     if roots_at is not None:
+        import numpy as np
+
         # As delay.loop_stability: for long delays the roots crowd the band |Im s| <= w_top
         # with spacing 2 pi / tau; the collocation (up to 192 intervals) resolves w_top tau
         # <= 192 only (beyond: overflow warnings and roots that are not the rightmost).

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from .args import add_common, load_platform
 
 
@@ -16,6 +14,8 @@ def add_parser(sub: Any) -> None:
 
 
 def cmd_model(args) -> dict[str, Any]:
+    import numpy as np
+
     preset, plat, msgs = load_platform(args)
     A, B, D = plat.matrices()
     ev = np.linalg.eigvals(A)

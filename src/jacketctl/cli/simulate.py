@@ -7,11 +7,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from ..model.forces import ForceError
-from ..model.presets import force_from_spec
-from ..simulation.delay_profiles import parse_tau_profile
 from .args import (
     ComputationError,
     UserError,
@@ -108,6 +103,9 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
 def _force(spec: str, preset, plat):
     """The --force model (:func:`jacketctl.model.presets.force_from_spec`); plain ``wave``
     is the preset's wave force."""
+    from ..model.forces import ForceError
+    from ..model.presets import force_from_spec
+
     try:
         return force_from_spec(spec, plat, preset)
     except ForceError as e:
@@ -121,6 +119,8 @@ def _simulation_inputs(args, preset, plat):
     if getattr(args, "tau_profile", None) is not None:
         if args.tau is not None:
             raise UserError("give --tau or --tau-profile, not both")
+        from ..simulation.delay_profiles import parse_tau_profile
+
         try:
             taus = [parse_tau_profile(args.tau_profile)]
         except ValueError as e:
@@ -223,6 +223,8 @@ def _step_note(r, dt_requested: float, duration: float, step_halvings: int,
 def _limited_measures(r, limits, C, s, win) -> dict[str, Any]:
     """Force range / RMS sampled at the mesh points (the applied force is saturated or rate
     limited, not K x) and the limit hits (controllers.measure_controller)."""
+    import numpy as np
+
     from ..controllers import ControlledRun, measure_controller, state_feedback
 
     n = C.shape[1]
@@ -244,6 +246,8 @@ def _limited_measures(r, limits, C, s, win) -> dict[str, Any]:
 
 def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, warn=(),
                      limits=None):
+    import numpy as np
+
     from ..simulation.kernel import DEFAULT_DT, auto_step, check_steps, simulate_batch
     from ..simulation.metrics import measure
 
@@ -381,6 +385,8 @@ def _status(row: dict[str, Any]) -> str:
 
 
 def _write_csv(path: Path, r, n_modes: int) -> None:
+    import numpy as np
+
     n = 2 * n_modes + 2  # the plant states (a rate limit's actuator state is not one)
     header = ["t"] + [f"x{i + 1}" for i in range(n)] + ["u"] + [f"f{i + 1}" for i in range(n_modes)]
     data = np.column_stack([r.t, r.x[:, :n], r.u, r.f])

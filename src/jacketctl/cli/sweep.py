@@ -8,8 +8,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..model.presets import get_preset
-from ..studies.sweep import copy_config, load_config, run_sweep
 from .args import UserError
 
 _SWEEP_HELP = """\
@@ -62,10 +60,14 @@ def add_parser(sub: Any) -> None:
 
 def cmd_sweep(args) -> dict[str, Any]:
     """Run or resume a sweep (see :mod:`jacketctl.studies.sweep`)."""
+    from ..studies.sweep import copy_config, load_config, run_sweep
+
     if args.scheduler is not None and args.backend != "dask":
         raise UserError("--scheduler: needs --backend dask")
     cfg = load_config(args.sweep_config)
     out = Path(args.out if args.out is not None else f"sweep-{cfg.name}")
+    from ..model.presets import get_preset
+
     duration = cfg.duration_s if cfg.duration_s is not None else get_preset(cfg.preset).duration_s
     from ..simulation.kernel import DEFAULT_DT, check_steps
 

@@ -4,9 +4,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
-from ..synthesis.certificates import check_ddsfc, check_sfc
 from .args import UserError, add_common, load_platform, parse_scalar, read_gain
 
 
@@ -36,7 +33,10 @@ def check_payload(chk) -> dict[str, Any]:
 
 
 def cmd_verify(args) -> dict[str, Any]:
+    import numpy as np
+
     from ..io.designfile import DesignFileError, load_design
+    from ..synthesis.certificates import check_ddsfc, check_sfc
 
     preset, plat, msgs = load_platform(args)
     A, B, D = plat.matrices()

@@ -48,10 +48,12 @@ pi / dt (no unmatched high-frequency point delays): the implemented loop converg
 as dt -> 0, and its stability is *checked*, not assumed, by :func:`discrete_spectral_abscissa`
 (eigenvalues of the exact one-step map of the implemented RK4 + quadrature loop). The naive
 rule (``quadrature="rectangle"``: right-end rectangle rule on ``rect_nodes`` coarse nodes,
-point delays h j / rect_nodes) is kept to demonstrate the failure (tests/test_predictor.py).
-No filter is used, so the finite-spectrum property holds up to the discretisation error.
-Accuracy (measured, tests/test_predictor.py): 4th order with h = tau; with a mismatch and
-u(0+) = K e^{Ah} x0 != 0 the u history has kinks off the mesh (t = tau) that the quadrature
+point delays h j / rect_nodes) is kept to demonstrate the failure
+(tests/controllers/test_predictor.py). No filter is used, so the finite-spectrum property
+holds up to the discretisation error.
+Accuracy (measured, tests/controllers/test_predictor.py): 4th order with h = tau; with a
+mismatch and u(0+) = K e^{Ah} x0 != 0 the u history has kinks off the mesh (t = tau) that
+the quadrature
 and the Lagrange interpolation cross, and the measured order drops to 1.2-3 (relative error
 < 2e-3 at the default step); with x0 = 0 (the wave runs) u starts continuously.
 The alternative ODE realisation w' = A w + B u(t) - e^{A h} B u(t - h) of the integral was

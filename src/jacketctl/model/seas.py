@@ -16,7 +16,7 @@ with the normalisation C(gamma) computed (not approximated) so that m0 = Hs^2/16
 since int S_PM = Hs^2/16, C = 1 / (1 + int s_PM (gamma^r - 1) dw) (s_PM = S_PM / m0), and the
 excess integrand is confined to the peak, so a Gauss-Legendre rule on [0.3 wp, 3 wp] split at
 wp (sigma jumps there) gives C to machine precision. The common closed-form approximation
-C ~ 1 - 0.287 ln(gamma) (DNV-RP-C205, sec. 3.5.5) agrees to ~1 %; tests/test_seas.py checks
+C ~ 1 - 0.287 ln(gamma) (DNV-RP-C205, sec. 3.5.5) agrees to ~1 %; tests/model/test_seas.py checks
 C against it and the whole spectrum against ``wavespectra`` (an independent implementation,
 a test oracle only: it pulls xarray and pandas, too heavy for a 5-line formula).
 

@@ -48,7 +48,8 @@ remains below 4th order is the random profile: a kink of tau at a knot makes u(t
 non-smooth at the later instants whose delayed argument hits a knot or a kink of u (not on
 the mesh), so 4th order is not guaranteed there (observed 5.2 and 3.7 for dt = 0.02 ->
 0.01 -> 0.005 s on the paper model, random:0.01:0.04:0.3:1:0.05); the sinusoidal profile
-keeps order 4 (tests/test_tvdelay.py). tau(0) > 0 is required. The delay is evaluated inside
+keeps order 4 (tests/simulation/test_delay_profiles.py). tau(0) > 0 is
+required. The delay is evaluated inside
 the kernel (kind code + parameters, like the forces); the constant path is unchanged bit for
 bit.
 
@@ -110,7 +111,7 @@ __all__ = ["DEFAULT_DT", "MAX_STEPS", "DelayProfile", "SimulationResult", "auto_
 #: dt = 0.005: 2.7e-7 (tau = 0), 5.1e-7 (0.0234 s), 1.5e-6 (0.04 s);
 #: dt = 0.0025: 1.6e-8, 3.0e-8, 9.4e-8. The lightly damped loop near the delay
 #: margin needs the smaller step for 1e-6, so the default is 0.0025 s
-#: (tests/test_simulate.py::test_default_dt_accuracy checks it).
+#: (tests/simulation/test_kernel.py::test_default_dt_accuracy checks it).
 DEFAULT_DT = 0.0025
 
 #: Radius of the half-disk {|z| <= r, Re z <= 0} inside the stability region of classical

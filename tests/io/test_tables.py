@@ -19,7 +19,7 @@ from jacketctl.simulation.metrics import Metrics
 from jacketctl.studies import compare, delay_conditions, reproduce
 from jacketctl.studies.sweep import SweepResult, config_from_dict, read_results, run_sweep
 
-RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
+RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results"
 PLAT = get_preset("paper").platform
 A, B, _ = PLAT.matrices()
 K = np.asarray(NAMED_GAINS["paper-sfc"], dtype=float)
@@ -76,7 +76,7 @@ def test_require_pandas_without_pandas_is_one_line_naming_the_extra(monkeypatch)
 
 
 def test_the_pandas_extra_exists():
-    text = (Path(__file__).resolve().parents[1] / "pyproject.toml").read_text()
+    text = (Path(__file__).resolve().parents[2] / "pyproject.toml").read_text()
     extras = text.split("[project.optional-dependencies]")[1].split("\n[")[0]
     assert any(line.startswith("pandas = [") and '"pandas>=' in line
                for line in extras.splitlines())

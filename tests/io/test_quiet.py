@@ -13,7 +13,9 @@ from pathlib import Path
 
 import pytest
 
-SRC = str(Path(__file__).resolve().parents[1] / "src")
+from jacketctl.io.quiet import signal_received, solver_output_to_stderr, stdout_fd
+
+SRC = str(Path(__file__).resolve().parents[2] / "src")
 ENV = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
 
 
@@ -44,6 +46,16 @@ def _wait_until_in_main(p: subprocess.Popen, timeout: float = 60.0) -> None:
 def _python(code: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
                           text=True, env=ENV, timeout=120)
+
+
+def test_in_process_the_redirect_saves_fd_1_and_restores_it():
+    assert stdout_fd() == 1 and not signal_received()
+    with solver_output_to_stderr():
+        saved = stdout_fd()
+        assert saved != 1
+        with solver_output_to_stderr():  # nested: the outer saved descriptor stays the real one
+            assert stdout_fd() == saved
+    assert stdout_fd() == 1
 
 
 def test_redirect_catches_fd1_sys_stdout_and_c_stdio_nested_and_threaded():

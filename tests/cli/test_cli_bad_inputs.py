@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 import warnings
+from pathlib import Path
 
 import pytest
 
@@ -68,7 +69,7 @@ def test_save_directory_checked_before_the_design(capsys, tmp_path):
 def test_broken_pipe_is_no_traceback():
     """`jacketctl ... | head` closes stdout early: exit 141 (SIGPIPE), no traceback."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [os.path.join(os.path.dirname(__file__), "..", "src"), os.environ.get("PYTHONPATH", "")]))
+        [str(Path(__file__).resolve().parents[2] / "src"), os.environ.get("PYTHONPATH", "")]))
     p = subprocess.Popen([sys.executable, "-m", "jacketctl", "margin", "--gain", "paper-sfc",
                           "--tau-max", "1e6", "--json"], stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, env=env)

@@ -4,6 +4,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -30,7 +31,7 @@ def test_extreme_config_values_one_line_naming_the_key(capsys, tmp_path, line, k
 
 def _cli(*argv, cwd=None):
     env = dict(os.environ)
-    src = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "src")
+    src = str(Path(__file__).resolve().parents[2] / "src")
     env["PYTHONPATH"] = src + os.pathsep + env.get("PYTHONPATH", "")
     return subprocess.run([sys.executable, "-m", "jacketctl", *argv], capture_output=True,
                           text=True, env=env, cwd=cwd)
@@ -109,7 +110,7 @@ def quick_calibrate(monkeypatch):
     """A test double of the least-squares fit: each kinematics form's fit as stored in the
     packaged preset (a real run's results: values, residuals, simulated figures), so the
     CLI's outputs and exit codes are tested in milliseconds. The real calibrate() still
-    chooses between the forms. (The fit itself: tests/test_calibrate.py.)"""
+    chooses between the forms. (The fit itself: tests/studies/test_calibrate.py.)"""
     from jacketctl.model.presets import PRESETS, get_preset
     from jacketctl.studies import calibrate as cal
 

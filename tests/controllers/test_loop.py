@@ -41,7 +41,7 @@ from jacketctl.model.presets import PRESETS, force_from_spec, get_preset
 from jacketctl.simulation.kernel import simulate
 from jacketctl.simulation.metrics import measure
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+README = Path(__file__).resolve().parents[2] / "README.md"
 PRESET = PRESETS["paper"]
 PLAT = PRESET.platform
 A, B, D = PLAT.matrices()
