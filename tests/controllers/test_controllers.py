@@ -9,6 +9,7 @@ from jacketctl.analysis.margin import spectral_abscissa
 from jacketctl.controllers import (
     ActuatorLimits,
     ControllerLaw,
+    ControlMetrics,
     controller_delay_analysis,
     measure_controller,
     simulate_controller,
@@ -266,3 +267,16 @@ def test_compare_cli_json(tmp_path, capsys):
     for f in ("compare.json", "compare.csv", "compare.md"):
         assert (tmp_path / f).exists()
     assert main(["compare", "--tau", "-1", "--json"]) == 2
+
+
+def test_control_metrics_frame_is_the_floor_measures():
+    m = ControlMetrics(window=(0.0, 1.0), floors_pp=np.array([0.4, 0.1]), control_range=2.0,
+                       stroke_range=0.3, stroke_peak=0.2, stroke_limit_hit=None,
+                       saturated_fraction=0.5, rate_limited_fraction=None, sigma_peak=None)
+    df = m.to_dataframe(["deck", "base"])
+    assert list(df.columns) == ["floor", "peak_to_peak_m"]
+    assert list(df["floor"]) == ["deck", "base"]
+    assert np.array_equal(df["peak_to_peak_m"].to_numpy(), m.floors_pp)
+    assert list(m.to_dataframe()["floor"]) == [1, 2]
+    with pytest.raises(ValueError, match="floor_names"):
+        m.to_dataframe(["deck"])

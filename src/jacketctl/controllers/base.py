@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..analysis.margin import delay_analysis_loop
+from ..io.tables import frame
 
 __all__ = [
     "ControllerLaw",
@@ -417,6 +418,22 @@ class ControlMetrics:
     saturated_fraction: float | None
     rate_limited_fraction: float | None
     sigma_peak: float | None
+
+    def to_dataframe(self, floor_names: Sequence[str] | None = None):
+        """The floor measures as a ``pandas.DataFrame``, one row per output of y = C x.
+
+        Columns: ``floor`` (``floor_names``, default 1, 2, ...), ``peak_to_peak_m``
+        (= ``floors_pp``). The scalar measures (control range, stroke, limit shares) stay
+        attributes. Raises :class:`jacketctl.io.tables.PandasMissingError` (an
+        ``ImportError``) without pandas.
+        """
+        n = self.floors_pp.size
+        names = list(range(1, n + 1)) if floor_names is None else list(floor_names)
+        if len(names) != n:
+            raise ValueError(f"floor_names: {n} outputs, got {len(names)} names")
+        return frame([{"floor": f, "peak_to_peak_m": float(p)}
+                      for f, p in zip(names, self.floors_pp, strict=True)],
+                     ["floor", "peak_to_peak_m"])
 
 
 def measure_controller(run: ControlledRun, C, s, window: tuple[float, float] | None = None
