@@ -12,6 +12,23 @@ keep the solver's 4th order on the non-uniform mesh. The applied force is
 u(t) = K x(t - tau) for t >= tau and 0 before (the actuator starts at t = 0 with no
 past input): over a window [a, b] it is the same interpolant of K x over
 [a - tau, b - tau], plus the value 0 on [a, min(b, tau)), measured the same way.
+
+Floor accelerations (absolute: the base is fixed, so absolute = relative) come from the
+state derivative, not from differencing: with the state layout x = [z1, z1', ..., zN, zN',
+zT, zT'] the floor velocity is v = Cv x, Cv the mode-shape weights of C moved from the
+displacement to the velocity columns (:func:`floor_velocity_matrix`), and the acceleration
+is a = Cv x', x' the exact right-hand side A x + B u(t - tau) + D f of eq. (3) that the
+kernel stores at both ends of every step (``dx_left``: right limit at the step's left end,
+``dx_right``: left limit at its right end). At t = tau, where u(t - tau) jumps from 0 to
+K x0, both one-sided values are kept: the step ending at tau has a(tau-) with u = 0, the
+one starting there a(tau+) = a(tau-) + Cv B K x0. Between mesh points the acceleration is
+the derivative of the velocity's cubic Hermite interpolant (values v, slopes a at both ends,
+the same interpolant as the states'): a quadratic on each step that takes the stored
+one-sided values at the step's ends, so it is exact when the acceleration is a quadratic
+polynomial of t on each step, and 3rd-order accurate in the step otherwise (the mesh values
+themselves are the right-hand side at the 4th-order states). Peaks are the exact max |a| of
+that quadratic (ends and vertex, both sides of every mesh point); RMS values integrate its
+square exactly (the same 4-point Gauss-Legendre rule).
 """
 
 from __future__ import annotations
@@ -25,7 +42,9 @@ import numpy as np
 from ..io.tables import frame
 from .kernel import SimulationResult
 
-__all__ = ["Metrics", "measure"]
+__all__ = ["G0", "Metrics", "acceleration_stats", "floor_velocity_matrix", "measure"]
+
+G0 = 9.80665  # standard gravity, m/s^2 (accelerations "in g" divide by it)
 
 # 4-point Gauss-Legendre on [0, 1]: exact for degree 7 >= (cubic)^2.
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
@@ -48,6 +67,11 @@ class Metrics:
     stroke_rms : time-weighted RMS of the stroke, m
     power_peak : max |u(t - tau) (zT' - xd')| over the window, W (actuator power; sampled at
         the mesh points; None unless the relative-velocity vector ``sv`` was given)
+    floors_accel_peak : (n_out,) max |a| of each floor's absolute acceleration a = Cv x' over
+        the window, m/s^2 (module docstring: both one-sided values at the jump at tau);
+        None when C reads velocity states (no acceleration matrix can be derived)
+    floors_accel_rms : (n_out,) time-weighted RMS of each floor's acceleration, m/s^2
+        (None likewise);  ``floors_accel_peak_g`` / ``floors_accel_rms_g``: the same in g
     """
 
     window: tuple[float, float]
@@ -58,22 +82,42 @@ class Metrics:
     stroke_range: float
     stroke_rms: float
     power_peak: float | None = None
+    floors_accel_peak: np.ndarray | None = None
+    floors_accel_rms: np.ndarray | None = None
+
+    @property
+    def floors_accel_peak_g(self) -> np.ndarray | None:
+        """(n_out,) ``floors_accel_peak`` in g (9.80665 m/s^2), or None."""
+        return None if self.floors_accel_peak is None else self.floors_accel_peak / G0
+
+    @property
+    def floors_accel_rms_g(self) -> np.ndarray | None:
+        """(n_out,) ``floors_accel_rms`` in g (9.80665 m/s^2), or None."""
+        return None if self.floors_accel_rms is None else self.floors_accel_rms / G0
 
     def to_dataframe(self, floor_names: Sequence[str] | None = None):
         """The floor measures as a ``pandas.DataFrame``, one row per output of y = C x.
 
         Columns: ``floor`` (``floor_names``, default 1, 2, ...), ``peak_to_peak_m``
-        (= ``floors_pp``), ``rms_m`` (= ``floors_rms``). The scalar measures (control range,
-        stroke) stay attributes. Raises :class:`jacketctl.io.tables.PandasMissingError` (an
-        ``ImportError``) without pandas.
+        (= ``floors_pp``), ``rms_m`` (= ``floors_rms``), and with accelerations
+        ``accel_peak_m_s2``, ``accel_peak_g``, ``accel_rms_m_s2``, ``accel_rms_g``. The
+        scalar measures (control range, stroke) stay attributes. Raises
+        :class:`jacketctl.io.tables.PandasMissingError` (an ``ImportError``) without pandas.
         """
         n = self.floors_pp.size
         names = list(range(1, n + 1)) if floor_names is None else list(floor_names)
         if len(names) != n:
             raise ValueError(f"floor_names: {n} outputs, got {len(names)} names")
-        return frame([{"floor": f, "peak_to_peak_m": float(p), "rms_m": float(r)}
-                      for f, p, r in zip(names, self.floors_pp, self.floors_rms, strict=True)],
-                     ["floor", "peak_to_peak_m", "rms_m"])
+        rows = [{"floor": f, "peak_to_peak_m": float(p), "rms_m": float(r)}
+                for f, p, r in zip(names, self.floors_pp, self.floors_rms, strict=True)]
+        cols = ["floor", "peak_to_peak_m", "rms_m"]
+        if self.floors_accel_peak is not None and self.floors_accel_rms is not None:
+            for row, ap, ar in zip(rows, self.floors_accel_peak, self.floors_accel_rms,
+                                   strict=True):
+                row.update(accel_peak_m_s2=float(ap), accel_peak_g=float(ap) / G0,
+                           accel_rms_m_s2=float(ar), accel_rms_g=float(ar) / G0)
+            cols += ["accel_peak_m_s2", "accel_peak_g", "accel_rms_m_s2", "accel_rms_g"]
+        return frame(rows, cols)
 
 
 def _hermite(s, h, y0, d0, y1, d1):
@@ -135,12 +179,81 @@ def _window_stats(result: SimulationResult, P: np.ndarray, a: float, b: float):
     return ymax.max(axis=0), ymin.min(axis=0), y2.sum(axis=0)
 
 
+def floor_velocity_matrix(C) -> np.ndarray | None:
+    """Cv (n_out, n): floor velocities v = Cv x (m/s) from floor displacements y = C x (m).
+
+    The state layout pairs each displacement with its velocity (x = [z1, z1', ..., zT, zT'],
+    possibly followed by controller or actuator states), so Cv carries C's column 2k in
+    column 2k + 1. None when C reads a velocity (odd) column: C is then not a displacement
+    output and no acceleration matrix follows from it.
+    """
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    if np.any(C[:, 1::2] != 0.0):
+        return None
+    Cv = np.zeros_like(C)
+    n_pairs = C.shape[1] // 2
+    Cv[:, 1 : 2 * n_pairs : 2] = C[:, 0 : 2 * n_pairs : 2]
+    if C.shape[1] % 2 and np.any(C[:, -1] != 0.0):  # an unpaired last state: no velocity
+        return None
+    return Cv
+
+
+def _quad_stats(h, s_lo, s_hi, y0, d0, y1, d1) -> tuple[np.ndarray, np.ndarray]:
+    """Max |a| and integral of a^2 of a = d/dt of the Hermite cubic over sub-steps, (k, p)."""
+    hh = h[:, None]
+    lo = s_lo[:, None]
+    hi = s_hi[:, None]
+    # h a(s) = dy/ds = qa s^2 + qb s + qc: a(0) = d0, a(1) = d1 exactly.
+    qa = 6.0 * (y0 - y1) + 3.0 * hh * (d0 + d1)
+    qb = -6.0 * (y0 - y1) - hh * (4.0 * d0 + 2.0 * d1)
+    qc = hh * d0
+
+    def acc(sc):
+        return (qa * sc * sc + qb * sc + qc) / hh
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sv = -qb / (2.0 * qa)  # the vertex
+    ok = np.isfinite(sv) & (sv >= lo) & (sv <= hi)
+    sv = np.where(ok, sv, lo)
+    peak = np.maximum(np.maximum(np.abs(acc(lo)), np.abs(acc(hi))), np.abs(acc(sv)))
+    sq = np.zeros_like(y0)
+    for sg, wg in zip(_GL_S, _GL_W, strict=True):
+        v = acc(lo + (hi - lo) * sg)
+        sq = sq + wg * v * v
+    return peak, sq * (hi - lo) * hh
+
+
+def acceleration_stats(result: SimulationResult, Cv, a: float, b: float
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Peak |a| (m/s^2) and RMS (m/s^2), (p,) each, of a = Cv x' over [a, b] (s).
+
+    Cv (p, n) the velocity output matrix (:func:`floor_velocity_matrix`); a = Cv x' on the
+    derivative of the velocity's Hermite interpolant (module docstring). Needs
+    ``result.t[0] <= a < b <= result.t[-1]``.
+    """
+    Cv = np.atleast_2d(np.asarray(Cv, dtype=float))
+    t = result.t
+    j0 = int(np.clip(np.searchsorted(t, a, side="right") - 1, 0, t.size - 2))
+    j1 = int(np.clip(np.searchsorted(t, b, side="left") - 1, j0, t.size - 2))
+    js = np.arange(j0, j1 + 1)
+    h = t[js + 1] - t[js]
+    s_lo = np.clip((a - t[js]) / h, 0.0, 1.0)
+    s_hi = np.clip((b - t[js]) / h, 0.0, 1.0)
+    keep = s_hi > s_lo  # a window edge on a mesh point: the step beyond it is not seen
+    if np.any(keep):
+        js, h, s_lo, s_hi = js[keep], h[keep], s_lo[keep], s_hi[keep]
+    peak, sq = _quad_stats(h, s_lo, s_hi, result.x[js] @ Cv.T, result.dx_left[js] @ Cv.T,
+                           result.x[js + 1] @ Cv.T, result.dx_right[js] @ Cv.T)
+    return peak.max(axis=0), np.sqrt(sq.sum(axis=0) / (b - a))
+
+
 def measure(
     result: SimulationResult,
     C,
     s,
     window: tuple[float, float] | None = None,
     sv=None,
+    Cv=None,
 ) -> Metrics:
     """Peak-to-peak / RMS of floors, control force and stroke over ``window``.
 
@@ -153,6 +266,8 @@ def measure(
         For a diverged run the window is cut at the last computed time.
     sv : (n,) relative TMD velocity vector (``Platform.stroke_velocity_vector``): with it,
         the peak actuator power is measured too.
+    Cv : (n_out, n) floor velocity matrix for the accelerations a = Cv x' (m/s^2); default
+        :func:`floor_velocity_matrix` of C (no accelerations when C reads velocities).
     """
     n = result.x.shape[1]
     C = np.asarray(C, dtype=float)
@@ -208,7 +323,17 @@ def measure(
         sel = (t >= a) & (t <= b)
         power = float(np.max(np.abs(result.u[sel] * (result.x[sel] @ sv)), initial=0.0))
 
+    if Cv is None:
+        Cv = floor_velocity_matrix(C)
+    elif np.shape(Cv) != C.shape or not np.all(np.isfinite(Cv)):
+        raise ValueError(f"Cv: expected finite entries of shape {C.shape}, got {np.shape(Cv)}")
+    acc_peak = acc_rms = None
+    if Cv is not None:
+        acc_peak, acc_rms = acceleration_stats(result, Cv, a, b)
+
     return Metrics(
+        floors_accel_peak=acc_peak,
+        floors_accel_rms=acc_rms,
         power_peak=power,
         window=(a, b),
         floors_pp=pp[:-1].copy(),
