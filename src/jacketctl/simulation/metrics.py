@@ -25,8 +25,9 @@ one starting there a(tau+) = a(tau-) + Cv B K x0. Between mesh points the accele
 the derivative of the velocity's cubic Hermite interpolant (values v, slopes a at both ends,
 the same interpolant as the states'): a quadratic on each step that takes the stored
 one-sided values at the step's ends, so it is exact when the acceleration is a quadratic
-polynomial of t on each step, and 3rd-order accurate in the step otherwise (the mesh values
-themselves are the right-hand side at the 4th-order states). Peaks are the exact max |a| of
+polynomial of t on each step (the velocity a cubic); otherwise its pointwise error between
+mesh points is O(h^3), while the mesh values are the right-hand side at the 4th-order
+states (for exact data of a sine the peak and RMS errors fall ~16x per halved step). Peaks are the exact max |a| of
 that quadratic (ends and vertex, both sides of every mesh point); RMS values integrate its
 square exactly (the same 4-point Gauss-Legendre rule).
 """
