@@ -280,3 +280,33 @@ def test_control_metrics_frame_is_the_floor_measures():
     assert list(m.to_dataframe()["floor"]) == [1, 2]
     with pytest.raises(ValueError, match="floor_names"):
         m.to_dataframe(["deck"])
+
+
+def test_limited_run_floor_accelerations(preset, plant, wave):
+    # The floor accelerations of a saturated, rate-limited run contain the *applied* force:
+    # a = Cv (A x + B u_applied + D f) at the mesh points from the stored x, u and f (not
+    # from x'); the measured peak is at least the mesh peak and barely above it.
+    A, B, D = plant
+    P = preset.platform
+    C = P.output_matrix()
+    Cv = np.zeros_like(C)
+    Cv[:, 1 : 2 * P.n_modes : 2] = C[:, 0 : 2 * P.n_modes : 2]
+    lim = ActuatorLimits(force_max=2e4, rate_max=5e4)
+    run = simulate_controller(A, B, D, state_feedback(PAPER_SFC), 0.02, duration=30.0,
+                              force=wave, limits=lim)
+    win = (10.0, 30.0)
+    m = measure_controller(run, C, P.stroke_vector(), win)
+    r = run.result
+    n = A.shape[0]
+    sel = (r.t >= win[0]) & (r.t <= win[1])
+    a_mesh = (r.x[sel, :n] @ A.T + np.outer(r.u[sel], B) + r.f[sel] @ D.T) @ Cv.T
+    peak_mesh = np.max(np.abs(a_mesh), axis=0)
+    assert m.floors_accel_peak.shape == (C.shape[0],)
+    assert np.all(m.floors_accel_peak >= peak_mesh * (1 - 1e-12))
+    assert np.all(m.floors_accel_peak <= peak_mesh * (1 + 1e-3))
+    rms_mesh = np.sqrt(np.trapezoid(a_mesh ** 2, r.t[sel], axis=0) / (win[1] - win[0]))
+    np.testing.assert_allclose(m.floors_accel_rms, rms_mesh, rtol=1e-3)
+    np.testing.assert_allclose(m.floors_accel_peak_g, m.floors_accel_peak / 9.80665)
+    df = m.to_dataframe()
+    assert list(df.columns) == ["floor", "peak_to_peak_m", "accel_peak_m_s2", "accel_peak_g",
+                                "accel_rms_m_s2", "accel_rms_g"]

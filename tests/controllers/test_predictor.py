@@ -350,3 +350,29 @@ def test_actuator_limits_act_on_the_predictor(plant):
     assert rl.x.shape == (rl.t.size, 6) and rl.dt <= 1.0 / 400.0
     assert np.max(np.abs(np.diff(rl.u) / rl.dt)) <= rmax * (1 + 1e-9)
     assert np.max(np.abs(rl.x - free.x)) > 1e-3 * np.max(np.abs(free.x))
+
+
+def test_matched_predictor_floor_accelerations(plant):
+    """h = tau, no force: after tau the floors accelerate as Cv (A + B K) x_ref(t), x_ref the
+    delay-free loop from the predicted state (closed form by expm, sampled finely)."""
+    from jacketctl.controllers.predictor import measure_predictor
+
+    P, A, B, D, K = plant
+    h = 0.05
+    C = P.output_matrix()
+    Cv = np.zeros_like(C)
+    Cv[:, 1 : 2 * P.n_modes : 2] = C[:, 0 : 2 * P.n_modes : 2]
+    r = simulate_predictor(A, B, D, PredictorController(K, h, A, B), h, duration=6.0, x0=X0,
+                           dt=0.0025)
+    m = measure_predictor(r, C, P.stroke_vector(), (h, 6.0))
+    Acl = A + np.outer(B, K)
+    tf = np.linspace(h, 6.0, 20001)
+    xp = sla.expm(A * h) @ X0
+    E = sla.expm(Acl * (tf[1] - tf[0]))
+    xs = [xp]
+    for _ in tf[1:]:
+        xs.append(E @ xs[-1])
+    acc = np.array(xs) @ Acl.T @ Cv.T
+    np.testing.assert_allclose(m.floors_accel_peak, np.max(np.abs(acc), axis=0), rtol=1e-6)
+    rms = np.sqrt(np.trapezoid(acc ** 2, tf, axis=0) / (6.0 - h))
+    np.testing.assert_allclose(m.floors_accel_rms, rms, rtol=1e-4)

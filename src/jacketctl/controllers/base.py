@@ -45,6 +45,7 @@ import numpy as np
 
 from ..analysis.margin import delay_analysis_loop
 from ..io.tables import frame
+from ..model.waves import G_STANDARD
 
 __all__ = [
     "ControllerLaw",
@@ -407,6 +408,10 @@ class ControlMetrics:
     saturated_fraction : share of mesh points at the force limit (None without one)
     rate_limited_fraction : share of mesh points at the rate limit (None without one)
     sigma_peak : max |sigma| of a switching law (None for a linear law)
+    floors_accel_peak, floors_accel_rms : (n_out,) max |a| and RMS of the absolute floor
+        accelerations a = Cv x', m/s^2, from the state derivative (the applied, limited
+        force included); ``floors_accel_peak_g`` / ``floors_accel_rms_g`` in g
+        (:mod:`jacketctl.simulation.metrics`; None when C reads velocity states)
     """
 
     window: tuple[float, float]
@@ -418,22 +423,42 @@ class ControlMetrics:
     saturated_fraction: float | None
     rate_limited_fraction: float | None
     sigma_peak: float | None
+    floors_accel_peak: np.ndarray | None = None
+    floors_accel_rms: np.ndarray | None = None
+
+    @property
+    def floors_accel_peak_g(self) -> np.ndarray | None:
+        """(n_out,) ``floors_accel_peak`` in g (9.80665 m/s^2), or None."""
+        return None if self.floors_accel_peak is None else self.floors_accel_peak / G_STANDARD
+
+    @property
+    def floors_accel_rms_g(self) -> np.ndarray | None:
+        """(n_out,) ``floors_accel_rms`` in g (9.80665 m/s^2), or None."""
+        return None if self.floors_accel_rms is None else self.floors_accel_rms / G_STANDARD
 
     def to_dataframe(self, floor_names: Sequence[str] | None = None):
         """The floor measures as a ``pandas.DataFrame``, one row per output of y = C x.
 
         Columns: ``floor`` (``floor_names``, default 1, 2, ...), ``peak_to_peak_m``
-        (= ``floors_pp``). The scalar measures (control range, stroke, limit shares) stay
-        attributes. Raises :class:`jacketctl.io.tables.PandasMissingError` (an
+        (= ``floors_pp``), with accelerations ``accel_peak_m_s2``, ``accel_peak_g``,
+        ``accel_rms_m_s2``, ``accel_rms_g``. The scalar measures (control range, stroke,
+        limit shares) stay attributes. Raises :class:`jacketctl.io.tables.PandasMissingError` (an
         ``ImportError``) without pandas.
         """
         n = self.floors_pp.size
         names = list(range(1, n + 1)) if floor_names is None else list(floor_names)
         if len(names) != n:
             raise ValueError(f"floor_names: {n} outputs, got {len(names)} names")
-        return frame([{"floor": f, "peak_to_peak_m": float(p)}
-                      for f, p in zip(names, self.floors_pp, strict=True)],
-                     ["floor", "peak_to_peak_m"])
+        rows = [{"floor": f, "peak_to_peak_m": float(p)}
+                for f, p in zip(names, self.floors_pp, strict=True)]
+        cols = ["floor", "peak_to_peak_m"]
+        if self.floors_accel_peak is not None and self.floors_accel_rms is not None:
+            for row, ap, ar in zip(rows, self.floors_accel_peak, self.floors_accel_rms,
+                                   strict=True):
+                row.update(accel_peak_m_s2=float(ap), accel_peak_g=float(ap) / G_STANDARD,
+                           accel_rms_m_s2=float(ar), accel_rms_g=float(ar) / G_STANDARD)
+            cols += ["accel_peak_m_s2", "accel_peak_g", "accel_rms_m_s2", "accel_rms_g"]
+        return frame(rows, cols)
 
 
 def measure_controller(run: ControlledRun, C, s, window: tuple[float, float] | None = None
@@ -479,6 +504,7 @@ def measure_controller(run: ControlledRun, C, s, window: tuple[float, float] | N
         stroke_range=float(m.stroke_range), stroke_peak=peak,
         stroke_limit_hit=None if lim.stroke_max is None else bool(peak > lim.stroke_max),
         saturated_fraction=sat, rate_limited_fraction=rate, sigma_peak=sig,
+        floors_accel_peak=m.floors_accel_peak, floors_accel_rms=m.floors_accel_rms,
     )
 
 

@@ -384,7 +384,8 @@ class LoopResult:
         A gain or a linear law without limits:
         :func:`jacketctl.simulation.metrics.measure` with the platform's C and s
         (:class:`~jacketctl.simulation.metrics.Metrics`: floors_pp (n_out,) m, control_range
-        N, stroke_range m, RMS values). A switching law or limits:
+        N, stroke_range m, RMS values, floors_accel_peak / floors_accel_rms (n_out,) m/s^2 and
+        their ``_g`` forms). A switching law or limits:
         :func:`~jacketctl.controllers.measure_controller`; a predictor:
         :func:`~jacketctl.controllers.predictor.measure_predictor`
         (:class:`~jacketctl.controllers.ControlMetrics`).

@@ -346,7 +346,9 @@ def measure_predictor(run: PredictorRun, C, s, window: tuple[float, float] | Non
     Floors and stroke on the Hermite interpolant (:func:`jacketctl.simulation.metrics.measure`); the
     force range max - min of the applied force sampled at the mesh points (N); with a force
     limit the share of mesh points at it (``saturated_fraction``; ``rate_limited_fraction``
-    is not computed for a predictor run: None). C (n_out, n), s (n,) as for
+    is not computed for a predictor run: None); floor accelerations from the stored x' (an
+    onset t = tau that is not a mesh point lies inside a split step, whose one-sided values
+    are not stored: the jump is smoothed over that step). C (n_out, n), s (n,) as for
     :func:`jacketctl.controllers.measure_controller`.
     """
     from ..simulation.metrics import measure  # the kernel's module (numba): only when measuring
@@ -371,6 +373,7 @@ def measure_predictor(run: PredictorRun, C, s, window: tuple[float, float] | Non
         stroke_range=float(m.stroke_range), stroke_peak=peak,
         stroke_limit_hit=None if smax is None else bool(peak > smax),
         saturated_fraction=sat, rate_limited_fraction=None, sigma_peak=None,
+        floors_accel_peak=m.floors_accel_peak, floors_accel_rms=m.floors_accel_rms,
     )
 
 

@@ -27,9 +27,9 @@ the same interpolant as the states'): a quadratic on each step that takes the st
 one-sided values at the step's ends, so it is exact when the acceleration is a quadratic
 polynomial of t on each step (the velocity a cubic); otherwise its pointwise error between
 mesh points is O(h^3), while the mesh values are the right-hand side at the 4th-order
-states (for exact data of a sine the peak and RMS errors fall ~16x per halved step). Peaks are the exact max |a| of
-that quadratic (ends and vertex, both sides of every mesh point); RMS values integrate its
-square exactly (the same 4-point Gauss-Legendre rule).
+states (for exact data of a sine the peak and RMS errors fall ~16x per halved step). Peaks
+are the exact max |a| of that quadratic (ends and vertex, both sides of every mesh point);
+RMS values integrate its square exactly (the same 4-point Gauss-Legendre rule).
 """
 
 from __future__ import annotations
@@ -41,11 +41,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..io.tables import frame
+from ..model.waves import G_STANDARD
 from .kernel import SimulationResult
 
 __all__ = ["G0", "Metrics", "acceleration_stats", "floor_velocity_matrix", "measure"]
 
-G0 = 9.80665  # standard gravity, m/s^2 (accelerations "in g" divide by it)
+G0 = G_STANDARD  # standard gravity 9.80665 m/s^2 (accelerations "in g" divide by it)
 
 # 4-point Gauss-Legendre on [0, 1]: exact for degree 7 >= (cubic)^2.
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
