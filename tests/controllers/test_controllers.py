@@ -259,6 +259,14 @@ def test_compare_cli_json(tmp_path, capsys):
         for k in ROW_KEYS:
             assert k in r
         assert len(r["floors_pp_m"]) == 3
+        if not r["diverged"]:  # absolute floor accelerations, m/s^2 and g, every law
+            assert len(r["floors_accel_peak_m_s2"]) == 3
+            np.testing.assert_allclose(r["floors_accel_peak_g"],
+                                       np.array(r["floors_accel_peak_m_s2"]) / 9.80665)
+            np.testing.assert_allclose(r["floors_accel_rms_g"],
+                                       np.array(r["floors_accel_rms_m_s2"]) / 9.80665)
+            assert all(0 < q <= p for q, p in zip(r["floors_accel_rms_m_s2"],
+                                                   r["floors_accel_peak_m_s2"], strict=True))
     sfc = [r for r in res["rows"] if r["controller"] == "SFC (published)"]
     assert sfc[0]["delay_margin_s"] == pytest.approx(0.0444, abs=1e-3)
     assert not sfc[0]["diverged"] and sfc[1]["floors_pp_m"][0] > 1.0  # 0.06 s > margin

@@ -62,11 +62,14 @@ def cmd_compare(args) -> dict[str, Any]:
     if not args.json:
         for r in res["rows"]:
             fl = ", ".join(f"{v:.4f}" for v in r["floors_pp_m"])
+            acc = r.get("floors_accel_peak_m_s2")  # absolute floor accelerations
+            acc = "" if not acc or r["diverged"] else (
+                "  a_max [" + ", ".join(f"{v:.4g}" for v in acc) + "] m/s^2")
             dm = r["delay_margin_s"]
             if r["diverged"]:
                 fl = f"diverged at {r['diverged_at_s']:.4g} s"
             hit = "  STROKE LIMIT HIT" if r.get("stroke_limit_hit") else ""
-            print(f"{r['controller']:16s} tau {r['tau_s']:.3f} s  floors [{fl}] m  "
+            print(f"{r['controller']:16s} tau {r['tau_s']:.3f} s  floors [{fl}] m{acc}  "
                   f"u_r {r['control_range_n']:.4g} N  exact delay margin "
                   f"{'-' if dm is None else format(dm, '.6f')} s{hit}")
     return res

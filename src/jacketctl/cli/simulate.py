@@ -361,6 +361,12 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
                 "stroke_limit_hit": None if lim is None else lim["stroke_limit_hit"],
                 "saturated_fraction": None if lim is None else lim["saturated_fraction"],
                 "rate_limited_fraction": None if lim is None else lim["rate_limited_fraction"],
+                # Absolute floor accelerations a = Cv x' (metrics.measure: from the state
+                # derivative, both one-sided values at tau), per floor; g = 9.80665 m/s^2.
+                "floors_accel_peak_m_s2": m.floors_accel_peak,
+                "floors_accel_peak_g": m.floors_accel_peak_g,
+                "floors_accel_rms_m_s2": m.floors_accel_rms,
+                "floors_accel_rms_g": m.floors_accel_rms_g,
             }
         )
         if lim is not None:

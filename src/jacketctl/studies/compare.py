@@ -166,6 +166,10 @@ ROW_COLUMNS = (
     ("diverged_at_s", "diverged_at_s"), ("sigma_peak", "sigma_peak"),
     ("boundary_layer", "boundary_layer"), ("stroke_limit_hit", "stroke_limit_hit"),
     ("saturated_fraction", "saturated_fraction"),
+    ("floors_accel_peak_m_s2", "floor{i}_accel_peak_m_s2"),
+    ("floors_accel_peak_g", "floor{i}_accel_peak_g"),
+    ("floors_accel_rms_m_s2", "floor{i}_accel_rms_m_s2"),
+    ("floors_accel_rms_g", "floor{i}_accel_rms_g"),
 )
 
 
@@ -176,7 +180,9 @@ def to_dataframe(result: dict[str, Any]):
     Columns (:data:`ROW_COLUMNS`): ``controller``, ``tau_s``, ``floor<i>_pp_m``,
     ``control_range_n``, ``stroke_range_m``, ``diverged``, ``delay_margin_s``,
     ``diverged_at_s``, ``sigma_peak`` and ``boundary_layer`` (switching laws; units of the
-    sliding variable), ``stroke_limit_hit``, ``saturated_fraction``. Raises
+    sliding variable), ``stroke_limit_hit``, ``saturated_fraction``, the absolute floor
+    accelerations ``floor<i>_accel_peak_m_s2``, ``floor<i>_accel_peak_g``,
+    ``floor<i>_accel_rms_m_s2``, ``floor<i>_accel_rms_g``. Raises
     :class:`jacketctl.io.tables.PandasMissingError` (an ``ImportError``) without pandas.
     """
     return frame(*flat_rows(result["rows"], ROW_COLUMNS))
@@ -197,7 +203,19 @@ def _row(entry: dict, tau: float, m, run) -> dict:
         "diverged_at_s": run.result.diverged_at,
         "stroke_limit_hit": getattr(m, "stroke_limit_hit", None),
         "saturated_fraction": getattr(m, "saturated_fraction", None),
+        **_accel_keys(m),
     }
+
+
+def _accel_keys(m) -> dict[str, list[float] | None]:
+    """The absolute floor accelerations of measures ``m`` (m/s^2 and g; None if absent)."""
+    def lst(v):
+        return None if v is None else [float(x) for x in v]
+
+    return {"floors_accel_peak_m_s2": lst(m.floors_accel_peak),
+            "floors_accel_peak_g": lst(m.floors_accel_peak_g),
+            "floors_accel_rms_m_s2": lst(m.floors_accel_rms),
+            "floors_accel_rms_g": lst(m.floors_accel_rms_g)}
 
 
 def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = None,
@@ -273,10 +291,14 @@ def _write(out: Path, result: dict, figures: bool) -> dict[str, str]:
     with open(files["csv"], "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(["controller", "tau_s", *[f"floor{j + 1}_pp_m" for j in range(nf)],
-                    "control_range_n", "stroke_range_m", "diverged", "delay_margin_s"])
+                    "control_range_n", "stroke_range_m", "diverged", "delay_margin_s",
+                    *[f"floor{j + 1}_accel_peak_m_s2" for j in range(nf)],
+                    *[f"floor{j + 1}_accel_rms_m_s2" for j in range(nf)]])
         for r in rows:
             w.writerow([r["controller"], r["tau_s"], *r["floors_pp_m"], r["control_range_n"],
-                        r["stroke_range_m"], r["diverged"], r["delay_margin_s"]])
+                        r["stroke_range_m"], r["diverged"], r["delay_margin_s"],
+                        *(r.get("floors_accel_peak_m_s2") or [""] * nf),
+                        *(r.get("floors_accel_rms_m_s2") or [""] * nf)])
     lines = [f"# Controllers under actuator delay ({result['preset']})", "",
              f"Runs of {result['measuring']['duration_s']:g} s, x0 = 0, force "
              f"`{result['measuring']['force']}`, measured over "
