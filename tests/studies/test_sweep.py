@@ -164,7 +164,13 @@ def test_outputs_metrics_and_figures(tmp_path):
     # the published gain's exact delay margin is 0.0444 s: stable at 0 and 0.05 s is not
     assert all(r["delay_margin_s"] == pytest.approx(0.04442, abs=1e-4) for r in sfc)
     assert {r["tau_s"]: r["stable"] for r in sfc} == {0.0: True, 0.05: False}
+    names = table.column_names  # the accelerations: new columns after the old ones
+    assert names.index("floor1_accel_peak_m_s2") > names.index("stable")
     for r in res.rows:
+        for f in ("floor1", "floor3"):
+            assert 0 < r[f"{f}_accel_rms_m_s2"] <= r[f"{f}_accel_peak_m_s2"]
+            assert r[f"{f}_accel_peak_g"] == pytest.approx(r[f"{f}_accel_peak_m_s2"] / 9.80665)
+            assert r[f"{f}_accel_rms_g"] == pytest.approx(r[f"{f}_accel_rms_m_s2"] / 9.80665)
         assert r["floor3_sig_pp_m"] <= r["floor3_pp_m"] + 1e-12
         assert r["floor3_max_m"] <= r["floor3_pp_m"] + 1e-12 or r["floor3_max_m"] > 0
         assert math.isfinite(r["control_rms_n"])

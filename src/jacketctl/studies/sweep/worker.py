@@ -165,6 +165,12 @@ def _run_case(task: dict[str, Any]) -> dict[str, Any]:
         margin, stable = stability(A, B, K, tau)
         row["delay_margin_s"] = margin
         row["stable"] = stable
+        if m.floors_accel_peak is not None:  # absolute floor accelerations (new columns)
+            for j, name in enumerate(plat.floor_names):
+                row[f"{name}_accel_peak_m_s2"] = float(m.floors_accel_peak[j])
+                row[f"{name}_accel_peak_g"] = float(m.floors_accel_peak_g[j])
+                row[f"{name}_accel_rms_m_s2"] = float(m.floors_accel_rms[j])
+                row[f"{name}_accel_rms_g"] = float(m.floors_accel_rms_g[j])
     except Exception as e:  # noqa: BLE001 - recorded, the other cases go on
         row["error"] = _one_line(e)
     row["wall_s"] = time.perf_counter() - t0
