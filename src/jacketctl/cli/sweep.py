@@ -32,7 +32,8 @@ summary.json, config.toml, parts/ (what a resumed sweep reads).
 Columns: the case's inputs (sample, controller, tau_s, mu, wave point, platform
 factors), floor<j>_pp_m, floor<j>_rms_m, floor<j>_sig_pp_m, floor<j>_max_m,
 control_range_n, control_rms_n, stroke_range_m, stroke_rms_m, diverged,
-diverged_at_s, delay_margin_s, stable, gain_1..n, steps, wall_s, error.
+diverged_at_s, delay_margin_s, stable, floor<j>_accel_peak_m_s2, floor<j>_accel_peak_g,
+floor<j>_accel_rms_m_s2, floor<j>_accel_rms_g, gain_1..n, steps, wall_s, error.
 --json: {"name", "out", "backend", "cases", "run", "reused", "failed", "designs",
 "wall_s", "files", "errors"}; exit 3 when every case failed.
 """

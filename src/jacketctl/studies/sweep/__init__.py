@@ -64,7 +64,9 @@ interpolant), floor<j>_sig_pp_m (significant peak-to-peak, mean of the highest t
 zero-up-crossing cycles) and floor<j>_max_m (max |y|) (``seas.response_statistics``);
 control_range_n, control_rms_n, stroke_range_m, stroke_rms_m; diverged, diverged_at_s;
 delay_margin_s and stable (exact, :func:`jacketctl.analysis.margin.loop_stability` of the case's
-linear loop at its delay: the robustness criterion, which no run length can fake); gain_1..n;
+linear loop at its delay: the robustness criterion, which no run length can fake);
+floor<j>_accel_peak_m_s2, _accel_peak_g, _accel_rms_m_s2, _accel_rms_g (absolute floor
+acceleration from the state derivative, ``metrics.measure``); gain_1..n;
 steps, wall_s, error (empty when the case succeeded).
 
 Output (DIR, default ``sweep-<name>``)
