@@ -66,6 +66,12 @@ def test_results_json_keys_and_numbers(outdir):
                 _finite(row["floors_pp_m"])
                 _finite(row["control_range_n"])
                 _finite(row["stroke_range_m"])
+                if not row["diverged"]:  # absolute floor accelerations (m/s^2 and g)
+                    acc, g = row["floors_accel_peak_m_s2"], row["floors_accel_peak_g"]
+                    assert len(acc) == 3 and all(v > 0 for v in acc)
+                    assert g == pytest.approx([v / 9.80665 for v in acc])
+                    assert all(0 < r <= p for r, p in zip(row["floors_accel_rms_m_s2"], acc,
+                                                          strict=True))
     names = [r["controller"] for r in res["table1"]]
     assert names[:4] == ["no control", "SFC (ours)", "SFC (published)", "DDSFC (ours)"]
     comp = [r for r in res["table1"] if r["controller"].endswith("(ours, representative)")]

@@ -64,7 +64,8 @@ from ..io.jsonsafe import jsonable
 from ..io.tables import flat_rows, frame
 from ..model.presets import get_preset
 
-__all__ = ["DEFAULT_TAUS", "RHO_FACTOR", "design_controllers", "run_compare", "ROW_KEYS",
+__all__ = ["DEFAULT_TAUS", "RHO_FACTOR", "accel_keys", "design_controllers", "run_compare",
+           "ROW_KEYS",
            "compare_figure", "controller_colours", "preset_notes", "to_dataframe"]
 
 DEFAULT_TAUS = tuple(round(0.01 * k, 2) for k in range(13))
@@ -203,12 +204,14 @@ def _row(entry: dict, tau: float, m, run) -> dict:
         "diverged_at_s": run.result.diverged_at,
         "stroke_limit_hit": getattr(m, "stroke_limit_hit", None),
         "saturated_fraction": getattr(m, "saturated_fraction", None),
-        **_accel_keys(m),
+        **accel_keys(m),
     }
 
 
-def _accel_keys(m) -> dict[str, list[float] | None]:
-    """The absolute floor accelerations of measures ``m`` (m/s^2 and g; None if absent)."""
+def accel_keys(m) -> dict[str, list[float] | None]:
+    """The absolute floor accelerations of measures ``m`` (a ``Metrics`` or ``ControlMetrics``)
+    as result keys: ``floors_accel_peak_m_s2``, ``floors_accel_peak_g``,
+    ``floors_accel_rms_m_s2``, ``floors_accel_rms_g`` (lists per floor; None if absent)."""
     def lst(v):
         return None if v is None else [float(x) for x in v]
 

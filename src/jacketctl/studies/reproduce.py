@@ -64,7 +64,7 @@ from ..synthesis.conditions import check_condition
 from ..synthesis.ddsfc import design_ddsfc
 from ..synthesis.errors import DesignError
 from ..synthesis.lkf import max_certified_delay_fixed_gain
-from .compare import design_controllers
+from .compare import accel_keys, design_controllers
 from .designcache import cache_key, cache_root, cached
 from .reference import (
     PAPER_CLAIMS,
@@ -270,6 +270,7 @@ def _simulate(cases: list[_Case], P, preset, force, log, chunk: int = 16) -> lis
                 "power_peak_w": m.power_peak,
                 "diverged": bool(r.diverged),
                 "diverged_at_s": r.diverged_at,
+                **accel_keys(m),
                 "_run": r if c.keep else None,
             })
         log(f"simulations: {min(i + chunk, len(cases))}/{len(cases)} "
@@ -656,7 +657,8 @@ def _comparison_rows(preset, log) -> list[dict]:
                "floors_pp_m": [float(v) for v in m.floors_pp],
                "control_range_n": float(m.control_range),
                "stroke_range_m": float(m.stroke_range), "power_peak_w": None,
-               "diverged": bool(r.diverged), "diverged_at_s": r.result.diverged_at}
+               "diverged": bool(r.diverged), "diverged_at_s": r.result.diverged_at,
+               **accel_keys(m)}
         row = _with_paper(row, ref["floors_pp_m"], ref["control_range_n"])
         row["note"] = (f"representative {name}-family design ({e['law'].reference}), not the "
                        "cited paper's controller; source's numbers beside it")
@@ -678,6 +680,10 @@ _RUN_COLUMNS = (
     ("paper_control_range_n", "paper_control_range_n"),
     ("floors_pp_deviation", "floor{i}_pp_deviation"), ("max_abs_deviation", "max_abs_deviation"),
     ("flagged", "flagged"),
+    ("floors_accel_peak_m_s2", "floor{i}_accel_peak_m_s2"),
+    ("floors_accel_peak_g", "floor{i}_accel_peak_g"),
+    ("floors_accel_rms_m_s2", "floor{i}_accel_rms_m_s2"),
+    ("floors_accel_rms_g", "floor{i}_accel_rms_g"),
 )
 #: table -> (row key, column) of :func:`to_dataframe` (lists and dicts spread over columns,
 #: :func:`jacketctl.io.tables.flat_rows`).
@@ -708,7 +714,9 @@ def to_dataframe(result: dict[str, Any], table: str = "table1"):
     ``table``: ``"table1"``, ``"table2"``, ``"table3"`` (columns ``controller``, ``tau_s``,
     ``role``, ``floor<i>_pp_m``, ``control_range_n``, ``stroke_range_m``, ``power_peak_w``,
     ``diverged``, ``diverged_at_s``, ``paper_floor<i>_pp_m``, ``paper_control_range_n``,
-    ``floor<i>_pp_deviation`` (relative), ``max_abs_deviation``, ``flagged``),
+    ``floor<i>_pp_deviation`` (relative), ``max_abs_deviation``, ``flagged``, the absolute
+    floor accelerations ``floor<i>_accel_peak_m_s2``, ``_accel_peak_g``,
+    ``_accel_rms_m_s2``, ``_accel_rms_g``),
     ``"delay_bounds"``, ``"certified_delays"`` (``certified_<condition>_s``) or
     ``"model_bound"`` (:data:`TABLE_COLUMNS`). Raises ``ValueError`` for another name,
     :class:`jacketctl.io.tables.PandasMissingError` (an ``ImportError``) without pandas.
