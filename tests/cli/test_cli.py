@@ -119,6 +119,24 @@ def test_simulate_json_contract(capsys, tmp_path):
     assert np.all(data[data[:, 0] < 0.01 - 1e-12, 7] == 0.0)
 
 
+def test_simulate_json_floor_accelerations(capsys):
+    # New keys (old ones unchanged): per floor, m/s^2 and g. In the harmonic steady state at
+    # w_f every floor moves as Y sin(w_f t + p): peak |a| = w_f^2 pp / 2, RMS a = w_f^2 RMS y.
+    wf = 1.3
+    (row,) = run_json(capsys, "simulate", "--gain", "paper-sfc", "--tau", "0.02",
+                      "--duration", "240", "--force", f"harmonic:0.5:{wf}:1",
+                      "--window", f"{240 - 20 * np.pi / wf},240")
+    for k in ("floors_pp_m", "floors_rms_m", "control_range_n", "stroke_range_m"):
+        assert k in row
+    pp, rms = np.array(row["floors_pp_m"]), np.array(row["floors_rms_m"])
+    peak, arms = np.array(row["floors_accel_peak_m_s2"]), np.array(row["floors_accel_rms_m_s2"])
+    assert peak.shape == pp.shape == (1,) and pp[0] > 1e-3  # a real response
+    np.testing.assert_allclose(peak, wf * wf * pp / 2, rtol=1e-4)
+    np.testing.assert_allclose(arms, wf * wf * rms, rtol=1e-4)
+    np.testing.assert_allclose(row["floors_accel_peak_g"], peak / 9.80665, rtol=1e-12)
+    np.testing.assert_allclose(row["floors_accel_rms_g"], arms / 9.80665, rtol=1e-12)
+
+
 def test_simulate_single_tau_is_list_and_diverged(capsys):
     d = run_json(capsys, "simulate", "--gain", "paper-sfc", "--tau", "0.2", "--duration", "60",
                  "--x0", "0.1,0,0,0,0,0")
