@@ -103,6 +103,8 @@ def test_metrics_are_measure(run):
         assert got.window == ref.window
         assert np.array_equal(got.floors_pp, ref.floors_pp)
         assert np.array_equal(got.floors_rms, ref.floors_rms)
+        assert np.array_equal(got.floors_accel_peak, ref.floors_accel_peak)
+        assert np.array_equal(got.floors_accel_rms_g, ref.floors_accel_rms_g)
         assert (got.control_range, got.stroke_range, got.control_rms) == (
             ref.control_range, ref.stroke_range, ref.control_rms)
     with pytest.raises(ValueError, match="window"):
@@ -207,6 +209,12 @@ def test_dynamic_law_uses_the_augmented_loop():
     assert got.x.shape == (got.t.size, PLAT.n_states)  # the plant part of [x; xc]
     ref_m = measure(got.result, np.pad(C, ((0, 0), (0, 1))), np.pad(S, (0, 1)))
     assert np.array_equal(got.metrics().floors_pp, ref_m.floors_pp)
+    # accelerations from the plant rows of [x; xc]' (the controller state is not a floor)
+    Cv = np.zeros_like(C)
+    Cv[:, 1::2] = C[:, 0::2]
+    mesh = np.abs(got.result.dx_left[:, : PLAT.n_states] @ Cv.T).max(axis=0)
+    acc = got.metrics().floors_accel_peak
+    assert np.all(acc >= mesh) and np.all(acc <= mesh * (1 + 1e-3))
 
 
 def test_dofc_design_loop():
