@@ -220,3 +220,68 @@ def test_base_none_needs_a_complete_platform(tmp_path):
     f.write_text("base = 'none'\nduration_s = 10.0\nmu = 0.5\n[platform]\nw1 = 2.0\n")
     with pytest.raises(ConfigError, match=r"platform\.(CT|KT|mT|phi1|wT|xi1|xiT): missing"):
         get_preset(str(f))
+
+
+# ---------------------------------------------------------------- N modes (issue 12)
+W4 = [1.818, 10.8683, 30.4, 59.6]
+XI4 = [0.005, 0.005, 0.01, 0.01]
+PHI4 = [-0.003445, 0.00344628, -0.0030, 0.0025]
+
+
+def _lists(w=W4, xi=XI4, phi=PHI4) -> str:
+    return f"w = {list(w)}\nxi = {list(xi)}\nphi = {list(phi)}\n"
+
+
+def test_config_list_form_gives_every_mode(tmp_path):
+    f = tmp_path / "c.toml"
+    f.write_text(_lists())
+    p = resolve_platform("paper", f)
+    base = PRESETS["paper"].platform
+    assert p.n_modes == 4 and p.n_states == 10
+    assert p.w == tuple(W4) and p.xi == tuple(XI4) and p.phi == tuple(PHI4)
+    assert (p.wT, p.mT, p.KT, p.CT) == (base.wT, base.mT, base.KT, base.CT)
+    # the same platform spelled key by key from nothing
+    flat = {f"{k}{i + 1}": v[i] for k, v in (("w", W4), ("xi", XI4), ("phi", PHI4))
+            for i in range(4)}
+    q = type(p).from_flat({**flat, "wT": p.wT, "xiT": p.xiT, "mT": p.mT, "KT": p.KT,
+                           "CT": p.CT})
+    for a, b in zip(p.matrices(), q.matrices(), strict=True):
+        np.testing.assert_array_equal(a, b)
+    # a shorter list drops the base's second mode
+    f.write_text(_lists(W4[:1], XI4[:1], PHI4[:1]))
+    assert resolve_platform("paper", f).n_modes == 1
+
+
+@pytest.mark.parametrize("text,needle", [
+    (_lists() + "w2 = 3.0\n", "w2: given twice"),
+    ("w = [1.0, 2.0]\nxi = [0.1]\nphi = [1e-3, 1e-3]\n", "xi: expected 2 values"),
+    ("w = [1.0, -2.0]\nxi = [0.1, 0.1]\nphi = [1e-3, 1e-3]\n", "w[1]"),
+    ("w = []\n", "w: expected at least one value"),
+    ("w = [1.0, 2.0, 3.0]\nxi = [0.1, 0.1, 0.1]\n", "phi3: missing"),
+])
+def test_config_list_form_errors(tmp_path, text, needle):
+    f = tmp_path / "c.toml"
+    f.write_text(text)
+    with pytest.raises(ParameterError, match=needle.replace("[", r"\[")):
+        resolve_platform("paper", f)
+
+
+def test_preset_file_list_form_and_floors(tmp_path):
+    f = tmp_path / "p4.toml"
+    f.write_text('base = "paper"\n[platform]\n' + _lists()
+                 + "floors = [[1e-3, 2e-3, 3e-3, 4e-3]]\nfloor_names = ['deck']\n")
+    p = get_preset(str(f)).platform
+    assert p.n_modes == 4 and p.floor_names == ("deck",)
+    np.testing.assert_array_equal(p.output_matrix()[0, 0:8:2], [1e-3, 2e-3, 3e-3, 4e-3])
+    f.write_text('base = "paper"\n[platform]\n' + _lists() + "floors = [[1e-3, 2e-3]]\n")
+    with pytest.raises(ConfigError, match=r"floors\[0\]: expected 4 mode-shape values"):
+        get_preset(str(f))
+
+
+def test_named_gain_says_it_is_for_the_paper_model():
+    with pytest.raises(GainError, match="paper-sfc: is for the 2-mode paper model") as e:
+        parse_gain("paper-sfc", 10)
+    assert "\n" not in str(e.value) and "4 modes (10 states)" in str(e.value)
+    with pytest.raises(GainError, match=r"expected 10 gain entries \(2 N \+ 2.*N = 4"):
+        parse_gain("1,2,3,4,5,6", 10)
+    assert parse_gain(",".join(["1"] * 10), 10).shape == (10,)

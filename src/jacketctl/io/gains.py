@@ -25,7 +25,8 @@ class GainError(ValueError):
 
 
 #: Published gains (input data, not results). ``paper-sfc`` is the SFC gain the
-#: source's LMI solver returned for eq. (8), Section 5.2.
+#: source's LMI solver returned for eq. (8), Section 5.2: for the 2-mode paper model only
+#: (6 states); :func:`parse_gain` refuses it, saying so, for another number of modes.
 NAMED_GAINS: dict[str, tuple[float, ...]] = {
     "paper-sfc": (-12218.0, 1066.0, 44527.0, 1782.0, -4894.0, -11949.0),
 }
@@ -34,7 +35,8 @@ NAMED_GAINS: dict[str, tuple[float, ...]] = {
 def _check(values, n: int | None, where: str) -> np.ndarray:
     k = np.asarray(values, dtype=float).ravel()
     if n is not None and k.size != n:
-        raise GainError(f"{where}: expected {n} gain entries (one per state), got {k.size}")
+        raise GainError(f"{where}: expected {n} gain entries (2 N + 2, one per state, for "
+                        f"N = {(n - 2) // 2} modes), got {k.size}")
     if not np.all(np.isfinite(k)):
         raise GainError(f"{where}: gain entries must be finite numbers")
     return k
@@ -76,7 +78,15 @@ def parse_gain(spec: str, n: int | None = None) -> np.ndarray:
     if not s:
         raise GainError("empty gain specification")
     if s in NAMED_GAINS:
-        return _check(NAMED_GAINS[s], n, s)
+        k = NAMED_GAINS[s]
+        if n is not None and len(k) != n:
+            # a published gain belongs to its model: say which, not just the size
+            modes = (len(k) - 2) // 2
+            raise GainError(f"{s}: is for the {modes}-mode paper model ({len(k)} states); "
+                            f"this platform has {(n - 2) // 2} modes ({n} states): give "
+                            f"{n} numbers, a gain file or a design (jacketctl design sfc "
+                            "--save)")
+        return _check(k, n, s)
     if "," in s or _is_number(s):
         parts = [t.strip() for t in s.split(",")]
         try:

@@ -3,7 +3,8 @@
 A preset is a :class:`~jacketctl.model.platform.Platform` plus the measuring choices a
 study needs (simulation length). ``--config FILE`` overrides the preset's values
 for the flat keys it names (``w1, w2, xi1, xi2, wT, xiT, mT, KT, CT, phi1, phi2``,
-optionally ``floors`` and ``floor_names``).
+optionally ``floors`` and ``floor_names``; N modes: ``w<i>, xi<i>, phi<i>`` for mode i, or the
+lists ``w = [...]``, ``xi = [...]``, ``phi = [...]`` giving all N).
 
 ``--preset`` takes a built-in name or a preset TOML file (:func:`load_preset_file`;
 layout and every field in docs/presets.md), such as the one ``jacketctl calibrate``
@@ -204,6 +205,7 @@ def is_preset_file(name: str) -> bool:
 
 _MODE_KEY = re.compile(r"(w|xi|phi)[1-9][0-9]*")
 _MODE_KEYS_HELP = "w<i>, xi<i>, phi<i> for mode i"
+_MODE_LISTS = ("w", "xi", "phi")
 
 
 class OverrideError(ConfigError, ParameterError):
@@ -232,6 +234,15 @@ class OverrideSchema(BaseModel):
     #: the per-mode keys ``w<i>``, ``xi<i>``, ``phi<i>`` (finite numbers)
     __pydantic_extra__: dict[str, Number] = Field(init=False)
 
+    w: list[Positive] | None = Field(
+        None, description="N-mode form: the natural frequencies of all N modes, rad/s (> 0); N = "
+        "its length, replacing the base's modes (then xi and phi, as lists "
+        "or w<i> keys, are needed for every mode)")
+    xi: list[NonNegative] | None = Field(
+        None, description="N-mode form: the damping ratios of all N modes, - (>= 0)")
+    phi: list[Number] | None = Field(
+        None, description="N-mode form: the mode-shape values at the TMD attachment of all N "
+        "modes, eq. (1), -")
     wT: Positive | None = Field(None, description="TMD natural frequency, rad/s (> 0)")
     xiT: NonNegative | None = Field(None, description="TMD damping ratio, - (>= 0)")
     mT: Positive | None = Field(None, description="TMD mass, kg (> 0)")
@@ -253,8 +264,9 @@ class OverrideSchema(BaseModel):
                 if isinstance(v, dict):
                     raise key_error(k, "tables are not allowed, use flat top-level keys")
                 if k not in cls.model_fields and not _MODE_KEY.fullmatch(str(k)):
-                    known = ", ".join(cls.model_fields)
-                    raise key_error(k, f"unknown key (known: {known}, {_MODE_KEYS_HELP})")
+                    known = ", ".join(f for f in cls.model_fields if f not in _MODE_LISTS)
+                    raise key_error(k, f"unknown key (known: {known}, {_MODE_KEYS_HELP}); "
+                                    "all N modes at once: lists w, xi, phi")
         return data
 
     @model_validator(mode="after")
@@ -266,9 +278,36 @@ class OverrideSchema(BaseModel):
                 raise key_error(k, f"must be >= 0, got {v:g}")
         return self
 
+    @model_validator(mode="after")
+    def _lists(self) -> OverrideSchema:
+        n = None if self.w is None else len(self.w)
+        for name in ("w", "xi", "phi"):
+            vec = getattr(self, name)
+            if vec is None:
+                continue
+            if not vec:
+                raise key_error(name, "expected at least one value (one per mode)")
+            if n is not None and len(vec) != n:
+                raise key_error(name, f"expected {n} values (one per mode, as w), got "
+                                f"{len(vec)}")
+            for i in range(len(vec)):
+                if f"{name}{i + 1}" in (self.__pydantic_extra__ or {}):
+                    raise key_error(f"{name}{i + 1}", f"given twice (also as {name} = [...])")
+        return self
+
+    @property
+    def n_modes(self) -> int | None:
+        """N when the list form ``w = [...]`` gives every mode (None: key by key)."""
+        return None if self.w is None else len(self.w)
+
     def flat(self) -> dict[str, Any]:
-        """The keys given, in :meth:`Platform.from_flat`'s spelling."""
-        return self.model_dump(exclude_none=True)
+        """The keys given, in :meth:`Platform.from_flat`'s spelling (the list form
+        ``w = [...]`` spelled out as ``w1, w2, ...``)."""
+        out = self.model_dump(exclude_none=True)
+        for name in ("w", "xi", "phi"):
+            for i, v in enumerate(out.pop(name, ())):
+                out[f"{name}{i + 1}"] = v
+        return out
 
 
 class WaveSettings(Section):
@@ -381,6 +420,7 @@ def preset_from_dict(data: dict[str, Any], src: str = "<dict>",
     doc = validate(PresetFileSchema, data, src, ConfigError)
     base = None if doc.base == "none" else PRESETS[doc.base]
     flat = {} if base is None else base.platform.to_flat()
+    flat = without_modes_beyond(flat, doc.platform.n_modes)
     flat.update(doc.platform.flat())
     try:
         platform = Platform.from_flat(flat)
@@ -427,6 +467,24 @@ def preset_from_dict(data: dict[str, Any], src: str = "<dict>",
             msg = f"wave.{msg}" if key in WAVE_KEYS else f"wave.source: {msg}"
             raise ConfigError(f"{src}: {msg}") from None
     return preset
+
+
+def without_modes_beyond(flat: dict[str, Any], n_modes: int | None) -> dict[str, Any]:
+    """``flat`` without the per-mode keys of modes above ``n_modes`` (and without an output
+    map of another size): the list form ``w = [...]`` of an override gives every mode, so
+    the base's other modes go. None: ``flat`` unchanged."""
+    if n_modes is None:
+        return flat
+    out = {}
+    for k, v in flat.items():
+        m = _MODE_KEY.fullmatch(k)
+        if m and int(k[len(m.group(1)):]) > n_modes:
+            continue
+        out[k] = v
+    if "floors" in out and any(len(r) != n_modes for r in out["floors"]):
+        out.pop("floors")
+        out.pop("floor_names", None)
+    return out
 
 
 def load_preset_file(path: str | Path) -> Preset:
@@ -478,11 +536,14 @@ def resolve_platform(preset: str = "paper", config: str | Path | None = None) ->
     base = get_preset(preset).platform
     if config is None:
         return base
-    overrides = load_config(config)
-    flat = base.to_flat()
-    n = base.n_modes
+    doc = validate(OverrideSchema, read_toml(Path(config), ConfigError, "config file"),
+                   str(config), OverrideError)
+    overrides = doc.flat()
+    flat = without_modes_beyond(base.to_flat(), doc.n_modes)
+    n = base.n_modes if doc.n_modes is None else doc.n_modes
+    known = set(flat) | {f"{p}{i + 1}" for p in ("w", "xi", "phi") for i in range(n)}
     for k in overrides:
-        if k not in flat and k not in ("floors", "floor_names"):
+        if k not in known and k not in ("floors", "floor_names"):
             if k.startswith(("w", "xi", "phi")) and k[-1:].isdigit():
                 raise ParameterError(
                     f"{k}: unknown parameter (preset {preset!r} has {n} modes)"
