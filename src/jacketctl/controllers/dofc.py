@@ -44,7 +44,7 @@ import numpy as np
 from ..io.quiet import solver_output_to_stderr
 from ..synthesis.designs import LoopDesign
 from .base import ControllerLaw
-from .linear import coordinate_scales, hinf_norm
+from .linear import coordinate_scales, hinf_norm, pole_radius_for
 
 __all__ = ["DOFCDesign", "design_dofc", "check_dofc", "displacement_outputs"]
 
@@ -102,13 +102,15 @@ def _synthesis_lmi(As, B2, B1, C1, D12, C2, D21, X, Y, Ah, Bh, Ch, g, blk):
 
 
 def design_dofc(platform, u_ref: float = 5e4, y_ref: float = 0.1, noise: float = 1e-5,
-                pole_radius: float | None = 30.0, solver: str = "CLARABEL",
+                pole_radius: float | str | None = "auto", solver: str = "CLARABEL",
                 name: str = "DOFC") -> DOFCDesign:
     """Full-order H-infinity output feedback on the displacements (module docstring).
 
     u_ref (N), y_ref (m): the force and floor scales of z; noise (m per unit w): sensor
     noise level relative to the wave input (regularises the estimator); pole_radius
-    (rad/s): closed-loop poles in |s| < r. Raises RuntimeError without a certified point.
+    (rad/s): closed-loop poles in |s| < r ("auto":
+    :func:`jacketctl.controllers.linear.pole_radius_for`, 30 rad/s for the paper's modes).
+    Raises RuntimeError without a certified point.
     """
     import cvxpy as cp
 
@@ -132,6 +134,8 @@ def design_dofc(platform, u_ref: float = 5e4, y_ref: float = 0.1, noise: float =
     eps = 1e-6
     XY = cp.bmat([[Y, I], [I, X]])
     cons = [0.5 * (M + M.T) << -eps * np.eye(M.shape[0]), 0.5 * (XY + XY.T) >> eps * np.eye(2 * n)]
+    if pole_radius == "auto":
+        pole_radius = pole_radius_for(A)
     if pole_radius is not None:
         r = float(pole_radius)
         Phi = cp.bmat([[As @ Y + B2s @ Ch, As], [Ah, X @ As + Bh @ C2s]])

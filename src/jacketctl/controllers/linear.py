@@ -40,6 +40,8 @@ __all__ = [
     "bare_matrices",
     "bryson_weights",
     "coordinate_scales",
+    "pole_radius_for",
+    "DEFAULT_POLE_RADIUS",
     "design_lqr",
     "hinf_norm",
     "HinfSFDesign",
@@ -227,14 +229,28 @@ def check_hinf_sf(A, B, D, Cz, du, X, W, gamma, margin_rtol: float = 1e-8
     return bool(ok), float(ev[-1])
 
 
-def design_hinf_sf(A, B, D, Cz, u_ref: float = 5e4, *, pole_radius: float | None = 30.0,
+#: Closed-loop pole radius (rad/s) of the LMI designs for the paper's modes (w2 = 10.9 rad/s).
+DEFAULT_POLE_RADIUS = 30.0
+
+
+def pole_radius_for(A) -> float:
+    """The pole-disk radius (rad/s) of the LMI designs for plant ``A`` (n x n):
+    :data:`DEFAULT_POLE_RADIUS`, or 1.5 x the fastest open-loop mode |s| when a platform's
+    modes reach beyond it (N modes; a disk that excludes an open-loop mode the actuator
+    cannot move is infeasible). 30 rad/s for the paper's 2-mode model."""
+    fastest = float(np.max(np.abs(np.linalg.eigvals(np.asarray(A, dtype=float)))))
+    return max(DEFAULT_POLE_RADIUS, 1.5 * fastest)
+
+
+def design_hinf_sf(A, B, D, Cz, u_ref: float = 5e4, *,
+                   pole_radius: float | str | None = "auto",
                    solver: str = "CLARABEL", name: str = "Hinf-SF") -> HinfSFDesign:
     """H-infinity state feedback from f (through D) to z = [Cz x; u / u_ref] (module doc).
 
     Cz (nz, n): performance outputs (e.g. :func:`performance_output`); u_ref (N): force
-    scale; pole_radius (rad/s): closed-loop poles kept in |s| < pole_radius (None: no
-    constraint; see the comment in the code). The state is rescaled for the solver
-    (x = T xs, T = diag of the inverse row
+    scale; pole_radius (rad/s): closed-loop poles kept in |s| < pole_radius ("auto":
+    :func:`pole_radius_for`; None: no constraint; see the comment in the code). The state
+    is rescaled for the solver (x = T xs, T = diag of the inverse row
     norms of Cz's pattern) and the input by a power of two; the certificate is checked in
     the original coordinates. Raises RuntimeError if the solver returns no certified point.
     """
@@ -265,6 +281,8 @@ def design_hinf_sf(A, B, D, Cz, u_ref: float = 5e4, *, pole_radius: float | None
     eps = 1e-6
     m = M.shape[0]
     cons = [0.5 * (M + M.T) << -eps * np.eye(m), X >> eps * np.eye(n)]
+    if pole_radius == "auto":
+        pole_radius = pole_radius_for(A)
     if pole_radius is not None:
         # Closed-loop poles in the disk |s| < r (Chilali & Gahinet, IEEE TAC 41 (1996)):
         # [[-r X, A X + B W], [*, -r X]] < 0. Without it the optimum is a high-gain, stiff

@@ -59,7 +59,7 @@ from ..controllers.predictor import (
     simulate_predictor_batch,
 )
 from ..controllers.sliding import design_ismc, matched_force_peak
-from ..io.gains import parse_gain
+from ..io.gains import NAMED_GAINS, parse_gain
 from ..io.jsonsafe import jsonable
 from ..io.tables import flat_rows, frame
 from ..model.presets import get_preset
@@ -102,9 +102,20 @@ def design_controllers(preset, log: Callable[[str], None] = lambda m: None) -> l
 
     add(passive(P.n_states), notes="TMD attached, u = 0 (the source's 'no control')")
     add(passive(P.n_states, name="bare"), plant_=bare_matrices(P), notes="TMD removed")
-    add(state_feedback(parse_gain("paper-sfc"), name="SFC (published)",
-                       reference="Zhang, Hu & Tang (2012), LMI (8)"),
-        notes="the source's printed gain")
+    if P.n_states == len(NAMED_GAINS["paper-sfc"]):
+        Ks = parse_gain("paper-sfc")
+        add(state_feedback(Ks, name="SFC (published)",
+                           reference="Zhang, Hu & Tang (2012), LMI (8)"),
+            notes="the source's printed gain")
+    else:
+        # the printed gain is for the 2-mode paper model: design LMI (8) for these N modes
+        from ..synthesis.sfc import design_sfc
+
+        Ks = np.asarray(design_sfc(A, B, D, preset.mu).gain, dtype=float)
+        add(state_feedback(Ks, name="SFC (LMI (8))",
+                           reference="LMI (8), Proposition 1, designed for this platform"),
+            notes=f"designed for the preset's {P.n_modes} modes (the published gain is for "
+            "the 2-mode paper model)")
     Q, R = bryson_weights(P)
     add(design_lqr(A, B, Q, R), notes="Bryson: floors 0.1 m, velocities w1 x 0.1 m/s, 5e4 N")
     hin = design_hinf_sf(A, B, D, performance_output(P))
@@ -128,7 +139,6 @@ def design_controllers(preset, log: Callable[[str], None] = lambda m: None) -> l
     add(nlc, notes=f"rho {rho:.4g} N, k {nlc.info['k']:.4g}, phi {nlc.boundary:.4g}")
     # Predictor feedback (controllers.predictor) on the published SFC gain: with the delay
     # known (h = tau in each run) and with a fixed assumed delay (mismatch elsewhere).
-    Ks = parse_gain("paper-sfc")
     out.append({"law": PredictorController(Ks, 0.0, A, B, name="Predictor SFC (h = tau)"),
                 "plant": plant, "delay_margin_s": None, "linearised_margin_s": None,
                 "certified": None, "matched": True,
