@@ -116,3 +116,16 @@ def test_compare_designs_for_four_modes(capsys):
     names = {r["controller"] for r in d["rows"]}
     assert "SFC (LMI (8))" in names and "SFC (published)" not in names
     assert all(not r["diverged"] for r in d["rows"] if r["controller"] != "bare")
+
+
+def test_sea_force_takes_the_presets_four_mode_jacket(capsys):
+    pre = get_preset(P4)
+    loop = ClosedLoop(pre, np.zeros(N_STATES), 0.0)
+    own = loop.simulate(3.0, force="sea:jonswap:hs=2:tp=8:seed=3")
+    named = loop.simulate(3.0, force=f"sea:jonswap:hs=2:tp=8:seed=3:{DATA / 'jacket4.toml'}")
+    assert own.f.shape[1] == 4
+    np.testing.assert_array_equal(own.f, named.f)
+    # the packaged 2-mode jacket cannot load four modes: said in one line
+    code, out, err = run(capsys, "simulate", "--preset", "paper", "--gain", "paper-sfc",
+                         "--tau", "0", "--force", f"sea:jonswap:hs=2:tp=8:{DATA / 'jacket4.toml'}")
+    assert code == 2 and err.count("\n") == 1

@@ -38,7 +38,7 @@ from .platform import ParameterError, Platform
 __all__ = ["Preset", "PRESETS", "get_preset", "load_config", "resolve_platform", "ConfigError",
            "load_preset_file", "preset_from_dict", "is_preset_file", "PRESET_SCHEMA",
            "force_from_spec", "PresetFileSchema", "OverrideSchema", "WaveSettings",
-           "OverrideError", "WAVE_KEYS"]
+           "OverrideError", "WAVE_KEYS", "with_preset_jacket", "without_modes_beyond"]
 
 
 class ConfigError(ValueError):
@@ -168,7 +168,9 @@ def force_from_spec(spec, platform: Platform, preset: Preset | None = None):
         (:meth:`Preset.wave_force`, its Morison constants and jacket description; no preset:
         the packaged jacket description, the ``paper`` preset's wave); any other spec string
         as :func:`jacketctl.model.forces.parse_force` reads it (``harmonic:AMP:FREQ:MODE``,
-        ``wave:...``, ``sea:...``); a ``ForceModel`` is checked against the N modes and
+        ``wave:...``, ``sea:...``; these take the preset's jacket description when they
+        name no FILE, :func:`with_preset_jacket`); a ``ForceModel`` is checked against the N
+        modes and
         returned as is.
     platform : Platform
         The platform the force acts on (its ``phi`` scales the wave force's mode shapes).
@@ -195,7 +197,22 @@ def force_from_spec(spec, platform: Platform, preset: Preset | None = None):
     if not isinstance(spec, str):
         raise ForceError(f"force: expected a ForceModel, a spec string or None, got "
                          f"{type(spec).__name__}")
-    return parse_force(spec, platform.n_modes)
+    return parse_force(with_preset_jacket(spec, preset), platform.n_modes)
+
+
+def with_preset_jacket(spec: str, preset: Preset | None) -> str:
+    """``spec`` with the preset's jacket description (``[wave] source``) as its FILE when a
+    ``wave:...`` or ``sea:...`` spec names none: an N-mode preset's seas load its own N mode
+    shapes, not the packaged 2-mode jacket. Unchanged otherwise."""
+    source = None if preset is None else preset.wave_source()
+    parts = spec.strip().split(":")
+    kind = parts[0].strip()
+    if source is None or kind not in ("wave", "sea") or (kind == "wave" and len(parts) == 1):
+        return spec
+    head = 2 if kind == "sea" else 1  # sea:SPECTRUM:..., wave:...
+    if len(parts) < head or any("=" not in p for p in parts[head:]):
+        return spec  # a FILE is named (or the spec is malformed: parse_force says so)
+    return ":".join([*parts[:head], source, *parts[head:]])
 
 
 def is_preset_file(name: str) -> bool:
