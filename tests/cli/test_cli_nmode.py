@@ -2,6 +2,7 @@
 on tests/_data/platform4.toml (model, design sfc --save, margin, verify, certify, design
 ddsfc, simulate with a harmonic and the wave force, compare)."""
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -129,3 +130,46 @@ def test_sea_force_takes_the_presets_four_mode_jacket(capsys):
     code, out, err = run(capsys, "simulate", "--preset", "paper", "--gain", "paper-sfc",
                          "--tau", "0", "--force", f"sea:jonswap:hs=2:tp=8:{DATA / 'jacket4.toml'}")
     assert code == 2 and err.count("\n") == 1
+
+
+# ---------------------------------------------------------------- platform import
+TMD = ["--mT", "469.483", "--wT", "1.818", "--xiT", "0.15"]
+
+
+def test_platform_import_writes_a_preset_that_runs(capsys, tmp_path):
+    out = tmp_path / "my-platform.toml"
+    d = run_json(capsys, "platform", "import", str(DATA / "modes4.csv"), "--out", str(out),
+                 *TMD)
+    assert d["n_modes"] == 4 and d["floor_names"] == ["floor1", "deck"]
+    assert d["jacket"] == str(tmp_path / "my-platform-jacket.toml")
+    plat = get_preset(str(out)).platform
+    # mass normalisation: psi(tmd) = -1.0 with modal mass 84250 kg -> phi1 = -1/sqrt(84250)
+    assert plat.phi[0] == pytest.approx(-1.0 / 84250.0**0.5, rel=1e-15)
+    assert plat.phi[3] == pytest.approx(0.8 / 95000.0**0.5, rel=1e-15)
+    assert plat.KT == pytest.approx(469.483 * 1.818**2, rel=1e-15)
+    m = run_json(capsys, "model", "--preset", str(out))
+    assert len(m["A"]) == 10
+    (s,) = run_json(capsys, "simulate", "--preset", str(out), "--gain", ",".join(["0"] * 10),
+                    "--tau", "0", "--force", "wave", "--duration", "2")
+    assert not s["diverged"] and s["floors_pp_m"][1] > 0
+    # an existing file is not overwritten silently
+    code, _, err = run(capsys, "platform", "import", str(DATA / "modes4.csv"), "--out",
+                       str(out), *TMD)
+    assert code == 2 and "exists" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("csv,needle", [
+    ("mode,omega_rad_s,damping,floor:a\n1,2.0,0.01,0.1\n", "missing node"),
+    ("mode,omega_rad_s,damping,tmd\n1,9.0,0.01,0.1\n2,2.0,0.01,0.1\n", "modes out of order"),
+    ("mode,omega_rad_s,damping,tmd\n1,2.0,0.01,0.1\n2,9.0,0.01\n", "3 values for 4 columns"),
+])
+def test_platform_import_errors_exit_2_one_line(capsys, tmp_path, csv, needle):
+    f = tmp_path / "m.csv"
+    f.write_text(csv)
+    out = tmp_path / "p.toml"
+    code, stdout, err = run(capsys, "platform", "import", str(f), "--out", str(out), *TMD)
+    assert code == 2 and stdout == "" and err.count("\n") == 1 and needle in err
+    assert not out.exists()
+    code, stdout, _ = run(capsys, "platform", "import", str(f), "--out", str(out), *TMD,
+                          "--json")
+    assert code == 2 and needle in json.loads(stdout)["error"]

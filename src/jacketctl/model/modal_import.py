@@ -1,0 +1,250 @@
+"""Modal data from a structural model (FE program) into a preset file (docs/platform.md).
+
+The generic CSV format, one row per mode, one column per quantity or node::
+
+    mode,omega_rad_s,damping,modal_mass_kg,tmd@91.44,floor:floor1,floor:deck,leg@0,leg@38.1,leg@76.2
+    1,1.818,0.005,84250.0,-1.0,-0.9,-1.0,0.0,-0.21,-0.62
+    2,10.8683,0.005,84250.0,1.0,0.35,1.0,0.0,0.55,0.71
+
+- ``mode``: 1, 2, ..., N in this order (the modes of the structural model, ascending
+  frequency);
+- ``omega_rad_s`` (rad/s) or ``frequency_hz`` (Hz, converted w = 2 pi f): natural frequency;
+- ``damping``: damping ratio (-);
+- ``modal_mass_kg`` (optional): the generalised mass m_i = psi_i^T M psi_i (kg) of the shape
+  as given; the shapes are mass-normalised on import, phi_i = psi_i / sqrt(m_i) (without the
+  column they are taken as mass-normalised already, units 1/sqrt(kg));
+- node columns: ``tmd`` or ``tmd@Z`` (the TMD attachment, required; Z its height above the
+  seabed, m), ``floor:NAME`` (an output floor), ``leg@Z`` (a submerged leg node at height
+  Z m above the seabed, for the wave force's mode shapes).
+
+Lines starting with ``#`` and blank lines are skipped. Errors are one-line
+:class:`ModalImportError` (a ``ValueError``) naming the file, the line and the column.
+
+With leg nodes, :func:`jacket_document` gives a jacket description (the layout of
+``data/jacket_paper.toml``) whose mode shapes are the imported ones (``shape = "table"``
+at the leg heights and the TMD), its wave and Morison constants taken from a template.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .platform import Platform
+
+__all__ = ["ModalImportError", "ModalData", "read_modes_csv", "parse_modes_csv",
+           "preset_document", "jacket_document", "MODES_SCHEMA"]
+
+#: Format name of the modal CSV (docs/platform.md); a ``# jacketctl.modes/1`` first line is
+#: optional.
+MODES_SCHEMA = "jacketctl.modes/1"
+
+
+class ModalImportError(ValueError):
+    """A modal data file that is missing, malformed or inconsistent (one line)."""
+
+
+@dataclass(frozen=True)
+class ModalData:
+    """Imported modes, shapes mass-normalised (SI units).
+
+    Attributes
+    ----------
+    w, xi : (N,) natural frequencies (rad/s) and damping ratios (-)
+    phi : (N,) mass-normalised shape values at the TMD attachment (1/sqrt(kg)), eq. (1)
+    floors : {name: (N,)} mass-normalised shape values at the floors
+    legs : ((Z, (N,)), ...) submerged leg nodes: height above the seabed (m), shape values
+    tmd_elevation : TMD height above the seabed, m (None when the file does not say)
+    modal_mass : (N,) generalised masses of the shapes as given (kg; 1.0 when none given)
+    """
+
+    w: tuple[float, ...]
+    xi: tuple[float, ...]
+    phi: tuple[float, ...]
+    floors: dict[str, tuple[float, ...]]
+    legs: tuple[tuple[float, tuple[float, ...]], ...]
+    tmd_elevation: float | None
+    modal_mass: tuple[float, ...]
+
+    @property
+    def n_modes(self) -> int:
+        return len(self.w)
+
+    def platform(self, *, mT: float, wT: float, xiT: float, KT: float | None = None,
+                 CT: float | None = None) -> Platform:
+        """The :class:`Platform` of these modes with a TMD of mass mT (kg), frequency wT
+        (rad/s), damping ratio xiT; KT (N/m), CT (N s/m) default to the consistent
+        mT wT^2 and 2 xiT wT mT."""
+        KT = mT * wT**2 if KT is None else KT
+        CT = 2.0 * xiT * wT * mT if CT is None else CT
+        names = tuple(self.floors)
+        return Platform(w=self.w, xi=self.xi, phi=self.phi, wT=wT, xiT=xiT, mT=mT, KT=KT,
+                        CT=CT, floors=tuple(self.floors[n] for n in names), floor_names=names)
+
+
+def _num(text: str, where: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise ModalImportError(f"{where}: expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise ModalImportError(f"{where}: expected a finite number, got {text!r}")
+    return v
+
+
+def _height(col: str, src: str) -> float:
+    z = _num(col.split("@", 1)[1], f"{src}: column {col!r}: height after '@'")
+    if z < 0:
+        raise ModalImportError(f"{src}: column {col!r}: height must be >= 0 m above the "
+                               f"seabed, got {z:g}")
+    return z
+
+
+def parse_modes_csv(text: str, src: str = "<csv>") -> ModalData:
+    """:class:`ModalData` from the CSV text (module docstring). ``src`` names it in errors."""
+    lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines())
+             if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise ModalImportError(f"{src}: no header line (expected mode,omega_rad_s,damping,...)")
+    rows = list(csv.reader([ln for _, ln in lines]))
+    header = [h.strip() for h in rows[0]]
+    if len(set(header)) != len(header):
+        dup = next(h for h in header if header.count(h) > 1)
+        raise ModalImportError(f"{src}: column {dup!r} given twice")
+    known = {"mode", "omega_rad_s", "frequency_hz", "damping", "modal_mass_kg"}
+    for h in header:
+        if h not in known and not (h == "tmd" or h.startswith(("tmd@", "floor:", "leg@"))):
+            raise ModalImportError(
+                f"{src}: column {h!r}: unknown (known: {', '.join(sorted(known))}, tmd[@Z], "
+                "floor:NAME, leg@Z)")
+    for need in ("mode", "damping"):
+        if need not in header:
+            raise ModalImportError(f"{src}: missing column {need!r}")
+    freq = [h for h in header if h in ("omega_rad_s", "frequency_hz")]
+    if len(freq) != 1:
+        raise ModalImportError(f"{src}: give exactly one of the columns omega_rad_s, "
+                               f"frequency_hz (got {len(freq)})")
+    tmd = [h for h in header if h == "tmd" or h.startswith("tmd@")]
+    if len(tmd) != 1:
+        raise ModalImportError(f"{src}: missing node: the TMD attachment (a column tmd or "
+                               "tmd@Z)" if not tmd else f"{src}: more than one tmd column")
+    floors = [h for h in header if h.startswith("floor:")]
+    for h in floors:
+        if not h[len("floor:"):]:
+            raise ModalImportError(f"{src}: column {h!r}: floor name missing (floor:NAME)")
+    legs = sorted((h for h in header if h.startswith("leg@")), key=lambda h: _height(h, src))
+    tmd_z = _height(tmd[0], src) if "@" in tmd[0] else None
+    if legs and tmd_z is None:
+        raise ModalImportError(f"{src}: leg nodes need the TMD's height: name its column "
+                               "tmd@Z (Z in m above the seabed)")
+    data = rows[1:]
+    if not data:
+        raise ModalImportError(f"{src}: no mode rows")
+    values: list[dict[str, float]] = []
+    for (line, _), row in zip(lines[1:], data, strict=True):
+        if len(row) != len(header):
+            raise ModalImportError(f"{src}: line {line}: {len(row)} values for "
+                                   f"{len(header)} columns")
+        values.append({h: _num(v.strip(), f"{src}: line {line}, column {h!r}")
+                       for h, v in zip(header, row, strict=True)})
+    for k, (v, (line, _)) in enumerate(zip(values, lines[1:], strict=True)):
+        if v["mode"] != k + 1:
+            raise ModalImportError(f"{src}: line {line}: modes out of order: expected mode "
+                                   f"{k + 1}, got {v['mode']:g} (modes 1..N, one row each)")
+    w = [v["omega_rad_s"] if freq[0] == "omega_rad_s" else 2.0 * math.pi * v["frequency_hz"]
+         for v in values]
+    for k in range(len(w)):
+        line = lines[k + 1][0]
+        if w[k] <= 0:
+            raise ModalImportError(f"{src}: line {line}: {freq[0]} must be > 0, got "
+                                   f"{values[k][freq[0]]:g}")
+        if k and w[k] < w[k - 1]:
+            raise ModalImportError(f"{src}: line {line}: modes out of order: mode {k + 1}'s "
+                                   f"frequency {w[k]:g} rad/s is below mode {k}'s "
+                                   f"{w[k - 1]:g} rad/s (list the modes by ascending "
+                                   "frequency)")
+        if values[k]["damping"] < 0:
+            raise ModalImportError(f"{src}: line {line}: damping must be >= 0, got "
+                                   f"{values[k]['damping']:g}")
+    if "modal_mass_kg" in header:
+        mass = [v["modal_mass_kg"] for v in values]
+        for k, m in enumerate(mass):
+            if m <= 0:
+                raise ModalImportError(f"{src}: line {lines[k + 1][0]}: modal_mass_kg must "
+                                       f"be > 0, got {m:g}")
+    else:
+        mass = [1.0] * len(values)
+    scale = [1.0 / math.sqrt(m) for m in mass]  # phi = psi / sqrt(m): mass-normalised
+
+    def shape(col: str) -> tuple[float, ...]:
+        return tuple(v[col] * s for v, s in zip(values, scale, strict=True))
+
+    return ModalData(
+        w=tuple(w), xi=tuple(v["damping"] for v in values), phi=shape(tmd[0]),
+        floors={h[len("floor:"):]: shape(h) for h in floors},
+        legs=tuple((_height(h, src), shape(h)) for h in legs),
+        tmd_elevation=tmd_z, modal_mass=tuple(mass))
+
+
+def read_modes_csv(path: str | Path) -> ModalData:
+    """:func:`parse_modes_csv` of a file; a missing file is a :class:`ModalImportError`."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise ModalImportError(f"modal data file not found: {p}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ModalImportError(f"cannot read modal data file {p}: {e}") from None
+    return parse_modes_csv(text, str(p))
+
+
+def preset_document(modes: ModalData, platform: Platform, *, name: str, duration_s: float,
+                    mu: float, source: str | None = None,
+                    description: str = "") -> dict[str, Any]:
+    """The preset file layout (``jacketctl.preset/1``, docs/presets.md) of an imported
+    platform: ``base = "none"``, the N-mode list form of ``[platform]``, and ``[wave] source``
+    when a jacket description was written (``source``, relative to the preset file)."""
+    plat: dict[str, Any] = {"w": list(platform.w), "xi": list(platform.xi),
+                            "phi": list(platform.phi), "wT": platform.wT,
+                            "xiT": platform.xiT, "mT": platform.mT, "KT": platform.KT,
+                            "CT": platform.CT}
+    if modes.floors:
+        plat["floors"] = [list(r) for r in platform.floors]
+        plat["floor_names"] = list(platform.floor_names)
+    doc: dict[str, Any] = {"schema": "jacketctl.preset/1", "name": name, "base": "none",
+                           "description": description, "duration_s": float(duration_s),
+                           "mu": float(mu), "platform": plat}
+    if source is not None:
+        doc["wave"] = {"source": source}
+    return doc
+
+
+def jacket_document(modes: ModalData, template: dict[str, Any]) -> dict[str, Any]:
+    """A jacket description (layout of ``data/jacket_paper.toml``) with the imported mode
+    shapes: each mode a ``"table"`` shape at the leg nodes and the TMD (psi = 0 added at
+    the seabed when the lowest node is above it), ``phi_tmd`` its TMD value; ``[wave]`` and
+    ``[jacket]`` (diameter, cd, cm, legs) from ``template`` (a parsed description),
+    ``tmd_elevation`` from the modal file. Needs leg nodes and the TMD height."""
+    if not modes.legs or modes.tmd_elevation is None:
+        raise ModalImportError("a jacket description needs leg@Z columns and tmd@Z")
+    pts: dict[float, tuple[float, ...]] = {z: v for z, v in modes.legs}
+    if modes.tmd_elevation in pts and pts[modes.tmd_elevation] != modes.phi:
+        raise ModalImportError(f"leg@{modes.tmd_elevation:g} and tmd@{modes.tmd_elevation:g} "
+                               "disagree")
+    pts[modes.tmd_elevation] = modes.phi
+    if 0.0 not in pts:
+        pts[0.0] = (0.0,) * modes.n_modes  # clamped at the seabed
+    zs = sorted(pts)
+    if zs[-1] > modes.tmd_elevation:
+        raise ModalImportError(f"leg node at {zs[-1]:g} m above the TMD "
+                               f"({modes.tmd_elevation:g} m)")
+    jacket = {k: v for k, v in template["jacket"].items()}
+    jacket["tmd_elevation"] = modes.tmd_elevation
+    doc: dict[str, Any] = {"schema": "jacketctl.jacket/1", "wave": dict(template["wave"]),
+                           "jacket": jacket}
+    doc["modes"] = [{"shape": "table", "s": zs, "values": [pts[z][i] for z in zs],
+                     "phi_tmd": modes.phi[i]} for i in range(modes.n_modes)]
+    return doc
