@@ -221,3 +221,34 @@ def test_huge_mismatch_is_a_short_percentage():
         msgs = p.check_consistency()
     assert len(msgs) == 2 and "by 4.69e+10 %" in msgs[0]
     assert all(len(m) < 120 for m in msgs) and len(str(rec[0].message)) < 120
+
+
+# ------------------------------------------------------------ N modes (issue 12)
+@settings(max_examples=30, deadline=None)
+@given(n=st.integers(1, 6), seed=st.integers(0, 2**31 - 1))
+def test_n_modes_energy_balance_and_decoupling(n, seed):
+    """For any N: the TMD's spring and damper act on the relative motion only (A's rows
+    obey the same projections as eq. (1)), and with the TMD detached (phi = 0) the modes
+    are the N uncoupled oscillators: eigenvalues -xi w +- j w sqrt(1 - xi^2)."""
+    rng = np.random.default_rng(seed)
+    w = np.sort(rng.uniform(0.5, 50.0, n))
+    xi = rng.uniform(0.001, 0.2, n)
+    phi = rng.uniform(-5e-3, 5e-3, n)
+    p = Platform(w=tuple(w), xi=tuple(xi), phi=tuple(phi), wT=1.8, xiT=0.1, mT=400.0,
+                 KT=400.0 * 1.8**2, CT=2 * 0.1 * 1.8 * 400.0)
+    A, B, D = p.matrices()
+    assert A.shape == (2 * n + 2, 2 * n + 2) and D.shape == (2 * n + 2, n)
+    s = p.stroke_vector()
+    # a rigid relative motion: the structure at the TMD moves with the TMD -> no TMD force
+    x = np.zeros(2 * n + 2)
+    x[0:2 * n:2] = rng.normal(size=n)
+    x[2 * n] = phi @ x[0:2 * n:2]
+    assert abs(s @ x) < 1e-15 * max(1.0, np.abs(x).max())
+    np.testing.assert_allclose(A[2 * n + 1] @ x, 0.0, atol=1e-12)
+    np.testing.assert_allclose((A @ x)[1:2 * n:2], -(w**2) * x[0:2 * n:2], rtol=1e-10)
+    q = p.replace(phi=(0.0,) * n, KT=p.KT, CT=p.CT)
+    ev = np.linalg.eigvals(q.matrices()[0])
+    want = np.concatenate([-xi * w + 1j * w * np.sqrt(1 - xi**2),
+                           -xi * w - 1j * w * np.sqrt(1 - xi**2)])
+    for z in want:
+        assert np.min(np.abs(ev - z)) < 1e-8 * abs(z)
