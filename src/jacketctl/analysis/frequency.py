@@ -1,0 +1,479 @@
+"""Exact frequency responses and H-infinity norms of the delayed closed loop.
+
+Conventions (docs/frequency.md): the plant of eq. (3), x' = A x + B u(t - tau) + D f, with
+the control law u = +K x (no minus sign), so the loop transfer is
+
+    L(s) = K (sI - A)^{-1} B                                  (critical point +1)
+
+and the closed loop's characteristic function is det(sI - A) (1 - L(s) e^{-s tau}) (see
+:mod:`jacketctl.analysis.margin`). The delay enters exactly, as e^{-j w tau}: no Pade
+approximation anywhere.
+
+Closed-loop responses to a harmonic modal force f = F e^{j w t} (F (N,), units of f in
+eq. (3)) with a frequency-dependent gain row k(j w) (u = k X in the Laplace domain)::
+
+    X = (j w I - A - B e^{-j w tau} k(j w))^{-1} D F          (n x N per unit F)
+
+* ``floors``  y = C X (m per unit f), C = ``platform.output_matrix()``;
+* ``accel``   absolute floor accelerations (m/s^2 per unit f). The base is fixed, so absolute
+  equals relative. C reads displacement states only (C B = 0, C D = 0, checked), so
+  y' = C x' = C A x and y'' = C A x' = C A (A x + B u(t - tau) + D f): the rows C A (A X +
+  B U + D F). In steady state this equals -w^2 C X (tests check both);
+* ``control`` the force as applied, u(t - tau): U = e^{-j w tau} k X (N per unit f);
+* ``stroke``  TMD stroke zT - xd = s X (m per unit f).
+
+The gain row k(j w) is K for a static gain, the augmented Ka of a dynamic LTI law
+(:func:`frequency_response_loop`, state X = [x; xc], the delay on the actuator channel) and,
+for the predictor u = K [e^{A h} x + int_{t-h}^t e^{A (t - s)} B u(s) ds] (assumed delay h),
+the Laplace transform of the law (zero initial data):
+
+    U (1 - K int_0^h e^{A th} B e^{-s th} d th) = K e^{A h} X,
+    int_0^h e^{(A - sI) th} d th = (sI - A)^{-1} (I - e^{A h} e^{-s h}),
+
+so k(s) = K e^{A h} / F(s), F(s) = 1 - L0(s) + e^{-s h} L1(s), L0 = K (sI - A)^{-1} B,
+L1 = K (sI - A)^{-1} e^{A h} B; det(sI - A - B e^{-s tau} k) F = det(sI - A) (F - e^{-s
+tau} L1), the predictor's characteristic function (P2) of
+:mod:`jacketctl.controllers.predictor`.
+
+The H-infinity norm (:func:`peak_gains`) of each SISO channel and the largest singular value
+of each MIMO block (one output group, all force inputs) is the peak over 0 <= w <= w_max of
+a fine log-spaced sweep plus the frequencies of the rightmost characteristic roots and the
+poles, each local maximum refined by bounded Brent search: no sweep point exceeds the
+reported peak. An unstable loop has no norm (``None``).
+
+Only numpy and scipy are imported (scipy.optimize inside the refinement): this module backs
+a light CLI command. It takes matrices, not controller objects.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from ..io.tables import frame
+from .margin import characteristic_roots, loop_stability
+
+__all__ = [
+    "OUTPUT_GROUPS",
+    "FrequencyResponse",
+    "ChannelPeak",
+    "HinfNorms",
+    "loop_transfer",
+    "default_band",
+    "frequency_response",
+    "frequency_response_loop",
+    "frequency_response_predictor",
+    "predictor_gain_row",
+    "augmented_loop",
+    "peak_gains",
+    "hinf_norms",
+    "hinf_norms_loop",
+    "hinf_norms_predictor",
+]
+
+#: The output groups, in this order; their names are the key stems of the time-domain
+#: metrics (``floors``, ``control``, ``stroke``) plus ``accel``.
+OUTPUT_GROUPS = ("floors", "accel", "control", "stroke")
+
+#: Points of the log-spaced sweep of :func:`peak_gains` (before refinement).
+DEFAULT_POINTS = 4000
+
+
+def _as_omega(omega) -> np.ndarray:
+    w = np.atleast_1d(np.asarray(omega, dtype=float)).reshape(-1)
+    if not np.all(np.isfinite(w)) or np.any(w < 0.0):
+        raise ValueError("omega: frequencies must be finite and >= 0 rad/s")
+    return w
+
+
+def _tau(tau) -> float:
+    t = float(tau)
+    if not (math.isfinite(t) and t >= 0.0):
+        raise ValueError(f"tau: must be a finite delay >= 0 s, got {tau!r}")
+    return t
+
+
+def loop_transfer(A, B, K, omega) -> np.ndarray:
+    """L(j w) = K (j w I - A)^{-1} B (complex, shape (m,)) at the frequencies ``omega``
+    (rad/s, (m,)); A (n, n), B (n,), K (n,). The delay-free loop: the delay multiplies it by
+    e^{-j w tau} (critical point +1)."""
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float).reshape(-1)
+    K = np.asarray(K, dtype=float).reshape(-1)
+    w = _as_omega(omega)
+    n = A.shape[0]
+    out = np.empty(w.size, dtype=complex)
+    for i, wi in enumerate(w):
+        out[i] = K @ np.linalg.solve(1j * wi * np.eye(n) - A, B.astype(complex))
+    return out
+
+
+def default_band(A) -> tuple[float, float]:
+    """(w_min, w_max), rad/s, of the default sweep: two decades below the slowest and two
+    above the fastest oscillation (or decay rate) of A."""
+    ev = np.linalg.eigvals(np.asarray(A, dtype=float))
+    mags = np.abs(ev)
+    mags = mags[mags > 0]
+    if mags.size == 0:
+        return 1e-3, 1e3
+    return float(1e-2 * mags.min()), float(1e2 * mags.max())
+
+
+@dataclass(frozen=True)
+class FrequencyResponse:
+    """Closed-loop frequency responses at one delay (module docstring).
+
+    Attributes
+    ----------
+    omega : (m,) frequencies, rad/s
+    tau : delay, s
+    groups : dict group -> (m, p, N) complex array, p outputs of the group (``floors``:
+        n_out, ``accel``: n_out, ``control``: 1, ``stroke``: 1), N force inputs; units per
+        unit modal force (m, m/s^2, N, m)
+    output_names : dict group -> (p,) names, e.g. ``floors[0]`` (0-based like the JSON lists)
+    input_names : (N,) ``f1`` .. ``fN`` (the modal force components, as in the run tables)
+    """
+
+    omega: np.ndarray
+    tau: float
+    groups: dict
+    output_names: dict
+    input_names: tuple[str, ...]
+
+    def channels(self) -> dict[str, np.ndarray]:
+        """Every SISO channel: name ``"<output><-<input>"`` (e.g. ``"floors[0]<-f1"``,
+        ``"control<-f2"``) -> (m,) complex response."""
+        out: dict[str, np.ndarray] = {}
+        for g, H in self.groups.items():
+            for i, oname in enumerate(self.output_names[g]):
+                for j, iname in enumerate(self.input_names):
+                    out[f"{oname}<-{iname}"] = H[:, i, j]
+        return out
+
+    def blocks(self) -> dict[str, np.ndarray]:
+        """Every MIMO block (a group, all inputs): ``"<group><-f"`` -> (m, p, N)."""
+        return {f"{g}<-f": H for g, H in self.groups.items()}
+
+    def to_dataframe(self):
+        """Long table, one row per frequency and SISO channel: ``omega_rad_s``,
+        ``channel``, ``output``, ``input``, ``re``, ``im``, ``gain`` (|H|, the output's unit
+        per unit force), ``phase_rad``. Raises
+        :class:`jacketctl.io.tables.PandasMissingError` without pandas."""
+        rows = []
+        for name, h in self.channels().items():
+            out, inp = name.split("<-")
+            for w, z in zip(self.omega, h, strict=True):
+                rows.append({"omega_rad_s": float(w), "channel": name, "output": out,
+                             "input": inp, "re": float(z.real), "im": float(z.imag),
+                             "gain": float(abs(z)), "phase_rad": float(np.angle(z))})
+        return frame(rows, ["omega_rad_s", "channel", "output", "input", "re", "im", "gain",
+                            "phase_rad"])
+
+
+def _outputs(outputs: Sequence[str] | None) -> tuple[str, ...]:
+    if outputs is None:
+        return OUTPUT_GROUPS
+    outs = tuple(outputs)
+    bad = [o for o in outs if o not in OUTPUT_GROUPS]
+    if bad or not outs:
+        raise ValueError(f"outputs: choose from {', '.join(OUTPUT_GROUPS)}, got "
+                         f"{', '.join(bad) or 'none'}")
+    return tuple(g for g in OUTPUT_GROUPS if g in outs)  # canonical order
+
+
+def _response(A, B, D, gain_row: Callable[[float], np.ndarray], tau: float, omega, C, s,
+              outputs) -> FrequencyResponse:
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    B = np.asarray(B, dtype=float).reshape(n)
+    D = np.asarray(D, dtype=float).reshape(n, -1)
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    s = np.asarray(s, dtype=float).reshape(-1)
+    if C.shape[1] != n or s.size != n:
+        raise ValueError(f"C and s: expected {n} columns, got {C.shape} and {s.shape}")
+    tau = _tau(tau)
+    w = _as_omega(omega)
+    groups = _outputs(outputs)
+    if "accel" in groups and (np.any(C @ B) or np.any(C @ D)):
+        raise ValueError("accel: C must read displacement states only (C B = 0, C D = 0)")
+    Cv = C @ A  # y' = C A x (velocity rows)
+    m, N, p = w.size, D.shape[1], C.shape[0]
+    res = {g: np.empty((m, p if g in ("floors", "accel") else 1, N), dtype=complex)
+           for g in groups}
+    eye = np.eye(n)
+    for i, wi in enumerate(w):
+        k = np.asarray(gain_row(wi), dtype=complex).reshape(n)
+        ed = np.exp(-1j * wi * tau)
+        X = np.linalg.solve(1j * wi * eye - A - ed * np.outer(B, k), D.astype(complex))
+        U = ed * (k @ X)  # (N,) applied force u(t - tau)
+        if "floors" in res:
+            res["floors"][i] = C @ X
+        if "accel" in res:
+            res["accel"][i] = Cv @ (A @ X + np.outer(B, U) + D)
+        if "control" in res:
+            res["control"][i, 0] = U
+        if "stroke" in res:
+            res["stroke"][i, 0] = s @ X
+    names = {"floors": tuple(f"floors[{j}]" for j in range(p)),
+             "accel": tuple(f"accel[{j}]" for j in range(p)),
+             "control": ("control",), "stroke": ("stroke",)}
+    return FrequencyResponse(omega=w, tau=tau, groups=res,
+                             output_names={g: names[g] for g in groups},
+                             input_names=tuple(f"f{j + 1}" for j in range(N)))
+
+
+def frequency_response(A, B, D, K, tau: float, omega, *, C, s,
+                       outputs: Sequence[str] | None = None) -> FrequencyResponse:
+    """Closed-loop responses of x' = A x + B K x(t - tau) + D f at ``omega`` (rad/s, (m,)).
+
+    A (n, n), B (n,), D (n, N), K (n,) (u = +K x, N per unit state; zeros: the uncontrolled
+    structure), tau (s, >= 0); C (n_out, n) floor displacements, s (n,) stroke;
+    ``outputs`` a subset of :data:`OUTPUT_GROUPS` (default all). Exact in the delay.
+    """
+    K = np.asarray(K, dtype=float).reshape(-1)
+    return _response(A, B, D, lambda w: K, tau, omega, C, s, outputs)
+
+
+def augmented_loop(A, B, D, Cy, Ac, Bc, Cc, Dc):
+    """(Aa, Ba, Da, Ka) of a dynamic LTI law in X = [x; xc] (as
+    :func:`jacketctl.analysis.margin.delay_analysis_loop`): measurements y = Cy x (p, n),
+    xc' = Ac xc + Bc y, u_c = Cc xc + Dc y; the plant receives u_c(t - tau)."""
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    B = np.asarray(B, dtype=float).reshape(n)
+    D = np.asarray(D, dtype=float).reshape(n, -1)
+    Cy = np.atleast_2d(np.asarray(Cy, dtype=float))
+    p = Cy.shape[0]
+    if Cy.shape[1] != n:
+        raise ValueError(f"Cy must have {n} columns, got shape {Cy.shape}")
+    Ac = np.atleast_2d(np.asarray(Ac, dtype=float)) if np.size(Ac) else np.zeros((0, 0))
+    nc = Ac.shape[0]
+    if Ac.shape != (nc, nc):
+        raise ValueError(f"Ac must be square, got shape {Ac.shape}")
+    Bc = np.asarray(Bc, dtype=float).reshape(nc, p)
+    Cc = np.asarray(Cc, dtype=float).reshape(nc)
+    Dc = np.asarray(Dc, dtype=float).reshape(p)
+    Aa = np.zeros((n + nc, n + nc))
+    Aa[:n, :n] = A
+    Aa[n:, :n] = Bc @ Cy
+    Aa[n:, n:] = Ac
+    Ba = np.concatenate([B, np.zeros(nc)])
+    Da = np.vstack([D, np.zeros((nc, D.shape[1]))])
+    Ka = np.concatenate([Dc @ Cy, Cc])
+    return Aa, Ba, Da, Ka
+
+
+def frequency_response_loop(A, B, D, Cy, Ac, Bc, Cc, Dc, tau: float, omega, *, C, s,
+                            outputs: Sequence[str] | None = None) -> FrequencyResponse:
+    """Closed-loop responses of the plant under a dynamic LTI law with the delay on the
+    actuator channel (:func:`augmented_loop`); C (n_out, n), s (n,) of the plant. Shapes and
+    units otherwise as :func:`frequency_response`."""
+    Aa, Ba, Da, Ka = augmented_loop(A, B, D, Cy, Ac, Bc, Cc, Dc)
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    extra = Aa.shape[0] - C.shape[1]
+    Cp = np.hstack([C, np.zeros((C.shape[0], extra))])
+    sp = np.concatenate([np.asarray(s, dtype=float).reshape(-1), np.zeros(extra)])
+    return _response(Aa, Ba, Da, lambda w: Ka, tau, omega, Cp, sp, outputs)
+
+
+def predictor_gain_row(A, B, K, h: float) -> Callable[[float], np.ndarray]:
+    """w -> k(j w) = K e^{A h} / F(j w) of the predictor with assumed delay h (module
+    docstring); A (n, n), B (n,), K (n,)."""
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    B = np.asarray(B, dtype=float).reshape(n)
+    K = np.asarray(K, dtype=float).reshape(n)
+    h = _tau(h)
+    eA = sla.expm(A * h)
+    Kp = K @ eA
+    eB = eA @ B
+
+    def row(w: float) -> np.ndarray:
+        r = np.linalg.solve(1j * w * np.eye(n) - A, np.column_stack([B, eB]).astype(complex))
+        F = 1.0 - K @ r[:, 0] + np.exp(-1j * w * h) * (K @ r[:, 1])
+        return Kp / F
+
+    return row
+
+
+def frequency_response_predictor(A, B, D, K, h: float, tau: float, omega, *, C, s,
+                                 outputs: Sequence[str] | None = None) -> FrequencyResponse:
+    """Closed-loop responses under the predictor (assumed delay h, s) with the true delay tau
+    (s): the exact transfer k(s) = K e^{A h} / F(s) (module docstring). Shapes as
+    :func:`frequency_response`. Stability is the caller's to check
+    (:func:`jacketctl.controllers.mismatch_analysis`)."""
+    return _response(A, B, D, predictor_gain_row(A, B, K, h), tau, omega, C, s, outputs)
+
+
+@dataclass(frozen=True)
+class ChannelPeak:
+    """Peak of one channel: ``peak_gain`` (|H| of a SISO channel, sigma_max of a block; the
+    output's unit per unit force) at ``peak_omega`` (rad/s); both None when unstable."""
+
+    peak_gain: float | None
+    peak_omega: float | None
+
+
+@dataclass(frozen=True)
+class HinfNorms:
+    """H-infinity norms at one delay.
+
+    Attributes
+    ----------
+    tau : delay, s
+    stable : the closed loop is exponentially stable at tau (else every peak is None)
+    peaks : dict channel -> :class:`ChannelPeak` (SISO names as
+        :meth:`FrequencyResponse.channels`, blocks ``"<group><-f"``)
+    band : (w_min, w_max), rad/s, of the sweep (0 is also evaluated)
+    """
+
+    tau: float
+    stable: bool
+    peaks: dict
+    band: tuple[float, float]
+
+    def to_dataframe(self):
+        """One row per channel: ``channel``, ``peak_gain``, ``peak_omega_rad_s``, ``stable``.
+        Raises :class:`jacketctl.io.tables.PandasMissingError` without pandas."""
+        return frame([{"channel": k, "peak_gain": v.peak_gain,
+                       "peak_omega_rad_s": v.peak_omega, "stable": self.stable}
+                      for k, v in self.peaks.items()],
+                     ["channel", "peak_gain", "peak_omega_rad_s", "stable"])
+
+
+def _sigma_max(M: np.ndarray) -> np.ndarray:
+    """(m,) largest singular value of each (p, N) slice of M (m, p, N)."""
+    return np.linalg.svd(M, compute_uv=False)[:, 0]
+
+
+def peak_gains(evaluate: Callable[[np.ndarray], FrequencyResponse], *, band: tuple[float, float],
+               stable: bool, tau: float, points: int = DEFAULT_POINTS,
+               hints: Sequence[float] = ()) -> HinfNorms:
+    """Peak gains of every SISO channel and MIMO block of ``evaluate(omega)``.
+
+    A sweep of ``points`` log-spaced frequencies over ``band`` (rad/s), plus 0, the ``hints``
+    (e.g. the frequencies of the rightmost characteristic roots) and 1e-3-relative points
+    around each hint; every local maximum of the sweep within a factor 2 of the channel's
+    largest is refined by bounded Brent search between its neighbours (xatol 1e-12 relative),
+    and the largest value seen is reported. ``stable`` False: every peak is None.
+    """
+    from scipy.optimize import minimize_scalar  # heavy: only when a norm is computed
+
+    lo, hi = band
+    if not (0.0 < lo < hi and math.isfinite(hi)):
+        raise ValueError(f"band: need 0 < w_min < w_max, got {band}")
+    if int(points) < 16:
+        raise ValueError("points: at least 16")
+    w = np.geomspace(lo, hi, int(points))
+    hs = [x for x in hints if math.isfinite(x) and lo < x < hi]
+    extra = [x * f for x in hs for f in (1 - 1e-3, 1.0, 1 + 1e-3)]
+    w = np.unique(np.concatenate([[0.0], w, extra]))
+    probe = evaluate(w[:1])
+    names = list(probe.channels()) + list(probe.blocks())
+    if not stable:
+        return HinfNorms(tau=tau, stable=False, band=(lo, hi),
+                         peaks={k: ChannelPeak(None, None) for k in names})
+    frf = evaluate(w)
+    curves: dict[str, np.ndarray] = {k: np.abs(v) for k, v in frf.channels().items()}
+    curves.update({k: _sigma_max(v) for k, v in frf.blocks().items()})
+
+    def value(name: str, x: float) -> float:
+        r = evaluate(np.array([x]))
+        if name in r.channels():
+            return float(abs(r.channels()[name][0]))
+        return float(_sigma_max(r.blocks()[name])[0])
+
+    peaks: dict[str, ChannelPeak] = {}
+    for name in names:
+        g = curves[name]
+        best_i = int(np.argmax(g))
+        best_g, best_w = float(g[best_i]), float(w[best_i])
+        if best_g > 0.0:
+            interior = np.flatnonzero((g[1:-1] >= g[:-2]) & (g[1:-1] >= g[2:])) + 1
+            for i in interior:
+                if g[i] < 0.5 * best_g:
+                    continue
+                a, b = float(w[i - 1]), float(w[i + 1])
+                r = minimize_scalar(lambda x, nm=name: -value(nm, x), bounds=(a, b),
+                                    method="bounded",
+                                    options={"xatol": 1e-12 * b, "maxiter": 200})
+                gx = -float(r.fun)
+                if gx > best_g:
+                    best_g, best_w = gx, float(r.x)
+        peaks[name] = ChannelPeak(best_g, best_w)
+    return HinfNorms(tau=tau, stable=True, peaks=peaks, band=(lo, hi))
+
+
+def hinf_norms(A, B, D, K, tau: float, *, C, s, outputs: Sequence[str] | None = None,
+               band: tuple[float, float] | None = None, points: int = DEFAULT_POINTS
+               ) -> HinfNorms:
+    """H-infinity norms of the static-gain loop x' = A x + B K x(t - tau) + D f at ``tau``.
+
+    Stability from :func:`jacketctl.analysis.margin.loop_stability` (exact); the rightmost
+    characteristic roots' frequencies seed the sweep (:func:`peak_gains`). ``band``
+    default :func:`default_band` of A and A + B K. Shapes as :func:`frequency_response`.
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float).reshape(-1)
+    K = np.asarray(K, dtype=float).reshape(-1)
+    tau = _tau(tau)
+    stable = loop_stability(A, B, K, tau, root=False).stable
+    return _norms(A, B, K, tau, stable,
+                  lambda w: frequency_response(A, B, D, K, tau, w, C=C, s=s, outputs=outputs),
+                  band, points)
+
+
+def _norms(A, B, K, tau, stable, evaluate, band, points) -> HinfNorms:
+    hints: list[float] = []
+    if stable:
+        ev = np.linalg.eigvals(A + np.outer(B, K))
+        hints += [float(abs(z.imag)) for z in ev]
+        hints += [float(abs(z.imag)) for z in np.linalg.eigvals(A)]
+        try:
+            hints += [float(abs(z.imag)) for z in characteristic_roots(A, B, K, tau, n_roots=8)]
+        except (ValueError, np.linalg.LinAlgError):  # the sweep alone still applies
+            pass
+    if band is None:
+        b1, b2 = default_band(A), default_band(A + np.outer(B, K))
+        band = (min(b1[0], b2[0]), max(b1[1], b2[1]))
+    return peak_gains(evaluate, band=band, stable=stable, tau=tau, points=points, hints=hints)
+
+
+def hinf_norms_loop(A, B, D, Cy, Ac, Bc, Cc, Dc, tau: float, *, C, s,
+                    outputs: Sequence[str] | None = None,
+                    band: tuple[float, float] | None = None, points: int = DEFAULT_POINTS
+                    ) -> HinfNorms:
+    """As :func:`hinf_norms` for a dynamic LTI law (:func:`frequency_response_loop`); the
+    exact stability is that of the augmented realisation (Aa, Ba, Ka)."""
+    Aa, Ba, _, Ka = augmented_loop(A, B, D, Cy, Ac, Bc, Cc, Dc)
+    tau = _tau(tau)
+    stable = loop_stability(Aa, Ba, Ka, tau, root=False).stable
+    return _norms(Aa, Ba, Ka, tau, stable,
+                  lambda w: frequency_response_loop(A, B, D, Cy, Ac, Bc, Cc, Dc, tau, w, C=C,
+                                                    s=s, outputs=outputs), band, points)
+
+
+def hinf_norms_predictor(A, B, D, K, h: float, tau: float, *, stable: bool, C, s,
+                         outputs: Sequence[str] | None = None,
+                         band: tuple[float, float] | None = None,
+                         points: int = DEFAULT_POINTS) -> HinfNorms:
+    """As :func:`hinf_norms` for the predictor (assumed delay h, true delay tau, s);
+    ``stable`` is the caller's exact verdict (the predictor's characteristic function (P2),
+    :func:`jacketctl.controllers.mismatch_analysis`)."""
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float).reshape(-1)
+    K = np.asarray(K, dtype=float).reshape(-1)
+    tau = _tau(tau)
+    ev = np.linalg.eigvals(A + np.outer(B, K))
+    hints = [float(abs(z.imag)) for z in (*ev, *np.linalg.eigvals(A))]
+    if band is None:
+        b1, b2 = default_band(A), default_band(A + np.outer(B, K))
+        band = (min(b1[0], b2[0]), max(b1[1], b2[1]))
+    return peak_gains(
+        lambda w: frequency_response_predictor(A, B, D, K, h, tau, w, C=C, s=s,
+                                               outputs=outputs),
+        band=band, stable=bool(stable), tau=tau, points=points, hints=hints)
