@@ -240,6 +240,83 @@ class ClosedLoop:
         Cp = np.hstack([C, np.zeros((C.shape[0], extra))])
         return control.ss(A + np.outer(B, K), Dp, Cp, np.zeros((C.shape[0], D.shape[1])))
 
+    # ------------------------------------------------------------------ frequency domain
+    def _frequency_args(self):
+        """(kind, A, B, D, C, s) with kind "gain", "law" or "predictor"; one-line ValueError
+        for a switching law (no FRF)."""
+        A, B, D = self.platform.matrices()
+        C, s = self.platform.output_matrix(), self.platform.stroke_vector()
+        c = self.controller
+        if self._gain is not None:
+            return "gain", A, B, D, C, s
+        if isinstance(c, PredictorController):
+            return "predictor", A, B, D, C, s
+        if not c.is_linear:
+            raise ValueError(f"{c.name}: a switching/nonlinear law has no frequency response "
+                             "(use law.linearised() for its small-signal loop)")
+        return "law", A, B, D, C, s
+
+    def frequency_response(self, omega, outputs=None, inputs=None):
+        """Exact closed-loop frequency responses at ``tau`` (the delay as e^{-j w tau}).
+
+        :mod:`jacketctl.analysis.frequency`: from each modal force f_j to the floor
+        displacements (``floors``, m), absolute floor accelerations (``accel``, m/s^2), the
+        applied control force (``control``, N) and the TMD stroke (``stroke``, m), per unit
+        f. ``omega`` (m,) rad/s; ``outputs`` a subset of those groups (default all);
+        ``inputs`` 1-based force components to keep (default all). Returns a
+        :class:`~jacketctl.analysis.frequency.FrequencyResponse`. ValueError for ISMC/NLC.
+        """
+        from ..analysis import frequency as fr
+
+        kind, A, B, D, C, s = self._frequency_args()
+        D = self._select_inputs(D, inputs)
+        c = self.controller
+        if kind == "gain":
+            return fr.frequency_response(A, B, D, self._gain, self.tau, omega, C=C, s=s,
+                                         outputs=outputs)
+        if kind == "predictor":
+            return fr.frequency_response_predictor(A, B, D, c.gain, c.h, self.tau, omega,
+                                                   C=C, s=s, outputs=outputs)
+        return fr.frequency_response_loop(A, B, D, c.Cy, c.Ac, c.Bc, c.Cc, c.Dc, self.tau,
+                                          omega, C=C, s=s, outputs=outputs)
+
+    @staticmethod
+    def _select_inputs(D, inputs):
+        if inputs is None:
+            return D
+        idx = [int(i) for i in inputs]
+        if not idx or any(i < 1 or i > D.shape[1] for i in idx):
+            raise ValueError(f"inputs: 1-based force components 1..{D.shape[1]}, got {inputs}")
+        return D[:, [i - 1 for i in idx]]
+
+    def hinf_norm(self, outputs=None, inputs=None, points: int | None = None):
+        """H-infinity norms at ``tau`` of every SISO channel and MIMO block of
+        :meth:`frequency_response` (:class:`~jacketctl.analysis.frequency.HinfNorms`; peaks
+        None when the loop is unstable at ``tau``). A predictor's stability is its exact
+        :func:`~jacketctl.controllers.mismatch_analysis` interval."""
+        from ..analysis import frequency as fr
+
+        kind, A, B, D, C, s = self._frequency_args()
+        D = self._select_inputs(D, inputs)
+        c = self.controller
+        kw = {"C": C, "s": s, "outputs": outputs}
+        if points is not None:
+            kw["points"] = points
+        if kind == "gain":
+            return fr.hinf_norms(A, B, D, self._gain, self.tau, **kw)
+        if kind == "predictor":
+            from .predictor import mismatch_analysis
+
+            try:
+                res = mismatch_analysis(A, B, c.gain, c.h, tau_max=max(1.0, 2 * self.tau))
+                stable = any(a <= self.tau < b for a, b in res.stable_intervals) or (
+                    res.stable_range[0] <= self.tau < res.stable_range[1])
+            except ValueError:  # A + B K not Hurwitz: unstable at tau = h
+                stable = False
+            return fr.hinf_norms_predictor(A, B, D, c.gain, c.h, self.tau, stable=stable,
+                                           **kw)
+        return fr.hinf_norms_loop(A, B, D, c.Cy, c.Ac, c.Bc, c.Cc, c.Dc, self.tau, **kw)
+
     # ------------------------------------------------------------------ simulation
     def force(self, force: Any = None) -> ForceModel:
         """The force model of ``force`` for this platform: a ForceModel, a spec string
