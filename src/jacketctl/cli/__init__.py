@@ -37,6 +37,7 @@ from . import (
     compare,
     delays,
     design,
+    freq,
     margin,
     model,
     reproduce,
@@ -59,6 +60,7 @@ from .certify import cmd_certify
 from .compare import cmd_compare
 from .delays import cmd_delays
 from .design import cmd_design
+from .freq import cmd_freq
 from .margin import cmd_margin
 from .model import cmd_model
 from .reproduce import cmd_reproduce
@@ -69,7 +71,7 @@ from .verify import cmd_verify
 __all__ = ["SCHEMA", "BROKEN_PIPE_EXIT", "ComputationError", "UserError", "build_parser",
            "main", "cmd_calibrate", "cmd_certify", "cmd_compare", "cmd_delays", "cmd_design",
            "cmd_margin", "cmd_model", "cmd_reproduce", "cmd_simulate", "cmd_sweep",
-           "cmd_verify"]
+           "cmd_verify", "cmd_freq"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -97,6 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_parser(sub)
     sweep.add_parser(sub)
     compare.add_parser(sub)
+    freq.add_parser(sub)
     return parser
 
 
@@ -106,6 +109,7 @@ _COMMANDS = {"compare": cmd_compare,
              "calibrate": cmd_calibrate, "sweep": cmd_sweep}
 _COMMANDS["delays"] = cmd_delays
 _COMMANDS["certify"] = cmd_certify
+_COMMANDS["freq"] = cmd_freq
 
 
 def _user_error_types() -> tuple[type[BaseException], ...]:

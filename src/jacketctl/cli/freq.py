@@ -1,0 +1,269 @@
+"""``jacketctl freq``: exact frequency responses and H-infinity norms of the delayed closed
+loop u(t) = K x(t - tau) (:mod:`jacketctl.analysis.frequency`), the loop transfer's gain
+crossovers and the delay margin (:mod:`jacketctl.analysis.margin`), FRF tables and figures.
+
+Channel names (stable): ``"<output><-<input>"`` with outputs ``floors[i]``, ``accel[i]``
+(0-based, the order of ``floors_pp_m``), ``control``, ``stroke`` and inputs ``f1`` .. ``fN``
+(the modal force components); MIMO blocks ``"<group><-f"`` (largest singular value).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any
+
+from .args import UserError, add_common, load_platform, parse_floats, read_gain
+
+GROUPS = ("floors", "accel", "control", "stroke")
+
+
+def add_parser(sub: Any) -> None:
+    """``jacketctl freq``: its options."""
+    p = sub.add_parser("freq", help="exact closed-loop frequency responses and H-infinity "
+                       "norms with the delay e^{-j w tau}")
+    add_common(p)
+    p.add_argument("--gain", required=True, metavar="G",
+                   help="named gain (paper-sfc), TOML file with gain = [...], or 2N+2 numbers")
+    p.add_argument("--tau", required=True, metavar="T[,T2,...]",
+                   help="actuator delay(s), s (one result object per delay)")
+    p.add_argument("--outputs", default=",".join(GROUPS), metavar="LIST",
+                   help="output groups, comma-separated from floors,accel,control,stroke "
+                   "(default all)")
+    p.add_argument("--points", type=int, default=4000, metavar="N",
+                   help="log-spaced sweep points of the H-infinity search (default 4000; each "
+                   "local maximum is then refined)")
+    p.add_argument("--band", default=None, metavar="WMIN,WMAX",
+                   help="frequency band of the sweep, rad/s (default: two decades beyond the "
+                   "poles of A and A + B K)")
+    p.add_argument("--frf-points", type=int, default=400, metavar="N",
+                   help="log-spaced frequencies of the FRF tables and figures (default 400)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="write FRF tables (CSV, Parquet) and figures (PNG) into DIR")
+    p.add_argument("--inline-frf", action="store_true",
+                   help="also put the FRF arrays into the JSON (key frf)")
+
+
+def _outputs(text: str) -> list[str]:
+    outs = [o.strip() for o in text.split(",") if o.strip()]
+    bad = [o for o in outs if o not in GROUPS]
+    if bad or not outs:
+        raise UserError(f"--outputs: choose from {','.join(GROUPS)}, got {text!r}")
+    return [g for g in GROUPS if g in outs]
+
+
+def _finite(x: float) -> float | None:
+    return x if x is not None and math.isfinite(x) else None
+
+
+def cmd_freq(args) -> list[dict[str, Any]]:
+    import numpy as np
+
+    from ..analysis import frequency as fr
+    from ..analysis import margin as delay
+
+    _, plat, msgs = load_platform(args)
+    A, B, D = plat.matrices()
+    C, s = plat.output_matrix(), plat.stroke_vector()
+    K = np.asarray(read_gain(args.gain, plat.n_states), dtype=float)
+    taus = parse_floats(args.tau, "--tau")
+    if any(t < 0 for t in taus):
+        raise UserError(f"--tau: delays must be >= 0 s, got {args.tau}")
+    if len(set(taus)) != len(taus):
+        raise UserError(f"--tau: repeated delay in {args.tau}")
+    outputs = _outputs(args.outputs)
+    if args.points < 16 or args.points > 1_000_000:
+        raise UserError(f"--points: between 16 and 1000000, got {args.points}")
+    if args.frf_points < 2 or args.frf_points > 100_000:
+        raise UserError(f"--frf-points: between 2 and 100000, got {args.frf_points}")
+    if args.band is None:
+        b1, b2 = fr.default_band(A), fr.default_band(A + np.outer(B, K))
+        band = (min(b1[0], b2[0]), max(b1[1], b2[1]))
+    else:
+        lo, hi = parse_floats(args.band, "--band", 2)
+        if not 0 < lo < hi:
+            raise UserError(f"--band: need 0 < WMIN < WMAX rad/s, got {args.band}")
+        band = (lo, hi)
+    omega = np.geomspace(band[0], band[1], args.frf_points)
+    tau_max = max(taus) + 0.01
+    res = delay.delay_analysis(A, B, K, tau_max=tau_max, max_crossings=0)
+    out_dir = args.out
+    if out_dir is not None:
+        os.makedirs(out_dir, exist_ok=True)
+    objs: list[dict[str, Any]] = []
+    frfs = []
+    for tau in taus:
+        st = delay.loop_stability(A, B, K, tau, root=True)
+        norms = fr.hinf_norms(A, B, D, K, tau, C=C, s=s, outputs=outputs, band=band,
+                              points=args.points)
+        frf = fr.frequency_response(A, B, D, K, tau, omega, C=C, s=s, outputs=outputs)
+        frfs.append(frf)
+        z = st.rightmost_root
+        obj: dict[str, Any] = {
+            "tau_s": tau,
+            "stable": bool(st.stable),
+            "gain": K,
+            "outputs": outputs,
+            "hinf": {k: {"peak_gain": v.peak_gain, "peak_omega_rad_s": v.peak_omega}
+                     for k, v in norms.peaks.items()},
+            "loop": {"crossovers_rad_s": list(res.crossing_frequencies),
+                     "delay_margin_s": res.delay_margin,
+                     "stable_at_zero": res.stable_at_zero},
+            "rightmost_root": None if z is None else [z.real, z.imag],
+            "decay_rate_1_s": None if z is None else _finite(-z.real),
+            "band_rad_s": list(band),
+            "sweep_points": args.points,
+            "warnings": msgs,
+        }
+        if args.inline_frf:
+            obj["frf"] = {"omega_rad_s": frf.omega,
+                          "channels": {k: {"gain": np.abs(h), "phase_rad": np.angle(h)}
+                                       for k, h in frf.channels().items()}}
+        if out_dir is not None:
+            obj["files"] = _write_tables(frf, out_dir, tau)
+        objs.append(obj)
+    if out_dir is not None:
+        figs = _figures(A, B, D, K, C, s, taus, frfs, omega, outputs, res, out_dir)
+        for o in objs:
+            o["files"] = o.get("files", []) + figs
+    if not args.json:
+        for o in objs:
+            print(f"tau = {o['tau_s']:g} s: {'stable' if o['stable'] else 'UNSTABLE'}"
+                  + ("" if o["decay_rate_1_s"] is None
+                     else f", decay rate {o['decay_rate_1_s']:.4g} 1/s"))
+            for k, v in o["hinf"].items():
+                if v["peak_gain"] is None:
+                    print(f"  {k:16s} no H-infinity norm (unstable)")
+                else:
+                    print(f"  {k:16s} peak {v['peak_gain']:.6g} at {v['peak_omega_rad_s']:.6g}"
+                          " rad/s")
+        dm = res.delay_margin
+        print("gain crossovers |L(j w)| = 1 (rad/s): "
+              + (", ".join(f"{w:.6f}" for w in res.crossing_frequencies) or "none")
+              + "; delay margin " + ("none (delay-independent)" if dm is None
+                                     else f"{dm:.9f} s"))
+    return objs
+
+
+def _tag(tau: float) -> str:
+    return f"tau{tau:.6g}".replace(".", "p")
+
+
+def _write_tables(frf, out_dir: str, tau: float) -> list[str]:
+    """Wide table: omega_rad_s, then <channel>_gain and <channel>_phase_rad per channel."""
+    import numpy as np
+
+    cols = {"omega_rad_s": frf.omega}
+    for k, h in frf.channels().items():
+        cols[f"{k}_gain"] = np.abs(h)
+        cols[f"{k}_phase_rad"] = np.angle(h)
+    path = os.path.join(out_dir, f"frf_{_tag(tau)}.csv")
+    names = list(cols)
+    data = np.column_stack([cols[c] for c in names])
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(",".join(f'"{c}"' for c in names) + "\n")
+        for row in data:
+            fh.write(",".join(repr(float(v)) for v in row) + "\n")
+    files = [path]
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:  # Parquet is optional: the CSV carries the same numbers
+        return files
+    ppath = os.path.join(out_dir, f"frf_{_tag(tau)}.parquet")
+    pq.write_table(pa.table({c: cols[c] for c in names}), ppath)
+    return files + [ppath]
+
+
+def _figures(A, B, D, K, C, s, taus, frfs, omega, outputs, res, out_dir) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from ..analysis import frequency as fr
+    from ..analysis import margin as delay
+
+    files = []
+    L = fr.loop_transfer(A, B, K, omega)
+    # Bode of L: the delay multiplies L by e^{-j w tau}, a phase lag w tau (gain unchanged)
+    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+    ax1.loglog(omega, np.abs(L), color="k")
+    ax1.axhline(1.0, color="gray", ls=":")
+    for w in res.crossing_frequencies:
+        ax1.axvline(w, color="tab:red", ls="--", lw=0.8)
+    ax1.set_ylabel("|L(jw)|")
+    ax1.set_title("Loop transfer L = K (jwI - A)^-1 B (u = +K x, critical point +1)")
+    for tau in taus:
+        ph = np.unwrap(np.angle(L * np.exp(-1j * omega * tau)))
+        ax2.semilogx(omega, np.degrees(ph), label=f"arg L e^(-jw tau), tau = {tau:g} s")
+    ax2.semilogx(omega, -np.degrees(omega * max(taus)), ls=":", color="gray",
+                 label=f"delay phase lag -w tau, tau = {max(taus):g} s")
+    ax2.set_xlabel("w (rad/s)")
+    ax2.set_ylabel("phase (deg)")
+    ax2.legend(fontsize=7)
+    files.append(_save(fig, out_dir, "freq_bode.png"))
+    # Nyquist of L e^{-jw tau} with the unit circle and the critical point +1
+    fig, ax = plt.subplots(figsize=(6, 6))
+    th = np.linspace(0, 2 * np.pi, 400)
+    ax.plot(np.cos(th), np.sin(th), color="gray", ls=":", label="unit circle")
+    for tau in taus:
+        Ld = L * np.exp(-1j * omega * tau)
+        ax.plot(Ld.real, Ld.imag, label=f"tau = {tau:g} s")
+        ax.plot(Ld.real, -Ld.imag, color=ax.lines[-1].get_color(), alpha=0.3)
+    ax.plot([1.0], [0.0], "r+", ms=12, label="critical point +1")
+    r = 2.0 * max(1.0, float(np.max(np.abs(L))) if L.size else 1.0)
+    ax.set_xlim(-r, r)
+    ax.set_ylim(-r, r)
+    ax.set_aspect("equal")
+    ax.set_title("Nyquist of L(jw) e^(-jw tau)")
+    ax.legend(fontsize=7)
+    files.append(_save(fig, out_dir, "freq_nyquist.png"))
+    # closed-loop FRF magnitudes, controlled vs uncontrolled (K = 0), input f1
+    unc = fr.frequency_response(A, B, D, np.zeros_like(K), 0.0, omega, C=C, s=s,
+                                outputs=outputs)
+    names = [k for k in unc.channels() if k.endswith("<-f1") and not k.startswith("control")]
+    fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(7, 2.2 * len(names) + 1),
+                             squeeze=False)
+    for ax, nm in zip(axes[:, 0], names, strict=True):
+        ax.loglog(omega, np.abs(unc.channels()[nm]), color="k", ls="--", label="uncontrolled")
+        for tau, f in zip(taus, frfs, strict=True):
+            ax.loglog(omega, np.abs(f.channels()[nm]), label=f"controlled, tau = {tau:g} s")
+        ax.set_ylabel(f"|{nm}|", fontsize=8)
+    axes[0, 0].legend(fontsize=7)
+    axes[-1, 0].set_xlabel("w (rad/s)")
+    files.append(_save(fig, out_dir, "freq_frf.png"))
+    # rightmost characteristic roots against tau, with the exact stability switches
+    top = max(taus)
+    if res.delay_margin:
+        top = max(top, 1.5 * res.delay_margin)
+    top = top if top > 0 else 0.1
+    grid = np.linspace(0.0, top, 41)
+    full = delay.delay_analysis(A, B, K, tau_max=top, max_crossings=50)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for t in grid:
+        try:
+            z = delay.characteristic_roots(A, B, K, float(t), n_roots=4)
+        except ValueError:
+            continue
+        ax.plot([t] * len(z), z.real, "k.", ms=3)
+    for c in full.crossings:
+        ax.axvline(c.tau, color="tab:red" if c.direction == "destabilising" else "tab:green",
+                   ls="--", lw=0.8)
+    ax.axhline(0.0, color="gray", lw=0.8)
+    ax.set_xlabel("tau (s)")
+    ax.set_ylabel("Re s of the rightmost roots (1/s)")
+    ax.set_title("Root locus in the delay (dashed: exact stability switches)")
+    files.append(_save(fig, out_dir, "freq_roots.png"))
+    return files
+
+
+def _save(fig, out_dir: str, name: str) -> str:
+    import matplotlib.pyplot as plt
+
+    path = os.path.join(out_dir, name)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
