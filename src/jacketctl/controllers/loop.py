@@ -21,6 +21,7 @@ The designs of :mod:`jacketctl.synthesis` return this object from ``design.loop(
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -269,35 +270,47 @@ class ClosedLoop:
         from ..analysis import frequency as fr
 
         kind, A, B, D, C, s = self._frequency_args()
-        D = self._select_inputs(D, inputs)
+        D, names = self._select_inputs(D, inputs)
         c = self.controller
         if kind == "gain":
-            return fr.frequency_response(A, B, D, self._gain, self.tau, omega, C=C, s=s,
-                                         outputs=outputs)
-        if kind == "predictor":
-            return fr.frequency_response_predictor(A, B, D, c.gain, c.h, self.tau, omega,
-                                                   C=C, s=s, outputs=outputs)
-        return fr.frequency_response_loop(A, B, D, c.Cy, c.Ac, c.Bc, c.Cc, c.Dc, self.tau,
-                                          omega, C=C, s=s, outputs=outputs)
+            r = fr.frequency_response(A, B, D, self._gain, self.tau, omega, C=C, s=s,
+                                      outputs=outputs)
+        elif kind == "predictor":
+            r = fr.frequency_response_predictor(A, B, D, c.gain, c.h, self.tau, omega,
+                                                C=C, s=s, outputs=outputs)
+        else:
+            r = fr.frequency_response_loop(A, B, D, c.Cy, c.Ac, c.Bc, c.Cc, c.Dc, self.tau,
+                                           omega, C=C, s=s, outputs=outputs)
+        return dataclasses.replace(r, input_names=names)
 
     @staticmethod
     def _select_inputs(D, inputs):
-        if inputs is None:
-            return D
-        idx = [int(i) for i in inputs]
-        if not idx or any(i < 1 or i > D.shape[1] for i in idx):
-            raise ValueError(f"inputs: 1-based force components 1..{D.shape[1]}, got {inputs}")
-        return D[:, [i - 1 for i in idx]]
+        """(D with the chosen columns, their names f<j>, 1-based as the force's modes)."""
+        idx = list(range(1, D.shape[1] + 1)) if inputs is None else [int(i) for i in inputs]
+        if not idx or any(i < 1 or i > D.shape[1] for i in idx) or len(set(idx)) != len(idx):
+            raise ValueError(f"inputs: distinct 1-based force components 1..{D.shape[1]}, "
+                             f"got {inputs}")
+        return D[:, [i - 1 for i in idx]], tuple(f"f{i}" for i in idx)
 
     def hinf_norm(self, outputs=None, inputs=None, points: int | None = None):
         """H-infinity norms at ``tau`` of every SISO channel and MIMO block of
         :meth:`frequency_response` (:class:`~jacketctl.analysis.frequency.HinfNorms`; peaks
         None when the loop is unstable at ``tau``). A predictor's stability is its exact
         :func:`~jacketctl.controllers.mismatch_analysis` interval."""
-        from ..analysis import frequency as fr
 
         kind, A, B, D, C, s = self._frequency_args()
-        D = self._select_inputs(D, inputs)
+        D, names = self._select_inputs(D, inputs)
+        res = self._hinf(kind, A, B, D, C, s, outputs, points)
+        rename = {f"<-f{j + 1}": f"<-{nm}" for j, nm in enumerate(names)}
+        peaks = {}
+        for k, v in res.peaks.items():
+            stem, _, inp = k.partition("<-")
+            peaks[f"{stem}{rename.get('<-' + inp, '<-' + inp)}"] = v
+        return dataclasses.replace(res, peaks=peaks)
+
+    def _hinf(self, kind, A, B, D, C, s, outputs, points):
+        from ..analysis import frequency as fr
+
         c = self.controller
         kw = {"C": C, "s": s, "outputs": outputs}
         if points is not None:
