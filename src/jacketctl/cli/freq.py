@@ -239,7 +239,7 @@ def _figures(A, B, D, K, C, s, taus, frfs, omega, outputs, res, out_dir) -> list
     if res.delay_margin:
         top = max(top, 1.5 * res.delay_margin)
     top = top if top > 0 else 0.1
-    grid = np.linspace(0.0, top, 41)
+    grid = np.linspace(0.0, top, 31)
     full = delay.delay_analysis(A, B, K, tau_max=top, max_crossings=50)
     fig, ax = plt.subplots(figsize=(7, 4))
     for t in grid:
