@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis import frequency as fr
 from ..analysis.margin import (
     NotStabilisingError,
     characteristic_roots,
@@ -48,7 +49,13 @@ from .base import (
     state_feedback,
     state_labels,
 )
-from .predictor import PredictorController, PredictorRun, measure_predictor, simulate_predictor
+from .predictor import (
+    PredictorController,
+    PredictorRun,
+    measure_predictor,
+    mismatch_analysis,
+    simulate_predictor,
+)
 
 __all__ = ["ClosedLoop", "LoopResult", "PandasMissingError", "loop_from_design"]
 
@@ -267,8 +274,6 @@ class ClosedLoop:
         ``inputs`` 1-based force components to keep (default all). Returns a
         :class:`~jacketctl.analysis.frequency.FrequencyResponse`. ValueError for ISMC/NLC.
         """
-        from ..analysis import frequency as fr
-
         kind, A, B, D, C, s = self._frequency_args()
         D, names = self._select_inputs(D, inputs)
         c = self.controller
@@ -309,8 +314,6 @@ class ClosedLoop:
         return dataclasses.replace(res, peaks=peaks)
 
     def _hinf(self, kind, A, B, D, C, s, outputs, points):
-        from ..analysis import frequency as fr
-
         c = self.controller
         kw = {"C": C, "s": s, "outputs": outputs}
         if points is not None:
@@ -318,8 +321,6 @@ class ClosedLoop:
         if kind == "gain":
             return fr.hinf_norms(A, B, D, self._gain, self.tau, **kw)
         if kind == "predictor":
-            from .predictor import mismatch_analysis
-
             try:
                 res = mismatch_analysis(A, B, c.gain, c.h, tau_max=max(1.0, 2 * self.tau))
                 stable = any(a <= self.tau < b for a, b in res.stable_intervals) or (
