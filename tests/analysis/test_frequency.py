@@ -87,6 +87,20 @@ def test_no_finer_grid_point_exceeds_the_reported_peak(norms03):
         assert g.max() >= pk.peak_gain * (1 - 1e-3)  # and the peak is not inflated
 
 
+def test_refinement_recovers_the_peak_from_a_coarse_sweep():
+    # 64 sweep points, no hints: the Brent refinement, not the grid, must find the peak
+    def ev(w):
+        return fr.frequency_response(A, B, D, K, 0.03, w, C=C, s=S, outputs=["floors"])
+
+    band = (0.01, 1000.0)
+    nrm = fr.peak_gains(ev, band=band, stable=True, tau=0.03, points=64)
+    pk = nrm.peaks["floors[0]<-f1"]
+    w = np.linspace(0.8 * pk.peak_omega, 1.25 * pk.peak_omega, 40001)
+    g = np.abs(ev(w).channels()["floors[0]<-f1"])
+    assert g.max() <= pk.peak_gain * (1 + 1e-6)
+    assert g.max() >= pk.peak_gain * (1 - 1e-9)
+
+
 def _steady_amplitudes(run_floors, run_u, t, w, periods=5):
     T = 2 * np.pi / w
     m = t >= t[-1] - periods * T
@@ -113,6 +127,15 @@ def test_peak_gain_at_a_delay_matches_a_time_domain_run(tau):
     m = r.t >= r.t[-1] - 5 * T
     amp_a = (acc[m].max() - acc[m].min()) / 2
     assert amp_a == pytest.approx(abs(h.channels()["accel[0]<-f1"][0]), rel=0.01)
+    # a channel where the delay's phase matters: the control force's peak under mode 2
+    pk2 = fr.hinf_norms(A, B, D, K, tau, C=C, s=S, outputs=["control"],
+                        points=2000).peaks["control<-f2"]
+    w2 = pk2.peak_omega
+    assert w2 > 5.0
+    r2 = simulate(A, B, D, K, tau, duration=30.0 + 5 * 2 * np.pi / w2,
+                  force=f"harmonic:1.0:{w2!r}:2", dt=1e-3)
+    _, amp_u2 = _steady_amplitudes(r2.x[:, 0], r2.u, r2.t, w2)
+    assert amp_u2 == pytest.approx(pk2.peak_gain, rel=0.01)
 
 
 def test_unstable_delay_gives_no_norm():
