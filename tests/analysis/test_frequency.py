@@ -4,6 +4,8 @@ evaluation of the delay-free loop, and time-domain runs with a sinusoid at the p
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.linalg import expm
 
 from jacketctl.analysis import frequency as fr
@@ -215,3 +217,28 @@ def test_loop_transfer_and_dataframe():
         fr.frequency_response(A, B, D, K, 0.0, w, C=C, s=S, outputs=["bogus"])
     with pytest.raises(ValueError, match="omega"):
         fr.frequency_response(A, B, D, K, 0.0, [-1.0], C=C, s=S)
+
+
+def test_uncontrolled_norm_does_not_depend_on_the_delay():
+    # K = 0: the FRF is the open structure's whatever tau; the sweep at a long delay (where
+    # a hint equal to a pole up to rounding once gave a zero-width refinement bracket) must
+    # report the same peak as at tau = 0, and no finer grid point may exceed it
+    Z = np.zeros(6)
+    n0 = fr.hinf_norms(A, B, D, Z, 0.0, C=C, s=S, outputs=["floors"], points=500)
+    n1 = fr.hinf_norms(A, B, D, Z, 100.0, C=C, s=S, outputs=["floors"], points=500)
+    for k in n0.peaks:
+        assert n1.peaks[k].peak_gain == pytest.approx(n0.peaks[k].peak_gain, rel=1e-9)
+    pk = n1.peaks["floors<-f"]
+    w = np.linspace(0.99 * pk.peak_omega, 1.01 * pk.peak_omega, 20001)
+    g = np.linalg.svd(fr.frequency_response(A, B, D, Z, 100.0, w, C=C, s=S,
+                                            outputs=["floors"]).blocks()["floors<-f"],
+                      compute_uv=False)[:, 0]
+    assert g.max() <= pk.peak_gain * (1 + 1e-6)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(0.0, 5.0), st.sampled_from(["floors[0]<-f1", "floors[0]<-f2",
+                                                 "control<-f1", "control<-f2"]))
+def test_no_frequency_exceeds_the_peak(norms03, w, name):
+    r = fr.frequency_response(A, B, D, K, 0.03, [w], C=C, s=S, outputs=["floors", "control"])
+    assert abs(r.channels()[name][0]) <= norms03.peaks[name].peak_gain * (1 + 1e-9)

@@ -79,6 +79,9 @@ __all__ = [
 #: metrics (``floors``, ``control``, ``stroke``) plus ``accel``.
 OUTPUT_GROUPS = ("floors", "accel", "control", "stroke")
 
+#: Largest w tau (rad) for which the rightmost characteristic roots seed the sweep.
+_ROOT_REACH = 96.0
+
 #: Points of the log-spaced sweep of :func:`peak_gains` (before refinement).
 DEFAULT_POINTS = 4000
 
@@ -372,6 +375,10 @@ def peak_gains(evaluate: Callable[[np.ndarray], FrequencyResponse], *, band: tup
     hs = [x for x in hints if math.isfinite(x) and lo < x < hi]
     extra = [x * f for x in hs for f in (1 - 1e-3, 1.0, 1 + 1e-3)]
     w = np.unique(np.concatenate([[0.0], w, extra]))
+    # merge points closer than 1e-9 relative (a hint equal to a pole up to rounding): twin
+    # points would give a refinement bracket of zero width
+    keep = np.concatenate([[True], np.diff(w) > 1e-9 * w[1:]])
+    w = w[keep]
     probe = evaluate(w[:1])
     names = list(probe.channels()) + list(probe.blocks())
     if not stable:
@@ -432,11 +439,21 @@ def _norms(A, B, K, tau, stable, evaluate, band, points) -> HinfNorms:
     if stable:
         ev = np.linalg.eigvals(A + np.outer(B, K))
         hints += [float(abs(z.imag)) for z in ev]
-        hints += [float(abs(z.imag)) for z in np.linalg.eigvals(A)]
-        try:
-            hints += [float(abs(z.imag)) for z in characteristic_roots(A, B, K, tau, n_roots=8)]
-        except (ValueError, np.linalg.LinAlgError):  # the sweep alone still applies
-            pass
+        eA = np.linalg.eigvals(A)
+        hints += [float(abs(z.imag)) for z in eA]
+        # The rightmost roots seed the sweep where they are cheap and resolved: with K = 0
+        # they are eig(A); for long delays (w tau beyond the collocation's reach, as in
+        # margin.loop_stability) the sweep and refinement work alone.
+        w_top = float(max(np.max(np.abs(eA)), np.max(np.abs(ev))))
+        if np.any(K) and w_top * tau <= _ROOT_REACH:
+            try:
+                # fixed collocation, no Newton: a hint needs ~1e-3 (the refinement does
+                # the rest), and the adaptive, refined roots cost seconds at long delays
+                nodes = int(min(_ROOT_REACH, max(24.0, 2.0 * w_top * tau)))
+                hints += [float(abs(z.imag)) for z in characteristic_roots(
+                    A, B, K, tau, n_roots=8, n_nodes=nodes, refine=False)]
+            except (ValueError, np.linalg.LinAlgError):  # the sweep alone still applies
+                pass
     if band is None:
         b1, b2 = default_band(A), default_band(A + np.outer(B, K))
         band = (min(b1[0], b2[0]), max(b1[1], b2[1]))
