@@ -234,6 +234,15 @@ def test_uncontrolled_norm_does_not_depend_on_the_delay():
                                             outputs=["floors"]).blocks()["floors<-f"],
                       compute_uv=False)[:, 0]
     assert g.max() <= pk.peak_gain * (1 + 1e-6)
+    # hints equal to the poles up to rounding (as collocated roots are): still refined
+    poles = [abs(z.imag) for z in np.linalg.eigvals(A)]
+
+    def ev(x):
+        return fr.frequency_response(A, B, D, Z, 0.0, x, C=C, s=S, outputs=["floors"])
+
+    n2 = fr.peak_gains(ev, band=n0.band, stable=True, tau=0.0, points=500,
+                       hints=poles + [p * (1 + 4e-16) for p in poles])
+    assert n2.peaks["floors<-f"].peak_gain >= g.max() * (1 - 1e-9)
 
 
 @settings(max_examples=40, deadline=None)
