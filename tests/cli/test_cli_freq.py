@@ -40,6 +40,10 @@ def test_outputs_subset_and_inline_frf(capsys):
     frf = d["frf"]
     assert len(frf["omega_rad_s"]) == 40
     assert set(frf["channels"]) == {"control<-f1", "control<-f2", "stroke<-f1", "stroke<-f2"}
+    # unstable at 0.06 s: no steady state, so no FRF
+    (u,) = run_json(capsys, "freq", "--gain", "paper-sfc", "--tau", "0.06", "--inline-frf",
+                    "--outputs", "stroke", *FAST)
+    assert u["stable"] is False and u["frf"] is None
     # the inline FRF never exceeds the H-infinity peak
     g = np.array(frf["channels"]["stroke<-f1"]["gain"])
     assert g.max() <= d["hinf"]["stroke<-f1"]["peak_gain"] * (1 + 1e-9)
@@ -53,6 +57,9 @@ def test_out_writes_tables_and_figures(capsys, tmp_path):
     assert {"frf_tau0.csv", "frf_tau0p03.csv", "freq_bode.png", "freq_nyquist.png",
             "freq_frf.png", "freq_roots.png"} <= names
     assert all(str(out / n) in doc[0]["files"] for n in ("frf_tau0.csv", "freq_bode.png"))
+    un = run_json(capsys, "freq", "--gain", "paper-sfc", "--tau", "0.06", "--outputs",
+                  "floors", "--out", str(tmp_path / "un"), *FAST)
+    assert not any(f.endswith(".csv") for f in un[0]["files"])  # unstable: no FRF table
     with open(out / "frf_tau0p03.csv", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 40 and "floors[0]<-f1_gain" in rows[0]

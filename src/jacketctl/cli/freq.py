@@ -97,7 +97,7 @@ def cmd_freq(args) -> list[dict[str, Any]]:
         norms = fr.hinf_norms(A, B, D, K, tau, C=C, s=s, outputs=outputs, band=band,
                               points=args.points)
         frf = fr.frequency_response(A, B, D, K, tau, omega, C=C, s=s, outputs=outputs)
-        frfs.append(frf)
+        frfs.append(frf if st.stable else None)
         z = st.rightmost_root
         obj: dict[str, Any] = {
             "tau_s": tau,
@@ -115,12 +115,14 @@ def cmd_freq(args) -> list[dict[str, Any]]:
             "sweep_points": args.points,
             "warnings": msgs,
         }
+        # An unstable loop has no steady state: no FRF (null), no table, not in the figure.
         if args.inline_frf:
-            obj["frf"] = {"omega_rad_s": frf.omega,
-                          "channels": {k: {"gain": np.abs(h), "phase_rad": np.angle(h)}
-                                       for k, h in frf.channels().items()}}
+            obj["frf"] = None if not st.stable else {
+                "omega_rad_s": frf.omega,
+                "channels": {k: {"gain": np.abs(h), "phase_rad": np.angle(h)}
+                             for k, h in frf.channels().items()}}
         if out_dir is not None:
-            obj["files"] = _write_tables(frf, out_dir, tau)
+            obj["files"] = _write_tables(frf, out_dir, tau) if st.stable else []
         objs.append(obj)
     if out_dir is not None:
         figs = _figures(A, B, D, K, C, s, taus, frfs, omega, outputs, res, out_dir)
@@ -186,19 +188,23 @@ def _figures(A, B, D, K, C, s, taus, frfs, omega, outputs, res, out_dir) -> list
     from ..analysis import margin as delay
 
     files = []
-    L = fr.loop_transfer(A, B, K, omega)
+    unstable = [t for t, f in zip(taus, frfs, strict=True) if f is None]
+    # L on a dense grid of its own (the tables' grid may be coarse)
+    omega_l = np.geomspace(omega[0], omega[-1], 4000)
+    L = fr.loop_transfer(A, B, K, omega_l)
     # Bode of L: the delay multiplies L by e^{-j w tau}, a phase lag w tau (gain unchanged)
     fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
-    ax1.loglog(omega, np.abs(L), color="k")
+    ax1.loglog(omega_l, np.abs(L), color="k")
     ax1.axhline(1.0, color="gray", ls=":")
     for w in res.crossing_frequencies:
         ax1.axvline(w, color="tab:red", ls="--", lw=0.8)
+        ax2.axvline(w, color="tab:red", ls="--", lw=0.8)
     ax1.set_ylabel("|L(jw)|")
     ax1.set_title("Loop transfer L = K (jwI - A)^-1 B (u = +K x, critical point +1)")
     for tau in taus:
-        ph = np.unwrap(np.angle(L * np.exp(-1j * omega * tau)))
-        ax2.semilogx(omega, np.degrees(ph), label=f"arg L e^(-jw tau), tau = {tau:g} s")
-    ax2.semilogx(omega, -np.degrees(omega * max(taus)), ls=":", color="gray",
+        ph = np.unwrap(np.angle(L * np.exp(-1j * omega_l * tau)))
+        ax2.semilogx(omega_l, np.degrees(ph), label=f"arg L e^(-jw tau), tau = {tau:g} s")
+    ax2.semilogx(omega_l, -np.degrees(omega_l * max(taus)), ls=":", color="gray",
                  label=f"delay phase lag -w tau, tau = {max(taus):g} s")
     ax2.set_xlabel("w (rad/s)")
     ax2.set_ylabel("phase (deg)")
@@ -209,15 +215,15 @@ def _figures(A, B, D, K, C, s, taus, frfs, omega, outputs, res, out_dir) -> list
     th = np.linspace(0, 2 * np.pi, 400)
     ax.plot(np.cos(th), np.sin(th), color="gray", ls=":", label="unit circle")
     for tau in taus:
-        Ld = L * np.exp(-1j * omega * tau)
+        Ld = L * np.exp(-1j * omega_l * tau)
         ax.plot(Ld.real, Ld.imag, label=f"tau = {tau:g} s")
         ax.plot(Ld.real, -Ld.imag, color=ax.lines[-1].get_color(), alpha=0.3)
     ax.plot([1.0], [0.0], "r+", ms=12, label="critical point +1")
-    r = 2.0 * max(1.0, float(np.max(np.abs(L))) if L.size else 1.0)
-    ax.set_xlim(-r, r)
-    ax.set_ylim(-r, r)
+    # the region that decides stability: around the unit circle and +1 (|L| may be ~1e3)
+    ax.set_xlim(-3.0, 3.0)
+    ax.set_ylim(-3.0, 3.0)
     ax.set_aspect("equal")
-    ax.set_title("Nyquist of L(jw) e^(-jw tau)")
+    ax.set_title("Nyquist of L(jw) e^(-jw tau) (window |Re|, |Im| <= 3)")
     ax.legend(fontsize=7)
     files.append(_save(fig, out_dir, "freq_nyquist.png"))
     # closed-loop FRF magnitudes, controlled vs uncontrolled (K = 0), input f1
@@ -229,9 +235,14 @@ def _figures(A, B, D, K, C, s, taus, frfs, omega, outputs, res, out_dir) -> list
     for ax, nm in zip(axes[:, 0], names, strict=True):
         ax.loglog(omega, np.abs(unc.channels()[nm]), color="k", ls="--", label="uncontrolled")
         for tau, f in zip(taus, frfs, strict=True):
+            if f is None:  # unstable at this delay: no steady-state response
+                continue
             ax.loglog(omega, np.abs(f.channels()[nm]), label=f"controlled, tau = {tau:g} s")
         ax.set_ylabel(f"|{nm}|", fontsize=8)
     axes[0, 0].legend(fontsize=7)
+    if unstable:
+        axes[0, 0].set_title("unstable (no steady state, not shown): tau = "
+                             + ", ".join(f"{t:g}" for t in unstable) + " s", fontsize=8)
     axes[-1, 0].set_xlabel("w (rad/s)")
     files.append(_save(fig, out_dir, "freq_frf.png"))
     # rightmost characteristic roots against tau, with the exact stability switches
