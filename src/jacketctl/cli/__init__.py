@@ -37,6 +37,7 @@ from . import (
     compare,
     delays,
     design,
+    freq,
     margin,
     model,
     platform,
@@ -60,6 +61,7 @@ from .certify import cmd_certify
 from .compare import cmd_compare
 from .delays import cmd_delays
 from .design import cmd_design
+from .freq import cmd_freq
 from .margin import cmd_margin
 from .model import cmd_model
 from .platform import cmd_platform
@@ -71,7 +73,7 @@ from .verify import cmd_verify
 __all__ = ["SCHEMA", "BROKEN_PIPE_EXIT", "ComputationError", "UserError", "build_parser",
            "main", "cmd_calibrate", "cmd_certify", "cmd_compare", "cmd_delays", "cmd_design",
            "cmd_margin", "cmd_model", "cmd_reproduce", "cmd_simulate", "cmd_sweep",
-           "cmd_verify", "cmd_platform"]
+           "cmd_verify", "cmd_platform", "cmd_freq"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -100,6 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_parser(sub)
     compare.add_parser(sub)
     platform.add_parser(sub)
+    freq.add_parser(sub)
     return parser
 
 
@@ -110,6 +113,7 @@ _COMMANDS = {"compare": cmd_compare,
 _COMMANDS["delays"] = cmd_delays
 _COMMANDS["certify"] = cmd_certify
 _COMMANDS["platform"] = cmd_platform
+_COMMANDS["freq"] = cmd_freq
 
 
 def _user_error_types() -> tuple[type[BaseException], ...]:

@@ -21,12 +21,14 @@ The designs of :mod:`jacketctl.synthesis` return this object from ``design.loop(
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from ..analysis import frequency as fr
 from ..analysis.margin import (
     NotStabilisingError,
     characteristic_roots,
@@ -47,7 +49,13 @@ from .base import (
     state_feedback,
     state_labels,
 )
-from .predictor import PredictorController, PredictorRun, measure_predictor, simulate_predictor
+from .predictor import (
+    PredictorController,
+    PredictorRun,
+    measure_predictor,
+    mismatch_analysis,
+    simulate_predictor,
+)
 
 __all__ = ["ClosedLoop", "LoopResult", "PandasMissingError", "loop_from_design"]
 
@@ -239,6 +247,89 @@ class ClosedLoop:
         Dp = np.vstack([D, np.zeros((extra, D.shape[1]))])
         Cp = np.hstack([C, np.zeros((C.shape[0], extra))])
         return control.ss(A + np.outer(B, K), Dp, Cp, np.zeros((C.shape[0], D.shape[1])))
+
+    # ------------------------------------------------------------------ frequency domain
+    def _frequency_args(self):
+        """(kind, A, B, D, C, s) with kind "gain", "law" or "predictor"; one-line ValueError
+        for a switching law (no FRF)."""
+        A, B, D = self.platform.matrices()
+        C, s = self.platform.output_matrix(), self.platform.stroke_vector()
+        c = self.controller
+        if self._gain is not None:
+            return "gain", A, B, D, C, s
+        if isinstance(c, PredictorController):
+            return "predictor", A, B, D, C, s
+        if not c.is_linear:
+            raise ValueError(f"{c.name}: a switching/nonlinear law has no frequency response "
+                             "(use law.linearised() for its small-signal loop)")
+        return "law", A, B, D, C, s
+
+    def frequency_response(self, omega, outputs=None, inputs=None):
+        """Exact closed-loop frequency responses at ``tau`` (the delay as e^{-j w tau}).
+
+        :mod:`jacketctl.analysis.frequency`: from each modal force f_j to the floor
+        displacements (``floors``, m), absolute floor accelerations (``accel``, m/s^2), the
+        applied control force (``control``, N) and the TMD stroke (``stroke``, m), per unit
+        f. ``omega`` (m,) rad/s; ``outputs`` a subset of those groups (default all);
+        ``inputs`` 1-based force components to keep (default all). Returns a
+        :class:`~jacketctl.analysis.frequency.FrequencyResponse`. ValueError for ISMC/NLC.
+        """
+        kind, A, B, D, C, s = self._frequency_args()
+        D, names = self._select_inputs(D, inputs)
+        c = self.controller
+        if kind == "gain":
+            r = fr.frequency_response(A, B, D, self._gain, self.tau, omega, C=C, s=s,
+                                      outputs=outputs)
+        elif kind == "predictor":
+            r = fr.frequency_response_predictor(A, B, D, c.gain, c.h, self.tau, omega,
+                                                C=C, s=s, outputs=outputs)
+        else:
+            r = fr.frequency_response_loop(A, B, D, c.Cy, c.Ac, c.Bc, c.Cc, c.Dc, self.tau,
+                                           omega, C=C, s=s, outputs=outputs)
+        return dataclasses.replace(r, input_names=names)
+
+    @staticmethod
+    def _select_inputs(D, inputs):
+        """(D with the chosen columns, their names f<j>, 1-based as the force's modes)."""
+        idx = list(range(1, D.shape[1] + 1)) if inputs is None else [int(i) for i in inputs]
+        if not idx or any(i < 1 or i > D.shape[1] for i in idx) or len(set(idx)) != len(idx):
+            raise ValueError(f"inputs: distinct 1-based force components 1..{D.shape[1]}, "
+                             f"got {inputs}")
+        return D[:, [i - 1 for i in idx]], tuple(f"f{i}" for i in idx)
+
+    def hinf_norm(self, outputs=None, inputs=None, points: int | None = None):
+        """H-infinity norms at ``tau`` of every SISO channel and MIMO block of
+        :meth:`frequency_response` (:class:`~jacketctl.analysis.frequency.HinfNorms`; peaks
+        None when the loop is unstable at ``tau``). A predictor's stability is its exact
+        :func:`~jacketctl.controllers.mismatch_analysis` interval."""
+
+        kind, A, B, D, C, s = self._frequency_args()
+        D, names = self._select_inputs(D, inputs)
+        res = self._hinf(kind, A, B, D, C, s, outputs, points)
+        rename = {f"<-f{j + 1}": f"<-{nm}" for j, nm in enumerate(names)}
+        peaks = {}
+        for k, v in res.peaks.items():
+            stem, _, inp = k.partition("<-")
+            peaks[f"{stem}{rename.get('<-' + inp, '<-' + inp)}"] = v
+        return dataclasses.replace(res, peaks=peaks)
+
+    def _hinf(self, kind, A, B, D, C, s, outputs, points):
+        c = self.controller
+        kw = {"C": C, "s": s, "outputs": outputs}
+        if points is not None:
+            kw["points"] = points
+        if kind == "gain":
+            return fr.hinf_norms(A, B, D, self._gain, self.tau, **kw)
+        if kind == "predictor":
+            try:
+                res = mismatch_analysis(A, B, c.gain, c.h, tau_max=max(1.0, 2 * self.tau))
+                stable = any(a <= self.tau < b for a, b in res.stable_intervals) or (
+                    res.stable_range[0] <= self.tau < res.stable_range[1])
+            except ValueError:  # A + B K not Hurwitz: unstable at tau = h
+                stable = False
+            return fr.hinf_norms_predictor(A, B, D, c.gain, c.h, self.tau, stable=stable,
+                                           **kw)
+        return fr.hinf_norms_loop(A, B, D, c.Cy, c.Ac, c.Bc, c.Cc, c.Dc, self.tau, **kw)
 
     # ------------------------------------------------------------------ simulation
     def force(self, force: Any = None) -> ForceModel:
