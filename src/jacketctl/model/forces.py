@@ -27,6 +27,7 @@ This module imports only numpy (and :mod:`jacketctl.model.waves`, numpy + tomlli
 from __future__ import annotations
 
 import math
+from dataclasses import replace as _dc_replace
 
 import numpy as np
 
@@ -41,6 +42,7 @@ __all__ = [
     "MorisonWave",
     "IrregularWave",
     "parse_force",
+    "wet_model",
     "KIND_NONE",
     "KIND_HARMONIC",
     "KIND_MORISON",
@@ -188,7 +190,7 @@ class Harmonic(ForceModel):
 #: (mode shapes, floors, legs) lives in its TOML file.
 _WAVE_SPEC_KEYS = ("height", "depth", "wavenumber", "frequency", "current", "rho", "g",
                    "kinematics", "diameter", "cd", "cm", "tmd_elevation", "quadrature_points",
-                   "phi")
+                   "phi", "kinematics_above_swl")
 
 
 class MorisonWave(ForceModel):
@@ -223,7 +225,12 @@ class MorisonWave(ForceModel):
         self.wave = wave
         self.jacket = jacket
         self.source = None if source is None else str(source)
-        self._params = _waves.pack_params(wave, jacket)
+        check_wave = _waves.check_wave_steepness(wave, stacklevel=3)  # warns, never refuses
+        self.steepness_warning = check_wave
+        # Loading above the mean level is in the numpy reference only (evaluate()): no
+        # kernel parameters then, and params() says so.
+        self._params = (None if jacket.kinematics_above_swl != "none"
+                        else _waves.pack_params(wave, jacket))
 
     @classmethod
     def from_source(cls, source: str | None = None, **overrides) -> MorisonWave:
@@ -248,7 +255,23 @@ class MorisonWave(ForceModel):
         return force
 
     def params(self) -> np.ndarray:
+        if self._params is None:
+            raise ForceError(f"wave: kinematics_above_swl = "
+                             f"{self.jacket.kinematics_above_swl!r} is evaluated by the numpy "
+                             "reference only (MorisonWave.evaluate), not by the simulation "
+                             "kernel; use 'none' to simulate")
         return self._params.copy()
+
+    def __eq__(self, other: object) -> bool:
+        if self._params is None or getattr(other, "_params", 0) is None:
+            return (type(other) is type(self) and self.wave == other.wave  # type: ignore
+                    and self.jacket == other.jacket)  # type: ignore[attr-defined]
+        return super().__eq__(other)
+
+    def __hash__(self) -> int:
+        if self._params is None:
+            return hash((type(self).__name__, self.wave, self.jacket))
+        return super().__hash__()
 
     def evaluate(self, t, x) -> np.ndarray:
         """f at many points: times t (m,) s and states x (m, n) -> (m, N), reference numpy."""
@@ -316,6 +339,59 @@ class MorisonWave(ForceModel):
             return f"MorisonWave(<custom jacket, source {self.source!r}>)"
 
 
+def wet_model(platform, force: MorisonWave):
+    """The platform and wave force with the submerged legs' added mass (``added_mass =
+    "legs"``): the given modes are taken as dry, the returned ones are wet.
+
+    The added mass M_a = Phi^T (rho (Cm - 1) pi D^2 / 4 per leg and metre) Phi
+    (:func:`jacketctl.model.waves.added_mass_matrix`) joins the unit modal mass of eq. (3):
+    (I + M_a) z'' + C z' + diag(w^2) z = ..., and the generalised eigenproblem
+    diag(w^2) v = w_wet^2 (I + M_a) v (:func:`jacketctl.model.waves.wet_modes`) gives the
+    wet modes, mass-normalised again, z = V q. Returned: the platform with w -> w_wet,
+    phi -> V^T phi (the wet shapes at the TMD), floors -> floors V; and the force with
+    the jacket's shapes Phi -> V^T Phi (``"combination"`` shapes), so the Morison load is
+    projected on the wet modes. Our choices: the damping ratios xi_i stay those given
+    (modal damping of the wet modes), the TMD is unchanged. The inertia term
+    rho Cm (pi D^2/4) a of the force keeps Cm (water acceleration); only the
+    structure-acceleration part -(Cm - 1) rho (pi D^2/4) x'' moves to the mass side.
+
+    Parameters
+    ----------
+    platform : :class:`jacketctl.model.platform.Platform` (dry modes)
+    force : :class:`MorisonWave` for that platform (its jacket's phi equals platform.phi)
+
+    Returns (Platform, MorisonWave); raises :class:`ForceError` for Cm < 1 or a mismatch.
+    """
+    if not isinstance(force, MorisonWave):
+        raise ForceError("added mass: expected a MorisonWave (its legs carry the added mass)")
+    force.validate(platform.n_modes)
+    phi = np.asarray(platform.phi, dtype=float)
+    if not np.allclose(force.jacket.phi, phi, rtol=1e-12, atol=0.0):
+        raise ForceError("added mass: the force's mode shapes are not scaled to this "
+                         "platform's phi (build it with MorisonWave.for_platform)")
+    try:
+        ma = _waves.added_mass_matrix(force.wave, force.jacket)
+    except _waves.WaveError as e:
+        raise ForceError(f"added mass: {e}") from None
+    w_wet, V = _waves.wet_modes(platform.w, ma)
+    phi_wet = V.T @ phi
+    floors = np.asarray(platform.floors, dtype=float) @ V
+    jac = force.jacket
+    shapes = []
+    for i in range(platform.n_modes):
+        # psi_i = sum_j V_ji Phi_j, Phi_j = phi_j psi_j / psi_j(s_TMD): exactly phi_wet_i at
+        # the TMD, so Jacket's scaling to phi_wet leaves it as it is.
+        coeffs = tuple(float(V[j, i] * phi[j] / float(m(jac.tmd_elevation)))
+                       for j, m in enumerate(jac.modes))
+        shapes.append(_waves.ModeShape("combination", values=coeffs, parts=tuple(jac.modes)))
+    wet_jacket = _dc_replace(jac, modes=tuple(shapes), phi=tuple(float(p) for p in phi_wet))
+    wet_platform = platform.replace(w=tuple(float(x) for x in w_wet),
+                                    phi=tuple(float(p) for p in phi_wet),
+                                    floors=tuple(tuple(float(v) for v in r) for r in floors),
+                                    floor_names=platform.floor_names)
+    return wet_platform, MorisonWave(force.wave, wet_jacket, source=force.source)
+
+
 #: Fields of a ``sea`` spec that describe the sea state (the rest are ``wave`` keys).
 _SEA_SPEC_KEYS = ("hs", "tp", "gamma", "seed", "components")
 
@@ -349,7 +425,12 @@ class IrregularWave(ForceModel):
         self.base = base
         self.wave = base.wave
         self.jacket = base.jacket
-        self._params = _waves.pack_irregular_params(sea, base.wave, base.jacket)
+        try:
+            self._params = _waves.pack_irregular_params(sea, base.wave, base.jacket)
+        except _waves.WaveError as e:
+            raise ForceError(f"sea: {e}") from None
+        # warns, never refuses (the example seas are steeper than observed seas)
+        self.steepness_warning = _waves.check_sea_steepness(sea, base.wave, stacklevel=3)
 
     def params(self) -> np.ndarray:
         return self._params.copy()
@@ -437,12 +518,14 @@ def _parse_wave(spec: str) -> MorisonWave:
         if key in overrides:
             raise ForceError(f"force {spec!r}: {key} given twice")
         value: object
-        if key == "kinematics":
+        if key in ("kinematics", "kinematics_above_swl"):
             value = text
         elif key == "phi":
             value = tuple(_number(f"phi[{j}]", p, spec) for j, p in enumerate(text.split(",")))
         elif key in ("wavenumber", "frequency", "wavelength") and text.lower() == "none":
             value = None
+        elif key == "quadrature_points" and text.lower() == "auto":
+            value = "auto"
         elif key == "quadrature_points":
             try:
                 value = int(text)

@@ -62,6 +62,7 @@ This module imports only numpy (and tomllib, through jacketctl.io.tomlfile): par
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
@@ -91,10 +92,28 @@ __all__ = [
     "irregular_modal_force",
     "irregular_external_bound",
     "sea_components",
+    "WaveSteepnessWarning",
+    "BREAKING_STEEPNESS",
+    "SEA_STEEPNESS_LIMIT",
+    "wave_steepness",
+    "sea_steepness",
+    "check_wave_steepness",
+    "check_sea_steepness",
+    "QUADRATURE_AUTO_LADDER",
+    "QUADRATURE_AUTO_RTOL",
+    "auto_quadrature_points",
+    "ADDED_MASS",
+    "added_mass_matrix",
+    "wet_modes",
+    "ABOVE_SWL",
+    "surface_elevation",
+    "kinematics_above_swl",
 ]
 
 KINEMATICS = ("engineering", "potential")
-SHAPES = ("cantilever", "shear", "table")
+#: ``kinematics_above_swl`` choices (free-surface kinematics above the still-water level).
+ABOVE_SWL = ("none", "wheeler", "extrapolation")
+SHAPES = ("cantilever", "shear", "table", "combination")
 G_STANDARD = 9.80665  # m/s^2; our choice (the source gives no g)
 #: The packaged jacket description (``wave`` without a file).
 DEFAULT_JACKET = "jacket_paper.toml"
@@ -102,6 +121,20 @@ DEFAULT_JACKET = "jacket_paper.toml"
 
 class WaveError(ValueError):
     """A wave or jacket description that is not valid (the message names the field)."""
+
+
+class WaveSteepnessWarning(UserWarning):
+    """A wave or sea state outside the range of linear (Airy) theory: steeper than the
+    breaking limit (regular wave) or than the observed limit of sea states (irregular sea).
+    A warning, never a refusal: the source's own wave is one (module docstring)."""
+
+
+#: Breaking limit of a regular wave's steepness H / L in deep water (Michell, 1893); in
+#: finite depth Miche's form BREAKING_STEEPNESS tanh(k h) is used.
+BREAKING_STEEPNESS = 1.0 / 7.0
+#: Largest significant steepness Hs / Lp of observed wind seas (Lp the linear wavelength at
+#: the peak period Tp), the limit DNV-RP-C205 (section 3.5.5) states for design sea states.
+SEA_STEEPNESS_LIMIT = 1.0 / 15.0
 
 
 # --------------------------------------------------------------------------- validation
@@ -309,7 +342,10 @@ class ModeShape:
         interpolated linearly)
     order : mode number of the analytic shapes (>= 1)
     length : height of the analytic shapes' free end, m (> 0); psi is defined on [0, length]
-    s, values : table points (m, strictly increasing, from 0) and psi there
+    s, values : table points (m, strictly increasing, from 0) and psi there; for
+        ``"combination"`` (psi = sum_j values[j] parts[j](s), the wet modes of
+        :func:`jacketctl.model.forces.wet_model`) the coefficients
+    parts : the shapes a ``"combination"`` sums
     """
 
     shape: str
@@ -317,13 +353,23 @@ class ModeShape:
     length: float = 0.0
     s: tuple[float, ...] = ()
     values: tuple[float, ...] = ()
+    parts: tuple[ModeShape, ...] = ()
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         if self.shape not in SHAPES:
             raise WaveError(f"mode.shape: expected one of {', '.join(SHAPES)}, "
                             f"got {self.shape!r}")
-        if self.shape == "table":
+        if self.shape == "combination":
+            parts = tuple(self.parts)
+            v = _floats("mode.values", self.values)
+            if not parts or len(v) != len(parts) or not all(
+                    isinstance(p, ModeShape) for p in parts):
+                raise WaveError("mode.parts: a combination needs ModeShape parts and one "
+                                "coefficient (values) per part")
+            set_(self, "parts", parts)
+            set_(self, "values", v)
+        elif self.shape == "table":
             s = _floats("mode.s", self.s)
             v = _floats("mode.values", self.values)
             if len(s) < 2 or len(v) != len(s):
@@ -340,11 +386,15 @@ class ModeShape:
     @property
     def top(self) -> float:
         """Highest s (m) where psi is defined."""
+        if self.shape == "combination":
+            return min(p.top for p in self.parts)
         return self.s[-1] if self.shape == "table" else self.length
 
     def __call__(self, s) -> np.ndarray:
         """psi at heights s (m, within [0, top]); same shape as s."""
         s = np.asarray(s, dtype=float)
+        if self.shape == "combination":
+            return sum(c * p(s) for c, p in zip(self.values, self.parts, strict=True))
         if self.shape == "table":
             return np.interp(s, self.s, self.values)
         L = self.length
@@ -385,7 +435,11 @@ class Jacket:
     modes : (N,) mode shapes psi_i(s), any scale
     phi : (N,) mode-shape values at the TMD (eq. (1)); Phi_i = phi_i psi_i / psi_i(s_TMD)
     floors : output levels (floor j: y_j = sum_i Phi_i(s_j) z_i)
-    quadrature_points : Gauss-Legendre nodes on [0, h] (>= 1)
+    quadrature_points : Gauss-Legendre nodes on [0, h] (>= 1), or ``"auto"``: chosen from
+        the shortest wave component's decay length (:func:`auto_quadrature_points`)
+    kinematics_above_swl : ``"none"`` (wetted to the mean level s = h, the default),
+        ``"wheeler"`` or ``"extrapolation"``: wetted to the instantaneous surface h + eta
+        (:func:`kinematics_above_swl`); evaluated by the numpy reference only
     uncalibrated : names of the values that are placeholders, not source values
     """
 
@@ -398,7 +452,8 @@ class Jacket:
     phi: tuple[float, ...]
     floors: tuple[Floor, ...] = ()
     leg_x: tuple[float, ...] = ()
-    quadrature_points: int = 16
+    quadrature_points: int | str = 16
+    kinematics_above_swl: str = "none"
     uncalibrated: tuple[str, ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
@@ -409,8 +464,12 @@ class Jacket:
         set_(self, "cd", _nonneg("jacket.cd", self.cd, ""))
         set_(self, "cm", _nonneg("jacket.cm", self.cm, ""))
         set_(self, "tmd_elevation", _pos("jacket.tmd_elevation", self.tmd_elevation, "m"))
-        set_(self, "quadrature_points",
-             _int("jacket.quadrature_points", self.quadrature_points, 1))
+        if self.quadrature_points != "auto":  # "auto": chosen per wave (quadrature())
+            set_(self, "quadrature_points",
+                 _int("jacket.quadrature_points", self.quadrature_points, 1))
+        if self.kinematics_above_swl not in ABOVE_SWL:
+            raise WaveError(f"jacket.kinematics_above_swl: expected one of "
+                            f"{', '.join(ABOVE_SWL)}, got {self.kinematics_above_swl!r}")
         leg_x = _floats("jacket.leg_x", self.leg_x) if len(self.leg_x) else (0.0,) * n_legs
         if len(leg_x) != n_legs:
             raise WaveError(f"jacket.leg_x: expected {n_legs} positions (one per leg), "
@@ -462,9 +521,20 @@ class Jacket:
     def floor_names(self) -> tuple[str, ...]:
         return tuple(f.name for f in self.floors)
 
-    def quadrature(self, depth: float) -> tuple[np.ndarray, np.ndarray]:
-        """Gauss-Legendre nodes s_q (m) and weights (m) on [0, depth], (nq,) each."""
-        xg, wg = np.polynomial.legendre.leggauss(self.quadrature_points)
+    def points_for(self, depth: float, k_max: float | None = None) -> int:
+        """The Gauss node count used: ``quadrature_points``, or with ``"auto"`` the count
+        :func:`auto_quadrature_points` picks for the shortest component k_max (1/m)."""
+        if self.quadrature_points != "auto":
+            return int(self.quadrature_points)
+        if k_max is None:
+            raise WaveError("jacket.quadrature_points: 'auto' needs the wave's wave numbers")
+        return auto_quadrature_points(k_max, depth)
+
+    def quadrature(self, depth: float, k_max: float | None = None) -> tuple[np.ndarray,
+                                                                           np.ndarray]:
+        """Gauss-Legendre nodes s_q (m) and weights (m) on [0, depth], (nq,) each; k_max
+        (1/m, the shortest component's wave number) sets the count under ``"auto"``."""
+        xg, wg = np.polynomial.legendre.leggauss(self.points_for(depth, k_max))
         return 0.5 * depth * (xg + 1.0), 0.5 * depth * wg
 
 
@@ -479,7 +549,7 @@ def _section(data: dict, name: str, src: str) -> dict:
 _WAVE_KEYS = ("height", "depth", "wavelength", "wavenumber", "frequency", "current", "rho",
               "g", "kinematics")
 _JACKET_KEYS = ("n_legs", "leg_x", "diameter", "cd", "cm", "tmd_elevation",
-                "quadrature_points")
+                "quadrature_points", "kinematics_above_swl")
 _MODE_KEYS = ("shape", "order", "length", "s", "values", "phi_tmd", "note")
 
 
@@ -553,8 +623,12 @@ def pack_params(wave: WaveSpec, jacket: Jacket) -> np.ndarray:
     multiplies the weight); the kernel gets cos/sin(w t - k X) from one cos/sin(w t) per
     call, so it needs no loop over groups.
     """
-    s, wq = jacket.quadrature(wave.depth)
+    if jacket.kinematics_above_swl != "none":
+        raise WaveError(f"jacket.kinematics_above_swl: {jacket.kinematics_above_swl!r} is "
+                        "evaluated by the numpy reference (modal_force) only; the compiled "
+                        "kernel loads the legs up to the mean water level (use 'none')")
     k = wave.k
+    s, wq = jacket.quadrature(wave.depth, k)
     groups: dict[float, int] = {}
     for xl in jacket.leg_x:
         groups[xl] = groups.get(xl, 0) + 1
@@ -582,7 +656,9 @@ def modal_force(wave: WaveSpec, jacket: Jacket, t, zdot) -> np.ndarray:
     """
     t = np.atleast_1d(np.asarray(t, dtype=float))
     zdot = np.atleast_2d(np.asarray(zdot, dtype=float))
-    s, wq = jacket.quadrature(wave.depth)
+    if jacket.kinematics_above_swl != "none":
+        return _modal_force_to_surface(wave, jacket, t, zdot)
+    s, wq = jacket.quadrature(wave.depth, wave.k)
     Phi = jacket.mode_shapes(s)  # (N, nq)
     v_struct = zdot @ Phi  # (m, nq): structure velocity at the nodes
     out = np.zeros((t.size, jacket.n_modes))
@@ -600,7 +676,7 @@ def external_bound(wave: WaveSpec, jacket: Jacket) -> float:
 
     Holds for the quadrature sum the kernel evaluates (Gauss-Legendre weights are > 0).
     """
-    s, wq = jacket.quadrature(wave.depth)
+    s, wq = jacket.quadrature(wave.depth, wave.k)
     U = np.abs(wave.velocity_amplitude(s))
     F = (0.5 * wave.rho * jacket.cd * jacket.diameter * (abs(wave.current) + U) ** 2
          + wave.rho * jacket.cm * 0.25 * math.pi * jacket.diameter**2 * wave.w * U)
@@ -707,7 +783,8 @@ def with_overrides(wave: WaveSpec, jacket: Jacket, overrides: dict[str, Any]):
             wkw["wavenumber"] = None if v is None else 2.0 * math.pi / _pos("wavelength", v, "m")
         elif key in wave_fields:
             wkw[key] = v
-        elif key in ("diameter", "cd", "cm", "tmd_elevation", "quadrature_points", "phi"):
+        elif key in ("diameter", "cd", "cm", "tmd_elevation", "quadrature_points", "phi",
+                     "kinematics_above_swl"):
             jkw[key] = tuple(v) if key == "phi" else v
         else:
             raise WaveError(f"{key}: not an overridable wave/jacket value")
@@ -724,6 +801,12 @@ def _airy_ratio(k: np.ndarray, s: np.ndarray, depth: float) -> np.ndarray:
     k = np.asarray(k, dtype=float)[:, None]
     s = np.asarray(s, dtype=float)[None, :]
     return (np.exp(k * (s - depth)) + np.exp(-k * (s + depth))) / (1.0 - np.exp(-2.0 * k * depth))
+
+
+def _regular_only(jacket: Jacket) -> None:
+    if jacket.kinematics_above_swl != "none":
+        raise WaveError(f"jacket.kinematics_above_swl: {jacket.kinematics_above_swl!r} is "
+                        "implemented for the regular wave only (irregular seas: use 'none')")
 
 
 def sea_components(sea, wave: WaveSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -748,8 +831,9 @@ def pack_irregular_params(sea, wave: WaveSpec, jacket: Jacket) -> np.ndarray:
     u = U_ow + sum_m (P_m cos w_m t - Q_m sin w_m t),
     a = -sum_m w_m (P_m sin w_m t + Q_m cos w_m t).
     """
+    _regular_only(jacket)
     w, a, phase, k = sea_components(sea, wave)
-    s, wq = jacket.quadrature(wave.depth)
+    s, wq = jacket.quadrature(wave.depth, float(np.max(k)))
     U = (a * w)[:, None] * _airy_ratio(k, s, wave.depth)  # (M, nq)
     Phi = jacket.mode_shapes(s)  # (N, nq)
     groups: dict[float, int] = {}
@@ -778,8 +862,9 @@ def irregular_modal_force(sea, wave: WaveSpec, jacket: Jacket, t, zdot) -> np.nd
     independently of :func:`pack_irregular_params` and the compiled kernel)."""
     t = np.atleast_1d(np.asarray(t, dtype=float))
     zdot = np.atleast_2d(np.asarray(zdot, dtype=float))
+    _regular_only(jacket)
     w, a, phase, k = sea_components(sea, wave)
-    s, wq = jacket.quadrature(wave.depth)
+    s, wq = jacket.quadrature(wave.depth, float(np.max(k)))
     Phi = jacket.mode_shapes(s)
     ratio = np.array([[math.cosh(ki * si) / math.sinh(ki * wave.depth) if ki * wave.depth < 700
                        else math.exp(ki * (si - wave.depth)) for si in s] for ki in k])  # (M, nq)
@@ -799,7 +884,7 @@ def irregular_external_bound(sea, wave: WaveSpec, jacket: Jacket) -> float:
     """A bound of ||f(0, t)||_inf over t for the irregular sea (units of f): every component
     at its crest at once (sum of the amplitudes), node by node."""
     w, a, _, k = sea_components(sea, wave)
-    s, wq = jacket.quadrature(wave.depth)
+    s, wq = jacket.quadrature(wave.depth, float(np.max(k)))
     ratio = _airy_ratio(k, s, wave.depth)
     Uv = (a * w) @ ratio
     Ua = (a * w * w) @ ratio
@@ -807,3 +892,198 @@ def irregular_external_bound(sea, wave: WaveSpec, jacket: Jacket) -> float:
          + wave.rho * jacket.cm * 0.25 * math.pi * jacket.diameter**2 * Ua)
     Phi = np.abs(jacket.mode_shapes(s))
     return float(jacket.n_legs * np.max(Phi @ (wq * F)))
+
+
+# --------------------------------------------------------------------------- linear range
+def wave_steepness(wave: WaveSpec) -> dict[str, float]:
+    """Steepness H / L of a regular wave and the breaking limit it is judged against.
+
+    Returns ``{"given", "dispersion", "limit"}``: H k / (2 pi) with the wave's own k
+    (``given``) and with k from the dispersion relation at its frequency (``dispersion``:
+    the length linear theory gives that frequency; the source's wave, H = 12.19 m at
+    1.8 rad/s, is 0.64 there against 0.067 at its stated 182.88 m), and Miche's breaking
+    limit BREAKING_STEEPNESS tanh(k h) at the dispersion wave number (1/7 in deep water).
+    """
+    kd = dispersion_k(wave.w, wave.depth, wave.g)
+    return {"given": wave.height * wave.k / (2.0 * math.pi),
+            "dispersion": wave.height * kd / (2.0 * math.pi),
+            "limit": BREAKING_STEEPNESS * math.tanh(kd * wave.depth)}
+
+
+def check_wave_steepness(wave: WaveSpec, stacklevel: int = 2) -> str | None:
+    """Warn (:class:`WaveSteepnessWarning`) when the regular wave is steeper than the
+    breaking limit at either of its lengths (:func:`wave_steepness`); returns the message
+    (None when within the limit). Never raises: the reproduction needs such waves."""
+    st = wave_steepness(wave)
+    worst = max(st["given"], st["dispersion"])
+    if worst <= st["limit"]:
+        return None
+    which = "its dispersion wavelength" if st["dispersion"] >= st["given"] else "its wavelength"
+    msg = (f"regular wave H = {wave.height:g} m, w = {wave.w:g} rad/s: steepness H/L = "
+           f"{worst:.3g} at {which}, above the breaking limit {st['limit']:.3g} "
+           "(outside linear wave theory)")
+    warnings.warn(msg, WaveSteepnessWarning, stacklevel=stacklevel + 1)
+    return msg
+
+
+def sea_steepness(sea, wave: WaveSpec) -> float:
+    """Significant steepness Hs / Lp of a sea state (``seas.SeaState``), Lp the linear
+    wavelength at the peak period Tp in the wave's depth (m / m)."""
+    kp = dispersion_k(2.0 * math.pi / sea.tp, wave.depth, wave.g)
+    return sea.hs * kp / (2.0 * math.pi)
+
+
+def check_sea_steepness(sea, wave: WaveSpec, stacklevel: int = 2) -> str | None:
+    """Warn (:class:`WaveSteepnessWarning`) when Hs / Lp exceeds :data:`SEA_STEEPNESS_LIMIT`
+    (1/15); returns the message or None. Never raises."""
+    st = sea_steepness(sea, wave)
+    if st <= SEA_STEEPNESS_LIMIT:
+        return None
+    msg = (f"sea Hs = {sea.hs:g} m, Tp = {sea.tp:g} s: significant steepness Hs/Lp = "
+           f"{st:.3g}, above {SEA_STEEPNESS_LIMIT:.3g} (steeper than observed seas; "
+           "outside linear wave theory)")
+    warnings.warn(msg, WaveSteepnessWarning, stacklevel=stacklevel + 1)
+    return msg
+
+
+# --------------------------------------------------------------------------- quadrature
+#: Node counts ``quadrature_points = "auto"`` chooses from (smallest that passes).
+QUADRATURE_AUTO_LADDER = (16, 24, 32, 48, 64, 96, 128, 192, 256)
+#: Relative accuracy ``"auto"`` asks of the Gauss rule on the decay profile (below).
+QUADRATURE_AUTO_RTOL = 1e-6
+
+
+def auto_quadrature_points(k_max: float, depth: float, rtol: float = QUADRATURE_AUTO_RTOL) -> int:
+    """Gauss-Legendre node count that follows the shortest wave component.
+
+    The drag load goes as U(s)^2 ~ exp(2 k (s - h)): it decays over 1 / (2 k_max) below the
+    surface for the shortest component (k_max, 1/m). The smallest count of
+    :data:`QUADRATURE_AUTO_LADDER` whose rule integrates exp(2 k_max (s - h)) over [0, h]
+    within ``rtol`` of the exact (1 - exp(-2 k_max h)) / (2 k_max) is returned (the last
+    one if none does).
+    """
+    k = _pos("k_max", k_max, "1/m")
+    h = _pos("depth", depth, "m")
+    exact = -math.expm1(-2.0 * k * h) / (2.0 * k)
+    for n in QUADRATURE_AUTO_LADDER:
+        xg, wg = np.polynomial.legendre.leggauss(n)
+        s = 0.5 * h * (xg + 1.0)
+        approx = float(np.sum(0.5 * h * wg * np.exp(2.0 * k * (s - h))))
+        if abs(approx - exact) <= rtol * exact:
+            return n
+    return QUADRATURE_AUTO_LADDER[-1]
+
+
+# --------------------------------------------------------------------------- added mass
+#: ``added_mass`` choices: ``"none"`` (the paper's: the given frequencies are the model's),
+#: ``"legs"`` (the given frequencies are dry; the submerged legs' added mass lowers them).
+ADDED_MASS = ("none", "legs")
+_ADDED_MASS_NODES = 64  # Gauss nodes for Phi_i Phi_j over [0, h]: smooth, polynomial-like
+
+
+def added_mass_matrix(wave: WaveSpec, jacket: Jacket) -> np.ndarray:
+    """Modal added mass of the submerged legs, (N, N), in units of the modal mass (-).
+
+    M_a = Phi^T M_a Phi with the legs' added mass per unit length rho Ca pi D^2 / 4,
+    Ca = Cm - 1 (the inertia coefficient minus its Froude-Krylov part), over the wetted
+    height [0, h]::
+
+        (M_a)_ij = n_legs rho (Cm - 1) (pi D^2 / 4) int_0^h Phi_i(s) Phi_j(s) ds
+
+    Phi mass-normalised (Phi^T M Phi = 1), so M_a is relative to the identity modal mass.
+    Raises :class:`WaveError` when Cm < 1 (a negative added mass is not physical).
+    """
+    ca = jacket.cm - 1.0
+    if ca < 0.0:
+        raise WaveError(f"jacket.cm: added mass needs Cm >= 1 (Ca = Cm - 1 >= 0), got "
+                        f"Cm = {jacket.cm:g}")
+    xg, wg = np.polynomial.legendre.leggauss(_ADDED_MASS_NODES)
+    s, wq = 0.5 * wave.depth * (xg + 1.0), 0.5 * wave.depth * wg
+    Phi = jacket.mode_shapes(s)  # (N, nq)
+    per_length = wave.rho * ca * 0.25 * math.pi * jacket.diameter**2  # kg/m per leg
+    return jacket.n_legs * per_length * (Phi * wq) @ Phi.T
+
+
+def wet_modes(w, ma) -> tuple[np.ndarray, np.ndarray]:
+    """Wet modal frequencies and the change of modal coordinates.
+
+    Solves diag(w^2) v = lambda (I + M_a) v (the dry modal stiffness against the dry unit
+    modal mass plus the added mass ``ma``, (N, N)), with V^T (I + M_a) V = I so that the
+    wet coordinates q (z = V q) are mass-normalised again. Returns (w_wet (N,) rad/s,
+    ascending; V (N, N), column i the dry-coordinate content of wet mode i, sign chosen so
+    that V_ii > 0).
+    """
+    w = np.asarray(w, dtype=float)
+    ma = np.asarray(ma, dtype=float)
+    n = w.size
+    if ma.shape != (n, n):
+        raise ValueError(f"added mass: expected ({n}, {n}), got {ma.shape}")
+    L = np.linalg.cholesky(np.eye(n) + 0.5 * (ma + ma.T))
+    Li = np.linalg.inv(L)
+    lam, Y = np.linalg.eigh(Li @ np.diag(w**2) @ Li.T)
+    V = Li.T @ Y
+    V = V * np.where(np.diag(V) < 0.0, -1.0, 1.0)[None, :]
+    return np.sqrt(lam), V
+
+
+# --------------------------------------------------------------------------- above the SWL
+def surface_elevation(wave: WaveSpec, t, x_leg: float = 0.0) -> np.ndarray:
+    """eta(t) = (H/2) cos(w t - k X), m above the mean level (linear theory)."""
+    th = wave.w * np.asarray(t, dtype=float) - wave.k * x_leg
+    return 0.5 * wave.height * np.cos(th)
+
+
+def kinematics_above_swl(method: str, s, eta, depth: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where the linear kinematics are read for a point at height s (m above the seabed)
+    under the instantaneous surface h + eta (m), and whether the point is wet.
+
+    ``"none"``: s itself, wet for s <= h (today's model: nothing above the mean level).
+    ``"extrapolation"`` (vertical, constant): min(s, h), wet for s <= h + eta; the
+    kinematics above the mean level are those at it.
+    ``"wheeler"``: the stretched height s' = s h / (h + eta), i.e. in still-water-level
+    coordinates z' = (z - eta) h / (h + eta) (z = s - h), wet for s <= h + eta: the surface
+    reads the kinematics of z' = 0, the seabed those of z' = -h.
+
+    Returns (s_kin, wet), arrays of the broadcast shape of s and eta.
+    """
+    s = np.asarray(s, dtype=float)
+    eta = np.asarray(eta, dtype=float)
+    top = depth + eta
+    if method == "none":
+        return np.broadcast_to(s, np.broadcast(s, eta).shape).copy(), np.broadcast_to(
+            s <= depth, np.broadcast(s, eta).shape).copy()
+    if np.any(top <= 0.0):
+        raise WaveError("wave: a trough reaches the seabed (h + eta <= 0)")
+    wet = s <= top
+    if method == "extrapolation":
+        return np.minimum(s, depth) + 0.0 * eta, wet
+    if method == "wheeler":
+        return s * depth / top, wet
+    raise WaveError(f"kinematics_above_swl: expected one of {', '.join(ABOVE_SWL)}, "
+                    f"got {method!r}")
+
+
+def _modal_force_to_surface(wave: WaveSpec, jacket: Jacket, t: np.ndarray,
+                            zdot: np.ndarray) -> np.ndarray:
+    """modal_force with the legs wetted to h + eta(t) (Wheeler or extrapolation): Gauss
+    nodes on [0, h + eta(t)] at every time, the same count as on [0, h]."""
+    xg, wg = np.polynomial.legendre.leggauss(jacket.points_for(wave.depth, wave.k))
+    xi, wi = 0.5 * (xg + 1.0), 0.5 * wg  # on [0, 1]
+    out = np.zeros((t.size, jacket.n_modes))
+    for xl in jacket.leg_x:
+        eta = surface_elevation(wave, t, xl)[:, None]  # (m, 1)
+        top = wave.depth + eta
+        s = xi[None, :] * top  # (m, nq): nodes on the wetted length
+        if np.any(s > min(m.top for m in jacket.modes)):
+            raise WaveError("wave: the crest rises above the mode shapes' height")
+        s_kin, _ = kinematics_above_swl(jacket.kinematics_above_swl, s, eta, wave.depth)
+        th = wave.w * t[:, None] - wave.k * xl
+        U = wave.velocity_amplitude(s_kin)
+        u = wave.current + U * np.cos(th)
+        a = -wave.w * U * np.sin(th)
+        Phi = jacket.mode_shapes(s)  # (N, m, nq)
+        v_struct = np.einsum("mn,nmq->mq", zdot, Phi)
+        F = morison_per_length(u - v_struct, a, rho=wave.rho, cd=jacket.cd, cm=jacket.cm,
+                               diameter=jacket.diameter)
+        out += np.einsum("mq,mq,nmq->mn", F, wi[None, :] * top, Phi)
+    return out
