@@ -383,3 +383,177 @@ def test_self_excitation_diagnostic():
     assert z.max_ratio == 0.0 and z.external_max > 0 and z.within_mu is None
     with pytest.raises(ValueError, match="stride"):
         self_excitation(force, res, stride=0)
+
+
+# ------------------------------------------------------------------ issue 12 section 3
+from jacketctl.model import waves as W  # noqa: E402
+from jacketctl.model.seas import SeaState  # noqa: E402
+
+
+def test_steepness_hand_values_and_warning_once():
+    wave = source_wave()
+    st = W.wave_steepness(wave)
+    k_deep = 1.8**2 / G  # tanh(k h) = tanh(25.2) = 1 to 1e-21: deep water
+    assert st["dispersion"] == pytest.approx(12.19 * k_deep / (2 * math.pi), rel=1e-12)
+    assert st["dispersion"] == pytest.approx(0.641, abs=5e-4)
+    assert st["given"] == pytest.approx(12.19 / 182.88, rel=1e-12)
+    assert st["limit"] == pytest.approx(1.0 / 7.0, rel=1e-12)
+    force = MorisonWave(wave, flat_jacket(2))
+    with pytest.warns(W.WaveSteepnessWarning, match="0.641"):
+        force.params()  # the kernel takes them: warned, never refused
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        force.params()  # once per force object
+        gentle = MorisonWave(source_wave(height=1.0, frequency=None), flat_jacket(2))
+        gentle.params()  # H/L = 1/182.88: no warning
+    assert gentle.steepness_warning is None
+
+
+def test_sea_steepness_hand_values():
+    wave = source_wave()
+    sea = SeaState("jonswap", hs=6.0, tp=3.2)
+    lp = G * 3.2**2 / (2 * math.pi)  # deep water at Tp = 3.2 s (k h ~ 30)
+    assert W.sea_steepness(sea, wave) == pytest.approx(6.0 / lp, rel=1e-9)
+    from jacketctl.model.forces import IrregularWave
+
+    f = IrregularWave(sea, MorisonWave(wave, flat_jacket(2)))
+    with pytest.warns(W.WaveSteepnessWarning, match="Hs/Lp"):
+        f.params()
+    assert W.check_sea_steepness(SeaState("jonswap", hs=2.0, tp=10.0), wave) is None
+
+
+def test_auto_quadrature_rule_and_accuracy_against_256_points():
+    # the regular wave (k h = 2.6) keeps today's 16 nodes
+    assert W.auto_quadrature_points(K_WAVE, 76.2) == 16
+    # the rule: the chosen count meets the tolerance on exp(2 k (s - h)), the one before not
+    k, h = 3.356, 76.2
+    n = W.auto_quadrature_points(k, h)
+    exact = -math.expm1(-2 * k * h) / (2 * k)
+
+    def gauss(m):
+        x, w = np.polynomial.legendre.leggauss(m)
+        return float(np.sum(0.5 * h * w * np.exp(2 * k * (0.5 * h * (x + 1) - h))))
+
+    lad = W.QUADRATURE_AUTO_LADDER
+    assert abs(gauss(n) - exact) <= W.QUADRATURE_AUTO_RTOL * exact
+    assert abs(gauss(lad[lad.index(n) - 1]) - exact) > W.QUADRATURE_AUTO_RTOL * exact
+    # stated accuracy: peak modal force within 5e-4 of the peak vs a 256-node reference,
+    # for a Tp = 3.5 s sea, where 16 nodes are off by > 1 % (mode 2)
+    wave, jac = load_description()
+    sea = SeaState("jonswap", hs=6.0, tp=3.5)
+    t = np.linspace(0.0, 100.0, 1001)
+    z = np.zeros((t.size, 2))
+    ref = W.irregular_modal_force(sea, wave, replace(jac, quadrature_points=256), t, z)
+    peak = np.max(np.abs(ref), axis=0)
+
+    def err(q):
+        f = W.irregular_modal_force(sea, wave, replace(jac, quadrature_points=q), t, z)
+        return np.max(np.abs(f - ref), axis=0) / peak
+
+    assert np.max(err(16)) > 1e-2
+    assert np.max(err("auto")) <= 5e-4
+    assert parse_force("wave:quadrature_points=auto", 2).jacket.quadrature_points == "auto"
+
+
+def test_added_mass_matrix_hand_integral():
+    wave, jac = load_description()
+    jac = replace(jac, phi=tuple(P.phi))
+    ma = W.added_mass_matrix(wave, jac)
+    s = np.linspace(0.0, wave.depth, 200001)
+    Phi = jac.mode_shapes(s)
+    per = 4 * wave.rho * (jac.cm - 1.0) * math.pi * 1.2**2 / 4.0
+    for i in range(2):
+        for j in range(2):
+            hand = per * np.trapezoid(Phi[i] * Phi[j], s)
+            assert ma[i, j] == pytest.approx(hand, rel=1e-8)
+    with pytest.raises(WaveError, match="Cm >= 1"):
+        W.added_mass_matrix(wave, replace(jac, cm=0.88))
+
+
+def test_wet_model_frequencies_modes_and_force():
+    import scipy.linalg
+
+    from jacketctl.model.forces import wet_model
+
+    dry = MorisonWave.for_platform(P)
+    ma = W.added_mass_matrix(dry.wave, dry.jacket)
+    wet_p, wet_f = wet_model(P, dry)
+    # independent generalised eigenproblem: w1 drops by ~21 % with the placeholder legs
+    lam = scipy.linalg.eigh(np.diag(np.array(P.w) ** 2), np.eye(2) + ma, eigvals_only=True)
+    np.testing.assert_allclose(wet_p.w, np.sqrt(lam), rtol=1e-12)
+    drop = 1.0 - wet_p.w[0] / P.w[0]
+    assert 0.20 < drop < 0.22
+    # undamped coupled system with the TMD, in dry coordinates with the mass I + M_a,
+    # has the eigenvalues of the wet platform's A
+    und = dict(xi=(0.0, 0.0), xiT=0.0, CT=1e-300)
+    Pd, Pw = P.replace(**und), wet_p.replace(**und)
+    phi = np.array(P.phi)
+    Minv = np.linalg.inv(np.eye(2) + ma)
+    Kz = np.diag(np.array(P.w) ** 2) + P.KT * np.outer(phi, phi)
+    # state [z1, z2, zT, z1', z2', zT']
+    A0 = np.zeros((6, 6))
+    A0[0:3, 3:6] = np.eye(3)
+    A0[3:5, 0:2] = -Minv @ Kz
+    A0[3:5, 2] = Minv @ (P.KT * phi)
+    A0[5, 0:2] = Pd.wT**2 * phi
+    A0[5, 2] = -Pd.wT**2
+    ev_ref = np.sort(np.linalg.eigvals(A0).imag)  # undamped: purely imaginary
+    ev_wet = np.sort(np.linalg.eigvals(Pw.matrices()[0]).imag)
+    np.testing.assert_allclose(ev_wet, ev_ref, rtol=1e-9, atol=1e-9)
+    # the force is projected on the wet modes: f_wet(q') = V^T f_dry(z' = V q')
+    _, V = W.wet_modes(P.w, ma)
+    t = np.array([0.3, 1.7])
+    qdot = np.array([[0.4, -0.2], [-1.0, 0.5]])
+    f_dry = modal_force(dry.wave, dry.jacket, t, qdot @ V.T)
+    f_wet = modal_force(wet_f.wave, wet_f.jacket, t, qdot)
+    np.testing.assert_allclose(f_wet, f_dry @ V, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(wet_f.jacket.mode_shapes(np.array([91.44]))[:, 0], wet_p.phi,
+                               rtol=1e-12)
+    with pytest.raises(ForceError, match="Cm >= 1"):
+        wet_model(P, MorisonWave.for_platform(P, cm=0.88))
+
+
+def _const_jacket(method):
+    return Jacket(n_legs=4, diameter=1.2, cd=1.0, cm=2.0, tmd_elevation=91.44,
+                  modes=(ModeShape("table", s=(0.0, 100.0), values=(1.0, 1.0)),), phi=(1.0,),
+                  kinematics_above_swl=method, quadrature_points=24)
+
+
+def test_kinematics_above_swl_hand_formulas():
+    h, eta = 76.2, np.array([3.0, -2.0])
+    s = np.array([h + 3.0, 0.0])
+    sk, wet = W.kinematics_above_swl("wheeler", s, eta, h)
+    np.testing.assert_allclose(sk, [h, 0.0])  # the surface reads z' = 0, the seabed -h
+    assert wet.tolist() == [True, True]
+    # z' = (z - eta) h / (h + eta) in still-water-level coordinates
+    z = 40.0 - h
+    sk, _ = W.kinematics_above_swl("wheeler", 40.0, 3.0, h)
+    assert sk - h == pytest.approx((z - 3.0) * h / (h + 3.0), rel=1e-14)
+    sk, wet = W.kinematics_above_swl("extrapolation", np.array([h + 1.0, h + 4.0]), 3.0, h)
+    np.testing.assert_allclose(sk, [h, h])
+    assert wet.tolist() == [True, False]
+    wave = source_wave(current=0.0)
+    zd = np.zeros((1, 1))
+    # at a crest (t = 0: cos = 1, sin = 0, inertia zero) with a constant mode shape
+    none = modal_force(wave, replace(_const_jacket("none"), quadrature_points=24),
+                       [0.0], zd)[0, 0]
+    whe = modal_force(wave, _const_jacket("wheeler"), [0.0], zd)[0, 0]
+    a = 0.5 * wave.height
+    assert whe == pytest.approx((h + a) / h * none, rel=1e-12)  # s = s' (h + eta) / h
+    ext = modal_force(wave, _const_jacket("extrapolation"), [0.0], zd)[0, 0]
+    u_top = float(wave.velocity_amplitude(h))
+    hand = none + 4 * a * 0.5 * wave.rho * 1.0 * 1.2 * u_top**2
+    assert ext == pytest.approx(hand, rel=1e-3)  # Gauss on [0, h + a] vs the split integral
+    # trough (cos = -1): wetted to h - a
+    tt = [math.pi / wave.w]
+    none_t = modal_force(wave, replace(_const_jacket("none"), quadrature_points=24), tt, zd)
+    whe_t = modal_force(wave, _const_jacket("wheeler"), tt, zd)
+    assert whe_t[0, 0] == pytest.approx((h - a) / h * none_t[0, 0], rel=1e-9)
+    # not simulated: a one-line refusal from the kernel side, not a wrong number
+    f = MorisonWave(wave, _const_jacket("wheeler"))
+    with pytest.raises(ForceError, match="numpy reference only"):
+        f.params()
+    assert parse_force("wave:kinematics_above_swl=wheeler", 2).jacket.kinematics_above_swl \
+        == "wheeler"

@@ -21,6 +21,7 @@ import argparse
 import json
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 
 from ..io.quiet import (
@@ -133,7 +134,26 @@ def _broken_pipe() -> int:
     return BROKEN_PIPE_EXIT
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    """Warnings of the wave model (outside linear theory's range) as one stderr line."""
+    if category.__name__ == "WaveSteepnessWarning":
+        print(f"jacketctl: warning: {str(message).splitlines()[0]}", file=sys.stderr)
+        return
+    _SHOW_WARNING(message, category, filename, lineno, file, line)
+
+
+_SHOW_WARNING = warnings.showwarning
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    warnings.showwarning = _one_line_warning
+    try:
+        return _main(argv)
+    finally:
+        warnings.showwarning = _SHOW_WARNING
+
+
+def _main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     want_json = "--json" in argv
     parser = build_parser()

@@ -27,6 +27,7 @@ This module imports only numpy (and :mod:`jacketctl.model.waves`, numpy + tomlli
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import replace as _dc_replace
 
 import numpy as np
@@ -225,8 +226,10 @@ class MorisonWave(ForceModel):
         self.wave = wave
         self.jacket = jacket
         self.source = None if source is None else str(source)
-        check_wave = _waves.check_wave_steepness(wave, stacklevel=3)  # warns, never refuses
-        self.steepness_warning = check_wave
+        #: Outside linear theory's range (None: within): warned once, when the kernel
+        #: first takes the parameters (a sea's base wave is never warned about).
+        self.steepness_warning = _waves.check_wave_steepness(wave, warn=False)
+        self._warned = False
         # Loading above the mean level is in the numpy reference only (evaluate()): no
         # kernel parameters then, and params() says so.
         self._params = (None if jacket.kinematics_above_swl != "none"
@@ -260,7 +263,13 @@ class MorisonWave(ForceModel):
                              f"{self.jacket.kinematics_above_swl!r} is evaluated by the numpy "
                              "reference only (MorisonWave.evaluate), not by the simulation "
                              "kernel; use 'none' to simulate")
+        self._warn_steepness()
         return self._params.copy()
+
+    def _warn_steepness(self) -> None:
+        if self.steepness_warning is not None and not self._warned:
+            self._warned = True  # once per force object: warn, never refuse
+            warnings.warn(self.steepness_warning, _waves.WaveSteepnessWarning, stacklevel=3)
 
     def __eq__(self, other: object) -> bool:
         if self._params is None or getattr(other, "_params", 0) is None:
@@ -429,10 +438,14 @@ class IrregularWave(ForceModel):
             self._params = _waves.pack_irregular_params(sea, base.wave, base.jacket)
         except _waves.WaveError as e:
             raise ForceError(f"sea: {e}") from None
-        # warns, never refuses (the example seas are steeper than observed seas)
-        self.steepness_warning = _waves.check_sea_steepness(sea, base.wave, stacklevel=3)
+        # warned once when the kernel takes the parameters; never refused
+        self.steepness_warning = _waves.check_sea_steepness(sea, base.wave, warn=False)
+        self._warned = False
+
+    _warn_steepness = MorisonWave._warn_steepness
 
     def params(self) -> np.ndarray:
+        self._warn_steepness()
         return self._params.copy()
 
     def evaluate(self, t, x) -> np.ndarray:

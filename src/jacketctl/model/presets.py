@@ -297,8 +297,14 @@ class WaveSettings(Section):
     tmd_elevation: Positive | None = Field(
         None, description="height of the TMD above the seabed, m (> 0; mode shapes are "
         "scaled to phi there)")
-    quadrature_points: PositiveCount | None = Field(
-        None, description="Gauss-Legendre nodes over the depth (>= 1)")
+    quadrature_points: PositiveCount | Literal["auto"] | None = Field(
+        None, description="Gauss-Legendre nodes over the depth (>= 1), or \"auto\": the "
+        "count is chosen from the shortest wave component's decay length 1/(2 k_max), m")
+    kinematics_above_swl: Literal["none", "wheeler", "extrapolation"] | None = Field(
+        None, description="load above the still-water level: \"none\" (default: legs wetted "
+        "to the mean level), \"wheeler\" (stretching to the instantaneous surface) or "
+        "\"extrapolation\" (kinematics at the mean level held up to the surface); the last "
+        "two in the numpy reference only (not simulated)")
 
 
 def _start_end(v: Any) -> Any:

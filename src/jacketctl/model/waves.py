@@ -910,10 +910,11 @@ def wave_steepness(wave: WaveSpec) -> dict[str, float]:
             "limit": BREAKING_STEEPNESS * math.tanh(kd * wave.depth)}
 
 
-def check_wave_steepness(wave: WaveSpec, stacklevel: int = 2) -> str | None:
+def check_wave_steepness(wave: WaveSpec, stacklevel: int = 2, warn: bool = True) -> str | None:
     """Warn (:class:`WaveSteepnessWarning`) when the regular wave is steeper than the
     breaking limit at either of its lengths (:func:`wave_steepness`); returns the message
-    (None when within the limit). Never raises: the reproduction needs such waves."""
+    (None when within the limit); ``warn=False``: the message only. Never raises: the
+    reproduction needs such waves."""
     st = wave_steepness(wave)
     worst = max(st["given"], st["dispersion"])
     if worst <= st["limit"]:
@@ -922,7 +923,8 @@ def check_wave_steepness(wave: WaveSpec, stacklevel: int = 2) -> str | None:
     msg = (f"regular wave H = {wave.height:g} m, w = {wave.w:g} rad/s: steepness H/L = "
            f"{worst:.3g} at {which}, above the breaking limit {st['limit']:.3g} "
            "(outside linear wave theory)")
-    warnings.warn(msg, WaveSteepnessWarning, stacklevel=stacklevel + 1)
+    if warn:
+        warnings.warn(msg, WaveSteepnessWarning, stacklevel=stacklevel + 1)
     return msg
 
 
@@ -933,16 +935,17 @@ def sea_steepness(sea, wave: WaveSpec) -> float:
     return sea.hs * kp / (2.0 * math.pi)
 
 
-def check_sea_steepness(sea, wave: WaveSpec, stacklevel: int = 2) -> str | None:
+def check_sea_steepness(sea, wave: WaveSpec, stacklevel: int = 2, warn: bool = True) -> str | None:
     """Warn (:class:`WaveSteepnessWarning`) when Hs / Lp exceeds :data:`SEA_STEEPNESS_LIMIT`
-    (1/15); returns the message or None. Never raises."""
+    (1/15); returns the message or None (``warn=False``: no warning). Never raises."""
     st = sea_steepness(sea, wave)
     if st <= SEA_STEEPNESS_LIMIT:
         return None
     msg = (f"sea Hs = {sea.hs:g} m, Tp = {sea.tp:g} s: significant steepness Hs/Lp = "
            f"{st:.3g}, above {SEA_STEEPNESS_LIMIT:.3g} (steeper than observed seas; "
            "outside linear wave theory)")
-    warnings.warn(msg, WaveSteepnessWarning, stacklevel=stacklevel + 1)
+    if warn:
+        warnings.warn(msg, WaveSteepnessWarning, stacklevel=stacklevel + 1)
     return msg
 
 
