@@ -69,3 +69,33 @@ def test_window_is_stable(preset):
     m1 = measure(long, P.output_matrix(), P.stroke_vector(), (a, b))
     m2 = measure(long, P.output_matrix(), P.stroke_vector(), (400.0, 500.0))
     np.testing.assert_allclose(m1.floors_pp, m2.floors_pp, rtol=1e-4)
+
+
+def test_physical_bounds_refit(preset, tmp_path):
+    """Cm >= 1 (Froude-Krylov): the shipped fit's Cm = 0.88 lies below; the refit respects
+    the bound, sits on it, and its residuals (worse than the shipped fit's) are reported."""
+    c = preset.calibration
+    assert c["values"]["cm"] < 1.0  # why the option exists
+    phys = {u.name: (u.lo, u.hi) for u in cal.unknowns("physical")}
+    assert phys["cm"] == (1.0, 10.0) and phys["cd"] == (0.05, 5.0)
+    with pytest.raises(ValueError, match="bounds"):
+        cal.unknowns("loose")
+    # the shipped fit as a CalibrationFit (its stored values and residuals): no refit needed
+    chosen = cal.CalibrationFit(
+        kinematics=preset.wave["kinematics"], values=dict(c["values"]), simulated={},
+        residuals=dict(c["residuals"]), floors=(), within_tolerance=True, at_bounds=(),
+        identifiability={}, nfev=0, wall_s=0.0, message="stored")
+    f = cal.physical_refit(chosen, max_nfev=2)
+    assert f.bounds == "physical" and f.kinematics == chosen.kinematics
+    assert f.values["cm"] >= 1.0
+    assert "cm" in f.at_bounds  # the data want Cm below 1
+    assert f.max_abs_residual > chosen.max_abs_residual
+    rec = cal.physical_record(f)
+    assert rec["bounds"]["cm"] == [1.0, 10.0] and rec["bound_set"] == "physical"
+    assert set(rec["residuals"]) == set(cal.TARGETS)
+    p = cal.write_report(f, [f], tmp_path / "x-fit.json", physical=f)
+    import json
+
+    doc = json.loads(p.read_text())
+    assert doc["physical_bounds"]["max_abs_residual"] == pytest.approx(f.max_abs_residual)
+    assert doc["max_abs_residual"] == pytest.approx(f.max_abs_residual)  # old keys stay

@@ -18,6 +18,10 @@ def add_parser(sub: Any) -> None:
     add_common(p, config=False, preset_help="only 'paper', the preset it fits (default)")
     p.add_argument("--kinematics", default=None, choices=("engineering", "potential"),
                    help="fit one form only (default: engineering, then potential if needed)")
+    p.add_argument("--physical-bounds", action="store_true",
+                   help="also refit within physical bounds (Cm >= 1, the Froude-Krylov value) "
+                   "and report its residuals beside the fit (key physical_bounds); the preset "
+                   "written stays the unconstrained fit")
     p.add_argument("--out", default=None, metavar="FILE.toml",
                    help="preset file to write (default ./jacketctl-calibrated.toml); the fit "
                    "report goes next to it as FILE-fit.json")
@@ -43,10 +47,15 @@ def cmd_calibrate(args) -> dict[str, Any]:
                 f"kinematics {kin}: evaluation {i:3d}, max |residual| "
                 + (f"{100 * r:.2f} %" if math.isfinite(r) else "not finite")),
         )
+        phys = None
+        if getattr(args, "physical_bounds", False):
+            phys = cal.physical_refit(chosen, progress=lambda i, r: bar.line(
+                f"physical bounds (Cm >= 1): evaluation {i:3d}, max |residual| "
+                + (f"{100 * r:.2f} %" if math.isfinite(r) else "not finite")))
     finally:
         bar.close()
     try:
-        cal.write_report(chosen, fits, report)
+        cal.write_report(chosen, fits, report, physical=phys)
         written = cal.write_preset(chosen, fits, path) if chosen.within_tolerance else None
     except OSError as e:
         raise UserError(f"--out: cannot write {e.filename or path}: {e.strerror}") from None
@@ -64,6 +73,8 @@ def cmd_calibrate(args) -> dict[str, Any]:
         "fits": doc["fits"],
         "measuring": doc["measuring"],
     }
+    if phys is not None:
+        payload["physical_bounds"] = cal.physical_record(phys)
     if not args.json:
         for f in fits:
             print(f"kinematics {f.kinematics}: max |residual| {100 * f.max_abs_residual:.2f} %"
@@ -74,6 +85,13 @@ def cmd_calibrate(args) -> dict[str, Any]:
         for k, v in chosen.residuals.items():
             print(f"  {k:28s} {chosen.simulated[k]:12.6g}  target {cal.TARGETS[k]:12.6g}  "
                   f"{100 * v:+.2f} %")
+        if phys is not None:
+            print(f"physical bounds (Cm >= 1): max |residual| "
+                  f"{100 * phys.max_abs_residual:.2f} % (fit: "
+                  f"{100 * chosen.max_abs_residual:.2f} %); " + ", ".join(
+                      f"{k} = {v:.6g}" for k, v in phys.values.items()))
+            for k, v in phys.residuals.items():
+                print(f"  {k:28s} {100 * chosen.residuals[k]:+.2f} %  physical {100 * v:+.2f} %")
         print("pinned by the data (1-sigma < 5 % per 1 % target error): "
               + ", ".join(chosen.identifiability["pinned"]))
         print(f"wrote {report}" + ("" if written is None else f" and {written}"))

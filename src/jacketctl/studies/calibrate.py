@@ -79,6 +79,10 @@ __all__ = [
     "report_path",
     "worst_residual",
     "DEFAULT_PRESET_FILE",
+    "BOUNDS",
+    "PHYSICAL_LIMITS",
+    "unknowns",
+    "physical_refit",
 ]
 
 #: Measuring choices for every experiment on the calibrated preset.
@@ -109,6 +113,30 @@ UNKNOWNS: tuple[Unknown, ...] = (
     Unknown("floor2", 0.0, 1.0, 0.9, False, "mode-1 shape at floor 2 / at floor 3"),
     Unknown("floor1", 0.0, 1.0, 0.9, False, "mode-1 shape at floor 1 / at floor 2"),
 )
+
+
+#: Bound sets of :func:`fit`: ``"default"`` (:data:`UNKNOWNS`, the shipped preset's fit) and
+#: ``"physical"`` (:data:`PHYSICAL_LIMITS` tightened in).
+BOUNDS = ("default", "physical")
+#: Physical limits of the ``"physical"`` bound set: Cm >= 1, the Froude-Krylov part of the
+#: inertia coefficient (Cm = 1 + Ca with an added-mass coefficient Ca >= 0); the shipped
+#: calibrated preset's Cm = 0.88 lies below it.
+PHYSICAL_LIMITS: dict[str, tuple[float, float]] = {"cm": (1.0, 10.0)}
+
+
+def unknowns(bounds: str = "default") -> tuple[Unknown, ...]:
+    """:data:`UNKNOWNS` under a bound set of :data:`BOUNDS` (starts moved inside)."""
+    if bounds not in BOUNDS:
+        raise ValueError(f"bounds: expected one of {', '.join(BOUNDS)}, got {bounds!r}")
+    if bounds == "default":
+        return UNKNOWNS
+    out = []
+    for u in UNKNOWNS:
+        if u.name in PHYSICAL_LIMITS:
+            lo, hi = PHYSICAL_LIMITS[u.name]
+            u = Unknown(u.name, lo, hi, min(max(u.start, lo), hi), u.log, u.meaning)
+        out.append(u)
+    return tuple(out)
 
 
 def _targets() -> dict[str, float]:
@@ -144,6 +172,7 @@ class CalibrationFit:
     nfev: int
     wall_s: float
     message: str
+    bounds: str = "default"
 
     @property
     def max_abs_residual(self) -> float:
@@ -221,10 +250,13 @@ def fit(
     gain=None,
     max_nfev: int = 100,
     progress: Callable[[int, float], None] | None = None,
+    bounds: str = "default",
 ) -> CalibrationFit:
-    """Least-squares fit of :data:`UNKNOWNS` to :data:`TARGETS` for one kinematics form."""
+    """Least-squares fit of :data:`UNKNOWNS` to :data:`TARGETS` for one kinematics form,
+    within the bound set ``bounds`` (:data:`BOUNDS`; ``"physical"``: Cm >= 1)."""
     from scipy.optimize import least_squares
 
+    unk = unknowns(bounds)
     t0 = time.perf_counter()
     fwd = _Forward(kinematics, platform, gain)
     names = list(TARGETS)
@@ -239,10 +271,10 @@ def fit(
             progress(count[0], float(np.max(np.abs(r))))
         return r
 
-    theta0 = {u.name: u.start for u in UNKNOWNS} if start is None else dict(start)
+    theta0 = {u.name: u.start for u in unk} if start is None else dict(start)
     z0 = _from_theta(theta0)
-    lo = _from_theta({u.name: u.lo for u in UNKNOWNS})
-    hi = _from_theta({u.name: u.hi for u in UNKNOWNS})
+    lo = _from_theta({u.name: u.lo for u in unk})
+    hi = _from_theta({u.name: u.hi for u in unk})
     z0 = np.clip(z0, lo, hi)
     res = least_squares(resid, z0, bounds=(lo, hi), method="trf", diff_step=1e-4,
                         x_scale=1.0, xtol=1e-10, ftol=1e-12, gtol=1e-12, max_nfev=max_nfev)
@@ -250,7 +282,7 @@ def fit(
     sim = fwd.simulate(theta)
     residuals = {k: sim[k] / TARGETS[k] - 1.0 for k in names}
     at_bounds = tuple(
-        u.name for u, z, a, b in zip(UNKNOWNS, res.x, lo, hi, strict=True)
+        u.name for u, z, a, b in zip(unk, res.x, lo, hi, strict=True)
         if min(abs(z - a), abs(b - z)) <= 1e-6 * max(1.0, abs(b - a))
     )
     floors = _floor_map(theta, fwd.P, fwd.mode2)
@@ -266,6 +298,7 @@ def fit(
         nfev=int(res.nfev),
         wall_s=time.perf_counter() - t0,
         message=str(res.message),
+        bounds=bounds,
     )
 
 
@@ -320,6 +353,26 @@ def calibrate(
     ok = [f for f in fits if f.within_tolerance]
     chosen = ok[0] if ok else min(fits, key=lambda f: f.max_abs_residual)
     return chosen, fits
+
+
+def physical_refit(chosen: CalibrationFit, *, max_nfev: int = 100,
+                   progress: Callable[[int, float], None] | None = None) -> CalibrationFit:
+    """The fit again within the ``"physical"`` bounds (Cm >= 1), same kinematics, started
+    from ``chosen``'s values moved inside; reported beside it, never written as a preset."""
+    start = dict(chosen.values)
+    for name, (lo, hi) in PHYSICAL_LIMITS.items():
+        start[name] = min(max(start[name], lo), hi)
+    return fit(chosen.kinematics, start=start, max_nfev=max_nfev, progress=progress,
+               bounds="physical")
+
+
+def physical_record(f: CalibrationFit) -> dict[str, Any]:
+    """The JSON record of a :func:`physical_refit` (new key ``physical_bounds`` of the
+    calibrate output and fit report): the fit record plus its bounds."""
+    rec = _fit_record(f)
+    rec["bound_set"] = f.bounds
+    rec["bounds"] = {u.name: [u.lo, u.hi] for u in unknowns(f.bounds)}
+    return rec
 
 
 def _fit_record(f: CalibrationFit) -> dict[str, Any]:
@@ -436,10 +489,14 @@ def fit_report(chosen: CalibrationFit, fits: list[CalibrationFit]) -> dict[str, 
 
 
 def write_report(chosen: CalibrationFit, fits: list[CalibrationFit],
-                 path: str | Path) -> Path:
-    """Write :func:`fit_report` as strict JSON (non-finite numbers become null)."""
+                 path: str | Path, physical: CalibrationFit | None = None) -> Path:
+    """Write :func:`fit_report` as strict JSON (non-finite numbers become null); with
+    ``physical`` (:func:`physical_refit`) the new key ``physical_bounds``."""
     p = Path(path)
-    p.write_text(json.dumps(jsonable(fit_report(chosen, fits)), allow_nan=False, indent=2)
+    doc = fit_report(chosen, fits)
+    if physical is not None:
+        doc["physical_bounds"] = physical_record(physical)
+    p.write_text(json.dumps(jsonable(doc), allow_nan=False, indent=2)
                  + "\n", encoding="utf-8")
     return p
 
