@@ -118,3 +118,36 @@ def test_kernel_matches_reference():
             out = np.full(2, np.nan)
             force_eval(model.KIND, model.params(), x, t, out)
             np.testing.assert_allclose(out, model(x, t), rtol=1e-15, atol=0)
+
+
+def test_added_mass_option():
+    """added_mass = "none" (default) leaves the model as given; "legs" is the wet model."""
+    from jacketctl.model.forces import MorisonWave, apply_added_mass, wet_model
+    from jacketctl.model.presets import PRESETS
+
+    P = PRESETS["paper"].platform
+    f = MorisonWave.for_platform(P)
+    p0, f0 = apply_added_mass(P, f)
+    assert p0 is P and f0 is f
+    p1, f1 = apply_added_mass(P, f, "legs")
+    p2, _ = wet_model(P, f)
+    assert p1 == p2 and p1.w[0] < P.w[0]
+    # a 1-mode hand check: w_wet = w / sqrt(1 + m_a), m_a = n rho (Cm - 1) pi D^2/4 int Phi^2
+    from jacketctl.model.platform import Platform
+    from jacketctl.model.waves import Jacket
+
+    P1 = Platform(w=(2.0,), xi=(0.01,), phi=(0.003,), wT=2.0, xiT=0.1, mT=400.0, KT=1600.0,
+                  CT=160.0)
+    jac = f.jacket
+    j1 = Jacket(n_legs=4, diameter=1.2, cd=1.0, cm=2.0, tmd_elevation=91.44,
+                modes=(jac.modes[0],), phi=(0.003,))
+    w1 = MorisonWave(f.wave, j1)
+    s = np.linspace(0.0, f.wave.depth, 100001)
+    ma = 4 * f.wave.rho * 1.0 * math.pi * 0.36 * np.trapezoid(j1.mode_shapes(s)[0] ** 2, s)
+    pw, _ = apply_added_mass(P1, w1, "legs")
+    assert pw.w[0] == pytest.approx(2.0 / math.sqrt(1.0 + ma), rel=1e-9)
+    assert pw.phi[0] == pytest.approx(0.003 / math.sqrt(1.0 + ma), rel=1e-9)
+    with pytest.raises(ForceError, match="added_mass"):
+        apply_added_mass(P, f, "hull")
+    with pytest.raises(ForceError, match="Cm >= 1"):
+        apply_added_mass(P, MorisonWave.for_platform(P, cm=0.88), "legs")

@@ -44,6 +44,7 @@ __all__ = [
     "IrregularWave",
     "parse_force",
     "wet_model",
+    "apply_added_mass",
     "KIND_NONE",
     "KIND_HARMONIC",
     "KIND_MORISON",
@@ -399,6 +400,18 @@ def wet_model(platform, force: MorisonWave):
                                     floors=tuple(tuple(float(v) for v in r) for r in floors),
                                     floor_names=platform.floor_names)
     return wet_platform, MorisonWave(force.wave, wet_jacket, source=force.source)
+
+
+def apply_added_mass(platform, force, added_mass: str = "none"):
+    """The ``added_mass`` option: ``"none"`` (default, the paper's: the given frequencies are
+    the model's; returns (platform, force) unchanged) or ``"legs"`` (the given frequencies
+    are dry: :func:`wet_model`). Returns (Platform, ForceModel)."""
+    if added_mass == "none":
+        return platform, force
+    if added_mass == "legs":
+        return wet_model(platform, force)
+    raise ForceError(f"added_mass: expected one of {', '.join(_waves.ADDED_MASS)}, "
+                     f"got {added_mass!r}")
 
 
 #: Fields of a ``sea`` spec that describe the sea state (the rest are ``wave`` keys).
