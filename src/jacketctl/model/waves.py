@@ -28,10 +28,13 @@ Morison force per unit length on one leg (N/m), drag on the relative velocity::
     F(s, t) = 1/2 rho Cd D |v_r| v_r + rho Cm (pi D^2 / 4) a(s, t),
     v_r = u(s, t) - sum_i Phi_i(s) z_i'                                       (structure velocity)
 
-No added mass: the term -(Cm - 1) rho (pi D^2/4) x_struct'' would belong on the mass side of
-the equations (it changes M), not in f; it is left out. The legs are vertical, of one
+No added mass in f: the term -(Cm - 1) rho (pi D^2/4) x_struct'' belongs on the mass side of
+the equations (it changes M); by default it is left out, and the option ``added_mass =
+"legs"`` (:func:`added_mass_matrix`, :func:`wet_modes`,
+:func:`jacketctl.model.forces.wet_model`) puts it there. The legs are vertical, of one
 effective diameter D (drag width and inertia area alike), wetted from 0 to the mean water
-level h (no stretching to the instantaneous surface).
+level h by default; ``kinematics_above_swl`` = ``"wheeler"`` or ``"extrapolation"`` wets them
+to the instantaneous surface (:func:`kinematics_above_swl`, numpy reference only).
 
 Modal force, in the units of eq. (3) (modal force per unit modal mass)::
 
@@ -44,7 +47,9 @@ Phi_i(s) = phi_i psi_i(s) / psi_i(s_TMD), hence Phi_i(s_TMD) = phi_i exactly (eq
 phi1, phi2). Floor j's displacement is y_j = sum_i Phi_i(s_j) z_i (the output map).
 
 The integral is evaluated by Gauss-Legendre quadrature with ``quadrature_points`` nodes on
-[0, h]. The integrand has a kink where v_r changes sign along the leg (|v_r| v_r), so the
+[0, h] (``"auto"``: from the shortest component, :func:`auto_quadrature_points`).
+Waves outside linear theory's range warn (:class:`WaveSteepnessWarning`), never refuse.
+The integrand has a kink where v_r changes sign along the leg (|v_r| v_r), so the
 convergence is exponential at phases without a sign change and algebraic at the others.
 
 What the model satisfies (versus eq. (5))
