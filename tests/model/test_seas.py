@@ -190,3 +190,65 @@ def test_response_statistics_of_a_sinusoid():
     np.testing.assert_allclose(st.floors_max, [0.2, 0.4], rtol=1e-5)
     assert st.control_rms == pytest.approx(3.0 / math.sqrt(2), rel=2e-3)
     assert st.control_range == pytest.approx(6.0, rel=1e-5)
+
+
+# ----------------------------------------------------------- equal-frequency discretisation
+def _sdof_variance(w, a, wn=1.818, xi=0.005):
+    """Ensemble variance of a linear oscillator's response to the components (a_n^2/2 |H|^2)."""
+    h2 = 1.0 / ((wn**2 - w**2) ** 2 + (2.0 * xi * wn * w) ** 2)
+    return float(np.sum(0.5 * a**2 * h2))
+
+
+def _sdof_exact(sea, wn=1.818, xi=0.005):
+    w = np.linspace(1e-3, 12.0, 2_000_001)
+    h2 = 1.0 / ((wn**2 - w**2) ** 2 + (2.0 * xi * wn * w) ** 2)
+    return float(np.trapezoid(sea.density(w) * h2, w))
+
+
+def test_equal_energy_misses_mode_1_and_equal_frequency_resolves_it():
+    sea = SeaState("jonswap", 4.0, 9.0)
+    w, _, _ = sea.discretise()
+    assert np.min(np.abs(w - 1.818)) > 0.05 * 1.818  # the issue's finding, kept as the default
+    res = sea.resolving([1.818, 10.8683], [0.005, 0.005], 600.0)
+    w, a, _ = res.discretise()
+    assert res.discretisation == "equal-frequency"
+    assert np.min(np.abs(w - 1.818)) < 0.005 * 1.818
+    assert np.sum(a**2) / 2 == pytest.approx(sea.m0, rel=3e-3)
+    # deterministic given the seed; the phases are those of the equal-energy sea
+    w2, a2, p2 = res.discretise()
+    assert np.array_equal(w, w2) and np.array_equal(a, a2)
+    assert np.array_equal(p2[:64], sea.discretise()[2])
+    assert not np.array_equal(w, SeaState("jonswap", 4.0, 9.0, seed=1).resolving(
+        [1.818], [0.005], 600.0).discretise()[0])
+
+
+def test_linear_response_std_converges_in_the_number_of_components():
+    sea = SeaState("jonswap", 4.0, 9.0)
+    exact = _sdof_exact(sea)
+    lo, hi = sea.resolving([1.818], [0.005], 600.0).band()
+    errs = []
+    for n in (50, 200, 800, 3200):
+        e = []
+        for seed in range(8):  # the jitter is random: average the error over seeds
+            s = SeaState("jonswap", 4.0, 9.0, seed=seed, components=n,
+                         discretisation="equal-frequency", band_max=hi)
+            e.append(abs(math.sqrt(_sdof_variance(*s.discretise()[:2]) / exact) - 1.0))
+        errs.append(float(np.mean(e)))
+    assert errs[-1] < 0.01
+    assert errs[0] > 3 * errs[-1]
+    # the chosen count is converged; 64 equal-energy components are not
+    r = sea.resolving([1.818], [0.005], 600.0)
+    assert math.sqrt(_sdof_variance(*r.discretise()[:2]) / exact) == pytest.approx(1.0, abs=0.03)
+    assert abs(math.sqrt(_sdof_variance(*sea.discretise()[:2]) / exact) - 1.0) > 0.1
+
+
+def test_equal_frequency_validation_and_spec_round_trip():
+    with pytest.raises(SeaError, match="discretisation"):
+        SeaState("jonswap", 4.0, 9.0, discretisation="bogus")
+    with pytest.raises(SeaError, match="band_max"):
+        SeaState("jonswap", 4.0, 9.0, band_max=3.0)
+    f = parse_force("sea:jonswap:hs=4:tp=9:components=300:discretisation=equal-frequency"
+                    ":band_max=5", 2)
+    assert f.sea.band()[1] == 5.0
+    assert parse_force(f.spec, 2) == f
+    assert "discretisation" not in parse_force("sea:pm:hs=4:tp=9", 2).spec

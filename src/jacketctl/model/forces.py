@@ -317,7 +317,7 @@ class MorisonWave(ForceModel):
 
 
 #: Fields of a ``sea`` spec that describe the sea state (the rest are ``wave`` keys).
-_SEA_SPEC_KEYS = ("hs", "tp", "gamma", "seed", "components")
+_SEA_SPEC_KEYS = ("hs", "tp", "gamma", "seed", "components", "discretisation", "band_max")
 
 
 class IrregularWave(ForceModel):
@@ -381,6 +381,10 @@ class IrregularWave(ForceModel):
         s = self.sea
         head = (f"sea:{s.spectrum}:hs={s.hs!r}:tp={s.tp!r}:gamma={s.gamma!r}:seed={s.seed}"
                 f":components={s.components}")
+        if s.discretisation != "equal-energy":  # the old specs stay as they were
+            head += f":discretisation={s.discretisation}"
+        if s.band_max is not None:
+            head += f":band_max={s.band_max!r}"
         rest = self.base.spec.split(":", 1)
         return head + (f":{rest[1]}" if len(rest) > 1 else "")
 
@@ -400,7 +404,9 @@ def _parse_sea(spec: str) -> IrregularWave:
         if eq and key in _SEA_SPEC_KEYS:
             if key in kw:
                 raise ForceError(f"force {spec!r}: {key} given twice")
-            if key in ("seed", "components"):
+            if key == "discretisation":
+                kw[key] = text
+            elif key in ("seed", "components"):
                 try:
                     kw[key] = int(text)
                 except ValueError:
@@ -473,7 +479,8 @@ def parse_force(spec: str, n_modes: int) -> ForceModel:
     ``wave[:FILE][:key=value...]`` (:class:`MorisonWave`: the jacket TOML FILE, default the
     packaged ``data/jacket_paper.toml``, with flat values such as ``cd=0.8`` or
     ``kinematics=potential`` replaced; a FILE path must not contain ':') and
-    ``sea:SPECTRUM:hs=H:tp=T[:gamma=G][:seed=S][:components=N][:FILE][:key=value...]``
+    ``sea:SPECTRUM:hs=H:tp=T[:gamma=G][:seed=S][:components=N][:discretisation=D]
+    [:band_max=W][:FILE][:key=value...]``
     (:class:`IrregularWave`, SPECTRUM ``jonswap`` or ``pm``, Hs in m, Tp in s, then the
     ``wave`` part for the jacket and water). Raises
     :class:`ForceError` (a ``ValueError``) with a one-line message otherwise.

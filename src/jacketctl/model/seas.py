@@ -31,6 +31,17 @@ frequency w_n = F^-1((n + 1/2) / N), F the normalised cumulative spectrum. Equal
 the components where the variance is, and its frequencies are incommensurate, so the record
 does not repeat with period 2 pi / dw as an equal-spacing one does (with 64 components over
 the energetic band that period would be ~250 s, the length of one run). Default N = 64.
+
+Equal energy leaves the spectrum's flanks sparse: for Tp = 9 s (wp = 0.70 rad/s) the 64
+components are 0.54 rad/s apart near 1.8 rad/s, so no component falls within +-5 % of the
+paper's mode 1 (1.818 rad/s) and the resonant response is lost. ``discretisation =
+"equal-frequency"`` resolves the structure instead: N components on bins of equal width dw
+over the band [F^-1(0.001), max(F^-1(0.999), band_max)] (``band_max``, rad/s, extends the band
+to the structural modes), the frequency of each drawn uniformly inside its bin (from the
+seed; the jitter keeps the record from repeating with period 2 pi / dw) and
+a_n = sqrt(2 S(w_n) dw). :meth:`SeaState.resolving` chooses N from the modes and the run:
+dw <= min(xi_i w_i / 2, 2 pi / T) (four components per half-power bandwidth 2 xi_i w_i, and a
+record that does not repeat within the run T).
 k_n comes from the linear dispersion relation w^2 = g k tanh(k h): each component is a
 proper Airy wave, so both kinematics forms of :mod:`jacketctl.model.waves` agree (the regular
 wave's off-dispersion choice does not arise).
@@ -64,10 +75,15 @@ __all__ = [
     "ResponseStatistics",
     "response_statistics",
     "significant_peak_to_peak",
+    "DISCRETISATIONS",
 ]
 
 SPECTRA = ("jonswap", "pm")
 DEFAULT_COMPONENTS = 64
+#: Discretisations of :class:`SeaState` (module docstring): the first is the default.
+DISCRETISATIONS = ("equal-energy", "equal-frequency")
+#: Spectrum quantiles bounding the equal-frequency band.
+BAND_QUANTILES = (0.001, 0.999)
 _SIGMA_A, _SIGMA_B = 0.07, 0.09  # JONSWAP peak widths below / above wp
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(96)
 
@@ -153,7 +169,10 @@ class SeaState:
     tp : peak period Tp = 2 pi / wp, s (> 0)
     gamma : JONSWAP peak enhancement (>= 1; must be 1 for ``pm``); default 3.3
     seed : seed of the random phases (integer >= 0; numpy PCG64)
-    components : number of Airy components N (>= 1), equal-energy discretisation
+    components : number of Airy components N (>= 1)
+    discretisation : ``"equal-energy"`` (default) or ``"equal-frequency"`` (module docstring)
+    band_max : upper band edge at least this, rad/s (equal-frequency only; None: the
+        spectrum's 0.999 quantile)
     """
 
     spectrum: str
@@ -162,6 +181,8 @@ class SeaState:
     gamma: float = 3.3
     seed: int = 0
     components: int = DEFAULT_COMPONENTS
+    discretisation: str = "equal-energy"
+    band_max: float | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -181,6 +202,13 @@ class SeaState:
         set_(self, "gamma", g)
         set_(self, "seed", _int("sea.seed", self.seed, 0))
         set_(self, "components", _int("sea.components", self.components, 1))
+        if self.discretisation not in DISCRETISATIONS:
+            raise SeaError(f"sea.discretisation: expected one of {', '.join(DISCRETISATIONS)}, "
+                           f"got {self.discretisation!r}")
+        if self.band_max is not None:
+            if self.discretisation != "equal-frequency":
+                raise SeaError("sea.band_max: only with discretisation = equal-frequency")
+            set_(self, "band_max", _pos("sea.band_max", self.band_max, "rad/s"))
 
     @property
     def wp(self) -> float:
@@ -213,14 +241,54 @@ class SeaState:
         out[tail] = (1.25 * c / (1.0 - q[tail])) ** 0.25
         return out * wp
 
+    def band(self) -> tuple[float, float]:
+        """(w_lo, w_hi), rad/s: the equal-frequency band (module docstring)."""
+        lo, hi = self._quantiles(np.array(BAND_QUANTILES))
+        if self.band_max is not None:
+            hi = max(hi, self.band_max)
+        return float(lo), float(hi)
+
     def discretise(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(w_n rad/s, a_n m, phi_n rad), each (N,): the equal-energy random-phase components."""
+        """(w_n rad/s, a_n m, phi_n rad), each (N,): the random-phase components."""
         n = self.components
-        q = (np.arange(n) + 0.5) / n
-        w = self._quantiles(q)
-        a = np.full(n, math.sqrt(2.0 * self.m0 / n))
-        phase = np.random.default_rng(self.seed).uniform(0.0, 2.0 * math.pi, n)
+        rng = np.random.default_rng(self.seed)
+        phase = rng.uniform(0.0, 2.0 * math.pi, n)  # drawn first: the same for both kinds
+        if self.discretisation == "equal-energy":
+            q = (np.arange(n) + 0.5) / n
+            w = self._quantiles(q)
+            a = np.full(n, math.sqrt(2.0 * self.m0 / n))
+            return w, a, phase
+        lo, hi = self.band()
+        dw = (hi - lo) / n
+        w = lo + dw * (np.arange(n) + rng.uniform(0.0, 1.0, n))
+        a = np.sqrt(2.0 * self.density(w) * dw)
         return w, a, phase
+
+    def resolving(self, omegas, xis, duration: float, *, max_components: int = 20000
+                  ) -> SeaState:
+        """This sea, equal-frequency, with N chosen to resolve modes at ``omegas`` (rad/s)
+        with damping ratios ``xis`` over a run of ``duration`` (s).
+
+        dw = min(min_i xi_i w_i / 2, 2 pi / duration) over the band up to
+        max(F^-1(0.999), 1.1 max w_i) for the modes below 4 wp (the sea has no energy to
+        speak of above), N = ceil(band / dw) (at most ``max_components``).
+        """
+        om = np.atleast_1d(np.asarray(omegas, dtype=float))
+        xi = np.atleast_1d(np.asarray(xis, dtype=float))
+        duration = _pos("duration", duration, "s")
+        if om.shape != xi.shape or np.any(om <= 0.0) or np.any(xi <= 0.0):
+            raise SeaError("resolving: omegas and xis must be positive, of one length")
+        near = om < 4.0 * self.wp
+        top = 1.1 * float(np.max(om[near])) if np.any(near) else None
+        dw = 2.0 * math.pi / duration
+        if np.any(near):
+            dw = min(dw, float(np.min(xi[near] * om[near])) / 2.0)
+        probe = SeaState(self.spectrum, self.hs, self.tp, self.gamma, self.seed, 1,
+                         "equal-frequency", top)
+        lo, hi = probe.band()
+        n = min(max_components, max(1, math.ceil((hi - lo) / dw)))
+        return SeaState(self.spectrum, self.hs, self.tp, self.gamma, self.seed, n,
+                        "equal-frequency", top)
 
     def elevation(self, t, x: float = 0.0, *, depth: float | None = None,
                   g: float = 9.80665) -> np.ndarray:
@@ -238,8 +306,9 @@ class SeaState:
     @property
     def label(self) -> str:
         g = f", gamma {self.gamma:g}" if self.spectrum == "jonswap" else ""
+        d = "" if self.discretisation == "equal-energy" else f" ({self.discretisation})"
         return (f"{self.spectrum.upper()} Hs {self.hs:g} m, Tp {self.tp:g} s{g}, seed "
-                f"{self.seed}, {self.components} components")
+                f"{self.seed}, {self.components} components{d}")
 
 
 # --------------------------------------------------------------------------- statistics
