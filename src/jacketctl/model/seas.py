@@ -241,6 +241,10 @@ class SeaState:
         out[tail] = (1.25 * c / (1.0 - q[tail])) ** 0.25
         return out * wp
 
+    def quantiles(self, q) -> np.ndarray:
+        """Frequencies (rad/s) where the normalised cumulative spectrum equals q (in [0, 1))."""
+        return self._quantiles(np.atleast_1d(np.asarray(q, dtype=float)))
+
     def band(self) -> tuple[float, float]:
         """(w_lo, w_hi), rad/s: the equal-frequency band (module docstring)."""
         lo, hi = self._quantiles(np.array(BAND_QUANTILES))
