@@ -41,6 +41,7 @@ from . import (
     model,
     reproduce,
     simulate,
+    spectral,
     sweep,
     verify,
 )
@@ -63,13 +64,14 @@ from .margin import cmd_margin
 from .model import cmd_model
 from .reproduce import cmd_reproduce
 from .simulate import cmd_simulate
+from .spectral import cmd_spectral
 from .sweep import cmd_sweep
 from .verify import cmd_verify
 
 __all__ = ["SCHEMA", "BROKEN_PIPE_EXIT", "ComputationError", "UserError", "build_parser",
            "main", "cmd_calibrate", "cmd_certify", "cmd_compare", "cmd_delays", "cmd_design",
            "cmd_margin", "cmd_model", "cmd_reproduce", "cmd_simulate", "cmd_sweep",
-           "cmd_verify"]
+           "cmd_verify", "cmd_spectral"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -97,6 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_parser(sub)
     sweep.add_parser(sub)
     compare.add_parser(sub)
+    spectral.add_parser(sub)
     return parser
 
 
@@ -106,6 +109,7 @@ _COMMANDS = {"compare": cmd_compare,
              "calibrate": cmd_calibrate, "sweep": cmd_sweep}
 _COMMANDS["delays"] = cmd_delays
 _COMMANDS["certify"] = cmd_certify
+_COMMANDS["spectral"] = cmd_spectral
 
 
 def _user_error_types() -> tuple[type[BaseException], ...]:

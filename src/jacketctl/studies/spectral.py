@@ -239,6 +239,8 @@ def spectral_analysis(platform, K, tau: float, sea: SeaState, base: MorisonWave 
         raise ValueError(f"tau: expected a finite delay >= 0 s, got {tau!r}")
     if not (math.isfinite(duration) and duration > 0.0):
         raise ValueError(f"duration: must be > 0 s, got {duration!r}")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
+        raise ValueError(f"max_iter: expected an integer >= 1, got {max_iter!r}")
     if not 0.0 < relax <= 1.0:
         raise ValueError(f"relax: must be in (0, 1], got {relax!r}")
     if base is None:
@@ -285,8 +287,9 @@ def spectral_analysis(platform, K, tau: float, sea: SeaState, base: MorisonWave 
         return Cmat, A_eq, Xw, sig
 
     c = gaussian_drag(m, np.sqrt(_trapz(np.abs(Tu) ** 2 * S[:, None, None], w)))[1]
-    converged, it = False, 0
-    for it in range(1, max_iter + 1):
+    converged, it, change = False, 0, math.inf
+    while it < max_iter:
+        it += 1
         Cmat, A_eq, Xw, sig = solve(c)
         c_new = gaussian_drag(m, sig)[1]
         if not np.all(np.isfinite(c_new)):

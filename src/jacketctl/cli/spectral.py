@@ -1,0 +1,77 @@
+"""``jacketctl spectral``: the spectral (stochastically linearised) response of the delayed
+loop u(t) = K x(t - tau) to an irregular sea (:mod:`jacketctl.studies.spectral`)."""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from .args import ComputationError, UserError, add_common, load_platform, parse_scalar, read_gain
+
+
+def add_parser(sub: Any) -> None:
+    """``jacketctl spectral``: its options."""
+    p = sub.add_parser("spectral", help="spectral sea-state analysis (Borgman-linearised "
+                       "Morison drag, delayed closed loop): std, significant values, "
+                       "expected maxima")
+    add_common(p)
+    p.add_argument("--gain", required=True, metavar="G",
+                   help="named gain (paper-sfc), TOML file with gain = [...], or 2N+2 numbers")
+    p.add_argument("--tau", required=True, metavar="S", help="actuator delay, s (>= 0)")
+    p.add_argument("--sea", required=True, metavar="SPEC",
+                   help="SPECTRUM:hs=H:tp=T[:gamma=G][:FILE][:key=value...] as the "
+                   "`--force sea:...` spec without its 'sea:' (SPECTRUM jonswap or pm); "
+                   "without jacket/water keys the preset's wave force (its Cd, Cm) is used")
+    p.add_argument("--duration-h", default="3", metavar="H",
+                   help="storm duration for the expected maxima, hours (default 3)")
+    p.add_argument("--max-iter", type=int, default=100, metavar="N",
+                   help="most fixed-point iterations of the linearisation (default 100)")
+
+
+def cmd_spectral(args) -> dict[str, Any]:
+    from ..model.forces import ForceError, parse_force
+    from ..studies.spectral import SpectralError, spectral_analysis
+
+    preset, plat, msgs = load_platform(args)
+    K = read_gain(args.gain, plat.n_states)
+    tau = parse_scalar(args.tau, "--tau", nonnegative=True)
+    hours = parse_scalar(args.duration_h, "--duration-h", positive=True)
+    if args.max_iter < 1:
+        raise UserError("--max-iter: must be >= 1")
+    text = args.sea.strip()
+    if text.lower().startswith("sea:"):
+        text = text[4:]
+    try:
+        force = parse_force(f"sea:{text}", plat.n_modes)
+    except ForceError as e:
+        raise UserError(f"--sea: {e}") from None
+    # No jacket/water part: the preset's own wave force (its calibrated Cd, Cm, phi).
+    base = preset.wave_force(plat) if force.base.spec == "wave" else force.base
+    if force.base.spec == "wave" and not preset.wave_calibrated:
+        msg = (f"preset {args.preset!r}: its wave force's Cd, Cm are not calibrated (the "
+               "packaged placeholder jacket); --preset paper-calibrated has a regular-wave fit")
+        print(f"jacketctl: warning: {msg}", file=sys.stderr)
+        msgs = [*msgs, msg]
+    try:
+        res = spectral_analysis(plat, K, tau, force.sea, base, duration=hours * 3600.0,
+                                max_iter=args.max_iter)
+    except SpectralError as e:
+        raise ComputationError(str(e)) from None
+    payload = res.to_dict()
+    payload["sea"]["spec"] = f"sea:{text}"
+    payload["sea"]["current_m_s"] = base.wave.current
+    payload["gain"] = K
+    payload["warnings"] = msgs
+    if not args.json:
+        print(f"{force.sea.label.rsplit(', seed', 1)[0]}; tau = {tau:g} s; storm "
+              f"{hours:g} h; {res.iterations} iterations (converged)")
+        for name in ("floors", "accel"):
+            unit = "m" if name == "floors" else "m/s^2"
+            for j, fl in enumerate(res.floor_names):
+                print(f"  {name} {fl}: mean {res.mean[name][j]:.4g} {unit}, std "
+                      f"{res.std[name][j]:.4g}, expected max {res.expected_max[name][j]:.4g}")
+        for name, unit in (("control", "N"), ("stroke", "m")):
+            print(f"  {name}: mean {res.mean[name]:.4g} {unit}, std {res.std[name]:.4g}, "
+                  f"expected max {res.expected_max[name]:.4g}")
+        print(f"  mean actuator power: {res.power_mean_w:.4g} W")
+    return payload
