@@ -95,6 +95,10 @@ def test_static_offset_of_the_current_against_the_time_domain():
     y = run.x[run.t > 100.0] @ Cf[0]
     assert r.mean["floors"][0] == pytest.approx(float(y.mean()), rel=0.02)
     assert abs(r.mean["floors"][0]) > 10.0 * r.std["floors"][0]
+    sel = run.t > 100.0
+    assert r.mean["control"] == pytest.approx(float(run.u[sel].mean()), rel=0.02)
+    assert r.mean["stroke"] == pytest.approx(
+        float((run.x[sel] @ PLAT.stroke_vector()).mean()), rel=0.02)
 
 
 def test_monte_carlo_of_the_nonlinear_time_domain():
