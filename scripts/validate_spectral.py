@@ -1,0 +1,114 @@
+"""Validate ``jacketctl spectral`` against a Monte Carlo of the nonlinear time-domain model.
+
+Run by hand (not a test; several minutes on two cores)::
+
+    python scripts/validate_spectral.py [--out docs/results/spectral_validation.json]
+                                        [--seeds-max 40] [--quick]
+
+For the paper preset, gain ``paper-sfc`` (exact delay margin 0.0444 s), four JONSWAP sea
+states (peak periods short and long relative to mode 1's 3.46 s, 1.818 rad/s) plus a large-Hs
+one, and delays 0, 0.4 and 0.8 x the margin: time-domain runs (the nonlinear self-excited
+Morison force of ``IrregularWave``, the sea discretised equal-frequency by
+``SeaState.resolving`` for a closed-loop damping ratio 0.02 and the run length), 100 s of
+transient dropped, 300 s measured, seeds in batches of 4 until the 95 % confidence
+half-width of the mean std of floor 1 and of the control force is <= 2 % (or ``--seeds-max``).
+Writes one JSON document: per case the spectral and Monte Carlo std, their ratio, the
+half-widths, the seeds used and the times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from jacketctl import __version__
+from jacketctl.analysis.margin import delay_margin
+from jacketctl.io.gains import parse_gain
+from jacketctl.model.forces import IrregularWave
+from jacketctl.model.presets import get_preset, resolve_platform
+from jacketctl.model.seas import SeaState
+from jacketctl.simulation.kernel import map_on_threads, simulate
+from jacketctl.studies.spectral import spectral_analysis
+
+SEAS = [(2.0, 3.5), (4.0, 5.0), (4.0, 9.0), (4.0, 12.0), (8.0, 3.5)]  # (Hs m, Tp s)
+FRACTIONS = (0.0, 0.4, 0.8)
+T_MEASURE, T_DROP = 300.0, 100.0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="docs/results/spectral_validation.json")
+    ap.add_argument("--seeds-max", type=int, default=40)
+    ap.add_argument("--quick", action="store_true", help="two sea states, 0.8 x margin only")
+    a = ap.parse_args()
+    plat = resolve_platform("paper")
+    base = get_preset("paper").wave_force(plat)
+    K = parse_gain("paper-sfc", plat.n_states)
+    A, B, D = plat.matrices()
+    margin = delay_margin(A, B, K)
+    Cf = np.zeros((len(base.jacket.floors), plat.n_states))
+    Cf[:, 0 : 2 * plat.n_modes : 2] = base.jacket.floor_matrix()
+    seas = SEAS[1:3] if a.quick else SEAS
+    fractions = (0.8,) if a.quick else FRACTIONS
+    cases = []
+    for hs, tp in seas:
+        for frac in fractions:
+            tau = frac * margin
+            sea = SeaState("jonswap", hs, tp)
+            t0 = time.perf_counter()
+            r = spectral_analysis(plat, K, tau, sea, base)
+            t_spec = time.perf_counter() - t0
+
+            def one(seed, hs=hs, tp=tp, tau=tau):
+                s = SeaState("jonswap", hs, tp, seed=seed).resolving(
+                    [plat.w[0]], [0.02], T_MEASURE)
+                run = simulate(A, B, D, K, tau, duration=T_DROP + T_MEASURE,
+                               force=IrregularWave(s, base))
+                sel = run.t > T_DROP
+                return float((run.x[sel] @ Cf[0]).std()), float(run.u[sel].std())
+
+            t0 = time.perf_counter()
+            res: list[tuple[float, float]] = []
+            while len(res) < a.seeds_max:
+                res += map_on_threads(one, list(range(len(res), len(res) + 4)), -1)
+                y = np.array(res)
+                hw = 1.96 * y.std(axis=0, ddof=1) / math.sqrt(len(res)) / y.mean(axis=0)
+                if np.all(hw <= 0.02):
+                    break
+            t_mc = time.perf_counter() - t0
+            mc = y.mean(axis=0)
+            case = {
+                "hs_m": hs, "tp_s": tp, "tau_s": tau, "tau_over_margin": frac,
+                "spectral": {"floor1_std_m": r.std["floors"][0],
+                             "control_std_n": r.std["control"], "iterations": r.iterations},
+                "monte_carlo": {"floor1_std_m": mc[0], "control_std_n": mc[1],
+                                "ci95_halfwidth_rel": [float(h) for h in hw],
+                                "seeds": len(res)},
+                "ratio_mc_over_spectral": {"floor1": mc[0] / r.std["floors"][0],
+                                           "control": mc[1] / r.std["control"]},
+                "within_10pct": bool(abs(mc[0] / r.std["floors"][0] - 1) <= 0.1
+                                     and abs(mc[1] / r.std["control"] - 1) <= 0.1),
+                "time_s": {"spectral": t_spec, "monte_carlo": t_mc},
+            }
+            cases.append(case)
+            print(json.dumps(case), file=sys.stderr, flush=True)
+    doc = {"schema": "jacketctl.spectral_validation/1", "version": __version__,
+           "preset": "paper", "gain": "paper-sfc", "delay_margin_s": margin,
+           "sea_discretisation": "equal-frequency, SeaState.resolving(w1, xi 0.02, 300 s)",
+           "run": {"drop_s": T_DROP, "measure_s": T_MEASURE}, "cases": cases}
+    out = Path(a.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    print(json.dumps({"out": str(out), "cases": len(cases),
+                      "all_within_10pct": all(c["within_10pct"] for c in cases)}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
