@@ -11,7 +11,8 @@ damping 0.02; equal-frequency components, as many as resolving mode 1 over the s
 at most 20000). Without ``--full`` it simulates ``--probe-s`` seconds (default 600) and
 scales the time linearly to the storm (the kernel's cost per step is constant); ``--full``
 runs the whole storm. The default 64-component equal-energy sea (the cheapest time-domain
-sea, which misses mode 1) is timed too; the target is checked against it. The kernel is compiled before timing. Prints one JSON object.
+sea, which misses mode 1) is timed too; the target is checked against it.
+The kernel is compiled before timing. Prints one JSON object.
 """
 
 from __future__ import annotations
@@ -67,7 +68,8 @@ def main() -> None:
                      "ratio_64_components": t_64 / t_spec})
     print(json.dumps({"storm_h": a.storm_h, "tau_s": tau, "cases": rows,
                       "target_ratio": 100.0,
-                      "meets_target": all(r["ratio_64_components"] >= 100.0 for r in rows)}, indent=2))
+                      "meets_target": all(r["ratio_64_components"] >= 100.0 for r in rows)},
+                     indent=2))
 
 
 if __name__ == "__main__":
