@@ -3,7 +3,7 @@
 Run by hand (not a test; several minutes on two cores)::
 
     python scripts/validate_spectral.py [--out docs/results/spectral_validation.json]
-                                        [--seeds-max 40] [--quick]
+                                        [--seeds-max 40] [--quick] [--fractions 0.8]
 
 For the paper preset, gain ``paper-sfc`` (exact delay margin 0.0444 s), four JONSWAP sea
 states (peak periods short and long relative to mode 1's 3.46 s, 1.818 rad/s) plus a large-Hs
@@ -46,6 +46,8 @@ def main() -> int:
     ap.add_argument("--out", default="docs/results/spectral_validation.json")
     ap.add_argument("--seeds-max", type=int, default=40)
     ap.add_argument("--quick", action="store_true", help="two sea states, 0.8 x margin only")
+    ap.add_argument("--fractions", default=None,
+                    help="delays as fractions of the margin, e.g. 0.8 (default 0,0.4,0.8)")
     a = ap.parse_args()
     plat = resolve_platform("paper")
     base = get_preset("paper").wave_force(plat)
@@ -56,6 +58,8 @@ def main() -> int:
     Cf[:, 0 : 2 * plat.n_modes : 2] = base.jacket.floor_matrix()
     seas = SEAS[1:3] if a.quick else SEAS
     fractions = (0.8,) if a.quick else FRACTIONS
+    if a.fractions:
+        fractions = tuple(float(f) for f in a.fractions.split(","))
     cases = []
     for hs, tp in seas:
         for frac in fractions:
