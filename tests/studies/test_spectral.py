@@ -110,12 +110,15 @@ def test_monte_carlo_of_the_nonlinear_time_domain():
     A, B, D = PLAT.matrices()
     Cf = np.zeros((3, 6))
     Cf[:, 0:4:2] = BASE.jacket.floor_matrix()
-    sy, su = [], []
+    sy, su, pw = [], [], []
     for seed in range(3):
         s = SeaState("jonswap", 4.0, 9.0, seed=seed).resolving([1.818], [0.02], 300.0)
         run = simulate(A, B, D, K, TAU, duration=400.0, force=IrregularWave(s, BASE))
         sel = run.t > 100.0
         sy.append((run.x[sel] @ Cf[0]).std())
         su.append(run.u[sel].std())
+        pw.append(float(np.mean(run.u[sel] * (run.x[sel] @ PLAT.stroke_velocity_vector()))))
     assert np.mean(sy) == pytest.approx(r.std["floors"][0], rel=0.10)
     assert np.mean(su) == pytest.approx(r.std["control"], rel=0.10)
+    # the mean actuator power from the force-velocity cross-spectrum
+    assert np.mean(pw) == pytest.approx(r.power_mean_w, rel=0.15)
