@@ -102,16 +102,22 @@ def main() -> int:
             }
             cases.append(case)
             print(json.dumps(case), file=sys.stderr, flush=True)
+            _write(a.out, margin, cases)  # after each case: a partial run keeps its cases
+    out = _write(a.out, margin, cases)
+    print(json.dumps({"out": str(out), "cases": len(cases),
+                      "all_within_10pct": all(c["within_10pct"] for c in cases)}))
+    return 0
+
+
+def _write(path: str, margin: float, cases: list) -> Path:
     doc = {"schema": "jacketctl.spectral_validation/1", "version": __version__,
            "preset": "paper", "gain": "paper-sfc", "delay_margin_s": margin,
            "sea_discretisation": "equal-frequency, SeaState.resolving(w1, xi 0.02, 300 s)",
            "run": {"drop_s": T_DROP, "measure_s": T_MEASURE}, "cases": cases}
-    out = Path(a.out)
+    out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
-    print(json.dumps({"out": str(out), "cases": len(cases),
-                      "all_within_10pct": all(c["within_10pct"] for c in cases)}))
-    return 0
+    return out
 
 
 if __name__ == "__main__":
