@@ -36,7 +36,7 @@ from jacketctl.model.seas import SeaState
 from jacketctl.simulation.kernel import map_on_threads, simulate
 from jacketctl.studies.spectral import spectral_analysis
 
-SEAS = [(2.0, 3.5), (4.0, 5.0), (4.0, 9.0), (4.0, 12.0), (8.0, 3.5)]  # (Hs m, Tp s)
+SEAS = [(4.0, 9.0), (4.0, 12.0), (4.0, 5.0), (2.0, 3.5), (8.0, 3.5)]  # (Hs m, Tp s)
 FRACTIONS = (0.0, 0.4, 0.8)
 T_MEASURE, T_DROP = 300.0, 100.0
 
@@ -56,7 +56,7 @@ def main() -> int:
     margin = delay_margin(A, B, K)
     Cf = np.zeros((len(base.jacket.floors), plat.n_states))
     Cf[:, 0 : 2 * plat.n_modes : 2] = base.jacket.floor_matrix()
-    seas = SEAS[1:3] if a.quick else SEAS
+    seas = SEAS[:2] if a.quick else SEAS
     fractions = (0.8,) if a.quick else FRACTIONS
     if a.fractions:
         fractions = tuple(float(f) for f in a.fractions.split(","))
