@@ -8,7 +8,7 @@ Run by hand (not a test)::
 Paper preset, gain ``paper-sfc``, tau = 0.03 s, JONSWAP Hs 4 m, Tp 9 s (and Tp 3.5 s). The
 time-domain run uses the sea ``SeaState.resolving`` discretises for the storm (closed-loop
 damping 0.02; equal-frequency components, as many as resolving mode 1 over the storm takes,
-at most 20000). Without ``--full`` it simulates ``--probe-s`` seconds (default 600) and
+at most 20000). Without ``--full`` it simulates ``--probe-s`` seconds (default 60) and
 scales the time linearly to the storm (the kernel's cost per step is constant); ``--full``
 runs the whole storm. The default 64-component equal-energy sea (the cheapest time-domain
 sea, which misses mode 1) is timed too; the target is checked against it.
@@ -34,7 +34,7 @@ from jacketctl.studies.spectral import spectral_analysis
 def main() -> None:
     ap = argparse.ArgumentParser(description="spectral vs time-domain storm")
     ap.add_argument("--storm-h", type=float, default=3.0)
-    ap.add_argument("--probe-s", type=float, default=600.0)
+    ap.add_argument("--probe-s", type=float, default=60.0)
     ap.add_argument("--full", action="store_true")
     a = ap.parse_args()
     plat = resolve_platform("paper")
