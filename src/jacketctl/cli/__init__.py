@@ -44,6 +44,7 @@ from . import (
     platform,
     reproduce,
     simulate,
+    spectral,
     sweep,
     verify,
 )
@@ -68,13 +69,14 @@ from .model import cmd_model
 from .platform import cmd_platform
 from .reproduce import cmd_reproduce
 from .simulate import cmd_simulate
+from .spectral import cmd_spectral
 from .sweep import cmd_sweep
 from .verify import cmd_verify
 
 __all__ = ["SCHEMA", "BROKEN_PIPE_EXIT", "ComputationError", "UserError", "build_parser",
            "main", "cmd_calibrate", "cmd_certify", "cmd_compare", "cmd_delays", "cmd_design",
            "cmd_margin", "cmd_model", "cmd_reproduce", "cmd_simulate", "cmd_sweep",
-           "cmd_verify", "cmd_platform", "cmd_freq"]
+           "cmd_verify", "cmd_platform", "cmd_freq", "cmd_spectral"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -104,6 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_parser(sub)
     platform.add_parser(sub)
     freq.add_parser(sub)
+    spectral.add_parser(sub)
     return parser
 
 
@@ -115,6 +118,7 @@ _COMMANDS["delays"] = cmd_delays
 _COMMANDS["certify"] = cmd_certify
 _COMMANDS["platform"] = cmd_platform
 _COMMANDS["freq"] = cmd_freq
+_COMMANDS["spectral"] = cmd_spectral
 
 
 def _user_error_types() -> tuple[type[BaseException], ...]:
