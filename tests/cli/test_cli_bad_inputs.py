@@ -104,3 +104,21 @@ def test_bad_sweep_config_is_one_line_exit_2(capsys, tmp_path, monkeypatch, text
     assert len(err.strip().splitlines()) == 1 and needle in err, err
     assert needle in json.loads(out)["error"]
     assert list(tmp_path.iterdir()) == [cfg]  # nothing written
+
+
+def test_an_unexpected_library_failure_is_one_line_exit_3(monkeypatch, capsys):
+    import jacketctl.cli as cli
+
+    def boom(args):
+        raise RuntimeError("solver crashed\nsecond line")
+
+    monkeypatch.setitem(cli._COMMANDS, "model", boom)
+    monkeypatch.delenv("JACKETCTL_TRACEBACK", raising=False)
+    assert cli.main(["model", "--json"]) == 3
+    out, err = capsys.readouterr()
+    assert err.count("\n") == 1 and "RuntimeError: solver crashed" in err
+    assert "JACKETCTL_TRACEBACK" in err and "Traceback" not in err
+    assert "solver crashed" in json.loads(out)["error"]
+    monkeypatch.setenv("JACKETCTL_TRACEBACK", "1")
+    with pytest.raises(RuntimeError, match="solver crashed"):
+        cli.main(["model"])

@@ -199,8 +199,12 @@ def _main(argv: Sequence[str] | None = None) -> int:
             elif isinstance(e, OSError) and e.filename is not None:
                 user = True  # a path the user gave cannot be read or written
                 e = UserError(f"{e.filename}: {e.strerror}")
-            else:
-                raise
+            elif os.environ.get("JACKETCTL_TRACEBACK"):
+                raise  # a developer asked for the traceback
+            else:  # a library's failure (e.g. a solver's): one line, exit 3, never a traceback
+                first = str(e).splitlines()[0] if str(e) else ""
+                e = ComputationError(f"{type(e).__name__}: {first} (an internal failure; "
+                                     "JACKETCTL_TRACEBACK=1 shows where)")
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
         if not msg.startswith("jacketctl"):
             msg = f"jacketctl: error: {msg}"
