@@ -173,3 +173,19 @@ def test_platform_import_errors_exit_2_one_line(capsys, tmp_path, csv, needle):
     code, stdout, _ = run(capsys, "platform", "import", str(f), "--out", str(out), *TMD,
                           "--json")
     assert code == 2 and needle in json.loads(stdout)["error"]
+
+
+def test_freq_and_spectral_on_four_modes(capsys, sfc_file):
+    # the frequency domain and the spectral sea analysis take the 4-mode platform and its own
+    # 4-mode jacket description (not the packaged 2-mode one)
+    K = parse_gain(str(sfc_file), N_STATES)
+    plat = get_preset(P4).platform
+    docs = run_json(capsys, "freq", "--preset", P4, "--gain", str(sfc_file), "--tau", "0,0.005")
+    assert [d["tau_s"] for d in docs] == [0.0, 0.005] and all(d["stable"] for d in docs)
+    assert docs[0]["loop"]["delay_margin_s"] == pytest.approx(delay_margin(*plat.matrices()[:2],
+                                                                             K), rel=1e-9)
+    assert {f"floors[1]<-f{j}" for j in range(1, 5)} <= set(docs[0]["hinf"])
+    sp = run_json(capsys, "spectral", "--preset", P4, "--gain", str(sfc_file), "--tau", "0.005",
+                  "--sea", "jonswap:hs=4:tp=9")
+    assert sp["converged"] and len(sp["std"]["floors"]) == plat.output_matrix().shape[0]
+    assert all(v > 0 for v in sp["std"]["floors"])

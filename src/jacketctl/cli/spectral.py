@@ -30,6 +30,7 @@ def add_parser(sub: Any) -> None:
 
 def cmd_spectral(args) -> dict[str, Any]:
     from ..model.forces import ForceError, parse_force
+    from ..model.presets import with_preset_jacket
     from ..studies.spectral import SpectralError, spectral_analysis
 
     preset, plat, msgs = load_platform(args)
@@ -42,11 +43,13 @@ def cmd_spectral(args) -> dict[str, Any]:
     if text.lower().startswith("sea:"):
         text = text[4:]
     try:
-        force = parse_force(f"sea:{text}", plat.n_modes)
+        # a preset with its own jacket description (an N-mode one) lends it to the sea
+        force = parse_force(with_preset_jacket(f"sea:{text}", preset), plat.n_modes)
     except ForceError as e:
         raise UserError(f"--sea: {e}") from None
-    # No jacket/water part: the preset's own wave force (its calibrated Cd, Cm, phi).
-    base = preset.wave_force(plat) if force.base.spec == "wave" else force.base
+    # No jacket/water part: the preset's own wave force (its Cd, Cm, phi, jacket).
+    own = ("wave", f"wave:{preset.wave_source()}")
+    base = preset.wave_force(plat) if force.base.spec in own else force.base
     if force.base.spec == "wave" and not preset.wave_calibrated:
         msg = (f"preset {args.preset!r}: its wave force's Cd, Cm are not calibrated (the "
                "packaged placeholder jacket); --preset paper-calibrated has a regular-wave fit")
