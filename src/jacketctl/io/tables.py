@@ -11,7 +11,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-__all__ = ["MISSING_PANDAS", "PandasMissingError", "require_pandas", "frame", "flat_rows"]
+__all__ = ["MISSING_PANDAS", "PandasMissingError", "require_pandas", "frame", "flat_rows",
+           "floor_frame"]
 
 #: The one-line message of :class:`PandasMissingError`.
 MISSING_PANDAS = "to_dataframe() needs pandas: pip install 'jacketctl[pandas]'"
@@ -37,6 +38,37 @@ def frame(rows: Iterable[Mapping[str, Any]], columns: Sequence[str]) -> Any:
     pd = require_pandas()
     return pd.DataFrame.from_records([[r.get(c) for c in columns] for r in rows],
                                      columns=list(columns))
+
+
+def floor_frame(floors_pp, floor_names=None, *, floors_rms=None, accel_peak=None,
+                accel_rms=None, g: float | None = None) -> Any:
+    """The per-floor measures as a ``pandas.DataFrame``, one row per output of y = C x.
+
+    floors_pp (n_out,) m; floor_names (default 1, 2, ...); floors_rms (n_out,) m or None;
+    accel_peak, accel_rms (n_out,) m/s^2 or None (both given: four acceleration columns, in
+    m/s^2 and in g, ``g`` m/s^2 then required). Columns: ``floor``, ``peak_to_peak_m``
+    [, ``rms_m``] [, ``accel_peak_m_s2``, ``accel_peak_g``, ``accel_rms_m_s2``,
+    ``accel_rms_g``]. A ValueError when the names do not match the outputs.
+    """
+    n = len(floors_pp)
+    names = list(range(1, n + 1)) if floor_names is None else list(floor_names)
+    if len(names) != n:
+        raise ValueError(f"floor_names: {n} outputs, got {len(names)} names")
+    rows: list[dict[str, Any]] = [{"floor": f, "peak_to_peak_m": float(p)}
+                                  for f, p in zip(names, floors_pp, strict=True)]
+    cols = ["floor", "peak_to_peak_m"]
+    if floors_rms is not None:
+        for row, r in zip(rows, floors_rms, strict=True):
+            row["rms_m"] = float(r)
+        cols.append("rms_m")
+    if accel_peak is not None and accel_rms is not None:
+        if g is None:
+            raise ValueError("g: required with accelerations (m/s^2)")
+        for row, ap, ar in zip(rows, accel_peak, accel_rms, strict=True):
+            row.update(accel_peak_m_s2=float(ap), accel_peak_g=float(ap) / g,
+                       accel_rms_m_s2=float(ar), accel_rms_g=float(ar) / g)
+        cols += ["accel_peak_m_s2", "accel_peak_g", "accel_rms_m_s2", "accel_rms_g"]
+    return frame(rows, cols)
 
 
 def flat_rows(rows: Iterable[Mapping[str, Any]],

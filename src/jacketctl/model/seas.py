@@ -63,7 +63,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .waves import dispersion_k
+from .waves import G_STANDARD, dispersion_k
 
 __all__ = [
     "SPECTRA",
@@ -295,7 +295,7 @@ class SeaState:
                         "equal-frequency", top)
 
     def elevation(self, t, x: float = 0.0, *, depth: float | None = None,
-                  g: float = 9.80665) -> np.ndarray:
+                  g: float = G_STANDARD) -> np.ndarray:
         """eta(x, t), m, at times t (s); x (m) along the wave direction needs ``depth`` (m)."""
         w, a, ph = self.discretise()
         t = np.asarray(t, dtype=float)

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..io.tables import frame
+from ..io.tables import floor_frame
 from ..model.waves import G_STANDARD
 from .kernel import SimulationResult
 
@@ -106,20 +106,9 @@ class Metrics:
         scalar measures (control range, stroke) stay attributes. Raises
         :class:`jacketctl.io.tables.PandasMissingError` (an ``ImportError``) without pandas.
         """
-        n = self.floors_pp.size
-        names = list(range(1, n + 1)) if floor_names is None else list(floor_names)
-        if len(names) != n:
-            raise ValueError(f"floor_names: {n} outputs, got {len(names)} names")
-        rows = [{"floor": f, "peak_to_peak_m": float(p), "rms_m": float(r)}
-                for f, p, r in zip(names, self.floors_pp, self.floors_rms, strict=True)]
-        cols = ["floor", "peak_to_peak_m", "rms_m"]
-        if self.floors_accel_peak is not None and self.floors_accel_rms is not None:
-            for row, ap, ar in zip(rows, self.floors_accel_peak, self.floors_accel_rms,
-                                   strict=True):
-                row.update(accel_peak_m_s2=float(ap), accel_peak_g=float(ap) / G0,
-                           accel_rms_m_s2=float(ar), accel_rms_g=float(ar) / G0)
-            cols += ["accel_peak_m_s2", "accel_peak_g", "accel_rms_m_s2", "accel_rms_g"]
-        return frame(rows, cols)
+        return floor_frame(self.floors_pp, floor_names, floors_rms=self.floors_rms,
+                           accel_peak=self.floors_accel_peak, accel_rms=self.floors_accel_rms,
+                           g=G0)
 
 
 def _hermite(s, h, y0, d0, y1, d1):
