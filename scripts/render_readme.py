@@ -11,7 +11,10 @@ Each block is the text between ``<!-- NAME:begin -->`` and ``<!-- NAME:end -->``
   ``DIR/results.json``, copied there);
 * ``delays``: from ``docs/results/delays.json``, the output of ``jacketctl delays --json``;
 * ``tvdelay`` and ``margin``: from ``docs/results/margin.json``, written by
-  ``python scripts/make_margin_numbers.py``.
+  ``python scripts/make_margin_numbers.py``;
+
+and the blocks of docs pages (:data:`DOC_BLOCKS`): docs/spectral.md's validation tables from
+``docs/results/spectral_validation*.json``, written by ``python scripts/validate_spectral.py``.
 
 So README's numbers cannot drift from the code: ``tests/test_readme_results.py`` fails when
 README and the shipped files disagree, and recomputes the cheap numbers from the code.
@@ -30,6 +33,9 @@ README = ROOT / "README.md"
 RESULTS = ROOT / "docs" / "results" / "results.json"
 DELAYS = ROOT / "docs" / "results" / "delays.json"
 MARGIN = ROOT / "docs" / "results" / "margin.json"
+SPECTRAL_VAL = ROOT / "docs" / "results" / "spectral_validation.json"
+SPECTRAL_VAL_DELAYS = ROOT / "docs" / "results" / "spectral_validation_delays.json"
+SPECTRAL_DOC = ROOT / "docs" / "spectral.md"
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 
 
@@ -253,6 +259,46 @@ def render_margin(m: dict[str, Any]) -> str:
             "`scripts/make_margin_numbers.py`).")
 
 
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f} %"
+
+
+def render_spectral_validation(v: dict[str, Any]) -> str:
+    """The docs/spectral.md table of a ``scripts/validate_spectral.py`` run, with a summary
+    of its seeds and confidence half-widths."""
+    rows = ["| Hs (m) | Tp (s) | tau / margin | floor 1 std, spectral (m) | MC / spectral "
+            "| control std, spectral (N) | MC / spectral | seeds "
+            "| 95 % half-width (floor 1, control) |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    hws, seeds = [], []
+    for c in v["cases"]:
+        mc, sp, r = c["monte_carlo"], c["spectral"], c["ratio_mc_over_spectral"]
+        hw = mc["ci95_halfwidth_rel"]
+        hws += hw
+        seeds.append(mc["seeds"])
+        rows.append(f"| {c['hs_m']:g} | {c['tp_s']:g} | {c['tau_over_margin']:g} "
+                    f"| {sp['floor1_std_m']:.4f} | {r['floor1']:.3f} "
+                    f"| {sp['control_std_n']:.4g} | {r['control']:.3f} | {mc['seeds']} "
+                    f"| {_pct(hw[0])}, {_pct(hw[1])} |")
+    run = v["run"]
+    ok = sum(bool(c["within_10pct"]) for c in v["cases"])
+    seed_txt = (f"{min(seeds)}" if min(seeds) == max(seeds) else f"{min(seeds)}-{max(seeds)}")
+    met = max(hws) <= 0.02
+    summary = (f"Preset `{v['preset']}`, gain `{v['gain']}` (exact delay margin "
+               f"{v['delay_margin_s']:.4f} s); {seed_txt} seeds per case of "
+               f"{run['measure_s']:g} s measured after {run['drop_s']:g} s of transient; the "
+               f"95 % confidence half-widths are {_pct(min(hws))}-{_pct(max(hws))}"
+               + (" (all <= 2 %)" if met else " (not all <= 2 %)")
+               + f". {ok} of {len(v['cases'])} cases agree within 10 % on both quantities. "
+               f"jacketctl {v['version']}.")
+    return summary + "\n\n" + "\n".join(rows)
+
+
+#: docs pages with rendered blocks: page -> {block name: (shipped JSON file, renderer)}.
+DOC_BLOCKS = {SPECTRAL_DOC: {"spectral-validation": (SPECTRAL_VAL, render_spectral_validation),
+                             "spectral-validation-delays": (SPECTRAL_VAL_DELAYS,
+                                                            render_spectral_validation)}}
+
 #: README blocks: name -> (shipped JSON file, renderer).
 BLOCKS = {"results": (RESULTS, render), "delays": (DELAYS, render_delays),
           "tvdelay": (MARGIN, render_tvdelay), "margin": (MARGIN, render_margin)}
@@ -266,7 +312,7 @@ def replace_block(readme: str, block: str, name: str = "results") -> str:
         a = readme.index(begin) + len(begin)
         b = readme.index(end, a)
     except ValueError:
-        raise SystemExit(f"README.md has no {begin} ... {end} block") from None
+        raise SystemExit(f"no {begin} ... {end} block to render") from None
     return readme[:a] + "\n" + block + "\n" + readme[b:]
 
 
@@ -282,6 +328,13 @@ def render_all(readme: str, sources: dict[str, Path] | None = None) -> str:
     return readme
 
 
+def render_docs(page: Path, text: str) -> str:
+    """``text`` (the docs page ``page``) with its :data:`DOC_BLOCKS` rendered."""
+    for name, (path, fn) in DOC_BLOCKS[page].items():
+        text = replace_block(text, fn(json.loads(path.read_text(encoding="utf-8"))), name)
+    return text
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="exit 1 if README.md is stale")
@@ -292,13 +345,20 @@ def main() -> int:
     old = README.read_text(encoding="utf-8")
     new = render_all(old, {"results": a.results, "delays": a.delays, "tvdelay": a.margin,
                            "margin": a.margin})
+    pages = {README: (old, new)}
+    for page in DOC_BLOCKS:
+        text = page.read_text(encoding="utf-8")
+        pages[page] = (text, render_docs(page, text))
     if a.check:
-        if new != old:
-            print("README.md's rendered blocks are stale: run scripts/render_readme.py",
-                  file=sys.stderr)
+        stale = [p.name for p, (o, n) in pages.items() if o != n]
+        if stale:
+            print(f"rendered blocks are stale in {', '.join(stale)}: run "
+                  "scripts/render_readme.py", file=sys.stderr)
             return 1
         return 0
-    README.write_text(new, encoding="utf-8")
+    for page, (o, n) in pages.items():
+        if n != o:
+            page.write_text(n, encoding="utf-8")
     return 0
 
 

@@ -195,3 +195,20 @@ def test_shipped_margin_json_agrees_with_the_code():
     pub = next(d for d in _json("delays.json")["designs"] if d["name"] == "SFC (published)")
     assert abs(shipped["constant_delay"]["max_certified_s"]
                - pub["certified_delay_s"]["jensen"]) <= tol
+
+
+def test_docs_pages_blocks_match_their_shipped_json():
+    r = _renderer()
+    for page in r.DOC_BLOCKS:
+        text = page.read_text(encoding="utf-8")
+        assert r.render_docs(page, text) == text, (
+            f"{page.name}'s rendered blocks are stale: run python scripts/render_readme.py")
+
+
+def test_a_changed_spectral_validation_number_is_caught():
+    r = _renderer()
+    text = r.SPECTRAL_DOC.read_text(encoding="utf-8")
+    v = json.loads(r.SPECTRAL_VAL.read_text(encoding="utf-8"))
+    v["cases"][0]["ratio_mc_over_spectral"]["floor1"] *= 1.01
+    block = r.render_spectral_validation(v)
+    assert r.replace_block(text, block, "spectral-validation") != text
