@@ -290,7 +290,10 @@ def render_spectral_validation(v: dict[str, Any]) -> str:
                f"95 % confidence half-widths are {_pct(min(hws))}-{_pct(max(hws))}"
                + (" (all <= 2 %)" if met else " (not all <= 2 %)")
                + f". {ok} of {len(v['cases'])} cases agree within 10 % on both quantities. "
-               f"jacketctl {v['version']}.")
+               f"jacketctl {v['version']}"
+               + (f"; spectral side recomputed with jacketctl "
+                  f"{v['spectral_recomputed']['version']} (Monte Carlo runs kept)"
+                  if v.get("spectral_recomputed") else "") + ".")
     return summary + "\n\n" + "\n".join(rows)
 
 

@@ -4,6 +4,7 @@ Run by hand (not a test; several minutes on two cores)::
 
     python scripts/validate_spectral.py [--out docs/results/spectral_validation.json]
                                         [--seeds-max 40] [--quick] [--fractions 0.8]
+    python scripts/validate_spectral.py --respectral FILE [--out FILE]
 
 For the paper preset, gain ``paper-sfc`` (exact delay margin 0.0444 s), four JONSWAP sea
 states (peak periods short and long relative to mode 1's 3.46 s, 1.818 rad/s) plus a large-Hs
@@ -14,6 +15,10 @@ transient dropped, 300 s measured, seeds in batches of 4 until the 95 % confiden
 half-width of the mean std of floor 1 and of the control force is <= 2 % (or ``--seeds-max``).
 Writes one JSON document: per case the spectral and Monte Carlo std, their ratio, the
 half-widths, the seeds used and the times.
+
+``--respectral FILE`` keeps FILE's Monte Carlo results (the time-domain runs, which do not
+depend on the spectral code) and recomputes the spectral side, the ratios and the verdicts
+with the current code; the document then says so (``"spectral_recomputed"``).
 """
 
 from __future__ import annotations
@@ -48,6 +53,8 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="two sea states, 0.8 x margin only")
     ap.add_argument("--fractions", default=None,
                     help="delays as fractions of the margin, e.g. 0.8 (default 0,0.4,0.8)")
+    ap.add_argument("--respectral", default=None, metavar="FILE",
+                    help="recompute the spectral side of FILE's cases (Monte Carlo kept)")
     a = ap.parse_args()
     plat = resolve_platform("paper")
     base = get_preset("paper").wave_force(plat)
@@ -56,6 +63,8 @@ def main() -> int:
     margin = delay_margin(A, B, K)
     Cf = np.zeros((len(base.jacket.floors), plat.n_states))
     Cf[:, 0 : 2 * plat.n_modes : 2] = base.jacket.floor_matrix()
+    if a.respectral:
+        return _respectral(a.respectral, a.out, plat, K, base, margin)
     seas = SEAS[:2] if a.quick else SEAS
     fractions = (0.8,) if a.quick else FRACTIONS
     if a.fractions:
@@ -68,6 +77,7 @@ def main() -> int:
             t0 = time.perf_counter()
             r = spectral_analysis(plat, K, tau, sea, base)
             t_spec = time.perf_counter() - t0
+            spectral = _spectral_block(r)
 
             def one(seed, hs=hs, tp=tp, tau=tau):
                 s = SeaState("jonswap", hs, tp, seed=seed).resolving(
@@ -89,23 +99,57 @@ def main() -> int:
             mc = y.mean(axis=0)
             case = {
                 "hs_m": hs, "tp_s": tp, "tau_s": tau, "tau_over_margin": frac,
-                "spectral": {"floor1_std_m": r.std["floors"][0],
-                             "control_std_n": r.std["control"], "iterations": r.iterations},
+                "spectral": spectral,
                 "monte_carlo": {"floor1_std_m": mc[0], "control_std_n": mc[1],
                                 "ci95_halfwidth_rel": [float(h) for h in hw],
                                 "seeds": len(res)},
-                "ratio_mc_over_spectral": {"floor1": mc[0] / r.std["floors"][0],
-                                           "control": mc[1] / r.std["control"]},
-                "within_10pct": bool(abs(mc[0] / r.std["floors"][0] - 1) <= 0.1
-                                     and abs(mc[1] / r.std["control"] - 1) <= 0.1),
                 "time_s": {"spectral": t_spec, "monte_carlo": t_mc},
             }
+            case.update(_verdict(case))
             cases.append(case)
             print(json.dumps(case), file=sys.stderr, flush=True)
             _write(a.out, margin, cases)  # after each case: a partial run keeps its cases
     out = _write(a.out, margin, cases)
     print(json.dumps({"out": str(out), "cases": len(cases),
                       "all_within_10pct": all(c["within_10pct"] for c in cases)}))
+    return 0
+
+
+def _spectral_block(r) -> dict:
+    return {"floor1_std_m": r.std["floors"][0], "control_std_n": r.std["control"],
+            "iterations": r.iterations}
+
+
+def _verdict(case: dict) -> dict:
+    """The ratios Monte Carlo / spectral and whether both are within 10 %."""
+    sp, mc = case["spectral"], case["monte_carlo"]
+    ratio = {"floor1": mc["floor1_std_m"] / sp["floor1_std_m"],
+             "control": mc["control_std_n"] / sp["control_std_n"]}
+    return {"ratio_mc_over_spectral": ratio,
+            "within_10pct": bool(all(abs(v - 1.0) <= 0.1 for v in ratio.values()))}
+
+
+def _respectral(src: str, out: str, plat, K, base, margin: float) -> int:
+    doc = json.loads(Path(src).read_text(encoding="utf-8"))
+    if abs(doc["delay_margin_s"] - margin) > 1e-9 * margin:
+        raise SystemExit(f"{src}: delay margin {doc['delay_margin_s']} differs from today's "
+                         f"{margin}: a different gain or platform, rerun the Monte Carlo")
+    for case in doc["cases"]:
+        sea = SeaState("jonswap", case["hs_m"], case["tp_s"])
+        t0 = time.perf_counter()
+        r = spectral_analysis(plat, K, case["tau_s"], sea, base)
+        case["time_s"]["spectral"] = time.perf_counter() - t0
+        case["spectral"] = _spectral_block(r)
+        case.update(_verdict(case))
+    doc["spectral_recomputed"] = {
+        "version": __version__,
+        "note": "spectral side recomputed by --respectral; Monte Carlo runs kept from the "
+                f"original run (jacketctl {doc['version']})"}
+    p = Path(out)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    print(json.dumps({"out": str(p), "cases": len(doc["cases"]),
+                      "all_within_10pct": all(c["within_10pct"] for c in doc["cases"])}))
     return 0
 
 
