@@ -96,7 +96,24 @@ def add_common(p: argparse.ArgumentParser, *, config: bool = True, preset: str =
     if config:
         p.add_argument("--config", metavar="FILE", help="TOML file with flat keys overriding "
                        "the preset (w1, xi1, wT, mT, KT, ...)")
+        add_added_mass_option(p)
     p.add_argument("--json", action="store_true", help="print strict JSON with stable keys")
+
+
+def add_added_mass_option(p: argparse.ArgumentParser) -> None:
+    """--added-mass of the commands that build the platform + wave model."""
+    p.add_argument("--added-mass", default=None, choices=("none", "legs"),
+                   help="none: the given modal frequencies are the model's (the paper's "
+                   "choice); legs: they are dry and the submerged legs' added mass "
+                   "(Ca = Cm - 1 of the preset's wave force) lowers them; default: the "
+                   "preset's ([wave] added_mass, else none)")
+
+
+def model_echo(preset) -> dict[str, Any]:
+    """The ``added_mass`` key of the JSON outputs: the option and the model's modal
+    frequencies (rad/s) beside the given ones (equal with ``"none"``)."""
+    return {"added_mass": {"option": preset.added_mass, "w_rad_s": list(preset.platform.w),
+                           "given_w_rad_s": list(preset.dry_platform.w)}}
 
 
 #: --preset help of the commands that need the calibrated wave force and floors.
@@ -162,12 +179,15 @@ def parse_tolerance(text: str) -> float:
 
 # ------------------------------------------------------ preset, platform, gain
 def load_platform(args):
-    from ..model.presets import get_preset, resolve_platform
+    """(preset, platform, warnings) of --preset, --config, --added-mass: the preset as
+    resolved (:func:`jacketctl.model.presets.resolve_preset`), its platform the model's."""
+    from ..model.presets import get_preset, resolve_preset
 
-    preset = get_preset(args.preset)
+    get_preset(args.preset)  # an unknown preset or a bad file fails first
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        plat = resolve_platform(args.preset, args.config)
+        preset = resolve_preset(args.preset, args.config, getattr(args, "added_mass", None))
+        plat = preset.platform
         plat.check_consistency()
     msgs = [str(w.message) for w in caught]
     for m in msgs:

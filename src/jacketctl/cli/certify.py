@@ -11,6 +11,7 @@ from .args import (
     UserError,
     add_common,
     load_platform,
+    model_echo,
     parse_scalar,
     parse_tolerance,
     read_gain,
@@ -53,7 +54,7 @@ def cmd_certify(args) -> dict[str, Any]:
     tau = parse_scalar(args.tau, "--tau", nonnegative=True)
     tol = parse_tolerance(args.tol)
     base = {"condition": args.condition, "gain": K, "mu": mu, "solver": args.solver,
-            "warnings": msgs}
+            "warnings": msgs, **model_echo(preset)}
     try:
         if tau is not None:
             dm = delay_margin(A, B, K)  # NotStabilisingError (exit 3) if A + B K is unstable

@@ -9,8 +9,10 @@ from typing import Any
 from .args import (
     UserError,
     actuator_limits,
+    add_added_mass_option,
     add_common,
     add_limit_options,
+    model_echo,
     parse_floats,
     parse_scalar,
     stderr_log,
@@ -34,10 +36,12 @@ def add_parser(sub: Any) -> None:
                    help="write compare.json/.csv/.md/.png here")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
     add_limit_options(p)
+    add_added_mass_option(p)
 
 
 def cmd_compare(args) -> dict[str, Any]:
     """Comparison controllers under delay (see :mod:`jacketctl.studies.compare`)."""
+    from ..model.presets import resolve_preset
     from ..studies.compare import DEFAULT_TAUS, run_compare
 
     taus = DEFAULT_TAUS if args.tau is None else parse_floats(args.tau, "--tau")
@@ -55,10 +59,12 @@ def cmd_compare(args) -> dict[str, Any]:
         except OSError as e:
             raise UserError(f"--out: cannot create {args.out}: {e.strerror}") from None
     limits = actuator_limits(args)
-    res = run_compare(taus, args.out, preset_name=args.preset, duration=duration,
+    preset = resolve_preset(args.preset, None, args.added_mass)  # --added-mass: the wet model
+    res = run_compare(taus, args.out, preset_name=preset, duration=duration,
                       figures=not args.no_figures, log=log, limits=limits)
     res.pop("schema", None)
     res.pop("version", None)
+    res.update(model_echo(preset))
     if not args.json:
         for r in res["rows"]:
             fl = ", ".join(f"{v:.4f}" for v in r["floors_pp_m"])

@@ -14,6 +14,7 @@ from .args import (
     UserError,
     add_common,
     load_platform,
+    model_echo,
     package_version,
     parse_scalar,
     parse_tolerance,
@@ -68,10 +69,12 @@ def cmd_design(args) -> dict[str, Any]:
             raise UserError(f"--save: {save} is a directory")
     try:
         if args.design_kind == "sfc":
-            return _design_sfc(args, preset, plat, A, B, D, mu, solver, msgs)
-        return _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs)
+            payload = _design_sfc(args, preset, plat, A, B, D, mu, solver, msgs)
+        else:
+            payload = _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs)
     except DesignError as e:
         raise ComputationError(str(e)) from None
+    return {**payload, **model_echo(preset)}
 
 
 def _design_sfc(args, preset, plat, A, B, D, mu, solver, msgs):
@@ -210,7 +213,8 @@ def _save_ddsfc(args, preset, plat, d, mu):
 
 
 def _provenance(preset, plat, **extra) -> dict[str, Any]:
-    return {"version": package_version(), "preset": preset.name, "params": plat.to_flat(), **extra}
+    return {"version": package_version(), "preset": preset.name, "params": plat.to_flat(),
+            "added_mass": preset.added_mass, **extra}
 
 
 def _save(args, **kw) -> str | None:

@@ -13,7 +13,7 @@ import math
 import os
 from typing import Any
 
-from .args import UserError, add_common, load_platform, parse_floats, read_gain
+from .args import UserError, add_common, load_platform, model_echo, parse_floats, read_gain
 
 GROUPS = ("floors", "accel", "control", "stroke")
 
@@ -62,7 +62,7 @@ def cmd_freq(args) -> list[dict[str, Any]]:
     from ..analysis import frequency as fr
     from ..analysis import margin as delay
 
-    _, plat, msgs = load_platform(args)
+    preset, plat, msgs = load_platform(args)
     A, B, D = plat.matrices()
     C, s = plat.output_matrix(), plat.stroke_vector()
     K = np.asarray(read_gain(args.gain, plat.n_states), dtype=float)
@@ -114,6 +114,7 @@ def cmd_freq(args) -> list[dict[str, Any]]:
             "band_rad_s": list(band),
             "sweep_points": args.points,
             "warnings": msgs,
+            **model_echo(preset),
         }
         # An unstable loop has no steady state: no FRF (null), no table, not in the figure.
         if args.inline_frf:

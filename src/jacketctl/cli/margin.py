@@ -5,7 +5,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from .args import ComputationError, UserError, add_common, load_platform, parse_scalar, read_gain
+from .args import (
+    ComputationError,
+    UserError,
+    add_common,
+    load_platform,
+    model_echo,
+    parse_scalar,
+    read_gain,
+)
 
 
 def add_parser(sub: Any) -> None:
@@ -33,7 +41,7 @@ _ROOT_NODES = 192
 def cmd_margin(args) -> dict[str, Any]:
     from ..analysis import margin as delay
 
-    _, plat, msgs = load_platform(args)
+    preset, plat, msgs = load_platform(args)
     A, B, _ = plat.matrices()
     K = read_gain(args.gain, plat.n_states)
     tau_max = parse_scalar(args.tau_max, "--tau-max", positive=True)
@@ -67,6 +75,7 @@ def cmd_margin(args) -> dict[str, Any]:
         "crossings_total": res.crossings_total,
         "crossings_truncated": res.crossings_truncated,
         "warnings": msgs,
+        **model_echo(preset),
     }
     roots = None
     if roots_at is not None:

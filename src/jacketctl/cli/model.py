@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .args import add_common, load_platform
+from .args import add_common, load_platform, model_echo
 
 
 def add_parser(sub: Any) -> None:
@@ -30,6 +30,7 @@ def cmd_model(args) -> dict[str, Any]:
         "open_loop_eigenvalues": [[z.real, z.imag] for z in ev],
         "consistency": plat.consistency(),
         "warnings": msgs,
+        **model_echo(preset),
     }
     if not args.json:
         np.set_printoptions(precision=6, suppress=False, linewidth=120)

@@ -15,6 +15,7 @@ from .args import (
     add_limit_options,
     bounded,
     load_platform,
+    model_echo,
     parse_floats,
     parse_scalar,
     read_gain,
@@ -72,6 +73,8 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
     results, rows = _run_simulations(plat, K, taus, duration=duration, x0=x0, force=force,
                                      dt=dt, window=window, jobs=args.jobs, warn=msgs,
                                      limits=limits)
+    for row in rows:
+        row.update(model_echo(preset))
     if args.output is not None:
         for path, r, row in zip(_csv_paths(args.output, taus), results, rows, strict=True):
             _write_csv(path, r, plat.n_modes)

@@ -6,7 +6,15 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-from .args import ComputationError, UserError, add_common, load_platform, parse_scalar, read_gain
+from .args import (
+    ComputationError,
+    UserError,
+    add_common,
+    load_platform,
+    model_echo,
+    parse_scalar,
+    read_gain,
+)
 
 
 def add_parser(sub: Any) -> None:
@@ -49,7 +57,8 @@ def cmd_spectral(args) -> dict[str, Any]:
         raise UserError(f"--sea: {e}") from None
     # No jacket/water part: the preset's own wave force (its Cd, Cm, phi, jacket).
     own = ("wave", f"wave:{preset.wave_source()}")
-    base = preset.wave_force(plat) if force.base.spec in own else force.base
+    # (with added_mass = "legs": the force as given, projected on the wet modes)
+    base = preset.wave_force(plat) if force.base.spec in own else preset.model_force(force.base)
     if force.base.spec == "wave" and not preset.wave_calibrated:
         msg = (f"preset {args.preset!r}: its wave force's Cd, Cm are not calibrated (the "
                "packaged placeholder jacket); --preset paper-calibrated has a regular-wave fit")
@@ -65,6 +74,7 @@ def cmd_spectral(args) -> dict[str, Any]:
     payload["sea"]["current_m_s"] = base.wave.current
     payload["gain"] = K
     payload["warnings"] = msgs
+    payload.update(model_echo(preset))
     if not args.json:
         print(f"{force.sea.label.rsplit(', seed', 1)[0]}; tau = {tau:g} s; storm "
               f"{hours:g} h; {res.iterations} iterations (converged)")

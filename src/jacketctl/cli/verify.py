@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .args import UserError, add_common, load_platform, parse_scalar, read_gain
+from .args import UserError, add_common, load_platform, model_echo, parse_scalar, read_gain
 
 
 def add_parser(sub: Any) -> None:
@@ -77,7 +77,8 @@ def cmd_verify(args) -> dict[str, Any]:
         chk = check_sfc(A, B, D, cert["P"], np.asarray(K) @ cert["P"], mu)
     payload = {"gain": K, "tau_s": tau, "tau_source": tau_source, "mu": mu,
                "condition": condition, **check_payload(chk),
-               "certificate_file": str(args.certificate), "warnings": msgs}
+               "certificate_file": str(args.certificate), "warnings": msgs,
+               **model_echo(preset)}
     if not args.json:
         verdict = "CERTIFIED" if chk.certified else "NOT certified"
         src = {"file": "the file's tau_s", "--tau": "--tau", "default": "no delay"}[tau_source]

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
+from dataclasses import replace as _replace
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -32,13 +33,23 @@ from ..io.tomlfile import (
     read_toml,
     validate,
 )
-from .forces import ForceError, ForceModel, MorisonWave, NoForce, parse_force
+from .forces import (
+    ForceError,
+    ForceModel,
+    IrregularWave,
+    MorisonWave,
+    NoForce,
+    parse_force,
+    wet_model,
+)
 from .platform import ParameterError, Platform
+from .waves import ADDED_MASS
 
 __all__ = ["Preset", "PRESETS", "get_preset", "load_config", "resolve_platform", "ConfigError",
            "load_preset_file", "preset_from_dict", "is_preset_file", "PRESET_SCHEMA",
            "force_from_spec", "PresetFileSchema", "OverrideSchema", "WaveSettings",
-           "OverrideError", "WAVE_KEYS", "with_preset_jacket", "without_modes_beyond"]
+           "OverrideError", "WAVE_KEYS", "with_preset_jacket", "without_modes_beyond",
+           "resolve_preset", "with_added_mass", "PresetWave", "ADDED_MASS"]
 
 
 class ConfigError(ValueError):
@@ -65,8 +76,14 @@ class Preset:
         description: an absolute path or a file of the package's data directory; absent:
         the packaged default) and overrides (``cd``, ``cm``,
         ``kinematics``, ...) of :meth:`jacketctl.model.forces.MorisonWave.from_source`.
+        ``added_mass`` (``"none"``, absent, or ``"legs"``) is the wet-model option
+        (:func:`with_added_mass`).
     calibration : dict or None
         Provenance of calibrated values (targets, residuals, method), if any.
+    given_platform : Platform or None
+        With ``added_mass = "legs"``: the platform as given (its frequencies dry), of which
+        ``platform`` is the wet model (:func:`jacketctl.model.forces.wet_model`); None
+        otherwise (``platform`` is as given).
     """
 
     name: str
@@ -77,6 +94,18 @@ class Preset:
     window_s: tuple[float, float] | None = None
     wave: dict = field(default_factory=dict)
     calibration: dict | None = None
+    given_platform: Platform | None = None
+
+    @property
+    def added_mass(self) -> str:
+        """The added-mass option: ``"none"`` (the paper's: the given frequencies are the
+        model's) or ``"legs"`` (the given ones are dry; ``platform`` is the wet model)."""
+        return str(self.wave.get("added_mass", "none"))
+
+    @property
+    def dry_platform(self) -> Platform:
+        """The platform as given (before any added mass): ``given_platform`` or ``platform``."""
+        return self.platform if self.given_platform is None else self.given_platform
 
     @property
     def wave_calibrated(self) -> bool:
@@ -105,11 +134,49 @@ class Preset:
         return (self.window_s[0] * f, min(self.window_s[1] * f, duration_s))
 
     def wave_force(self, platform: Platform | None = None):
-        """The preset's Morison wave force (:class:`~jacketctl.model.forces.MorisonWave`)."""
+        """The preset's Morison wave force (:class:`~jacketctl.model.forces.MorisonWave`)
+        for ``platform`` (None: the preset's own). With ``added_mass = "legs"`` it is the
+        force on the wet modes, and only the preset's own platform has one (its dry modes
+        are known): another platform is a :class:`ForceError`."""
         plat = self.platform if platform is None else platform
+        if self.added_mass == "legs":
+            if plat != self.platform:
+                raise ForceError("wave: added_mass = 'legs': the wave force is defined for the "
+                                 "preset's own (wet) platform only; resolve overrides through "
+                                 "the preset (presets.resolve_preset)")
+            return self.model_force(self._given_wave_force(self.dry_platform))
+        return self._given_wave_force(plat)
+
+    def _given_wave_force(self, plat: Platform) -> MorisonWave:
+        """The wave force as the settings give it, its shapes scaled to ``plat.phi``."""
         settings = dict(self.wave)
         settings.pop("source", None)
+        settings.pop("added_mass", None)
         return MorisonWave.for_platform(plat, self.wave_source(), **settings)
+
+    def model_force(self, force: ForceModel) -> ForceModel:
+        """``force``, built for the platform as given (``dry_platform``), as the model's
+        force: unchanged with ``added_mass = "none"``; with ``"legs"`` a Morison force
+        (regular or a sea's base) is projected on the wet modes
+        (:func:`jacketctl.model.forces.wet_model`; its shapes rescaled to the given
+        ``phi`` first). Harmonic and no forces act on the model's modes as they are."""
+        if self.added_mass != "legs":
+            return force
+        if isinstance(force, IrregularWave):
+            base = self.model_force(force.base)
+            return force if base is force.base else IrregularWave(force.sea, base)
+        if not isinstance(force, MorisonWave) or getattr(force, "wet", False):
+            return force
+        given = self.dry_platform
+        try:
+            spec = force.spec
+        except ForceError:
+            spec = "wave"
+        if tuple(force.jacket.phi) != tuple(given.phi):
+            force = MorisonWave(force.wave, _replace(force.jacket, phi=tuple(given.phi)),
+                                source=force.source)
+        _, wet = wet_model(given, force)
+        return PresetWave(wet, f"{spec}:added_mass=legs", wet=True)
 
     def wave_source(self) -> str | None:
         """Path of the jacket description the wave force reads (None: the packaged
@@ -120,6 +187,27 @@ class Preset:
             return None
         p = Path(source)
         return str(p if p.is_absolute() else Path(str(resources.files("jacketctl") / "data")) / p)
+
+
+class PresetWave(MorisonWave):
+    """A preset's Morison force whose jacket is not its source file as it is (the wet modes
+    of ``added_mass = "legs"``): the same force, with a :attr:`spec` that names the force as
+    given and the option (``wave:FILE:...:added_mass=legs``).
+    :func:`force_from_spec` reads it back with that preset (the wet modes need the
+    preset's dry platform); :func:`jacketctl.model.forces.parse_force` alone does not."""
+
+    def __init__(self, force: MorisonWave, spec: str, *, wet: bool = False) -> None:
+        super().__init__(force.wave, force.jacket, source=force.source)
+        self._spec = spec
+        #: the force is on the wet modes already (added mass applied)
+        self.wet = wet
+
+    @property
+    def spec(self) -> str:
+        return self._spec
+
+    def __repr__(self) -> str:
+        return f"PresetWave({self._spec!r})"
 
 
 # Section 5.1 of the source (spec table "Parameters"). KT is the corrected 1551.5 N/m.
@@ -177,6 +265,11 @@ def force_from_spec(spec, platform: Platform, preset: Preset | None = None):
     preset : Preset or None
         Where plain ``"wave"`` takes its settings from.
 
+    With a preset of ``added_mass = "legs"`` (``platform`` its wet one) a ``wave`` or
+    ``sea`` spec names the force as given and it is projected on the wet modes
+    (:meth:`Preset.model_force`); a trailing ``added_mass=legs`` field (as
+    :attr:`PresetWave.spec` writes it) is accepted, and refused with any other preset.
+
     Returns a :class:`~jacketctl.model.forces.ForceModel`; raises ``ForceError`` (a
     ``ValueError``) with a one-line message for a bad spec.
     """
@@ -185,7 +278,11 @@ def force_from_spec(spec, platform: Platform, preset: Preset | None = None):
     if isinstance(spec, ForceModel):
         spec.validate(platform.n_modes)
         return spec
-    if isinstance(spec, str) and spec.strip() == "wave":
+    if not isinstance(spec, str):
+        raise ForceError(f"force: expected a ForceModel, a spec string or None, got "
+                         f"{type(spec).__name__}")
+    spec = _without_added_mass_field(spec, preset)
+    if spec.strip() == "wave":
         if preset is None:
             preset = PRESETS["paper"]
         try:
@@ -194,10 +291,28 @@ def force_from_spec(spec, platform: Platform, preset: Preset | None = None):
             raise
         except ValueError as e:
             raise ForceError(f"force wave: {e}") from None
-    if not isinstance(spec, str):
-        raise ForceError(f"force: expected a ForceModel, a spec string or None, got "
-                         f"{type(spec).__name__}")
-    return parse_force(with_preset_jacket(spec, preset), platform.n_modes)
+    force = parse_force(with_preset_jacket(spec, preset), platform.n_modes)
+    if preset is not None and preset.added_mass == "legs":
+        if platform != preset.platform:
+            raise ForceError(f"force {spec!r}: added_mass = 'legs': the force is defined for "
+                             "the preset's own (wet) platform only")
+        force = preset.model_force(force)
+    return force
+
+
+def _without_added_mass_field(spec: str, preset: Preset | None) -> str:
+    """``spec`` without an ``added_mass=VALUE`` field, which must state the preset's option."""
+    parts = spec.strip().split(":")
+    keep = [p for p in parts if p.partition("=")[0].strip() != "added_mass"]
+    if len(keep) == len(parts):
+        return spec
+    given = {p.partition("=")[2].strip() for p in parts if p not in keep}
+    mine = "none" if preset is None else preset.added_mass
+    if given != {mine}:
+        raise ForceError(f"force {spec!r}: added_mass={'/'.join(sorted(given))} does not match "
+                         f"the preset's added_mass = {mine!r} (--added-mass, or the preset "
+                         "file's [wave] added_mass)")
+    return ":".join(keep)
 
 
 def with_preset_jacket(spec: str, preset: Preset | None) -> str:
@@ -272,6 +387,10 @@ class OverrideSchema(BaseModel):
         "(m) is sum_i floors[j][i] z_i; default: one output, the structure at the TMD (phi)")
     floor_names: list[str] | None = Field(
         None, description="output names, one per row of floors")
+    added_mass: Literal["none", "legs"] | None = Field(
+        None, description="--config only (a preset file sets it in [wave]): \"none\" (the "
+        "given frequencies are the model's) or \"legs\" (they are dry; the submerged legs' "
+        "added mass Ca = Cm - 1 lowers them); default: the preset's")
 
     @model_validator(mode="before")
     @classmethod
@@ -281,7 +400,8 @@ class OverrideSchema(BaseModel):
                 if isinstance(v, dict):
                     raise key_error(k, "tables are not allowed, use flat top-level keys")
                 if k not in cls.model_fields and not _MODE_KEY.fullmatch(str(k)):
-                    known = ", ".join(f for f in cls.model_fields if f not in _MODE_LISTS)
+                    known = ", ".join(f for f in cls.model_fields
+                                      if f not in _MODE_LISTS and f != "added_mass")
                     raise key_error(k, f"unknown key (known: {known}, {_MODE_KEYS_HELP}); "
                                     "all N modes at once: lists w, xi, phi")
         return data
@@ -321,6 +441,7 @@ class OverrideSchema(BaseModel):
         """The keys given, in :meth:`Platform.from_flat`'s spelling (the list form
         ``w = [...]`` spelled out as ``w1, w2, ...``)."""
         out = self.model_dump(exclude_none=True)
+        out.pop("added_mass", None)  # a model option, not a platform value
         for name in ("w", "xi", "phi"):
             for i, v in enumerate(out.pop(name, ())):
                 out[f"{name}{i + 1}"] = v
@@ -361,6 +482,10 @@ class WaveSettings(Section):
         "to the mean level), \"wheeler\" (stretching to the instantaneous surface) or "
         "\"extrapolation\" (kinematics at the mean level held up to the surface); the last "
         "two in the numpy reference only (not simulated)")
+    added_mass: Literal["none", "legs"] | None = Field(
+        None, description="\"none\" (default, the paper's: the given modal frequencies are "
+        "the model's) or \"legs\" (they are dry: the submerged legs' added mass, Ca = Cm - "
+        "1 of this force, is projected on the modes and lowers them; needs Cm >= 1)")
 
 
 def _start_end(v: Any) -> Any:
@@ -473,10 +598,14 @@ def preset_from_dict(data: dict[str, Any], src: str = "<dict>",
         wave=wave,
         calibration=None if doc.calibration is None else dict(doc.calibration),
     )
+    if doc.platform.added_mass is not None:
+        raise ConfigError(f"{src}: platform.added_mass: not a platform value; set it in the "
+                          f"[wave] table (added_mass = {doc.platform.added_mass!r})")
     if doc.wave is not None:
-        # Check the wave settings now, so that a typo fails here, naming the file.
+        # Check the wave settings now, so that a typo fails here, naming the file (the
+        # force as given: the added mass, if any, is checked next).
         try:
-            preset.wave_force()
+            preset._given_wave_force(preset.platform)
         except (ForceError, ValueError) as e:
             msg = str(e).splitlines()[0] if str(e) else type(e).__name__
             msg = msg[len("wave: "):] if msg.startswith("wave: ") else msg
@@ -489,6 +618,11 @@ def preset_from_dict(data: dict[str, Any], src: str = "<dict>",
             # a value of the [wave] table, else something of the description file
             msg = f"wave.{msg}" if key in WAVE_KEYS else f"wave.source: {msg}"
             raise ConfigError(f"{src}: {msg}") from None
+        if preset.added_mass == "legs":  # the platform as given is dry: the model is wet
+            try:
+                preset = with_added_mass(preset, "legs")
+            except (ForceError, ValueError) as e:
+                raise ConfigError(f"{src}: wave.added_mass: {str(e).splitlines()[0]}") from None
     return preset
 
 
@@ -527,8 +661,11 @@ def available_presets() -> list[str]:
     return sorted(set(PRESETS) | set(PRESET_FILES))
 
 
-def get_preset(name: str) -> Preset:
-    """A built-in preset by name, or a preset file (``is_preset_file``) by path."""
+def get_preset(name: str | Preset) -> Preset:
+    """A built-in preset by name, or a preset file (``is_preset_file``) by path (a
+    :class:`Preset` is returned as it is)."""
+    if isinstance(name, Preset):
+        return name
     if is_preset_file(name):
         return load_preset_file(name)
     if name in PRESETS:
@@ -554,11 +691,61 @@ def load_config(path: str | Path) -> dict[str, Any]:
     return validate(OverrideSchema, data, str(p), OverrideError).flat()
 
 
-def resolve_platform(preset: str = "paper", config: str | Path | None = None) -> Platform:
-    """The preset's platform with the config file's keys overriding it."""
-    base = get_preset(preset).platform
-    if config is None:
+def resolve_platform(preset: str | Preset = "paper", config: str | Path | None = None,
+                     added_mass: str | None = None) -> Platform:
+    """The preset's platform with the config file's keys overriding it: the model's
+    platform, the wet one with ``added_mass = "legs"`` (:func:`resolve_preset`)."""
+    return resolve_preset(preset, config, added_mass).platform
+
+
+def resolve_preset(preset: str | Preset = "paper", config: str | Path | None = None,
+                   added_mass: str | None = None) -> Preset:
+    """The preset as the commands use it: the ``--config`` file's keys override the
+    platform as given (dry, with added mass), then the added-mass option applies
+    (``added_mass``: ``"none"``, ``"legs"``, or None for the preset's own,
+    :func:`with_added_mass`). Its ``platform`` is the model's, and its ``wave_force()``
+    the force on that platform's modes: the one place where every command gets both."""
+    pre = get_preset(preset)
+    given, from_config = pre.dry_platform, None
+    if config is not None:
+        given, from_config = _with_config(given, config,
+                                          pre.name if isinstance(preset, Preset) else preset)
+    choice = added_mass or from_config or pre.added_mass
+    if given is not pre.dry_platform or choice != pre.added_mass:
+        pre = _replace(pre, platform=given, given_platform=None,
+                       wave={k: v for k, v in pre.wave.items() if k != "added_mass"})
+        pre = with_added_mass(pre, choice)
+    return pre
+
+
+def with_added_mass(preset: Preset, added_mass: str) -> Preset:
+    """``preset`` with the added-mass option ``added_mass``: ``"none"`` (the platform as
+    given is the model's) or ``"legs"`` (the given frequencies are dry: ``platform``
+    becomes the wet model of :func:`jacketctl.model.forces.wet_model`, the submerged legs'
+    added mass Ca = Cm - 1 of the preset's wave force projected on the modes;
+    ``given_platform`` keeps the dry one). Raises :class:`ConfigError` for another value and
+    :class:`ForceError` (one line) when the wet model cannot be built (e.g. Cm < 1)."""
+    if added_mass not in ADDED_MASS:
+        raise ConfigError(f"added_mass: expected one of {', '.join(ADDED_MASS)}, got "
+                          f"{added_mass!r}")
+    given = preset.dry_platform
+    wave = {k: v for k, v in preset.wave.items() if k != "added_mass"}
+    base = _replace(preset, platform=given, given_platform=None, wave=wave)
+    if added_mass == "none":
         return base
+    try:
+        wet_platform, _ = wet_model(given, base.wave_force())
+    except ForceError as e:
+        raise ForceError(f"added_mass = 'legs' (preset {preset.name!r}): "
+                         f"{str(e).removeprefix('added mass: ')}") from None
+    return _replace(base, platform=wet_platform, given_platform=given,
+                    wave={**wave, "added_mass": "legs"})
+
+
+def _with_config(base: Platform, config: str | Path, preset: str) -> tuple[Platform,
+                                                                           str | None]:
+    """``base`` with the flat keys of the ``--config`` file ``config``, and the file's
+    ``added_mass`` (None: not given)."""
     doc = validate(OverrideSchema, read_toml(Path(config), ConfigError, "config file"),
                    str(config), OverrideError)
     overrides = doc.flat()
@@ -573,4 +760,4 @@ def resolve_platform(preset: str = "paper", config: str | Path | None = None) ->
                 )
             raise ParameterError(f"{k}: unknown parameter (known: {', '.join(flat)})")
     flat.update(overrides)
-    return Platform.from_flat(flat)
+    return Platform.from_flat(flat), doc.added_mass
