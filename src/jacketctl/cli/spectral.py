@@ -37,8 +37,8 @@ def add_parser(sub: Any) -> None:
 
 
 def cmd_spectral(args) -> dict[str, Any]:
-    from ..model.forces import ForceError, parse_force
-    from ..model.presets import with_preset_jacket
+    from ..model.forces import ForceError
+    from ..model.presets import parse_preset_spec
     from ..studies.spectral import SpectralError, spectral_analysis
 
     preset, plat, msgs = load_platform(args)
@@ -51,8 +51,9 @@ def cmd_spectral(args) -> dict[str, Any]:
     if text.lower().startswith("sea:"):
         text = text[4:]
     try:
-        # a preset with its own jacket description (an N-mode one) lends it to the sea
-        force = parse_force(with_preset_jacket(f"sea:{text}", preset), plat.n_modes)
+        # a preset with its own jacket description (an N-mode one; a file or inline) lends
+        # it to the sea
+        force = parse_preset_spec(f"sea:{text}", plat.n_modes, preset)
     except ForceError as e:
         raise UserError(f"--sea: {e}") from None
     # No jacket/water part: the preset's own wave force (its Cd, Cm, phi, jacket).

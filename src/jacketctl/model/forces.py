@@ -499,7 +499,7 @@ class IrregularWave(ForceModel):
         return f"IrregularWave({self.sea.label})"
 
 
-def _parse_sea(spec: str) -> IrregularWave:
+def _parse_sea(spec: str, description=None) -> IrregularWave:
     parts = [p.strip() for p in spec.strip().split(":")]
     if len(parts) < 2 or "=" in parts[1]:
         raise ForceError(f"force {spec!r}: expected sea:SPECTRUM:hs=H:tp=T[:gamma=G][:seed=S]"
@@ -530,10 +530,10 @@ def _parse_sea(spec: str) -> IrregularWave:
         sea = _seas.SeaState(spectrum=parts[1].lower(), **kw)  # type: ignore[arg-type]
     except _seas.SeaError as e:
         raise ForceError(f"force {spec!r}: {e}") from None
-    return IrregularWave(sea, _parse_wave(":".join(["wave", *rest])))
+    return IrregularWave(sea, _parse_wave(":".join(["wave", *rest]), description))
 
 
-def _parse_wave(spec: str) -> MorisonWave:
+def _parse_wave(spec: str, description=None) -> MorisonWave:
     parts = [p.strip() for p in spec.strip().split(":")]
     source: str | None = None
     overrides: dict[str, object] = {}
@@ -567,6 +567,12 @@ def _parse_wave(spec: str) -> MorisonWave:
         else:
             value = _number(key, text, spec)
         overrides[key] = value
+    if source is None and description is not None:  # an in-memory (inline) description
+        try:
+            wave, jacket = _waves.with_overrides(*description, overrides)
+        except _waves.WaveError as e:
+            raise ForceError(f"wave: {e}") from None
+        return MorisonWave(wave, jacket)
     return MorisonWave.from_source(source, **overrides)
 
 
@@ -580,7 +586,7 @@ def _number(field: str, text: str, spec: str) -> float:
     return v
 
 
-def parse_force(spec: str, n_modes: int) -> ForceModel:
+def parse_force(spec: str, n_modes: int, description=None) -> ForceModel:
     """Read a force specification for a platform with ``n_modes`` modes.
 
     Accepted forms: ``none``, ``harmonic:AMP:FREQ:MODE`` (AMP in the units of f
@@ -593,6 +599,10 @@ def parse_force(spec: str, n_modes: int) -> ForceModel:
     (:class:`IrregularWave`, SPECTRUM ``jonswap`` or ``pm``, Hs in m, Tp in s, then the
     ``wave`` part for the jacket and water). Raises
     :class:`ForceError` (a ``ValueError``) with a one-line message otherwise.
+
+    ``description``: a (:class:`~jacketctl.model.waves.WaveSpec`,
+    :class:`~jacketctl.model.waves.Jacket`) pair that a ``wave``/``sea`` spec naming no FILE
+    starts from instead of the packaged file (a preset's inline description).
     """
     if not isinstance(spec, str):
         raise ForceError(f"force specification must be a string, got {type(spec).__name__}")
@@ -621,11 +631,11 @@ def parse_force(spec: str, n_modes: int) -> ForceModel:
             raise ForceError(f"force {spec!r}: MODE {mode} out of range 1..{n_modes}")
         return Harmonic(amp, freq, mode)
     if kind == "wave":
-        force = _parse_wave(s)
+        force = _parse_wave(s, description)
         force.validate(n_modes)
         return force
     if kind == "sea":
-        sea_force = _parse_sea(s)
+        sea_force = _parse_sea(s, description)
         sea_force.validate(n_modes)
         return sea_force
     raise ForceError(

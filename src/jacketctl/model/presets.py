@@ -43,13 +43,14 @@ from .forces import (
     wet_model,
 )
 from .platform import ParameterError, Platform
-from .waves import ADDED_MASS
+from .waves import ADDED_MASS, WaveError, description_from_dict, with_overrides
 
 __all__ = ["Preset", "PRESETS", "get_preset", "load_config", "resolve_platform", "ConfigError",
            "load_preset_file", "preset_from_dict", "is_preset_file", "PRESET_SCHEMA",
            "force_from_spec", "PresetFileSchema", "OverrideSchema", "WaveSettings",
            "OverrideError", "WAVE_KEYS", "with_preset_jacket", "without_modes_beyond",
-           "resolve_preset", "with_added_mass", "PresetWave", "ADDED_MASS"]
+           "resolve_preset", "with_added_mass", "PresetWave", "ADDED_MASS",
+           "parse_preset_spec", "DESCRIPTION_TABLES"]
 
 
 class ConfigError(ValueError):
@@ -152,7 +153,27 @@ class Preset:
         settings = dict(self.wave)
         settings.pop("source", None)
         settings.pop("added_mass", None)
-        return MorisonWave.for_platform(plat, self.wave_source(), **settings)
+        if settings.pop("description", None) is None:
+            return MorisonWave.for_platform(plat, self.wave_source(), **settings)
+        base = self.inline_description()
+        try:
+            wave, jacket = with_overrides(*base, {**settings, "phi": tuple(plat.phi)})
+        except WaveError as e:
+            raise ForceError(f"wave: {e}") from None
+        force = MorisonWave(wave, jacket)
+        force.validate(plat.n_modes)
+        return PresetWave(force, inline_spec(force, base))
+
+    def inline_description(self):
+        """The (WaveSpec, Jacket) of the preset's inline ``[wave.description]`` tables
+        (:func:`jacketctl.model.waves.description_from_dict`); None without them."""
+        desc = self.wave.get("description")
+        if desc is None:
+            return None
+        try:
+            return description_from_dict(desc, "wave.description")
+        except WaveError as e:
+            raise ForceError(f"wave: {e}") from None
 
     def model_force(self, force: ForceModel) -> ForceModel:
         """``force``, built for the platform as given (``dry_platform``), as the model's
@@ -291,7 +312,7 @@ def force_from_spec(spec, platform: Platform, preset: Preset | None = None):
             raise
         except ValueError as e:
             raise ForceError(f"force wave: {e}") from None
-    force = parse_force(with_preset_jacket(spec, preset), platform.n_modes)
+    force = parse_preset_spec(spec, platform.n_modes, preset)
     if preset is not None and preset.added_mass == "legs":
         if platform != preset.platform:
             raise ForceError(f"force {spec!r}: added_mass = 'legs': the force is defined for "
@@ -313,6 +334,50 @@ def _without_added_mass_field(spec: str, preset: Preset | None) -> str:
                          f"the preset's added_mass = {mine!r} (--added-mass, or the preset "
                          "file's [wave] added_mass)")
     return ":".join(keep)
+
+
+def parse_preset_spec(spec: str, n_modes: int, preset: Preset | None) -> ForceModel:
+    """The force a ``--force`` spec string names as given (before any added mass), a
+    ``wave``/``sea`` spec naming no FILE taking the preset's jacket description: its
+    ``[wave] source`` file (:func:`with_preset_jacket`) or its inline ``[wave.description]``
+    (then a Morison force is a :class:`PresetWave` whose spec, relative to that description,
+    :func:`force_from_spec` reads back with the preset)."""
+    inline = None if preset is None else preset.inline_description()
+    if inline is None:
+        return parse_force(with_preset_jacket(spec, preset), n_modes)
+    force = parse_force(spec, n_modes, description=inline)
+    if isinstance(force, IrregularWave) and force.base.source is None:
+        return IrregularWave(force.sea, PresetWave(force.base, inline_spec(force.base, inline)))
+    if isinstance(force, MorisonWave) and force.source is None:
+        return PresetWave(force, inline_spec(force, inline))
+    return force
+
+
+#: What the spec of a force on an inline description spells out (the [wave] keys a spec takes).
+_SPEC_KEYS = ("height", "depth", "wavenumber", "frequency", "current", "rho", "g", "kinematics",
+              "diameter", "cd", "cm", "tmd_elevation", "quadrature_points", "phi",
+              "kinematics_above_swl")
+
+
+def inline_spec(force: MorisonWave, base) -> str:
+    """``wave[:key=value...]``: the values of ``force`` that differ from the inline
+    description ``base`` = (WaveSpec, Jacket), floats by ``repr`` (round-trips exactly)."""
+    fields_ = ["wave"]
+    for key in _SPEC_KEYS:
+        mine, ref = (getattr(o if hasattr(o, key) else j, key)
+                     for o, j in ((force.wave, force.jacket), base))
+        if mine == ref:
+            continue
+        if mine is None:
+            text = "none"
+        elif key == "phi":
+            text = ",".join(repr(float(p)) for p in mine)
+        elif isinstance(mine, float):
+            text = repr(mine)
+        else:
+            text = str(mine)
+        fields_.append(f"{key}={text}")
+    return ":".join(fields_)
 
 
 def with_preset_jacket(spec: str, preset: Preset | None) -> str:
@@ -457,6 +522,11 @@ class WaveSettings(Section):
     source: str | None = Field(
         None, description="jacket/wave description TOML (path), relative to the preset file; "
         "default: the packaged jacket_paper.toml. Its [[modes]] must number N")
+    description: dict[str, Any] | None = Field(
+        None, description="the jacket/wave description inline instead of a source file: the "
+        "same tables as such a file ([wave.description.wave], [wave.description.jacket], "
+        "[[wave.description.modes]], [[wave.description.floors]], uncalibrated), read by "
+        "jacketctl.model.waves.description_from_dict; not with source")
     kinematics: Literal["engineering", "potential"] | None = Field(
         None, description="form of the velocity amplitude U(s) (module jacketctl.model.waves)")
     height: Positive | None = Field(None, description="wave height H, m (> 0)")
@@ -588,6 +658,11 @@ def preset_from_dict(data: dict[str, Any], src: str = "<dict>",
         if not sp.is_file():
             raise ConfigError(f"{src}: wave.source: jacket description not found: {sp}")
         wave["source"] = str(sp.resolve())
+    if "description" in wave:
+        if "source" in wave:
+            raise ConfigError(f"{src}: wave.description: give the jacket description as a "
+                              "file (wave.source) or inline (wave.description), not both")
+        _check_description(wave["description"], src)
     preset = Preset(
         name=doc.name if doc.name is not None else default_name,
         platform=platform,
@@ -615,8 +690,9 @@ def preset_from_dict(data: dict[str, Any], src: str = "<dict>",
             if key == "phi":  # phi comes from the platform: a mode-count mismatch
                 msg = (f"the jacket description's mode shapes do not match the platform's "
                        f"{platform.n_modes} modes ({msg})")
-            # a value of the [wave] table, else something of the description file
-            msg = f"wave.{msg}" if key in WAVE_KEYS else f"wave.source: {msg}"
+            # a value of the [wave] table, else something of the description (file or inline)
+            where = "wave.description" if "description" in wave else "wave.source"
+            msg = f"wave.{msg}" if key in WAVE_KEYS else f"{where}: {msg}"
             raise ConfigError(f"{src}: {msg}") from None
         if preset.added_mass == "legs":  # the platform as given is dry: the model is wet
             try:
@@ -624,6 +700,30 @@ def preset_from_dict(data: dict[str, Any], src: str = "<dict>",
             except (ForceError, ValueError) as e:
                 raise ConfigError(f"{src}: wave.added_mass: {str(e).splitlines()[0]}") from None
     return preset
+
+
+#: Top-level entries of a jacket description (``data/jacket_paper.toml``'s layout), inline
+#: in a preset as ``[wave.description]``: anything else there is a typo.
+DESCRIPTION_TABLES = ("schema", "wave", "jacket", "modes", "floors", "uncalibrated")
+
+
+def _check_description(desc: dict[str, Any], src: str) -> None:
+    """An inline ``[wave.description]``, checked by the one reader of descriptions
+    (:func:`jacketctl.model.waves.description_from_dict`); one-line :class:`ConfigError`."""
+    for k in desc:
+        if k not in DESCRIPTION_TABLES:
+            raise ConfigError(f"{src}: wave.description.{k}: unknown key (known: "
+                              f"{', '.join(DESCRIPTION_TABLES)})")
+    try:
+        description_from_dict(desc, "wave.description")
+    except WaveError as e:
+        msg = str(e).splitlines()[0]
+        if not msg.startswith("wave.description"):
+            msg = f"wave.description.{msg}"
+        raise ConfigError(f"{src}: {msg}") from None
+    except (TypeError, KeyError, AttributeError) as e:  # e.g. a table where a list belongs
+        raise ConfigError(f"{src}: wave.description: not the layout of a jacket "
+                          f"description ({type(e).__name__}: {e})") from None
 
 
 def without_modes_beyond(flat: dict[str, Any], n_modes: int | None) -> dict[str, Any]:
