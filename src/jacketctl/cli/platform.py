@@ -17,9 +17,10 @@ def add_parser(sub: Any) -> None:
                        "structural model into a preset file")
     psub = p.add_subparsers(dest="platform_cmd", metavar="ACTION", required=True,
                             parser_class=type(p))
-    q = psub.add_parser("import", help="modes CSV (frequencies, damping, shapes at named "
-                        "nodes, modal masses) -> preset file (docs/platform.md)")
-    q.add_argument("modes", metavar="MODES.csv", help="modal data (docs/platform.md)")
+    q = psub.add_parser("import", help="modes CSV or TOML (frequencies, damping, shapes at "
+                        "named nodes, modal masses) -> preset file (docs/platform.md)")
+    q.add_argument("modes", metavar="MODES.csv|MODES.toml",
+                   help="modal data, CSV or (a .toml name) TOML (docs/platform.md)")
     q.add_argument("--out", required=True, metavar="FILE.toml",
                    help="preset file to write (its directory must exist); with leg@Z nodes "
                    "also FILE-jacket.toml next to it (the wave force's mode shapes)")
@@ -51,7 +52,7 @@ def cmd_platform(args) -> dict[str, Any]:
         ModalImportError,
         jacket_document,
         preset_document,
-        read_modes_csv,
+        read_modes,
     )
     from ..model.presets import ConfigError, load_preset_file
 
@@ -66,7 +67,7 @@ def cmd_platform(args) -> dict[str, Any]:
     tmd["CT"] = parse_scalar(args.CT, "--CT", nonnegative=True)
     duration = parse_scalar(args.duration, "--duration", positive=True)
     mu = parse_scalar(args.mu, "--mu", positive=True)
-    modes = read_modes_csv(args.modes)  # ModalImportError (ValueError): exit 2
+    modes = read_modes(args.modes)  # by extension; ModalImportError (ValueError): exit 2
     platform = modes.platform(**tmd)
     jacket_path = out.with_name(out.stem + "-jacket.toml") if modes.legs else None
     for p in (out, jacket_path):

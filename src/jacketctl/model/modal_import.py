@@ -20,6 +20,18 @@ The generic CSV format, one row per mode, one column per quantity or node::
 Lines starting with ``#`` and blank lines are skipped. Errors are one-line
 :class:`ModalImportError` (a ``ValueError``) naming the file, the line and the column.
 
+The same content as TOML (:func:`parse_modes_toml`; :func:`read_modes` picks the form by the
+file's extension), one ``[[modes]]`` table per CSV row, the node columns in its ``shape``
+table::
+
+    schema = "jacketctl.modes/1"
+    [[modes]]
+    mode = 1
+    omega_rad_s = 1.818
+    damping = 0.005
+    modal_mass_kg = 84250.0
+    shape = { "tmd@91.44" = -1.0, "floor:deck" = -1.0, "leg@38.1" = -0.21 }
+
 With leg nodes, :func:`jacket_document` gives a jacket description (the layout of
 ``data/jacket_paper.toml``) whose mode shapes are the imported ones (``shape = "table"``
 at the leg heights and the TMD), its wave and Morison constants taken from a template.
@@ -33,9 +45,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..io.tomlfile import parse_toml
 from .platform import Platform
 
 __all__ = ["ModalImportError", "ModalData", "read_modes_csv", "parse_modes_csv",
+           "read_modes", "parse_modes_toml",
            "preset_document", "jacket_document", "MODES_SCHEMA"]
 
 #: Format name of the modal CSV (docs/platform.md); a ``# jacketctl.modes/1`` first line is
@@ -103,14 +117,9 @@ def _height(col: str, src: str) -> float:
     return z
 
 
-def parse_modes_csv(text: str, src: str = "<csv>") -> ModalData:
-    """:class:`ModalData` from the CSV text (module docstring). ``src`` names it in errors."""
-    lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines())
-             if ln.strip() and not ln.lstrip().startswith("#")]
-    if not lines:
-        raise ModalImportError(f"{src}: no header line (expected mode,omega_rad_s,damping,...)")
-    rows = list(csv.reader([ln for _, ln in lines]))
-    header = [h.strip() for h in rows[0]]
+def _check_header(header: list[str], src: str):
+    """The columns (node names) of a modal file: (frequency column, TMD column, floor
+    columns, leg columns by height, TMD height or None); one-line errors."""
     if len(set(header)) != len(header):
         dup = next(h for h in header if header.count(h) > 1)
         raise ModalImportError(f"{src}: column {dup!r} given twice")
@@ -140,40 +149,40 @@ def parse_modes_csv(text: str, src: str = "<csv>") -> ModalData:
     if legs and tmd_z is None:
         raise ModalImportError(f"{src}: leg nodes need the TMD's height: name its column "
                                "tmd@Z (Z in m above the seabed)")
-    data = rows[1:]
-    if not data:
+    return freq[0], tmd[0], floors, legs, tmd_z
+
+
+def _modal_data(header: list[str], values: list[dict[str, float]], where: list[str],
+                src: str) -> ModalData:
+    """:class:`ModalData` of checked columns ``header`` and one dict of numbers per mode
+    (``where[k]``: mode k's place in the file, for the errors): order, signs, masses."""
+    freq, tmd, floors, legs, tmd_z = _check_header(header, src)
+    if not values:
         raise ModalImportError(f"{src}: no mode rows")
-    values: list[dict[str, float]] = []
-    for (line, _), row in zip(lines[1:], data, strict=True):
-        if len(row) != len(header):
-            raise ModalImportError(f"{src}: line {line}: {len(row)} values for "
-                                   f"{len(header)} columns")
-        values.append({h: _num(v.strip(), f"{src}: line {line}, column {h!r}")
-                       for h, v in zip(header, row, strict=True)})
-    for k, (v, (line, _)) in enumerate(zip(values, lines[1:], strict=True)):
+    for k, (v, at) in enumerate(zip(values, where, strict=True)):
         if v["mode"] != k + 1:
-            raise ModalImportError(f"{src}: line {line}: modes out of order: expected mode "
+            raise ModalImportError(f"{src}: {at}: modes out of order: expected mode "
                                    f"{k + 1}, got {v['mode']:g} (modes 1..N, one row each)")
-    w = [v["omega_rad_s"] if freq[0] == "omega_rad_s" else 2.0 * math.pi * v["frequency_hz"]
+    w = [v["omega_rad_s"] if freq == "omega_rad_s" else 2.0 * math.pi * v["frequency_hz"]
          for v in values]
     for k in range(len(w)):
-        line = lines[k + 1][0]
+        at = where[k]
         if w[k] <= 0:
-            raise ModalImportError(f"{src}: line {line}: {freq[0]} must be > 0, got "
-                                   f"{values[k][freq[0]]:g}")
+            raise ModalImportError(f"{src}: {at}: {freq} must be > 0, got "
+                                   f"{values[k][freq]:g}")
         if k and w[k] < w[k - 1]:
-            raise ModalImportError(f"{src}: line {line}: modes out of order: mode {k + 1}'s "
+            raise ModalImportError(f"{src}: {at}: modes out of order: mode {k + 1}'s "
                                    f"frequency {w[k]:g} rad/s is below mode {k}'s "
                                    f"{w[k - 1]:g} rad/s (list the modes by ascending "
                                    "frequency)")
         if values[k]["damping"] < 0:
-            raise ModalImportError(f"{src}: line {line}: damping must be >= 0, got "
+            raise ModalImportError(f"{src}: {at}: damping must be >= 0, got "
                                    f"{values[k]['damping']:g}")
     if "modal_mass_kg" in header:
         mass = [v["modal_mass_kg"] for v in values]
         for k, m in enumerate(mass):
             if m <= 0:
-                raise ModalImportError(f"{src}: line {lines[k + 1][0]}: modal_mass_kg must "
+                raise ModalImportError(f"{src}: {where[k]}: modal_mass_kg must "
                                        f"be > 0, got {m:g}")
     else:
         mass = [1.0] * len(values)
@@ -183,10 +192,105 @@ def parse_modes_csv(text: str, src: str = "<csv>") -> ModalData:
         return tuple(v[col] * s for v, s in zip(values, scale, strict=True))
 
     return ModalData(
-        w=tuple(w), xi=tuple(v["damping"] for v in values), phi=shape(tmd[0]),
+        w=tuple(w), xi=tuple(v["damping"] for v in values), phi=shape(tmd),
         floors={h[len("floor:"):]: shape(h) for h in floors},
         legs=tuple((_height(h, src), shape(h)) for h in legs),
         tmd_elevation=tmd_z, modal_mass=tuple(mass))
+
+
+def parse_modes_csv(text: str, src: str = "<csv>") -> ModalData:
+    """:class:`ModalData` from the CSV text (module docstring). ``src`` names it in errors."""
+    lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines())
+             if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise ModalImportError(f"{src}: no header line (expected mode,omega_rad_s,damping,...)")
+    rows = list(csv.reader([ln for _, ln in lines]))
+    header = [h.strip() for h in rows[0]]
+    _check_header(header, src)  # the columns first, then the rows
+    values: list[dict[str, float]] = []
+    for (line, _), row in zip(lines[1:], rows[1:], strict=True):
+        if len(row) != len(header):
+            raise ModalImportError(f"{src}: line {line}: {len(row)} values for "
+                                   f"{len(header)} columns")
+        values.append({h: _num(v.strip(), f"{src}: line {line}, column {h!r}")
+                       for h, v in zip(header, row, strict=True)})
+    return _modal_data(header, values, [f"line {ln}" for ln, _ in lines[1:]], src)
+
+
+#: Keys of a ``[[modes]]`` entry of the TOML form besides its ``shape`` table.
+_TOML_MODE_KEYS = ("mode", "omega_rad_s", "frequency_hz", "damping", "modal_mass_kg")
+
+
+def parse_modes_toml(text: str | bytes, src: str = "<toml>") -> ModalData:
+    """:class:`ModalData` from the TOML form (docs/platform.md): ``schema`` (optional,
+    ``"jacketctl.modes/1"``) and one ``[[modes]]`` table per mode, in order, with the CSV's
+    columns as keys (``mode``, ``omega_rad_s`` or ``frequency_hz``, ``damping``, optional
+    ``modal_mass_kg``) and a ``shape`` table: node name (the CSV's node columns ``tmd@Z``,
+    ``floor:NAME``, ``leg@Z``) -> the shape value there. Every mode names the same
+    quantities and nodes. The same checks and conversion as :func:`parse_modes_csv`."""
+    data = parse_toml(text if isinstance(text, bytes) else text.encode("utf-8"), src,
+                      ModalImportError)
+    for k in data:
+        if k not in ("schema", "modes"):
+            raise ModalImportError(f"{src}: {k}: unknown key (known: schema, modes)")
+    if data.get("schema", MODES_SCHEMA) != MODES_SCHEMA:
+        raise ModalImportError(f"{src}: schema: expected {MODES_SCHEMA!r}, got "
+                               f"{data['schema']!r}")
+    modes = data.get("modes")
+    if not isinstance(modes, list) or not modes or not all(isinstance(m, dict) for m in modes):
+        raise ModalImportError(f"{src}: no mode rows (expected [[modes]] tables)")
+    header: list[str] = []
+    values: list[dict[str, float]] = []
+    for k, m in enumerate(modes):
+        at = f"modes[{k}]"
+        for key in m:
+            if key not in _TOML_MODE_KEYS and key != "shape":
+                raise ModalImportError(f"{src}: {at}.{key}: unknown key (known: "
+                                       f"{', '.join(_TOML_MODE_KEYS)}, shape)")
+        shape = m.get("shape")
+        if not isinstance(shape, dict):
+            raise ModalImportError(f"{src}: {at}.shape: missing (a table: node name -> "
+                                   "shape value)")
+        cols = [key for key in _TOML_MODE_KEYS if key in m] + list(shape)
+        if k == 0:
+            header = cols
+            _check_header(header, src)
+        elif set(cols) != set(header):
+            missing = sorted(set(header) - set(cols))
+            extra = sorted(set(cols) - set(header))
+            raise ModalImportError(
+                f"{src}: {at}: inconsistent sizes: mode {k + 1} does not give what mode 1 "
+                f"gives (" + "; ".join(p for p in (
+                    missing and f"missing {', '.join(missing)}",
+                    extra and f"extra {', '.join(extra)}") if p) + ")")
+        row = {**{key: m[key] for key in _TOML_MODE_KEYS if key in m}, **shape}
+        values.append({h: _toml_num(row[h], f"{src}: {at}." + (h if h in m else
+                                                               f"shape.{h!r}"))
+                       for h in header})
+    return _modal_data(header, values, [f"modes[{k}]" for k in range(len(modes))], src)
+
+
+def _toml_num(v: Any, where: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ModalImportError(f"{where}: expected a number, got {v!r}")
+    if not math.isfinite(v):
+        raise ModalImportError(f"{where}: expected a finite number, got {v!r}")
+    return float(v)
+
+
+def read_modes(path: str | Path) -> ModalData:
+    """The modal data file ``path``: the TOML form (:func:`parse_modes_toml`) for a
+    ``.toml`` name, else the CSV form (:func:`parse_modes_csv`)."""
+    p = Path(path)
+    if p.suffix.lower() != ".toml":
+        return read_modes_csv(p)
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise ModalImportError(f"modal data file not found: {p}") from None
+    except OSError as e:
+        raise ModalImportError(f"cannot read modal data file {p}: {e}") from None
+    return parse_modes_toml(data, str(p))
 
 
 def read_modes_csv(path: str | Path) -> ModalData:
