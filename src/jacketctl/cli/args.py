@@ -181,13 +181,13 @@ def parse_tolerance(text: str) -> float:
 def load_platform(args):
     """(preset, platform, warnings) of --preset, --config, --added-mass: the preset as
     resolved (:func:`jacketctl.model.presets.resolve_preset`), its platform the model's."""
-    from ..model.presets import get_preset, resolve_preset
+    from ..model.presets import get_preset, resolve_platform, resolve_preset
 
     get_preset(args.preset)  # an unknown preset or a bad file fails first
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         preset = resolve_preset(args.preset, args.config, getattr(args, "added_mass", None))
-        plat = preset.platform
+        plat = resolve_platform(preset)  # the resolved preset's own platform
         plat.check_consistency()
     msgs = [str(w.message) for w in caught]
     for m in msgs:
