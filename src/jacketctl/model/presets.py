@@ -162,7 +162,7 @@ class Preset:
             raise ForceError(f"wave: {e}") from None
         force = MorisonWave(wave, jacket)
         force.validate(plat.n_modes)
-        return PresetWave(force, inline_spec(force, base))
+        return PresetWave(force, _inline_spec(force, base))
 
     def inline_description(self):
         """The (WaveSpec, Jacket) of the preset's inline ``[wave.description]`` tables
@@ -211,11 +211,13 @@ class Preset:
 
 
 class PresetWave(MorisonWave):
-    """A preset's Morison force whose jacket is not its source file as it is (the wet modes
-    of ``added_mass = "legs"``): the same force, with a :attr:`spec` that names the force as
-    given and the option (``wave:FILE:...:added_mass=legs``).
-    :func:`force_from_spec` reads it back with that preset (the wet modes need the
-    preset's dry platform); :func:`jacketctl.model.forces.parse_force` alone does not."""
+    """A preset's Morison force whose jacket is not a source file as it is: the wet modes of
+    ``added_mass = "legs"``, or an inline ``[wave.description]``. The same force, with a
+    :attr:`spec` that names it as given (``wave:FILE:...:added_mass=legs``; inline:
+    ``wave[:key=value...]`` relative to the inline description).
+    :func:`force_from_spec` reads it back with that preset (the wet modes need the preset's
+    dry platform, the inline description its tables);
+    :func:`jacketctl.model.forces.parse_force` alone does not."""
 
     def __init__(self, force: MorisonWave, spec: str, *, wet: bool = False) -> None:
         super().__init__(force.wave, force.jacket, source=force.source)
@@ -347,9 +349,9 @@ def parse_preset_spec(spec: str, n_modes: int, preset: Preset | None) -> ForceMo
         return parse_force(with_preset_jacket(spec, preset), n_modes)
     force = parse_force(spec, n_modes, description=inline)
     if isinstance(force, IrregularWave) and force.base.source is None:
-        return IrregularWave(force.sea, PresetWave(force.base, inline_spec(force.base, inline)))
+        return IrregularWave(force.sea, PresetWave(force.base, _inline_spec(force.base, inline)))
     if isinstance(force, MorisonWave) and force.source is None:
-        return PresetWave(force, inline_spec(force, inline))
+        return PresetWave(force, _inline_spec(force, inline))
     return force
 
 
@@ -359,7 +361,7 @@ _SPEC_KEYS = ("height", "depth", "wavenumber", "frequency", "current", "rho", "g
               "kinematics_above_swl")
 
 
-def inline_spec(force: MorisonWave, base) -> str:
+def _inline_spec(force: MorisonWave, base) -> str:
     """``wave[:key=value...]``: the values of ``force`` that differ from the inline
     description ``base`` = (WaveSpec, Jacket), floats by ``repr`` (round-trips exactly)."""
     fields_ = ["wave"]
