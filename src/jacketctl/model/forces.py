@@ -198,9 +198,10 @@ _WAVE_SPEC_KEYS = ("height", "depth", "wavenumber", "frequency", "current", "rho
 class MorisonWave(ForceModel):
     """Self-excited wave force: Morison drag on the relative velocity + inertia, eq. (3).
 
-    f_i(x, t) = sum_legs int_0^h Phi_i(s) [rho Cd D |v_r| v_r / 2 + rho Cm (pi D^2/4) a] ds,
-    v_r = U_ow + U(s) cos(w t - k X_leg) - sum_j Phi_j(s) z_j' (the model, its named choices
-    and the units: :mod:`jacketctl.model.waves`). Depends on the modal velocities of x, so the
+    f_i(x, t) = sum_members count int_wet Phi_i(s) [rho Cd D |v_r| v_r / 2 + rho Cm (pi D^2/4) a] ds,
+    v_r = U_ow + U(s) cos(w t - k X) - sum_j Phi_j(s) z_j', over each vertical member's
+    wetted part with its own X, D (marine growth included), Cd, Cm (the model, its named
+    choices and the units: :mod:`jacketctl.model.waves`). Depends on the modal velocities of x, so the
     kernel evaluates it at every RK4 stage (``DEPENDS_ON_STATE``).
 
     Parameters
@@ -242,6 +243,8 @@ class MorisonWave(ForceModel):
 
         Keys: height, depth, wavelength, wavenumber, frequency (None: from dispersion),
         current, rho, g, kinematics, diameter, cd, cm, tmd_elevation, quadrature_points, phi.
+        With ``[[jacket.members]]``, diameter, cd and cm replace every member's value, and
+        are refused in one line when the members do not share one.
         """
         try:
             wave, jacket = _waves.load_description(source)
@@ -308,6 +311,9 @@ class MorisonWave(ForceModel):
     def _spec_values(self, wave, jacket) -> dict[str, object]:
         out: dict[str, object] = {}
         for key in _WAVE_SPEC_KEYS:
+            if key in ("diameter", "cd", "cm"):  # the members' shared value (None: differ)
+                out[key] = jacket.common(key)
+                continue
             obj = wave if hasattr(wave, key) else jacket
             out[key] = getattr(obj, key)
         return out
@@ -353,7 +359,8 @@ def wet_model(platform, force: MorisonWave):
     """The platform and wave force with the submerged legs' added mass (``added_mass =
     "legs"``): the given modes are taken as dry, the returned ones are wet.
 
-    The added mass M_a = Phi^T (rho (Cm - 1) pi D^2 / 4 per leg and metre) Phi
+    The added mass M_a = Phi^T (rho (Cm - 1) pi D^2 / 4 per member and metre, over each
+    member's wetted part, D with marine growth; the option keeps its name "legs") Phi
     (:func:`jacketctl.model.waves.added_mass_matrix`) joins the unit modal mass of eq. (3):
     (I + M_a) z'' + C z' + diag(w^2) z = ..., and the generalised eigenproblem
     diag(w^2) v = w_wet^2 (I + M_a) v (:func:`jacketctl.model.waves.wet_modes`) gives the

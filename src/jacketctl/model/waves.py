@@ -302,12 +302,12 @@ class WaveSpec:
         return -self.w * self.velocity_amplitude(s) * np.sin(th)
 
 
-def morison_per_length(v_rel, a_water, *, rho: float, cd: float, cm: float, diameter: float):
+def morison_per_length(v_rel, a_water, *, rho: float, cd, cm, diameter):
     """Morison force per unit length on a cylinder, N/m (no added mass on the structure).
 
     F = 1/2 rho Cd D |v_rel| v_rel + rho Cm (pi D^2 / 4) a_water, with the relative velocity
     v_rel (m/s, water minus structure) and the water acceleration a_water (m/s^2); arrays
-    broadcast.
+    broadcast, the coefficients and the diameter D (m) included (per node).
     """
     v = np.asarray(v_rel, dtype=float)
     a = np.asarray(a_water, dtype=float)
@@ -426,13 +426,169 @@ class Floor:
                            _nonneg(f"floor {self.name}.elevation", self.elevation, "m"))
 
 
-@dataclass(frozen=True)
-class Jacket:
-    """The jacket as the wave force sees it (SI units).
+#: Fewest Gauss nodes a member shorter than the water depth gets (``quadrature_points`` an
+#: integer: the count is scaled by the member's wetted length, but never below this).
+MIN_MEMBER_POINTS = 4
+
+
+@dataclass(frozen=True, kw_only=True)
+class Member:
+    """A vertical member of the jacket as the wave force sees it (SI units).
+
+    Only vertical members are modelled (legs, vertical piles, conductors, risers): the load
+    is the Morison force per unit length on a vertical cylinder, integrated along its wetted
+    height. Inclined and horizontal braces are out of scope (their load needs the velocity
+    component normal to the member's axis and its projection on the horizontal).
 
     Attributes
     ----------
-    n_legs : number of vertical legs (>= 1)
+    x : position along the wave direction, m (the phase k X)
+    bottom : lower end, m above the seabed (>= 0)
+    top : upper end, m above the seabed (> bottom), or None: through the free surface.
+        The wetted part is [bottom, min(top, h)] (clipped to [0, h]; with
+        ``kinematics_above_swl`` it reaches to min(top, h + eta)); a member entirely
+        above the water carries no load
+    diameter : structural (outer) diameter D, m (> 0)
+    cd, cm : drag and inertia coefficients (>= 0)
+    marine_growth : thickness t of the marine growth, m (>= 0): the hydrodynamic diameter
+        is D + 2 t, for drag (width), inertia and added mass (area)
+    count : number of identical members at this position (>= 1): the load is multiplied
+    name : label (error messages, tables)
+    """
+
+    x: float = 0.0
+    bottom: float = 0.0
+    top: float | None = None
+    diameter: float
+    cd: float
+    cm: float
+    marine_growth: float = 0.0
+    count: int = 1
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        if not isinstance(self.name, str):
+            raise WaveError(f"member.name: expected a string, got {self.name!r}")
+        w = f"member {self.name}" if self.name else "member"
+        set_(self, "x", _num(f"{w}.x", self.x))
+        set_(self, "bottom", _nonneg(f"{w}.bottom", self.bottom, "m"))
+        if self.top is not None:
+            top = _num(f"{w}.top", self.top)
+            if top <= self.bottom:
+                raise WaveError(f"{w}.top: must be above the bottom ({self.bottom:g} m), "
+                                f"got {top:g}")
+            set_(self, "top", top)
+        set_(self, "diameter", _pos(f"{w}.diameter", self.diameter, "m"))
+        set_(self, "cd", _nonneg(f"{w}.cd", self.cd, ""))
+        set_(self, "cm", _nonneg(f"{w}.cm", self.cm, ""))
+        set_(self, "marine_growth", _nonneg(f"{w}.marine_growth", self.marine_growth, "m"))
+        set_(self, "count", _int(f"{w}.count", self.count, 1))
+
+    @property
+    def diameter_eff(self) -> float:
+        """Hydrodynamic diameter D + 2 t, m (drag width, inertia and added-mass area)."""
+        return self.diameter + 2.0 * self.marine_growth
+
+    def wetted(self, depth: float) -> tuple[float, float] | None:
+        """The wetted interval [bottom, min(top, depth)] (m above the seabed), or None when
+        the member lies above the mean water level."""
+        b = depth if self.top is None else min(self.top, depth)
+        return (self.bottom, b) if b > self.bottom else None
+
+    def _key(self) -> tuple:
+        # what makes two members load alike (count and name aside): merged in nodes()
+        return (self.x, self.bottom, self.top, self.diameter, self.cd, self.cm,
+                self.marine_growth)
+
+
+class _LegacyMembers(tuple):
+    """The members a Jacket derived from its legacy fields (n_legs, leg_x, diameter, cd, cm).
+
+    A marker: ``dataclasses.replace(jacket, cd=...)`` passes the old members back to
+    __init__, and this type tells __post_init__ to derive them again from the (changed)
+    legacy fields instead of reading them as members given by the caller.
+    """
+
+    __slots__ = ()
+
+
+@dataclass(frozen=True)
+class NodeSet:
+    """The jacket's quadrature nodes for the wave force: one entry per (member group, Gauss
+    node), plain float64 arrays of shape (Q,).
+
+    The modal force of eq. (3) is sum_q weight_q Phi_i(s_q) F_q with the Morison load per
+    unit length F_q at node q (:func:`morison_per_length` with the node's ``diameter``,
+    ``cd``, ``cm``).
+
+    Attributes
+    ----------
+    s : node heights, m above the seabed
+    weight : Gauss weight times the member count, m
+    x : member position along the wave direction, m
+    diameter : hydrodynamic diameter D + 2 t, m
+    cd, cm : drag and inertia coefficients
+    member : index (into ``Jacket.members``) of the member the node belongs to (members
+        that load alike are merged into the first one, their counts summed)
+    """
+
+    s: np.ndarray
+    weight: np.ndarray
+    x: np.ndarray
+    diameter: np.ndarray
+    cd: np.ndarray
+    cm: np.ndarray
+    member: np.ndarray
+
+    @property
+    def size(self) -> int:
+        """Number of nodes Q."""
+        return int(self.s.size)
+
+    def drag(self, rho: float) -> np.ndarray:
+        """rho Cd D / 2 per node, kg/m^2 (F_drag = drag |v_r| v_r per unit length)."""
+        return 0.5 * rho * self.cd * self.diameter
+
+    def inertia(self, rho: float) -> np.ndarray:
+        """rho Cm pi D^2 / 4 per node, kg/m (F_inertia = inertia a per unit length)."""
+        return rho * self.cm * 0.25 * math.pi * self.diameter**2
+
+    def added_mass(self, rho: float) -> np.ndarray:
+        """rho (Cm - 1) pi D^2 / 4 per node, kg/m (the added mass per unit length)."""
+        return rho * (self.cm - 1.0) * 0.25 * math.pi * self.diameter**2
+
+    def groups(self) -> list[tuple[float, np.ndarray]]:
+        """[(X, node indices)] per distinct position X, in order of first appearance."""
+        out: dict[float, list[int]] = {}
+        for q, xq in enumerate(self.x.tolist()):
+            out.setdefault(xq, []).append(q)
+        return [(xq, np.array(idx, dtype=int)) for xq, idx in out.items()]
+
+
+_LEGACY_KEYS = ("n_legs", "diameter", "cd", "cm")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Jacket:
+    """The jacket as the wave force sees it (SI units).
+
+    The wave load acts on vertical members (:class:`Member`: position, elevations,
+    diameter, Cd, Cm, marine growth, count). Two ways to give them:
+
+    * ``members``: the members themselves (the legacy fields below are then left None, or
+      must agree with them: ``n_legs`` the total count, ``leg_x`` the positions, one per
+      member counted, ``diameter``/``cd``/``cm`` the value all members share);
+    * the legacy fields ``n_legs``, ``leg_x``, ``diameter``, ``cd``, ``cm``: n_legs
+      identical legs from the seabed through the surface (no marine growth), which become
+      the members (one per distinct position, with its count).
+
+    Inclined and horizontal braces are not modelled (vertical members only).
+
+    Attributes
+    ----------
+    members : (M,) the vertical members (always set after construction)
+    n_legs : number of vertical legs (>= 1), legacy form; None when ``members`` are given
     leg_x : (n_legs,) leg positions along the wave direction, m (phase k X per leg)
     diameter : effective diameter D, m (> 0): drag width and inertia area pi D^2 / 4
     cd, cm : drag and inertia coefficients (>= 0)
@@ -441,33 +597,34 @@ class Jacket:
     phi : (N,) mode-shape values at the TMD (eq. (1)); Phi_i = phi_i psi_i / psi_i(s_TMD)
     floors : output levels (floor j: y_j = sum_i Phi_i(s_j) z_i)
     quadrature_points : Gauss-Legendre nodes on [0, h] (>= 1), or ``"auto"``: chosen from
-        the shortest wave component's decay length (:func:`auto_quadrature_points`)
+        the shortest wave component's decay length (:func:`auto_quadrature_points`);
+        per member as :meth:`member_points` says
     kinematics_above_swl : ``"none"`` (wetted to the mean level s = h, the default),
         ``"wheeler"`` or ``"extrapolation"``: wetted to the instantaneous surface h + eta
         (:func:`kinematics_above_swl`); evaluated by the numpy reference only
     uncalibrated : names of the values that are placeholders, not source values
     """
 
-    n_legs: int
-    diameter: float
-    cd: float
-    cm: float
     tmd_elevation: float
     modes: tuple[ModeShape, ...]
     phi: tuple[float, ...]
+    n_legs: int | None = None
+    diameter: float | None = None
+    cd: float | None = None
+    cm: float | None = None
     floors: tuple[Floor, ...] = ()
     leg_x: tuple[float, ...] = ()
+    members: tuple[Member, ...] = ()
     quadrature_points: int | str = 16
     kinematics_above_swl: str = "none"
     uncalibrated: tuple[str, ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        n_legs = _int("jacket.n_legs", self.n_legs, 1)
-        set_(self, "n_legs", n_legs)
-        set_(self, "diameter", _pos("jacket.diameter", self.diameter, "m"))
-        set_(self, "cd", _nonneg("jacket.cd", self.cd, ""))
-        set_(self, "cm", _nonneg("jacket.cm", self.cm, ""))
+        if isinstance(self.members, _LegacyMembers) or not len(self.members):
+            set_(self, "members", self._legacy_members())
+        else:
+            self._check_members()
         set_(self, "tmd_elevation", _pos("jacket.tmd_elevation", self.tmd_elevation, "m"))
         if self.quadrature_points != "auto":  # "auto": chosen per wave (quadrature())
             set_(self, "quadrature_points",
@@ -475,11 +632,6 @@ class Jacket:
         if self.kinematics_above_swl not in ABOVE_SWL:
             raise WaveError(f"jacket.kinematics_above_swl: expected one of "
                             f"{', '.join(ABOVE_SWL)}, got {self.kinematics_above_swl!r}")
-        leg_x = _floats("jacket.leg_x", self.leg_x) if len(self.leg_x) else (0.0,) * n_legs
-        if len(leg_x) != n_legs:
-            raise WaveError(f"jacket.leg_x: expected {n_legs} positions (one per leg), "
-                            f"got {len(leg_x)}")
-        set_(self, "leg_x", leg_x)
         modes = tuple(self.modes)
         if not modes or not all(isinstance(m, ModeShape) for m in modes):
             raise WaveError("jacket.modes: expected at least one ModeShape")
@@ -505,9 +657,72 @@ class Jacket:
                 raise WaveError(f"jacket.modes[{i}]: shape is zero at the TMD elevation "
                                 f"{self.tmd_elevation:g} m (cannot match phi{i + 1})")
 
+    def _legacy_members(self) -> _LegacyMembers:
+        """n_legs full-depth legs -> members (one per distinct position, with its count)."""
+        set_ = object.__setattr__
+        if self.n_legs is None or self.diameter is None or self.cd is None or self.cm is None:
+            missing = [k for k in _LEGACY_KEYS if getattr(self, k) is None]
+            raise WaveError(f"jacket.{missing[0]}: missing (give [[jacket.members]], or "
+                            "n_legs, diameter, cd and cm for identical full-depth legs)")
+        n_legs = _int("jacket.n_legs", self.n_legs, 1)
+        set_(self, "n_legs", n_legs)
+        set_(self, "diameter", _pos("jacket.diameter", self.diameter, "m"))
+        set_(self, "cd", _nonneg("jacket.cd", self.cd, ""))
+        set_(self, "cm", _nonneg("jacket.cm", self.cm, ""))
+        leg_x = _floats("jacket.leg_x", self.leg_x) if len(self.leg_x) else (0.0,) * n_legs
+        if len(leg_x) != n_legs:
+            raise WaveError(f"jacket.leg_x: expected {n_legs} positions (one per leg), "
+                            f"got {len(leg_x)}")
+        set_(self, "leg_x", leg_x)
+        groups: dict[float, int] = {}
+        for xl in leg_x:  # legs at one position share the phase: one member, its count
+            groups[xl] = groups.get(xl, 0) + 1
+        return _LegacyMembers(
+            Member(name=f"legs at x = {xl:g} m", x=xl, diameter=self.diameter, cd=self.cd,
+                   cm=self.cm, count=cnt) for xl, cnt in groups.items())
+
+    def _check_members(self) -> None:
+        """Members given: the legacy fields must be unset or agree; then they are unset."""
+        set_ = object.__setattr__
+        members = tuple(self.members)
+        for i, m in enumerate(members):
+            if not isinstance(m, Member):
+                raise WaveError(f"jacket.members[{i}]: expected a Member, got {m!r}")
+        set_(self, "members", members)
+        implied: dict[str, Any] = {"n_legs": sum(m.count for m in members)}
+        for key in ("diameter", "cd", "cm"):
+            implied[key] = self.common(key)
+        for key in _LEGACY_KEYS:
+            v = getattr(self, key)
+            if v is not None and v != implied[key]:
+                raise WaveError(f"jacket.{key}: {v!r} conflicts with the members (give "
+                                f"[[jacket.members]] or the legacy {key}, not both)")
+            set_(self, key, None)
+        xs = tuple(m.x for m in members for _ in range(m.count))
+        if len(self.leg_x) and tuple(float(x) for x in self.leg_x) != xs:
+            raise WaveError("jacket.leg_x: conflicts with the members' positions (give "
+                            "[[jacket.members]] or leg_x, not both)")
+        set_(self, "leg_x", ())
+
     @property
     def n_modes(self) -> int:
         return len(self.modes)
+
+    @property
+    def legacy(self) -> bool:
+        """True when the members were derived from n_legs, leg_x, diameter, cd, cm."""
+        return isinstance(self.members, _LegacyMembers)
+
+    def common(self, key: str) -> float | None:
+        """The value of a member attribute (``"diameter"``, ``"cd"``, ``"cm"``,
+        ``"marine_growth"``) that all members share, None when they differ."""
+        vals = {getattr(m, key) for m in self.members}
+        return vals.pop() if len(vals) == 1 else None
+
+    def with_members(self, members) -> Jacket:
+        """This jacket with other members (the legacy fields dropped)."""
+        return replace(self, members=tuple(members), n_legs=None, leg_x=(), diameter=None,
+                       cd=None, cm=None)
 
     def mode_shapes(self, s) -> np.ndarray:
         """Phi ``(N, *s.shape)``: mass-normalised shapes at heights s (m); Phi_i(s_TMD) = phi_i."""
@@ -527,18 +742,80 @@ class Jacket:
         return tuple(f.name for f in self.floors)
 
     def points_for(self, depth: float, k_max: float | None = None) -> int:
-        """The Gauss node count used: ``quadrature_points``, or with ``"auto"`` the count
-        :func:`auto_quadrature_points` picks for the shortest component k_max (1/m)."""
+        """The Gauss node count on the full depth [0, h]: ``quadrature_points``, or with
+        ``"auto"`` the count :func:`auto_quadrature_points` picks for the shortest
+        component k_max (1/m)."""
         if self.quadrature_points != "auto":
             return int(self.quadrature_points)
         if k_max is None:
             raise WaveError("jacket.quadrature_points: 'auto' needs the wave's wave numbers")
         return auto_quadrature_points(k_max, depth)
 
+    def member_points(self, bottom: float, top: float, depth: float,
+                      k_max: float | None = None, points: int | None = None) -> int:
+        """Gauss node count on a member's wetted interval [bottom, top] (m, within [0, h]).
+
+        The full depth gets :meth:`points_for` (or ``points``). A shorter interval of
+        length L: an integer count n is scaled to ceil(n L / h), at least
+        min(n, :data:`MIN_MEMBER_POINTS`) (the node density of the full-depth rule);
+        ``"auto"`` applies its rule to the interval itself (the smallest ladder count that
+        integrates exp(2 k_max (s - h)) over [bottom, top] within its tolerance).
+        """
+        if bottom <= 0.0 and top >= depth:
+            return int(points) if points is not None else self.points_for(depth, k_max)
+        if points is None and self.quadrature_points == "auto":
+            if k_max is None:
+                raise WaveError("jacket.quadrature_points: 'auto' needs the wave's wave "
+                                "numbers")
+            return auto_quadrature_points(k_max, depth, interval=(bottom, top))
+        n = int(points) if points is not None else int(self.quadrature_points)
+        return max(min(n, MIN_MEMBER_POINTS), math.ceil(n * (top - bottom) / depth - 1e-9))
+
+    def nodes(self, depth: float, k_max: float | None = None,
+              points: int | None = None) -> NodeSet:
+        """The quadrature nodes of the wave force over every member's wetted part.
+
+        Gauss-Legendre on each member's wetted interval [bottom, min(top, h)] (m; h =
+        ``depth``), with the count of :meth:`member_points` (``k_max``, 1/m: the shortest
+        component's wave number, for ``"auto"``; ``points``: a full-depth count used
+        instead of ``quadrature_points``). Members that load alike (same position,
+        elevations, diameter, coefficients, growth) are merged, their counts summed.
+        Returns a :class:`NodeSet` (plain numpy arrays).
+        """
+        depth = _pos("depth", depth, "m")
+        merged: dict[tuple, list[int]] = {}
+        for i, m in enumerate(self.members):
+            if m._key() in merged:
+                merged[m._key()][1] += m.count
+            else:
+                merged[m._key()] = [i, m.count]
+        cols: list[list[np.ndarray]] = [[] for _ in range(7)]
+        for i, count in merged.values():
+            m = self.members[i]
+            span = m.wetted(depth)
+            if span is None:
+                continue  # above the water: no load
+            a, b = span
+            xg, wg = np.polynomial.legendre.leggauss(
+                self.member_points(a, b, depth, k_max, points))
+            half = 0.5 * (b - a)
+            n = xg.size
+            for col, v in zip(cols, (a + half * (xg + 1.0), count * (half * wg),
+                                     np.full(n, m.x), np.full(n, m.diameter_eff),
+                                     np.full(n, m.cd), np.full(n, m.cm),
+                                     np.full(n, i, dtype=float)), strict=True):
+                col.append(v)
+        if not cols[0]:
+            raise WaveError(f"jacket.members: none is below the water level ({depth:g} m)")
+        arr = [np.concatenate(c) for c in cols]
+        return NodeSet(s=arr[0], weight=arr[1], x=arr[2], diameter=arr[3], cd=arr[4],
+                       cm=arr[5], member=arr[6].astype(int))
+
     def quadrature(self, depth: float, k_max: float | None = None) -> tuple[np.ndarray,
                                                                            np.ndarray]:
-        """Gauss-Legendre nodes s_q (m) and weights (m) on [0, depth], (nq,) each; k_max
-        (1/m, the shortest component's wave number) sets the count under ``"auto"``."""
+        """Gauss-Legendre nodes s_q (m) and weights (m) on the full depth [0, depth], (nq,)
+        each; k_max (1/m, the shortest component's wave number) sets the count under
+        ``"auto"``. The wave force integrates over the members: :meth:`nodes`."""
         xg, wg = np.polynomial.legendre.leggauss(self.points_for(depth, k_max))
         return 0.5 * depth * (xg + 1.0), 0.5 * depth * wg
 
@@ -554,7 +831,8 @@ def _section(data: dict, name: str, src: str) -> dict:
 _WAVE_KEYS = ("height", "depth", "wavelength", "wavenumber", "frequency", "current", "rho",
               "g", "kinematics")
 _JACKET_KEYS = ("n_legs", "leg_x", "diameter", "cd", "cm", "tmd_elevation",
-                "quadrature_points", "kinematics_above_swl")
+                "quadrature_points", "kinematics_above_swl", "members")
+_MEMBER_KEYS = ("name", "x", "bottom", "top", "diameter", "cd", "cm", "marine_growth", "count")
 _MODE_KEYS = ("shape", "order", "length", "s", "values", "phi_tmd", "note")
 
 
@@ -575,6 +853,8 @@ def description_from_dict(data: dict, src: str = "<dict>") -> tuple[WaveSpec, Ja
     ws = WaveSpec(**wave)
     jac = dict(_section(data, "jacket", src))
     _no_unknown(jac, _JACKET_KEYS, "jacket")
+    if "members" in jac:
+        jac["members"] = _members_from_list(jac["members"])
     modes_raw = data.get("modes")
     if not isinstance(modes_raw, list) or not modes_raw:
         raise WaveError(f"{src}: missing [[modes]] entries")
@@ -604,6 +884,23 @@ def description_from_dict(data: dict, src: str = "<dict>") -> tuple[WaveSpec, Ja
     return ws, jacket
 
 
+def _members_from_list(raw: Any) -> tuple[Member, ...]:
+    """The ``[[jacket.members]]`` tables -> Members (one-line errors naming the entry)."""
+    if not isinstance(raw, list) or not raw or not all(isinstance(m, dict) for m in raw):
+        raise WaveError("jacket.members: expected [[jacket.members]] tables")
+    out = []
+    for i, m in enumerate(raw):
+        _no_unknown(m, _MEMBER_KEYS, f"jacket.members[{i}]")
+        for key in ("diameter", "cd", "cm"):
+            if key not in m:
+                raise WaveError(f"jacket.members[{i}].{key}: missing")
+        try:
+            out.append(Member(**m))
+        except WaveError as e:
+            raise WaveError(f"jacket.members[{i}]: {e}") from None
+    return tuple(out)
+
+
 def load_description(path: str | Path | None = None) -> tuple[WaveSpec, Jacket]:
     """Read a jacket/wave TOML file (None: the packaged :data:`DEFAULT_JACKET`)."""
     if path is None:
@@ -622,58 +919,52 @@ def load_description(path: str | Path | None = None) -> tuple[WaveSpec, Jacket]:
 def pack_params(wave: WaveSpec, jacket: Jacket) -> np.ndarray:
     """The float64 array read by ``jacketctl.simulation.kernel.force_eval`` (kind ``wave``).
 
-    Layout: [w, U_ow, rho Cd D / 2, rho Cm (pi D^2 / 4) w], then one entry of 4 + N values
-    per (leg group, Gauss node): [legs * weight (m), U(s_q) (m/s), cos(k X), sin(k X),
-    Phi_1(s_q) .. Phi_N(s_q)]. Legs at the same position X form one group (the count
-    multiplies the weight); the kernel gets cos/sin(w t - k X) from one cos/sin(w t) per
-    call, so it needs no loop over groups.
+    Layout: [w, U_ow], then one entry of 6 + N values per node of :meth:`Jacket.nodes`
+    (member group x Gauss node): [count * weight (m), U(s_q) (m/s), cos(k X), sin(k X),
+    rho Cd D / 2 (kg/m^2), rho Cm (pi D^2 / 4) w (kg/(m s)), Phi_1(s_q) .. Phi_N(s_q)],
+    with the node's member's hydrodynamic diameter D (marine growth included) and
+    coefficients. The kernel gets cos/sin(w t - k X) from one cos/sin(w t) per call, so it
+    needs no loop over members.
     """
     if jacket.kinematics_above_swl != "none":
         raise WaveError(f"jacket.kinematics_above_swl: {jacket.kinematics_above_swl!r} is "
                         "evaluated by the numpy reference (modal_force) only; the compiled "
                         "kernel loads the legs up to the mean water level (use 'none')")
     k = wave.k
-    s, wq = jacket.quadrature(wave.depth, k)
-    groups: dict[float, int] = {}
-    for xl in jacket.leg_x:
-        groups[xl] = groups.get(xl, 0) + 1
-    head = np.array([wave.w, wave.current, 0.5 * wave.rho * jacket.cd * jacket.diameter,
-                     wave.rho * jacket.cm * 0.25 * math.pi * jacket.diameter**2 * wave.w])
-    U = wave.velocity_amplitude(s)
-    Phi = jacket.mode_shapes(s)  # (N, nq)
-    entries = []
-    for xl, cnt in groups.items():
-        e = np.empty((s.size, 4 + jacket.n_modes))
-        e[:, 0] = cnt * wq
-        e[:, 1] = U
-        e[:, 2] = math.cos(k * xl)
-        e[:, 3] = math.sin(k * xl)
-        e[:, 4:] = Phi.T
-        entries.append(e.ravel())
-    return np.concatenate([head, *entries])
+    nd = jacket.nodes(wave.depth, k)
+    nm = jacket.n_modes
+    e = np.empty((nd.size, 6 + nm))
+    e[:, 0] = nd.weight
+    e[:, 1] = wave.velocity_amplitude(nd.s)
+    e[:, 2] = np.cos(k * nd.x)
+    e[:, 3] = np.sin(k * nd.x)
+    e[:, 4] = nd.drag(wave.rho)
+    e[:, 5] = nd.inertia(wave.rho) * wave.w
+    e[:, 6:] = jacket.mode_shapes(nd.s).T
+    return np.concatenate([[wave.w, wave.current], e.ravel()])
 
 
 def modal_force(wave: WaveSpec, jacket: Jacket, t, zdot) -> np.ndarray:
     """Reference evaluation of f = [f_1..f_N] (units of eq. (3)) at times t and modal velocities.
 
     t : (m,) times, s;  zdot : (m, N) modal velocities z_i' (mass-normalised units).
-    Returns (m, N). Plain numpy, written independently of the compiled kernel.
+    Returns (m, N). Plain numpy, written independently of the compiled kernel: the
+    Morison load of each member (:meth:`Jacket.nodes`) at its own position.
     """
     t = np.atleast_1d(np.asarray(t, dtype=float))
     zdot = np.atleast_2d(np.asarray(zdot, dtype=float))
     if jacket.kinematics_above_swl != "none":
         return _modal_force_to_surface(wave, jacket, t, zdot)
-    s, wq = jacket.quadrature(wave.depth, wave.k)
-    Phi = jacket.mode_shapes(s)  # (N, nq)
-    v_struct = zdot @ Phi  # (m, nq): structure velocity at the nodes
-    out = np.zeros((t.size, jacket.n_modes))
-    for xl in jacket.leg_x:
-        u = wave.velocity(s[None, :], t[:, None], xl)
-        a = wave.acceleration(s[None, :], t[:, None], xl)
-        F = morison_per_length(u - v_struct, a, rho=wave.rho, cd=jacket.cd, cm=jacket.cm,
-                               diameter=jacket.diameter)
-        out += (F * wq) @ Phi.T
-    return out
+    nd = jacket.nodes(wave.depth, wave.k)
+    Phi = jacket.mode_shapes(nd.s)  # (N, Q)
+    v_struct = zdot @ Phi  # (m, Q): structure velocity at the nodes
+    th = wave.w * t[:, None] - wave.k * nd.x[None, :]  # (m, Q): each node's phase
+    U = wave.velocity_amplitude(nd.s)[None, :]
+    u = wave.current + U * np.cos(th)
+    a = -wave.w * U * np.sin(th)
+    F = morison_per_length(u - v_struct, a, rho=wave.rho, cd=nd.cd, cm=nd.cm,
+                           diameter=nd.diameter)
+    return (F * nd.weight) @ Phi.T
 
 
 def external_bound(wave: WaveSpec, jacket: Jacket) -> float:
@@ -681,12 +972,11 @@ def external_bound(wave: WaveSpec, jacket: Jacket) -> float:
 
     Holds for the quadrature sum the kernel evaluates (Gauss-Legendre weights are > 0).
     """
-    s, wq = jacket.quadrature(wave.depth, wave.k)
-    U = np.abs(wave.velocity_amplitude(s))
-    F = (0.5 * wave.rho * jacket.cd * jacket.diameter * (abs(wave.current) + U) ** 2
-         + wave.rho * jacket.cm * 0.25 * math.pi * jacket.diameter**2 * wave.w * U)
-    Phi = np.abs(jacket.mode_shapes(s))
-    return float(jacket.n_legs * np.max(Phi @ (wq * F)))
+    nd = jacket.nodes(wave.depth, wave.k)
+    U = np.abs(wave.velocity_amplitude(nd.s))
+    F = (nd.drag(wave.rho) * (abs(wave.current) + U) ** 2 + nd.inertia(wave.rho) * wave.w * U)
+    Phi = np.abs(jacket.mode_shapes(nd.s))
+    return float(np.max(Phi @ (nd.weight * F)))
 
 
 # --------------------------------------------------------------------------- diagnostic
@@ -788,6 +1078,13 @@ def with_overrides(wave: WaveSpec, jacket: Jacket, overrides: dict[str, Any]):
             wkw["wavenumber"] = None if v is None else 2.0 * math.pi / _pos("wavelength", v, "m")
         elif key in wave_fields:
             wkw[key] = v
+        elif key in ("diameter", "cd", "cm") and not jacket.legacy:
+            # members given: the value replaces every member's, if they share one
+            if jacket.common(key) is None:
+                raise WaveError(f"{key}: the jacket's members have different {key} values; "
+                                "set them per member ([[jacket.members]])")
+            members = jkw.get("members", jacket.members)
+            jkw["members"] = tuple(replace(m, **{key: v}) for m in members)
         elif key in ("diameter", "cd", "cm", "tmd_elevation", "quadrature_points", "phi",
                      "kinematics_above_swl"):
             jkw[key] = tuple(v) if key == "phi" else v
@@ -828,75 +1125,69 @@ def pack_irregular_params(sea, wave: WaveSpec, jacket: Jacket) -> np.ndarray:
     ``sea`` is a :class:`jacketctl.model.seas.SeaState`; from ``wave`` only depth, current, rho
     and g are used (height, frequency and kinematics belong to the regular wave).
 
-    Layout: [M, E, rho Cd D / 2, rho Cm pi D^2 / 4, U_ow, w_1 .. w_M], then E entries (leg
-    group x Gauss node) of stride 1 + N + 2 M: [legs * weight (m), Phi_1(s) .. Phi_N(s),
-    (P_m, Q_m) for each component m], with P_m + i Q_m = U_m(s) exp(i psi_m),
-    U_m(s) = a_m w_m cosh(k_m s)/sinh(k_m h) and psi_m = phase_m - k_m X. The kernel then
-    needs one cos/sin(w_m t) per component per call (trig addition), not one per entry:
+    Layout: [M, E, U_ow, w_1 .. w_M], then E entries, one per node of :meth:`Jacket.nodes`
+    (member group x Gauss node), of stride 3 + N + 2 M: [count * weight (m),
+    rho Cd D / 2 (kg/m^2), rho Cm pi D^2 / 4 (kg/m), Phi_1(s) .. Phi_N(s), (P_m, Q_m) for
+    each component m], D the node's member's hydrodynamic diameter (marine growth
+    included), with P_m + i Q_m = U_m(s) exp(i psi_m), U_m(s) = a_m w_m cosh(k_m s)/sinh(k_m h)
+    and psi_m = phase_m - k_m X. The kernel then needs one cos/sin(w_m t) per component per
+    call (trig addition), not one per entry:
     u = U_ow + sum_m (P_m cos w_m t - Q_m sin w_m t),
     a = -sum_m w_m (P_m sin w_m t + Q_m cos w_m t).
     """
     _regular_only(jacket)
     w, a, phase, k = sea_components(sea, wave)
-    s, wq = jacket.quadrature(wave.depth, float(np.max(k)))
-    U = (a * w)[:, None] * _airy_ratio(k, s, wave.depth)  # (M, nq)
-    Phi = jacket.mode_shapes(s)  # (N, nq)
-    groups: dict[float, int] = {}
-    for xl in jacket.leg_x:
-        groups[xl] = groups.get(xl, 0) + 1
+    nd = jacket.nodes(wave.depth, float(np.max(k)))
+    U = (a * w)[:, None] * _airy_ratio(k, nd.s, wave.depth)  # (M, Q)
+    psi = phase[:, None] - k[:, None] * nd.x[None, :]  # (M, Q)
     M, nm = w.size, jacket.n_modes
-    head = np.concatenate([[float(M), float(s.size * len(groups)),
-                            0.5 * wave.rho * jacket.cd * jacket.diameter,
-                            wave.rho * jacket.cm * 0.25 * math.pi * jacket.diameter**2,
-                            wave.current], w])
-    entries = []
-    for xl, cnt in groups.items():
-        psi = phase - k * xl
-        e = np.empty((s.size, 1 + nm + 2 * M))
-        e[:, 0] = cnt * wq
-        e[:, 1 : 1 + nm] = Phi.T
-        e[:, 1 + nm :: 2] = (U * np.cos(psi)[:, None]).T
-        e[:, 2 + nm :: 2] = (U * np.sin(psi)[:, None]).T
-        entries.append(e.ravel())
-    return np.concatenate([head, *entries])
+    e = np.empty((nd.size, 3 + nm + 2 * M))
+    e[:, 0] = nd.weight
+    e[:, 1] = nd.drag(wave.rho)
+    e[:, 2] = nd.inertia(wave.rho)
+    e[:, 3 : 3 + nm] = jacket.mode_shapes(nd.s).T
+    e[:, 3 + nm :: 2] = (U * np.cos(psi)).T
+    e[:, 4 + nm :: 2] = (U * np.sin(psi)).T
+    head = np.concatenate([[float(M), float(nd.size), wave.current], w])
+    return np.concatenate([head, e.ravel()])
 
 
 def irregular_modal_force(sea, wave: WaveSpec, jacket: Jacket, t, zdot) -> np.ndarray:
     """Reference f = [f_1..f_N] for an irregular sea at times t (m,) s and modal velocities
     zdot (m, N) -> (m, N). Plain numpy, summing cos(w t - k X + phase) directly (written
-    independently of :func:`pack_irregular_params` and the compiled kernel)."""
+    independently of :func:`pack_irregular_params` and the compiled kernel), member
+    position by member position (:meth:`Jacket.nodes`)."""
     t = np.atleast_1d(np.asarray(t, dtype=float))
     zdot = np.atleast_2d(np.asarray(zdot, dtype=float))
     _regular_only(jacket)
     w, a, phase, k = sea_components(sea, wave)
-    s, wq = jacket.quadrature(wave.depth, float(np.max(k)))
-    Phi = jacket.mode_shapes(s)
+    nd = jacket.nodes(wave.depth, float(np.max(k)))
+    Phi = jacket.mode_shapes(nd.s)
     ratio = np.array([[math.cosh(ki * si) / math.sinh(ki * wave.depth) if ki * wave.depth < 700
-                       else math.exp(ki * (si - wave.depth)) for si in s] for ki in k])  # (M, nq)
+                       else math.exp(ki * (si - wave.depth)) for si in nd.s]
+                      for ki in k])  # (M, Q)
     v_struct = zdot @ Phi
-    out = np.zeros((t.size, jacket.n_modes))
-    for xl in jacket.leg_x:
+    F = np.empty((t.size, nd.size))
+    for xl, q in nd.groups():
         th = w[None, :] * t[:, None] - k[None, :] * xl + phase[None, :]  # (m, M)
-        u = wave.current + (np.cos(th) * (a * w)) @ ratio  # (m, nq)
-        acc = -(np.sin(th) * (a * w * w)) @ ratio
-        F = morison_per_length(u - v_struct, acc, rho=wave.rho, cd=jacket.cd, cm=jacket.cm,
-                               diameter=jacket.diameter)
-        out += (F * wq) @ Phi.T
-    return out
+        u = wave.current + (np.cos(th) * (a * w)) @ ratio[:, q]  # (m, nq)
+        acc = -(np.sin(th) * (a * w * w)) @ ratio[:, q]
+        F[:, q] = morison_per_length(u - v_struct[:, q], acc, rho=wave.rho, cd=nd.cd[q],
+                                     cm=nd.cm[q], diameter=nd.diameter[q])
+    return (F * nd.weight) @ Phi.T
 
 
 def irregular_external_bound(sea, wave: WaveSpec, jacket: Jacket) -> float:
     """A bound of ||f(0, t)||_inf over t for the irregular sea (units of f): every component
     at its crest at once (sum of the amplitudes), node by node."""
     w, a, _, k = sea_components(sea, wave)
-    s, wq = jacket.quadrature(wave.depth, float(np.max(k)))
-    ratio = _airy_ratio(k, s, wave.depth)
+    nd = jacket.nodes(wave.depth, float(np.max(k)))
+    ratio = _airy_ratio(k, nd.s, wave.depth)
     Uv = (a * w) @ ratio
     Ua = (a * w * w) @ ratio
-    F = (0.5 * wave.rho * jacket.cd * jacket.diameter * (abs(wave.current) + Uv) ** 2
-         + wave.rho * jacket.cm * 0.25 * math.pi * jacket.diameter**2 * Ua)
-    Phi = np.abs(jacket.mode_shapes(s))
-    return float(jacket.n_legs * np.max(Phi @ (wq * F)))
+    F = nd.drag(wave.rho) * (abs(wave.current) + Uv) ** 2 + nd.inertia(wave.rho) * Ua
+    Phi = np.abs(jacket.mode_shapes(nd.s))
+    return float(np.max(Phi @ (nd.weight * F)))
 
 
 # --------------------------------------------------------------------------- linear range
@@ -961,22 +1252,28 @@ QUADRATURE_AUTO_LADDER = (16, 24, 32, 48, 64, 96, 128, 192, 256)
 QUADRATURE_AUTO_RTOL = 1e-6
 
 
-def auto_quadrature_points(k_max: float, depth: float, rtol: float = QUADRATURE_AUTO_RTOL) -> int:
+def auto_quadrature_points(k_max: float, depth: float, rtol: float = QUADRATURE_AUTO_RTOL,
+                           *, interval: tuple[float, float] | None = None) -> int:
     """Gauss-Legendre node count that follows the shortest wave component.
 
     The drag load goes as U(s)^2 ~ exp(2 k (s - h)): it decays over 1 / (2 k_max) below the
     surface for the shortest component (k_max, 1/m). The smallest count of
     :data:`QUADRATURE_AUTO_LADDER` whose rule integrates exp(2 k_max (s - h)) over [0, h]
-    within ``rtol`` of the exact (1 - exp(-2 k_max h)) / (2 k_max) is returned (the last
-    one if none does).
+    (or over ``interval`` = (a, b), m, a member's wetted part) within ``rtol`` of the
+    exact value is returned (the last one if none does).
     """
     k = _pos("k_max", k_max, "1/m")
     h = _pos("depth", depth, "m")
-    exact = -math.expm1(-2.0 * k * h) / (2.0 * k)
+    a, b = (0.0, h) if interval is None else (float(interval[0]), float(interval[1]))
+    if not 0.0 <= a < b <= h:
+        raise WaveError(f"quadrature interval: expected 0 <= a < b <= {h:g} m, got "
+                        f"({a:g}, {b:g})")
+    # int_a^b exp(2 k (s - h)) ds, written to keep its digits for large k h
+    exact = math.exp(2.0 * k * (b - h)) * -math.expm1(-2.0 * k * (b - a)) / (2.0 * k)
     for n in QUADRATURE_AUTO_LADDER:
         xg, wg = np.polynomial.legendre.leggauss(n)
-        s = 0.5 * h * (xg + 1.0)
-        approx = float(np.sum(0.5 * h * wg * np.exp(2.0 * k * (s - h))))
+        s = a + 0.5 * (b - a) * (xg + 1.0)
+        approx = float(np.sum(0.5 * (b - a) * wg * np.exp(2.0 * k * (s - h))))
         if abs(approx - exact) <= rtol * exact:
             return n
     return QUADRATURE_AUTO_LADDER[-1]
@@ -990,26 +1287,28 @@ _ADDED_MASS_NODES = 64  # Gauss nodes for Phi_i Phi_j over [0, h]: smooth, polyn
 
 
 def added_mass_matrix(wave: WaveSpec, jacket: Jacket) -> np.ndarray:
-    """Modal added mass of the submerged legs, (N, N), in units of the modal mass (-).
+    """Modal added mass of the submerged members, (N, N), in units of the modal mass (-).
 
-    M_a = Phi^T M_a Phi with the legs' added mass per unit length rho Ca pi D^2 / 4,
-    Ca = Cm - 1 (the inertia coefficient minus its Froude-Krylov part), over the wetted
-    height [0, h]::
+    M_a = Phi^T M_a Phi with each member's added mass per unit length rho Ca pi D^2 / 4,
+    Ca = Cm - 1 (the inertia coefficient minus its Froude-Krylov part), D its hydrodynamic
+    diameter (marine growth included), over its wetted part [bottom, min(top, h)]::
 
-        (M_a)_ij = n_legs rho (Cm - 1) (pi D^2 / 4) int_0^h Phi_i(s) Phi_j(s) ds
+        (M_a)_ij = sum_members count rho (Cm - 1) (pi D^2 / 4) int Phi_i(s) Phi_j(s) ds
 
-    Phi mass-normalised (Phi^T M Phi = 1), so M_a is relative to the identity modal mass.
-    Raises :class:`WaveError` when Cm < 1 (a negative added mass is not physical).
+    (n_legs legs over [0, h] in the legacy form). Gauss nodes of :meth:`Jacket.nodes` with
+    64 on the full depth (the integrand is smooth). Phi mass-normalised (Phi^T M Phi = 1),
+    so M_a is relative to the identity modal mass. Raises :class:`WaveError` when a wetted
+    member has Cm < 1 (a negative added mass is not physical).
     """
-    ca = jacket.cm - 1.0
-    if ca < 0.0:
-        raise WaveError(f"jacket.cm: added mass needs Cm >= 1 (Ca = Cm - 1 >= 0), got "
-                        f"Cm = {jacket.cm:g}")
-    xg, wg = np.polynomial.legendre.leggauss(_ADDED_MASS_NODES)
-    s, wq = 0.5 * wave.depth * (xg + 1.0), 0.5 * wave.depth * wg
-    Phi = jacket.mode_shapes(s)  # (N, nq)
-    per_length = wave.rho * ca * 0.25 * math.pi * jacket.diameter**2  # kg/m per leg
-    return jacket.n_legs * per_length * (Phi * wq) @ Phi.T
+    nd = jacket.nodes(wave.depth, points=_ADDED_MASS_NODES)
+    for i in np.unique(nd.member):
+        m = jacket.members[int(i)]
+        if m.cm < 1.0:
+            where = "jacket.cm" if jacket.legacy else f"jacket.members[{int(i)}].cm"
+            raise WaveError(f"{where}: added mass needs Cm >= 1 (Ca = Cm - 1 >= 0), got "
+                            f"Cm = {m.cm:g}")
+    Phi = jacket.mode_shapes(nd.s)  # (N, Q)
+    return (Phi * (nd.weight * nd.added_mass(wave.rho))) @ Phi.T
 
 
 def wet_modes(w, ma) -> tuple[np.ndarray, np.ndarray]:
@@ -1073,25 +1372,32 @@ def kinematics_above_swl(method: str, s, eta, depth: float) -> tuple[np.ndarray,
 
 def _modal_force_to_surface(wave: WaveSpec, jacket: Jacket, t: np.ndarray,
                             zdot: np.ndarray) -> np.ndarray:
-    """modal_force with the legs wetted to h + eta(t) (Wheeler or extrapolation): Gauss
-    nodes on [0, h + eta(t)] at every time, the same count as on [0, h]."""
-    xg, wg = np.polynomial.legendre.leggauss(jacket.points_for(wave.depth, wave.k))
-    xi, wi = 0.5 * (xg + 1.0), 0.5 * wg  # on [0, 1]
+    """modal_force with the members wetted to min(top, h + eta(t)) (Wheeler or
+    extrapolation): Gauss nodes on each member's [bottom, min(top, h + eta(t))] at every
+    time, the count of its interval at the mean level (:meth:`Jacket.member_points`; the
+    fewest, :data:`MIN_MEMBER_POINTS`, for a member above it)."""
     out = np.zeros((t.size, jacket.n_modes))
-    for xl in jacket.leg_x:
-        eta = surface_elevation(wave, t, xl)[:, None]  # (m, 1)
-        top = wave.depth + eta
-        s = xi[None, :] * top  # (m, nq): nodes on the wetted length
-        if np.any(s > min(m.top for m in jacket.modes)):
+    shape_top = min(m.top for m in jacket.modes)
+    for m in jacket.members:
+        span = m.wetted(wave.depth)
+        n = (jacket.member_points(*span, wave.depth, wave.k) if span is not None
+             else min(jacket.points_for(wave.depth, wave.k), MIN_MEMBER_POINTS))
+        xg, wg = np.polynomial.legendre.leggauss(n)
+        xi, wi = 0.5 * (xg + 1.0), 0.5 * wg  # on [0, 1]
+        eta = surface_elevation(wave, t, m.x)[:, None]  # (m, 1)
+        top = wave.depth + eta if m.top is None else np.minimum(m.top, wave.depth + eta)
+        length = np.maximum(top - m.bottom, 0.0)  # (m, 1): 0 when dry at that time
+        s = m.bottom + xi[None, :] * length  # (m, nq): nodes on the wetted length
+        if np.any(s > shape_top):
             raise WaveError("wave: the crest rises above the mode shapes' height")
         s_kin, _ = kinematics_above_swl(jacket.kinematics_above_swl, s, eta, wave.depth)
-        th = wave.w * t[:, None] - wave.k * xl
+        th = wave.w * t[:, None] - wave.k * m.x
         U = wave.velocity_amplitude(s_kin)
         u = wave.current + U * np.cos(th)
         a = -wave.w * U * np.sin(th)
         Phi = jacket.mode_shapes(s)  # (N, m, nq)
         v_struct = np.einsum("mn,nmq->mq", zdot, Phi)
-        F = morison_per_length(u - v_struct, a, rho=wave.rho, cd=jacket.cd, cm=jacket.cm,
-                               diameter=jacket.diameter)
-        out += np.einsum("mq,mq,nmq->mn", F, wi[None, :] * top, Phi)
+        F = morison_per_length(u - v_struct, a, rho=wave.rho, cd=m.cd, cm=m.cm,
+                               diameter=m.diameter_eff)
+        out += m.count * np.einsum("mq,mq,nmq->mn", F, wi[None, :] * length, Phi)
     return out

@@ -156,44 +156,48 @@ def force_eval(kind, p, x, t, out):
     elif kind == KIND_HARMONIC:
         out[int(p[2])] = p[0] * math.sin(p[1] * t)
     elif kind == KIND_MORISON:
-        # Morison on the relative velocity, projected on the modes; entries (leg group x
-        # Gauss node) of stride 4 + N: legs * weight, U(s), cos kX, sin kX, Phi_i(s)
-        # (waves.pack_params). One flat loop: each extra loop adds compile time.
+        # Morison on the relative velocity, projected on the modes; p = [w, U_ow], then
+        # entries (member group x Gauss node) of stride 6 + N: count * weight, U(s), cos kX,
+        # sin kX, rho Cd D/2, rho Cm (pi D^2/4) w, Phi_i(s) (waves.pack_params): the
+        # coefficients per node (members of different D, Cd, Cm, marine growth). One flat
+        # loop: each extra loop adds compile time.
         nm = out.size
         cw = math.cos(p[0] * t)
         sw = math.sin(p[0] * t)
-        for e in range(4, p.size, 4 + nm):
+        for e in range(2, p.size, 6 + nm):
             vr = p[1] + p[e + 1] * (cw * p[e + 2] + sw * p[e + 3])  # water - structure
             for i in range(nm):
-                vr -= p[e + 4 + i] * x[2 * i + 1]
-            fq = p[e] * (p[2] * abs(vr) * vr - p[3] * p[e + 1] * (sw * p[e + 2] - cw * p[e + 3]))
+                vr -= p[e + 6 + i] * x[2 * i + 1]
+            fq = p[e] * (p[e + 4] * abs(vr) * vr
+                         - p[e + 5] * p[e + 1] * (sw * p[e + 2] - cw * p[e + 3]))
             for i in range(nm):
-                out[i] += p[e + 4 + i] * fq
+                out[i] += p[e + 6 + i] * fq
     elif kind == KIND_SEA:
-        # Irregular sea (waves.pack_irregular_params): [M, E, rho Cd D/2, rho Cm A, U_ow,
-        # w_1..w_M], then E entries of stride 1 + N + 2 M: weight, Phi_i, (P_m, Q_m). One
-        # cos/sin per component (scratch cs), then u, a per entry by trig addition.
+        # Irregular sea (waves.pack_irregular_params): [M, E, U_ow, w_1..w_M], then E
+        # entries of stride 3 + N + 2 M: count * weight, rho Cd D/2, rho Cm pi D^2/4 (per
+        # node), Phi_i, (P_m, Q_m). One cos/sin per component (scratch cs), then u, a per
+        # entry by trig addition.
         nm = out.size
         nc = int(p[0])
         cs = np.empty(2 * nc)
         for c in range(nc):
-            cs[2 * c] = math.cos(p[5 + c] * t)
-            cs[2 * c + 1] = math.sin(p[5 + c] * t)
-        stride = 1 + nm + 2 * nc
-        for e in range(5 + nc, p.size, stride):
-            vr = p[4]
+            cs[2 * c] = math.cos(p[3 + c] * t)
+            cs[2 * c + 1] = math.sin(p[3 + c] * t)
+        stride = 3 + nm + 2 * nc
+        for e in range(3 + nc, p.size, stride):
+            vr = p[2]
             acc = 0.0
-            q = e + 1 + nm
+            q = e + 3 + nm
             for c in range(nc):
                 pc = p[q + 2 * c]
                 qc = p[q + 2 * c + 1]
                 vr += pc * cs[2 * c] - qc * cs[2 * c + 1]
-                acc -= p[5 + c] * (pc * cs[2 * c + 1] + qc * cs[2 * c])
+                acc -= p[3 + c] * (pc * cs[2 * c + 1] + qc * cs[2 * c])
             for i in range(nm):
-                vr -= p[e + 1 + i] * x[2 * i + 1]
-            fq = p[e] * (p[2] * abs(vr) * vr + p[3] * acc)
+                vr -= p[e + 3 + i] * x[2 * i + 1]
+            fq = p[e] * (p[e + 1] * abs(vr) * vr + p[e + 2] * acc)
             for i in range(nm):
-                out[i] += p[e + 1 + i] * fq
+                out[i] += p[e + 3 + i] * fq
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
