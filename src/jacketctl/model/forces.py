@@ -198,10 +198,11 @@ _WAVE_SPEC_KEYS = ("height", "depth", "wavenumber", "frequency", "current", "rho
 class MorisonWave(ForceModel):
     """Self-excited wave force: Morison drag on the relative velocity + inertia, eq. (3).
 
-    f_i(x, t) = sum_members count int_wet Phi_i(s) [rho Cd D |v_r| v_r / 2 + rho Cm (pi D^2/4) a] ds,
-    v_r = U_ow + U(s) cos(w t - k X) - sum_j Phi_j(s) z_j', over each vertical member's
-    wetted part with its own X, D (marine growth included), Cd, Cm (the model, its named
-    choices and the units: :mod:`jacketctl.model.waves`). Depends on the modal velocities of x, so the
+    f_i(x, t) = sum_members count int_wet Phi_i(s) [rho Cd D |v_r| v_r / 2
+    + rho Cm (pi D^2/4) a] ds, v_r = U_ow + U(s) cos(w t - k X) - sum_j Phi_j(s) z_j', over
+    each vertical member's wetted part with its own X, D (marine growth included), Cd, Cm
+    (the model, its named choices and the units: :mod:`jacketctl.model.waves`). Depends on
+    the modal velocities of x, so the
     kernel evaluates it at every RK4 stage (``DEPENDS_ON_STATE``).
 
     Parameters
