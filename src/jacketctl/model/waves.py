@@ -23,7 +23,7 @@ h = 76.2 m) is far off that relation (dispersion gives 0.5775 rad/s), so the two
 w^2 / (g k tanh(k h)) ~ 9.7 (spec, "Wave environment"). When only k (or the wavelength)
 or only w is given, the other follows from the dispersion relation.
 
-Morison force per unit length on one leg (N/m), drag on the relative velocity::
+Morison force per unit length on one vertical member (N/m), drag on the relative velocity::
 
     F(s, t) = 1/2 rho Cd D |v_r| v_r + rho Cm (pi D^2 / 4) a(s, t),
     v_r = u(s, t) - sum_i Phi_i(s) z_i'                                       (structure velocity)
@@ -31,14 +31,20 @@ Morison force per unit length on one leg (N/m), drag on the relative velocity::
 No added mass in f: the term -(Cm - 1) rho (pi D^2/4) x_struct'' belongs on the mass side of
 the equations (it changes M); by default it is left out, and the option ``added_mass =
 "legs"`` (:func:`added_mass_matrix`, :func:`wet_modes`,
-:func:`jacketctl.model.forces.wet_model`) puts it there. The legs are vertical, of one
-effective diameter D (drag width and inertia area alike), wetted from 0 to the mean water
-level h by default; ``kinematics_above_swl`` = ``"wheeler"`` or ``"extrapolation"`` wets them
-to the instantaneous surface (:func:`kinematics_above_swl`, numpy reference only).
+:func:`jacketctl.model.forces.wet_model`) puts it there.
+
+The jacket's geometry is a set of vertical members (:class:`Member`): each at its position
+X along the wave direction, from its bottom to its top elevation (m above the seabed), with
+its diameter D, Cd, Cm, marine growth t (hydrodynamic diameter D + 2 t for drag, inertia and
+added mass) and a count of identical members. Each is wetted over [bottom, min(top, h)]
+by default; ``kinematics_above_swl`` = ``"wheeler"`` or ``"extrapolation"`` wets it to
+min(top, h + eta) (:func:`kinematics_above_swl`, numpy reference only). The legacy form
+(``n_legs`` identical legs of one diameter, Cd, Cm over [0, h] at ``leg_x``) is read as
+n_legs such members. Inclined and horizontal braces are not modelled.
 
 Modal force, in the units of eq. (3) (modal force per unit modal mass)::
 
-    f_i(x, t) = sum_legs int_0^h Phi_i(s) F(s, t) ds                                 (3), (4)
+    f_i(x, t) = sum_members count int_wet Phi_i(s) F(s, t) ds                      (3), (4)
 
 Convention: the modal coordinates z_i are mass-normalised (Phi_i^T M Phi_i = 1), so the
 projection needs no division by a modal mass. Each mode's shape is given as a function
@@ -47,7 +53,8 @@ Phi_i(s) = phi_i psi_i(s) / psi_i(s_TMD), hence Phi_i(s_TMD) = phi_i exactly (eq
 phi1, phi2). Floor j's displacement is y_j = sum_i Phi_i(s_j) z_i (the output map).
 
 The integral is evaluated by Gauss-Legendre quadrature with ``quadrature_points`` nodes on
-[0, h] (``"auto"``: from the shortest component, :func:`auto_quadrature_points`).
+[0, h] (``"auto"``: from the shortest component, :func:`auto_quadrature_points`), per
+member on its wetted part (:meth:`Jacket.member_points`, :meth:`Jacket.nodes`).
 Waves outside linear theory's range warn (:class:`WaveSteepnessWarning`), never refuse.
 The integrand has a kink where v_r changes sign along the leg (|v_r| v_r), so the
 convergence is exponential at phases without a sign change and algebraic at the others.

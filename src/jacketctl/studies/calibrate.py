@@ -13,7 +13,9 @@ Unknowns (all bounded; see :data:`UNKNOWNS`):
 
 * ``cd``, ``cm``: effective Morison drag and inertia coefficients of the jacket
   description's legs (placeholder geometry: 4 legs of 1.2 m in phase), i.e. scales of
-  the drag and inertia terms; bounded to a factor 20 around the textbook 1 and 2.
+  the drag and inertia terms; bounded to a factor 20 around the textbook 1 and 2. One Cd
+  and one Cm for all members: a description whose members differ in them is refused
+  (:func:`check_uniform_coefficients`), not scaled.
 * ``floor3``: mode-1 shape at floor 3 relative to the TMD location (phi1), in (0, 1]
   (no floor moves more than the TMD location); ``floor2``, ``floor1``: each floor's
   mode-1 shape relative to the floor above, in [0, 1] (mode 1 grows with height).
@@ -60,6 +62,7 @@ import tomli_w
 from .. import __version__
 from ..io.gains import NAMED_GAINS
 from ..io.jsonsafe import jsonable
+from ..model import waves as _waves
 from ..model.forces import MorisonWave
 from ..model.presets import PRESETS
 from .reference import PAPER_TABLE
@@ -72,6 +75,7 @@ __all__ = [
     "CalibrationFit",
     "fit",
     "calibrate",
+    "check_uniform_coefficients",
     "preset_document",
     "write_preset",
     "write_report",
@@ -191,10 +195,20 @@ def _floor_map(theta: dict[str, float], platform, mode2: np.ndarray) -> np.ndarr
     return np.column_stack([[f1, f2, f3], mode2])
 
 
+def check_uniform_coefficients() -> None:
+    """Refuse (ValueError, one line) a jacket description whose members have different Cd
+    or Cm: the fit has one Cd and one Cm, and does not scale unlike members together."""
+    _, jac = _waves.load_description()
+    if jac.common("cd") is None or jac.common("cm") is None:
+        raise ValueError("calibrate: the jacket's members have different Cd/Cm; the fit "
+                         "has one Cd and one Cm (give every member the same values)")
+
+
 class _Forward:
     """Simulations cached by (cd, cm); floor maps re-measure the stored runs."""
 
     def __init__(self, kinematics: str, platform, gain) -> None:
+        check_uniform_coefficients()
         self.kin = kinematics
         self.P = PRESETS["paper"].platform if platform is None else platform
         self.K = np.asarray(NAMED_GAINS["paper-sfc"] if gain is None else gain, dtype=float)
