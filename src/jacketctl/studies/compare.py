@@ -163,8 +163,10 @@ def preset_notes(preset, force) -> list[str]:
     constants."""
     if preset.calibration is not None:
         return []
+    cd, cm = force.jacket.common("cd"), force.jacket.common("cm")  # None: differ by member
+    consts = ("per member" if cd is None or cm is None else f"cd = {cd:g}, cm = {cm:g}")
     return [f"preset {preset.name!r} has no calibrated wave force: its Morison constants "
-            f"(cd = {force.jacket.cd:g}, cm = {force.jacket.cm:g}) are the jacket file's "
+            f"({consts}) are the jacket file's "
             "placeholders, so amplitudes are not comparable with the source's"]
 
 
