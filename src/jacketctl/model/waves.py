@@ -609,6 +609,7 @@ class Jacket:
     kinematics_above_swl : ``"none"`` (wetted to the mean level s = h, the default),
         ``"wheeler"`` or ``"extrapolation"``: wetted to the instantaneous surface h + eta
         (:func:`kinematics_above_swl`); evaluated by the numpy reference only
+        (:func:`modal_force`, :func:`irregular_modal_force`)
     uncalibrated : names of the values that are placeholders, not source values
     """
 
@@ -1112,10 +1113,12 @@ def _airy_ratio(k: np.ndarray, s: np.ndarray, depth: float) -> np.ndarray:
     return (np.exp(k * (s - depth)) + np.exp(-k * (s + depth))) / (1.0 - np.exp(-2.0 * k * depth))
 
 
-def _regular_only(jacket: Jacket) -> None:
+def _mean_level_only(jacket: Jacket) -> None:
     if jacket.kinematics_above_swl != "none":
         raise WaveError(f"jacket.kinematics_above_swl: {jacket.kinematics_above_swl!r} is "
-                        "implemented for the regular wave only (irregular seas: use 'none')")
+                        "evaluated by the numpy reference (irregular_modal_force) only; the "
+                        "compiled kernel loads the members up to the mean water level (irregular "
+                        "seas: use 'none')")
 
 
 def sea_components(sea, wave: WaveSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -1142,7 +1145,7 @@ def pack_irregular_params(sea, wave: WaveSpec, jacket: Jacket) -> np.ndarray:
     u = U_ow + sum_m (P_m cos w_m t - Q_m sin w_m t),
     a = -sum_m w_m (P_m sin w_m t + Q_m cos w_m t).
     """
-    _regular_only(jacket)
+    _mean_level_only(jacket)
     w, a, phase, k = sea_components(sea, wave)
     nd = jacket.nodes(wave.depth, float(np.max(k)))
     U = (a * w)[:, None] * _airy_ratio(k, nd.s, wave.depth)  # (M, Q)
@@ -1163,10 +1166,14 @@ def irregular_modal_force(sea, wave: WaveSpec, jacket: Jacket, t, zdot) -> np.nd
     """Reference f = [f_1..f_N] for an irregular sea at times t (m,) s and modal velocities
     zdot (m, N) -> (m, N). Plain numpy, summing cos(w t - k X + phase) directly (written
     independently of :func:`pack_irregular_params` and the compiled kernel), member
-    position by member position (:meth:`Jacket.nodes`)."""
+    position by member position (:meth:`Jacket.nodes`). With ``kinematics_above_swl`` =
+    ``"wheeler"`` or ``"extrapolation"`` the members are wetted to min(top, h + eta(t, X)),
+    eta the sea's elevation at the member (:func:`kinematics_above_swl`; this reference only:
+    the compiled kernel refuses them)."""
     t = np.atleast_1d(np.asarray(t, dtype=float))
     zdot = np.atleast_2d(np.asarray(zdot, dtype=float))
-    _regular_only(jacket)
+    if jacket.kinematics_above_swl != "none":
+        return _irregular_to_surface(sea, wave, jacket, t, zdot)
     w, a, phase, k = sea_components(sea, wave)
     nd = jacket.nodes(wave.depth, float(np.max(k)))
     Phi = jacket.mode_shapes(nd.s)
@@ -1407,4 +1414,41 @@ def _modal_force_to_surface(wave: WaveSpec, jacket: Jacket, t: np.ndarray,
         F = morison_per_length(u - v_struct, a, rho=wave.rho, cd=m.cd, cm=m.cm,
                                diameter=m.diameter_eff)
         out += m.count * np.einsum("mq,mq,nmq->mn", F, wi[None, :] * length, Phi)
+    return out
+
+
+def _irregular_to_surface(sea, wave: WaveSpec, jacket: Jacket, t: np.ndarray,
+                          zdot: np.ndarray) -> np.ndarray:
+    """irregular_modal_force with the members wetted to min(top, h + eta(t, X)), eta =
+    sum_m a_m cos(w_m t - k_m X + phase_m) (Wheeler or extrapolation): Gauss nodes on each
+    member's wetted length at every time, the count of its interval at the mean level (as
+    :func:`_modal_force_to_surface`); each component's cosh(k_m s)/sinh(k_m h) read at the
+    stretched (or held) height, which never exceeds h, so no overflow."""
+    w, a, phase, k = sea_components(sea, wave)
+    k_max = float(np.max(k))
+    h = wave.depth
+    out = np.zeros((t.size, jacket.n_modes))
+    shape_top = min(m.top for m in jacket.modes)
+    for m in jacket.members:
+        span = m.wetted(h)
+        n = (jacket.member_points(*span, h, k_max) if span is not None
+             else min(jacket.points_for(h, k_max), MIN_MEMBER_POINTS))
+        xg, wg = np.polynomial.legendre.leggauss(n)
+        xi, wi = 0.5 * (xg + 1.0), 0.5 * wg  # on [0, 1]
+        th = w[None, :] * t[:, None] - k[None, :] * m.x + phase[None, :]  # (m, M)
+        eta = (np.cos(th) @ a)[:, None]  # (m, 1): the sea's elevation at the member
+        top = h + eta if m.top is None else np.minimum(m.top, h + eta)
+        length = np.maximum(top - m.bottom, 0.0)  # (m, 1): 0 when dry at that time
+        s = m.bottom + xi[None, :] * length  # (m, nq)
+        if np.any(s > shape_top):
+            raise WaveError("sea: a crest rises above the mode shapes' height")
+        s_kin, _ = kinematics_above_swl(jacket.kinematics_above_swl, s, eta, h)
+        R = _airy_ratio(k, s_kin.ravel(), h).reshape(k.size, *s.shape)  # (M, m, nq)
+        u = wave.current + np.einsum("tm,m,mtq->tq", np.cos(th), a * w, R)
+        acc = -np.einsum("tm,m,mtq->tq", np.sin(th), a * w * w, R)
+        Phi = jacket.mode_shapes(s)  # (N, m, nq)
+        v_struct = np.einsum("tn,ntq->tq", zdot, Phi)
+        F = morison_per_length(u - v_struct, acc, rho=wave.rho, cd=m.cd, cm=m.cm,
+                               diameter=m.diameter_eff)
+        out += m.count * np.einsum("tq,tq,ntq->tn", F, wi[None, :] * length, Phi)
     return out
