@@ -309,7 +309,8 @@ class WaveSpec:
         return -self.w * self.velocity_amplitude(s) * np.sin(th)
 
 
-def morison_per_length(v_rel, a_water, *, rho: float, cd, cm, diameter):
+def morison_per_length(v_rel, a_water, *, rho: float, cd: float | np.ndarray,
+                       cm: float | np.ndarray, diameter: float | np.ndarray) -> np.ndarray:
     """Morison force per unit length on a cylinder, N/m (no added mass on the structure).
 
     F = 1/2 rho Cd D |v_rel| v_rel + rho Cm (pi D^2 / 4) a_water, with the relative velocity
@@ -520,7 +521,7 @@ class _LegacyMembers(tuple):
     __slots__ = ()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays: no element-wise == between node sets
 class NodeSet:
     """The jacket's quadrature nodes for the wave force: one entry per (member group, Gauss
     node), plain float64 arrays of shape (Q,).
