@@ -17,7 +17,8 @@ from jacketctl.studies.sweep import backends, cases, config, storage, worker
 #: from ``jacketctl.studies.sweep``.
 HOME = {
     "SweepConfigError": config, "WaveAxes": config, "MonteCarlo": config,
-    "DesignSettings": config, "SweepConfig": config, "load_config": config,
+    "DesignSettings": config, "SpectralSettings": config, "METHODS": config,
+    "SweepConfig": config, "load_config": config,
     "config_from_dict": config, "resolve_preset_path": config, "WAVE_KINDS": config,
     "REDESIGN": config, "DESIGNED": config, "RANGE_AXES": config,
     "Case": cases, "build_cases": cases, "MAX_CASES": cases,

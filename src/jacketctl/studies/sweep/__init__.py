@@ -133,6 +133,7 @@ modules, so ``from jacketctl.studies.sweep import ...`` reaches all of them:
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from collections.abc import Callable
@@ -148,11 +149,13 @@ from .backends import batches, make_backend, progress_bar
 from .cases import MAX_CASES, Case, build_cases, design_key, run_settings  # noqa: F401
 from .config import (  # noqa: F401 - the package's names, re-exported
     DESIGNED,
+    METHODS,
     RANGE_AXES,
     REDESIGN,
     WAVE_KINDS,
     DesignSettings,
     MonteCarlo,
+    SpectralSettings,
     SweepConfig,
     SweepConfigError,
     WaveAxes,
@@ -176,6 +179,7 @@ __all__ = [
     "WaveAxes",
     "MonteCarlo",
     "DesignSettings",
+    "SpectralSettings",
     "SweepConfig",
     "Case",
     "SweepResult",
@@ -282,11 +286,16 @@ def run_sweep(
                 designs[keys[i]] = d
         tasks = []
         for c in pending:
-            t: dict[str, Any] = {
-                "case_id": c.case_id, "inputs": c.inputs, "preset": cfg.preset,
-                "duration_s": settings["duration_s"], "dt": cfg.dt,
-                "window_s": settings["window_s"], "wavenumber": cfg.wave.wavenumber,
-                "tmd_consistent": cfg.monte_carlo.tmd_consistent}
+            if cfg.method == "spectral":
+                t: dict[str, Any] = {
+                    "case_id": c.case_id, "inputs": c.inputs, "preset": cfg.preset,
+                    "method": "spectral", "spectral": dataclasses.asdict(cfg.spectral),
+                    "tmd_consistent": cfg.monte_carlo.tmd_consistent}
+            else:
+                t = {"case_id": c.case_id, "inputs": c.inputs, "preset": cfg.preset,
+                     "duration_s": settings["duration_s"], "dt": cfg.dt,
+                     "window_s": settings["window_s"], "wavenumber": cfg.wave.wavenumber,
+                     "tmd_consistent": cfg.monte_carlo.tmd_consistent}
             key = design_key(cfg, preset, c.inputs)
             if key is None:
                 t["gain"] = fixed[c.inputs["controller"]].tolist()
@@ -322,7 +331,7 @@ def run_sweep(
     files = write_outputs(cfg, out, rows, figures)
     n_failed = sum(1 for r in rows if r.get("error"))
     wall = time.perf_counter() - t_start
-    summary = {"name": cfg.name, "cases": len(cases), "run": len(pending),
+    summary = {"name": cfg.name, "method": cfg.method, "cases": len(cases), "run": len(pending),
                "reused": len(cases) - len(pending), "failed": n_failed,
                "designs": len({design_key(cfg, preset, c.inputs) for c in cases} - {None}),
                "backend": backend, "wall_s": wall, "settings": settings, "files": files}

@@ -25,7 +25,8 @@ MAX_CASES = 1_000_000
 
 @dataclass(frozen=True)
 class Case:
-    """One simulation of the sweep: ``inputs`` (column values) and its stable ``case_id``."""
+    """One case of the sweep (a simulation, or a spectral analysis with ``method =
+    "spectral"``): ``inputs`` (column values) and its stable ``case_id``."""
 
     index: int
     case_id: str
@@ -33,7 +34,21 @@ class Case:
 
 
 def run_settings(cfg: SweepConfig, preset) -> dict[str, Any]:
-    """The run settings every case id includes (a change re-runs the cases)."""
+    """The run settings every case id includes (a change re-runs the cases).
+
+    ``method = "simulate"`` (the default) gives the settings of a time-domain run, with no
+    ``method`` key: the ids of every sweep made before the key existed stay the same. The
+    spectral method's settings name it and its own settings instead of the run's length,
+    window and step (it has none).
+    """
+    if cfg.method != "simulate":
+        sp = cfg.spectral
+        return {"preset": cfg.preset, "method": cfg.method,
+                "storm_duration_s": sp.storm_duration_s, "max_iter": sp.max_iter,
+                "tol": sp.tol, "relax": sp.relax,
+                "tmd_consistent": cfg.monte_carlo.tmd_consistent,
+                "redesign": list(cfg.design.redesign), "design_mu": cfg.design.mu,
+                "ddsfc_tau_s": cfg.design.ddsfc_tau_s, "solver": cfg.design.solver}
     window = measuring_window(cfg, preset)
     return {"preset": cfg.preset,
             "duration_s": cfg.duration_s if cfg.duration_s is not None else preset.duration_s,
@@ -73,6 +88,10 @@ def build_cases(cfg: SweepConfig) -> list[Case]:
     settings = run_settings(cfg, preset)
     mus = cfg.mu or (preset.mu,)
     points = cfg.wave.points()
+    if cfg.method == "spectral":  # the continuous spectrum: no phases, no components
+        for pt in points:
+            pt.pop("sea_seed", None)
+            pt.pop("components", None)
     if cfg.wave.kind == "regular":  # the preset's values stand where an axis is not swept
         w0 = preset.wave_force().wave
         for pt in points:

@@ -32,16 +32,19 @@ __all__ = [
     "REDESIGN",
     "DESIGNED",
     "RANGE_AXES",
+    "METHODS",
     "SweepConfigError",
     "WaveAxes",
     "MonteCarlo",
     "DesignSettings",
+    "SpectralSettings",
     "SweepConfig",
     "SweepFileSchema",
     "GridSchema",
     "WaveSchema",
     "MonteCarloSchema",
     "DesignSchema",
+    "SpectralSchema",
     "config_from_dict",
     "load_config",
     "resolve_preset_path",
@@ -50,10 +53,15 @@ __all__ = [
 WaveKind = Literal["regular", "jonswap", "pm", "none"]
 Redesign = Literal["mu", "platform", "tau"]
 RangeAxis = Literal["tau_s", "height_m", "frequency_rad_s", "hs_m", "tp_s", "gamma"]
+Method = Literal["simulate", "spectral"]
 WAVE_KINDS: tuple[str, ...] = typing.get_args(WaveKind)
 REDESIGN: tuple[str, ...] = typing.get_args(Redesign)
 DESIGNED = ("sfc", "ddsfc")
 RANGE_AXES: tuple[str, ...] = typing.get_args(RangeAxis)
+#: How a case is evaluated: a time-domain run (the default) or the spectral analysis.
+METHODS: tuple[str, ...] = typing.get_args(Method)
+#: Irregular-sea defaults the spectral method leaves as they are (it has no phases).
+_SEA_DEFAULTS = {"seed": [0], "components": 64}
 
 
 class SweepConfigError(ValueError):
@@ -196,6 +204,26 @@ class DesignSchema(Section):
                 "cache_dir": self.cache_dir}
 
 
+class SpectralSchema(Section):
+    """``[spectral]``: settings of ``method = "spectral"`` (the stochastically linearised
+    analysis of :func:`jacketctl.studies.spectral.spectral_analysis`)."""
+
+    storm_duration_s: Positive = Field(
+        10800.0, description="storm duration T of the expected maxima, s (> 0; default 3 h)")
+    max_iter: PositiveCount = Field(
+        100, description="most fixed-point iterations of the linearisation")
+    tol: Positive = Field(
+        1e-6, description="relative change of the drag coefficients that ends the "
+        "iteration, - (> 0)")
+    relax: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1)] = Field(
+        1.0, description="under-relaxation of the iteration, - (0 < relax <= 1)")
+
+    def values(self) -> dict[str, Any]:
+        """The keyword arguments of :class:`SpectralSettings`."""
+        return {"storm_duration_s": float(self.storm_duration_s), "max_iter": self.max_iter,
+                "tol": float(self.tol), "relax": float(self.relax)}
+
+
 class SweepFileSchema(Section):
     """A sweep configuration file (``jacketctl sweep CONFIG.toml``; docs/sweep.md). SI
     units, frequencies in rad/s; every key optional; unknown keys are errors."""
@@ -214,11 +242,17 @@ class SweepFileSchema(Section):
     dt: Positive | None = Field(None, description="integration step bound, s (default: "
                                 "simulate.DEFAULT_DT)")
     batch_size: PositiveCount = Field(25, description="simulations per task")
+    method: Method = Field(
+        "simulate", description="simulate: a time-domain run per case (the nonlinear "
+        "model); spectral: the spectral sea-state analysis per case (an irregular sea, "
+        "wave.kind jonswap or pm; no run length, window or step)")
     grid: GridSchema = Field(default_factory=GridSchema, description="[grid]")
     wave: WaveSchema = Field(default_factory=WaveSchema, description="[wave]")
     monte_carlo: MonteCarloSchema = Field(default_factory=MonteCarloSchema,
                                           description="[monte_carlo]")
     design: DesignSchema = Field(default_factory=DesignSchema, description="[design]")
+    spectral: SpectralSchema = Field(default_factory=SpectralSchema,
+                                     description="[spectral] (method = \"spectral\" only)")
 
     @field_validator("name", mode="before")
     @classmethod
@@ -248,7 +282,28 @@ class SweepFileSchema(Section):
                 raise key_error(f"monte_carlo.ranges.{k}", "needs an irregular sea")
             if k != "tau_s" and len(wave[k]) > 1:
                 raise key_error(f"monte_carlo.ranges.{k}", f"{k} is also a grid axis")
+        if self.method == "spectral":
+            self._spectral_consistent()
+        elif self.spectral != SpectralSchema():
+            raise key_error("spectral", "its settings need method = \"spectral\"")
         return self
+
+    def _spectral_consistent(self) -> None:
+        """The keys ``method = "spectral"`` refuses: what only a time-domain run has."""
+        if self.wave.kind not in ("jonswap", "pm"):
+            raise key_error("method", f"\"spectral\" needs an irregular sea: wave.kind = "
+                            f"\"jonswap\" or \"pm\" with hs_m and tp_s (got "
+                            f"{self.wave.kind!r})")
+        for key in ("duration_s", "window_s", "dt"):
+            if getattr(self, key) is not None:
+                raise key_error(key, "a time-domain setting: method = \"spectral\" has no "
+                                "run (its expected maxima use spectral.storm_duration_s)")
+        for key, default in _SEA_DEFAULTS.items():
+            if getattr(self.wave, key) != default:
+                raise key_error(f"wave.{key}", "method = \"spectral\" integrates the "
+                                "continuous spectrum: no phase seeds or components")
+        # every controller of the grid is a static gain u = K x(t - tau) (a named gain, a
+        # gain file, numbers, a design or passive): all of them have the spectral method
 
     def to_config(self, default_name: str = "sweep") -> SweepConfig:
         """The :class:`SweepConfig` this file describes (``name`` absent: ``default_name``)."""
@@ -261,7 +316,8 @@ class SweepFileSchema(Section):
             tau_s=tuple(self.grid.tau_s), mu=tuple(self.grid.mu or ()),
             wave=WaveAxes(**self.wave.values()),
             monte_carlo=MonteCarlo(**self.monte_carlo.values()),
-            design=DesignSettings(**self.design.values()))
+            design=DesignSettings(**self.design.values()),
+            method=self.method, spectral=SpectralSettings(**self.spectral.values()))
 
 
 def _layout(obj: Any) -> dict[str, Any]:
@@ -412,6 +468,27 @@ class DesignSettings:
 
 
 @dataclass(frozen=True)
+class SpectralSettings:
+    """Settings of the spectral method (``[spectral]``; :class:`SpectralSchema`).
+
+    Attributes
+    ----------
+    storm_duration_s : storm duration T of the expected maxima, s
+    max_iter : most fixed-point iterations;  tol : relative change that ends them, -
+    relax : under-relaxation in (0, 1]
+    """
+
+    storm_duration_s: float = 10800.0
+    max_iter: int = 100
+    tol: float = 1e-6
+    relax: float = 1.0
+
+    def __post_init__(self) -> None:
+        _adopt(self, validate(SpectralSchema, _layout(self), None, SweepConfigError,
+                              "spectral").values())
+
+
+@dataclass(frozen=True)
 class SweepConfig:
     """A whole sweep (see the module docstring for the TOML layout)."""
 
@@ -427,14 +504,17 @@ class SweepConfig:
     wave: WaveAxes = field(default_factory=WaveAxes)
     monte_carlo: MonteCarlo = field(default_factory=MonteCarlo)
     design: DesignSettings = field(default_factory=DesignSettings)
+    method: str = "simulate"
+    spectral: SpectralSettings = field(default_factory=SpectralSettings)
 
     def __post_init__(self) -> None:
         top = {k: v for k, v in _layout(self).items()
-               if k not in ("controller", "tau_s", "mu", "wave", "monte_carlo", "design")}
+               if k not in ("controller", "tau_s", "mu", "wave", "monte_carlo", "design",
+                            "spectral")}
         top["grid"] = {"controller": list(self.controller), "tau_s": list(self.tau_s)}
         if self.mu:
             top["grid"]["mu"] = list(self.mu)
-        for name in ("wave", "monte_carlo", "design"):
+        for name in ("wave", "monte_carlo", "design", "spectral"):
             top[name] = _sections_layout(getattr(self, name))
         doc = validate(SweepFileSchema, top, None, SweepConfigError)
         _adopt(self, {"window_s": None if doc.window_s is None else tuple(doc.window_s),

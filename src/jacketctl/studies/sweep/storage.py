@@ -23,9 +23,10 @@ from .config import SweepConfig, resolve_preset_path
 __all__ = ["write_part", "read_parts", "read_results", "write_outputs", "copy_config",
            "column_order"]
 
-_STR_COLS = {"case_id", "controller", "wave_kind", "error"}
-_INT_COLS = {"case_index", "sample", "sea_seed", "components", "steps"}
-_BOOL_COLS = {"diverged", "stable"}
+_STR_COLS = {"case_id", "controller", "wave_kind", "error", "method", "spectral_status",
+             "spectral_reason"}
+_INT_COLS = {"case_index", "sample", "sea_seed", "components", "steps", "iterations"}
+_BOOL_COLS = {"diverged", "stable", "converged"}
 
 
 def column_order(rows: list[dict[str, Any]]) -> list[str]:

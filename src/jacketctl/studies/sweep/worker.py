@@ -1,10 +1,13 @@
 """The worker side of a sweep: what a backend runs. One design per design key
-(:func:`run_design`, through the design cache) and one batch of simulations
-(:func:`run_batch`: simulate, measure, the exact delay margin); every failure becomes the
-result's ``error``, never an exception."""
+(:func:`run_design`, through the design cache) and one batch of cases (:func:`run_batch`:
+simulate, measure, the exact delay margin; or, with ``method = "spectral"``, the spectral
+sea-state analysis and the exact delay margin); every failure becomes the result's
+``error``, never an exception."""
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import time
 from typing import Any
 
@@ -14,10 +17,14 @@ from ...model.forces import IrregularWave, MorisonWave, NoForce
 from ...model.platform import Platform
 from ...model.presets import get_preset
 from ...model.seas import SeaState, response_statistics
+from ...model.waves import G_STANDARD, Floor
 from ...synthesis.certificates import check_ddsfc, check_sfc
 from .cases import perturbed_platform
 
-__all__ = ["run_design", "stability", "run_batch"]
+__all__ = ["run_design", "stability", "run_batch", "floor_weights", "SPECTRAL_STATUS"]
+
+#: ``spectral_status`` of a spectral case: converged, or why it has no stationary response.
+SPECTRAL_STATUS = ("converged", "unstable", "not_converged", "diverged", "failed")
 
 
 def _design_task(key: tuple, cache_dir: str | None) -> dict[str, Any]:
@@ -177,8 +184,180 @@ def _run_case(task: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
+# ------------------------------------------------------------------ the spectral method
+_BASE_CACHE: dict[tuple, Any] = {}
+
+
+def _spectral_base(preset_name: str, plat):
+    """The preset's Morison wave (its jacket, water, current, calibrated Cd, Cm) with the
+    mode shapes scaled to ``plat`` (cached per worker): what the sea of a case loads, as
+    :func:`_force_of` builds it for a time-domain run."""
+    key = (preset_name, tuple(plat.phi))
+    if key not in _BASE_CACHE:
+        if len(_BASE_CACHE) > 64:
+            _BASE_CACHE.clear()
+        _BASE_CACHE[key] = get_preset(preset_name).wave_force(plat)
+    return _BASE_CACHE[key]
+
+
+def floor_weights(jacket_rows, platform_rows, rtol: float = 1e-9) -> np.ndarray | None:
+    """Weights that give the platform's floor spectra from the jacket description's.
+
+    A floor y = p^T z (modal displacements z, p one row of ``platform_rows``) has
+    S_y(w) = p^T Re S_zz(w) p, linear in the symmetric p p^T; when p p^T =
+    sum_j a_j f_j f_j^T over the rows f_j of ``jacket_rows``, S_y = sum_j a_j S_{y_j} at
+    every frequency, exactly. jacket_rows (n_j, N), platform_rows (n_p, N) (mode-shape
+    values, -) -> a (n_p, n_j), or None when some p p^T is not such a combination (relative
+    residual above ``rtol``: fewer than N (N + 1) / 2 independent jacket floors).
+    """
+    F = np.atleast_2d(np.asarray(jacket_rows, dtype=float))
+    P = np.atleast_2d(np.asarray(platform_rows, dtype=float))
+    iu = np.triu_indices(F.shape[1])
+    QF = np.einsum("ki,kj->kij", F, F)[:, iu[0], iu[1]]  # (n_j, N (N + 1) / 2)
+    QP = np.einsum("ki,kj->kij", P, P)[:, iu[0], iu[1]]
+    a = np.linalg.lstsq(QF.T, QP.T, rcond=None)[0].T
+    if np.linalg.norm(a @ QF - QP) > rtol * np.linalg.norm(QP):
+        return None
+    return a
+
+
+def _probe_base(base, n_modes: int):
+    """``base`` with output floors at N (N + 1) / 2 + 1 heights besides its own (floors only
+    measure, they carry no load): enough independent floors for :func:`floor_weights`."""
+    jac = base.jacket
+    top = max([jac.tmd_elevation] + [f.elevation for f in jac.floors])
+    n = n_modes * (n_modes + 1) // 2 + 1
+    probes = tuple(Floor(name=f"probe{i}", elevation=float(z))
+                   for i, z in enumerate(np.linspace(top / n, top, n)))
+    return MorisonWave(base.wave, dataclasses.replace(jac, floors=(*jac.floors, *probes)),
+                       source=base.source)
+
+
+def _spectral_floors(res, F: np.ndarray, P: np.ndarray, weights: np.ndarray | None):
+    """Per platform floor: (mean, std, nu, expected max) of the displacement and (std, nu,
+    expected max) of the absolute acceleration, from ``res`` (its floors are the jacket
+    description's, rows ``F``); ``weights`` None: the floors are the platform's own."""
+    from ..spectral import davenport_peak_factor
+
+    if weights is None:
+        return (np.asarray(res.mean["floors"]), np.asarray(res.std["floors"]),
+                np.asarray(res.zero_crossing_hz["floors"]),
+                np.asarray(res.expected_max["floors"]), np.asarray(res.std["accel"]),
+                np.asarray(res.zero_crossing_hz["accel"]),
+                np.asarray(res.expected_max["accel"]))
+    w = res.omega
+    # the static offset: the modal mean z0 from the jacket floors' means (F has rank N)
+    z0 = np.linalg.lstsq(F, np.asarray(res.mean["floors"]), rcond=None)[0]
+    mean = P @ z0
+    out = [mean]
+    for name, mu in (("floors", mean), ("accel", np.zeros(P.shape[0]))):
+        Sy = res.spectra[name] @ weights.T  # (M, n_p)
+        m0 = np.maximum(np.trapezoid(Sy, w, axis=0), 0.0)
+        m2 = np.maximum(np.trapezoid(Sy * (w * w)[:, None], w, axis=0), 0.0)
+        std = np.sqrt(m0)
+        nu = np.sqrt(m2 / np.where(m0 > 0, m0, 1.0)) / (2.0 * math.pi)
+        out += [std, nu, np.abs(mu) + std * davenport_peak_factor(nu * res.duration)]
+    return tuple(out)
+
+
+def _status_of(message: str) -> str:
+    """The ``spectral_status`` of a :class:`~jacketctl.studies.spectral.SpectralError`."""
+    text = message.lower()
+    for needle, status in (("unstable", "unstable"), ("not converge", "not_converged"),
+                           ("diverge", "diverged")):
+        if needle in text:
+            return status
+    return "failed"
+
+
+def _run_spectral_case(task: dict[str, Any]) -> dict[str, Any]:
+    """The spectral analysis of one case: its row (columns of docs/sweep.md). An unstable
+    equivalent loop or a linearisation that does not converge is a row with
+    ``spectral_status`` and ``spectral_reason`` (as a diverged run is a row); other
+    failures become the row's ``error``."""
+    from ..spectral import SpectralError, spectral_analysis
+
+    inputs = task["inputs"]
+    sp = task["spectral"]
+    row: dict[str, Any] = {"case_id": task["case_id"], **inputs, "method": "spectral",
+                           "error": None}
+    t0 = time.perf_counter()
+    try:
+        if task.get("design_error"):
+            raise RuntimeError(f"design failed: {task['design_error']}")
+        preset = get_preset(task["preset"])
+        plat = perturbed_platform(preset, inputs, task["tmd_consistent"])
+        A, B, _ = plat.matrices()
+        K = np.asarray(task["gain"], dtype=float)
+        for i, k in enumerate(K):
+            row[f"gain_{i + 1}"] = float(k)
+        row["design_mu"] = task.get("design_mu")
+        row["design_tau_s"] = task.get("design_tau_s")
+        tau = float(inputs["tau_s"])
+        margin, stable = stability(A, B, K, tau)
+        row["delay_margin_s"] = margin
+        row["stable"] = stable
+        base = _spectral_base(task["preset"], plat)
+        P = plat.output_matrix()[:, 0 : 2 * plat.n_modes : 2]  # platform floors on z
+        F = base.jacket.floor_matrix()
+        weights = None
+        if not (base.jacket.floor_names == plat.floor_names and F.shape == P.shape
+                and np.array_equal(F, P)):
+            # spectral_analysis reports the jacket description's floors; the table's
+            # floors are the platform's (what a time-domain case measures)
+            weights = floor_weights(F, P)
+            if weights is None:
+                base = _probe_base(base, plat.n_modes)
+                F = base.jacket.floor_matrix()
+                weights = floor_weights(F, P)
+            if weights is None:
+                raise ValueError("the platform's floors are not combinations of the jacket "
+                                 "description's mode shapes")
+        sea = SeaState(inputs["wave_kind"], inputs["hs_m"], inputs["tp_s"], inputs["gamma"])
+        try:
+            res = spectral_analysis(plat, K, tau, sea, base,
+                                    duration=float(sp["storm_duration_s"]), tol=sp["tol"],
+                                    max_iter=int(sp["max_iter"]), relax=sp["relax"])
+        except SpectralError as e:  # no stationary response: an answer, not a failure
+            msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+            status = _status_of(msg)
+            row.update(spectral_status=status, spectral_reason=msg,
+                       converged=False if status == "not_converged" else None,
+                       iterations=int(sp["max_iter"]) if status == "not_converged" else None)
+        else:
+            mean, std, nu, emax, a_std, a_nu, a_emax = _spectral_floors(res, F, P, weights)
+            for j, name in enumerate(plat.floor_names):
+                row[f"{name}_mean_m"] = float(mean[j])
+                row[f"{name}_std_m"] = float(std[j])
+                row[f"{name}_rms_m"] = math.hypot(float(mean[j]), float(std[j]))
+                row[f"{name}_sig_pp_m"] = 4.0 * float(std[j])
+                row[f"{name}_expected_max_m"] = float(emax[j])
+                row[f"{name}_zero_crossing_hz"] = float(nu[j])
+            for name, unit in (("control", "n"), ("stroke", "m")):
+                m_, s_ = float(res.mean[name]), float(res.std[name])
+                row[f"{name}_mean_{unit}"] = m_
+                row[f"{name}_std_{unit}"] = s_
+                row[f"{name}_rms_{unit}"] = math.hypot(m_, s_)
+                row[f"{name}_sig_pp_{unit}"] = float(res.significant[f"{name}_sig_pp"])
+                row[f"{name}_expected_max_{unit}"] = float(res.expected_max[name])
+            row["power_mean_w"] = float(res.power_mean_w)
+            for j, name in enumerate(plat.floor_names):  # zero mean: RMS = std
+                row[f"{name}_accel_rms_m_s2"] = float(a_std[j])
+                row[f"{name}_accel_rms_g"] = float(a_std[j]) / G_STANDARD
+                row[f"{name}_accel_sig_pp_m_s2"] = 4.0 * float(a_std[j])
+                row[f"{name}_accel_expected_max_m_s2"] = float(a_emax[j])
+                row[f"{name}_accel_expected_max_g"] = float(a_emax[j]) / G_STANDARD
+            row.update(iterations=int(res.iterations), converged=bool(res.converged),
+                       spectral_status="converged", spectral_reason=None)
+    except Exception as e:  # noqa: BLE001 - recorded, the other cases go on
+        row["error"] = _one_line(e)
+    row["wall_s"] = time.perf_counter() - t0
+    return row
+
+
 def run_batch(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One backend task: many simulations (amortises scheduling and imports).
+    """One backend task: many cases (amortises scheduling and imports): simulations, or
+    spectral analyses for tasks with ``"method": "spectral"``.
 
     BLAS is held to one thread: its reductions are ordered by the thread count, so the
     eigenvalues behind ``delay_margin_s`` differed in the last bit between the driver
@@ -192,7 +371,8 @@ def run_batch(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
     from ...simulation import kernel, metrics  # noqa: F401
 
     with threadpool_limits(limits=1):
-        return [_run_case(t) for t in tasks]
+        return [_run_spectral_case(t) if t.get("method") == "spectral" else _run_case(t)
+                for t in tasks]
 
 
 def run_design(item: tuple) -> dict[str, Any]:
