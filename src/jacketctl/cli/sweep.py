@@ -16,7 +16,9 @@ Run or resume a sweep; every key and column is described in docs/sweep.md.
 CONFIG.toml (SI units, rad/s; every key optional):
   name, preset (default paper-calibrated), duration_s (default: the preset's),
   window_s = [a, b] (default: the preset's window scaled with duration_s),
-  dt, batch_size
+  dt, batch_size, method = simulate (default: a time-domain run per case) |
+  spectral (the spectral sea-state analysis per case: an irregular sea, no
+  duration_s / window_s / dt)
   [grid]         controller = [paper-sfc | sfc | ddsfc | passive | FILE | 6 numbers],
                  tau_s = [...], mu = [...]          (Cartesian product)
   [wave]         kind = regular | jonswap | pm | none; regular: height_m,
@@ -26,6 +28,8 @@ CONFIG.toml (SI units, rad/s; every key optional):
                  tmd_consistent, [monte_carlo.perturb] NAME = r,
                  [monte_carlo.ranges] AXIS = [lo, hi]
   [design]       redesign = [mu | platform | tau], mu, ddsfc_tau_s, solver, cache_dir
+  [spectral]     storm_duration_s (default 10800), max_iter, tol, relax
+                 (method = spectral only)
 
 Output DIR: results.parquet and results.csv (one row per case), figures/*.png,
 summary.json, config.toml, parts/ (what a resumed sweep reads).
@@ -34,8 +38,14 @@ factors), floor<j>_pp_m, floor<j>_rms_m, floor<j>_sig_pp_m, floor<j>_max_m,
 control_range_n, control_rms_n, stroke_range_m, stroke_rms_m, diverged,
 diverged_at_s, delay_margin_s, stable, floor<j>_accel_peak_m_s2, floor<j>_accel_peak_g,
 floor<j>_accel_rms_m_s2, floor<j>_accel_rms_g, gain_1..n, steps, wall_s, error.
---json: {"name", "out", "backend", "cases", "run", "reused", "failed", "designs",
-"wall_s", "files", "errors"}; exit 3 when every case failed.
+method = spectral: the same names where a quantity means the same (floor<j>_rms_m,
+floor<j>_sig_pp_m, control_rms_n, stroke_rms_m, floor<j>_accel_rms_m_s2, _g,
+delay_margin_s, stable), and floor<j>_mean_m, _std_m, _expected_max_m,
+_zero_crossing_hz, control_/stroke_ mean, std, sig_pp, expected_max,
+floor<j>_accel_sig_pp_m_s2, _accel_expected_max_m_s2, _g, power_mean_w,
+iterations, converged, spectral_status, spectral_reason, method.
+--json: {"name", "method", "out", "backend", "cases", "run", "reused", "failed",
+"designs", "wall_s", "files", "errors"}; exit 3 when every case failed.
 """
 
 
@@ -69,12 +79,15 @@ def cmd_sweep(args) -> dict[str, Any]:
     out = Path(args.out if args.out is not None else f"sweep-{cfg.name}")
     from ..model.presets import get_preset
 
-    duration = cfg.duration_s if cfg.duration_s is not None else get_preset(cfg.preset).duration_s
-    from ..simulation.kernel import DEFAULT_DT, check_steps
+    sweep_warn: list[str] = []
+    if cfg.method == "simulate":  # the spectral method has no run (no steps, no duration)
+        duration = (cfg.duration_s if cfg.duration_s is not None
+                    else get_preset(cfg.preset).duration_s)
+        from ..simulation.kernel import DEFAULT_DT, check_steps
 
-    check_steps(duration, cfg.dt or DEFAULT_DT, "sweep")  # refused now, not in every case
-    sweep_warn = [f"grid.tau_s = {t:g} s >= duration {duration:g} s: the delayed control "
-                  "never acts during those runs" for t in cfg.tau_s if t >= duration]
+        check_steps(duration, cfg.dt or DEFAULT_DT, "sweep")  # refused now, not in every case
+        sweep_warn = [f"grid.tau_s = {t:g} s >= duration {duration:g} s: the delayed control "
+                      "never acts during those runs" for t in cfg.tau_s if t >= duration]
     for w in sweep_warn:
         print(f"jacketctl: warning: {w}", file=sys.stderr)
     quiet = args.json
@@ -83,7 +96,8 @@ def cmd_sweep(args) -> dict[str, Any]:
                     progress=None if not quiet else False, retry_failed=args.retry_failed,
                     figures=not args.no_figures, log=log)
     copy_config(args.sweep_config, out)
-    payload = {"name": cfg.name, "out": str(res.out), "backend": res.backend,
+    payload = {"name": cfg.name, "method": cfg.method, "out": str(res.out),
+               "backend": res.backend,
                "cases": res.n_cases, "run": res.n_run, "reused": res.n_reused,
                "failed": res.n_failed, "designs": res.n_designs, "wall_s": res.wall_s,
                "files": res.files,

@@ -4,7 +4,8 @@
   peak-to-peak for an irregular sea) over tau x the wave axis (frequency, Tp or height), one
   panel per controller, mean over the other inputs (samples, seeds, mu); blank cells:
   every case there diverged or failed. Without a swept wave axis: amplitude vs tau.
-* ``force_range_map``: the same for the control-force range u_r (N).
+* ``force_range_map``: the same for the control-force range u_r (N) (a spectral sweep,
+  ``method = "spectral"``: its significant range 4 sigma).
 * ``stability_region``: fraction of cases whose linear loop is stable at tau (exact,
   ``stable`` column) over tau x controller, or tau x mu per controller when mu is swept.
 * ``robustness``: fraction of (perturbed) platforms still stable vs tau, per controller.
@@ -39,6 +40,8 @@ def _wave_axis(rows) -> str | None:
 def _floor_names(rows) -> list[str]:
     for r in rows:
         names = [k[:-5] for k in r if k.endswith("_pp_m") and not k.endswith("_sig_pp_m")]
+        if not names:  # a spectral sweep's rows: no ranges, every floor has an RMS accel
+            names = [k[:-15] for k in r if k.endswith("_accel_rms_m_s2")]
         if names:
             return names
     return []
@@ -169,7 +172,12 @@ def write_figures(rows: list[dict[str, Any]], out: str | Path) -> dict[str, Path
         files["amplitude_map"] = out / "amplitude_map.png"
         _map(plt, good, key, f"{top} {what}", "m", files["amplitude_map"])
     files["force_range_map"] = out / "force_range_map.png"
-    _map(plt, good, "control_range_n", "control-force range u_r", "N", files["force_range_map"])
+    if any(r.get("control_range_n") is not None for r in good):
+        _map(plt, good, "control_range_n", "control-force range u_r", "N",
+             files["force_range_map"])
+    else:  # a spectral sweep: the significant range 4 sigma instead
+        _map(plt, good, "control_sig_pp_n", "control-force significant range (4 sigma)", "N",
+             files["force_range_map"])
 
     path = out / "stability_region.png"
     fig = stability_figure(good)

@@ -21,7 +21,8 @@ from ...model.waves import G_STANDARD, Floor
 from ...synthesis.certificates import check_ddsfc, check_sfc
 from .cases import perturbed_platform
 
-__all__ = ["run_design", "stability", "run_batch", "floor_weights", "SPECTRAL_STATUS"]
+__all__ = ["run_design", "stability", "run_batch", "floor_weights", "floor_statistics",
+           "probe_base", "SPECTRAL_STATUS"]
 
 #: ``spectral_status`` of a spectral case: converged, or why it has no stationary response.
 SPECTRAL_STATUS = ("converged", "unstable", "not_converged", "diverged", "failed")
@@ -221,9 +222,11 @@ def floor_weights(jacket_rows, platform_rows, rtol: float = 1e-9) -> np.ndarray 
     return a
 
 
-def _probe_base(base, n_modes: int):
-    """``base`` with output floors at N (N + 1) / 2 + 1 heights besides its own (floors only
-    measure, they carry no load): enough independent floors for :func:`floor_weights`."""
+def probe_base(base: MorisonWave, n_modes: int) -> MorisonWave:
+    """``base`` with output floors at N (N + 1) / 2 + 1 heights (evenly spaced up to the
+    highest floor or the TMD, m) besides its own: enough independent floors for
+    :func:`floor_weights` (floors only measure, they carry no load: the response is the
+    same)."""
     jac = base.jacket
     top = max([jac.tmd_elevation] + [f.elevation for f in jac.floors])
     n = n_modes * (n_modes + 1) // 2 + 1
@@ -233,10 +236,18 @@ def _probe_base(base, n_modes: int):
                        source=base.source)
 
 
-def _spectral_floors(res, F: np.ndarray, P: np.ndarray, weights: np.ndarray | None):
-    """Per platform floor: (mean, std, nu, expected max) of the displacement and (std, nu,
-    expected max) of the absolute acceleration, from ``res`` (its floors are the jacket
-    description's, rows ``F``); ``weights`` None: the floors are the platform's own."""
+def floor_statistics(res, F: np.ndarray, P: np.ndarray,
+                     weights: np.ndarray | None) -> tuple[np.ndarray, ...]:
+    """Statistics of the platform's floors from a
+    :class:`~jacketctl.studies.spectral.SpectralResult` ``res``, whose floors are the
+    jacket description's (rows ``F`` (n_j, N), -); ``P`` (n_p, N) the platform's floor rows;
+    ``weights`` (n_p, n_j) of :func:`floor_weights`, or None when the floors are the same.
+
+    Returns seven (n_p,) arrays: the displacement's mean (m), std (m), zero-up-crossing rate
+    (Hz) and expected maximum of |y| over ``res.duration`` (m, Davenport, as
+    :func:`~jacketctl.studies.spectral.spectral_analysis`), then the absolute acceleration's
+    std, rate and expected maximum (m/s^2, Hz, m/s^2; zero mean).
+    """
     from ..spectral import davenport_peak_factor
 
     if weights is None:
@@ -307,7 +318,7 @@ def _run_spectral_case(task: dict[str, Any]) -> dict[str, Any]:
             # floors are the platform's (what a time-domain case measures)
             weights = floor_weights(F, P)
             if weights is None:
-                base = _probe_base(base, plat.n_modes)
+                base = probe_base(base, plat.n_modes)
                 F = base.jacket.floor_matrix()
                 weights = floor_weights(F, P)
             if weights is None:
@@ -325,7 +336,7 @@ def _run_spectral_case(task: dict[str, Any]) -> dict[str, Any]:
                        converged=False if status == "not_converged" else None,
                        iterations=int(sp["max_iter"]) if status == "not_converged" else None)
         else:
-            mean, std, nu, emax, a_std, a_nu, a_emax = _spectral_floors(res, F, P, weights)
+            mean, std, nu, emax, a_std, _, a_emax = floor_statistics(res, F, P, weights)
             for j, name in enumerate(plat.floor_names):
                 row[f"{name}_mean_m"] = float(mean[j])
                 row[f"{name}_std_m"] = float(std[j])
