@@ -149,9 +149,22 @@ def test_rows_equal_spectral_analysis(tmp_path):
     res = run_sweep(_cfg(spectral={"storm_duration_s": 3600.0}), tmp_path / "o", n_jobs=1,
                     figures=False)
     assert (res.n_cases, res.n_failed) == (4, 0)
+    plat = get_preset("paper-calibrated").platform
+    P = plat.output_matrix()[:, 0:4:2]
     for r in res.rows:
-        d, _ = _direct("paper-calibrated", r["controller"], r["tau_s"], 6.0, 9.0,
-                       duration=3600.0)
+        d, base = _direct("paper-calibrated", r["controller"], r["tau_s"], 6.0, 9.0,
+                          duration=3600.0)
+        # the floors: the platform's (calibrated mode-1 values), from the jacket's floors
+        # (floor_statistics is checked against a direct analysis in the test below)
+        F = base.jacket.floor_matrix()
+        mean, std, nu, emax, a_std, _, a_emax = floor_statistics(d, F, P, floor_weights(F, P))
+        for j in range(3):
+            f = f"floor{j + 1}"
+            assert (r[f"{f}_std_m"], r[f"{f}_mean_m"], r[f"{f}_expected_max_m"],
+                    r[f"{f}_zero_crossing_hz"], r[f"{f}_accel_rms_m_s2"],
+                    r[f"{f}_accel_expected_max_m_s2"]) == (std[j], mean[j], emax[j], nu[j],
+                                                           a_std[j], a_emax[j])
+            assert r[f"{f}_std_m"] < 0.5 * d.std["floors"][j]  # not the jacket's floor
         assert r["method"] == "spectral" and r["spectral_status"] == "converged"
         assert r["spectral_reason"] is None and r["error"] is None
         assert (r["iterations"], r["converged"]) == (d.iterations, True)
