@@ -8,6 +8,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +29,11 @@ from jacketctl.studies.sweep import (
     run_sweep,
 )
 from jacketctl.studies.sweep.worker import floor_statistics, floor_weights
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
 
 #: The sweep of tests/studies/test_sweep.py (method = "simulate", the default).
 SIM = {
@@ -393,3 +400,10 @@ def test_cli_sweep_spectral(tmp_path, capsys):
                                                      "time-domain setting")
     assert len(lines.err.strip().splitlines()) == 1
     assert not (tmp_path / "never").exists()
+
+
+def test_the_documented_example_is_a_valid_spectral_sweep():
+    text = (Path(__file__).resolve().parents[2] / "docs" / "sweep.md").read_text()
+    (block,) = [b for b in re.findall(r"```toml\n(.*?)```", text, re.S) if "spectral" in b]
+    cfg = config_from_dict(tomllib.loads(block))
+    assert cfg.method == "spectral" and len(build_cases(cfg)) == 2 * 5 * 3 * 4

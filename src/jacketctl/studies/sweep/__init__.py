@@ -20,6 +20,8 @@ Configuration (TOML; SI units; every key optional unless said otherwise)
                                    # scaled with duration_s (else the whole run)
     dt = 0.0025                    # step bound, s (default: simulate.DEFAULT_DT)
     batch_size = 25                # simulations per task (one task carries many)
+    method = "simulate"            # or "spectral": the spectral sea-state analysis per
+                                   # case (an irregular sea; no duration_s, window_s, dt)
 
     [grid]                         # the Cartesian product of these
     controller = ["paper-sfc", "sfc", "ddsfc", "passive"]   # or a gain file / 6 numbers
@@ -52,6 +54,10 @@ Configuration (TOML; SI units; every key optional unless said otherwise)
     solver = "CLARABEL"
     cache_dir = ".cache"           # design cache (default: the shared jacketctl cache)
 
+    [spectral]                     # method = "spectral" only
+    storm_duration_s = 10800.0     # storm duration of the expected maxima, s
+    max_iter = 100                 # fixed-point iterations; tol = 1e-6, relax = 1.0
+
 A case's inputs: sample (Monte Carlo index, -1 without), controller, tau_s, mu, the wave
 point, the platform scale factors. Designs (``sfc``: LMI (8); ``ddsfc``: Propositions 2-3)
 are computed per *design key* (kind, design platform, design mu, design delay, solver):
@@ -68,6 +74,14 @@ linear loop at its delay: the robustness criterion, which no run length can fake
 floor<j>_accel_peak_m_s2, _accel_peak_g, _accel_rms_m_s2, _accel_rms_g (absolute floor
 acceleration from the state derivative, ``metrics.measure``); gain_1..n;
 steps, wall_s, error (empty when the case succeeded).
+
+With ``method = "spectral"`` (:func:`jacketctl.studies.spectral.spectral_analysis` per case)
+a row has the same names where a quantity means the same (floor<j>_rms_m, floor<j>_sig_pp_m,
+control_rms_n, stroke_rms_m, floor<j>_accel_rms_m_s2 / _g, delay_margin_s, stable; the floors
+are the platform's) and new ones otherwise (_mean_, _std_, _expected_max_ columns,
+floor<j>_zero_crossing_hz, power_mean_w, iterations, converged, spectral_status,
+spectral_reason, method); a case without a stationary response is a row with its
+spectral_status, not a failure (docs/sweep.md).
 
 Output (DIR, default ``sweep-<name>``)
 --------------------------------------
