@@ -12,6 +12,16 @@ that the three tables are identical. Run by hand::
     python benchmarks/bench_sweep.py [--n 10000] [--duration 200] [--workers 2]
 
 A smaller ``--n`` gives the rates to extrapolate from (printed, labelled as such).
+
+Then the case rate of ``method = "spectral"`` against ``method = "simulate"`` on the same
+grid (``--spectral-cases`` cases, default 16: paper-sfc and passive, delays in [0, 0.03] s,
+JONSWAP Hs 6 m, Tp 6-12 s; simulated for ``--duration`` s with 64 components, one worker,
+each method into a fresh directory): cases per second of each and their ratio. The spectral
+case is a whole stationary storm (std, significant values, expected maxima over 3 h); the
+simulated one a single realisation of ``--duration`` s. ``--no-throughput`` runs this
+comparison only::
+
+    python benchmarks/bench_sweep.py --no-throughput --spectral-cases 16
 """
 
 from __future__ import annotations
@@ -41,6 +51,42 @@ def _config(n: int, duration: float, batch: int):
     }), n_t * n_f
 
 
+def _spectral_configs(n: int, duration: float):
+    """(spectral, simulate) configurations of the same grid of about ``n`` cases."""
+    from jacketctl.studies.sweep import config_from_dict
+
+    n_tp = max(1, int(math.ceil(n / 4)))
+    tps = [round(6.0 + 6.0 * i / max(1, n_tp - 1), 9) for i in range(n_tp)]
+    grid = {"controller": ["paper-sfc", "passive"], "tau_s": [0.0, 0.03]}
+    wave = {"kind": "jonswap", "hs_m": [6.0], "tp_s": tps}
+    spectral = config_from_dict({"name": "bench-spectral", "method": "spectral",
+                                 "grid": grid, "wave": wave})
+    simulate = config_from_dict({"name": "bench-simulate", "duration_s": duration,
+                                 "window_s": [duration / 3, duration], "grid": grid,
+                                 "wave": wave})
+    return spectral, simulate, 4 * n_tp
+
+
+def spectral_ratio(n: int, duration: float) -> dict:
+    """Cases per second of the spectral and the simulate method (one worker) and the ratio."""
+    from jacketctl.studies.sweep import run_sweep
+
+    spectral, simulate, n_cases = _spectral_configs(n, duration)
+    wall = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, cfg in (("spectral", spectral), ("simulate", simulate)):
+            t = time.perf_counter()
+            res = run_sweep(cfg, Path(tmp) / label, n_jobs=1, figures=False, progress=False)
+            wall[label] = time.perf_counter() - t
+            if res.n_failed:
+                raise RuntimeError(f"{label}: {res.n_failed} cases failed")
+    rates = {k: n_cases / v for k, v in wall.items()}
+    return {"cases": n_cases, "duration_s": duration, "wall_s": wall, "cases_per_s": rates,
+            "spectral_over_simulate": rates["spectral"] / rates["simulate"],
+            # a run's cost grows with its length: the ratio for a simulated 3 h storm
+            "extrapolated_3h_storm": rates["spectral"] / rates["simulate"] * 10800.0 / duration}
+
+
 def _table(out: Path):
     from jacketctl.studies.sweep import read_results
 
@@ -53,16 +99,29 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=200.0, help="simulated time, s")
     ap.add_argument("--workers", type=int, default=2, help="workers of the parallel runs")
     ap.add_argument("--batch", type=int, default=25, help="simulations per task")
+    ap.add_argument("--spectral-cases", type=int, default=16,
+                    help="cases of the spectral-vs-simulate comparison (0: skip)")
+    ap.add_argument("--no-throughput", action="store_true",
+                    help="only the spectral-vs-simulate comparison")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
 
-    from distributed import Client, LocalCluster
-
     from jacketctl.studies.sweep import run_sweep
 
-    cfg, n = _config(args.n, args.duration, args.batch)
     # Compile (or load) the kernel once so the on-disk numba cache exists for the workers.
-    run_sweep(_config(1, 5.0, 1)[0], tempfile.mkdtemp(), n_jobs=1, figures=False)
+    with tempfile.TemporaryDirectory() as tmp:
+        run_sweep(_config(1, 5.0, 1)[0], tmp, n_jobs=1, figures=False)
+    ratio = spectral_ratio(args.spectral_cases, args.duration) if args.spectral_cases else None
+    if args.no_throughput:
+        if args.json:
+            print(json.dumps({"spectral_vs_simulate": ratio}, indent=2))
+        else:
+            _print_ratio(ratio)
+        return
+
+    from distributed import Client, LocalCluster
+
+    cfg, n = _config(args.n, args.duration, args.batch)
 
     runs: dict[str, float] = {}
     tables = {}
@@ -95,6 +154,7 @@ def main() -> None:
         "dask_overhead_vs_local": runs[list(runs)[2]] / runs[list(runs)[1]] - 1.0,
         "identical_tables": identical,
         "extrapolated_10000_s": {k: 10000 / r for k, r in rates.items()},
+        "spectral_vs_simulate": ratio,
     }
     if args.json:
         print(json.dumps(res, indent=2))
@@ -110,6 +170,18 @@ def main() -> None:
     if n != 10000:
         print("  EXTRAPOLATED to 10 000 simulations (measured rate, not a 10 000 run): "
               + ", ".join(f"{k}: {v:.0f} s" for k, v in res["extrapolated_10000_s"].items()))
+    _print_ratio(ratio)
+
+
+def _print_ratio(ratio: dict | None) -> None:
+    if ratio is None:
+        return
+    r = ratio["cases_per_s"]
+    print(f"method = spectral vs simulate ({ratio['cases']} cases, JONSWAP Hs 6 m, simulated "
+          f"{ratio['duration_s']:g} s, 1 worker): {r['spectral']:.2f} vs {r['simulate']:.3f} "
+          f"cases/s, ratio {ratio['spectral_over_simulate']:.0f}x; EXTRAPOLATED to simulated "
+          f"3 h storms (run cost proportional to length, not run): "
+          f"{ratio['extrapolated_3h_storm']:.0f}x")
 
 
 if __name__ == "__main__":
