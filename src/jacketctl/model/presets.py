@@ -134,23 +134,25 @@ class Preset:
         f = duration_s / self.duration_s
         return (self.window_s[0] * f, min(self.window_s[1] * f, duration_s))
 
-    def wave_force(self, platform: Platform | None = None):
+    def wave_force(self, platform: Platform | None = None, **overrides):
         """The preset's Morison wave force (:class:`~jacketctl.model.forces.MorisonWave`)
         for ``platform`` (None: the preset's own). With ``added_mass = "legs"`` it is the
         force on the wet modes, and only the preset's own platform has one (its dry modes
-        are known): another platform is a :class:`ForceError`."""
+        are known): another platform is a :class:`ForceError`. ``overrides`` replace wave
+        settings of the preset (``height`` m, ``frequency`` rad/s, ``wavenumber`` 1/m or
+        None for the dispersion relation, any key of the ``[wave]`` table)."""
         plat = self.platform if platform is None else platform
         if self.added_mass == "legs":
             if plat != self.platform:
                 raise ForceError("wave: added_mass = 'legs': the wave force is defined for the "
                                  "preset's own (wet) platform only; resolve overrides through "
                                  "the preset (presets.resolve_preset)")
-            return self.model_force(self._given_wave_force(self.dry_platform))
-        return self._given_wave_force(plat)
+            return self.model_force(self._given_wave_force(self.dry_platform, overrides))
+        return self._given_wave_force(plat, overrides)
 
-    def _given_wave_force(self, plat: Platform) -> MorisonWave:
+    def _given_wave_force(self, plat: Platform, overrides: dict | None = None) -> MorisonWave:
         """The wave force as the settings give it, its shapes scaled to ``plat.phi``."""
-        settings = dict(self.wave)
+        settings = {**self.wave, **(overrides or {})}
         settings.pop("source", None)
         settings.pop("added_mass", None)
         if settings.pop("description", None) is None:

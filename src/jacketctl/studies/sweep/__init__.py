@@ -268,6 +268,12 @@ def run_sweep(
     if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs == 0:
         raise SweepConfigError(f"--jobs: expected a nonzero integer, got {n_jobs!r}")
     preset = get_preset(cfg.preset)
+    if preset.added_mass == "legs" and cfg.monte_carlo.perturb:
+        # the perturbations act on the model (wet) platform, whose wet modes come from the
+        # dry one: perturbing them is not what the added mass would give
+        raise SweepConfigError("monte_carlo.perturb: not available with the preset's "
+                               "added_mass = 'legs' (the perturbed platform has no dry modes "
+                               "to take the added mass from); use added_mass = 'none'")
     cases = build_cases(cfg)
     settings = run_settings(cfg, preset)
     out = Path(out)

@@ -98,10 +98,9 @@ def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
     if kind == "none":
         force = NoForce()
     else:
+        # through the preset: its jacket description (file or inline) and added mass
         preset = get_preset(preset_name)
-        settings = dict(preset.wave)
-        settings.pop("source", None)
-        path = preset.wave_source()
+        settings: dict[str, Any] = {}
         if kind == "regular":
             if inputs.get("height_m") is not None:
                 settings["height"] = inputs["height_m"]
@@ -109,9 +108,9 @@ def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
                 settings["frequency"] = inputs["frequency_rad_s"]
                 if wavenumber == "dispersion":
                     settings["wavenumber"] = None
-            force = MorisonWave.for_platform(plat, path, **settings)
+            force = preset.wave_force(plat, **settings)
         else:
-            base = MorisonWave.for_platform(plat, path, **settings)
+            base = preset.wave_force(plat)
             sea = SeaState(kind, inputs["hs_m"], inputs["tp_s"], inputs["gamma"],
                            seed=inputs["sea_seed"], components=inputs["components"])
             force = IrregularWave(sea, base)
