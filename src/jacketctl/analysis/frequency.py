@@ -50,6 +50,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
@@ -63,6 +64,8 @@ __all__ = [
     "ChannelPeak",
     "HinfNorms",
     "loop_transfer",
+    "state_response",
+    "input_columns",
     "default_band",
     "frequency_response",
     "frequency_response_loop",
@@ -158,8 +161,18 @@ class FrequencyResponse:
         return out
 
     def blocks(self) -> dict[str, np.ndarray]:
-        """Every MIMO block (a group, all inputs): ``"<group><-f"`` -> (m, p, N)."""
-        return {f"{g}<-f": H for g, H in self.groups.items()}
+        """Every MIMO block: ``"<group><-f"`` -> (m, p, N_f), a group against all modal-force
+        inputs ``f<j>``; every other input (the wave elevation ``eta``) is a block of its own,
+        ``"<group><-eta"`` -> (m, p, 1) (inputs of different units are not mixed)."""
+        forces = [j for j, nm in enumerate(self.input_names) if _is_force(nm)]
+        out: dict[str, np.ndarray] = {}
+        for g, H in self.groups.items():
+            if forces:
+                out[f"{g}<-f"] = H if len(forces) == H.shape[2] else H[:, :, forces]
+            for j, nm in enumerate(self.input_names):
+                if not _is_force(nm):
+                    out[f"{g}<-{nm}"] = H[:, :, [j]]
+        return out
 
     def to_dataframe(self):
         """Long table, one row per frequency and SISO channel: ``omega_rad_s``,
@@ -177,6 +190,11 @@ class FrequencyResponse:
                             "phase_rad"])
 
 
+def _is_force(name: str) -> bool:
+    """A modal-force input name f<j>."""
+    return name.startswith("f") and name[1:].isdigit()
+
+
 def _outputs(outputs: Sequence[str] | None) -> tuple[str, ...]:
     if outputs is None:
         return OUTPUT_GROUPS
@@ -188,12 +206,77 @@ def _outputs(outputs: Sequence[str] | None) -> tuple[str, ...]:
     return tuple(g for g in OUTPUT_GROUPS if g in outs)  # canonical order
 
 
-def _response(A, B, D, gain_row: Callable[[float], np.ndarray], tau: float, omega, C, s,
-              outputs) -> FrequencyResponse:
+#: An input matrix: constant D (n, m), frequency-dependent (M, n, m) on the given omega, or a
+#: callable omega (M,) -> (M, n, m) (e.g. the wave elevation's column D G(w)).
+Inputs = Any
+
+
+def input_columns(inputs, omega: np.ndarray, n: int) -> np.ndarray:
+    """The input matrix at the frequencies ``omega`` (M,) rad/s as a (M, n, m) complex array:
+    ``inputs`` a constant (n, m) matrix (broadcast, no copy), a (M, n, m) array or a callable
+    omega -> (M, n, m)."""
+    w = np.atleast_1d(np.asarray(omega, dtype=float))
+    Bw = inputs(w) if callable(inputs) else inputs
+    Bw = np.asarray(Bw)
+    if Bw.ndim == 1:
+        Bw = Bw.reshape(n, 1)
+    if Bw.ndim == 2:
+        if Bw.shape[0] != n:
+            raise ValueError(f"inputs: expected {n} rows, got shape {Bw.shape}")
+        return np.broadcast_to(Bw.astype(complex), (w.size, *Bw.shape))
+    if Bw.ndim != 3 or Bw.shape[:2] != (w.size, n):
+        raise ValueError(f"inputs: expected ({n}, m) or ({w.size}, {n}, m), got shape "
+                         f"{Bw.shape}")
+    return Bw.astype(complex)
+
+
+def state_response(A, B, gain, tau: float, omega, inputs: Inputs) -> np.ndarray:
+    """The delayed loop's steady state per unit harmonic input, the one place it is solved.
+
+    x' = A x + B u(t - tau) + Bw e^{j w t}, with u = k x in the Laplace domain
+    (u = +K x for a static gain)::
+
+        X(w) = (j w I - A - B e^{-j w tau} k(j w))^{-1} Bw(w)
+
+    Parameters
+    ----------
+    A : (n, n);  B : (n,)
+    gain : (n,) static gain K (N per unit state), or a callable w (rad/s) -> (n,) complex
+        gain row k(j w) (a predictor, :func:`predictor_gain_row`)
+    tau : delay, s (>= 0; exact, no Pade)
+    omega : (M,) frequencies, rad/s (>= 0)
+    inputs : constant (n, m) input matrix (the modal forces' D of eq. (4)), a (M, n, m)
+        frequency-dependent one, or a callable omega -> (M, n, m) (:func:`input_columns`)
+
+    Returns X (M, n, m) complex, the state per unit input.
+    """
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
     B = np.asarray(B, dtype=float).reshape(n)
-    D = np.asarray(D, dtype=float).reshape(n, -1)
+    tau = _tau(tau)
+    w = _as_omega(omega)
+    Bw = input_columns(inputs, w, n)
+    e = np.exp(-1j * w * tau)
+    if callable(gain):
+        rows = np.stack([np.asarray(gain(float(x)), dtype=complex).reshape(n) for x in w]) \
+            if w.size else np.zeros((0, n), dtype=complex)
+        BK = B[None, :, None] * rows[:, None, :]
+    else:
+        K = np.asarray(gain, dtype=float).reshape(n)
+        BK = np.outer(B, K)[None]
+    Mx = (1j * w)[:, None, None] * np.eye(n) - A[None] - e[:, None, None] * BK
+    return np.linalg.solve(Mx, Bw)
+
+
+def _force_names(m: int) -> tuple[str, ...]:
+    return tuple(f"f{j + 1}" for j in range(m))
+
+
+def _response(A, B, D, gain, tau: float, omega, C, s, outputs,
+              input_names: Sequence[str] | None = None) -> FrequencyResponse:
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    B = np.asarray(B, dtype=float).reshape(n)
     C = np.atleast_2d(np.asarray(C, dtype=float))
     s = np.asarray(s, dtype=float).reshape(-1)
     if C.shape[1] != n or s.size != n:
@@ -201,44 +284,53 @@ def _response(A, B, D, gain_row: Callable[[float], np.ndarray], tau: float, omeg
     tau = _tau(tau)
     w = _as_omega(omega)
     groups = _outputs(outputs)
-    if "accel" in groups and (np.any(C @ B) or np.any(C @ D)):
+    Bw = input_columns(D, w, n)  # (m, n, N)
+    if "accel" in groups and (np.any(C @ B) or np.any(C @ Bw)):
         raise ValueError("accel: C must read displacement states only (C B = 0, C D = 0)")
     Cv = C @ A  # y' = C A x (velocity rows)
-    m, N, p = w.size, D.shape[1], C.shape[0]
-    res = {g: np.empty((m, p if g in ("floors", "accel") else 1, N), dtype=complex)
-           for g in groups}
-    eye = np.eye(n)
-    for i, wi in enumerate(w):
-        k = np.asarray(gain_row(wi), dtype=complex).reshape(n)
-        ed = np.exp(-1j * wi * tau)
-        X = np.linalg.solve(1j * wi * eye - A - ed * np.outer(B, k), D.astype(complex))
-        U = ed * (k @ X)  # (N,) applied force u(t - tau)
-        if "floors" in res:
-            res["floors"][i] = C @ X
-        if "accel" in res:
-            res["accel"][i] = Cv @ (A @ X + np.outer(B, U) + D)
-        if "control" in res:
-            res["control"][i, 0] = U
-        if "stroke" in res:
-            res["stroke"][i, 0] = s @ X
+    m, N, p = w.size, Bw.shape[2], C.shape[0]
+    X = state_response(A, B, gain, tau, w, Bw)  # (m, n, N)
+    if callable(gain):
+        rows = np.stack([np.asarray(gain(float(x)), dtype=complex).reshape(n) for x in w]) \
+            if m else np.zeros((0, n), dtype=complex)
+    else:
+        rows = np.broadcast_to(np.asarray(gain, dtype=float).reshape(n).astype(complex), (m, n))
+    ed = np.exp(-1j * w * tau)
+    U = ed[:, None] * np.einsum("mk,mkj->mj", rows, X)  # (m, N) applied force u(t - tau)
+    res: dict = {}
+    if "floors" in groups:
+        res["floors"] = np.einsum("pk,mkj->mpj", C, X)
+    if "accel" in groups:
+        xdot = np.einsum("kl,mlj->mkj", A, X) + B[None, :, None] * U[:, None, :] + Bw
+        res["accel"] = np.einsum("pk,mkj->mpj", Cv, xdot)
+    if "control" in groups:
+        res["control"] = U[:, None, :]
+    if "stroke" in groups:
+        res["stroke"] = np.einsum("k,mkj->mj", s, X)[:, None, :]
     names = {"floors": tuple(f"floors[{j}]" for j in range(p)),
              "accel": tuple(f"accel[{j}]" for j in range(p)),
              "control": ("control",), "stroke": ("stroke",)}
-    return FrequencyResponse(omega=w, tau=tau, groups=res,
+    inames = _force_names(N) if input_names is None else tuple(input_names)
+    if len(inames) != N:
+        raise ValueError(f"input_names: expected {N} names, got {len(inames)}")
+    return FrequencyResponse(omega=w, tau=tau, groups={g: res[g] for g in groups},
                              output_names={g: names[g] for g in groups},
-                             input_names=tuple(f"f{j + 1}" for j in range(N)))
+                             input_names=inames)
 
 
 def frequency_response(A, B, D, K, tau: float, omega, *, C, s,
-                       outputs: Sequence[str] | None = None) -> FrequencyResponse:
+                       outputs: Sequence[str] | None = None,
+                       input_names: Sequence[str] | None = None) -> FrequencyResponse:
     """Closed-loop responses of x' = A x + B K x(t - tau) + D f at ``omega`` (rad/s, (m,)).
 
     A (n, n), B (n,), D (n, N), K (n,) (u = +K x, N per unit state; zeros: the uncontrolled
     structure), tau (s, >= 0); C (n_out, n) floor displacements, s (n,) stroke;
     ``outputs`` a subset of :data:`OUTPUT_GROUPS` (default all). Exact in the delay.
+    D may also be frequency dependent ((m, n, N) or a callable, :func:`input_columns`: the
+    wave elevation's column D G(w)); ``input_names`` default ``f1`` .. ``fN``.
     """
     K = np.asarray(K, dtype=float).reshape(-1)
-    return _response(A, B, D, lambda w: K, tau, omega, C, s, outputs)
+    return _response(A, B, D, K, tau, omega, C, s, outputs, input_names)
 
 
 def augmented_loop(A, B, D, Cy, Ac, Bc, Cc, Dc):
@@ -270,17 +362,36 @@ def augmented_loop(A, B, D, Cy, Ac, Bc, Cc, Dc):
     return Aa, Ba, Da, Ka
 
 
+def _augmented_inputs(D, n: int, extra: int):
+    """The plant's input matrix padded with zero rows for the controller's states."""
+    if not callable(D):
+        Dm = np.asarray(D)
+        if Dm.ndim == 3:
+            return np.concatenate([Dm, np.zeros((Dm.shape[0], extra, Dm.shape[2]))], axis=1)
+        Dm = Dm.reshape(n, -1)
+        return np.vstack([Dm, np.zeros((extra, Dm.shape[1]))])
+
+    def padded(w):
+        Bw = input_columns(D, w, n)
+        return np.concatenate([Bw, np.zeros((Bw.shape[0], extra, Bw.shape[2]))], axis=1)
+
+    return padded
+
+
 def frequency_response_loop(A, B, D, Cy, Ac, Bc, Cc, Dc, tau: float, omega, *, C, s,
-                            outputs: Sequence[str] | None = None) -> FrequencyResponse:
+                            outputs: Sequence[str] | None = None,
+                            input_names: Sequence[str] | None = None) -> FrequencyResponse:
     """Closed-loop responses of the plant under a dynamic LTI law with the delay on the
     actuator channel (:func:`augmented_loop`); C (n_out, n), s (n,) of the plant. Shapes and
-    units otherwise as :func:`frequency_response`."""
-    Aa, Ba, Da, Ka = augmented_loop(A, B, D, Cy, Ac, Bc, Cc, Dc)
+    units otherwise as :func:`frequency_response` (D may be frequency dependent)."""
+    n = np.asarray(A).shape[0]
+    Aa, Ba, _, Ka = augmented_loop(A, B, np.zeros((n, 1)), Cy, Ac, Bc, Cc, Dc)
     C = np.atleast_2d(np.asarray(C, dtype=float))
     extra = Aa.shape[0] - C.shape[1]
     Cp = np.hstack([C, np.zeros((C.shape[0], extra))])
     sp = np.concatenate([np.asarray(s, dtype=float).reshape(-1), np.zeros(extra)])
-    return _response(Aa, Ba, Da, lambda w: Ka, tau, omega, Cp, sp, outputs)
+    return _response(Aa, Ba, _augmented_inputs(D, n, extra), Ka, tau, omega, Cp, sp, outputs,
+                     input_names)
 
 
 def predictor_gain_row(A, B, K, h: float) -> Callable[[float], np.ndarray]:
@@ -304,12 +415,18 @@ def predictor_gain_row(A, B, K, h: float) -> Callable[[float], np.ndarray]:
 
 
 def frequency_response_predictor(A, B, D, K, h: float, tau: float, omega, *, C, s,
-                                 outputs: Sequence[str] | None = None) -> FrequencyResponse:
+                                 outputs: Sequence[str] | None = None,
+                                 input_names: Sequence[str] | None = None,
+                                 model: tuple | None = None) -> FrequencyResponse:
     """Closed-loop responses under the predictor (assumed delay h, s) with the true delay tau
     (s): the exact transfer k(s) = K e^{A h} / F(s) (module docstring). Shapes as
-    :func:`frequency_response`. Stability is the caller's to check
+    :func:`frequency_response` (D may be frequency dependent). ``model`` (A_m, B_m): the
+    prediction model when it differs from the plant (A, B) (e.g. a plant with the wave's
+    equivalent damping); default the plant. Stability is the caller's to check
     (:func:`jacketctl.controllers.mismatch_analysis`)."""
-    return _response(A, B, D, predictor_gain_row(A, B, K, h), tau, omega, C, s, outputs)
+    Am, Bm = (A, B) if model is None else model
+    return _response(A, B, D, predictor_gain_row(Am, Bm, K, h), tau, omega, C, s, outputs,
+                     input_names)
 
 
 @dataclass(frozen=True)
@@ -416,8 +533,8 @@ def peak_gains(evaluate: Callable[[np.ndarray], FrequencyResponse], *, band: tup
 
 
 def hinf_norms(A, B, D, K, tau: float, *, C, s, outputs: Sequence[str] | None = None,
-               band: tuple[float, float] | None = None, points: int = DEFAULT_POINTS
-               ) -> HinfNorms:
+               band: tuple[float, float] | None = None, points: int = DEFAULT_POINTS,
+               input_names: Sequence[str] | None = None) -> HinfNorms:
     """H-infinity norms of the static-gain loop x' = A x + B K x(t - tau) + D f at ``tau``.
 
     Stability from :func:`jacketctl.analysis.margin.loop_stability` (exact); the rightmost
@@ -430,7 +547,8 @@ def hinf_norms(A, B, D, K, tau: float, *, C, s, outputs: Sequence[str] | None = 
     tau = _tau(tau)
     stable = loop_stability(A, B, K, tau, root=False).stable
     return _norms(A, B, K, tau, stable,
-                  lambda w: frequency_response(A, B, D, K, tau, w, C=C, s=s, outputs=outputs),
+                  lambda w: frequency_response(A, B, D, K, tau, w, C=C, s=s, outputs=outputs,
+                                               input_names=input_names),
                   band, points)
 
 
@@ -462,22 +580,26 @@ def _norms(A, B, K, tau, stable, evaluate, band, points) -> HinfNorms:
 
 def hinf_norms_loop(A, B, D, Cy, Ac, Bc, Cc, Dc, tau: float, *, C, s,
                     outputs: Sequence[str] | None = None,
-                    band: tuple[float, float] | None = None, points: int = DEFAULT_POINTS
-                    ) -> HinfNorms:
+                    band: tuple[float, float] | None = None, points: int = DEFAULT_POINTS,
+                    input_names: Sequence[str] | None = None) -> HinfNorms:
     """As :func:`hinf_norms` for a dynamic LTI law (:func:`frequency_response_loop`); the
     exact stability is that of the augmented realisation (Aa, Ba, Ka)."""
-    Aa, Ba, _, Ka = augmented_loop(A, B, D, Cy, Ac, Bc, Cc, Dc)
+    n = np.asarray(A).shape[0]
+    Aa, Ba, _, Ka = augmented_loop(A, B, np.zeros((n, 1)), Cy, Ac, Bc, Cc, Dc)
     tau = _tau(tau)
     stable = loop_stability(Aa, Ba, Ka, tau, root=False).stable
     return _norms(Aa, Ba, Ka, tau, stable,
                   lambda w: frequency_response_loop(A, B, D, Cy, Ac, Bc, Cc, Dc, tau, w, C=C,
-                                                    s=s, outputs=outputs), band, points)
+                                                    s=s, outputs=outputs,
+                                                    input_names=input_names), band, points)
 
 
 def hinf_norms_predictor(A, B, D, K, h: float, tau: float, *, stable: bool, C, s,
                          outputs: Sequence[str] | None = None,
                          band: tuple[float, float] | None = None,
-                         points: int = DEFAULT_POINTS) -> HinfNorms:
+                         points: int = DEFAULT_POINTS,
+                         input_names: Sequence[str] | None = None,
+                         model: tuple | None = None) -> HinfNorms:
     """As :func:`hinf_norms` for the predictor (assumed delay h, true delay tau, s);
     ``stable`` is the caller's exact verdict (the predictor's characteristic function (P2),
     :func:`jacketctl.controllers.mismatch_analysis`)."""
@@ -492,5 +614,6 @@ def hinf_norms_predictor(A, B, D, K, h: float, tau: float, *, stable: bool, C, s
         band = (min(b1[0], b2[0]), max(b1[1], b2[1]))
     return peak_gains(
         lambda w: frequency_response_predictor(A, B, D, K, h, tau, w, C=C, s=s,
-                                               outputs=outputs),
+                                               outputs=outputs, input_names=input_names,
+                                               model=model),
         band=band, stable=bool(stable), tau=tau, points=points, hints=hints)
