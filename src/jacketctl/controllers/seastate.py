@@ -1,0 +1,347 @@
+"""Computational core of the spectral sea-state analysis: the Borgman fixed point of the
+stochastically linearised Morison drag with the delayed closed loop, and the response
+statistics (the method: :mod:`jacketctl.studies.spectral`).
+
+Where it lives, and why here: the core needs the linearised Morison force
+(:mod:`jacketctl.model.linear_morison`, the model layer) and the delayed loop's state
+response and exact stability (:mod:`jacketctl.analysis.frequency`,
+:mod:`jacketctl.analysis.margin`, the analysis layer). Model and analysis are independent
+layers of equal rank, so neither may hold it; the loop object
+(:meth:`jacketctl.controllers.loop.ClosedLoop.spectral`, and its wave-elevation responses at
+a sea state) needs it, and the controllers layer cannot import the studies. So the core is
+a controllers-layer module next to the loop, built only from the two lower layers' public
+functions; :func:`jacketctl.studies.spectral.spectral_analysis` stays the public study entry
+point (it calls :func:`spectral_response`) and re-exports these names.
+
+Two steps:
+
+* :func:`linearise_sea`: the fixed point c_q = 2 E|v_r,q| (:func:`~jacketctl.model.
+  linear_morison.gaussian_drag`) of the node drag coefficients, with v_r's standard deviation
+  sigma_q from the loop's response to the sea through the equivalent damping C(c) and the wave
+  force G(w; c) (:class:`SeaLinearisation`);
+* :func:`spectral_statistics`: the static offset, the response spectra
+  S_y(w) = |c^T X(w)|^2 S_eta(w), the standard deviations, significant values, Davenport
+  expected maxima and the mean actuator power (:class:`SpectralResult`).
+
+Static gains u = K x only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..analysis.frequency import state_response
+from ..analysis.margin import loop_stability
+from ..model import linear_morison as lm
+from ..model.forces import IrregularWave, MorisonWave
+from ..model.seas import SeaState
+
+__all__ = [
+    "EULER_GAMMA",
+    "GRID_QUANTILES",
+    "SpectralError",
+    "SpectralResult",
+    "SeaLinearisation",
+    "davenport_peak_factor",
+    "frequency_grid",
+    "linearise_sea",
+    "spectral_statistics",
+    "spectral_response",
+]
+
+EULER_GAMMA = 0.5772156649015329
+#: Spectrum quantiles bounding the integration band.
+GRID_QUANTILES = (1e-4, 1.0 - 1e-4)
+
+
+class SpectralError(RuntimeError):
+    """The linearisation did not converge, or the equivalent loop is unstable (exit 3)."""
+
+
+def davenport_peak_factor(nu_t):
+    """sqrt(2 ln(nu T)) + 0.5772 / sqrt(2 ln(nu T)) (0 where nu T <= 1); nu T any shape."""
+    x = np.asarray(nu_t, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.sqrt(2.0 * np.log(np.where(x > 1.0, x, math.e)))
+        return np.where(x > 1.0, r + EULER_GAMMA / r, 0.0)
+
+
+def frequency_grid(sea: SeaState, omegas, xis, *, max_points: int = 20000) -> np.ndarray:
+    """The uniform integration grid (M,), rad/s: spacing at most a quarter of the narrowest
+    open-loop half-power bandwidth 2 xi_i w_i of the modes below 4 wp, over the spectrum's
+    band [F^-1(1e-4), F^-1(1 - 1e-4)] widened to 1.2 times those modes."""
+    om = np.atleast_1d(np.asarray(omegas, dtype=float))
+    xi = np.atleast_1d(np.asarray(xis, dtype=float))
+    lo, hi = (float(v) for v in SeaState(sea.spectrum, sea.hs, sea.tp, sea.gamma)
+              .quantiles(np.array(GRID_QUANTILES)))
+    near = om < 4.0 * sea.wp
+    dw = (hi - lo) / 400.0
+    if np.any(near):
+        hi = max(hi, 1.2 * float(np.max(om[near])))
+        lo = min(lo, 0.8 * float(np.min(om[near])))
+        dw = min(dw, float(np.min(2.0 * xi[near] * om[near])) / 4.0)
+    n = min(max_points, int(math.ceil((hi - lo) / dw)) + 1)
+    return np.linspace(lo, hi, n)
+
+
+def _trapz(y: np.ndarray, w: np.ndarray) -> np.ndarray:
+    return np.trapezoid(y, w, axis=0)
+
+
+@dataclass(frozen=True)
+class SeaLinearisation:
+    """The Borgman fixed point of one loop in one sea state (SI units; Q nodes, N modes).
+
+    Attributes
+    ----------
+    sea : the sea state;  base : the regular-wave force whose jacket and water it loads
+    tau : delay, s;  gain : (n,) K
+    nodes : :class:`~jacketctl.model.linear_morison.MorisonNodes`
+    c : (Q,) node drag coefficients 2 E|v_r|, m/s;  sigma : (Q,) std of v_r, m/s
+    mean_drag : (Q,) E[|v_r| v_r], (m/s)^2
+    damping : (N, N) equivalent modal damping C(c), 1/s;  A_eq : (n, n) A - D C S_v
+    omega : (M,) integration grid, rad/s;  S : (M,) S_eta(w), m^2 s/rad
+    T : (M, Q) water velocity per m of wave amplitude;  G : (M, N) modal wave force per m
+    X : (M, n) state per metre of wave amplitude (complex)
+    iterations, converged, change : the iteration's count, verdict, last relative change
+    stable : the equivalent loop (A_eq, B, K) is exponentially stable at tau (exact)
+    """
+
+    sea: SeaState
+    base: MorisonWave
+    tau: float
+    gain: np.ndarray
+    nodes: lm.MorisonNodes
+    c: np.ndarray
+    sigma: np.ndarray
+    mean_drag: np.ndarray
+    damping: np.ndarray
+    A_eq: np.ndarray
+    omega: np.ndarray = field(repr=False)
+    S: np.ndarray = field(repr=False)
+    T: np.ndarray = field(repr=False)
+    G: np.ndarray = field(repr=False)
+    X: np.ndarray = field(repr=False)
+    iterations: int = 0
+    converged: bool = False
+    change: float = math.inf
+    stable: bool = False
+
+
+def _validate(tau, max_iter, relax) -> None:
+    if not (isinstance(tau, (int, float)) and math.isfinite(tau) and tau >= 0.0):
+        raise ValueError(f"tau: expected a finite delay >= 0 s, got {tau!r}")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
+        raise ValueError(f"max_iter: expected an integer >= 1, got {max_iter!r}")
+    if not 0.0 < relax <= 1.0:
+        raise ValueError(f"relax: must be in (0, 1], got {relax!r}")
+
+
+def linearise_sea(platform, K, tau: float, sea: SeaState, base: MorisonWave | None = None,
+                  *, tol: float = 1e-6, max_iter: int = 100, relax: float = 1.0,
+                  require_stable: bool = True) -> SeaLinearisation:
+    """The Borgman fixed point of the node drag coefficients for the loop u = K x(t - tau).
+
+    Starting from c_q = 2 E|v| of the water velocity alone, each iteration computes
+    C(c) and A_eq = A - D C S_v (:func:`~jacketctl.model.linear_morison.equivalent_damping`),
+    G(w; c) (:func:`~jacketctl.model.linear_morison.wave_force_transfer`), the state per unit
+    wave amplitude X(w) = (jwI - A_eq - B K e^{-jw tau})^-1 D G(w)
+    (:func:`jacketctl.analysis.frequency.state_response`), the relative velocity's
+    sigma_q^2 = int |T_q - Phi(s_q)^T X_v|^2 S_eta dw and the new c_q = 2 E|v_r,q|; it stops
+    when max |c_new - c| <= tol max |c_new| (relaxed update c + relax (c_new - c)).
+
+    Parameters
+    ----------
+    platform : :class:`jacketctl.model.platform.Platform` (N modes)
+    K : (2 N + 2,) static gain, u = K x (N per unit state);  tau : delay, s (>= 0)
+    sea : :class:`jacketctl.model.seas.SeaState` (the continuous spectrum is integrated)
+    base : the regular-wave force whose jacket and water the sea loads (None: the packaged
+        description scaled to the platform)
+    tol, max_iter, relax : the iteration's tolerance, most iterations, under-relaxation
+    require_stable : raise :class:`SpectralError` when the equivalent loop is unstable at
+        tau (False: return it with ``stable`` False)
+
+    Raises :class:`SpectralError` when the iteration diverges or does not converge (or the
+    loop is unstable, see ``require_stable``); ``ValueError`` for bad input.
+    """
+    _validate(tau, max_iter, relax)
+    if base is None:
+        base = MorisonWave.for_platform(platform)
+    force = IrregularWave(sea, base)  # validates the sea against the jacket
+    force.validate(platform.n_modes)
+    wave = base.wave
+    A, B, D = platform.matrices()
+    K = np.array(K, dtype=float).reshape(-1)  # a copy: frozen below
+    n, N = A.shape[0], platform.n_modes
+    if K.shape != (n,):
+        raise ValueError(f"gain: expected {n} entries, got {K.size}")
+    w = frequency_grid(sea, platform.w, platform.xi)
+    S = sea.density(w)
+    k = lm.dispersion_k_array(w, wave.depth, wave.g)
+    nodes = lm.morison_nodes(wave, base.jacket, k_max=float(np.max(k)))
+    T = lm.water_velocity_transfer(nodes, w, k)  # (M, Q)
+    m = nodes.current
+    Sv = lm.velocity_selector(N)
+
+    def solve(c: np.ndarray):
+        Cmat = lm.equivalent_damping(nodes, c)
+        A_eq = A - D @ Cmat @ Sv
+        G = lm.wave_force_transfer(nodes, w, c, T)  # (M, N)
+        X = state_response(A_eq, B, K, tau, w, (D[None] @ G[:, :, None]))[:, :, 0]
+        vs = X[:, 1 : 2 * N : 2] @ nodes.phi  # structure velocity at the nodes, (M, Q)
+        sig = np.sqrt(_trapz(np.abs(T - vs) ** 2 * S[:, None], w))
+        return Cmat, A_eq, G, X, sig
+
+    c = lm.gaussian_drag(m, np.sqrt(_trapz(np.abs(T) ** 2 * S[:, None], w)))[1]
+    converged, it, change = False, 0, math.inf
+    while it < max_iter:
+        it += 1
+        *_, sig = solve(c)
+        c_new = lm.gaussian_drag(m, sig)[1]
+        if not np.all(np.isfinite(c_new)):
+            raise SpectralError("the stochastic linearisation diverged (non-finite relative "
+                                "velocity)")
+        change = float(np.max(np.abs(c_new - c)) / max(float(np.max(np.abs(c_new))), 1e-300))
+        c = c + relax * (c_new - c)
+        if change <= tol:
+            converged = True
+            break
+    Cmat, A_eq, G, X, sig = solve(c)
+    stable = bool(loop_stability(A_eq, B, K, tau, root=False).stable)
+    if require_stable and not stable:
+        raise SpectralError(f"the equivalent linear loop (Borgman damping) is unstable at "
+                            f"tau = {tau:g} s: no stationary response")
+    if not converged:
+        raise SpectralError(f"the stochastic linearisation did not converge in {max_iter} "
+                            f"iterations (last relative change {change:.3g})")
+    K.setflags(write=False)
+    return SeaLinearisation(
+        sea=sea, base=base, tau=float(tau), gain=K, nodes=nodes, c=c, sigma=sig,
+        mean_drag=lm.gaussian_drag(m, sig)[0], damping=Cmat, A_eq=A_eq, omega=w, S=S, T=T,
+        G=G, X=X, iterations=it, converged=converged, change=change, stable=stable)
+
+
+@dataclass(frozen=True)
+class SpectralResult:
+    """What :func:`jacketctl.studies.spectral.spectral_analysis` computes (SI units; floors
+    per the jacket's floors).
+
+    Attributes
+    ----------
+    sea : the sea state analysed
+    tau : delay, s;  duration : storm duration T of the expected maxima, s
+    iterations : fixed-point iterations done;  converged : bool
+    mean, std, significant, expected_max : dicts of output name -> float or list
+        (``floors`` m, ``accel`` m/s^2, ``control`` N, ``stroke`` m)
+    zero_crossing_hz : output name -> mean zero-up-crossing rate nu, Hz
+    power_mean_w : mean actuator power E[u(t - tau) (zT' - xd')], W
+    damping : (N, N) equivalent modal damping matrix C (1/s)
+    omega : (M,) grid, rad/s;  spectra : output name -> (M,) or (M, n_floors) S_y(w)
+    floor_names : names of the floors
+    """
+
+    sea: SeaState
+    tau: float
+    duration: float
+    iterations: int
+    converged: bool
+    mean: dict[str, Any]
+    std: dict[str, Any]
+    significant: dict[str, Any]
+    expected_max: dict[str, Any]
+    zero_crossing_hz: dict[str, Any]
+    power_mean_w: float
+    damping: np.ndarray
+    omega: np.ndarray = field(repr=False)
+    spectra: dict[str, np.ndarray] = field(repr=False)
+    floor_names: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form (the ``jacketctl spectral`` keys)."""
+        s = self.sea
+        return {
+            "sea": {"spectrum": s.spectrum, "hs_m": s.hs, "tp_s": s.tp, "gamma": s.gamma},
+            "tau_s": self.tau, "duration_s": self.duration,
+            "iterations": self.iterations, "converged": self.converged,
+            "floor_names": list(self.floor_names),
+            "mean": self.mean, "std": self.std, "significant": self.significant,
+            "expected_max": self.expected_max, "zero_crossing_hz": self.zero_crossing_hz,
+            "power_mean_w": self.power_mean_w,
+            "peak_factor": "davenport",
+        }
+
+
+def spectral_statistics(platform, lin: SeaLinearisation, *,
+                        duration: float = 3 * 3600.0) -> SpectralResult:
+    """The response statistics of a converged, stable :class:`SeaLinearisation`
+    (:mod:`jacketctl.studies.spectral`: means from the static offset
+    0 = (A + B K) x0 + D f0, S_y = |c^T X|^2 S_eta, std sqrt(m0), significant 4 std,
+    Davenport's expected maximum over ``duration`` s, the mean power from the cross-spectrum)."""
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise ValueError(f"duration: must be > 0 s, got {duration!r}")
+    A, B, D = platform.matrices()
+    K, tau, w, S, Xw = lin.gain, lin.tau, lin.omega, lin.S, lin.X
+    jac = lin.base.jacket
+    n, N = A.shape[0], platform.n_modes
+    # static offset: 0 = (A + B K) x0 + D f0 (the damping acts on zero mean velocities)
+    f0 = lm.mean_drag_force(lin.nodes, lin.mean_drag)
+    x0 = -np.linalg.solve(A + np.outer(B, K), D @ f0)
+
+    Cf = np.zeros((len(jac.floors), n))
+    Cf[:, 0 : 2 * N : 2] = jac.floor_matrix()
+    Cvel = np.zeros_like(Cf)
+    Cvel[:, 1 : 2 * N : 2] = jac.floor_matrix()
+    e = np.exp(-1j * w * tau)
+    resp = {
+        "floors": Xw @ Cf.T,
+        "accel": (1j * w)[:, None] * (Xw @ Cvel.T),
+        "control": (e * (Xw @ K))[:, None],
+        "stroke": (Xw @ platform.stroke_vector())[:, None],
+    }
+    means = {"floors": Cf @ x0, "accel": np.zeros(len(jac.floors)),
+             "control": np.array([K @ x0]), "stroke": np.array([platform.stroke_vector() @ x0])}
+    vrel = Xw @ platform.stroke_velocity_vector()
+    power = float(_trapz(np.real(resp["control"][:, 0] * np.conj(vrel)) * S, w))
+
+    out: dict[str, dict[str, Any]] = {k_: {} for k_ in
+                                      ("mean", "std", "significant", "expected_max", "nu")}
+    spectra: dict[str, np.ndarray] = {}
+    for name, Y in resp.items():
+        Sy = np.abs(Y) ** 2 * S[:, None]
+        m0 = _trapz(Sy, w)
+        m2 = _trapz(Sy * (w * w)[:, None], w)
+        std = np.sqrt(m0)
+        nu = np.sqrt(m2 / np.where(m0 > 0, m0, 1.0)) / (2.0 * math.pi)
+        emax = np.abs(means[name]) + std * davenport_peak_factor(nu * duration)
+        vals = {"mean": means[name], "std": std, "significant": 4.0 * std,
+                "expected_max": emax, "nu": nu}
+        for key, v in vals.items():
+            lst = [float(x) for x in np.atleast_1d(v)]
+            out[key][name] = lst if name in ("floors", "accel") else lst[0]
+        spectra[name] = Sy if name in ("floors", "accel") else Sy[:, 0]
+    out["significant"] = {"floors_sig_pp": out["significant"]["floors"],
+                          "accel_sig_pp": out["significant"]["accel"],
+                          "control_sig_pp": out["significant"]["control"],
+                          "stroke_sig_pp": out["significant"]["stroke"]}
+    return SpectralResult(sea=lin.sea, tau=float(tau), duration=float(duration),
+                          iterations=lin.iterations, converged=lin.converged,
+                          mean=out["mean"], std=out["std"], significant=out["significant"],
+                          expected_max=out["expected_max"], zero_crossing_hz=out["nu"],
+                          power_mean_w=power, damping=lin.damping, omega=w, spectra=spectra,
+                          floor_names=jac.floor_names)
+
+
+def spectral_response(platform, K, tau: float, sea: SeaState, base: MorisonWave | None = None,
+                      *, duration: float = 3 * 3600.0, tol: float = 1e-6,
+                      max_iter: int = 100, relax: float = 1.0) -> SpectralResult:
+    """:func:`linearise_sea` then :func:`spectral_statistics` (the arguments of
+    :func:`jacketctl.studies.spectral.spectral_analysis`)."""
+    _validate(tau, max_iter, relax)
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise ValueError(f"duration: must be > 0 s, got {duration!r}")
+    lin = linearise_sea(platform, K, tau, sea, base, tol=tol, max_iter=max_iter, relax=relax)
+    return spectral_statistics(platform, lin, duration=duration)
