@@ -1,7 +1,15 @@
-"""The spectral analysis's numbers before and after its refactoring (the model-layer
-linearised Morison force, the one delayed-loop state response of analysis.frequency, the
-controllers-layer core): recorded in tests/_data/spectral_snapshot.json by the code as it was
-(commit 4d6332f), reproduced to 1e-12 relative."""
+"""The spectral analysis's numbers across its refactoring (the model-layer linearised Morison
+force, the one delayed-loop state response of analysis.frequency, the controllers-layer core).
+
+tests/_data/spectral_snapshot_4d6332f.json was recorded by the code as it was (commit
+4d6332f). The refactoring then found a bug there: the velocity selector S_v of
+A_eq = A - D C S_v set a whole block (every mode's row picked the sum of all modal
+velocities), so the Borgman damping acted on z1' + z2' in every mode. Fixed
+(model.linear_morison.velocity_selector; tests/controllers/test_rao.py's time-domain run with
+drag and a current fails without the fix); the std values rose 1.3-4.7 % (paper-sfc,
+tau = 0.0355 s, the validation's five sea states). So: with the old selector put back the
+refactored code reproduces the old numbers to 1e-12 (nothing else changed), and
+tests/_data/spectral_snapshot.json holds the fixed code's numbers for regression."""
 
 from __future__ import annotations
 
@@ -17,8 +25,9 @@ from jacketctl.model.presets import get_preset, resolve_platform
 from jacketctl.model.seas import SeaState
 from jacketctl.studies.spectral import spectral_analysis
 
-SNAP = json.loads((Path(__file__).parent.parent / "_data" / "spectral_snapshot.json")
-                  .read_text())
+DATA = Path(__file__).parent.parent / "_data"
+SNAP = json.loads((DATA / "spectral_snapshot.json").read_text())
+SNAP_OLD = json.loads((DATA / "spectral_snapshot_4d6332f.json").read_text())
 PLAT = resolve_platform("paper")
 K = parse_gain("paper-sfc", 6)
 CASES = {
@@ -36,8 +45,27 @@ def _close(a, b):
                                rtol=1e-12, atol=0.0)
 
 
+def _old_selector(n_modes):
+    # the selector as it was at 4d6332f (the block assignment)
+    S = np.zeros((n_modes, 2 * n_modes + 2))
+    S[np.arange(n_modes), 1 : 2 * n_modes : 2] = 1.0
+    return S
+
+
+@pytest.mark.parametrize("case", SNAP_OLD, ids=[c["label"] for c in SNAP_OLD])
+def test_refactoring_reproduces_the_old_numbers_with_the_old_selector(case, monkeypatch):
+    from jacketctl.model import linear_morison
+
+    monkeypatch.setattr(linear_morison, "velocity_selector", _old_selector)
+    _check(case)
+
+
 @pytest.mark.parametrize("case", SNAP, ids=[c["label"] for c in SNAP])
 def test_spectral_numbers_unchanged(case):
+    _check(case)
+
+
+def _check(case):
     base, sea, tau = CASES[case["label"]]
     r = spectral_analysis(PLAT, K, tau, sea, base())
     d = r.to_dict()

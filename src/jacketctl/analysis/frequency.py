@@ -71,6 +71,8 @@ __all__ = [
     "frequency_response_loop",
     "frequency_response_predictor",
     "predictor_gain_row",
+    "predictor_characteristic_mismatch",
+    "predictor_loop_stable",
     "augmented_loop",
     "peak_gains",
     "hinf_norms",
@@ -141,7 +143,10 @@ class FrequencyResponse:
         n_out, ``accel``: n_out, ``control``: 1, ``stroke``: 1), N force inputs; units per
         unit modal force (m, m/s^2, N, m)
     output_names : dict group -> (p,) names, e.g. ``floors[0]`` (0-based like the JSON lists)
-    input_names : (N,) ``f1`` .. ``fN`` (the modal force components, as in the run tables)
+    input_names : (N,) ``f1`` .. ``fN`` (the modal force components, as in the run tables),
+        and ``eta`` for the wave elevation (per metre of wave amplitude: the RAO)
+    linearisation : how the wave force was linearised for an ``eta`` input
+        (``"small-amplitude"`` or ``"sea ..."``; None without one)
     """
 
     omega: np.ndarray
@@ -149,6 +154,7 @@ class FrequencyResponse:
     groups: dict
     output_names: dict
     input_names: tuple[str, ...]
+    linearisation: str | None = None
 
     def channels(self) -> dict[str, np.ndarray]:
         """Every SISO channel: name ``"<output><-<input>"`` (e.g. ``"floors[0]<-f1"``,
@@ -414,6 +420,91 @@ def predictor_gain_row(A, B, K, h: float) -> Callable[[float], np.ndarray]:
     return row
 
 
+def predictor_characteristic_mismatch(A, B, K, h: float, tau: float, omega, *,
+                                      model: tuple | None = None) -> np.ndarray:
+    """chi(j w) (complex, (m,)) of the predictor loop whose plant (A, B) differs from the
+    prediction model (A_m, B_m) = ``model`` (default the plant)::
+
+        chi(s) = det(sI - A) [F_m(s) - e^{-s tau} K e^{A_m h} (sI - A)^{-1} B],
+        F_m(s) = 1 - K int_0^h e^{A_m th} B_m e^{-s th} d th
+               = 1 - K (sI - A_m)^{-1} (I - e^{A_m h} e^{-s h}) B_m,
+
+    the Schur complement of the loop [[sI - A, -B e^{-s tau}], [-K e^{A_m h}, F_m]] (an
+    entire function: F_m is the integral, not a rational function). With the model equal to
+    the plant it is the characteristic function (P2) of
+    :mod:`jacketctl.controllers.predictor`; with h = 0 it is det(sI - A)(1 - e^{-s tau} L(s)).
+    """
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    B = np.asarray(B, dtype=float).reshape(n)
+    K = np.asarray(K, dtype=float).reshape(n)
+    Am, Bm = (A, B) if model is None else (np.asarray(model[0], dtype=float),
+                                           np.asarray(model[1], dtype=float).reshape(n))
+    h, tau = _tau(h), _tau(tau)
+    w = _as_omega(omega)
+    eA = sla.expm(Am * h)
+    Kp, eB = K @ eA, eA @ Bm
+    s = 1j * w
+    eye = np.eye(n)
+    Mm = s[:, None, None] * eye - Am[None]
+    rm = np.linalg.solve(Mm, np.broadcast_to(np.column_stack([Bm, eB]).astype(complex),
+                                             (w.size, n, 2)))
+    F = 1.0 - rm[:, :, 0] @ K + np.exp(-s * h) * (rm[:, :, 1] @ K)
+    Mp = s[:, None, None] * eye - A[None]
+    rp = np.linalg.solve(Mp, np.broadcast_to(B.astype(complex)[:, None], (w.size, n, 1)))
+    return np.linalg.det(Mp) * (F - np.exp(-s * tau) * (rp[:, :, 0] @ Kp))
+
+
+def predictor_loop_stable(A, B, K, h: float, tau: float, *, model: tuple | None = None,
+                          w_max: float | None = None) -> bool:
+    """Exact exponential stability of the predictor loop with plant (A, B), prediction model
+    ``model`` (default the plant), gain K, assumed delay h and true delay tau (s), by the
+    argument principle: chi (:func:`predictor_characteristic_mismatch`) is entire and of
+    retarded type, chi(s) ~ s^n in Re s >= 0, so g(s) = chi(s) / (s + a)^n -> 1 there and the
+    number of its zeros in Re s > 0 is -(arg g(j inf) - arg g(0)) / pi (real coefficients).
+    The phase is followed on a grid refined until no step turns it by more than 0.3 rad, up
+    to w_max (default: where |g - 1| < 0.1 and 10^3 (1 + the largest |eig|)). A root on the
+    axis (|g| < 1e-12) counts as not stable.
+    """
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    Am = A if model is None else np.asarray(model[0], dtype=float)
+    scale = 1.0 + float(max(np.max(np.abs(np.linalg.eigvals(A))),
+                            np.max(np.abs(np.linalg.eigvals(Am)))))
+    a = scale
+
+    def g(w):
+        return predictor_characteristic_mismatch(A, B, K, h, tau, w, model=model) / (
+            1j * w + a) ** n
+
+    W = 1e3 * scale if w_max is None else float(w_max)
+    if w_max is None:
+        for _ in range(8):  # push the end out until g has settled near 1
+            if abs(g(np.array([W]))[0] - 1.0) < 0.1:
+                break
+            W *= 10.0
+    w = np.unique(np.concatenate([np.linspace(0.0, min(W, 50.0 * scale), 20001),
+                                  np.geomspace(1e-3 * scale, W, 4001)]))
+    gv = g(w)
+    for _ in range(40):
+        if np.any(np.abs(gv) < 1e-12):
+            return False
+        turn = np.abs(np.angle(gv[1:] / gv[:-1]))
+        bad = np.flatnonzero(turn > 0.3)
+        if bad.size == 0:
+            break
+        mid = 0.5 * (w[bad] + w[bad + 1])
+        w = np.concatenate([w, mid])
+        gv = np.concatenate([gv, g(mid)])
+        order = np.argsort(w)
+        w, gv = w[order], gv[order]
+    else:
+        raise ValueError("predictor_loop_stable: the phase of chi(j w) could not be resolved")
+    # arg g(j inf) - arg g(0): the turning on [0, W], less g(j W)'s own small angle (g -> 1)
+    delta = float(np.sum(np.angle(gv[1:] / gv[:-1]))) - float(np.angle(gv[-1]))
+    return int(round(-delta / math.pi)) == 0
+
+
 def frequency_response_predictor(A, B, D, K, h: float, tau: float, omega, *, C, s,
                                  outputs: Sequence[str] | None = None,
                                  input_names: Sequence[str] | None = None,
@@ -447,14 +538,20 @@ class HinfNorms:
     tau : delay, s
     stable : the closed loop is exponentially stable at tau (else every peak is None)
     peaks : dict channel -> :class:`ChannelPeak` (SISO names as
-        :meth:`FrequencyResponse.channels`, blocks ``"<group><-f"``)
+        :meth:`FrequencyResponse.channels`, blocks ``"<group><-f"``, ``"<group><-eta"``)
     band : (w_min, w_max), rad/s, of the sweep (0 is also evaluated)
+    linearisation : the wave-force linearisation of ``eta`` channels (None without them)
+    rao_stable : the equivalent loop of the ``eta`` channels (with the linearised drag's
+        damping) is exponentially stable at tau (their peaks are None otherwise); None
+        without ``eta`` channels
     """
 
     tau: float
     stable: bool
     peaks: dict
     band: tuple[float, float]
+    linearisation: str | None = None
+    rao_stable: bool | None = None
 
     def to_dataframe(self):
         """One row per channel: ``channel``, ``peak_gain``, ``peak_omega_rad_s``, ``stable``.

@@ -36,9 +36,10 @@ from ..analysis.margin import (
     loop_stability,
 )
 from ..io.tables import PandasMissingError, require_pandas
-from ..model.forces import ForceModel
+from ..model.forces import ForceModel, MorisonWave
 from ..model.platform import Platform
 from ..model.presets import Preset, force_from_spec, get_preset
+from ..model.seas import SeaState
 from .base import (
     ActuatorLimits,
     ControlledRun,
@@ -56,6 +57,7 @@ from .predictor import (
     mismatch_analysis,
     simulate_predictor,
 )
+from .seastate import linearise_sea, sea_input, small_amplitude_input, spectral_response
 
 __all__ = ["ClosedLoop", "LoopResult", "PandasMissingError", "loop_from_design"]
 
@@ -264,63 +266,174 @@ class ClosedLoop:
                              "(use law.linearised() for its small-signal loop)")
         return "law", A, B, D, C, s
 
-    def frequency_response(self, omega, outputs=None, inputs=None):
+    def frequency_response(self, omega, outputs=None, inputs=None, *, sea=None, base=None):
         """Exact closed-loop frequency responses at ``tau`` (the delay as e^{-j w tau}).
 
-        :mod:`jacketctl.analysis.frequency`: from each modal force f_j to the floor
-        displacements (``floors``, m), absolute floor accelerations (``accel``, m/s^2), the
-        applied control force (``control``, N) and the TMD stroke (``stroke``, m), per unit
-        f. ``omega`` (m,) rad/s; ``outputs`` a subset of those groups (default all);
-        ``inputs`` 1-based force components to keep (default all). Returns a
-        :class:`~jacketctl.analysis.frequency.FrequencyResponse`. ValueError for ISMC/NLC.
+        :mod:`jacketctl.analysis.frequency`: from each modal force f_j and from the wave
+        elevation ``eta`` (per metre of wave amplitude: the RAO) to the floor displacements
+        (``floors``, m), absolute floor accelerations (``accel``, m/s^2), the applied control
+        force (``control``, N) and the TMD stroke (``stroke``, m), per unit input.
+
+        Parameters
+        ----------
+        omega : (m,) frequencies, rad/s
+        outputs : a subset of ``floors``, ``accel``, ``control``, ``stroke`` (default all)
+        inputs : the inputs to keep: 1-based force components (``1`` or ``"f1"``) and/or
+            ``"eta"`` (default all the force components, no ``eta``)
+        sea : None (default) or a :class:`~jacketctl.model.seas.SeaState`: the linearisation
+            point of the wave force for ``eta`` (:meth:`elevation_input`): None the
+            small-amplitude limit, a sea state the Borgman fixed point of
+            :meth:`spectral` (static gains only)
+        base : the regular-wave force whose jacket and water ``eta`` loads (None: the
+            preset's wave force, else the packaged description scaled to the platform)
+
+        Returns a :class:`~jacketctl.analysis.frequency.FrequencyResponse` (its
+        ``linearisation`` names the linearisation when ``eta`` is an input). The ``f_j``
+        channels are the plant's (f is eq. (3)'s total modal force, drag included); the
+        ``eta`` channels carry the linearised drag's equivalent damping. ValueError for
+        ISMC/NLC.
         """
         kind, A, B, D, C, s = self._frequency_args()
-        D, names = self._select_inputs(D, inputs)
-        c = self.controller
-        if kind == "gain":
-            r = fr.frequency_response(A, B, D, self._gain, self.tau, omega, C=C, s=s,
-                                      outputs=outputs)
-        elif kind == "predictor":
-            r = fr.frequency_response_predictor(A, B, D, c.gain, c.h, self.tau, omega,
-                                                C=C, s=s, outputs=outputs)
+        forces, eta = self._parse_inputs(inputs, D.shape[1])
+        parts = []
+        if forces:
+            names = tuple(f"f{i}" for i in forces)
+            Df = D[:, [i - 1 for i in forces]]
+            parts.append(self._frf(kind, A, B, Df, C, s, omega, outputs, names, None))
+        el = None
+        if eta:
+            el = self.elevation_input(sea, base)
+            parts.append(self._frf(kind, el.A_eq, B, el.columns, C, s, omega, outputs,
+                                   ("eta",), A))
+        if len(parts) == 1:
+            r = parts[0]
         else:
-            r = fr.frequency_response_loop(A, B, D, c.Cy, c.Ac, c.Bc, c.Cc, c.Dc, self.tau,
-                                           omega, C=C, s=s, outputs=outputs)
-        return dataclasses.replace(r, input_names=names)
+            r = dataclasses.replace(
+                parts[0], groups={g: np.concatenate([p.groups[g] for p in parts], axis=2)
+                                  for g in parts[0].groups},
+                input_names=tuple(nm for p in parts for nm in p.input_names))
+        return dataclasses.replace(r, linearisation=None if el is None else el.linearisation)
+
+    def _frf(self, kind, A, B, D, C, s, omega, outputs, names, A_model):
+        c = self.controller
+        kw = {"C": C, "s": s, "outputs": outputs, "input_names": names}
+        if kind == "gain":
+            return fr.frequency_response(A, B, D, self._gain, self.tau, omega, **kw)
+        if kind == "predictor":
+            model = None if A_model is None else (A_model, B)
+            return fr.frequency_response_predictor(A, B, D, c.gain, c.h, self.tau, omega,
+                                                   model=model, **kw)
+        return fr.frequency_response_loop(A, B, D, c.Cy, c.Ac, c.Bc, c.Cc, c.Dc, self.tau,
+                                          omega, **kw)
 
     @staticmethod
-    def _select_inputs(D, inputs):
-        """(D with the chosen columns, their names f<j>, 1-based as the force's modes)."""
-        idx = list(range(1, D.shape[1] + 1)) if inputs is None else [int(i) for i in inputs]
-        if not idx or any(i < 1 or i > D.shape[1] for i in idx) or len(set(idx)) != len(idx):
-            raise ValueError(f"inputs: distinct 1-based force components 1..{D.shape[1]}, "
-                             f"got {inputs}")
-        return D[:, [i - 1 for i in idx]], tuple(f"f{i}" for i in idx)
+    def _parse_inputs(inputs, n_forces: int) -> tuple[list[int], bool]:
+        """(1-based force components, whether ``eta`` is asked for)."""
+        if inputs is None:
+            return list(range(1, n_forces + 1)), False
+        if isinstance(inputs, (str, int)):
+            inputs = [inputs]
+        forces: list[int] = []
+        eta = False
+        bad = f"inputs: distinct 1-based force components 1..{n_forces} (or f1..f{n_forces}) " \
+              f"and/or 'eta', got {inputs}"
+        for item in inputs:
+            if isinstance(item, str):
+                txt = item.strip()
+                if txt == "eta":
+                    if eta:
+                        raise ValueError(bad)
+                    eta = True
+                    continue
+                if not (txt.startswith("f") and txt[1:].isdigit()):
+                    raise ValueError(bad)
+                j = int(txt[1:])
+            elif isinstance(item, (int, np.integer)) and not isinstance(item, bool):
+                j = int(item)
+            else:
+                raise ValueError(bad)
+            if j < 1 or j > n_forces or j in forces:
+                raise ValueError(bad)
+            forces.append(j)
+        if not forces and not eta:
+            raise ValueError(bad)
+        return forces, eta
 
-    def hinf_norm(self, outputs=None, inputs=None, points: int | None = None):
+    def _wave_base(self, base):
+        """The regular-wave force whose jacket and water the wave loads."""
+        if base is None:
+            if self.preset is not None:
+                return self.preset.wave_force(self.platform)
+            return MorisonWave.for_platform(self.platform)
+        if not isinstance(base, MorisonWave):
+            raise ValueError(f"base: expected a MorisonWave (jacket and water), got "
+                             f"{type(base).__name__}")
+        base.validate(self.platform.n_modes)
+        return base
+
+    def elevation_input(self, sea=None, base=None):
+        """The wave elevation as a linear input:
+        :class:`~jacketctl.controllers.seastate.ElevationInput` (G(w), the equivalent damping
+        C, A_eq = A - D C S_v) linearised in the small-amplitude limit (``sea`` None: the drag
+        about the current only, c_q = 2 |U|) or at the Borgman fixed point of ``sea`` (a
+        :class:`~jacketctl.model.seas.SeaState`; :func:`~jacketctl.controllers.seastate.
+        linearise_sea`, static gains only; its equivalent loop may be unstable: the RAO's
+        stability is then reported, not raised). Raises ``SpectralError`` when the
+        linearisation does not converge."""
+        plat = self.platform
+        b = self._wave_base(base)
+        if sea is None:
+            return small_amplitude_input(plat, b)
+        if not isinstance(sea, SeaState):
+            raise ValueError(f"sea: expected a SeaState or None, got {type(sea).__name__}")
+        if self._gain is None:
+            raise ValueError("sea: the sea-state linearisation (Borgman fixed point) is "
+                             "implemented for static gains; use sea=None (small-amplitude "
+                             "RAO) for a controller law or a predictor")
+        lin = linearise_sea(plat, self._gain, self.tau, sea, b, require_stable=False)
+        return sea_input(plat, lin)
+
+    def hinf_norm(self, outputs=None, inputs=None, points: int | None = None, *, sea=None,
+                  base=None, band: tuple[float, float] | None = None):
         """H-infinity norms at ``tau`` of every SISO channel and MIMO block of
-        :meth:`frequency_response` (:class:`~jacketctl.analysis.frequency.HinfNorms`; peaks
-        None when the loop is unstable at ``tau``). A predictor's stability is its exact
-        :func:`~jacketctl.controllers.mismatch_analysis` interval."""
-
+        :meth:`frequency_response` (same ``outputs``, ``inputs``, ``sea``, ``base``;
+        :class:`~jacketctl.analysis.frequency.HinfNorms`; peaks None when the loop is
+        unstable at ``tau``). A predictor's stability is its exact
+        :func:`~jacketctl.controllers.mismatch_analysis` interval. The ``eta`` channels'
+        stability is that of their equivalent loop (A_eq: ``rao_stable``; for a predictor
+        :func:`~jacketctl.analysis.frequency.predictor_loop_stable`). ``band`` (w_min,
+        w_max), rad/s: the sweep (default :func:`~jacketctl.analysis.frequency.default_band`
+        of A and A + B K)."""
         kind, A, B, D, C, s = self._frequency_args()
-        D, names = self._select_inputs(D, inputs)
-        res = self._hinf(kind, A, B, D, C, s, outputs, points)
-        rename = {f"<-f{j + 1}": f"<-{nm}" for j, nm in enumerate(names)}
-        peaks = {}
-        for k, v in res.peaks.items():
-            stem, _, inp = k.partition("<-")
-            peaks[f"{stem}{rename.get('<-' + inp, '<-' + inp)}"] = v
-        return dataclasses.replace(res, peaks=peaks)
-
-    def _hinf(self, kind, A, B, D, C, s, outputs, points):
-        c = self.controller
-        kw = {"C": C, "s": s, "outputs": outputs}
+        forces, eta = self._parse_inputs(inputs, D.shape[1])
+        kw: dict[str, Any] = {"C": C, "s": s, "outputs": outputs, "band": band}
         if points is not None:
             kw["points"] = points
+        res = None
+        if forces:
+            names = tuple(f"f{i}" for i in forces)
+            res = self._hinf(kind, A, B, D[:, [i - 1 for i in forces]], names, None, kw)
+        if not eta:
+            return res
+        el = self.elevation_input(sea, base)
+        r_eta = self._hinf(kind, el.A_eq, B, el.columns, ("eta",), A, kw)
+        if res is None:
+            return dataclasses.replace(r_eta, linearisation=el.linearisation,
+                                       rao_stable=r_eta.stable)
+        return dataclasses.replace(res, peaks={**res.peaks, **r_eta.peaks},
+                                   linearisation=el.linearisation, rao_stable=r_eta.stable)
+
+    def _hinf(self, kind, A, B, D, names, A_model, kw):
+        c = self.controller
+        kw = {**kw, "input_names": names}
         if kind == "gain":
             return fr.hinf_norms(A, B, D, self._gain, self.tau, **kw)
         if kind == "predictor":
+            if A_model is not None:  # the plant with the wave's damping, the nominal model
+                stable = fr.predictor_loop_stable(A, B, c.gain, c.h, self.tau,
+                                                  model=(A_model, B))
+                return fr.hinf_norms_predictor(A, B, D, c.gain, c.h, self.tau, stable=stable,
+                                               model=(A_model, B), **kw)
             try:
                 res = mismatch_analysis(A, B, c.gain, c.h, tau_max=max(1.0, 2 * self.tau))
                 stable = any(a <= self.tau < b for a, b in res.stable_intervals) or (
@@ -330,6 +443,30 @@ class ClosedLoop:
             return fr.hinf_norms_predictor(A, B, D, c.gain, c.h, self.tau, stable=stable,
                                            **kw)
         return fr.hinf_norms_loop(A, B, D, c.Cy, c.Ac, c.Bc, c.Cc, c.Dc, self.tau, **kw)
+
+    # ------------------------------------------------------------------ spectral
+    def spectral(self, sea, *, duration: float = 3 * 3600.0, base=None, tol: float = 1e-6,
+                 max_iter: int = 100, relax: float = 1.0):
+        """Spectral (stochastically linearised) response to the irregular sea ``sea``
+        (a :class:`~jacketctl.model.seas.SeaState`): exactly
+        :func:`jacketctl.studies.spectral.spectral_analysis` of the platform, gain and delay
+        (:func:`~jacketctl.controllers.seastate.spectral_response`), returning a
+        :class:`~jacketctl.controllers.seastate.SpectralResult`.
+
+        ``duration`` storm length of the expected maxima, s; ``base`` the regular-wave force
+        whose jacket and water the sea loads (None: the preset's wave force, else the
+        packaged description); ``tol``, ``max_iter``, ``relax`` the fixed point's. Static
+        gains only (ValueError otherwise); ``SpectralError`` when the linearisation does not
+        converge or the equivalent loop is unstable at ``tau``.
+        """
+        if self._gain is None:
+            raise ValueError(f"spectral: implemented for static gains u = K x, not for "
+                             f"{getattr(self.controller, 'name', 'this controller')}")
+        if not isinstance(sea, SeaState):
+            raise ValueError(f"sea: expected a SeaState, got {type(sea).__name__}")
+        return spectral_response(self.platform, self._gain, self.tau, sea,
+                                 self._wave_base(base), duration=duration, tol=tol,
+                                 max_iter=max_iter, relax=relax)
 
     # ------------------------------------------------------------------ simulation
     def force(self, force: Any = None) -> ForceModel:

@@ -51,6 +51,11 @@ __all__ = [
     "linearise_sea",
     "spectral_statistics",
     "spectral_response",
+    "SMALL_AMPLITUDE",
+    "ElevationInput",
+    "sea_label",
+    "small_amplitude_input",
+    "sea_input",
 ]
 
 EULER_GAMMA = 0.5772156649015329
@@ -345,3 +350,77 @@ def spectral_response(platform, K, tau: float, sea: SeaState, base: MorisonWave 
         raise ValueError(f"duration: must be > 0 s, got {duration!r}")
     lin = linearise_sea(platform, K, tau, sea, base, tol=tol, max_iter=max_iter, relax=relax)
     return spectral_statistics(platform, lin, duration=duration)
+
+
+# --------------------------------------------------------------------------- the RAO input
+#: The ``linearisation`` label of the infinitesimal-wave RAO.
+SMALL_AMPLITUDE = "small-amplitude"
+
+
+@dataclass(frozen=True)
+class ElevationInput:
+    """The wave elevation eta as an input of the linearised loop (the RAO's input).
+
+    Per metre of wave amplitude (eta(t) = cos(w t) at X = 0) the modal force is G(w)
+    (:func:`~jacketctl.model.linear_morison.wave_force_transfer` with the node drag
+    coefficients ``c``) and the plant's state equation becomes
+    x' = A_eq x + B u(t - tau) + D G(w) e^{j w t}, A_eq = A - D C(c) S_v: the linearised drag's
+    equivalent damping belongs to the wave input (the modal-force inputs f_j of eq. (3) are the
+    total force, drag included, so their responses use A itself).
+
+    Attributes
+    ----------
+    linearisation : ``"small-amplitude"`` (drag linearised about the current only,
+        c_q = 2 |U|: the infinitesimal-wave RAO; inertia exact) or ``"sea ..."`` (the Borgman
+        fixed point of a sea state, :func:`linearise_sea`)
+    nodes : the jacket's per-node coefficients;  c : (Q,) node drag coefficients, m/s
+    damping : (N, N) equivalent modal damping C(c), 1/s;  A_eq : (n, n);  D : (n, N)
+    sea : the sea state of a ``"sea ..."`` linearisation (None: small amplitude)
+    """
+
+    linearisation: str
+    nodes: lm.MorisonNodes
+    c: np.ndarray
+    damping: np.ndarray
+    A_eq: np.ndarray
+    D: np.ndarray
+    sea: SeaState | None = None
+
+    def force(self, omega) -> np.ndarray:
+        """G (M, N) complex: the modal wave force per metre of wave amplitude at omega (M,)
+        rad/s (units of f in eq. (3) per m)."""
+        return lm.wave_force_transfer(self.nodes, omega, self.c)
+
+    def columns(self, omega) -> np.ndarray:
+        """The input column D G(w), (M, n, 1) complex, at omega (M,) rad/s (the callable
+        input of :func:`jacketctl.analysis.frequency.frequency_response`)."""
+        G = self.force(omega)
+        return (self.D[None] @ G[:, :, None]).astype(complex)
+
+
+def sea_label(sea: SeaState) -> str:
+    """``"sea SPECTRUM:hs=H:tp=T[:gamma=G]"`` (the ``linearisation`` label of a sea state)."""
+    g = f":gamma={sea.gamma:g}" if sea.spectrum == "jonswap" else ""
+    return f"sea {sea.spectrum}:hs={sea.hs:g}:tp={sea.tp:g}{g}"
+
+
+def small_amplitude_input(platform, base: MorisonWave) -> ElevationInput:
+    """The infinitesimal-wave :class:`ElevationInput` of ``platform`` under the jacket and
+    water of ``base``: c_q = 2 |U_current|
+    (:func:`~jacketctl.model.linear_morison.small_amplitude_coefficients`); the Gauss nodes
+    are the jacket's (``"auto"``: chosen for the base wave's k)."""
+    base.validate(platform.n_modes)
+    A, _, D = platform.matrices()
+    nodes = lm.morison_nodes(base.wave, base.jacket, k_max=base.wave.k)
+    c = lm.small_amplitude_coefficients(nodes)
+    C = lm.equivalent_damping(nodes, c)
+    return ElevationInput(linearisation=SMALL_AMPLITUDE, nodes=nodes, c=c, damping=C,
+                          A_eq=A - D @ C @ lm.velocity_selector(platform.n_modes), D=D)
+
+
+def sea_input(platform, lin: SeaLinearisation) -> ElevationInput:
+    """The :class:`ElevationInput` of a sea state's Borgman fixed point ``lin``
+    (:func:`linearise_sea`): its c_q, damping and A_eq."""
+    _, _, D = platform.matrices()
+    return ElevationInput(linearisation=sea_label(lin.sea), nodes=lin.nodes, c=lin.c,
+                          damping=lin.damping, A_eq=lin.A_eq, D=D, sea=lin.sea)

@@ -234,5 +234,7 @@ def velocity_selector(n_modes: int) -> np.ndarray:
     """S_v (N, 2 N + 2): picks the modal velocities z_i' from the state [z1, z1', ..., zT, zT']."""
     n = 2 * n_modes + 2
     S = np.zeros((n_modes, n))
-    S[np.arange(n_modes), 1 : 2 * n_modes : 2] = 1.0
+    # one entry per row (row i picks z_i'): an index array and a slice together would set
+    # the whole block (every row picking every velocity)
+    S[np.arange(n_modes), 2 * np.arange(n_modes) + 1] = 1.0
     return S
