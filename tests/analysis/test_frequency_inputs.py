@@ -29,7 +29,7 @@ def test_frequency_dependent_input_equals_the_constant_one_times_its_weight():
     for grp in ("floors", "accel", "control", "stroke"):
         np.testing.assert_allclose(col.groups[grp][:, :, 0], ref.groups[grp][:, :, 0]
                                    * g[:, None], rtol=1e-10)
-    assert set(col.blocks()) == {f"{grp}<-eta" for grp in fr.OUTPUT_GROUPS}
+    assert set(col.blocks()) == {"floors<-eta", "accel<-eta"}
     assert set(ref.blocks()) == {f"{grp}<-f" for grp in fr.OUTPUT_GROUPS}
 
 

@@ -169,14 +169,16 @@ class FrequencyResponse:
     def blocks(self) -> dict[str, np.ndarray]:
         """Every MIMO block: ``"<group><-f"`` -> (m, p, N_f), a group against all modal-force
         inputs ``f<j>``; every other input (the wave elevation ``eta``) is a block of its own,
-        ``"<group><-eta"`` -> (m, p, 1) (inputs of different units are not mixed)."""
+        ``"<group><-eta"`` -> (m, p, 1) (inputs of different units are not mixed; not for
+        the one-output groups ``control``, ``stroke``, whose block is the SISO channel)."""
         forces = [j for j, nm in enumerate(self.input_names) if _is_force(nm)]
         out: dict[str, np.ndarray] = {}
         for g, H in self.groups.items():
             if forces:
                 out[f"{g}<-f"] = H if len(forces) == H.shape[2] else H[:, :, forces]
             for j, nm in enumerate(self.input_names):
-                if not _is_force(nm):
+                # a one-output group's block is its SISO channel (control, stroke): not twice
+                if not _is_force(nm) and self.output_names[g] != (g,):
                     out[f"{g}<-{nm}"] = H[:, :, [j]]
         return out
 

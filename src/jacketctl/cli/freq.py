@@ -4,16 +4,21 @@ crossovers and the delay margin (:mod:`jacketctl.analysis.margin`), FRF tables a
 
 Channel names (stable): ``"<output><-<input>"`` with outputs ``floors[i]``, ``accel[i]``
 (0-based, the order of ``floors_pp_m``), ``control``, ``stroke`` and inputs ``f1`` .. ``fN``
-(the modal force components); MIMO blocks ``"<group><-f"`` (largest singular value).
+(the modal force components) and ``eta`` (the wave elevation, per metre of wave amplitude:
+the RAO through the linearised Morison force, :meth:`jacketctl.controllers.loop.ClosedLoop.
+elevation_input`); MIMO blocks ``"<group><-f"`` (largest singular value over the force
+inputs) and ``"<group><-eta"``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
+import sys
 from typing import Any
 
-from .args import UserError, add_common, load_platform, parse_floats, read_gain
+from .args import ComputationError, UserError, add_common, load_platform, parse_floats, read_gain
 
 GROUPS = ("floors", "accel", "control", "stroke")
 
@@ -42,6 +47,18 @@ def add_parser(sub: Any) -> None:
                    help="write FRF tables (CSV, Parquet) and figures (PNG) into DIR")
     p.add_argument("--inline-frf", action="store_true",
                    help="also put the FRF arrays into the JSON (key frf)")
+    p.add_argument("--inputs", default=None, metavar="LIST",
+                   help="inputs, comma-separated from f1..fN (the modal force components) and "
+                   "eta (the wave elevation: the RAO, per metre of wave amplitude); default "
+                   "all the force components")
+    p.add_argument("--rao-sea", default=None, metavar="SPEC",
+                   help="linearise the Morison drag of eta at this sea state (Borgman fixed "
+                   "point, as `jacketctl spectral --sea`: SPECTRUM:hs=H:tp=T[:gamma=G]"
+                   "[:FILE][:key=value...]); default the small-amplitude limit (drag "
+                   "linearised about the current)")
+    p.add_argument("--rao-wave", default=None, metavar="SPEC",
+                   help="jacket and water of eta without --rao-sea: wave[:FILE][:key=value...] "
+                   "(e.g. wave:cd=0.8:current=0.5; default the preset's wave force)")
 
 
 def _outputs(text: str) -> list[str]:
@@ -50,6 +67,67 @@ def _outputs(text: str) -> list[str]:
     if bad or not outs:
         raise UserError(f"--outputs: choose from {','.join(GROUPS)}, got {text!r}")
     return [g for g in GROUPS if g in outs]
+
+
+def _inputs(text: str | None, n_forces: int) -> tuple[list[int], bool]:
+    """(1-based force components, eta asked for) of --inputs."""
+    if text is None:
+        return list(range(1, n_forces + 1)), False
+    items = [o.strip() for o in text.split(",") if o.strip()]
+    forces: list[int] = []
+    eta = False
+    msg = (f"--inputs: distinct names from f1..f{n_forces} and eta, comma-separated, "
+           f"got {text!r}")
+    for it in items:
+        if it == "eta" and not eta:
+            eta = True
+        elif it.startswith("f") and it[1:].isdigit() and 1 <= int(it[1:]) <= n_forces \
+                and int(it[1:]) not in forces:
+            forces.append(int(it[1:]))
+        else:
+            raise UserError(msg)
+    if not items:
+        raise UserError(msg)
+    return forces, eta
+
+
+def _rao_base(args, preset, plat, msgs):
+    """(the regular-wave force of eta's jacket and water, the sea or None, the label)."""
+    from ..model.forces import ForceError, IrregularWave, MorisonWave, parse_force
+    from ..model.presets import with_preset_jacket
+
+    if args.rao_sea is not None and args.rao_wave is not None:
+        raise UserError("--rao-wave: give the jacket and water keys in --rao-sea instead")
+    if args.rao_sea is not None:
+        text = args.rao_sea.strip()
+        if text.lower().startswith("sea:"):
+            text = text[4:]
+        try:
+            force = parse_force(with_preset_jacket(f"sea:{text}", preset), plat.n_modes)
+        except ForceError as e:
+            raise UserError(f"--rao-sea: {e}") from None
+        if not isinstance(force, IrregularWave):  # parse_force of "sea:..." is one
+            raise UserError(f"--rao-sea: not a sea state: {args.rao_sea!r}")
+        own = ("wave", f"wave:{preset.wave_source()}")
+        base = preset.wave_force(plat) if force.base.spec in own else force.base
+        plain, sea, label = force.base.spec == "wave", force.sea, f"sea {text}"
+    elif args.rao_wave is not None:
+        try:
+            base = parse_force(with_preset_jacket(args.rao_wave.strip(), preset), plat.n_modes)
+        except ForceError as e:
+            raise UserError(f"--rao-wave: {e}") from None
+        if not isinstance(base, MorisonWave):
+            raise UserError(f"--rao-wave: expected wave[:FILE][:key=value...], got "
+                            f"{args.rao_wave!r}")
+        plain, sea, label = False, None, None
+    else:
+        base, plain, sea, label = preset.wave_force(plat), True, None, None
+    if plain and not preset.wave_calibrated:
+        msg = (f"preset {args.preset!r}: its wave force's Cd, Cm are not calibrated (the "
+               "packaged placeholder jacket); --preset paper-calibrated has a regular-wave fit")
+        print(f"jacketctl: warning: {msg}", file=sys.stderr)
+        msgs.append(msg)
+    return base, sea, label
 
 
 def _finite(x: float) -> float | None:
@@ -62,7 +140,8 @@ def cmd_freq(args) -> list[dict[str, Any]]:
     from ..analysis import frequency as fr
     from ..analysis import margin as delay
 
-    _, plat, msgs = load_platform(args)
+    preset, plat, msgs = load_platform(args)
+    msgs = list(msgs)
     A, B, D = plat.matrices()
     C, s = plat.output_matrix(), plat.stroke_vector()
     K = np.asarray(read_gain(args.gain, plat.n_states), dtype=float)
@@ -72,6 +151,14 @@ def cmd_freq(args) -> list[dict[str, Any]]:
     if len(set(taus)) != len(taus):
         raise UserError(f"--tau: repeated delay in {args.tau}")
     outputs = _outputs(args.outputs)
+    forces, eta = _inputs(args.inputs, D.shape[1])
+    if not eta and (args.rao_sea is not None or args.rao_wave is not None):
+        raise UserError("--rao-sea/--rao-wave: they linearise the wave elevation's input; "
+                        "add eta to --inputs")
+    default_inputs = args.inputs is None
+    Df = D[:, [i - 1 for i in forces]]
+    fnames = tuple(f"f{i}" for i in forces)
+    rao_base = _rao_base(args, preset, plat, msgs) if eta else None
     if args.points < 16 or args.points > 1_000_000:
         raise UserError(f"--points: between 16 and 1000000, got {args.points}")
     if args.frf_points < 2 or args.frf_points > 100_000:
@@ -94,9 +181,23 @@ def cmd_freq(args) -> list[dict[str, Any]]:
     frfs = []
     for tau in taus:
         st = delay.loop_stability(A, B, K, tau, root=True)
-        norms = fr.hinf_norms(A, B, D, K, tau, C=C, s=s, outputs=outputs, band=band,
-                              points=args.points)
-        frf = fr.frequency_response(A, B, D, K, tau, omega, C=C, s=s, outputs=outputs)
+        peaks: dict[str, Any] = {}
+        frf = None
+        if forces:
+            # the default (all force components) is exactly what freq computed before
+            kw = {} if default_inputs else {"input_names": fnames}
+            Dsel = D if default_inputs else Df
+            norms = fr.hinf_norms(A, B, Dsel, K, tau, C=C, s=s, outputs=outputs, band=band,
+                                  points=args.points, **kw)
+            peaks.update(norms.peaks)
+            frf = fr.frequency_response(A, B, Dsel, K, tau, omega, C=C, s=s, outputs=outputs,
+                                        **kw)
+        rao_stable = rao_label = None
+        if eta:
+            frf, eta_peaks, rao_stable, rao_label = _eta(plat, K, tau, rao_base, frf, omega,
+                                                         outputs, band, args.points,
+                                                         bool(st.stable), msgs)
+            peaks.update(eta_peaks)
         frfs.append(frf if st.stable else None)
         z = st.rightmost_root
         obj: dict[str, Any] = {
@@ -104,8 +205,11 @@ def cmd_freq(args) -> list[dict[str, Any]]:
             "stable": bool(st.stable),
             "gain": K,
             "outputs": outputs,
+            "inputs": [*fnames, *(("eta",) if eta else ())],
+            "rao_linearisation": rao_label,
+            "rao_stable": rao_stable,
             "hinf": {k: {"peak_gain": v.peak_gain, "peak_omega_rad_s": v.peak_omega}
-                     for k, v in norms.peaks.items()},
+                     for k, v in peaks.items()},
             "loop": {"crossovers_rad_s": list(res.crossing_frequencies),
                      "delay_margin_s": res.delay_margin,
                      "stable_at_zero": res.stable_at_zero},
@@ -125,7 +229,8 @@ def cmd_freq(args) -> list[dict[str, Any]]:
             obj["files"] = _write_tables(frf, out_dir, tau) if st.stable else []
         objs.append(obj)
     if out_dir is not None:
-        figs = _figures(A, B, D, K, C, s, taus, frfs, omega, outputs, res, out_dir)
+        figs = _figures(A, B, D, K, C, s, taus, frfs, omega, outputs, res, out_dir,
+                        forces)
         for o in objs:
             o["files"] = o.get("files", []) + figs
     if not args.json:
@@ -139,12 +244,55 @@ def cmd_freq(args) -> list[dict[str, Any]]:
                 else:
                     print(f"  {k:16s} peak {v['peak_gain']:.6g} at {v['peak_omega_rad_s']:.6g}"
                           " rad/s")
+            if o["rao_linearisation"] is not None:
+                print(f"  eta (per m of wave amplitude): Morison drag linearised "
+                      f"{o['rao_linearisation']}"
+                      + ("" if o["rao_stable"] else "; its equivalent loop is UNSTABLE"))
         dm = res.delay_margin
         print("gain crossovers |L(j w)| = 1 (rad/s): "
               + (", ".join(f"{w:.6f}" for w in res.crossing_frequencies) or "none")
               + "; delay margin " + ("none (delay-independent)" if dm is None
                                      else f"{dm:.9f} s"))
     return objs
+
+
+def _eta(plat, K, tau, rao_base, frf, omega, outputs, band, points, stable, msgs):
+    """The eta channels at one delay: (the FRF with the eta column appended when its loop is
+    stable, their peaks, that loop's stability, the linearisation's label). A sea-state
+    linearisation that fails where the loop itself is unstable gives null channels (no
+    stationary response to linearise about) and rao_stable null; elsewhere it exits 3."""
+    import numpy as np
+
+    from ..analysis import frequency as fr
+    from ..controllers.loop import ClosedLoop
+    from ..controllers.seastate import SpectralError
+
+    base, sea, label = rao_base
+    B = plat.matrices()[1]
+    C, s = plat.output_matrix(), plat.stroke_vector()
+    try:
+        el = ClosedLoop(plat, K, tau).elevation_input(sea, base)
+    except SpectralError as e:
+        if stable:
+            raise ComputationError(f"--rao-sea: {e}") from None
+        msgs.append(f"tau = {tau:g} s: --rao-sea: {e} (the loop is unstable): no eta channels")
+        probe = ClosedLoop(plat, K, tau).elevation_input(None, base)  # for the names only
+        names = fr.frequency_response(probe.A_eq, B, probe.columns, K, tau, omega[:1], C=C,
+                                      s=s, outputs=outputs, input_names=("eta",))
+        nulls = {k: fr.ChannelPeak(None, None) for k in (*names.channels(), *names.blocks())}
+        return frf, nulls, None, label
+    kw = {"C": C, "s": s, "outputs": outputs, "input_names": ("eta",)}
+    norms = fr.hinf_norms(el.A_eq, B, el.columns, K, tau, band=band, points=points, **kw)
+    if norms.stable:
+        r = fr.frequency_response(el.A_eq, B, el.columns, K, tau, omega, **kw)
+        if frf is None:
+            frf = r
+        else:
+            frf = dataclasses.replace(
+                frf, groups={g: np.concatenate([frf.groups[g], r.groups[g]], axis=2)
+                             for g in frf.groups},
+                input_names=(*frf.input_names, "eta"))
+    return frf, norms.peaks, bool(norms.stable), label or el.linearisation
 
 
 def _tag(tau: float) -> str:
@@ -177,7 +325,8 @@ def _write_tables(frf, out_dir: str, tau: float) -> list[str]:
     return files + [ppath]
 
 
-def _figures(A, B, D, K, C, s, taus, frfs, omega, outputs, res, out_dir) -> list[str]:
+def _figures(A, B, D, K, C, s, taus, frfs, omega, outputs, res, out_dir,
+             forces=(1,)) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -229,7 +378,8 @@ def _figures(A, B, D, K, C, s, taus, frfs, omega, outputs, res, out_dir) -> list
     # closed-loop FRF magnitudes, controlled vs uncontrolled (K = 0), input f1
     unc = fr.frequency_response(A, B, D, np.zeros_like(K), 0.0, omega, C=C, s=s,
                                 outputs=outputs)
-    names = [k for k in unc.channels() if k.endswith("<-f1") and not k.startswith("control")]
+    first = f"<-f{forces[0]}" if forces else "<-f1"
+    names = [k for k in unc.channels() if k.endswith(first) and not k.startswith("control")]
     fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(7, 2.2 * len(names) + 1),
                              squeeze=False)
     for ax, nm in zip(axes[:, 0], names, strict=True):
@@ -237,7 +387,9 @@ def _figures(A, B, D, K, C, s, taus, frfs, omega, outputs, res, out_dir) -> list
         for tau, f in zip(taus, frfs, strict=True):
             if f is None:  # unstable at this delay: no steady-state response
                 continue
-            ax.loglog(omega, np.abs(f.channels()[nm]), label=f"controlled, tau = {tau:g} s")
+            if nm in f.channels():
+                ax.loglog(omega, np.abs(f.channels()[nm]),
+                          label=f"controlled, tau = {tau:g} s")
         ax.set_ylabel(f"|{nm}|", fontsize=8)
     axes[0, 0].legend(fontsize=7)
     if unstable:
@@ -245,6 +397,23 @@ def _figures(A, B, D, K, C, s, taus, frfs, omega, outputs, res, out_dir) -> list
                              + ", ".join(f"{t:g}" for t in unstable) + " s", fontsize=8)
     axes[-1, 0].set_xlabel("w (rad/s)")
     files.append(_save(fig, out_dir, "freq_frf.png"))
+    # the RAO: floor responses per metre of wave amplitude, at each delay
+    rao = [(tau, f) for tau, f in zip(taus, frfs, strict=True)
+           if f is not None and "eta" in f.input_names]
+    if rao:
+        names = [k for k in rao[0][1].channels() if k.endswith("<-eta")
+                 and not k.startswith("control")]
+        fig, axes = plt.subplots(len(names), 1, sharex=True,
+                                 figsize=(7, 2.2 * len(names) + 1), squeeze=False)
+        for ax, nm in zip(axes[:, 0], names, strict=True):
+            for tau, f in rao:
+                ax.loglog(omega, np.abs(f.channels()[nm]), label=f"tau = {tau:g} s")
+            ax.set_ylabel(f"|{nm}| per m", fontsize=8)
+        axes[0, 0].legend(fontsize=7)
+        axes[0, 0].set_title("RAO: response per metre of wave amplitude (linearised Morison "
+                             "force)", fontsize=8)
+        axes[-1, 0].set_xlabel("w (rad/s)")
+        files.append(_save(fig, out_dir, "freq_rao.png"))
     # rightmost characteristic roots against tau, with the exact stability switches
     top = max(taus)
     if res.delay_margin:
