@@ -67,3 +67,23 @@ def test_argument_principle_sees_a_destabilising_plant_change():
     stab = [fr.predictor_loop_stable(Ap, B, K, 0.0, t, model=(A, B)) for t in (0.0, 0.03)]
     ref = [loop_stability(Ap, B, K, t, root=False).stable for t in (0.0, 0.03)]
     assert stab == ref
+
+
+@pytest.mark.parametrize("xi, stable", [(1e-7, True), (-1e-7, False)])
+def test_argument_principle_resolves_a_root_next_to_the_axis(xi, stable):
+    # an oscillator at 3 rad/s with damping ratio +-1e-7: the phase of chi turns by pi within
+    # ~1e-6 rad/s, far finer than the starting grid (the refinement must find it)
+    A2 = np.array([[0.0, 1.0], [-9.0, -6.0 * xi]])
+    assert fr.predictor_loop_stable(A2, np.array([0.0, 1.0]), np.zeros(2), 0.0, 0.1) is stable
+
+
+def test_argument_principle_resolves_two_roots_in_one_grid_step():
+    # two stable oscillators 1e-6 rad/s apart: 2 pi of phase within one starting grid step,
+    # invisible (0 mod 2 pi) without the refinement
+    A2 = np.zeros((4, 4))
+    for i, w0 in enumerate((3.0, 3.0 + 1e-6)):
+        A2[2 * i, 2 * i + 1] = 1.0
+        A2[2 * i + 1, 2 * i] = -w0 * w0
+        A2[2 * i + 1, 2 * i + 1] = -2e-7 * w0
+    assert fr.predictor_loop_stable(A2, np.array([0.0, 1.0, 0.0, 1.0]), np.zeros(4), 0.0,
+                                    0.1) is True

@@ -85,6 +85,19 @@ def test_small_amplitude_rao_with_drag_and_current_equals_a_time_domain_run():
     assert np.max(np.abs(el.damping)) > 0.0
 
 
+
+def test_predictor_rao_with_drag_keeps_the_nominal_prediction_model():
+    """The predictor's plant carries the drag's damping, its prediction model (A, B) does
+    not: at 9.5 rad/s the two choices differ by ~5 %; the time domain decides."""
+    w, H = 9.5, 0.002
+    frc = _regular(w, H, current=1.0)
+    pl = ClosedLoop(PLAT, PredictorController(K, 0.1, A, B), 0.08)
+    r = pl.frequency_response([w], outputs=["floors"], inputs=["eta"], base=frc)
+    res = pl.simulate(40.0 + 20 * math.pi / w, force=frc, dt=1e-3)
+    assert _amplitude(res.t, res.floors[:, 0], w) == pytest.approx(
+        abs(r.channels()["floors[0]<-eta"][0]) * H / 2, rel=0.01)
+
+
 def test_rao_of_a_dynamic_law_and_of_the_predictor_equal_time_domain_runs():
     w, H = 1.2, 0.02
     frc = _regular(w, H, cd=0.0)

@@ -466,7 +466,8 @@ def predictor_loop_stable(A, B, K, h: float, tau: float, *, model: tuple | None 
     number of its zeros in Re s > 0 is -(arg g(j inf) - arg g(0)) / pi (real coefficients).
     The phase is followed on a grid refined until no step turns it by more than 0.3 rad, up
     to w_max (default: where |g - 1| < 0.1 and 10^3 (1 + the largest |eig|)). A root on the
-    axis (|g| < 1e-12) counts as not stable.
+    axis (g = 0, or a phase jump still unresolved after 60 bisections, i.e. at rounding
+    level) counts as not stable.
     """
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
@@ -488,9 +489,9 @@ def predictor_loop_stable(A, B, K, h: float, tau: float, *, model: tuple | None 
     w = np.unique(np.concatenate([np.linspace(0.0, min(W, 50.0 * scale), 20001),
                                   np.geomspace(1e-3 * scale, W, 4001)]))
     gv = g(w)
-    for _ in range(40):
-        if np.any(np.abs(gv) < 1e-12):
-            return False
+    for _ in range(60):
+        if not np.all(np.isfinite(gv)) or np.any(gv == 0.0):
+            return False  # a root on the axis
         turn = np.abs(np.angle(gv[1:] / gv[:-1]))
         bad = np.flatnonzero(turn > 0.3)
         if bad.size == 0:
@@ -500,8 +501,8 @@ def predictor_loop_stable(A, B, K, h: float, tau: float, *, model: tuple | None 
         gv = np.concatenate([gv, g(mid)])
         order = np.argsort(w)
         w, gv = w[order], gv[order]
-    else:
-        raise ValueError("predictor_loop_stable: the phase of chi(j w) could not be resolved")
+    else:  # a phase jump unresolved at ~1e-16 relative: a root on the axis to rounding
+        return False
     # arg g(j inf) - arg g(0): the turning on [0, W], less g(j W)'s own small angle (g -> 1)
     delta = float(np.sum(np.angle(gv[1:] / gv[:-1]))) - float(np.angle(gv[-1]))
     return int(round(-delta / math.pi)) == 0
