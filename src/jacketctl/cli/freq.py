@@ -5,9 +5,9 @@ crossovers and the delay margin (:mod:`jacketctl.analysis.margin`), FRF tables a
 Channel names (stable): ``"<output><-<input>"`` with outputs ``floors[i]``, ``accel[i]``
 (0-based, the order of ``floors_pp_m``), ``control``, ``stroke`` and inputs ``f1`` .. ``fN``
 (the modal force components) and ``eta`` (the wave elevation, per metre of wave amplitude:
-the RAO through the linearised Morison force, :meth:`jacketctl.controllers.loop.ClosedLoop.
-elevation_input`); MIMO blocks ``"<group><-f"`` (largest singular value over the force
-inputs) and ``"<group><-eta"``.
+the RAO through the linearised Morison force,
+:meth:`jacketctl.controllers.loop.ClosedLoop.elevation_input`); MIMO blocks
+``"<group><-f"`` (largest singular value over the force inputs) and ``"<group><-eta"``.
 """
 
 from __future__ import annotations

@@ -376,10 +376,10 @@ class ClosedLoop:
         :class:`~jacketctl.controllers.seastate.ElevationInput` (G(w), the equivalent damping
         C, A_eq = A - D C S_v) linearised in the small-amplitude limit (``sea`` None: the drag
         about the current only, c_q = 2 |U|) or at the Borgman fixed point of ``sea`` (a
-        :class:`~jacketctl.model.seas.SeaState`; :func:`~jacketctl.controllers.seastate.
-        linearise_sea`, static gains only; its equivalent loop may be unstable: the RAO's
-        stability is then reported, not raised). Raises ``SpectralError`` when the
-        linearisation does not converge."""
+        :class:`~jacketctl.model.seas.SeaState`;
+        :func:`~jacketctl.controllers.seastate.linearise_sea`, static gains only; its
+        equivalent loop may be unstable: the RAO's stability is then reported, not raised).
+        Raises ``SpectralError`` when the linearisation does not converge."""
         plat = self.platform
         b = self._wave_base(base)
         if sea is None:

@@ -15,10 +15,10 @@ point (it calls :func:`spectral_response`) and re-exports these names.
 
 Two steps:
 
-* :func:`linearise_sea`: the fixed point c_q = 2 E|v_r,q| (:func:`~jacketctl.model.
-  linear_morison.gaussian_drag`) of the node drag coefficients, with v_r's standard deviation
-  sigma_q from the loop's response to the sea through the equivalent damping C(c) and the wave
-  force G(w; c) (:class:`SeaLinearisation`);
+* :func:`linearise_sea`: the fixed point c_q = 2 E|v_r,q|
+  (:func:`~jacketctl.model.linear_morison.gaussian_drag`) of the node drag coefficients,
+  with v_r's standard deviation sigma_q from the loop's response to the sea through the
+  equivalent damping C(c) and the wave force G(w; c) (:class:`SeaLinearisation`);
 * :func:`spectral_statistics`: the static offset, the response spectra
   S_y(w) = |c^T X(w)|^2 S_eta(w), the standard deviations, significant values, Davenport
   expected maxima and the mean actuator power (:class:`SpectralResult`).
