@@ -136,3 +136,15 @@ def test_bad_rao_input_one_line_exit_2(capsys, argv, msg):
     errors = [ln for ln in err.splitlines() if ln.startswith("jacketctl: error")]
     assert len(errors) == 1 and msg in errors[0]
     assert "error" in json.loads(out)
+
+
+def test_four_mode_platform_rao(capsys):
+    from pathlib import Path
+
+    p4 = str(Path(__file__).parent.parent / "_data" / "platform4.toml")
+    (d,) = run_json(capsys, "freq", "--preset", p4, "--gain", ",".join(["0"] * 10), "--tau",
+                    "0", "--inputs", "eta", "--outputs", "floors", "--rao-sea",
+                    "jonswap:hs=4:tp=9", *FAST)
+    assert d["rao_stable"] is True and d["inputs"] == ["eta"]
+    assert set(d["hinf"]) == {"floors[0]<-eta", "floors[1]<-eta", "floors<-eta"}
+    assert all(v["peak_gain"] > 0 for v in d["hinf"].values())
