@@ -190,6 +190,8 @@ def test_bad_inputs_are_one_line_value_errors():
         (lambda: pred.frequency_response([1.0], inputs=["eta"],
                                          sea=SeaState("jonswap", 4.0, 9.0)), "static gains"),
         (lambda: pred.spectral(SeaState("jonswap", 4.0, 9.0)), "static gains"),
+        (lambda: loop.frequency_response([1.0], sea=SeaState("jonswap", 4.0, 9.0)), "eta"),
+        (lambda: loop.hinf_norm(inputs=["f1"], base=BASE), "eta"),
     ):
         with pytest.raises(ValueError, match=match) as e:
             call()

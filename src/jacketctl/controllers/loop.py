@@ -294,7 +294,7 @@ class ClosedLoop:
         ISMC/NLC.
         """
         kind, A, B, D, C, s = self._frequency_args()
-        forces, eta = self._parse_inputs(inputs, D.shape[1])
+        forces, eta = self._parse_inputs(inputs, D.shape[1], sea, base)
         parts = []
         if forces:
             names = tuple(f"f{i}" for i in forces)
@@ -327,8 +327,17 @@ class ClosedLoop:
                                           omega, **kw)
 
     @staticmethod
-    def _parse_inputs(inputs, n_forces: int) -> tuple[list[int], bool]:
-        """(1-based force components, whether ``eta`` is asked for)."""
+    def _parse_inputs(inputs, n_forces: int, sea=None, base=None) -> tuple[list[int], bool]:
+        """(1-based force components, whether ``eta`` is asked for); ``sea``/``base`` only
+        with ``eta`` (they would be ignored otherwise)."""
+        forces, eta = ClosedLoop._inputs_of(inputs, n_forces)
+        if not eta and (sea is not None or base is not None):
+            raise ValueError("sea, base: they linearise the wave elevation's input; add 'eta' "
+                             "to inputs")
+        return forces, eta
+
+    @staticmethod
+    def _inputs_of(inputs, n_forces: int) -> tuple[list[int], bool]:
         if inputs is None:
             return list(range(1, n_forces + 1)), False
         if isinstance(inputs, (str, int)):
@@ -405,7 +414,7 @@ class ClosedLoop:
         w_max), rad/s: the sweep (default :func:`~jacketctl.analysis.frequency.default_band`
         of A and A + B K)."""
         kind, A, B, D, C, s = self._frequency_args()
-        forces, eta = self._parse_inputs(inputs, D.shape[1])
+        forces, eta = self._parse_inputs(inputs, D.shape[1], sea, base)
         kw: dict[str, Any] = {"C": C, "s": s, "outputs": outputs, "band": band}
         if points is not None:
             kw["points"] = points
