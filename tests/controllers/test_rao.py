@@ -177,6 +177,43 @@ def test_spectral_method_of_the_loop_is_spectral_analysis():
         loop.with_delay(0.06).spectral(sea)
 
 
+def test_sea_linearisation_of_other_loop_kinds():
+    """The fixed point with a controller law equal to the gain, and with a predictor of
+    assumed delay 0, is the static gain's; a dynamic law's is a fixed point of its own."""
+    from jacketctl.controllers.base import state_feedback
+    from jacketctl.controllers.seastate import linearise_sea
+    from jacketctl.model import linear_morison as lm
+
+    sea = SeaState("jonswap", 4.0, 9.0)
+    ref = linearise_sea(PLAT, K, TAU, sea, BASE)
+    w = np.array([0.8, 1.3, 1.818])
+    r_ref = ClosedLoop(PLAT, K, TAU).frequency_response(w, inputs=["eta"], sea=sea,
+                                                        base=BASE)
+    for ctrl in (state_feedback(K), PredictorController(K, 0.0, A, B)):
+        lin = linearise_sea(PLAT, ctrl, TAU, sea, BASE)
+        np.testing.assert_allclose(lin.c, ref.c, rtol=1e-10)
+        np.testing.assert_allclose(lin.damping, ref.damping, rtol=1e-10)
+        r = ClosedLoop(PLAT, ctrl, TAU).frequency_response(w, inputs=["eta"], sea=sea,
+                                                           base=BASE)
+        for g in r.groups:
+            np.testing.assert_allclose(r.groups[g], r_ref.groups[g], rtol=1e-8)
+    law = ControllerLaw(name="LP-SFC", measures=tuple(f"x{i}" for i in range(6)),
+                        Cy=np.eye(6), Ac=np.array([[-150.0]]), Bc=(150.0 * K)[None, :],
+                        Cc=np.array([1.0]), Dc=np.zeros(6))
+    lin = linearise_sea(PLAT, law, 0.02, sea, BASE)
+    assert lin.converged and lin.stable and lin.gain is law
+    # its c is Borgman's coefficient of its own relative-velocity std (within tol)
+    vs = lin.X[:, 1:4:2] @ lin.nodes.phi
+    sig = np.sqrt(np.trapezoid(np.abs(lin.T - vs) ** 2 * lin.S[:, None], lin.omega, axis=0))
+    np.testing.assert_allclose(lm.gaussian_drag(lin.nodes.current, sig)[1], lin.c, rtol=1e-5)
+    nrm = ClosedLoop(PLAT, law, 0.02).hinf_norm(outputs=["floors"], inputs=["eta"], sea=sea,
+                                                base=BASE, points=400)
+    assert nrm.rao_stable is True and nrm.linearisation.startswith("sea jonswap")
+    with pytest.raises(ValueError, match="static gains"):
+        from jacketctl.controllers.seastate import spectral_statistics
+        spectral_statistics(PLAT, lin)
+
+
 def test_bad_inputs_are_one_line_value_errors():
     loop = ClosedLoop(PLAT, K, TAU)
     pred = ClosedLoop(PLAT, PredictorController(K, 0.1, A, B), 0.08)
@@ -187,8 +224,6 @@ def test_bad_inputs_are_one_line_value_errors():
         (lambda: loop.frequency_response([1.0], inputs=[True]), "inputs"),
         (lambda: loop.frequency_response([1.0], inputs=["eta"], sea="jonswap"), "SeaState"),
         (lambda: loop.frequency_response([1.0], inputs=["eta"], base="wave"), "MorisonWave"),
-        (lambda: pred.frequency_response([1.0], inputs=["eta"],
-                                         sea=SeaState("jonswap", 4.0, 9.0)), "static gains"),
         (lambda: pred.spectral(SeaState("jonswap", 4.0, 9.0)), "static gains"),
         (lambda: loop.frequency_response([1.0], sea=SeaState("jonswap", 4.0, 9.0)), "eta"),
         (lambda: loop.hinf_norm(inputs=["f1"], base=BASE), "eta"),

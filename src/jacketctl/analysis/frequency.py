@@ -249,8 +249,9 @@ def state_response(A, B, gain, tau: float, omega, inputs: Inputs) -> np.ndarray:
     Parameters
     ----------
     A : (n, n);  B : (n,)
-    gain : (n,) static gain K (N per unit state), or a callable w (rad/s) -> (n,) complex
-        gain row k(j w) (a predictor, :func:`predictor_gain_row`)
+    gain : (n,) static gain K (N per unit state), a callable w (rad/s) -> (n,) complex
+        gain row k(j w) (a predictor, :func:`predictor_gain_row`), or those rows on
+        ``omega`` as a (M, n) complex array
     tau : delay, s (>= 0; exact, no Pade)
     omega : (M,) frequencies, rad/s (>= 0)
     inputs : constant (n, m) input matrix (the modal forces' D of eq. (4)), a (M, n, m)
@@ -265,9 +266,12 @@ def state_response(A, B, gain, tau: float, omega, inputs: Inputs) -> np.ndarray:
     w = _as_omega(omega)
     Bw = input_columns(inputs, w, n)
     e = np.exp(-1j * w * tau)
-    if callable(gain):
-        rows = np.stack([np.asarray(gain(float(x)), dtype=complex).reshape(n) for x in w]) \
+    if callable(gain) or np.ndim(gain) == 2:
+        rows = np.asarray(gain, dtype=complex) if not callable(gain) else np.stack(
+            [np.asarray(gain(float(x)), dtype=complex).reshape(n) for x in w]) \
             if w.size else np.zeros((0, n), dtype=complex)
+        if rows.shape != (w.size, n):
+            raise ValueError(f"gain: expected ({w.size}, {n}) rows, got {rows.shape}")
         BK = B[None, :, None] * rows[:, None, :]
     else:
         K = np.asarray(gain, dtype=float).reshape(n)

@@ -283,7 +283,7 @@ class ClosedLoop:
         sea : None (default) or a :class:`~jacketctl.model.seas.SeaState`: the linearisation
             point of the wave force for ``eta`` (:meth:`elevation_input`): None the
             small-amplitude limit, a sea state the Borgman fixed point of
-            :meth:`spectral` (static gains only)
+            :meth:`spectral`'s linearisation with this loop's controller
         base : the regular-wave force whose jacket and water ``eta`` loads (None: the
             preset's wave force, else the packaged description scaled to the platform)
 
@@ -386,7 +386,7 @@ class ClosedLoop:
         C, A_eq = A - D C S_v) linearised in the small-amplitude limit (``sea`` None: the drag
         about the current only, c_q = 2 |U|) or at the Borgman fixed point of ``sea`` (a
         :class:`~jacketctl.model.seas.SeaState`;
-        :func:`~jacketctl.controllers.seastate.linearise_sea`, static gains only; its
+        :func:`~jacketctl.controllers.seastate.linearise_sea` with this loop's controller; its
         equivalent loop may be unstable: the RAO's stability is then reported, not raised).
         Raises ``SpectralError`` when the linearisation does not converge."""
         plat = self.platform
@@ -395,11 +395,8 @@ class ClosedLoop:
             return small_amplitude_input(plat, b)
         if not isinstance(sea, SeaState):
             raise ValueError(f"sea: expected a SeaState or None, got {type(sea).__name__}")
-        if self._gain is None:
-            raise ValueError("sea: the sea-state linearisation (Borgman fixed point) is "
-                             "implemented for static gains; use sea=None (small-amplitude "
-                             "RAO) for a controller law or a predictor")
-        lin = linearise_sea(plat, self._gain, self.tau, sea, b, require_stable=False)
+        ctrl = self._gain if self._gain is not None else self.controller
+        lin = linearise_sea(plat, ctrl, self.tau, sea, b, require_stable=False)
         return sea_input(plat, lin)
 
     def hinf_norm(self, outputs=None, inputs=None, points: int | None = None, *, sea=None,

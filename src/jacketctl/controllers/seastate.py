@@ -23,7 +23,12 @@ Two steps:
   S_y(w) = |c^T X(w)|^2 S_eta(w), the standard deviations, significant values, Davenport
   expected maxima and the mean actuator power (:class:`SpectralResult`).
 
-Static gains u = K x only.
+The statistics (and so :func:`spectral_response`, ``jacketctl spectral``,
+:meth:`~jacketctl.controllers.loop.ClosedLoop.spectral`) are for static gains u = K x; the
+fixed point itself (the linearisation point of the RAO at a sea state) also takes a linear
+:class:`~jacketctl.controllers.base.ControllerLaw` (its augmented realisation, the delay on
+the actuator channel) and a :class:`~jacketctl.controllers.predictor.PredictorController`
+(its exact transfer with the nominal prediction model; the plant carries the drag's damping).
 """
 
 from __future__ import annotations
@@ -34,11 +39,18 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.frequency import state_response
+from ..analysis.frequency import (
+    augmented_loop,
+    predictor_gain_row,
+    predictor_loop_stable,
+    state_response,
+)
 from ..analysis.margin import loop_stability
 from ..model import linear_morison as lm
 from ..model.forces import IrregularWave, MorisonWave
 from ..model.seas import SeaState
+from .base import ControllerLaw
+from .predictor import PredictorController
 
 __all__ = [
     "EULER_GAMMA",
@@ -104,7 +116,7 @@ class SeaLinearisation:
     Attributes
     ----------
     sea : the sea state;  base : the regular-wave force whose jacket and water it loads
-    tau : delay, s;  gain : (n,) K
+    tau : delay, s;  gain : (n,) K, or the controller law / predictor
     nodes : :class:`~jacketctl.model.linear_morison.MorisonNodes`
     c : (Q,) node drag coefficients 2 E|v_r|, m/s;  sigma : (Q,) std of v_r, m/s
     mean_drag : (Q,) E[|v_r| v_r], (m/s)^2
@@ -119,7 +131,7 @@ class SeaLinearisation:
     sea: SeaState
     base: MorisonWave
     tau: float
-    gain: np.ndarray
+    gain: Any
     nodes: lm.MorisonNodes
     c: np.ndarray
     sigma: np.ndarray
@@ -146,6 +158,51 @@ def _validate(tau, max_iter, relax) -> None:
         raise ValueError(f"relax: must be in (0, 1], got {relax!r}")
 
 
+def _loop_of(controller, A, B, tau: float, w: np.ndarray):
+    """(the controller as stored, respond(A_eq, Bw) -> the plant's state (M, n, m) per unit
+    input Bw (M, n, m), stable(A_eq) -> exact stability) of the loop kinds."""
+    n = A.shape[0]
+    if isinstance(controller, ControllerLaw):
+        c = controller
+        if not c.is_linear:
+            raise ValueError(f"{c.name}: a switching/nonlinear law has no linearised sea "
+                             "response (use law.linearised())")
+        if c.n_plant != n:
+            raise ValueError(f"controller {c.name}: measures a {c.n_plant}-state plant, the "
+                             f"platform has {n} states")
+
+        def aug(A_eq):
+            return augmented_loop(A_eq, B, np.zeros((n, 1)), c.Cy, c.Ac, c.Bc, c.Cc, c.Dc)
+
+        def respond(A_eq, Bw):
+            Aa, Ba, _, Ka = aug(A_eq)
+            pad = np.zeros((Bw.shape[0], Aa.shape[0] - n, Bw.shape[2]), dtype=complex)
+            return state_response(Aa, Ba, Ka, tau, w, np.concatenate([Bw, pad], axis=1))[:, :n]
+
+        def stable(A_eq):
+            Aa, Ba, _, Ka = aug(A_eq)
+            return bool(loop_stability(Aa, Ba, Ka, tau, root=False).stable)
+
+        return c, respond, stable
+    if isinstance(controller, PredictorController):
+        p = controller
+        if p.gain.size != n:
+            raise ValueError(f"controller {p.name}: a {p.gain.size}-state model, the platform "
+                             f"has {n} states")
+        # the prediction model is the nominal (A, B): its gain rows do not change with A_eq
+        row = predictor_gain_row(A, B, p.gain, p.h)
+        rows = np.stack([row(float(x)) for x in w]) if w.size else np.zeros((0, n), complex)
+        return (p, lambda A_eq, Bw: state_response(A_eq, B, rows, tau, w, Bw),
+                lambda A_eq: bool(predictor_loop_stable(A_eq, B, p.gain, p.h, tau,
+                                                        model=(A, B))))
+    K = np.array(controller, dtype=float).reshape(-1)  # a copy: frozen below
+    if K.shape != (n,):
+        raise ValueError(f"gain: expected {n} entries, got {K.size}")
+    K.setflags(write=False)
+    return (K, lambda A_eq, Bw: state_response(A_eq, B, K, tau, w, Bw),
+            lambda A_eq: bool(loop_stability(A_eq, B, K, tau, root=False).stable))
+
+
 def linearise_sea(platform, K, tau: float, sea: SeaState, base: MorisonWave | None = None,
                   *, tol: float = 1e-6, max_iter: int = 100, relax: float = 1.0,
                   require_stable: bool = True) -> SeaLinearisation:
@@ -162,7 +219,10 @@ def linearise_sea(platform, K, tau: float, sea: SeaState, base: MorisonWave | No
     Parameters
     ----------
     platform : :class:`jacketctl.model.platform.Platform` (N modes)
-    K : (2 N + 2,) static gain, u = K x (N per unit state);  tau : delay, s (>= 0)
+    K : (2 N + 2,) static gain, u = K x (N per unit state), or a linear
+        :class:`~jacketctl.controllers.base.ControllerLaw` or a
+        :class:`~jacketctl.controllers.predictor.PredictorController` (module docstring)
+    tau : delay, s (>= 0)
     sea : :class:`jacketctl.model.seas.SeaState` (the continuous spectrum is integrated)
     base : the regular-wave force whose jacket and water the sea loads (None: the packaged
         description scaled to the platform)
@@ -180,11 +240,9 @@ def linearise_sea(platform, K, tau: float, sea: SeaState, base: MorisonWave | No
     force.validate(platform.n_modes)
     wave = base.wave
     A, B, D = platform.matrices()
-    K = np.array(K, dtype=float).reshape(-1)  # a copy: frozen below
-    n, N = A.shape[0], platform.n_modes
-    if K.shape != (n,):
-        raise ValueError(f"gain: expected {n} entries, got {K.size}")
+    N = platform.n_modes
     w = frequency_grid(sea, platform.w, platform.xi)
+    K, respond, is_stable = _loop_of(K, A, B, tau, w)
     S = sea.density(w)
     k = lm.dispersion_k_array(w, wave.depth, wave.g)
     nodes = lm.morison_nodes(wave, base.jacket, k_max=float(np.max(k)))
@@ -196,7 +254,7 @@ def linearise_sea(platform, K, tau: float, sea: SeaState, base: MorisonWave | No
         Cmat = lm.equivalent_damping(nodes, c)
         A_eq = A - D @ Cmat @ Sv
         G = lm.wave_force_transfer(nodes, w, c, T)  # (M, N)
-        X = state_response(A_eq, B, K, tau, w, (D[None] @ G[:, :, None]))[:, :, 0]
+        X = respond(A_eq, D[None] @ G[:, :, None])[:, :, 0]
         vs = X[:, 1 : 2 * N : 2] @ nodes.phi  # structure velocity at the nodes, (M, Q)
         sig = np.sqrt(_trapz(np.abs(T - vs) ** 2 * S[:, None], w))
         return Cmat, A_eq, G, X, sig
@@ -216,14 +274,13 @@ def linearise_sea(platform, K, tau: float, sea: SeaState, base: MorisonWave | No
             converged = True
             break
     Cmat, A_eq, G, X, sig = solve(c)
-    stable = bool(loop_stability(A_eq, B, K, tau, root=False).stable)
+    stable = is_stable(A_eq)
     if require_stable and not stable:
         raise SpectralError(f"the equivalent linear loop (Borgman damping) is unstable at "
                             f"tau = {tau:g} s: no stationary response")
     if not converged:
         raise SpectralError(f"the stochastic linearisation did not converge in {max_iter} "
                             f"iterations (last relative change {change:.3g})")
-    K.setflags(write=False)
     return SeaLinearisation(
         sea=sea, base=base, tau=float(tau), gain=K, nodes=nodes, c=c, sigma=sig,
         mean_drag=lm.gaussian_drag(m, sig)[0], damping=Cmat, A_eq=A_eq, omega=w, S=S, T=T,
@@ -288,6 +345,8 @@ def spectral_statistics(platform, lin: SeaLinearisation, *,
     Davenport's expected maximum over ``duration`` s, the mean power from the cross-spectrum)."""
     if not (math.isfinite(duration) and duration > 0.0):
         raise ValueError(f"duration: must be > 0 s, got {duration!r}")
+    if not isinstance(lin.gain, np.ndarray):
+        raise ValueError("spectral statistics: implemented for static gains u = K x")
     A, B, D = platform.matrices()
     K, tau, w, S, Xw = lin.gain, lin.tau, lin.omega, lin.S, lin.X
     jac = lin.base.jacket
@@ -348,6 +407,8 @@ def spectral_response(platform, K, tau: float, sea: SeaState, base: MorisonWave 
     _validate(tau, max_iter, relax)
     if not (math.isfinite(duration) and duration > 0.0):
         raise ValueError(f"duration: must be > 0 s, got {duration!r}")
+    if isinstance(K, (ControllerLaw, PredictorController)):
+        raise ValueError("spectral: implemented for static gains u = K x")
     lin = linearise_sea(platform, K, tau, sea, base, tol=tol, max_iter=max_iter, relax=relax)
     return spectral_statistics(platform, lin, duration=duration)
 
