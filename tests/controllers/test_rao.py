@@ -234,3 +234,6 @@ def test_bad_inputs_are_one_line_value_errors():
     # old forms keep working: 1-based integers
     r = loop.frequency_response([1.0], inputs=[2])
     assert r.input_names == ("f2",) and r.linearisation is None
+    assert loop.frequency_response([1.0], inputs=["2", "eta"]).input_names == ("f2", "eta")
+    with pytest.raises(ValueError, match="inputs"):
+        loop.frequency_response([1.0], inputs=1.5)

@@ -340,8 +340,13 @@ class ClosedLoop:
     def _inputs_of(inputs, n_forces: int) -> tuple[list[int], bool]:
         if inputs is None:
             return list(range(1, n_forces + 1)), False
-        if isinstance(inputs, (str, int)):
+        if isinstance(inputs, (str, int, np.integer)):
             inputs = [inputs]
+        try:
+            inputs = list(inputs)
+        except TypeError:
+            raise ValueError(f"inputs: expected a list of force components and/or 'eta', "
+                             f"got {inputs!r}") from None
         forces: list[int] = []
         eta = False
         bad = f"inputs: distinct 1-based force components 1..{n_forces} (or f1..f{n_forces}) " \
@@ -354,9 +359,10 @@ class ClosedLoop:
                         raise ValueError(bad)
                     eta = True
                     continue
-                if not (txt.startswith("f") and txt[1:].isdigit()):
+                digits = txt[1:] if txt.startswith("f") else txt  # "f2" or "2"
+                if not digits.isdigit():
                     raise ValueError(bad)
-                j = int(txt[1:])
+                j = int(digits)
             elif isinstance(item, (int, np.integer)) and not isinstance(item, bool):
                 j = int(item)
             else:
