@@ -108,3 +108,34 @@ def test_velocity_selector():
     S = lm.velocity_selector(3)
     x = np.arange(8.0)
     np.testing.assert_array_equal(S @ x, [1.0, 3.0, 5.0])
+
+
+def test_member_jackets_linearise_over_their_own_nodes():
+    # the spectral method reads the jacket's members (Jacket.nodes): explicit members equal
+    # to the legacy legs give the same analysis bit for bit; marine growth on one member
+    # raises the response (more drag width and inertia area)
+    import dataclasses
+
+    from jacketctl.io.gains import parse_gain
+    from jacketctl.model.forces import MorisonWave
+    from jacketctl.model.presets import get_preset
+    from jacketctl.model.seas import SeaState
+    from jacketctl.model.waves import Member
+    from jacketctl.studies.spectral import spectral_analysis
+
+    pre = get_preset("paper")
+    plat = pre.platform
+    base = pre.wave_force(plat)
+    jac = base.jacket
+    K = parse_gain("paper-sfc", plat.n_states)
+    sea = SeaState("jonswap", 4.0, 9.0)
+    ref = spectral_analysis(plat, K, 0.02, sea, base)
+    xs = sorted(set(jac.leg_x))
+    members = [Member(x=x, diameter=jac.diameter, cd=jac.cd, cm=jac.cm,
+                      count=jac.leg_x.count(x)) for x in xs]
+    explicit = MorisonWave(base.wave, jac.with_members(members))
+    same = spectral_analysis(plat, K, 0.02, sea, explicit)
+    assert same.std == ref.std and same.expected_max == ref.expected_max
+    grown = [dataclasses.replace(members[0], marine_growth=0.1), *members[1:]]
+    more = spectral_analysis(plat, K, 0.02, sea, MorisonWave(base.wave, jac.with_members(grown)))
+    assert more.std["control"] > 1.001 * ref.std["control"]

@@ -111,25 +111,15 @@ def morison_nodes(wave, jacket, k_max: float | None = None) -> MorisonNodes:
     k_max : the shortest wave component's wave number, 1/m; sets the Gauss node count when
         the jacket's ``quadrature_points`` is ``"auto"`` (ignored otherwise)
 
-    Today's jacket has one diameter, Cd and Cm for all its vertical legs: every node gets
-    the same kappa and inertia, the legs at one position X form one group (their count
-    multiplies the Gauss weight), groups in the order of ``jacket.leg_x``. This function is
-    the only place that reads the jacket's diameter, cd, cm and leg_x.
+    The nodes are the jacket's own (:meth:`jacketctl.model.waves.Jacket.nodes`: Gauss
+    points on every vertical member's wetted part, the member count in the weight), each
+    with its member's hydrodynamic diameter (marine growth included), Cd and Cm.
     """
-    s, wq = jacket.quadrature(wave.depth, k_max)
-    groups: dict[float, int] = {}
-    for xl in jacket.leg_x:
-        groups[xl] = groups.get(xl, 0) + 1
-    X = np.array(list(groups), dtype=float)
-    counts = np.array([groups[x] for x in groups], dtype=float)
-    nq = s.size
-    q = X.size * nq
-    phi = jacket.mode_shapes(s)  # (N, nq)
-    kappa = 0.5 * wave.rho * jacket.cd * jacket.diameter
-    inertia = wave.rho * jacket.cm * 0.25 * math.pi * jacket.diameter**2
+    nodes = jacket.nodes(wave.depth, k_max)
     return MorisonNodes(
-        s=np.tile(s, X.size), x=np.repeat(X, nq), weight=(counts[:, None] * wq[None, :]).ravel(),
-        kappa=np.full(q, kappa), inertia=np.full(q, inertia), phi=np.tile(phi, (1, X.size)),
+        s=nodes.s.copy(), x=nodes.x.copy(), weight=nodes.weight.copy(),
+        kappa=nodes.drag(wave.rho), inertia=nodes.inertia(wave.rho),
+        phi=jacket.mode_shapes(nodes.s),
         depth=float(wave.depth), g=float(wave.g), current=float(wave.current))
 
 
