@@ -17,7 +17,15 @@ def test_spectral_json_keys(capsys):
                 "expected_max"):
         assert key in d
     assert d["converged"] is True and d["sea"]["hs_m"] == 4.0 and d["sea"]["tp_s"] == 9.0
-    assert len(d["std"]["floors"]) == 3 and d["std"]["control"] > 0.0
+    # the platform's floors (the paper preset's one output, the TMD level), as simulate
+    assert d["floor_names"] == ["tmd"] and d["floor_source"] == "platform"
+    assert len(d["std"]["floors"]) == 1 and d["std"]["control"] > 0.0
+    dj = run_json(capsys, "spectral", "--gain", "paper-sfc", "--tau", "0.03", "--sea", SEA,
+                  "--floors", "jacket")
+    assert dj["floor_names"] == ["floor1", "floor2", "floor3"] and dj["floor_source"] == "jacket"
+    # floor 3 of the description is the TMD level: the same output
+    assert dj["std"]["floors"][2] == pytest.approx(d["std"]["floors"][0], rel=1e-12)
+    assert dj["std"]["control"] == d["std"]["control"]
     assert d["significant"]["floors_sig_pp"][0] == pytest.approx(4 * d["std"]["floors"][0])
     # a longer storm has a larger expected maximum
     d6 = run_json(capsys, "spectral", "--gain", "paper-sfc", "--tau", "0.03", "--sea", SEA,

@@ -90,8 +90,7 @@ def test_static_offset_of_the_current_against_the_time_domain():
     r = spectral_analysis(PLAT, K, TAU, sea, base)
     A, B, D = PLAT.matrices()
     run = simulate(A, B, D, K, TAU, duration=150.0, force=IrregularWave(sea, base))
-    Cf = np.zeros((3, 6))
-    Cf[:, 0:4:2] = base.jacket.floor_matrix()
+    Cf = PLAT.output_matrix()  # the platform's floors: what simulate measures
     y = run.x[run.t > 100.0] @ Cf[0]
     assert r.mean["floors"][0] == pytest.approx(float(y.mean()), rel=0.02)
     assert abs(r.mean["floors"][0]) > 10.0 * r.std["floors"][0]
@@ -108,8 +107,7 @@ def test_monte_carlo_of_the_nonlinear_time_domain():
     sea = SeaState("jonswap", 4.0, 9.0)
     r = spectral_analysis(PLAT, K, TAU, sea, BASE)
     A, B, D = PLAT.matrices()
-    Cf = np.zeros((3, 6))
-    Cf[:, 0:4:2] = BASE.jacket.floor_matrix()
+    Cf = PLAT.output_matrix()
     sy, su, pw = [], [], []
     for seed in range(3):
         s = SeaState("jonswap", 4.0, 9.0, seed=seed).resolving([1.818], [0.02], 300.0)

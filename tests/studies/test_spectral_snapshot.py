@@ -67,7 +67,8 @@ def test_spectral_numbers_unchanged(case):
 
 def _check(case):
     base, sea, tau = CASES[case["label"]]
-    r = spectral_analysis(PLAT, K, tau, sea, base())
+    # recorded with the jacket description's floors (the default then)
+    r = spectral_analysis(PLAT, K, tau, sea, base(), floors="jacket")
     d = r.to_dict()
     assert d["iterations"] == case["iterations"] and d["converged"] is case["converged"]
     for key in ("mean", "std", "significant", "expected_max", "zero_crossing_hz"):

@@ -5,7 +5,6 @@ backends, resumption and the CLI."""
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import re
@@ -18,7 +17,6 @@ import pytest
 from jacketctl.io.gains import parse_gain
 from jacketctl.model.presets import get_preset
 from jacketctl.model.seas import SeaState
-from jacketctl.model.waves import Floor
 from jacketctl.studies.spectral import spectral_analysis
 from jacketctl.studies.sweep import (
     SweepConfigError,
@@ -28,7 +26,6 @@ from jacketctl.studies.sweep import (
     run_settings,
     run_sweep,
 )
-from jacketctl.studies.sweep.worker import floor_statistics, floor_weights
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -157,21 +154,21 @@ def test_rows_equal_spectral_analysis(tmp_path):
                     figures=False)
     assert (res.n_cases, res.n_failed) == (4, 0)
     plat = get_preset("paper-calibrated").platform
-    P = plat.output_matrix()[:, 0:4:2]
     for r in res.rows:
         d, base = _direct("paper-calibrated", r["controller"], r["tau_s"], 6.0, 9.0,
                           duration=3600.0)
-        # the floors: the platform's (calibrated mode-1 values), from the jacket's floors
-        # (floor_statistics is checked against a direct analysis in the test below)
-        F = base.jacket.floor_matrix()
-        mean, std, nu, emax, a_std, _, a_emax = floor_statistics(d, F, P, floor_weights(F, P))
+        # the floors: the platform's (calibrated mode-1 values), spectral_analysis's default
+        jac = spectral_analysis(plat, np.asarray([r[f"gain_{i + 1}"] for i in range(6)]),
+                                r["tau_s"], SeaState("jonswap", 6.0, 9.0), base,
+                                duration=3600.0, floors="jacket")
         for j in range(3):
             f = f"floor{j + 1}"
             assert (r[f"{f}_std_m"], r[f"{f}_mean_m"], r[f"{f}_expected_max_m"],
                     r[f"{f}_zero_crossing_hz"], r[f"{f}_accel_rms_m_s2"],
-                    r[f"{f}_accel_expected_max_m_s2"]) == (std[j], mean[j], emax[j], nu[j],
-                                                           a_std[j], a_emax[j])
-            assert r[f"{f}_std_m"] < 0.5 * d.std["floors"][j]  # not the jacket's floor
+                    r[f"{f}_accel_expected_max_m_s2"]) == (
+                d.std["floors"][j], d.mean["floors"][j], d.expected_max["floors"][j],
+                d.zero_crossing_hz["floors"][j], d.std["accel"][j], d.expected_max["accel"][j])
+            assert r[f"{f}_std_m"] < 0.5 * jac.std["floors"][j]  # not the jacket's floor
         assert r["method"] == "spectral" and r["spectral_status"] == "converged"
         assert r["spectral_reason"] is None and r["error"] is None
         assert (r["iterations"], r["converged"]) == (d.iterations, True)
@@ -205,13 +202,12 @@ def test_rows_equal_spectral_analysis(tmp_path):
 
 
 def test_floors_are_the_platforms(tmp_path):
-    """Floor columns follow the platform's output map (what a simulated case measures),
-    not spectral_analysis's jacket floors: the paper preset's one floor is the TMD level
-    (phi), the jacket description's floor 3."""
+    """Floor columns follow the platform's output map (what a simulated case measures):
+    the paper preset's one floor is the TMD level (phi), the jacket description's floor 3."""
     res = run_sweep(_cfg(preset="paper", grid={"tau_s": [0.02]}), tmp_path / "o", n_jobs=1,
                     figures=False)
     for r in res.rows:
-        d, base = _direct("paper", r["controller"], 0.02, 6.0, 9.0)
+        d, base = _direct("paper", r["controller"], 0.02, 6.0, 9.0, floors="jacket")
         assert base.jacket.floors[2].elevation == base.jacket.tmd_elevation
         assert "floor1_std_m" not in r
         for key, col in (("std", "tmd_std_m"), ("expected_max", "tmd_expected_max_m"),
@@ -247,45 +243,27 @@ def test_floors_equal_to_the_jacket_description_are_taken_as_they_are(tmp_path):
 
 
 @pytest.mark.parametrize("preset", ["paper-calibrated", P4], ids=["2-mode", "4-mode"])
-def test_floor_statistics_at_other_floors_match_a_direct_analysis(preset):
-    """floor_weights / floor_statistics against an independent oracle: spectral_analysis
-    with the jacket's floors moved to other heights (floors measure, they carry no load)
-    reports those floors itself. 4 modes: the 2 floors of the description are too few
-    (10 products), the probe floors are used as the sweep does."""
-    from jacketctl.model.forces import MorisonWave
-    from jacketctl.studies.sweep.worker import probe_base
-
+def test_floors_option_reports_any_floor_rows(preset):
+    """spectral_analysis's ``floors``: the platform's by default; ``"jacket"`` the
+    description's, equal to the same rows given explicitly; floors measure, they carry no
+    load, so the loads (control force) are the same whatever the floors."""
     p = get_preset(preset)
     plat = p.platform
     base = p.wave_force(plat)
     K = np.zeros(plat.n_states)
     sea = SeaState("jonswap", 6.0, 9.0)
-    heights = (40.0, 63.0, 77.5)
-    moved = MorisonWave(base.wave, dataclasses.replace(
-        base.jacket, floors=tuple(Floor(f"m{i}", z) for i, z in enumerate(heights))),
-        source=base.source)
-    truth = spectral_analysis(plat, K, 0.02, sea, moved, duration=7200.0)
-    P = moved.jacket.floor_matrix()
-    src = base
-    F = src.jacket.floor_matrix()
-    w = floor_weights(F, P)
-    if plat.n_modes > 2:
-        assert w is None  # too few jacket floors
-        src = probe_base(base, plat.n_modes)
-        F = src.jacket.floor_matrix()
-        w = floor_weights(F, P)
-    assert w is not None
-    res = spectral_analysis(plat, K, 0.02, sea, src, duration=7200.0)
-    mean, std, nu, emax, a_std, a_nu, a_emax = floor_statistics(res, F, P, w)
-    np.testing.assert_allclose(std, truth.std["floors"], rtol=1e-7)
-    np.testing.assert_allclose(mean, truth.mean["floors"], rtol=1e-7, atol=1e-15)
-    np.testing.assert_allclose(nu, truth.zero_crossing_hz["floors"], rtol=1e-7)
-    np.testing.assert_allclose(emax, truth.expected_max["floors"], rtol=1e-7)
-    np.testing.assert_allclose(a_std, truth.std["accel"], rtol=1e-7)
-    np.testing.assert_allclose(a_nu, truth.zero_crossing_hz["accel"], rtol=1e-7)
-    np.testing.assert_allclose(a_emax, truth.expected_max["accel"], rtol=1e-7)
-    # and the same numbers with the loads of the probe base (only outputs were added)
-    assert res.std["control"] == pytest.approx(truth.std["control"], rel=1e-12)
+    default = spectral_analysis(plat, K, 0.02, sea, base)
+    assert default.floor_names == plat.floor_names
+    explicit = spectral_analysis(plat, K, 0.02, sea, base,
+                                 floors=(plat.floors, plat.floor_names))
+    assert explicit.std == default.std
+    jac = spectral_analysis(plat, K, 0.02, sea, base, floors="jacket")
+    rows = base.jacket.floor_matrix()
+    same = spectral_analysis(plat, K, 0.02, sea, base, floors=(rows, ("a", "b", "c")[:len(rows)]))
+    assert jac.std["floors"] == same.std["floors"] and jac.std["control"] == default.std["control"]
+    assert jac.floor_names == base.jacket.floor_names
+    with pytest.raises(ValueError, match="floors"):
+        spectral_analysis(plat, K, 0.02, sea, base, floors=(rows[:, :1], ("x",) * len(rows)))
 
 
 def test_four_mode_platform_sweep(tmp_path):
@@ -293,7 +271,7 @@ def test_four_mode_platform_sweep(tmp_path):
         "controller": ["passive"], "tau_s": [0.0]}), tmp_path / "o", n_jobs=1, figures=False)
     (r,) = res.rows
     assert r["error"] is None and r["spectral_status"] == "converged"
-    d, base = _direct(P4, "passive", 0.0, 6.0, 9.0)
+    d, base = _direct(P4, "passive", 0.0, 6.0, 9.0, floors="jacket")
     # its deck is the description's deck (the TMD level): the same number either way
     assert base.jacket.floor_names[1] == "deck"
     assert r["deck_std_m"] == pytest.approx(d.std["floors"][1], rel=1e-9)

@@ -34,6 +34,9 @@ def add_parser(sub: Any) -> None:
                    help="storm duration for the expected maxima, hours (default 3)")
     p.add_argument("--max-iter", type=int, default=100, metavar="N",
                    help="most fixed-point iterations of the linearisation (default 100)")
+    p.add_argument("--floors", choices=("platform", "jacket"), default="platform",
+                   help="floors reported: the platform's (default; what simulate measures) "
+                        "or the jacket description's")
 
 
 def cmd_spectral(args) -> dict[str, Any]:
@@ -67,10 +70,11 @@ def cmd_spectral(args) -> dict[str, Any]:
         msgs = [*msgs, msg]
     try:
         res = spectral_analysis(plat, K, tau, force.sea, base, duration=hours * 3600.0,
-                                max_iter=args.max_iter)
+                                max_iter=args.max_iter, floors=args.floors)
     except SpectralError as e:
         raise ComputationError(str(e)) from None
     payload = res.to_dict()
+    payload["floor_source"] = args.floors
     payload["sea"]["spec"] = f"sea:{text}"
     payload["sea"]["current_m_s"] = base.wave.current
     payload["gain"] = K

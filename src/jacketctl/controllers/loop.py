@@ -458,7 +458,7 @@ class ClosedLoop:
 
     # ------------------------------------------------------------------ spectral
     def spectral(self, sea, *, duration: float = 3 * 3600.0, base=None, tol: float = 1e-6,
-                 max_iter: int = 100, relax: float = 1.0):
+                 max_iter: int = 100, relax: float = 1.0, floors=None):
         """Spectral (stochastically linearised) response to the irregular sea ``sea``
         (a :class:`~jacketctl.model.seas.SeaState`): exactly
         :func:`jacketctl.studies.spectral.spectral_analysis` of the platform, gain and delay
@@ -467,7 +467,9 @@ class ClosedLoop:
 
         ``duration`` storm length of the expected maxima, s; ``base`` the regular-wave force
         whose jacket and water the sea loads (None: the preset's wave force, else the
-        packaged description); ``tol``, ``max_iter``, ``relax`` the fixed point's. Static
+        packaged description); ``tol``, ``max_iter``, ``relax`` the fixed point's; ``floors``
+        the floors reported (default the platform's; ``"jacket"`` the jacket
+        description's, :func:`~jacketctl.controllers.seastate.floor_rows`). Static
         gains only (ValueError otherwise); ``SpectralError`` when the linearisation does not
         converge or the equivalent loop is unstable at ``tau``.
         """
@@ -478,7 +480,7 @@ class ClosedLoop:
             raise ValueError(f"sea: expected a SeaState, got {type(sea).__name__}")
         return spectral_response(self.platform, self._gain, self.tau, sea,
                                  self._wave_base(base), duration=duration, tol=tol,
-                                 max_iter=max_iter, relax=relax)
+                                 max_iter=max_iter, relax=relax, floors=floors)
 
     # ------------------------------------------------------------------ simulation
     def force(self, force: Any = None) -> ForceModel:

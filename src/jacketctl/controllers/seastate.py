@@ -290,7 +290,7 @@ def linearise_sea(platform, K, tau: float, sea: SeaState, base: MorisonWave | No
 @dataclass(frozen=True)
 class SpectralResult:
     """What :func:`jacketctl.studies.spectral.spectral_analysis` computes (SI units; floors
-    per the jacket's floors).
+    as :func:`floor_rows` chose them, by default the platform's).
 
     Attributes
     ----------
@@ -337,28 +337,58 @@ class SpectralResult:
         }
 
 
+def floor_rows(platform, base: MorisonWave | None, floors: Any = None
+               ) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The floors a spectral analysis reports: (rows (n_f, N) of mode-shape values, y_j =
+    rows[j] @ z in m, and their names).
+
+    ``floors``: None or ``"platform"`` (the platform's floors, the outputs ``simulate``,
+    ``freq`` and the sweeps measure: :meth:`~jacketctl.model.platform.Platform.output_matrix`),
+    ``"jacket"`` (the wave force's jacket description's floors), or ``(rows, names)``.
+    """
+    if floors is None or floors == "platform":
+        return (np.atleast_2d(np.asarray(platform.floors, dtype=float)),
+                tuple(platform.floor_names))
+    if isinstance(floors, str) and floors == "jacket":
+        if base is None:
+            raise ValueError("floors='jacket': needs the wave force's jacket description")
+        return base.jacket.floor_matrix(), tuple(base.jacket.floor_names)
+    try:
+        rows, names = floors
+        rows = np.atleast_2d(np.asarray(rows, dtype=float))
+        names = tuple(str(x) for x in names)
+    except (TypeError, ValueError):
+        raise ValueError("floors: expected None, 'platform', 'jacket' or (rows, names)") \
+            from None
+    if rows.ndim != 2 or rows.shape[1] != platform.n_modes or len(names) != rows.shape[0]:
+        raise ValueError(f"floors: expected rows (n_f, {platform.n_modes}) and n_f names, got "
+                         f"{rows.shape} and {len(names)}")
+    return rows, names
+
+
 def spectral_statistics(platform, lin: SeaLinearisation, *,
-                        duration: float = 3 * 3600.0) -> SpectralResult:
+                        duration: float = 3 * 3600.0, floors: Any = None) -> SpectralResult:
     """The response statistics of a converged, stable :class:`SeaLinearisation`
     (:mod:`jacketctl.studies.spectral`: means from the static offset
     0 = (A + B K) x0 + D f0, S_y = |c^T X|^2 S_eta, std sqrt(m0), significant 4 std,
-    Davenport's expected maximum over ``duration`` s, the mean power from the cross-spectrum)."""
+    Davenport's expected maximum over ``duration`` s, the mean power from the cross-spectrum).
+    ``floors`` as :func:`floor_rows` (default: the platform's floors)."""
     if not (math.isfinite(duration) and duration > 0.0):
         raise ValueError(f"duration: must be > 0 s, got {duration!r}")
     if not isinstance(lin.gain, np.ndarray):
         raise ValueError("spectral statistics: implemented for static gains u = K x")
     A, B, D = platform.matrices()
     K, tau, w, S, Xw = lin.gain, lin.tau, lin.omega, lin.S, lin.X
-    jac = lin.base.jacket
+    rows, floor_names = floor_rows(platform, lin.base, floors)
     n, N = A.shape[0], platform.n_modes
     # static offset: 0 = (A + B K) x0 + D f0 (the damping acts on zero mean velocities)
     f0 = lm.mean_drag_force(lin.nodes, lin.mean_drag)
     x0 = -np.linalg.solve(A + np.outer(B, K), D @ f0)
 
-    Cf = np.zeros((len(jac.floors), n))
-    Cf[:, 0 : 2 * N : 2] = jac.floor_matrix()
+    Cf = np.zeros((rows.shape[0], n))
+    Cf[:, 0 : 2 * N : 2] = rows
     Cvel = np.zeros_like(Cf)
-    Cvel[:, 1 : 2 * N : 2] = jac.floor_matrix()
+    Cvel[:, 1 : 2 * N : 2] = rows
     e = np.exp(-1j * w * tau)
     resp = {
         "floors": Xw @ Cf.T,
@@ -366,7 +396,7 @@ def spectral_statistics(platform, lin: SeaLinearisation, *,
         "control": (e * (Xw @ K))[:, None],
         "stroke": (Xw @ platform.stroke_vector())[:, None],
     }
-    means = {"floors": Cf @ x0, "accel": np.zeros(len(jac.floors)),
+    means = {"floors": Cf @ x0, "accel": np.zeros(rows.shape[0]),
              "control": np.array([K @ x0]), "stroke": np.array([platform.stroke_vector() @ x0])}
     vrel = Xw @ platform.stroke_velocity_vector()
     power = float(_trapz(np.real(resp["control"][:, 0] * np.conj(vrel)) * S, w))
@@ -396,12 +426,13 @@ def spectral_statistics(platform, lin: SeaLinearisation, *,
                           mean=out["mean"], std=out["std"], significant=out["significant"],
                           expected_max=out["expected_max"], zero_crossing_hz=out["nu"],
                           power_mean_w=power, damping=lin.damping, omega=w, spectra=spectra,
-                          floor_names=jac.floor_names)
+                          floor_names=floor_names)
 
 
 def spectral_response(platform, K, tau: float, sea: SeaState, base: MorisonWave | None = None,
                       *, duration: float = 3 * 3600.0, tol: float = 1e-6,
-                      max_iter: int = 100, relax: float = 1.0) -> SpectralResult:
+                      max_iter: int = 100, relax: float = 1.0,
+                      floors: Any = None) -> SpectralResult:
     """:func:`linearise_sea` then :func:`spectral_statistics` (the arguments of
     :func:`jacketctl.studies.spectral.spectral_analysis`)."""
     _validate(tau, max_iter, relax)
@@ -410,7 +441,7 @@ def spectral_response(platform, K, tau: float, sea: SeaState, base: MorisonWave 
     if isinstance(K, (ControllerLaw, PredictorController)):
         raise ValueError("spectral: implemented for static gains u = K x")
     lin = linearise_sea(platform, K, tau, sea, base, tol=tol, max_iter=max_iter, relax=relax)
-    return spectral_statistics(platform, lin, duration=duration)
+    return spectral_statistics(platform, lin, duration=duration, floors=floors)
 
 
 # --------------------------------------------------------------------------- the RAO input

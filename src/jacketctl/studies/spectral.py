@@ -37,8 +37,8 @@ says why it lives there).
 
 Outputs and statistics
 ----------------------
-floors (the jacket description's floors, m), absolute floor accelerations (jw times the
-floor velocity; the platform's coordinates are measured from the fixed seabed, m/s^2), the
+floors (by default the platform's floors, as ``simulate`` measures them, m), absolute
+floor accelerations (jw times the floor velocity; the platform's coordinates are measured from the fixed seabed, m/s^2), the
 applied control force u(t - tau) (N), the TMD stroke (m) and the mean actuator power
 E[u(t - tau) (zT' - xd')] (W) from the force-velocity cross-spectrum. For each: the mean
 (the static offset), the standard deviation sqrt(m0), m_k = int w^k S_y dw, the
@@ -67,6 +67,8 @@ higher harmonics (docs/spectral.md).
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 
@@ -110,7 +112,8 @@ def closed_loop_frf(A, B, K, tau: float, D, w) -> np.ndarray:
 
 def spectral_analysis(platform, K, tau: float, sea: SeaState, base: MorisonWave | None = None,
                       *, duration: float = 3 * 3600.0, tol: float = 1e-6,
-                      max_iter: int = 100, relax: float = 1.0) -> SpectralResult:
+                      max_iter: int = 100, relax: float = 1.0,
+                      floors: Any = None) -> SpectralResult:
     """Stochastically linearised response of the delayed closed loop to an irregular sea.
 
     Parameters
@@ -125,6 +128,9 @@ def spectral_analysis(platform, K, tau: float, sea: SeaState, base: MorisonWave 
     duration : storm duration T for the expected maxima, s
     tol : relative change of the drag coefficients c_q that ends the iteration
     max_iter : most fixed-point iterations;  relax : under-relaxation in (0, 1]
+    floors : the floors reported (``floors``, ``accel``): None or ``"platform"`` (the
+        platform's, as ``simulate`` measures them), ``"jacket"`` (the jacket description's)
+        or ``(rows (n_f, N), names)`` (:func:`jacketctl.controllers.seastate.floor_rows`)
 
     Returns a :class:`SpectralResult`. The computation is
     :func:`jacketctl.controllers.seastate.spectral_response` (the fixed point
@@ -135,4 +141,4 @@ def spectral_analysis(platform, K, tau: float, sea: SeaState, base: MorisonWave 
     iteration does not converge; ``ValueError`` for bad input.
     """
     return spectral_response(platform, K, tau, sea, base, duration=duration, tol=tol,
-                             max_iter=max_iter, relax=relax)
+                             max_iter=max_iter, relax=relax, floors=floors)

@@ -6,23 +6,21 @@ sea-state analysis and the exact delay margin); every failure becomes the result
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from typing import Any
 
 import numpy as np
 
-from ...model.forces import IrregularWave, MorisonWave, NoForce
+from ...model.forces import IrregularWave, NoForce
 from ...model.platform import Platform
 from ...model.presets import get_preset
 from ...model.seas import SeaState, response_statistics
-from ...model.waves import G_STANDARD, Floor
+from ...model.waves import G_STANDARD
 from ...synthesis.certificates import check_ddsfc, check_sfc
 from .cases import perturbed_platform
 
-__all__ = ["run_design", "stability", "run_batch", "floor_weights", "floor_statistics",
-           "probe_base", "SPECTRAL_STATUS"]
+__all__ = ["run_design", "stability", "run_batch", "SPECTRAL_STATUS"]
 
 #: ``spectral_status`` of a spectral case: converged, or why it has no stationary response.
 SPECTRAL_STATUS = ("converged", "unstable", "not_converged", "diverged", "failed")
@@ -200,76 +198,6 @@ def _spectral_base(preset_name: str, plat):
     return _BASE_CACHE[key]
 
 
-def floor_weights(jacket_rows, platform_rows, rtol: float = 1e-9) -> np.ndarray | None:
-    """Weights that give the platform's floor spectra from the jacket description's.
-
-    A floor y = p^T z (modal displacements z, p one row of ``platform_rows``) has
-    S_y(w) = p^T Re S_zz(w) p, linear in the symmetric p p^T; when p p^T =
-    sum_j a_j f_j f_j^T over the rows f_j of ``jacket_rows``, S_y = sum_j a_j S_{y_j} at
-    every frequency, exactly. jacket_rows (n_j, N), platform_rows (n_p, N) (mode-shape
-    values, -) -> a (n_p, n_j), or None when some p p^T is not such a combination (relative
-    residual above ``rtol``: fewer than N (N + 1) / 2 independent jacket floors).
-    """
-    F = np.atleast_2d(np.asarray(jacket_rows, dtype=float))
-    P = np.atleast_2d(np.asarray(platform_rows, dtype=float))
-    iu = np.triu_indices(F.shape[1])
-    QF = np.einsum("ki,kj->kij", F, F)[:, iu[0], iu[1]]  # (n_j, N (N + 1) / 2)
-    QP = np.einsum("ki,kj->kij", P, P)[:, iu[0], iu[1]]
-    a = np.linalg.lstsq(QF.T, QP.T, rcond=None)[0].T
-    if np.linalg.norm(a @ QF - QP) > rtol * np.linalg.norm(QP):
-        return None
-    return a
-
-
-def probe_base(base: MorisonWave, n_modes: int) -> MorisonWave:
-    """``base`` with output floors at N (N + 1) / 2 + 1 heights (evenly spaced up to the
-    highest floor or the TMD, m) besides its own: enough independent floors for
-    :func:`floor_weights` (floors only measure, they carry no load: the response is the
-    same)."""
-    jac = base.jacket
-    top = max([jac.tmd_elevation] + [f.elevation for f in jac.floors])
-    n = n_modes * (n_modes + 1) // 2 + 1
-    probes = tuple(Floor(name=f"probe{i}", elevation=float(z))
-                   for i, z in enumerate(np.linspace(top / n, top, n)))
-    return MorisonWave(base.wave, dataclasses.replace(jac, floors=(*jac.floors, *probes)),
-                       source=base.source)
-
-
-def floor_statistics(res, F: np.ndarray, P: np.ndarray,
-                     weights: np.ndarray | None) -> tuple[np.ndarray, ...]:
-    """Statistics of the platform's floors from a
-    :class:`~jacketctl.studies.spectral.SpectralResult` ``res``, whose floors are the
-    jacket description's (rows ``F`` (n_j, N), -); ``P`` (n_p, N) the platform's floor rows;
-    ``weights`` (n_p, n_j) of :func:`floor_weights`, or None when the floors are the same.
-
-    Returns seven (n_p,) arrays: the displacement's mean (m), std (m), zero-up-crossing rate
-    (Hz) and expected maximum of |y| over ``res.duration`` (m, Davenport, as
-    :func:`~jacketctl.studies.spectral.spectral_analysis`), then the absolute acceleration's
-    std, rate and expected maximum (m/s^2, Hz, m/s^2; zero mean).
-    """
-    from ..spectral import davenport_peak_factor
-
-    if weights is None:
-        return (np.asarray(res.mean["floors"]), np.asarray(res.std["floors"]),
-                np.asarray(res.zero_crossing_hz["floors"]),
-                np.asarray(res.expected_max["floors"]), np.asarray(res.std["accel"]),
-                np.asarray(res.zero_crossing_hz["accel"]),
-                np.asarray(res.expected_max["accel"]))
-    w = res.omega
-    # the static offset: the modal mean z0 from the jacket floors' means (F has rank N)
-    z0 = np.linalg.lstsq(F, np.asarray(res.mean["floors"]), rcond=None)[0]
-    mean = P @ z0
-    out = [mean]
-    for name, mu in (("floors", mean), ("accel", np.zeros(P.shape[0]))):
-        Sy = res.spectra[name] @ weights.T  # (M, n_p)
-        m0 = np.maximum(np.trapezoid(Sy, w, axis=0), 0.0)
-        m2 = np.maximum(np.trapezoid(Sy * (w * w)[:, None], w, axis=0), 0.0)
-        std = np.sqrt(m0)
-        nu = np.sqrt(m2 / np.where(m0 > 0, m0, 1.0)) / (2.0 * math.pi)
-        out += [std, nu, np.abs(mu) + std * davenport_peak_factor(nu * res.duration)]
-    return tuple(out)
-
-
 def _status_of(message: str) -> str:
     """The ``spectral_status`` of a :class:`~jacketctl.studies.spectral.SpectralError`."""
     text = message.lower()
@@ -307,22 +235,9 @@ def _run_spectral_case(task: dict[str, Any]) -> dict[str, Any]:
         margin, stable = stability(A, B, K, tau)
         row["delay_margin_s"] = margin
         row["stable"] = stable
+        # the platform's floors (the spectral analysis's default): what a time-domain case
+        # measures
         base = _spectral_base(task["preset"], plat)
-        P = plat.output_matrix()[:, 0 : 2 * plat.n_modes : 2]  # platform floors on z
-        F = base.jacket.floor_matrix()
-        weights = None
-        if not (base.jacket.floor_names == plat.floor_names and F.shape == P.shape
-                and np.array_equal(F, P)):
-            # spectral_analysis reports the jacket description's floors; the table's
-            # floors are the platform's (what a time-domain case measures)
-            weights = floor_weights(F, P)
-            if weights is None:
-                base = probe_base(base, plat.n_modes)
-                F = base.jacket.floor_matrix()
-                weights = floor_weights(F, P)
-            if weights is None:
-                raise ValueError("the platform's floors are not combinations of the jacket "
-                                 "description's mode shapes")
         sea = SeaState(inputs["wave_kind"], inputs["hs_m"], inputs["tp_s"], inputs["gamma"])
         try:
             res = spectral_analysis(plat, K, tau, sea, base,
@@ -335,7 +250,10 @@ def _run_spectral_case(task: dict[str, Any]) -> dict[str, Any]:
                        converged=False if status == "not_converged" else None,
                        iterations=int(sp["max_iter"]) if status == "not_converged" else None)
         else:
-            mean, std, nu, emax, a_std, _, a_emax = floor_statistics(res, F, P, weights)
+            mean, std = np.asarray(res.mean["floors"]), np.asarray(res.std["floors"])
+            nu, emax = (np.asarray(res.zero_crossing_hz["floors"]),
+                        np.asarray(res.expected_max["floors"]))
+            a_std, a_emax = np.asarray(res.std["accel"]), np.asarray(res.expected_max["accel"])
             for j, name in enumerate(plat.floor_names):
                 row[f"{name}_mean_m"] = float(mean[j])
                 row[f"{name}_std_m"] = float(std[j])
