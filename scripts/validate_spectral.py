@@ -61,6 +61,8 @@ def main() -> int:
     K = parse_gain("paper-sfc", plat.n_states)
     A, B, D = plat.matrices()
     margin = delay_margin(A, B, K)
+    # "floor 1": the jacket description's floor 1 (the paper platform's own output is the
+    # TMD level), in the time domain and in the spectral analysis (floors="jacket")
     Cf = np.zeros((len(base.jacket.floors), plat.n_states))
     Cf[:, 0 : 2 * plat.n_modes : 2] = base.jacket.floor_matrix()
     if a.respectral:
@@ -75,7 +77,7 @@ def main() -> int:
             tau = frac * margin
             sea = SeaState("jonswap", hs, tp)
             t0 = time.perf_counter()
-            r = spectral_analysis(plat, K, tau, sea, base)
+            r = spectral_analysis(plat, K, tau, sea, base, floors="jacket")
             t_spec = time.perf_counter() - t0
             spectral = _spectral_block(r)
 
@@ -137,7 +139,7 @@ def _respectral(src: str, out: str, plat, K, base, margin: float) -> int:
     for case in doc["cases"]:
         sea = SeaState("jonswap", case["hs_m"], case["tp_s"])
         t0 = time.perf_counter()
-        r = spectral_analysis(plat, K, case["tau_s"], sea, base)
+        r = spectral_analysis(plat, K, case["tau_s"], sea, base, floors="jacket")
         case["time_s"]["spectral"] = time.perf_counter() - t0
         case["spectral"] = _spectral_block(r)
         case.update(_verdict(case))
