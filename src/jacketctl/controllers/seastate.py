@@ -59,6 +59,7 @@ __all__ = [
     "SpectralResult",
     "SeaLinearisation",
     "davenport_peak_factor",
+    "floor_rows",
     "frequency_grid",
     "linearise_sea",
     "spectral_statistics",
