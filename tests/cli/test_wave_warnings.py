@@ -20,8 +20,8 @@ def test_steep_wave_warns_one_line_and_runs(capsys):
     assert "Traceback" not in err and "WaveSteepnessWarning" not in err
 
 
-def test_above_swl_refused_in_one_line(capsys):
+def test_above_swl_simulates(capsys):
     code, out, err = run(capsys, "simulate", "--gain", "paper-sfc", "--tau", "0.05", "--force",
-                         "wave:kinematics_above_swl=wheeler", "--duration", "2")
-    assert code == 2
-    assert err.strip().splitlines()[-1].startswith("jacketctl: error: wave: kinematics_above")
+                         "wave:kinematics_above_swl=wheeler", "--duration", "2", "--json")
+    assert code == 0, err
+    assert json.loads(out)

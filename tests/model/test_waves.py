@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from jacketctl.io.gains import NAMED_GAINS
-from jacketctl.model.forces import ForceError, MorisonWave, parse_force
+from jacketctl.model.forces import KIND_SURFACE, ForceError, MorisonWave, parse_force
 from jacketctl.model.presets import PRESETS
 from jacketctl.model.waves import (
     Floor,
@@ -551,9 +551,8 @@ def test_kinematics_above_swl_hand_formulas():
     none_t = modal_force(wave, replace(_const_jacket("none"), quadrature_points=24), tt, zd)
     whe_t = modal_force(wave, _const_jacket("wheeler"), tt, zd)
     assert whe_t[0, 0] == pytest.approx((h - a) / h * none_t[0, 0], rel=1e-9)
-    # not simulated: a one-line refusal from the kernel side, not a wrong number
+    # simulated by its own kernel kind (tests/simulation/test_kernel_surface.py)
     f = MorisonWave(wave, _const_jacket("wheeler"))
-    with pytest.raises(ForceError, match="numpy reference only"):
-        f.params()
+    assert f.KIND == KIND_SURFACE and f.params().size > 0
     assert parse_force("wave:kinematics_above_swl=wheeler", 2).jacket.kinematics_above_swl \
         == "wheeler"

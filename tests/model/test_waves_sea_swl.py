@@ -11,7 +11,7 @@ import pytest
 from scipy.integrate import quad
 
 from jacketctl.model import waves as W
-from jacketctl.model.forces import ForceError, IrregularWave, MorisonWave
+from jacketctl.model.forces import KIND_SURFACE, ForceError, IrregularWave, MorisonWave
 from jacketctl.model.seas import SeaState
 from jacketctl.model.waves import Jacket, Member, ModeShape, WaveSpec
 
@@ -108,8 +108,20 @@ def test_member_below_the_surface_under_extrapolation_is_unchanged():
         W.irregular_modal_force(SEA, water(0.1), jac("none", [deep]), t, z), rtol=1e-13)
 
 
-def test_the_kernel_refuses_loading_above_the_mean_level():
+def test_the_kernel_takes_loading_above_the_mean_level_as_its_own_kind():
     base = MorisonWave(water(), jac("wheeler", [LEG]))
-    with pytest.raises(ForceError, match="numpy reference") as exc:
-        IrregularWave(SEA, base)
+    assert IrregularWave(SEA, base).KIND == KIND_SURFACE
+    IrregularWave(SeaState("jonswap", hs=20.0, tp=9.0, seed=4, components=24),
+                  base).check_run(600.0)
+    # before the run, one line: a crest above the shapes (top 100 m), a trough at the seabed
+    with pytest.raises(ForceError, match="crest rises above the mode shapes' height") as exc:
+        IrregularWave(SeaState("jonswap", hs=40.0, tp=9.0, seed=4, components=24),
+                      base).check_run(600.0)
+    assert "\n" not in str(exc.value)
+    tall = MorisonWave(water(), Jacket(
+        members=(LEG,), tmd_elevation=91.44, phi=(1.0,), kinematics_above_swl="wheeler",
+        modes=(ModeShape("table", s=(0.0, 400.0), values=(1.0, 1.0)),)))
+    with pytest.raises(ForceError, match="trough reaches the seabed") as exc:
+        IrregularWave(SeaState("jonswap", hs=150.0, tp=9.0, seed=4, components=24),
+                      tall).check_run(600.0)
     assert "\n" not in str(exc.value)

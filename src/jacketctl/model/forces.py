@@ -49,6 +49,7 @@ __all__ = [
     "KIND_HARMONIC",
     "KIND_MORISON",
     "KIND_SEA",
+    "KIND_SURFACE",
 ]
 
 #: Kind codes understood by the compiled kernel (``jacketctl.simulation.kernel.force_eval``).
@@ -56,6 +57,9 @@ KIND_NONE = 0
 KIND_HARMONIC = 1
 KIND_MORISON = 2
 KIND_SEA = 3
+#: Regular wave or irregular sea with the members wetted to the instantaneous surface
+#: (``kinematics_above_swl`` = ``"wheeler"`` or ``"extrapolation"``).
+KIND_SURFACE = 4
 
 
 class ForceError(ValueError):
@@ -97,6 +101,10 @@ class ForceModel:
 
     def validate(self, n_modes: int) -> None:
         """Raise :class:`ForceError` when the model does not fit N = ``n_modes`` modes."""
+
+    def check_run(self, duration: float) -> None:
+        """Raise :class:`ForceError` (one line) when the kernel cannot evaluate the force over
+        t in [0, ``duration``] s (called by the simulation drivers before a run)."""
 
     def magnitude(self) -> float:
         """A bound of ||f(0, t)||_inf over time (units of f): the size of the excitation.
@@ -233,10 +241,14 @@ class MorisonWave(ForceModel):
         #: first takes the parameters (a sea's base wave is never warned about).
         self.steepness_warning = _waves.check_wave_steepness(wave, warn=False)
         self._warned = False
-        # Loading above the mean level is in the numpy reference only (evaluate()): no
-        # kernel parameters then, and params() says so.
-        self._params = (None if jacket.kinematics_above_swl != "none"
-                        else _waves.pack_params(wave, jacket))
+        if jacket.kinematics_above_swl == "none":
+            self._params = _waves.pack_params(wave, jacket)
+        else:  # wetted to the instantaneous surface: its own kernel kind
+            self.KIND = KIND_SURFACE
+            try:
+                self._params = _waves.pack_surface_params(wave, jacket)
+            except _waves.WaveError as e:
+                raise ForceError(f"wave: {e}") from None
 
     @classmethod
     def from_source(cls, source: str | None = None, **overrides) -> MorisonWave:
@@ -263,11 +275,6 @@ class MorisonWave(ForceModel):
         return force
 
     def params(self) -> np.ndarray:
-        if self._params is None:
-            raise ForceError(f"wave: kinematics_above_swl = "
-                             f"{self.jacket.kinematics_above_swl!r} is evaluated by the numpy "
-                             "reference only (MorisonWave.evaluate), not by the simulation "
-                             "kernel; use 'none' to simulate")
         self._warn_steepness()
         return self._params.copy()
 
@@ -275,17 +282,6 @@ class MorisonWave(ForceModel):
         if self.steepness_warning is not None and not self._warned:
             self._warned = True  # once per force object: warn, never refuse
             warnings.warn(self.steepness_warning, _waves.WaveSteepnessWarning, stacklevel=3)
-
-    def __eq__(self, other: object) -> bool:
-        if self._params is None or getattr(other, "_params", 0) is None:
-            return (type(other) is type(self) and self.wave == other.wave  # type: ignore
-                    and self.jacket == other.jacket)  # type: ignore[attr-defined]
-        return super().__eq__(other)
-
-    def __hash__(self) -> int:
-        if self._params is None:
-            return hash((type(self).__name__, self.wave, self.jacket))
-        return super().__hash__()
 
     def evaluate(self, t, x) -> np.ndarray:
         """f at many points: times t (m,) s and states x (m, n) -> (m, N), reference numpy."""
@@ -456,7 +452,12 @@ class IrregularWave(ForceModel):
         self.wave = base.wave
         self.jacket = base.jacket
         try:
-            self._params = _waves.pack_irregular_params(sea, base.wave, base.jacket)
+            if base.jacket.kinematics_above_swl == "none":
+                self._params = _waves.pack_irregular_params(sea, base.wave, base.jacket)
+            else:  # wetted to the instantaneous surface: its own kernel kind
+                self.KIND = KIND_SURFACE
+                self._params = _waves.pack_irregular_surface_params(sea, base.wave,
+                                                                    base.jacket)
         except _waves.WaveError as e:
             raise ForceError(f"sea: {e}") from None
         # warned once when the kernel takes the parameters; never refused
@@ -468,6 +469,16 @@ class IrregularWave(ForceModel):
     def params(self) -> np.ndarray:
         self._warn_steepness()
         return self._params.copy()
+
+    def check_run(self, duration: float) -> None:
+        """With ``kinematics_above_swl`` != ``"none"``: the trough and crest over the run
+        (:func:`jacketctl.model.waves.check_sea_surface`)."""
+        if self.KIND != KIND_SURFACE:
+            return
+        try:
+            _waves.check_sea_surface(self.sea, self.wave, self.jacket, duration)
+        except _waves.WaveError as e:
+            raise ForceError(f"sea: {e}") from None
 
     def evaluate(self, t, x) -> np.ndarray:
         """f at times t (m,) s and states x (m, n) -> (m, N), reference numpy."""

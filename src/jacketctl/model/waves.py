@@ -419,6 +419,36 @@ class ModeShape:
         bs = b * s
         return np.cosh(bs) - np.cos(bs) - sig * (np.sinh(bs) - np.sin(bs))
 
+    def breakpoints(self) -> tuple[float, ...]:
+        """Heights (m) inside (0, top) where psi is not smooth: a table's interior points
+        (a combination: its parts'); none for the analytic shapes."""
+        if self.shape == "combination":
+            return tuple(sorted({b for p in self.parts for b in p.breakpoints()}))
+        return tuple(self.s[1:-1]) if self.shape == "table" else ()
+
+    def fourth_derivative_bound(self) -> float:
+        """A bound of |psi''''(s)| over [0, top] away from :meth:`breakpoints` (1/m^4 times
+        psi's unit).
+
+        Cantilever: psi'''' = b^4 psi (b = beta_n / length, Euler-Bernoulli), and
+        |psi| <= max(1, |cosh(bL) - sig sinh(bL)|) + 1 + |sig| (cosh x - sig sinh x is
+        convex or monotone, so its largest modulus on [0, bL] is at an end). Shear:
+        ((2n - 1) pi / (2 length))^4. Table: 0 (linear between its points). Combination:
+        sum_j |c_j| bound_j.
+        """
+        if self.shape == "combination":
+            return float(sum(abs(c) * p.fourth_derivative_bound()
+                             for c, p in zip(self.values, self.parts, strict=True)))
+        if self.shape == "table":
+            return 0.0
+        L = self.length
+        if self.shape == "shear":
+            return ((2 * self.order - 1) * math.pi / (2.0 * L)) ** 4
+        bl = _cantilever_beta_l(self.order)
+        sig = (math.cosh(bl) + math.cos(bl)) / (math.sinh(bl) + math.sin(bl))
+        amp = max(1.0, abs(math.cosh(bl) - sig * math.sinh(bl))) + 1.0 + abs(sig)
+        return (bl / L) ** 4 * amp
+
 
 @dataclass(frozen=True)
 class Floor:
@@ -1403,7 +1433,7 @@ def _modal_force_to_surface(wave: WaveSpec, jacket: Jacket, t: np.ndarray,
         top = wave.depth + eta if m.top is None else np.minimum(m.top, wave.depth + eta)
         length = np.maximum(top - m.bottom, 0.0)  # (m, 1): 0 when dry at that time
         s = m.bottom + xi[None, :] * length  # (m, nq): nodes on the wetted length
-        if np.any(s > shape_top):
+        if np.any(top > shape_top):  # the wetted length reaches above the shapes
             raise WaveError("wave: the crest rises above the mode shapes' height")
         s_kin, _ = kinematics_above_swl(jacket.kinematics_above_swl, s, eta, wave.depth)
         th = wave.w * t[:, None] - wave.k * m.x
@@ -1441,7 +1471,7 @@ def _irregular_to_surface(sea, wave: WaveSpec, jacket: Jacket, t: np.ndarray,
         top = h + eta if m.top is None else np.minimum(m.top, h + eta)
         length = np.maximum(top - m.bottom, 0.0)  # (m, 1): 0 when dry at that time
         s = m.bottom + xi[None, :] * length  # (m, nq)
-        if np.any(s > shape_top):
+        if np.any(top > shape_top):  # the wetted length reaches above the shapes
             raise WaveError("sea: a crest rises above the mode shapes' height")
         s_kin, _ = kinematics_above_swl(jacket.kinematics_above_swl, s, eta, h)
         R = _airy_ratio(k, s_kin.ravel(), h).reshape(k.size, *s.shape)  # (M, m, nq)
@@ -1453,3 +1483,240 @@ def _irregular_to_surface(sea, wave: WaveSpec, jacket: Jacket, t: np.ndarray,
                                diameter=m.diameter_eff)
         out += m.count * np.einsum("tq,tq,ntq->tn", F, wi[None, :] * length, Phi)
     return out
+
+
+# --------------------------------------------------------------------------- compiled surface
+#: Relative accuracy :func:`mode_table` asks of its cubics (error bound over max |Phi_i|).
+MODE_TABLE_RTOL = 1e-12
+#: Most uniform intervals of a mode table (the breakpoints of tabulated shapes come on top).
+MODE_TABLE_MAX_INTERVALS = 8192
+_TABLE_NODES = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])  # cubic nodes on each interval
+_TABLE_VINV = np.linalg.inv(_TABLE_NODES[:, None] ** np.arange(4)[None, :])
+#: (Delta / 3)^4 / 4! * max_t |t (t-1) (t-2) (t-3)| over [0, 3] (= 1): the cubic's error
+#: constant, |Phi - p| <= Delta^4 / 1944 max |Phi''''| on an interval of length Delta.
+_TABLE_CONST = 1.0 / 1944.0
+
+
+@dataclass(frozen=True, eq=False)  # arrays: no element-wise ==
+class ModeTable:
+    """The mode shapes Phi_i(s) as piecewise cubics, for the compiled kernel (which cannot
+    call :class:`ModeShape` objects).
+
+    On each interval [g_j, g_j+1] of ``grid`` (uniform spacing plus every breakpoint of a
+    tabulated shape, :meth:`ModeShape.breakpoints`), Phi_i is replaced by the cubic
+    p(t) = c0 + c1 t + c2 t^2 + c3 t^3, t = (s - g_j) / (g_j+1 - g_j), interpolating Phi_i
+    at t = 0, 1/3, 2/3, 1 (continuous at the grid points). Error, for each mode::
+
+        |p - Phi_i| <= Delta^4 / 1944 * max |Phi_i''''|       (Delta the longest interval)
+
+    with max |Phi_i''''| from :meth:`ModeShape.fourth_derivative_bound` (scaled to
+    Phi_i); a tabulated shape is reproduced exactly (linear between its points, which are
+    grid points), up to rounding. ``error_bound`` holds that bound per mode (units of Phi);
+    rounding adds a few ulp of max |Phi_i|.
+
+    Attributes
+    ----------
+    grid : (G + 1,) interval ends, m above the seabed, from 0 to ``top``
+    coeffs : (G, N, 4) c0..c3 per interval and mode
+    error_bound : (N,) the a-priori bound above, per mode
+    """
+
+    grid: np.ndarray
+    coeffs: np.ndarray
+    error_bound: np.ndarray
+
+    @property
+    def top(self) -> float:
+        """Highest height of the table, m."""
+        return float(self.grid[-1])
+
+    def __call__(self, s) -> np.ndarray:
+        """The cubics at heights s (m, within [0, top]) -> (N, *s.shape) (numpy, as the
+        kernel evaluates them)."""
+        s = np.asarray(s, dtype=float)
+        j = np.clip(np.searchsorted(self.grid, s, side="right") - 1, 0, self.grid.size - 2)
+        t = (s - self.grid[j]) / (self.grid[j + 1] - self.grid[j])
+        c = np.moveaxis(self.coeffs[j], -2, 0)  # (N, *s.shape, 4)
+        return c[..., 0] + t * (c[..., 1] + t * (c[..., 2] + t * c[..., 3]))
+
+
+def mode_table(jacket: Jacket, top: float | None = None,
+               rtol: float = MODE_TABLE_RTOL) -> ModeTable:
+    """:class:`ModeTable` of the jacket's mode shapes on [0, top] (m; None: the shapes'
+    common height, min of :attr:`ModeShape.top`), the uniform spacing chosen so that the
+    error bound is <= ``rtol`` max |Phi_i| for every mode (at most
+    :data:`MODE_TABLE_MAX_INTERVALS` intervals: the bound then says what is reached)."""
+    top = min(m.top for m in jacket.modes) if top is None else float(top)
+    scale = np.array([abs(jacket.phi[i] / float(m(jacket.tmd_elevation)))
+                      for i, m in enumerate(jacket.modes)])
+    d4 = scale * np.array([m.fourth_derivative_bound() for m in jacket.modes])
+    amp = np.max(np.abs(jacket.mode_shapes(np.linspace(0.0, top, 257))), axis=1)
+    with np.errstate(divide="ignore"):
+        delta = np.where(d4 > 0.0, (rtol * amp / (_TABLE_CONST * np.where(d4 > 0, d4, 1.0)))
+                         ** 0.25, np.inf)
+    n_u = int(min(max(math.ceil(top / float(np.min(delta))) if np.isfinite(np.min(delta))
+                      else 1, 1), MODE_TABLE_MAX_INTERVALS))
+    brk = np.array(sorted({b for m in jacket.modes for b in m.breakpoints() if 0.0 < b < top}))
+    uni = np.linspace(0.0, top, n_u + 1)
+    if brk.size:  # the breakpoints are grid points; uniform points too close to one go
+        near = np.min(np.abs(uni[:, None] - brk[None, :]), axis=1) <= 1e-9 * top
+        near[[0, -1]] = False
+        uni = uni[~near]
+    grid = np.unique(np.concatenate([uni, brk]))
+    dg = np.diff(grid)
+    pts = grid[:-1, None] + dg[:, None] * _TABLE_NODES[None, :]  # (G, 4)
+    pts[:, -1] = grid[1:]  # the right end exactly (continuity)
+    vals = jacket.mode_shapes(pts)  # (N, G, 4)
+    coeffs = np.einsum("cr,ngr->gnc", _TABLE_VINV, vals)
+    bound = _TABLE_CONST * float(np.max(dg)) ** 4 * d4
+    return ModeTable(grid=grid, coeffs=np.ascontiguousarray(coeffs), error_bound=bound)
+
+
+_SURFACE_METHOD = {"wheeler": 1.0, "extrapolation": 2.0}
+
+
+def _surface_pack(w, a, phase, k, c, wave: WaveSpec, jacket: Jacket, k_max: float
+                  ) -> np.ndarray:
+    """The kernel layout of :func:`pack_surface_params` for components (w, a, phase, k, c)."""
+    h = wave.depth
+    M, nm = w.size, jacket.n_modes
+    tab = mode_table(jacket)
+    blocks: dict[float, int] = {}
+    block_rows: list[np.ndarray] = []
+    rows: list[np.ndarray] = []
+    for m in jacket.members:  # one by one, as the numpy reference (no merging)
+        span = m.wetted(h)
+        n = (jacket.member_points(*span, h, k_max) if span is not None
+             else min(jacket.points_for(h, k_max), MIN_MEMBER_POINTS))
+        xg, wg = np.polynomial.legendre.leggauss(n)
+        if m.x not in blocks:
+            blocks[m.x] = len(block_rows)
+            psi = phase - k * m.x
+            block_rows.append(np.column_stack([np.cos(psi), np.sin(psi)]).ravel())
+        r = np.empty((n, 7))
+        r[:, 0] = m.count * 0.5 * wg  # on [0, 1], times the wetted length in the kernel
+        r[:, 1] = 0.5 * (xg + 1.0)
+        r[:, 2] = m.bottom
+        r[:, 3] = math.inf if m.top is None else m.top
+        r[:, 4] = 0.5 * wave.rho * m.cd * m.diameter_eff
+        r[:, 5] = wave.rho * m.cm * 0.25 * math.pi * m.diameter_eff**2
+        r[:, 6] = blocks[m.x]  # block number: an index into p below
+        rows.append(r)
+    ent = np.concatenate(rows)
+    G = tab.grid.size - 1
+    head = np.array([float(M), float(ent.shape[0]), wave.current, h,
+                     _SURFACE_METHOD[jacket.kinematics_above_swl], float(G),
+                     float(len(block_rows)), float(nm)])
+    o_blk = head.size + 5 * M + (G + 1) + G * nm * 4
+    ent[:, 6] = o_blk + 2 * M * ent[:, 6]
+    return np.concatenate([head, w, k, a, c, np.exp(-2.0 * k * h), tab.grid,
+                           tab.coeffs.ravel(), np.concatenate(block_rows), ent.ravel()])
+
+
+def _check_crest(wave: WaveSpec, jacket: Jacket, eta_max, eta_min, where: str = "") -> None:
+    """WaveError when h + eta_min <= 0 or a member is wetted above the mode shapes' height
+    under h + eta_max; eta_max, eta_min (m): numbers, or {X: value} per member position."""
+    h = wave.depth
+    lo = min(eta_min.values()) if isinstance(eta_min, dict) else eta_min
+    if h + lo <= 0.0:
+        raise WaveError(f"a trough reaches the seabed (h + eta = {h:g} {lo:+.4g} m <= "
+                        f"0{where})")
+    shape_top = min(mo.top for mo in jacket.modes)
+    for m in jacket.members:
+        e = eta_max[m.x] if isinstance(eta_max, dict) else eta_max
+        high = h + e if m.top is None else min(m.top, h + e)
+        if high > shape_top:
+            raise WaveError(f"the crest rises above the mode shapes' height (wetted to "
+                            f"{high:.6g} m > {shape_top:g} m{where}): give shapes that "
+                            "reach it")
+
+
+def pack_surface_params(wave: WaveSpec, jacket: Jacket) -> np.ndarray:
+    """The float64 array read by ``jacketctl.simulation.kernel.force_eval`` (kind
+    ``KIND_SURFACE``) for a regular wave with ``kinematics_above_swl`` = ``"wheeler"`` or
+    ``"extrapolation"``: the regular wave as one component of :func:`_surface_pack`'s
+    layout (documented at :func:`pack_irregular_surface_params`), a = H/2, phase 0, and
+    U(s) = c (e^{k (s - h)} + e^{-k (s + h)}) with c = (H w / 2) / (1 - e^{-2 k h})
+    (engineering) or (g k H / (2 w)) / (1 + e^{-2 k h}) (potential).
+
+    Raises :class:`WaveError` (one line) when the trough h - H/2 reaches the seabed or a
+    member through the surface is wetted above the mode shapes' height (the crest h + H/2).
+    """
+    if jacket.kinematics_above_swl not in _SURFACE_METHOD:
+        raise WaveError("pack_surface_params: kinematics_above_swl must be 'wheeler' or "
+                        "'extrapolation' (use pack_params for 'none')")
+    H, h, k, w = wave.height, wave.depth, wave.k, wave.w
+    _check_crest(wave, jacket, 0.5 * H, -0.5 * H)
+    if wave.kinematics == "engineering":
+        c = 0.5 * H * w / (1.0 - math.exp(-2.0 * k * h))
+    else:
+        c = 0.5 * wave.g * k * H / w / (1.0 + math.exp(-2.0 * k * h))
+    one = np.ones(1)
+    return _surface_pack(w * one, 0.5 * H * one, 0.0 * one, k * one, c * one, wave, jacket, k)
+
+
+def pack_irregular_surface_params(sea, wave: WaveSpec, jacket: Jacket) -> np.ndarray:
+    """The float64 array read by ``jacketctl.simulation.kernel.force_eval`` (kind
+    ``KIND_SURFACE``): an irregular sea (``seas.SeaState``; depth, current, rho, g from
+    ``wave``) loading each member to min(top, h + eta(t, X)), ``kinematics_above_swl`` =
+    ``"wheeler"`` or ``"extrapolation"`` (the model of :func:`irregular_modal_force`).
+
+    Layout (M components, N modes, G table intervals, B distinct member positions, E nodes):
+    [M, E, U_ow, h, method (1 Wheeler, 2 extrapolation), G, B, N], then w_m, k_m, a_m,
+    c_m = a_m w_m / (1 - e^{-2 k_m h}), e^{-2 k_m h} (M each), the :class:`ModeTable`
+    grid (G + 1) and coefficients (G N 4), per position X the block (cos psi_m, sin psi_m)
+    (2 M, psi_m = phase_m - k_m X), then E node entries of 7: [count * Gauss weight on
+    [0, 1], Gauss node xi on [0, 1], bottom (m), top (m, inf: through the surface),
+    rho Cd D / 2, rho Cm pi D^2 / 4, index of the block in the array]. Per call the kernel
+    forms eta = sum_m a_m cos(w_m t + psi_m) once per block, the wetted length
+    L = min(top, h + eta) - bottom (no load when <= 0), the node s = bottom + xi L, the
+    kinematic height (Wheeler s h / (h + eta), extrapolation min(s, h): never above h, so
+    the exponentials do not overflow) and Phi(s) from the table.
+
+    The node counts are those of the numpy reference (:meth:`Jacket.member_points` of the
+    member's interval at the mean level; :data:`MIN_MEMBER_POINTS` for a member above it).
+    Trough and crest over a run are checked by :func:`check_sea_surface`.
+    """
+    if jacket.kinematics_above_swl not in _SURFACE_METHOD:
+        raise WaveError("pack_irregular_surface_params: kinematics_above_swl must be "
+                        "'wheeler' or 'extrapolation' (use pack_irregular_params for 'none')")
+    w, a, phase, k = sea_components(sea, wave)
+    c = a * w / (1.0 - np.exp(-2.0 * k * wave.depth))
+    return _surface_pack(w, a, phase, k, c, wave, jacket, float(np.max(k)))
+
+
+#: Largest amount (m) by which the sampled extremes of eta may miss the true ones in
+#: :func:`check_sea_surface` (sets the sampling step).
+SURFACE_CHECK_MISS = 0.01
+
+
+def check_sea_surface(sea, wave: WaveSpec, jacket: Jacket, duration: float) -> None:
+    """Raise :class:`WaveError` (one line) when, over t in [0, ``duration``] (s), the sea's
+    trough reaches the seabed at a member (h + eta <= 0) or a member through the surface is
+    wetted above the mode shapes' height (min(top, h + eta) > min of the shapes' tops).
+
+    Nothing to check when the sum of the amplitudes cannot reach either. Otherwise eta is
+    sampled at each member position with a step d such that d^2 / 8 sum_m a_m w_m^2 <=
+    :data:`SURFACE_CHECK_MISS` (the most a sampled extremum misses the true one by), and
+    the extremes widened by that amount are checked: conservative by at most 1 cm.
+    """
+    w, a, phase, k = sea_components(sea, wave)
+    amp = float(np.sum(np.abs(a)))
+    try:
+        _check_crest(wave, jacket, amp, -amp)
+        return
+    except WaveError:
+        pass
+    curv = float(np.sum(np.abs(a) * w * w))
+    n = max(int(math.ceil(duration / math.sqrt(8.0 * SURFACE_CHECK_MISS / curv))), 1) + 1
+    miss = (duration / (n - 1)) ** 2 / 8.0 * curv
+    hi: dict[float, float] = {}
+    lo: dict[float, float] = {}
+    for x in sorted({m.x for m in jacket.members}):
+        hi[x], lo[x] = -math.inf, math.inf
+        for start in range(0, n, 20000):
+            t = np.arange(start, min(start + 20000, n)) * (duration / (n - 1))
+            eta = np.cos(w[None, :] * t[:, None] - (k * x - phase)[None, :]) @ a
+            hi[x] = max(hi[x], float(np.max(eta)) + miss)
+            lo[x] = min(lo[x], float(np.min(eta)) - miss)
+    _check_crest(wave, jacket, hi, lo, f" within t <= {duration:g} s")

@@ -93,6 +93,7 @@ from ..model.forces import (
     KIND_MORISON,
     KIND_NONE,
     KIND_SEA,
+    KIND_SURFACE,
     ForceModel,
     NoForce,
     parse_force,
@@ -198,6 +199,72 @@ def force_eval(kind, p, x, t, out):
             fq = p[e] * (p[e + 1] * abs(vr) * vr + p[e + 2] * acc)
             for i in range(nm):
                 out[i] += p[e + 3 + i] * fq
+    elif kind == KIND_SURFACE:
+        # Members wetted to the instantaneous surface h + eta (Wheeler or extrapolation), a
+        # regular wave (one component) or an irregular sea (waves.pack_surface_params,
+        # pack_irregular_surface_params): [M, E, U_ow, h, method, G, B, N], w, k, a, c,
+        # e^{-2kh} (M each), the mode table (grid G + 1, cubics G N 4), blocks (cos, sin
+        # psi_m) per member position, E node entries of 7. One flat loop over the nodes;
+        # eta and cos/sin(w_m t + psi_m) are recomputed when the node's block changes.
+        nm = out.size
+        nc = int(p[0])
+        h = p[3]
+        ng = int(p[5])
+        og = 8 + 5 * nc  # grid
+        oc = og + ng + 1  # cubic coefficients
+        sc = np.empty(4 * nc + nm)  # cos/sin(w_m t) | cos/sin(w_m t + psi_m) | Phi(s)
+        for c in range(nc):
+            sc[2 * c] = math.cos(p[8 + c] * t)
+            sc[2 * c + 1] = math.sin(p[8 + c] * t)
+        last = -1
+        eta = 0.0
+        for e in range(oc + ng * nm * 4 + int(p[6]) * 2 * nc, p.size, 7):
+            b = int(p[e + 6])
+            if b != last:  # a new member position: its phases and elevation
+                last = b
+                eta = 0.0
+                for c in range(nc):
+                    ca = sc[2 * c] * p[b + 2 * c] - sc[2 * c + 1] * p[b + 2 * c + 1]
+                    sa = sc[2 * c + 1] * p[b + 2 * c] + sc[2 * c] * p[b + 2 * c + 1]
+                    sc[2 * nc + 2 * c] = ca
+                    sc[2 * nc + 2 * c + 1] = sa
+                    eta += p[8 + 2 * nc + c] * ca
+            surf = h + eta
+            top = min(p[e + 3], surf)
+            ln = top - p[e + 2]  # wetted length
+            if ln <= 0.0:
+                continue
+            sq = p[e + 2] + p[e + 1] * ln
+            if surf <= 0.0 or sq > p[og + ng]:  # the caller checks these before a run
+                for i in range(nm):
+                    out[i] = math.nan
+                return
+            sk = sq * h / surf if p[4] == 1.0 else min(sq, h)  # where the kinematics are read
+            vr = p[2]
+            acc = 0.0
+            for c in range(nc):
+                e1 = math.exp(p[8 + nc + c] * (sk - h))  # cosh(k s)/sinh(k h) without overflow
+                r = p[8 + 3 * nc + c] * (e1 + (p[8 + 4 * nc + c] / e1 if e1 > 0.0 else 0.0))
+                vr += r * sc[2 * nc + 2 * c]
+                acc -= p[8 + c] * r * sc[2 * nc + 2 * c + 1]
+            lo = 0  # the table interval holding sq (bisection)
+            hi = ng
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if p[og + mid] <= sq:
+                    lo = mid
+                else:
+                    hi = mid
+            tt = (sq - p[og + lo]) / (p[og + lo + 1] - p[og + lo])
+            q = oc + lo * nm * 4
+            for i in range(nm):
+                ph = p[q + 4 * i] + tt * (p[q + 4 * i + 1] + tt * (p[q + 4 * i + 2]
+                                                                  + tt * p[q + 4 * i + 3]))
+                sc[4 * nc + i] = ph
+                vr -= ph * x[2 * i + 1]
+            fq = p[e] * ln * (p[e + 4] * abs(vr) * vr + p[e + 5] * acc)
+            for i in range(nm):
+                out[i] += sc[4 * nc + i] * fq
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -828,6 +895,8 @@ def check_common(n: int, n_modes: int, duration, x0, force, dt
     elif not isinstance(force, ForceModel):
         raise ValueError(f"force: expected a ForceModel or a spec string, got {force!r}")
     force.validate(n_modes)
+    # the predictor's uniform mesh may end up to one step past duration
+    force.check_run(duration + dt)
     return duration, x0, force, dt
 
 
