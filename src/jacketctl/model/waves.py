@@ -1580,7 +1580,7 @@ def _surface_pack(w, a, phase, k, c, wave: WaveSpec, jacket: Jacket, k_max: floa
     """The kernel layout of :func:`pack_surface_params` for components (w, a, phase, k, c)."""
     h = wave.depth
     M, nm = w.size, jacket.n_modes
-    tab = mode_table(jacket)
+    tab = mode_table(jacket, rtol=MODE_TABLE_RTOL)  # read at call time (tests coarsen it)
     blocks: dict[float, int] = {}
     block_rows: list[np.ndarray] = []
     rows: list[np.ndarray] = []
