@@ -203,20 +203,24 @@ def test_trough_and_crest_refused_in_one_line():
 
 
 # ------------------------------------------------------------------ simulation
-def test_wheeler_simulation_matches_an_independent_integration():
+@pytest.mark.parametrize("kind, method", [("wave", "wheeler"), ("sea", "extrapolation")])
+def test_simulation_matches_an_independent_integration(kind, method):
     # tau = 0: x' = (A + B K) x + D f(x, t), with the numpy reference force, by DOP853.
     # The two share the model and its Gauss nodes, so they differ by the integrators'
     # errors: RK4 at dt = 0.005 s (DEFAULT_DT's table: ~3e-7 of max |x| at this step for
-    # the paper loop) and DOP853 at rtol 1e-10; the table's 1e-12 is far below. 5e-6 of the
-    # largest excursion leaves a factor ~10 over what is measured (see the printout).
+    # the paper loop) and DOP853 at rtol 1e-10; the table's 1e-12 is far below. Measured:
+    # <= 7.3e-7 (wave) and 4.5e-7 (sea) of each state's largest excursion; 5e-6 leaves a
+    # factor ~7, while a wrong surface model is off by > 1e-3 (asserted below).
     P = get_preset("paper").platform
     A, B, D = P.matrices()
     K = parse_gain("paper-sfc")
-    f = MorisonWave.for_platform(P, kinematics_above_swl="wheeler")
+    f = MorisonWave.for_platform(P, kinematics_above_swl=method)
+    if kind == "sea":
+        f = IrregularWave(SeaState("jonswap", hs=6.0, tp=8.0, seed=3, components=24), f)
     x0 = np.array([0.05, 0.0, 0.01, 0.0, 0.02, 0.0])
-    r = simulate(A, B, D, K, 0.0, duration=6.0, x0=x0, force=f, dt=0.005)
+    r = simulate(A, B, D, K, 0.0, duration=4.0, x0=x0, force=f, dt=0.005)
     Acl = A + np.outer(B, K)
-    sol = solve_ivp(lambda t, x: Acl @ x + D @ f(x, t), (0.0, 6.0), x0, method="DOP853",
+    sol = solve_ivp(lambda t, x: Acl @ x + D @ f(x, t), (0.0, 4.0), x0, method="DOP853",
                     rtol=1e-10, atol=1e-13, dense_output=True)
     ref = sol.sol(r.t).T
     scale = np.max(np.abs(ref), axis=0)
@@ -224,8 +228,10 @@ def test_wheeler_simulation_matches_an_independent_integration():
     print("relative error per state:", err)
     assert np.all(err <= 5e-6)
     # not vacuous: the model with nothing above the mean level is far from it
-    none = simulate(A, B, D, K, 0.0, duration=6.0, x0=x0, force=MorisonWave.for_platform(P),
-                    dt=0.005)
+    plain = MorisonWave.for_platform(P)
+    if kind == "sea":
+        plain = IrregularWave(f.sea, plain)
+    none = simulate(A, B, D, K, 0.0, duration=4.0, x0=x0, force=plain, dt=0.005)
     assert np.max(np.abs(none.x - ref) / scale) > 1e-3
 
 

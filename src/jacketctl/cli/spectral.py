@@ -37,7 +37,7 @@ def add_parser(sub: Any) -> None:
 
 
 def cmd_spectral(args) -> dict[str, Any]:
-    from ..model.forces import ForceError
+    from ..model.forces import ForceError, require_mean_level
     from ..model.presets import parse_preset_spec
     from ..studies.spectral import SpectralError, spectral_analysis
 
@@ -60,6 +60,7 @@ def cmd_spectral(args) -> dict[str, Any]:
     own = ("wave", f"wave:{preset.wave_source()}")
     # (with added_mass = "legs": the force as given, projected on the wet modes)
     base = preset.wave_force(plat) if force.base.spec in own else preset.model_force(force.base)
+    require_mean_level(base, "spectral")  # no surface term in the linearisation
     if force.base.spec == "wave" and not preset.wave_calibrated:
         msg = (f"preset {args.preset!r}: its wave force's Cd, Cm are not calibrated (the "
                "packaged placeholder jacket); --preset paper-calibrated has a regular-wave fit")

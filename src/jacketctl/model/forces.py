@@ -14,7 +14,9 @@ per unit mass-normalised modal coordinate).
 Kinds: ``none``, ``harmonic``, ``wave`` (:class:`MorisonWave`, the motion-dependent
 Morison force that the spec's "self-excited" f(x, t) calls for; model in
 :mod:`jacketctl.model.waves`) and ``sea`` (:class:`IrregularWave`: the same Morison force under
-an irregular sea of :mod:`jacketctl.model.seas`). Adding a kind takes one subclass here (new
+an irregular sea of :mod:`jacketctl.model.seas`); both with ``kinematics_above_swl`` =
+``"wheeler"`` or ``"extrapolation"`` run the kind :data:`KIND_SURFACE` (members wetted to the
+instantaneous surface). Adding a kind takes one subclass here (new
 ``KIND``, ``params()``, ``__call__``, ``spec``, a branch in :func:`parse_force`) and one branch in
 ``jacketctl.simulation.kernel.force_eval``; a motion-dependent kind sets
 ``DEPENDS_ON_STATE = True`` (otherwise the kernel reuses f between the RK4 stages
@@ -45,6 +47,7 @@ __all__ = [
     "parse_force",
     "wet_model",
     "apply_added_mass",
+    "require_mean_level",
     "KIND_NONE",
     "KIND_HARMONIC",
     "KIND_MORISON",
@@ -416,6 +419,18 @@ def apply_added_mass(platform, force, added_mass: str = "none"):
         return wet_model(platform, force)
     raise ForceError(f"added_mass: expected one of {', '.join(_waves.ADDED_MASS)}, "
                      f"got {added_mass!r}")
+
+
+def require_mean_level(force, what: str) -> None:
+    """Raise :class:`ForceError` (one line) when ``force`` (a :class:`MorisonWave` or
+    :class:`IrregularWave`) wets its members above the mean level (``kinematics_above_swl``
+    != ``"none"``): for the analyses ``what`` linearised about the mean water level (the
+    spectral method), which have no surface term and must not ignore the option."""
+    option = getattr(getattr(force, "jacket", None), "kinematics_above_swl", "none")
+    if option != "none":
+        raise ForceError(f"{what}: kinematics_above_swl = {option!r} is not supported (the "
+                         "linearisation is about the mean water level); use 'none', or "
+                         "simulate for the load above it")
 
 
 #: Fields of a ``sea`` spec that describe the sea state (the rest are ``wave`` keys).

@@ -38,7 +38,8 @@ X along the wave direction, from its bottom to its top elevation (m above the se
 its diameter D, Cd, Cm, marine growth t (hydrodynamic diameter D + 2 t for drag, inertia and
 added mass) and a count of identical members. Each is wetted over [bottom, min(top, h)]
 by default; ``kinematics_above_swl`` = ``"wheeler"`` or ``"extrapolation"`` wets it to
-min(top, h + eta) (:func:`kinematics_above_swl`, numpy reference only). The legacy form
+min(top, h + eta) (:func:`kinematics_above_swl`; in the numpy reference and in the compiled
+kernel, :func:`pack_surface_params`, :func:`pack_irregular_surface_params`). The legacy form
 (``n_legs`` identical legs of one diameter, Cd, Cm over [0, h] at ``leg_x``) is read as
 n_legs such members. Inclined and horizontal braces are not modelled.
 
@@ -639,8 +640,8 @@ class Jacket:
         per member as :meth:`member_points` says
     kinematics_above_swl : ``"none"`` (wetted to the mean level s = h, the default),
         ``"wheeler"`` or ``"extrapolation"``: wetted to the instantaneous surface h + eta
-        (:func:`kinematics_above_swl`); evaluated by the numpy reference only
-        (:func:`modal_force`, :func:`irregular_modal_force`)
+        (:func:`kinematics_above_swl`): the numpy reference (:func:`modal_force`,
+        :func:`irregular_modal_force`) and the kernel (:func:`pack_surface_params`)
     uncalibrated : names of the values that are placeholders, not source values
     """
 
@@ -967,8 +968,8 @@ def pack_params(wave: WaveSpec, jacket: Jacket) -> np.ndarray:
     """
     if jacket.kinematics_above_swl != "none":
         raise WaveError(f"jacket.kinematics_above_swl: {jacket.kinematics_above_swl!r} is "
-                        "evaluated by the numpy reference (modal_force) only; the compiled "
-                        "kernel loads the legs up to the mean water level (use 'none')")
+                        "packed by pack_surface_params (this layout loads the members up to "
+                        "the mean water level)")
     k = wave.k
     nd = jacket.nodes(wave.depth, k)
     nm = jacket.n_modes
@@ -1147,9 +1148,8 @@ def _airy_ratio(k: np.ndarray, s: np.ndarray, depth: float) -> np.ndarray:
 def _mean_level_only(jacket: Jacket) -> None:
     if jacket.kinematics_above_swl != "none":
         raise WaveError(f"jacket.kinematics_above_swl: {jacket.kinematics_above_swl!r} is "
-                        "evaluated by the numpy reference (irregular_modal_force) only; the "
-                        "compiled kernel loads the members up to the mean water level (irregular "
-                        "seas: use 'none')")
+                        "packed by pack_irregular_surface_params (this layout loads the "
+                        "members up to the mean water level)")
 
 
 def sea_components(sea, wave: WaveSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -1199,8 +1199,8 @@ def irregular_modal_force(sea, wave: WaveSpec, jacket: Jacket, t, zdot) -> np.nd
     independently of :func:`pack_irregular_params` and the compiled kernel), member
     position by member position (:meth:`Jacket.nodes`). With ``kinematics_above_swl`` =
     ``"wheeler"`` or ``"extrapolation"`` the members are wetted to min(top, h + eta(t, X)),
-    eta the sea's elevation at the member (:func:`kinematics_above_swl`; this reference only:
-    the compiled kernel refuses them)."""
+    eta the sea's elevation at the member (:func:`kinematics_above_swl`; compiled:
+    :func:`pack_irregular_surface_params`)."""
     t = np.atleast_1d(np.asarray(t, dtype=float))
     zdot = np.atleast_2d(np.asarray(zdot, dtype=float))
     if jacket.kinematics_above_swl != "none":
@@ -1511,8 +1511,10 @@ class ModeTable:
 
     with max |Phi_i''''| from :meth:`ModeShape.fourth_derivative_bound` (scaled to
     Phi_i); a tabulated shape is reproduced exactly (linear between its points, which are
-    grid points), up to rounding. ``error_bound`` holds that bound per mode (units of Phi);
-    rounding adds a few ulp of max |Phi_i|.
+    grid points), up to rounding. ``error_bound`` holds that bound per mode (units of Phi).
+    Rounding comes on top: a few ulp of the terms a shape's formula sums (a cantilever's
+    cancels terms of size cosh(beta_n) max |Phi_i|: ~1e-12 of max |Phi_i| for mode 4), and
+    the default target :data:`MODE_TABLE_RTOL` is at that level.
 
     Attributes
     ----------

@@ -883,7 +883,9 @@ def check_common(n: int, n_modes: int, duration, x0, force, dt
     """(duration, x0, force, dt) validated for an n-state run with ``n_modes`` force inputs.
 
     duration > 0 s; x0 (n,) (None: zeros); force a ForceModel, a spec string (``parse_force``)
-    or None (no force); dt > 0 s (None: :data:`DEFAULT_DT`). ValueError otherwise.
+    or None (no force); dt > 0 s (None: :data:`DEFAULT_DT`). ValueError otherwise, also when
+    the force cannot be evaluated over the run (``ForceModel.check_run``: a sea's trough at
+    the seabed or crest above the mode shapes, with ``kinematics_above_swl``).
     """
     duration = _positive("duration", duration)
     dt = DEFAULT_DT if dt is None else _positive("dt", dt)
