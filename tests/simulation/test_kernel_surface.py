@@ -25,7 +25,7 @@ from jacketctl.model.forces import (
 from jacketctl.model.presets import get_preset
 from jacketctl.model.seas import SeaState
 from jacketctl.model.waves import Member
-from jacketctl.simulation.kernel import force_eval, simulate
+from jacketctl.simulation.kernel import force_eval, simulate, surface_force_eval
 
 WAVE0, JAC0 = W.load_description()
 H_DEPTH = WAVE0.depth
@@ -61,7 +61,10 @@ def compiled(force, t: np.ndarray, x: np.ndarray) -> np.ndarray:
     p = force.params()
     out = np.empty((t.size, force.jacket.n_modes))
     for i in range(t.size):
-        force_eval(force.KIND, p, x[i], t[i], out[i])
+        if force.KIND == KIND_SURFACE:
+            surface_force_eval(p, x[i], t[i], out[i])
+        else:
+            force_eval(force.KIND, p, x[i], t[i], out[i])
     return out
 
 

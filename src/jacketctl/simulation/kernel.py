@@ -104,7 +104,7 @@ __all__ = ["DEFAULT_DT", "MAX_STEPS", "DelayProfile", "SimulationResult", "auto_
            "check_steps", "simulate", "simulate_batch",
            # the entry points and validators the controllers' runners share
            "check_system", "check_tau", "check_common", "run_kernel", "compiled_kernel",
-           "force_eval"]
+           "force_eval", "surface_force_eval"]
 
 #: Default step bound, s. Measured on the paper model (paper-sfc gain, 200 s, x0 != 0,
 #: harmonic force 0.5 sin(1.8 t) on mode 1) against a dt = 0.0005 s reference, error
@@ -148,7 +148,7 @@ def force_eval(kind, p, x, t, out):
     at the state ``x`` (n,) and time ``t`` (s).
 
     One branch per kind; a motion-dependent force (Morison on the relative velocity) reads
-    ``x`` here.
+    ``x`` here. The kind ``KIND_SURFACE`` is :func:`surface_force_eval`'s (here: NaN).
     """
     for i in range(out.size):
         out[i] = 0.0
@@ -199,72 +199,89 @@ def force_eval(kind, p, x, t, out):
             fq = p[e] * (p[e + 1] * abs(vr) * vr + p[e + 2] * acc)
             for i in range(nm):
                 out[i] += p[e + 3 + i] * fq
-    elif kind == KIND_SURFACE:
-        # Members wetted to the instantaneous surface h + eta (Wheeler or extrapolation), a
-        # regular wave (one component) or an irregular sea (waves.pack_surface_params,
-        # pack_irregular_surface_params): [M, E, U_ow, h, method, G, B, N], w, k, a, c,
-        # e^{-2kh} (M each), the mode table (grid G + 1, cubics G N 4), blocks (cos, sin
-        # psi_m) per member position, E node entries of 7. One flat loop over the nodes;
-        # eta and cos/sin(w_m t + psi_m) are recomputed when the node's block changes.
-        nm = out.size
-        nc = int(p[0])
-        h = p[3]
-        ng = int(p[5])
-        og = 8 + 5 * nc  # grid
-        oc = og + ng + 1  # cubic coefficients
-        sc = np.empty(4 * nc + nm)  # cos/sin(w_m t) | cos/sin(w_m t + psi_m) | Phi(s)
-        for c in range(nc):
-            sc[2 * c] = math.cos(p[8 + c] * t)
-            sc[2 * c + 1] = math.sin(p[8 + c] * t)
-        last = -1
-        eta = 0.0
-        for e in range(oc + ng * nm * 4 + int(p[6]) * 2 * nc, p.size, 7):
-            b = int(p[e + 6])
-            if b != last:  # a new member position: its phases and elevation
-                last = b
-                eta = 0.0
-                for c in range(nc):
-                    ca = sc[2 * c] * p[b + 2 * c] - sc[2 * c + 1] * p[b + 2 * c + 1]
-                    sa = sc[2 * c + 1] * p[b + 2 * c] + sc[2 * c] * p[b + 2 * c + 1]
-                    sc[2 * nc + 2 * c] = ca
-                    sc[2 * nc + 2 * c + 1] = sa
-                    eta += p[8 + 2 * nc + c] * ca
-            surf = h + eta
-            top = min(p[e + 3], surf)
-            ln = top - p[e + 2]  # wetted length
-            if ln <= 0.0:
-                continue
-            sq = p[e + 2] + p[e + 1] * ln
-            if surf <= 0.0 or sq > p[og + ng]:  # the caller checks these before a run
-                for i in range(nm):
-                    out[i] = math.nan
-                return
-            sk = sq * h / surf if p[4] == 1.0 else min(sq, h)  # where the kinematics are read
-            vr = p[2]
-            acc = 0.0
+    else:  # KIND_SURFACE is surface_force_eval's: never a silent zero here
+        out[0] = math.nan
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def surface_force_eval(p, x, t, out):
+    """The force of kind ``KIND_SURFACE`` (jacketctl.model.forces) into ``out`` (N,): the
+    members wetted to the instantaneous surface h + eta (``kinematics_above_swl`` =
+    ``"wheeler"`` or ``"extrapolation"``), at the state ``x`` (n,) and time ``t`` (s), with
+    the parameters ``p`` of waves.pack_surface_params / pack_irregular_surface_params.
+
+    A function of its own, reached through :func:`compiled_kernel`'s ``spar`` argument
+    (None otherwise: the branch is pruned), so the runs without it never compile it.
+    Safety net: a trough at the seabed or a node above the mode table (which the drivers
+    refuse before a run, ``ForceModel.check_run``) gives NaN, never a wrong number.
+    """
+    for i in range(out.size):
+        out[i] = 0.0
+    # Members wetted to the instantaneous surface h + eta (Wheeler or extrapolation), a
+    # regular wave (one component) or an irregular sea (waves.pack_surface_params,
+    # pack_irregular_surface_params): [M, E, U_ow, h, method, G, B, N], w, k, a, c,
+    # e^{-2kh} (M each), the mode table (grid G + 1, cubics G N 4), blocks (cos, sin
+    # psi_m) per member position, E node entries of 7. One flat loop over the nodes;
+    # eta and cos/sin(w_m t + psi_m) are recomputed when the node's block changes.
+    nm = out.size
+    nc = int(p[0])
+    h = p[3]
+    ng = int(p[5])
+    og = 8 + 5 * nc  # grid
+    oc = og + ng + 1  # cubic coefficients
+    sc = np.empty(4 * nc + nm)  # cos/sin(w_m t) | cos/sin(w_m t + psi_m) | Phi(s)
+    for c in range(nc):
+        sc[2 * c] = math.cos(p[8 + c] * t)
+        sc[2 * c + 1] = math.sin(p[8 + c] * t)
+    last = -1
+    eta = 0.0
+    for e in range(oc + ng * nm * 4 + int(p[6]) * 2 * nc, p.size, 7):
+        b = int(p[e + 6])
+        if b != last:  # a new member position: its phases and elevation
+            last = b
+            eta = 0.0
             for c in range(nc):
-                e1 = math.exp(p[8 + nc + c] * (sk - h))  # cosh(k s)/sinh(k h) without overflow
-                r = p[8 + 3 * nc + c] * (e1 + (p[8 + 4 * nc + c] / e1 if e1 > 0.0 else 0.0))
-                vr += r * sc[2 * nc + 2 * c]
-                acc -= p[8 + c] * r * sc[2 * nc + 2 * c + 1]
-            lo = 0  # the table interval holding sq (bisection)
-            hi = ng
-            while hi - lo > 1:
-                mid = (lo + hi) // 2
-                if p[og + mid] <= sq:
-                    lo = mid
-                else:
-                    hi = mid
-            tt = (sq - p[og + lo]) / (p[og + lo + 1] - p[og + lo])
-            q = oc + lo * nm * 4
+                ca = sc[2 * c] * p[b + 2 * c] - sc[2 * c + 1] * p[b + 2 * c + 1]
+                sa = sc[2 * c + 1] * p[b + 2 * c] + sc[2 * c] * p[b + 2 * c + 1]
+                sc[2 * nc + 2 * c] = ca
+                sc[2 * nc + 2 * c + 1] = sa
+                eta += p[8 + 2 * nc + c] * ca
+        surf = h + eta
+        top = min(p[e + 3], surf)
+        ln = top - p[e + 2]  # wetted length
+        if ln <= 0.0:
+            continue
+        sq = p[e + 2] + p[e + 1] * ln
+        if surf <= 0.0 or sq > p[og + ng]:  # the caller checks these before a run
             for i in range(nm):
-                ph = p[q + 4 * i] + tt * (p[q + 4 * i + 1] + tt * (p[q + 4 * i + 2]
-                                                                  + tt * p[q + 4 * i + 3]))
-                sc[4 * nc + i] = ph
-                vr -= ph * x[2 * i + 1]
-            fq = p[e] * ln * (p[e + 4] * abs(vr) * vr + p[e + 5] * acc)
-            for i in range(nm):
-                out[i] += sc[4 * nc + i] * fq
+                out[i] = math.nan
+            return
+        sk = sq * h / surf if p[4] == 1.0 else min(sq, h)  # where the kinematics are read
+        vr = p[2]
+        acc = 0.0
+        for c in range(nc):
+            e1 = math.exp(p[8 + nc + c] * (sk - h))  # cosh(k s)/sinh(k h) without overflow
+            r = p[8 + 3 * nc + c] * (e1 + (p[8 + 4 * nc + c] / e1 if e1 > 0.0 else 0.0))
+            vr += r * sc[2 * nc + 2 * c]
+            acc -= p[8 + c] * r * sc[2 * nc + 2 * c + 1]
+        lo = 0  # the table interval holding sq (bisection)
+        hi = ng
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if p[og + mid] <= sq:
+                lo = mid
+            else:
+                hi = mid
+        tt = (sq - p[og + lo]) / (p[og + lo + 1] - p[og + lo])
+        q = oc + lo * nm * 4
+        for i in range(nm):
+            ph = p[q + 4 * i] + tt * (p[q + 4 * i + 1] + tt * (p[q + 4 * i + 2]
+                                                              + tt * p[q + 4 * i + 3]))
+            sc[4 * nc + i] = ph
+            vr -= ph * x[2 * i + 1]
+        fq = p[e] * ln * (p[e + 4] * abs(vr) * vr + p[e + 5] * acc)
+        for i in range(nm):
+            out[i] += sc[4 * nc + i] * fq
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -332,7 +349,7 @@ def _predictor_out(K, W, kx, xv, k):
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def compiled_kernel(
     A, B, D, K, cs, ctl, W, tau, tkind, tpar, tm, idx_tau, ksplit, t_on, x0, fkind, fpar,
-    fstatic, limit, tol, maxit, x, dxl, dxr, um, kx, fm,
+    spar, fstatic, limit, tol, maxit, x, dxl, dxr, um, kx, fm,
 ):  # fmt: skip
     """RK4 over the mesh ``tm`` (m,) for x' = A x + B u(t - tau) + D f, eq. (3); fills x (m, n),
     dxl, dxr (m - 1, n), um (m,), kx (m,) and fm (m, N) (see :func:`run_kernel`).
@@ -348,8 +365,13 @@ def compiled_kernel(
 
     Written as one function with the right-hand side, the interpolants and the stage
     loop inline: each separate jitted helper and each array expression adds
-    type-inference time to the first (uncached) compile. Two arguments may be None, and
+    type-inference time to the first (uncached) compile. Three arguments may be None, and
     each None compiles a specialisation with the branches it turns off pruned:
+
+    ``spar``: the parameters of a force of kind ``KIND_SURFACE`` (members wetted to the
+    instantaneous surface, :func:`surface_force_eval`), None for the other kinds
+    (:func:`force_eval` with ``fkind``, ``fpar``): the surface code is compiled only by
+    the runs that use it.
 
     ``ctl`` (controller and actuator, ``jacketctl.controllers``): the delayed scalar is the
     controller output u_c = K x + a sat(cs x / phi) (:func:`_ctl_out`; x may be the plant
@@ -547,7 +569,10 @@ def compiled_kernel(
                 # external force: a time-only force is the same at stages 2 and 3 and
                 # at stage 4 and the end point
                 if not (fstatic and (st == 2 or st == 4)):
-                    force_eval(fkind, fpar, xs, ts, fb)
+                    if spar is None:
+                        force_eval(fkind, fpar, xs, ts, fb)
+                    else:  # members wetted to the instantaneous surface
+                        surface_force_eval(spar, xs, ts, fb)
                 # right-hand side, eq. (3)
                 for i in range(n):
                     r = B[i] * ua
@@ -963,6 +988,8 @@ def run_kernel(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None, weig
     n, nf = D.shape
     limit = _DIVERGENCE_FACTOR * max(float(np.max(np.abs(x0))), force.magnitude(), 1.0)
     fpar = np.ascontiguousarray(force.params(), dtype=float)
+    # the surface kind runs its own function (a kernel specialisation of its own)
+    spar = fpar if force.KIND == KIND_SURFACE else None
     ctl = _CTL_LINEAR.copy() if ctl is None else np.array(ctl, dtype=float)
     cs = np.zeros(n) if cs is None else np.ascontiguousarray(cs, dtype=float)
     W = np.ascontiguousarray(weights, dtype=float) if pred else None
@@ -998,7 +1025,7 @@ def run_kernel(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None, weig
         n_valid, status, bad = compiled_kernel(
             A_run, B, D, K, cs, None if plain else ctl, W, tau, tkind, tpar, tm,
             np.int64(m if (tau == 0.0 and not pred) else idx), ksplit, t_on, x0,
-            np.int64(force.KIND), fpar, not force.DEPENDS_ON_STATE, limit,
+            np.int64(force.KIND), fpar, spar, not force.DEPENDS_ON_STATE, limit,
             _FIXED_POINT_TOL, np.int64(_FIXED_POINT_MAXIT), x, dxl, dxr, um, kx, fm,
         )  # fmt: skip
         if status != _STATUS_NOT_CONVERGED:
