@@ -185,18 +185,26 @@ def test_a_four_mode_jacket():
 
 # ------------------------------------------------------------------ before the run
 def test_trough_and_crest_refused_in_one_line():
-    # regular wave: h - H/2 <= 0 and a crest above the shapes (top 91.44 m), at construction
-    with pytest.raises(ForceError, match="trough reaches the seabed") as e1:
-        regular("wheeler", height=2.2 * H_DEPTH)
-    with pytest.raises(ForceError, match="crest rises above the mode shapes' height") as e2:
-        regular("extrapolation", height=2 * (91.44 - H_DEPTH) + 0.2)
-    regular("extrapolation", height=2 * (91.44 - H_DEPTH) - 0.2)  # just below: accepted
-    # a member ending below the shapes' top is not refused whatever the crest
-    low = replace(jacket("wheeler", MEMBERS[2:4]), kinematics_above_swl="wheeler")
-    MorisonWave(replace(WAVE0, height=2 * (91.44 - H_DEPTH) + 5.0), low)
-    # irregular sea: over the run's duration, before the kernel starts
+    # regular wave: h - H/2 <= 0 and a crest above the shapes (top 91.44 m), before a run
+    # (check_run, params)
     P = get_preset("paper").platform
     A, B, D = P.matrices()
+    with pytest.raises(ForceError, match="trough reaches the seabed") as e1:
+        regular("wheeler", height=2.2 * H_DEPTH).check_run(1.0)
+    high = regular("extrapolation", height=2 * (91.44 - H_DEPTH) + 0.2)
+    with pytest.raises(ForceError, match="crest rises above the mode shapes' height") as e2:
+        simulate(A, B, D, parse_gain("paper-sfc"), 0.02, duration=1.0, force=high)
+    with pytest.raises(ForceError, match="crest rises above the mode shapes' height"):
+        high.params()
+    regular("extrapolation", height=2 * (91.44 - H_DEPTH) - 0.2).params()  # just below
+    # a member ending below the shapes' top is not refused whatever the crest
+    low = replace(jacket("wheeler", MEMBERS[2:4]), kinematics_above_swl="wheeler")
+    MorisonWave(replace(WAVE0, height=2 * (91.44 - H_DEPTH) + 5.0), low).params()
+    # a sea on that jacket and water is judged by its own elevation, not the regular wave's
+    calm = IrregularWave(SeaState("jonswap", hs=3.0, tp=9.0, seed=1, components=16), high)
+    calm.check_run(100.0)
+    assert calm.params().size > 0
+    # irregular sea: over the run's duration, before the kernel starts
     big = irregular("wheeler", SeaState("jonswap", hs=20.0, tp=12.0, seed=1, components=32))
     with pytest.raises(ForceError, match="crest rises above the mode shapes' height") as e3:
         simulate(A, B, D, parse_gain("paper-sfc"), 0.02, duration=600.0, force=big)

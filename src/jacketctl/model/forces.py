@@ -244,6 +244,7 @@ class MorisonWave(ForceModel):
         #: first takes the parameters (a sea's base wave is never warned about).
         self.steepness_warning = _waves.check_wave_steepness(wave, warn=False)
         self._warned = False
+        self._refusal: str | None = None
         if jacket.kinematics_above_swl == "none":
             self._params = _waves.pack_params(wave, jacket)
         else:  # wetted to the instantaneous surface: its own kernel kind
@@ -251,7 +252,9 @@ class MorisonWave(ForceModel):
             try:
                 self._params = _waves.pack_surface_params(wave, jacket)
             except _waves.WaveError as e:
-                raise ForceError(f"wave: {e}") from None
+                # raised when this regular wave is to be run (params(), check_run()), not
+                # here: a sea on this jacket and water may still be within the limits
+                self._params, self._refusal = None, f"wave: {e}"
 
     @classmethod
     def from_source(cls, source: str | None = None, **overrides) -> MorisonWave:
@@ -278,8 +281,26 @@ class MorisonWave(ForceModel):
         return force
 
     def params(self) -> np.ndarray:
+        self.check_run(0.0)
         self._warn_steepness()
         return self._params.copy()
+
+    def check_run(self, duration: float) -> None:
+        """With ``kinematics_above_swl`` != ``"none"``: the trough h - H/2 must stay above
+        the seabed and the crest h + H/2 within the mode shapes (one-line ForceError)."""
+        if self._params is None:
+            raise ForceError(self._refusal)
+
+    def __eq__(self, other: object) -> bool:
+        if self._params is None or getattr(other, "_params", 0) is None:
+            return (type(other) is type(self) and self.wave == other.wave  # type: ignore
+                    and self.jacket == other.jacket)  # type: ignore[attr-defined]
+        return super().__eq__(other)
+
+    def __hash__(self) -> int:
+        if self._params is None:
+            return hash((type(self).__name__, self.wave, self.jacket))
+        return super().__hash__()
 
     def _warn_steepness(self) -> None:
         if self.steepness_warning is not None and not self._warned:
