@@ -121,6 +121,14 @@ __all__ = [
     "ABOVE_SWL",
     "surface_elevation",
     "kinematics_above_swl",
+    "ModeTable",
+    "mode_table",
+    "MODE_TABLE_RTOL",
+    "MODE_TABLE_MAX_INTERVALS",
+    "pack_surface_params",
+    "pack_irregular_surface_params",
+    "check_sea_surface",
+    "SURFACE_CHECK_MISS",
 ]
 
 KINEMATICS = ("engineering", "potential")
