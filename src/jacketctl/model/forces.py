@@ -14,7 +14,9 @@ per unit mass-normalised modal coordinate).
 Kinds: ``none``, ``harmonic``, ``wave`` (:class:`MorisonWave`, the motion-dependent
 Morison force that the spec's "self-excited" f(x, t) calls for; model in
 :mod:`jacketctl.model.waves`) and ``sea`` (:class:`IrregularWave`: the same Morison force under
-an irregular sea of :mod:`jacketctl.model.seas`). Adding a kind takes one subclass here (new
+an irregular sea of :mod:`jacketctl.model.seas`); both with ``kinematics_above_swl`` =
+``"wheeler"`` or ``"extrapolation"`` run the kind :data:`KIND_SURFACE` (members wetted to the
+instantaneous surface). Adding a kind takes one subclass here (new
 ``KIND``, ``params()``, ``__call__``, ``spec``, a branch in :func:`parse_force`) and one branch in
 ``jacketctl.simulation.kernel.force_eval``; a motion-dependent kind sets
 ``DEPENDS_ON_STATE = True`` (otherwise the kernel reuses f between the RK4 stages
@@ -45,10 +47,12 @@ __all__ = [
     "parse_force",
     "wet_model",
     "apply_added_mass",
+    "require_mean_level",
     "KIND_NONE",
     "KIND_HARMONIC",
     "KIND_MORISON",
     "KIND_SEA",
+    "KIND_SURFACE",
 ]
 
 #: Kind codes understood by the compiled kernel (``jacketctl.simulation.kernel.force_eval``).
@@ -56,6 +60,9 @@ KIND_NONE = 0
 KIND_HARMONIC = 1
 KIND_MORISON = 2
 KIND_SEA = 3
+#: Regular wave or irregular sea with the members wetted to the instantaneous surface
+#: (``kinematics_above_swl`` = ``"wheeler"`` or ``"extrapolation"``).
+KIND_SURFACE = 4
 
 
 class ForceError(ValueError):
@@ -97,6 +104,10 @@ class ForceModel:
 
     def validate(self, n_modes: int) -> None:
         """Raise :class:`ForceError` when the model does not fit N = ``n_modes`` modes."""
+
+    def check_run(self, duration: float) -> None:
+        """Raise :class:`ForceError` (one line) when the kernel cannot evaluate the force over
+        t in [0, ``duration``] s (called by the simulation drivers before a run)."""
 
     def magnitude(self) -> float:
         """A bound of ||f(0, t)||_inf over time (units of f): the size of the excitation.
@@ -233,10 +244,17 @@ class MorisonWave(ForceModel):
         #: first takes the parameters (a sea's base wave is never warned about).
         self.steepness_warning = _waves.check_wave_steepness(wave, warn=False)
         self._warned = False
-        # Loading above the mean level is in the numpy reference only (evaluate()): no
-        # kernel parameters then, and params() says so.
-        self._params = (None if jacket.kinematics_above_swl != "none"
-                        else _waves.pack_params(wave, jacket))
+        self._refusal: str | None = None
+        if jacket.kinematics_above_swl == "none":
+            self._params = _waves.pack_params(wave, jacket)
+        else:  # wetted to the instantaneous surface: its own kernel kind
+            self.KIND = KIND_SURFACE
+            try:
+                self._params = _waves.pack_surface_params(wave, jacket)
+            except _waves.WaveError as e:
+                # raised when this regular wave is to be run (params(), check_run()), not
+                # here: a sea on this jacket and water may still be within the limits
+                self._params, self._refusal = None, f"wave: {e}"
 
     @classmethod
     def from_source(cls, source: str | None = None, **overrides) -> MorisonWave:
@@ -263,18 +281,15 @@ class MorisonWave(ForceModel):
         return force
 
     def params(self) -> np.ndarray:
-        if self._params is None:
-            raise ForceError(f"wave: kinematics_above_swl = "
-                             f"{self.jacket.kinematics_above_swl!r} is evaluated by the numpy "
-                             "reference only (MorisonWave.evaluate), not by the simulation "
-                             "kernel; use 'none' to simulate")
+        self.check_run(0.0)
         self._warn_steepness()
         return self._params.copy()
 
-    def _warn_steepness(self) -> None:
-        if self.steepness_warning is not None and not self._warned:
-            self._warned = True  # once per force object: warn, never refuse
-            warnings.warn(self.steepness_warning, _waves.WaveSteepnessWarning, stacklevel=3)
+    def check_run(self, duration: float) -> None:
+        """With ``kinematics_above_swl`` != ``"none"``: the trough h - H/2 must stay above
+        the seabed and the crest h + H/2 within the mode shapes (one-line ForceError)."""
+        if self._params is None:
+            raise ForceError(self._refusal)
 
     def __eq__(self, other: object) -> bool:
         if self._params is None or getattr(other, "_params", 0) is None:
@@ -286,6 +301,11 @@ class MorisonWave(ForceModel):
         if self._params is None:
             return hash((type(self).__name__, self.wave, self.jacket))
         return super().__hash__()
+
+    def _warn_steepness(self) -> None:
+        if self.steepness_warning is not None and not self._warned:
+            self._warned = True  # once per force object: warn, never refuse
+            warnings.warn(self.steepness_warning, _waves.WaveSteepnessWarning, stacklevel=3)
 
     def evaluate(self, t, x) -> np.ndarray:
         """f at many points: times t (m,) s and states x (m, n) -> (m, N), reference numpy."""
@@ -422,6 +442,18 @@ def apply_added_mass(platform, force, added_mass: str = "none"):
                      f"got {added_mass!r}")
 
 
+def require_mean_level(force, what: str) -> None:
+    """Raise :class:`ForceError` (one line) when ``force`` (a :class:`MorisonWave` or
+    :class:`IrregularWave`) wets its members above the mean level (``kinematics_above_swl``
+    != ``"none"``): for the analyses ``what`` linearised about the mean water level (the
+    spectral method), which have no surface term and must not ignore the option."""
+    option = getattr(getattr(force, "jacket", None), "kinematics_above_swl", "none")
+    if option != "none":
+        raise ForceError(f"{what}: kinematics_above_swl = {option!r} is not supported (the "
+                         "linearisation is about the mean water level); use 'none', or "
+                         "simulate for the load above it")
+
+
 #: Fields of a ``sea`` spec that describe the sea state (the rest are ``wave`` keys).
 _SEA_SPEC_KEYS = ("hs", "tp", "gamma", "seed", "components", "discretisation", "band_max")
 
@@ -456,7 +488,12 @@ class IrregularWave(ForceModel):
         self.wave = base.wave
         self.jacket = base.jacket
         try:
-            self._params = _waves.pack_irregular_params(sea, base.wave, base.jacket)
+            if base.jacket.kinematics_above_swl == "none":
+                self._params = _waves.pack_irregular_params(sea, base.wave, base.jacket)
+            else:  # wetted to the instantaneous surface: its own kernel kind
+                self.KIND = KIND_SURFACE
+                self._params = _waves.pack_irregular_surface_params(sea, base.wave,
+                                                                    base.jacket)
         except _waves.WaveError as e:
             raise ForceError(f"sea: {e}") from None
         # warned once when the kernel takes the parameters; never refused
@@ -468,6 +505,16 @@ class IrregularWave(ForceModel):
     def params(self) -> np.ndarray:
         self._warn_steepness()
         return self._params.copy()
+
+    def check_run(self, duration: float) -> None:
+        """With ``kinematics_above_swl`` != ``"none"``: the trough and crest over the run
+        (:func:`jacketctl.model.waves.check_sea_surface`)."""
+        if self.KIND != KIND_SURFACE:
+            return
+        try:
+            _waves.check_sea_surface(self.sea, self.wave, self.jacket, duration)
+        except _waves.WaveError as e:
+            raise ForceError(f"sea: {e}") from None
 
     def evaluate(self, t, x) -> np.ndarray:
         """f at times t (m,) s and states x (m, n) -> (m, N), reference numpy."""
