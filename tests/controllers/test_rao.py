@@ -237,3 +237,22 @@ def test_bad_inputs_are_one_line_value_errors():
     assert loop.frequency_response([1.0], inputs=["2", "eta"]).input_names == ("f2", "eta")
     with pytest.raises(ValueError, match="inputs"):
         loop.frequency_response([1.0], inputs=1.5)
+
+
+@pytest.mark.parametrize("option", ["wheeler", "extrapolation"])
+def test_surface_kinematics_are_refused_not_ignored(option):
+    # the linearisations are about the mean water level: a jacket wetted to the
+    # instantaneous surface is refused in one line by the spectral method and the RAO
+    from jacketctl.io.gains import parse_gain
+    from jacketctl.model.forces import MorisonWave
+    from jacketctl.model.presets import get_preset
+    from jacketctl.model.seas import SeaState
+
+    pre = get_preset("paper")
+    base = pre.wave_force(pre.platform)
+    surf = MorisonWave(base.wave, dataclasses.replace(base.jacket, kinematics_above_swl=option))
+    loop = ClosedLoop(pre.platform, parse_gain("paper-sfc", pre.platform.n_states), 0.02)
+    with pytest.raises(ValueError, match="kinematics_above_swl"):
+        loop.spectral(SeaState("jonswap", 4.0, 9.0), base=surf)
+    with pytest.raises(ValueError, match="kinematics_above_swl"):
+        loop.frequency_response([1.0, 2.0], inputs=["eta"], base=surf)

@@ -47,7 +47,7 @@ from ..analysis.frequency import (
 )
 from ..analysis.margin import loop_stability
 from ..model import linear_morison as lm
-from ..model.forces import IrregularWave, MorisonWave
+from ..model.forces import IrregularWave, MorisonWave, require_mean_level
 from ..model.seas import SeaState
 from .base import ControllerLaw
 from .predictor import PredictorController
@@ -237,6 +237,7 @@ def linearise_sea(platform, K, tau: float, sea: SeaState, base: MorisonWave | No
     _validate(tau, max_iter, relax)
     if base is None:
         base = MorisonWave.for_platform(platform)
+    require_mean_level(base, "spectral")  # no surface term in the linearisation
     force = IrregularWave(sea, base)  # validates the sea against the jacket
     force.validate(platform.n_modes)
     wave = base.wave
@@ -503,6 +504,7 @@ def small_amplitude_input(platform, base: MorisonWave) -> ElevationInput:
     (:func:`~jacketctl.model.linear_morison.small_amplitude_coefficients`); the Gauss nodes
     are the jacket's (``"auto"``: chosen for the base wave's k)."""
     base.validate(platform.n_modes)
+    require_mean_level(base, "RAO")  # the linearisation is about the mean water level
     A, _, D = platform.matrices()
     nodes = lm.morison_nodes(base.wave, base.jacket, k_max=base.wave.k)
     c = lm.small_amplitude_coefficients(nodes)

@@ -555,7 +555,7 @@ class WaveSettings(Section):
         None, description="load above the still-water level: \"none\" (default: legs wetted "
         "to the mean level), \"wheeler\" (stretching to the instantaneous surface) or "
         "\"extrapolation\" (kinematics at the mean level held up to the surface); the last "
-        "two in the numpy reference only (not simulated)")
+        "two are simulated (compiled surface force), the spectral method refuses them")
     added_mass: Literal["none", "legs"] | None = Field(
         None, description="\"none\" (default, the paper's: the given modal frequencies are "
         "the model's) or \"legs\" (they are dry: the submerged legs' added mass, Ca = Cm - "
