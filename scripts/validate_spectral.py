@@ -6,7 +6,8 @@ Run by hand (not a test; several minutes on two cores)::
                                         [--seeds-max 40] [--quick] [--fractions 0.8]
     python scripts/validate_spectral.py --respectral FILE [--out FILE]
 
-For the paper preset, gain ``paper-sfc`` (exact delay margin 0.0444 s), four JONSWAP sea
+By default the paper preset, gain ``paper-sfc`` (exact delay margin 0.0444 s; ``--preset``,
+``--gain`` choose others, ``--seas`` the sea states), four JONSWAP sea
 states (peak periods short and long relative to mode 1's 3.46 s, 1.818 rad/s) plus a large-Hs
 one, and delays 0, 0.4 and 0.8 x the margin: time-domain runs (the nonlinear self-excited
 Morison force of ``IrregularWave``, the sea discretised equal-frequency by
@@ -53,12 +54,21 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="two sea states, 0.8 x margin only")
     ap.add_argument("--fractions", default=None,
                     help="delays as fractions of the margin, e.g. 0.8 (default 0,0.4,0.8)")
+    ap.add_argument("--preset", default="paper", help="preset name or file (default paper)")
+    ap.add_argument("--gain", default="paper-sfc",
+                    help="gain: a name, numbers, a gain file or a design JSON (default "
+                         "paper-sfc)")
+    ap.add_argument("--seas", default=None,
+                    help="sea states HS:TP[,HS:TP...] (default the five of the docstring)")
     ap.add_argument("--respectral", default=None, metavar="FILE",
                     help="recompute the spectral side of FILE's cases (Monte Carlo kept)")
     a = ap.parse_args()
-    plat = resolve_platform("paper")
-    base = get_preset("paper").wave_force(plat)
-    K = parse_gain("paper-sfc", plat.n_states)
+    if a.respectral:  # the file's own preset and gain
+        doc = json.loads(Path(a.respectral).read_text(encoding="utf-8"))
+        a.preset, a.gain = doc["preset"], doc["gain"]
+    plat = resolve_platform(a.preset)
+    base = get_preset(a.preset).wave_force(plat)
+    K = _gain(a.gain, plat.n_states)
     A, B, D = plat.matrices()
     margin = delay_margin(A, B, K)
     # "floor 1": the jacket description's floor 1 (the paper platform's own output is the
@@ -68,6 +78,8 @@ def main() -> int:
     if a.respectral:
         return _respectral(a.respectral, a.out, plat, K, base, margin)
     seas = SEAS[:2] if a.quick else SEAS
+    if a.seas:
+        seas = [tuple(float(v) for v in item.split(":")) for item in a.seas.split(",")]
     fractions = (0.8,) if a.quick else FRACTIONS
     if a.fractions:
         fractions = tuple(float(f) for f in a.fractions.split(","))
@@ -110,8 +122,8 @@ def main() -> int:
             case.update(_verdict(case))
             cases.append(case)
             print(json.dumps(case), file=sys.stderr, flush=True)
-            _write(a.out, margin, cases)  # after each case: a partial run keeps its cases
-    out = _write(a.out, margin, cases)
+            _write(a.out, margin, cases, a)  # after each case: a partial run keeps its cases
+    out = _write(a.out, margin, cases, a)
     print(json.dumps({"out": str(out), "cases": len(cases),
                       "all_within_10pct": all(c["within_10pct"] for c in cases)}))
     return 0
@@ -155,9 +167,18 @@ def _respectral(src: str, out: str, plat, K, base, margin: float) -> int:
     return 0
 
 
-def _write(path: str, margin: float, cases: list) -> Path:
+def _gain(spec: str, n: int) -> np.ndarray:
+    """parse_gain's specs, or the gain of a design JSON (``jacketctl design ... --save``)."""
+    if spec.endswith(".json"):
+        from jacketctl.io.designfile import load_design
+
+        return np.asarray(load_design(spec)["gain"], dtype=float)
+    return parse_gain(spec, n)
+
+
+def _write(path: str, margin: float, cases: list, a) -> Path:
     doc = {"schema": "jacketctl.spectral_validation/1", "version": __version__,
-           "preset": "paper", "gain": "paper-sfc", "delay_margin_s": margin,
+           "preset": a.preset, "gain": a.gain, "delay_margin_s": margin,
            "sea_discretisation": "equal-frequency, SeaState.resolving(w1, xi 0.02, 300 s)",
            "run": {"drop_s": T_DROP, "measure_s": T_MEASURE}, "cases": cases}
     out = Path(path)
