@@ -793,7 +793,8 @@ def frequency_figures(platform, K, taus: Sequence[float], frfs: Sequence, omega,
     (:func:`loop_bode_figure`), ``freq_nyquist.png`` (:func:`loop_nyquist_figure`),
     ``freq_frf.png`` (:func:`frf_figure` from the first force component), ``freq_rao.png``
     (:func:`rao_figure`, only when a stable delay has ``eta``) and ``freq_roots.png``
-    (:func:`root_locus_figure`).
+    (:func:`root_locus_figure`). With the output ``control`` alone there is no FRF or RAO
+    figure (the uncontrolled force is 0, and the figures draw no force channel).
 
     Parameters
     ----------
@@ -827,12 +828,16 @@ def frequency_figures(platform, K, taus: Sequence[float], frfs: Sequence, omega,
         analysis = delay.delay_analysis(A, B, K, tau_max=max(taus) + 0.01, max_crossings=0)
     band = (float(omega[0]), float(omega[-1]))
     first = forces[0] if forces else 1
+    outputs = _check_outputs(outputs)
+    # the control force alone has nothing to draw against (0 uncontrolled): no FRF, RAO figure
+    drawable = any(g != "control" for g in outputs)
     figs = [("freq_bode.png", loop_bode_figure(platform, K, taus, band,
                                                crossovers=analysis.crossing_frequencies)),
-            ("freq_nyquist.png", loop_nyquist_figure(platform, K, taus, band)),
-            ("freq_frf.png", frf_figure(platform, K, taus, frfs, omega, outputs=outputs,
-                                        force=first))]
-    if any(f is not None and "eta" in f.input_names for f in frfs):
+            ("freq_nyquist.png", loop_nyquist_figure(platform, K, taus, band))]
+    if drawable:
+        figs.append(("freq_frf.png", frf_figure(platform, K, taus, frfs, omega,
+                                                outputs=outputs, force=first)))
+    if drawable and any(f is not None and "eta" in f.input_names for f in frfs):
         figs.append(("freq_rao.png", rao_figure(taus, frfs, omega)))
     figs.append(("freq_roots.png", root_locus_figure(platform, K, taus,
                                                      delay_margin=analysis.delay_margin)))
