@@ -96,9 +96,9 @@ def _inputs(text: str | None, n_forces: int) -> tuple[list[int], bool]:
     return forces, eta
 
 
-def _rao_input(args, preset, plat, msgs):
+def _rao_input(args, preset, plat):
     """The RaoInput of --rao-sea / --rao-wave (:func:`jacketctl.studies.frequency_study.
-    rao_input`), its warnings printed and added to ``msgs``."""
+    rao_input`), its warnings printed (the study puts them into the objects)."""
     from ..studies.frequency_study import rao_input
 
     if args.rao_sea is not None and args.rao_wave is not None:
@@ -122,7 +122,7 @@ def cmd_freq(args) -> list[dict[str, Any]]:
     from ..studies.frequency_study import frequency_study
 
     preset, plat, msgs = load_platform(args)
-    A, B, D = plat.matrices()
+    n_forces = plat.matrices()[2].shape[1]
     K = np.asarray(read_gain(args.gain, plat.n_states), dtype=float)
     taus = parse_floats(args.tau, "--tau")
     if any(t < 0 for t in taus):
@@ -130,11 +130,11 @@ def cmd_freq(args) -> list[dict[str, Any]]:
     if len(set(taus)) != len(taus):
         raise UserError(f"--tau: repeated delay in {args.tau}")
     outputs = _outputs(args.outputs)
-    forces, eta = _inputs(args.inputs, D.shape[1])
+    forces, eta = _inputs(args.inputs, n_forces)
     if not eta and (args.rao_sea is not None or args.rao_wave is not None):
         raise UserError("--rao-sea/--rao-wave: they linearise the wave elevation's input; "
                         "add eta to --inputs")
-    rao = _rao_input(args, preset, plat, msgs) if eta else None
+    rao = _rao_input(args, preset, plat) if eta else None
     if args.points < 16 or args.points > 1_000_000:
         raise UserError(f"--points: between 16 and 1000000, got {args.points}")
     if args.frf_points < 2 or args.frf_points > 100_000:
