@@ -110,10 +110,11 @@ def add_added_mass_option(p: argparse.ArgumentParser) -> None:
 
 
 def model_echo(preset) -> dict[str, Any]:
-    """The ``added_mass`` key of the JSON outputs: the option and the model's modal
-    frequencies (rad/s) beside the given ones (equal with ``"none"``)."""
-    return {"added_mass": {"option": preset.added_mass, "w_rad_s": list(preset.platform.w),
-                           "given_w_rad_s": list(preset.dry_platform.w)}}
+    """The ``added_mass`` key of the JSON outputs
+    (:func:`jacketctl.model.presets.added_mass_echo`)."""
+    from ..model.presets import added_mass_echo
+
+    return added_mass_echo(preset)
 
 
 #: --preset help of the commands that need the calibrated wave force and floors.

@@ -45,7 +45,8 @@ from .forces import (
 from .platform import ParameterError, Platform
 from .waves import ADDED_MASS, WaveError, description_from_dict, with_overrides
 
-__all__ = ["Preset", "PRESETS", "get_preset", "load_config", "resolve_platform", "ConfigError",
+__all__ = ["Preset", "PRESETS", "added_mass_echo", "get_preset", "load_config",
+           "resolve_platform", "ConfigError",
            "load_preset_file", "preset_from_dict", "is_preset_file", "PRESET_SCHEMA",
            "force_from_spec", "PresetFileSchema", "OverrideSchema", "WaveSettings",
            "OverrideError", "WAVE_KEYS", "with_preset_jacket", "without_modes_beyond",
@@ -800,6 +801,20 @@ def resolve_platform(preset: str | Preset = "paper", config: str | Path | None =
     """The preset's platform with the config file's keys overriding it: the model's
     platform, the wet one with ``added_mass = "legs"`` (:func:`resolve_preset`)."""
     return resolve_preset(preset, config, added_mass).platform
+
+
+def added_mass_echo(preset: Preset | None, platform: Platform | None = None) -> dict[str, Any]:
+    """The ``added_mass`` key of every command's JSON: ``{"added_mass": {"option",
+    "w_rad_s", "given_w_rad_s"}}``, the option and the model's modal frequencies (rad/s)
+    beside the given ones (equal with ``"none"``); without a preset, ``platform`` as given
+    (option None)."""
+    if preset is None:
+        if platform is None:
+            raise ValueError("added_mass_echo: needs a preset or a platform")
+        return {"added_mass": {"option": None, "w_rad_s": list(platform.w),
+                               "given_w_rad_s": list(platform.w)}}
+    return {"added_mass": {"option": preset.added_mass, "w_rad_s": list(preset.platform.w),
+                           "given_w_rad_s": list(preset.dry_platform.w)}}
 
 
 def resolve_preset(preset: str | Preset = "paper", config: str | Path | None = None,

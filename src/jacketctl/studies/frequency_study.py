@@ -50,7 +50,7 @@ from ..analysis import margin as delay
 from ..controllers.loop import ClosedLoop
 from ..controllers.seastate import SpectralError
 from ..model.forces import IrregularWave, MorisonWave
-from ..model.presets import parse_preset_spec
+from ..model.presets import added_mass_echo, parse_preset_spec
 
 __all__ = ["OUTPUT_GROUPS", "RaoInput", "DelayResponse", "rao_input", "delay_response",
            "default_frequency_band", "frequency_study", "frf_table_name", "write_frf_tables",
@@ -326,16 +326,6 @@ def _finite(x: float | None) -> float | None:
     return x if x is not None and math.isfinite(x) else None
 
 
-def _added_mass(preset, platform) -> dict[str, Any]:
-    """The ``added_mass`` key (as every command's JSON): the option and the model's modal
-    frequencies, rad/s, beside the given ones; without a preset, the platform as given."""
-    if preset is None:
-        return {"added_mass": {"option": None, "w_rad_s": list(platform.w),
-                               "given_w_rad_s": list(platform.w)}}
-    return {"added_mass": {"option": preset.added_mass, "w_rad_s": list(preset.platform.w),
-                           "given_w_rad_s": list(preset.dry_platform.w)}}
-
-
 def frequency_study(platform, K, taus: Sequence[float], *,
                     outputs: Sequence[str] = OUTPUT_GROUPS,
                     forces: Sequence[int] | None = None, eta: RaoInput | None = None,
@@ -453,7 +443,7 @@ def frequency_study(platform, K, taus: Sequence[float], *,
             "band_rad_s": list(band),
             "sweep_points": points,
             "warnings": msgs,  # the run's warnings: one list, shared by every object
-            **_added_mass(preset, platform),
+            **added_mass_echo(preset, platform),
         }
         # An unstable loop has no steady state: no FRF (None), no table, not in the figure.
         if inline_frf:

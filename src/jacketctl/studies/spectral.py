@@ -38,8 +38,9 @@ says why it lives there).
 Outputs and statistics
 ----------------------
 floors (by default the platform's floors, as ``simulate`` measures them, m), absolute
-floor accelerations (jw times the floor velocity; the platform's coordinates are measured from the fixed seabed, m/s^2), the
-applied control force u(t - tau) (N), the TMD stroke (m) and the mean actuator power
+floor accelerations (jw times the floor velocity; the platform's coordinates are measured
+from the fixed seabed, m/s^2), the applied control force u(t - tau) (N), the TMD stroke (m)
+and the mean actuator power
 E[u(t - tau) (zT' - xd')] (W) from the force-velocity cross-spectrum. For each: the mean
 (the static offset), the standard deviation sqrt(m0), m_k = int w^k S_y dw, the
 *significant peak-to-peak* 4 sigma (the mean of the highest third of the cycle heights,
