@@ -36,6 +36,7 @@ MARGIN = ROOT / "docs" / "results" / "margin.json"
 SPECTRAL_VAL = ROOT / "docs" / "results" / "spectral_validation.json"
 SPECTRAL_VAL_DELAYS = ROOT / "docs" / "results" / "spectral_validation_delays.json"
 SPECTRAL_VAL_NEAR = ROOT / "docs" / "results" / "spectral_validation_near_margin.json"
+SPECTRAL_VAL_DDSFC = ROOT / "docs" / "results" / "spectral_validation_ddsfc.json"
 SPECTRAL_DOC = ROOT / "docs" / "spectral.md"
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 
@@ -303,7 +304,9 @@ DOC_BLOCKS = {SPECTRAL_DOC: {"spectral-validation": (SPECTRAL_VAL, render_spectr
                              "spectral-validation-delays": (SPECTRAL_VAL_DELAYS,
                                                             render_spectral_validation),
                              "spectral-validation-near-margin": (SPECTRAL_VAL_NEAR,
-                                                                 render_spectral_validation)}}
+                                                                 render_spectral_validation),
+                             "spectral-validation-ddsfc": (SPECTRAL_VAL_DDSFC,
+                                                           render_spectral_validation)}}
 
 #: README blocks: name -> (shipped JSON file, renderer).
 BLOCKS = {"results": (RESULTS, render), "delays": (DELAYS, render_delays),
