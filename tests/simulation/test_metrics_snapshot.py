@@ -56,5 +56,27 @@ def _compare(got: dict[str, np.ndarray], ref: dict[str, np.ndarray]) -> None:
     assert not bad, "\n".join(bad)
 
 
-def test_measure_and_statistics_match_the_snapshot(script, reference):
-    _compare(script.snapshot(metrics.measure, seas.response_statistics), reference)
+def _stats(r, C, window):  # the compiled statistics (any stroke vector: not reported)
+    return metrics.window_statistics(r, C, np.zeros(r.x.shape[1]), window)[1]
+
+
+def test_reference_implementations_match_the_snapshot(script, reference):
+    """The Python reference (``measure_reference``, ``seas.response_statistics``)."""
+    _compare(script.snapshot(metrics.measure_reference, seas.response_statistics), reference)
+
+
+def test_compiled_pass_matches_the_snapshot(script, reference):
+    """``measure`` and ``window_statistics`` (the compiled one-pass statistics)."""
+    _compare(script.snapshot(metrics.measure, _stats), reference)
+
+
+def test_window_statistics_metrics_are_measure(script):
+    """The metrics half of ``window_statistics`` is ``measure`` (bit for bit: one code)."""
+    r, plat, calls, swin = script.runs()["calibrated"]
+    C, s, sv = plat.output_matrix(), plat.stroke_vector(), plat.stroke_velocity_vector()
+    m, st = metrics.window_statistics(r, C, s, swin, sv=sv)
+    m0 = metrics.measure(r, C, s, swin, sv=sv)
+    for f in ("floors_pp", "floors_rms", "control_range", "control_rms", "stroke_range",
+              "stroke_rms", "power_peak", "floors_accel_peak", "floors_accel_rms", "window"):
+        assert np.array_equal(getattr(m, f), getattr(m0, f)), f
+    assert st.window == tuple(swin)

@@ -36,15 +36,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..io.tables import floor_frame
+from ..model.seas import ResponseStatistics
 from ..model.waves import G_STANDARD
 from .kernel import SimulationResult
+from .window_pass import compiled_sample_stats, compiled_window_pass
 
-__all__ = ["G0", "Metrics", "acceleration_stats", "floor_velocity_matrix", "measure"]
+__all__ = ["G0", "Metrics", "acceleration_stats", "floor_velocity_matrix", "measure",
+           "measure_reference", "window_statistics"]
 
 G0 = G_STANDARD  # standard gravity 9.80665 m/s^2 (accelerations "in g" divide by it)
 
@@ -238,28 +241,9 @@ def acceleration_stats(result: SimulationResult, Cv, a: float, b: float
     return peak.max(axis=0), np.sqrt(sq.sum(axis=0) / (b - a))
 
 
-def measure(
-    result: SimulationResult,
-    C,
-    s,
-    window: tuple[float, float] | None = None,
-    sv=None,
-    Cv=None,
-) -> Metrics:
-    """Peak-to-peak / RMS of floors, control force and stroke over ``window``.
-
-    Parameters
-    ----------
-    result : the run (its Hermite interpolant is used between mesh points)
-    C : (n_out, n) output matrix, floors y = C x (m) (``Platform.output_matrix``)
-    s : (n,) stroke vector, zT - xd = s @ x (m) (``Platform.stroke_vector``)
-    window : (a, b) in s with 0 <= a < b <= duration; default the whole run.
-        For a diverged run the window is cut at the last computed time.
-    sv : (n,) relative TMD velocity vector (``Platform.stroke_velocity_vector``): with it,
-        the peak actuator power is measured too.
-    Cv : (n_out, n) floor velocity matrix for the accelerations a = Cv x' (m/s^2); default
-        :func:`floor_velocity_matrix` of C (no accelerations when C reads velocities).
-    """
+def _inputs(result: SimulationResult, C, s, window, sv, Cv):
+    """Validated (C (n_out, n), s (n,), a, b, sv (n,) or None, Cv (n_out, n) or None) of
+    :func:`measure`: the window cut at the last computed time, Cv defaulted."""
     n = result.x.shape[1]
     C = np.asarray(C, dtype=float)
     if C.ndim == 1:
@@ -288,7 +272,134 @@ def measure(
     b = min(b, float(t[-1]))  # a diverged run: measure what exists
     if not a < b:
         raise ValueError(f"window: starts at {a:g} s, after the run stopped ({t[-1]:g} s)")
+    if sv is not None:
+        sv = np.asarray(sv, dtype=float)
+        if sv.shape != (n,):
+            raise ValueError(f"sv: expected shape ({n},), got {sv.shape}")
+    if Cv is None:
+        Cv = floor_velocity_matrix(C)
+    elif np.shape(Cv) != C.shape or not np.all(np.isfinite(Cv)):
+        raise ValueError(f"Cv: expected finite entries of shape {C.shape}, got {np.shape(Cv)}")
+    else:
+        Cv = np.asarray(Cv, dtype=float)
+    return C, s, a, b, sv, Cv
 
+
+def measure(
+    result: SimulationResult,
+    C,
+    s,
+    window: tuple[float, float] | None = None,
+    sv=None,
+    Cv=None,
+) -> Metrics:
+    """Peak-to-peak / RMS of floors, control force and stroke over ``window``.
+
+    Computed by the compiled one-pass statistics
+    (:func:`jacketctl.simulation.window_pass.compiled_window_pass`): the same numbers as the
+    Python reference :func:`measure_reference` up to rounding (the snapshot test holds them
+    to 1e-12 relative).
+
+    Parameters
+    ----------
+    result : the run (its Hermite interpolant is used between mesh points)
+    C : (n_out, n) output matrix, floors y = C x (m) (``Platform.output_matrix``)
+    s : (n,) stroke vector, zT - xd = s @ x (m) (``Platform.stroke_vector``)
+    window : (a, b) in s with 0 <= a < b <= duration; default the whole run.
+        For a diverged run the window is cut at the last computed time.
+    sv : (n,) relative TMD velocity vector (``Platform.stroke_velocity_vector``): with it,
+        the peak actuator power is measured too.
+    Cv : (n_out, n) floor velocity matrix for the accelerations a = Cv x' (m/s^2); default
+        :func:`floor_velocity_matrix` of C (no accelerations when C reads velocities).
+    """
+    C, s, a, b, sv, Cv = _inputs(result, C, s, window, sv, Cv)
+    return _compiled(result, C, s, a, b, sv, Cv, 0)[0]
+
+
+def window_statistics(
+    result: SimulationResult,
+    C,
+    s,
+    window: tuple[float, float] | None = None,
+    sv=None,
+    Cv=None,
+) -> tuple[Metrics, ResponseStatistics]:
+    """:func:`measure` and :func:`jacketctl.model.seas.response_statistics` of the floors
+    y = C x over ``window`` (s), in one compiled pass over the run's steps.
+
+    Parameters as :func:`measure`; ``window`` is cut at the last computed time of a
+    diverged run for both (the statistics' ``window`` keeps the one asked for, as
+    ``response_statistics`` reports it). Returns (metrics, response statistics).
+    """
+    C, s, a, b, sv, Cv = _inputs(result, C, s, window, sv, Cv)
+    m, st = _compiled(result, C, s, a, b, sv, Cv, C.shape[0])
+    if window is not None:  # response_statistics reports the window asked for
+        st = replace(st, window=(float(window[0]), float(window[1])))
+    return m, st
+
+
+def _compiled(result: SimulationResult, C, s, a: float, b: float, sv, Cv, n_stats: int):
+    """(Metrics, ResponseStatistics of the first ``n_stats`` rows of C or None) by the
+    compiled pass; the inputs validated by :func:`_inputs`."""
+    n = result.x.shape[1]
+    P = np.ascontiguousarray(np.vstack([C, s[None, :]]))
+    tau = float(result.tau)
+    K = np.ascontiguousarray(result.gain, dtype=float)
+    lo = max(a, tau)
+    do_u = lo < b
+    ua, ub = (lo - tau, b - tau) if do_u else (a, b)
+    Cvm = np.zeros((0, n)) if Cv is None else np.ascontiguousarray(Cv, dtype=float)
+    svv = np.zeros(n) if sv is None else np.ascontiguousarray(sv, dtype=float)
+    c = np.ascontiguousarray
+    pmax, pmin, psq, umax, umin, u2, apk, asq, power, i0, ys = compiled_window_pass(
+        c(result.t, dtype=float), c(result.x, dtype=float), c(result.dx_left, dtype=float),
+        c(result.dx_right, dtype=float), c(result.u, dtype=float), P, K, Cvm, svv,
+        float(a), float(b), float(ua), float(ub), bool(do_u), int(n_stats), sv is not None,
+        _GL_S, _GL_W)
+    pp = pmax - pmin
+    rms = np.sqrt(psq / (b - a))
+    if a < tau:
+        umax, umin = max(umax, 0.0), min(umin, 0.0)
+    m = Metrics(
+        floors_accel_peak=None if Cv is None else apk,
+        floors_accel_rms=None if Cv is None else np.sqrt(asq / (b - a)),
+        power_peak=None if sv is None else float(power),
+        window=(a, b),
+        floors_pp=pp[:-1].copy(),
+        floors_rms=rms[:-1].copy(),
+        control_range=umax - umin,
+        control_rms=math.sqrt(u2 / (b - a)),
+        stroke_range=float(pp[-1]),
+        stroke_rms=float(rms[-1]),
+    )
+    if not n_stats:
+        return m, None
+    k = ys.shape[1]
+    if k < 2:
+        raise ValueError(f"window: fewer than two samples in [{a:g}, {b:g}] s")
+    frms, sig, fmax, fpp, cyc, urms, urange = compiled_sample_stats(
+        ys, c(result.u[i0 : i0 + k], dtype=float))
+    st = ResponseStatistics(window=(a, b),
+                            floors_rms=frms, floors_sig_pp=sig, floors_max=fmax,
+                            floors_pp=fpp, control_rms=float(urms),
+                            control_range=float(urange), n_cycles=cyc)
+    return m, st
+
+
+def measure_reference(
+    result: SimulationResult,
+    C,
+    s,
+    window: tuple[float, float] | None = None,
+    sv=None,
+    Cv=None,
+) -> Metrics:
+    """:func:`measure` in plain numpy: the reference the compiled pass is tested against.
+
+    Same parameters, same result up to rounding (vectorised over the steps; slower).
+    """
+    C, s, a, b, sv, Cv = _inputs(result, C, s, window, sv, Cv)
+    t = result.t
     P = np.vstack([C, s[None, :]])  # all measured signals are linear in x
     ymax, ymin, y2 = _window_stats(result, P, a, b)
     pp = ymax - ymin
@@ -308,16 +419,9 @@ def measure(
 
     power = None
     if sv is not None:
-        sv = np.asarray(sv, dtype=float)
-        if sv.shape != (n,):
-            raise ValueError(f"sv: expected shape ({n},), got {sv.shape}")
         sel = (t >= a) & (t <= b)
         power = float(np.max(np.abs(result.u[sel] * (result.x[sel] @ sv)), initial=0.0))
 
-    if Cv is None:
-        Cv = floor_velocity_matrix(C)
-    elif np.shape(Cv) != C.shape or not np.all(np.isfinite(Cv)):
-        raise ValueError(f"Cv: expected finite entries of shape {C.shape}, got {np.shape(Cv)}")
     acc_peak = acc_rms = None
     if Cv is not None:
         acc_peak, acc_rms = acceleration_stats(result, Cv, a, b)
