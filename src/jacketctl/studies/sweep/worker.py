@@ -8,14 +8,15 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ...model.forces import IrregularWave, NoForce
 from ...model.platform import Platform
-from ...model.presets import get_preset
-from ...model.seas import SeaState, response_statistics
+from ...model.presets import PRESET_FILES, PRESETS, get_preset, is_preset_file, preset_path
+from ...model.seas import SeaState
 from ...model.waves import G_STANDARD
 from ...synthesis.certificates import check_ddsfc, check_sfc
 from .cases import perturbed_platform
@@ -83,6 +84,27 @@ def _one_line(e: BaseException) -> str:
 
 # ------------------------------------------------------------------ the worker side
 _FORCE_CACHE: dict[tuple, Any] = {}
+_PRESET_CACHE: dict[tuple, Any] = {}
+
+
+def _preset_of(name: str):
+    """``get_preset(name)``, cached per worker: a preset file (packaged or the user's) is
+    parsed once, not once a case (~10 ms each, measured), and again when it changes (its
+    modification time and size are part of the key)."""
+    if name in PRESETS:
+        return PRESETS[name]
+    path = Path(name) if is_preset_file(name) else (
+        preset_path(name) if name in PRESET_FILES else None)
+    try:
+        st = path.stat() if path is not None else None
+    except OSError:
+        return get_preset(name)  # its one-line error
+    key = (name, None if st is None else (st.st_mtime_ns, st.st_size))
+    if key not in _PRESET_CACHE:
+        if len(_PRESET_CACHE) > 64:
+            _PRESET_CACHE.clear()
+        _PRESET_CACHE[key] = get_preset(name)
+    return _PRESET_CACHE[key]
 
 
 def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
@@ -130,7 +152,7 @@ def stability(A, B, K, tau: float) -> tuple[float | None, bool]:
 def _run_case(task: dict[str, Any]) -> dict[str, Any]:
     """Simulate and measure one case; errors become the row's ``error``."""
     from ...simulation.kernel import simulate
-    from ...simulation.metrics import measure
+    from ...simulation.metrics import window_statistics
 
     inputs = task["inputs"]
     row: dict[str, Any] = {"case_id": task["case_id"], **inputs, "error": None}
@@ -138,7 +160,7 @@ def _run_case(task: dict[str, Any]) -> dict[str, Any]:
     try:
         if task.get("design_error"):
             raise RuntimeError(f"design failed: {task['design_error']}")
-        preset = get_preset(task["preset"])
+        preset = _preset_of(task["preset"])
         plat = perturbed_platform(preset, inputs, task["tmd_consistent"])
         A, B, D = plat.matrices()
         K = np.asarray(task["gain"], dtype=float)
@@ -156,8 +178,8 @@ def _run_case(task: dict[str, Any]) -> dict[str, Any]:
         if end < b:  # diverged: the same window length, ending where the run stopped
             a, b = max(0.0, end - (b - a)), end
         C, s = plat.output_matrix(), plat.stroke_vector()
-        m = measure(r, C, s, (a, b))
-        st = response_statistics(r, C, (a, b))
+        # measure and response_statistics in one compiled pass over the stored steps
+        m, st = window_statistics(r, C, s, (a, b))
         for j, name in enumerate(plat.floor_names):
             row[f"{name}_pp_m"] = float(m.floors_pp[j])
             row[f"{name}_rms_m"] = float(m.floors_rms[j])
