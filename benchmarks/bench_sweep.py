@@ -13,6 +13,19 @@ that the three tables are identical. Run by hand::
 
 A smaller ``--n`` gives the rates to extrapolate from (printed, labelled as such).
 
+``--per-case N`` (default 24; 0 skips) first measures the per-case cost against the kernel
+(issue 13: a sweep case's wall time <= 1.15x its kernel time), one worker in this process:
+N cases of the same sweep, each case's ``wall_s`` (row) next to the same run timed through
+``simulate`` alone (its kernel time; medians, and their ratio), and the cases per second of
+the sweep now ("after": the compiled window pass of ``metrics.window_statistics``, the
+preset parsed once per worker) and of the previous per-case path ("before", in the same
+run: ``measure_reference`` + ``seas.response_statistics`` and a preset parse per case,
+patched in for that run only; the two tables are checked to agree to 1e-12 relative).
+``--per-case-only`` runs only this; ``--json-out FILE`` writes the numbers (with
+everything else measured) as JSON::
+
+    python benchmarks/bench_sweep.py --per-case-only --per-case 24 --json-out per_case.json
+
 Then the case rate of ``method = "spectral"`` against ``method = "simulate"`` on the same
 grid (``--spectral-cases`` cases, default 16: paper-sfc and passive, delays in [0, 0.03] s,
 JONSWAP Hs 6 m, Tp 6-12 s; simulated for ``--duration`` s with 64 components, one worker,
@@ -87,6 +100,150 @@ def spectral_ratio(n: int, duration: float) -> dict:
             "extrapolated_3h_storm": rates["spectral"] / rates["simulate"] * 10800.0 / duration}
 
 
+def _reference_path():
+    """Context manager: the sweep worker's per-case path before issue 13 (the Python
+    ``measure_reference`` and ``response_statistics``, a preset parse per case)."""
+    import contextlib
+
+    import jacketctl.studies.sweep.worker as worker
+    from jacketctl.model.presets import get_preset
+    from jacketctl.model.seas import response_statistics
+    from jacketctl.simulation import metrics
+
+    def window_statistics(r, C, s, window, sv=None, Cv=None):
+        return (metrics.measure_reference(r, C, s, window, sv=sv, Cv=Cv),
+                response_statistics(r, C, window))
+
+    @contextlib.contextmanager
+    def patched():
+        saved = metrics.window_statistics, worker._preset_of
+        metrics.window_statistics, worker._preset_of = window_statistics, get_preset
+        try:
+            yield
+        finally:
+            metrics.window_statistics, worker._preset_of = saved
+
+    return patched()
+
+
+def _timed_simulate(record: list):
+    """Context manager: ``simulate`` (as the sweep worker imports it) timed into ``record``:
+    the kernel time of each case, measured inside the case itself."""
+    import contextlib
+
+    import jacketctl.simulation.kernel as kernel
+
+    @contextlib.contextmanager
+    def patched():
+        orig = kernel.simulate
+
+        def simulate(*args, **kw):
+            t = time.perf_counter()
+            try:
+                return orig(*args, **kw)
+            finally:
+                record.append(time.perf_counter() - t)
+
+        kernel.simulate = simulate
+        try:
+            yield
+        finally:
+            kernel.simulate = orig
+
+    return patched()
+
+
+def per_case(n: int, duration: float) -> dict:
+    """A sweep case's wall time against its kernel time, and cases/s before/after."""
+    import statistics
+
+    from jacketctl.io.gains import parse_gain
+    from jacketctl.model.presets import get_preset
+    from jacketctl.simulation.kernel import simulate
+    from jacketctl.studies.sweep import read_results, run_sweep
+
+    cfg, n_cases = _config(n, duration, max(1, n))
+    out: dict = {"cases": n_cases, "duration_s": duration, "window_s": list(cfg.window_s)}
+    rows = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for label in ("before", "after"):
+            ctx = _reference_path() if label == "before" else _null()
+            inside: list[float] = []
+            with ctx, _timed_simulate(inside):
+                t = time.perf_counter()
+                run_sweep(cfg, Path(tmp) / label, n_jobs=1, figures=False, progress=False)
+                wall = time.perf_counter() - t
+            rows[label] = read_results(Path(tmp) / label).to_pylist()  # in run order
+            # each case's wall time over its own simulate call (same case, same moment)
+            ratios = [r["wall_s"] / k for r, k in zip(rows[label], inside, strict=True)]
+            out[f"{label}_case_over_own_kernel_median"] = statistics.median(ratios)
+            out[f"{label}_case_over_own_kernel_total"] = (
+                sum(r["wall_s"] for r in rows[label]) / sum(inside))
+            out[f"{label}_own_kernel_median_s"] = statistics.median(inside)
+            rows[label].sort(key=lambda r: r["case_id"])
+            out[f"{label}_wall_s"] = wall
+            out[f"{label}_cases_per_s"] = n_cases / wall
+            out[f"{label}_case_wall_median_s"] = statistics.median(
+                r["wall_s"] for r in rows[label])
+    # the same numbers either way (floats to 1e-12 relative; the wall times aside)
+    worst = 0.0
+    for a, b in zip(rows["before"], rows["after"], strict=True):
+        for k, v in a.items():
+            if k != "wall_s" and isinstance(v, float) and math.isfinite(v) and v != 0.0:
+                worst = max(worst, abs(b[k] - v) / abs(v))
+            elif k != "wall_s":
+                assert b[k] == v or (isinstance(v, float) and math.isnan(v)), k
+    out["before_after_max_rel_diff"] = worst
+    # each case's run through simulate alone: its kernel time
+    pre = get_preset("paper-calibrated")
+    plat = pre.platform
+    A, B, D = plat.matrices()
+    K = parse_gain("paper-sfc", plat.n_states)
+    kernel = []
+    for r in rows["after"]:
+        force = pre.wave_force(plat, frequency=r["frequency_rad_s"])
+        t = time.perf_counter()
+        run = simulate(A, B, D, K, r["tau_s"], duration=duration, force=force, dt=cfg.dt)
+        kernel.append(time.perf_counter() - t)
+        assert run.t.size - 1 == r["steps"], "not the sweep's run"
+    out["kernel_median_s"] = statistics.median(kernel)
+    out["case_over_kernel"] = out["after_case_wall_median_s"] / out["kernel_median_s"]
+    out["case_over_kernel_before"] = (out["before_case_wall_median_s"]
+                                      / out["kernel_median_s"])
+    out["speedup_cases_per_s"] = out["after_cases_per_s"] / out["before_cases_per_s"]
+    out["target_case_over_kernel"] = 1.15
+    out["kernel_all_s"] = kernel
+    out["case_walls_after_s"] = [r["wall_s"] for r in rows["after"]]
+    return out
+
+
+def _null():
+    import contextlib
+
+    return contextlib.nullcontext()
+
+
+def _print_per_case(pc: dict | None) -> None:
+    if pc is None:
+        return
+    print(f"per-case cost ({pc['cases']} cases of {pc['duration_s']:g} s, window "
+          f"{pc['window_s'][0]:g}-{pc['window_s'][1]:g} s, 1 worker in this process):")
+    print(f"  each case's wall over its own simulate call (same run): median "
+          f"{pc['after_case_over_own_kernel_median']:.3f}x, total "
+          f"{pc['after_case_over_own_kernel_total']:.3f}x (before: median "
+          f"{pc['before_case_over_own_kernel_median']:.3f}x)")
+    print(f"  sweep case wall (median) {1e3 * pc['after_case_wall_median_s']:7.1f} ms   "
+          f"kernel (simulate alone, median) {1e3 * pc['kernel_median_s']:7.1f} ms   "
+          f"ratio {pc['case_over_kernel']:.3f}x (target <= {pc['target_case_over_kernel']}x"
+          f"{'' if pc['case_over_kernel'] <= pc['target_case_over_kernel'] else ': MISSED'})")
+    before = 1e3 * pc["before_case_wall_median_s"]
+    print(f"  before (reference path, same run): case wall {before:.1f} ms, ratio "
+          f"{pc['case_over_kernel_before']:.3f}x")
+    print(f"  cases/s: before {pc['before_cases_per_s']:.2f}, after {pc['after_cases_per_s']:.2f} "
+          f"({pc['speedup_cases_per_s']:.2f}x); tables agree to "
+          f"{pc['before_after_max_rel_diff']:.1e} relative")
+
+
 def _table(out: Path):
     from jacketctl.studies.sweep import read_results
 
@@ -104,6 +261,12 @@ def main() -> None:
     ap.add_argument("--no-throughput", action="store_true",
                     help="only the spectral-vs-simulate comparison")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--per-case", type=int, default=24,
+                    help="cases of the per-case cost vs kernel measurement (0: skip)")
+    ap.add_argument("--per-case-only", action="store_true",
+                    help="only the per-case cost measurement")
+    ap.add_argument("--json-out", type=Path, default=None, metavar="FILE",
+                    help="write the measured numbers to FILE (JSON)")
     args = ap.parse_args()
 
     from jacketctl.studies.sweep import run_sweep
@@ -111,11 +274,23 @@ def main() -> None:
     # Compile (or load) the kernel once so the on-disk numba cache exists for the workers.
     with tempfile.TemporaryDirectory() as tmp:
         run_sweep(_config(1, 5.0, 1)[0], tmp, n_jobs=1, figures=False)
+        with _reference_path():  # and the reference path's first call
+            run_sweep(_config(1, 5.0, 1)[0], Path(tmp) / "ref", n_jobs=1, figures=False)
+    pc = per_case(args.per_case, args.duration) if args.per_case else None
+    if args.per_case_only:
+        _write_json(args.json_out, {"per_case": pc})
+        if args.json:
+            print(json.dumps({"per_case": pc}, indent=2))
+        else:
+            _print_per_case(pc)
+        return
     ratio = spectral_ratio(args.spectral_cases, args.duration) if args.spectral_cases else None
     if args.no_throughput:
+        _write_json(args.json_out, {"per_case": pc, "spectral_vs_simulate": ratio})
         if args.json:
-            print(json.dumps({"spectral_vs_simulate": ratio}, indent=2))
+            print(json.dumps({"per_case": pc, "spectral_vs_simulate": ratio}, indent=2))
         else:
+            _print_per_case(pc)
             _print_ratio(ratio)
         return
 
@@ -155,10 +330,13 @@ def main() -> None:
         "identical_tables": identical,
         "extrapolated_10000_s": {k: 10000 / r for k, r in rates.items()},
         "spectral_vs_simulate": ratio,
+        "per_case": pc,
     }
+    _write_json(args.json_out, res)
     if args.json:
         print(json.dumps(res, indent=2))
         return
+    _print_per_case(pc)
     print(f"machine: {res['machine']}; {n} simulations of {args.duration:g} s (regular wave, "
           f"paper-sfc), {args.batch} per task")
     for k in runs:
@@ -171,6 +349,15 @@ def main() -> None:
         print("  EXTRAPOLATED to 10 000 simulations (measured rate, not a 10 000 run): "
               + ", ".join(f"{k}: {v:.0f} s" for k, v in res["extrapolated_10000_s"].items()))
     _print_ratio(ratio)
+
+
+def _write_json(path: Path | None, doc: dict) -> None:
+    if path is None:
+        return
+    doc = {"schema": "jacketctl.bench_sweep/1", "version": 1,
+           "machine": f"{platform.machine()} {os.cpu_count()} cores, "
+                      f"{platform.python_version()}", **doc}
+    path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
 
 
 def _print_ratio(ratio: dict | None) -> None:

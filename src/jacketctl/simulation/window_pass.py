@@ -43,6 +43,7 @@ __all__ = ["compiled_window_pass", "compiled_sample_stats", "pairwise_sum", "ste
 # below the running extreme by this much of the size of its terms (the reference's
 # evaluation errs by a few ulps of that size: 1e-13 is ~500 ulps).
 _SKIP_MARGIN = 1e-13
+_THIRD = 1.0 / 3.0
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -107,15 +108,15 @@ def _sub(t, j, lo_w, hi_w, h):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _cubic(h, lo, hi, y0, d0, y1, d1, cmax, cmin, gls, glw, full):
-    """Running (max, min) after this step, and the step's integral of y^2 (the reference's
+def _cubic_ext(h, lo, hi, y0, d0, y1, d1, cmax, cmin):
+    """Running (max, min) after this step (the extremes of the reference's
     ``_cubic_stats`` for one step and one signal)."""
     hd0 = h * d0
     hd1 = h * d1
     scale = _SKIP_MARGIN * (abs(y0) + abs(y1) + abs(hd0) + abs(hd1))
     # the cubic's Bezier control points bound it on the whole step
-    p1 = y0 + hd0 / 3.0
-    p2 = y1 - hd1 / 3.0
+    p1 = y0 + hd0 * _THIRD  # (a bound only: its rounding is inside the margin)
+    p2 = y1 - hd1 * _THIRD
     bmax = max(max(y0, y1), max(p1, p2))
     bmin = min(min(y0, y1), min(p1, p2))
     want_max = not (bmax + scale <= cmax)
@@ -147,22 +148,24 @@ def _cubic(h, lo, hi, y0, d0, y1, d1, cmax, cmin, gls, glw, full):
             cmax = _nanmax(cmax, vmax)
         if want_min:
             cmin = _nanmin(cmin, vmin)
-    sq_int = 0.0
-    for g in range(gls.size):
-        s = gls[g] if full else lo + (hi - lo) * gls[g]
-        v = _herm(s, h, y0, d0, y1, d1)
-        sq_int = sq_int + glw[g] * v * v
-    return cmax, cmin, sq_int * ((hi - lo) * h)
+    return cmax, cmin
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _quad(h, lo, hi, y0, d0, y1, d1, cpk, gls, glw, full):
-    """Running max |a| after this step and the step's integral of a^2, a = d/dt of the
-    Hermite cubic (the reference's ``_quad_stats`` for one step and one signal)."""
-    qa = 6.0 * (y0 - y1) + 3.0 * h * (d0 + d1)
-    qb = -6.0 * (y0 - y1) - h * (4.0 * d0 + 2.0 * d1)
-    qc = h * d0
-    # h a(s) = qa s^2 + qb s + qc: Bernstein control points qc, qc + qb / 2, qa + qb + qc
+def _cubic_sq(h, lo, hi, y0, d0, y1, d1, gls, glw):
+    """The integral of y^2 over the covered part [lo, hi] of the step (Gauss-Legendre)."""
+    sq_int = 0.0
+    for g in range(gls.size):
+        v = _herm(lo + (hi - lo) * gls[g], h, y0, d0, y1, d1)
+        sq_int = sq_int + glw[g] * v * v
+    return sq_int * ((hi - lo) * h)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _quad_ext(h, lo, hi, qa, qb, qc, cpk):
+    """Running max |a| after this step, h a(s) = qa s^2 + qb s + qc on [lo, hi] (the peak
+    of the reference's ``_quad_stats`` for one step and one signal)."""
+    # Bernstein control points of h a(s): qc, qc + qb / 2, qa + qb + qc bound it
     bnd = max(max(abs(qc), abs(qc + 0.5 * qb)), abs(qa + qb + qc))
     bnd = bnd + 1e3 * _SKIP_MARGIN * (abs(qa) + abs(qb) + abs(qc))
     if not (bnd <= cpk * h * (1.0 - 1e3 * _SKIP_MARGIN)):
@@ -173,20 +176,58 @@ def _quad(h, lo, hi, y0, d0, y1, d1, cpk, gls, glw, full):
             sv = lo
         pk = _nanmax(pk, abs((qa * sv * sv + qb * sv + qc) / h))
         cpk = _nanmax(cpk, pk)
-    sq = 0.0
-    for g in range(gls.size):
-        s = gls[g] if full else lo + (hi - lo) * gls[g]
-        v = (qa * s * s + qb * s + qc) / h
-        sq = sq + glw[g] * v * v
-    return cpk, sq * (hi - lo) * h
+    return cpk
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _dot(M, r, x, j):
-    acc = 0.0
-    for i in range(x.shape[1]):
-        acc += M[r, i] * x[j, i]
-    return acc
+def _quad_sq(h, lo, hi, qa, qb, qc, gls, glw):
+    """The integral of a^2 over [lo, hi] of the step (Gauss-Legendre)."""
+    sq = 0.0
+    for g in range(gls.size):
+        s = lo + (hi - lo) * gls[g]
+        v = (qa * s * s + qb * s + qc) / h
+        sq = sq + glw[g] * v * v
+    return sq * (hi - lo) * h
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _gl4_cubic(h, y0, d0, y1, d1, B0, B1, B2, B3, w):
+    """``_cubic_sq`` on a whole step (s = s_g exactly), the 4 nodes unrolled: the basis at
+    the nodes precomputed by the reference's expressions, the sum in its order."""
+    v0 = B0[0] * y0 + B1[0] * y1 + h * (B2[0] * d0 + B3[0] * d1)
+    v1 = B0[1] * y0 + B1[1] * y1 + h * (B2[1] * d0 + B3[1] * d1)
+    v2 = B0[2] * y0 + B1[2] * y1 + h * (B2[2] * d0 + B3[2] * d1)
+    v3 = B0[3] * y0 + B1[3] * y1 + h * (B2[3] * d0 + B3[3] * d1)
+    sq = w[0] * v0 * v0
+    sq = sq + w[1] * v1 * v1
+    sq = sq + w[2] * v2 * v2
+    sq = sq + w[3] * v3 * v3
+    return sq * h  # the span (1 - 0) h
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _gl4_quad(h, qa, qb, qc, s, w):
+    """``_quad_sq`` on a whole step, the 4 nodes unrolled (the same operations)."""
+    v0 = (qa * s[0] * s[0] + qb * s[0] + qc) / h
+    v1 = (qa * s[1] * s[1] + qb * s[1] + qc) / h
+    v2 = (qa * s[2] * s[2] + qb * s[2] + qc) / h
+    v3 = (qa * s[3] * s[3] + qb * s[3] + qc) / h
+    sq = w[0] * v0 * v0
+    sq = sq + w[1] * v1 * v1
+    sq = sq + w[2] * v2 * v2
+    sq = sq + w[3] * v3 * v3
+    return sq * 1.0 * h  # the span (1 - 0), then h
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _project(S, idx, cnt, x, j, out):
+    """out = S @ x[j] over the nonzero columns of each row (idx, cnt)."""
+    for r in range(S.shape[0]):
+        acc = 0.0
+        for c in range(cnt[r]):
+            i = idx[r, c]
+            acc += S[r, i] * x[j, i]
+        out[r] = acc
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -219,6 +260,36 @@ def compiled_window_pass(t, x, dxl, dxr, u, P, K, Cv, sv, a, b, ua, ub, do_u, n_
     n = x.shape[1]
     p = P.shape[0]
     q = Cv.shape[0]
+    ng = gls.size
+    if ng != 4:
+        raise ValueError("compiled_window_pass: the whole-step rule is 4-point")
+    # all signals in one matrix: rows [0, p) P, row p the gain, rows (p, p + q] Cv
+    nr = p + 1 + q
+    S = np.empty((nr, n))
+    S[:p] = P
+    S[p] = K
+    S[p + 1:] = Cv
+    idx = np.zeros((nr, n), dtype=np.int64)
+    cnt = np.zeros(nr, dtype=np.int64)
+    for r in range(nr):
+        for i in range(n):
+            if S[r, i] != 0.0:
+                idx[r, cnt[r]] = i
+                cnt[r] += 1
+    # the Hermite basis at the Gauss-Legendre nodes of a whole step (the reference's
+    # expressions at s = 0 + (1 - 0) s_g = s_g: the same bits)
+    B0 = np.empty(ng)
+    B1 = np.empty(ng)
+    B2 = np.empty(ng)
+    B3 = np.empty(ng)
+    for g in range(ng):
+        sg = gls[g]
+        s2 = sg * sg
+        s3 = s2 * sg
+        B0[g] = 2.0 * s3 - 3.0 * s2 + 1.0
+        B1[g] = -2.0 * s3 + 3.0 * s2
+        B2[g] = s3 - 2.0 * s2 + sg
+        B3[g] = s3 - s2
     j0, j1 = step_range(t, a, b)
     if do_u:
         k0, k1 = step_range(t, ua, ub)
@@ -244,73 +315,68 @@ def compiled_window_pass(t, x, dxl, dxr, u, P, K, Cv, sv, a, b, ua, ub, do_u, n_
     ys = np.empty((n_stats, j1 - j0 + 2))
     k = 0
     i0 = -1
-    # projections at the current step's left end (carried over from the previous step)
-    y_l = np.empty(p)
-    v_l = np.empty(q)
-    for r in range(p):
-        y_l[r] = _dot(P, r, x, lo_j)
-    for r in range(q):
-        v_l[r] = _dot(Cv, r, x, lo_j)
-    kx_l = 0.0
-    for i in range(n):
-        kx_l += K[i] * x[lo_j, i]
-    y_r = np.empty(p)
-    v_r = np.empty(q)
+    yl = np.empty(nr)  # projections at the step's left end (carried over)
+    yr = np.empty(nr)
+    d0 = np.empty(nr)
+    d1 = np.empty(nr)
+    qa = np.empty(q)
+    qb = np.empty(q)
+    qc = np.empty(q)
+    _project(S, idx, cnt, x, lo_j, yl)
     for j in range(lo_j, hi_j + 1):
         h = t[j + 1] - t[j]
         in_p = j0 <= j <= j1
-        for r in range(p):
-            y_r[r] = _dot(P, r, x, j + 1)
-        for r in range(q):
-            v_r[r] = _dot(Cv, r, x, j + 1)
-        kx_r = 0.0
-        for i in range(n):
-            kx_r += K[i] * x[j + 1, i]
+        in_u = do_u and k0 <= j <= k1
+        _project(S, idx, cnt, x, j + 1, yr)
+        _project(S, idx, cnt, dxl, j, d0)
+        _project(S, idx, cnt, dxr, j, d1)
         if in_p:
             s_lo, s_hi = _sub(t, j, a, b, h)
             full = s_lo == 0.0 and s_hi == 1.0
             for r in range(p):
-                d0 = _dot(P, r, dxl, j)
-                d1 = _dot(P, r, dxr, j)
-                pmax[r], pmin[r], sq = _cubic(h, s_lo, s_hi, y_l[r], d0, y_r[r], d1,
-                                              pmax[r], pmin[r], gls, glw, full)
-                psq[r] += sq
+                pmax[r], pmin[r] = _cubic_ext(h, s_lo, s_hi, yl[r], d0[r], yr[r], d1[r],
+                                              pmax[r], pmin[r])
+            if full:
+                for r in range(p):
+                    psq[r] += _gl4_cubic(h, yl[r], d0[r], yr[r], d1[r], B0, B1, B2, B3, glw)
+            else:
+                for r in range(p):
+                    psq[r] += _cubic_sq(h, s_lo, s_hi, yl[r], d0[r], yr[r], d1[r], gls, glw)
             if q and (keep_all or s_hi > s_lo):
                 for r in range(q):
-                    d0 = _dot(Cv, r, dxl, j)
-                    d1 = _dot(Cv, r, dxr, j)
-                    apk[r], sq = _quad(h, s_lo, s_hi, v_l[r], d0, v_r[r], d1, apk[r],
-                                       gls, glw, full)
-                    asq[r] += sq
+                    c = p + 1 + r
+                    qa[r] = 6.0 * (yl[c] - yr[c]) + 3.0 * h * (d0[c] + d1[c])
+                    qb[r] = -6.0 * (yl[c] - yr[c]) - h * (4.0 * d0[c] + 2.0 * d1[c])
+                    qc[r] = h * d0[c]
+                    apk[r] = _quad_ext(h, s_lo, s_hi, qa[r], qb[r], qc[r], apk[r])
+                if full:
+                    for r in range(q):
+                        asq[r] += _gl4_quad(h, qa[r], qb[r], qc[r], gls, glw)
+                else:
+                    for r in range(q):
+                        asq[r] += _quad_sq(h, s_lo, s_hi, qa[r], qb[r], qc[r], gls, glw)
             # the mesh samples in [a, b]: the step's left end (the last step adds its right)
             for jj in range(j, j + 2 if j == j1 else j + 1):
                 if a <= t[jj] <= b:
                     if i0 < 0:
                         i0 = jj
                     for r in range(n_stats):
-                        ys[r, k] = y_l[r] if jj == j else y_r[r]
+                        ys[r, k] = yl[r] if jj == j else yr[r]
                     k += 1
                     if do_power:
                         w = 0.0
                         for i in range(n):
                             w += sv[i] * x[jj, i]
                         power = _nanmax(power, abs(u[jj] * w))
-        if do_u and k0 <= j <= k1:
+        if in_u:
             s_lo, s_hi = _sub(t, j, ua, ub, h)
-            full = s_lo == 0.0 and s_hi == 1.0
-            d0 = 0.0
-            d1 = 0.0
-            for i in range(n):
-                d0 += K[i] * dxl[j, i]
-                d1 += K[i] * dxr[j, i]
-            umax, umin, sq = _cubic(h, s_lo, s_hi, kx_l, d0, kx_r, d1, umax, umin, gls,
-                                    glw, full)
-            usq += sq
-        for r in range(p):
-            y_l[r] = y_r[r]
-        for r in range(q):
-            v_l[r] = v_r[r]
-        kx_l = kx_r
+            umax, umin = _cubic_ext(h, s_lo, s_hi, yl[p], d0[p], yr[p], d1[p], umax, umin)
+            if s_lo == 0.0 and s_hi == 1.0:
+                usq += _gl4_cubic(h, yl[p], d0[p], yr[p], d1[p], B0, B1, B2, B3, glw)
+            else:
+                usq += _cubic_sq(h, s_lo, s_hi, yl[p], d0[p], yr[p], d1[p], gls, glw)
+        for r in range(nr):
+            yl[r] = yr[r]
     return pmax, pmin, psq, umax, umin, usq, apk, asq, power, i0, ys[:, :k]
 
 
