@@ -36,6 +36,7 @@ import math
 
 import numba
 import numpy as np
+from numba.extending import register_jitable
 
 __all__ = ["compiled_window_pass", "compiled_sample_stats", "pairwise_sum", "step_range"]
 
@@ -46,7 +47,7 @@ _SKIP_MARGIN = 1e-13
 _THIRD = 1.0 / 3.0
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@register_jitable
 def _search(t, v, right):
     """np.searchsorted(t, v, side="right" if right else "left") for a sorted t."""
     lo, hi = 0, t.size
@@ -69,7 +70,7 @@ def step_range(t, a, b):
     return j0, j1
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@register_jitable
 def _herm(s, h, y0, d0, y1, d1):
     s2 = s * s
     s3 = s2 * s
@@ -77,7 +78,7 @@ def _herm(s, h, y0, d0, y1, d1):
             + h * ((s3 - 2.0 * s2 + s) * d0 + (s3 - s2) * d1))
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@register_jitable
 def _nanmax(cur, v):
     """np.maximum semantics: a NaN sticks."""
     if cur != cur:
@@ -85,14 +86,14 @@ def _nanmax(cur, v):
     return v if not (v <= cur) else cur
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@register_jitable
 def _nanmin(cur, v):
     if cur != cur:
         return cur
     return v if not (v >= cur) else cur
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@register_jitable
 def _sub(t, j, lo_w, hi_w, h):
     """(s_lo, s_hi): the covered fraction of step j by [lo_w, hi_w] (the reference's
     clip((a - t_j) / h, 0, 1)); exactly (0, 1) for a step inside the window."""
@@ -107,7 +108,7 @@ def _sub(t, j, lo_w, hi_w, h):
     return s_lo, s_hi
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@register_jitable
 def _cubic_ext(h, lo, hi, y0, d0, y1, d1, cmax, cmin):
     """Running (max, min) after this step (the extremes of the reference's
     ``_cubic_stats`` for one step and one signal)."""
@@ -151,7 +152,7 @@ def _cubic_ext(h, lo, hi, y0, d0, y1, d1, cmax, cmin):
     return cmax, cmin
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@register_jitable
 def _cubic_sq(h, lo, hi, y0, d0, y1, d1, gls, glw):
     """The integral of y^2 over the covered part [lo, hi] of the step (Gauss-Legendre)."""
     sq_int = 0.0
@@ -161,7 +162,7 @@ def _cubic_sq(h, lo, hi, y0, d0, y1, d1, gls, glw):
     return sq_int * ((hi - lo) * h)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@register_jitable
 def _quad_ext(h, lo, hi, qa, qb, qc, cpk):
     """Running max |a| after this step, h a(s) = qa s^2 + qb s + qc on [lo, hi] (the peak
     of the reference's ``_quad_stats`` for one step and one signal)."""
@@ -179,7 +180,7 @@ def _quad_ext(h, lo, hi, qa, qb, qc, cpk):
     return cpk
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@register_jitable
 def _quad_sq(h, lo, hi, qa, qb, qc, gls, glw):
     """The integral of a^2 over [lo, hi] of the step (Gauss-Legendre)."""
     sq = 0.0
@@ -190,7 +191,7 @@ def _quad_sq(h, lo, hi, qa, qb, qc, gls, glw):
     return sq * (hi - lo) * h
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@register_jitable
 def _gl4_cubic(h, y0, d0, y1, d1, B0, B1, B2, B3, w):
     """``_cubic_sq`` on a whole step (s = s_g exactly), the 4 nodes unrolled: the basis at
     the nodes precomputed by the reference's expressions, the sum in its order."""
@@ -205,7 +206,7 @@ def _gl4_cubic(h, y0, d0, y1, d1, B0, B1, B2, B3, w):
     return sq * h  # the span (1 - 0) h
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@register_jitable
 def _gl4_quad(h, qa, qb, qc, s, w):
     """``_quad_sq`` on a whole step, the 4 nodes unrolled (the same operations)."""
     v0 = (qa * s[0] * s[0] + qb * s[0] + qc) / h
@@ -219,7 +220,7 @@ def _gl4_quad(h, qa, qb, qc, s, w):
     return sq * 1.0 * h  # the span (1 - 0), then h
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@register_jitable
 def _project(S, idx, cnt, x, j, out):
     """out = S @ x[j] over the nonzero columns of each row (idx, cnt)."""
     for r in range(S.shape[0]):
@@ -297,12 +298,8 @@ def compiled_window_pass(t, x, dxl, dxr, u, P, K, Cv, sv, a, b, ua, ub, do_u, n_
     else:
         k0, k1 = j0, j0 - 1
         lo_j, hi_j = j0, j1
-    pmax = np.full(p, -np.inf)
-    pmin = np.full(p, np.inf)
-    psq = np.zeros(p)
     apk = np.full(q, -np.inf)
     asq = np.zeros(q)
-    umax, umin, usq = -np.inf, np.inf, 0.0
     power = 0.0
     # the reference drops acceleration steps an edge leaves empty, unless all are
     # (a step strictly inside [a, b] is always kept: only the edge steps can be empty)
@@ -319,10 +316,11 @@ def compiled_window_pass(t, x, dxl, dxr, u, P, K, Cv, sv, a, b, ua, ub, do_u, n_
     yr = np.empty(nr)
     d0 = np.empty(nr)
     d1 = np.empty(nr)
-    qa = np.empty(q)
-    qb = np.empty(q)
-    qc = np.empty(q)
     _project(S, idx, cnt, x, lo_j, yl)
+    # the cubic rows: P's (over [a, b]) and the gain's (over [ua, ub]), one code for both
+    cmax = np.full(p + 1, -np.inf)
+    cmin = np.full(p + 1, np.inf)
+    csq = np.zeros(p + 1)
     for j in range(lo_j, hi_j + 1):
         h = t[j + 1] - t[j]
         in_p = j0 <= j <= j1
@@ -330,31 +328,30 @@ def compiled_window_pass(t, x, dxl, dxr, u, P, K, Cv, sv, a, b, ua, ub, do_u, n_
         _project(S, idx, cnt, x, j + 1, yr)
         _project(S, idx, cnt, dxl, j, d0)
         _project(S, idx, cnt, dxr, j, d1)
+        s_lo, s_hi = _sub(t, j, a, b, h)
+        u_lo, u_hi = _sub(t, j, ua, ub, h) if in_u else (0.0, 1.0)
+        for r in range(p + 1):
+            if (in_p and r < p) or (in_u and r == p):
+                lo, hi = (s_lo, s_hi) if r < p else (u_lo, u_hi)
+                cmax[r], cmin[r] = _cubic_ext(h, lo, hi, yl[r], d0[r], yr[r], d1[r],
+                                              cmax[r], cmin[r])
+                if lo == 0.0 and hi == 1.0:
+                    csq[r] += _gl4_cubic(h, yl[r], d0[r], yr[r], d1[r], B0, B1, B2, B3, glw)
+                else:
+                    csq[r] += _cubic_sq(h, lo, hi, yl[r], d0[r], yr[r], d1[r], gls, glw)
         if in_p:
-            s_lo, s_hi = _sub(t, j, a, b, h)
             full = s_lo == 0.0 and s_hi == 1.0
-            for r in range(p):
-                pmax[r], pmin[r] = _cubic_ext(h, s_lo, s_hi, yl[r], d0[r], yr[r], d1[r],
-                                              pmax[r], pmin[r])
-            if full:
-                for r in range(p):
-                    psq[r] += _gl4_cubic(h, yl[r], d0[r], yr[r], d1[r], B0, B1, B2, B3, glw)
-            else:
-                for r in range(p):
-                    psq[r] += _cubic_sq(h, s_lo, s_hi, yl[r], d0[r], yr[r], d1[r], gls, glw)
             if q and (keep_all or s_hi > s_lo):
                 for r in range(q):
                     c = p + 1 + r
-                    qa[r] = 6.0 * (yl[c] - yr[c]) + 3.0 * h * (d0[c] + d1[c])
-                    qb[r] = -6.0 * (yl[c] - yr[c]) - h * (4.0 * d0[c] + 2.0 * d1[c])
-                    qc[r] = h * d0[c]
-                    apk[r] = _quad_ext(h, s_lo, s_hi, qa[r], qb[r], qc[r], apk[r])
-                if full:
-                    for r in range(q):
-                        asq[r] += _gl4_quad(h, qa[r], qb[r], qc[r], gls, glw)
-                else:
-                    for r in range(q):
-                        asq[r] += _quad_sq(h, s_lo, s_hi, qa[r], qb[r], qc[r], gls, glw)
+                    qa = 6.0 * (yl[c] - yr[c]) + 3.0 * h * (d0[c] + d1[c])
+                    qb = -6.0 * (yl[c] - yr[c]) - h * (4.0 * d0[c] + 2.0 * d1[c])
+                    qc = h * d0[c]
+                    apk[r] = _quad_ext(h, s_lo, s_hi, qa, qb, qc, apk[r])
+                    if full:
+                        asq[r] += _gl4_quad(h, qa, qb, qc, gls, glw)
+                    else:
+                        asq[r] += _quad_sq(h, s_lo, s_hi, qa, qb, qc, gls, glw)
             # the mesh samples in [a, b]: the step's left end (the last step adds its right)
             for jj in range(j, j + 2 if j == j1 else j + 1):
                 if a <= t[jj] <= b:
@@ -368,19 +365,14 @@ def compiled_window_pass(t, x, dxl, dxr, u, P, K, Cv, sv, a, b, ua, ub, do_u, n_
                         for i in range(n):
                             w += sv[i] * x[jj, i]
                         power = _nanmax(power, abs(u[jj] * w))
-        if in_u:
-            s_lo, s_hi = _sub(t, j, ua, ub, h)
-            umax, umin = _cubic_ext(h, s_lo, s_hi, yl[p], d0[p], yr[p], d1[p], umax, umin)
-            if s_lo == 0.0 and s_hi == 1.0:
-                usq += _gl4_cubic(h, yl[p], d0[p], yr[p], d1[p], B0, B1, B2, B3, glw)
-            else:
-                usq += _cubic_sq(h, s_lo, s_hi, yl[p], d0[p], yr[p], d1[p], gls, glw)
         for r in range(nr):
             yl[r] = yr[r]
+    pmax, pmin, psq = cmax[:p].copy(), cmin[:p].copy(), csq[:p].copy()
+    umax, umin, usq = cmax[p], cmin[p], csq[p]
     return pmax, pmin, psq, umax, umin, usq, apk, asq, power, i0, ys[:, :k]
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@register_jitable
 def _pairwise_block(a, lo, n):
     """numpy's pairwise summation of a block of n <= 128 values a[lo:lo + n]."""
     if n < 8:
@@ -451,6 +443,25 @@ def pairwise_sum(a, lo, n):
     return result
 
 
+@register_jitable
+def _sort_descending(v):
+    """In-place Shell sort, largest first (np.sort's values reversed; a few lines to compile,
+    not numba's generic sort)."""
+    n = v.size
+    gap = 1
+    while gap < n // 3:
+        gap = 3 * gap + 1
+    while gap >= 1:
+        for i in range(gap, n):
+            x = v[i]
+            j = i
+            while j >= gap and v[j - gap] < x:
+                v[j] = v[j - gap]
+                j -= gap
+            v[j] = x
+        gap //= 3
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def compiled_sample_stats(ys, u):
     """The response statistics of mesh samples (``seas.response_statistics``' arithmetic).
@@ -472,8 +483,10 @@ def compiled_sample_stats(ys, u):
     pp = np.empty(p)
     cyc = np.zeros(p, dtype=np.int64)
     up = np.empty(k, dtype=np.int64)
+    y = np.empty(k)
     for r in range(p):
-        y = np.ascontiguousarray(ys[r])
+        for i in range(k):
+            y[i] = ys[r, i]
         hi, lo, am = y[0], y[0], abs(y[0])
         for i in range(1, k):
             hi = _nanmax(hi, y[i])
@@ -509,10 +522,9 @@ def compiled_sample_stats(ys, u):
                 cmax = _nanmax(cmax, y[i])
                 cmin = _nanmin(cmin, y[i])
             heights[c] = cmax - cmin
-        heights = np.sort(heights)[::-1]
+        _sort_descending(heights)
         n3 = max(1, heights.size // 3)
-        top = np.ascontiguousarray(heights[:n3])
-        sig[r] = pairwise_sum(top, 0, n3) / n3
+        sig[r] = pairwise_sum(heights, 0, n3) / n3  # the highest third, largest first
     uu = np.empty(k)
     for i in range(k):
         uu[i] = u[i] * u[i]
