@@ -365,7 +365,9 @@ def response_statistics(result, C, window: tuple[float, float] | None = None
 
     Uses the mesh samples (the default step 0.0025 s resolves the response's ~3.5 s cycles
     to ~1e-6 of their height); ``jacketctl.simulation.metrics.measure`` gives the exact interpolant
-    extremes for the regular-wave measures.
+    extremes for the regular-wave measures. This numpy version is the reference;
+    ``jacketctl.simulation.metrics.window_statistics`` computes the same statistics (to
+    rounding) together with ``measure`` in one compiled pass (what the sweep's workers use).
     """
     t = result.t
     a, b = (0.0, float(t[-1])) if window is None else (float(window[0]), float(window[1]))

@@ -30,6 +30,15 @@ mesh points is O(h^3), while the mesh values are the right-hand side at the 4th-
 states (for exact data of a sine the peak and RMS errors fall ~16x per halved step). Peaks
 are the exact max |a| of that quadratic (ends and vertex, both sides of every mesh point);
 RMS values integrate its square exactly (the same 4-point Gauss-Legendre rule).
+
+:func:`measure` computes all of this by one compiled pass over the stored steps in the window
+(:mod:`jacketctl.simulation.window_pass`, numba, cached on disk and separate from the
+simulation kernel: it compiles on the first ``measure``, not on the first ``simulate``);
+:func:`measure_reference` is the same computation in plain numpy, kept as the reference the
+compiled pass is tested against (equal to 1e-12 relative; in practice ~1e-15).
+:func:`window_statistics` returns ``measure`` and the random-response statistics of
+:func:`jacketctl.model.seas.response_statistics` from the same pass (what a sweep case
+needs).
 """
 
 from __future__ import annotations
