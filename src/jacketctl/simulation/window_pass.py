@@ -221,6 +221,25 @@ def _gl4_quad(h, qa, qb, qc, s, w):
 
 
 @register_jitable
+def _project3(S, idx, cnt, x, dxl, dxr, j, yr, d0, d1):
+    """yr = S @ x[j + 1], d0 = S @ dxl[j], d1 = S @ dxr[j] in one sweep of the nonzero
+    columns (each sum in the order of :func:`_project`)."""
+    for r in range(S.shape[0]):
+        ax = 0.0
+        al = 0.0
+        ar = 0.0
+        for c in range(cnt[r]):
+            i = idx[r, c]
+            w = S[r, i]
+            ax += w * x[j + 1, i]
+            al += w * dxl[j, i]
+            ar += w * dxr[j, i]
+        yr[r] = ax
+        d0[r] = al
+        d1[r] = ar
+
+
+@register_jitable
 def _project(S, idx, cnt, x, j, out):
     """out = S @ x[j] over the nonzero columns of each row (idx, cnt)."""
     for r in range(S.shape[0]):
@@ -325,9 +344,7 @@ def compiled_window_pass(t, x, dxl, dxr, u, P, K, Cv, sv, a, b, ua, ub, do_u, n_
         h = t[j + 1] - t[j]
         in_p = j0 <= j <= j1
         in_u = do_u and k0 <= j <= k1
-        _project(S, idx, cnt, x, j + 1, yr)
-        _project(S, idx, cnt, dxl, j, d0)
-        _project(S, idx, cnt, dxr, j, d1)
+        _project3(S, idx, cnt, x, dxl, dxr, j, yr, d0, d1)
         s_lo, s_hi = _sub(t, j, a, b, h)
         u_lo, u_hi = _sub(t, j, ua, ub, h) if in_u else (0.0, 1.0)
         for r in range(p + 1):
