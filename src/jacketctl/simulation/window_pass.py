@@ -502,32 +502,35 @@ def compiled_sample_stats(ys, u):
     up = np.empty(k, dtype=np.int64)
     y = np.empty(k)
     for r in range(p):
+        # one sweep: the copy, the extremes and the sequential sum (numpy's axis-0
+        # reduction: the std's mean)
+        hi, lo, am = ys[r, 0], ys[r, 0], abs(ys[r, 0])
+        s = 0.0
         for i in range(k):
-            y[i] = ys[r, i]
-        hi, lo, am = y[0], y[0], abs(y[0])
-        for i in range(1, k):
-            hi = _nanmax(hi, y[i])
-            lo = _nanmin(lo, y[i])
-            am = _nanmax(am, abs(y[i]))
+            v = ys[r, i]
+            y[i] = v
+            hi = _nanmax(hi, v)
+            lo = _nanmin(lo, v)
+            am = _nanmax(am, abs(v))
+            s += v
         pp[r] = hi - lo
         ymax[r] = am
-        # std as numpy's axis-0 reduction: sequential sums
-        s = 0.0
-        for i in range(k):
-            s += y[i]
         mean = s / k
+        # zero-up-crossings of y - mean (the 1-d mean: pairwise) and the std's squares
+        mu = pairwise_sum(y, 0, k) / k
+        nu = 0
         s = 0.0
+        below = (y[0] - mu) < 0.0
         for i in range(k):
             d = y[i] - mean
             s += d * d
+            if i:
+                above = (y[i] - mu) >= 0.0
+                if below and above:
+                    up[nu] = i
+                    nu += 1
+                below = not above
         rms[r] = math.sqrt(s / k)
-        # zero-up-crossings of y - mean (the 1-d mean: pairwise)
-        mu = pairwise_sum(y, 0, k) / k
-        nu = 0
-        for i in range(k - 1):
-            if (y[i] - mu) < 0.0 and (y[i + 1] - mu) >= 0.0:
-                up[nu] = i + 1
-                nu += 1
         cyc[r] = max(nu - 1, 0)
         if k < 3 or nu < 2:
             sig[r] = hi - lo
