@@ -969,9 +969,51 @@ def run_kernel(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None, weig
     history and its ``gain`` is zero.
     """
     start = time.perf_counter()
+    setup = _setup_run(A, B, D, K, tau, duration, x0, force, dt, cs, ctl, weights)
+    h_bound = dt
+    for halvings in range(_MAX_HALVINGS + 1):  # noqa: B007 - reported in the result
+        run = _prepare_attempt(setup, h_bound)
+        out = _launch(run)
+        if out[1] != _STATUS_NOT_CONVERGED:
+            break
+        h_bound = _halved(setup, h_bound)
+    else:
+        raise RuntimeError(
+            f"simulate: in-step fixed point did not converge for tau = "
+            f"{_tau_text(setup)} s even with dt = {h_bound * 2:g} s"
+        )
+    return _result(setup, run, out, halvings, start)
+
+
+class _Setup:
+    """Everything of one run that does not depend on the step bound (validated input in,
+    kernel arguments out): built once per run, in the caller's thread."""
+
+    __slots__ = ("A_run", "B", "D", "K", "cs", "ctl_arg", "W", "tau", "tkind", "tpar",
+                 "x0", "fkind", "fpar", "spar", "fstatic", "limit", "profile", "pred",
+                 "direct", "chain", "kinks", "duration", "dt", "n", "nf")
+
+
+class _Attempt:
+    """One kernel call's arguments (mesh and output buffers for one step bound)."""
+
+    __slots__ = ("h_bound", "tm", "m", "args")
+
+
+def force_constants(force: ForceModel) -> tuple[np.ndarray, float]:
+    """(parameters packed for the kernel, ``force.magnitude()``) of a validated force: the
+    per-force constants of a run, computed once per distinct force by :func:`simulate_batch`
+    (the same values :func:`run_kernel` computes per run)."""
+    return np.ascontiguousarray(force.params(), dtype=float), force.magnitude()
+
+
+def _setup_run(A, B, D, K, tau, duration, x0, force, dt, cs, ctl, weights,
+               consts: tuple[np.ndarray, float] | None = None) -> _Setup:
+    s = _Setup()
     profile = tau if isinstance(tau, DelayProfile) else None
     pred = weights is not None
     check_steps(duration, dt)
+    chain = kinks = None
     if profile is not None:
         if profile.kind == "random":  # its knots are generated (and stored) for the run
             check_steps(duration, float(profile.params[4]), "tau profile", "knot spacing")
@@ -986,8 +1028,8 @@ def run_kernel(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None, weig
     else:
         tkind, tpar = np.int64(0), _NO_TPAR
     n, nf = D.shape
-    limit = _DIVERGENCE_FACTOR * max(float(np.max(np.abs(x0))), force.magnitude(), 1.0)
-    fpar = np.ascontiguousarray(force.params(), dtype=float)
+    fpar, magnitude = force_constants(force) if consts is None else consts
+    limit = _DIVERGENCE_FACTOR * max(float(np.max(np.abs(x0))), magnitude, 1.0)
     # the surface kind runs its own function (a kernel specialisation of its own)
     spar = fpar if force.KIND == KIND_SURFACE else None
     ctl = _CTL_LINEAR.copy() if ctl is None else np.array(ctl, dtype=float)
@@ -1001,52 +1043,77 @@ def run_kernel(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None, weig
     plain = linear and ctl[5] == 0.0 and ctl[4] == 0.0  # runs the ctl = None specialisation
     # tau = 0: u(t) = K x(t) is the ODE with A + B K (no delayed input in the kernel).
     with np.errstate(over="ignore", invalid="ignore"):  # a huge K just diverges
-        A_run = np.ascontiguousarray(A + np.outer(B, K)) if direct else A
-    h_bound = dt
-    for halvings in range(_MAX_HALVINGS + 1):  # noqa: B007 - reported in the result
-        ksplit, t_on = _NO_SPLIT, 0.0
-        if pred:
-            m = check_steps(duration, dt) + 1
-            tm = np.arange(m) * dt
-            t_on = tau if profile is None else (float(chain[0]) if chain.size else math.inf)
-            idx, k = _onset(t_on, dt, m)
-            ksplit = np.int64(k)
-        elif profile is None:
-            tm, idx = _mesh(duration, h_bound, tau)
-        else:
-            tm, idx = _mesh_tv(duration, h_bound, chain, kinks)
-        m = tm.size
-        x = np.empty((m, n))
-        dxl = np.empty((m - 1, n))
-        dxr = np.empty((m - 1, n))
-        um = np.empty(m)
-        kx = np.zeros(m)
-        fm = np.empty((m, nf))
-        n_valid, status, bad = compiled_kernel(
-            A_run, B, D, K, cs, None if plain else ctl, W, tau, tkind, tpar, tm,
-            np.int64(m if (tau == 0.0 and not pred) else idx), ksplit, t_on, x0,
-            np.int64(force.KIND), fpar, spar, not force.DEPENDS_ON_STATE, limit,
-            _FIXED_POINT_TOL, np.int64(_FIXED_POINT_MAXIT), x, dxl, dxr, um, kx, fm,
-        )  # fmt: skip
-        if status != _STATUS_NOT_CONVERGED:
-            break
-        if pred:  # the weights belong to the step: no halving
-            raise RuntimeError(f"predictor: in-step fixed point did not converge (tau = "
-                               f"{profile.spec if profile else f'{tau:g}'} s < step {dt:g} s)")
-        # The in-step fixed point (tau < h) did not contract: halve the step.
-        h_bound *= 0.5
-        try:
-            check_steps(duration, h_bound)
-        except ValueError as e:
-            raise RuntimeError(f"simulate: in-step fixed point did not converge; halving "
-                               f"the step further: {e}") from None
+        s.A_run = np.ascontiguousarray(A + np.outer(B, K)) if direct else A
+    s.B, s.D, s.K, s.cs, s.ctl_arg, s.W = B, D, K, cs, None if plain else ctl, W
+    s.tau, s.tkind, s.tpar, s.x0 = tau, tkind, tpar, x0
+    s.fkind, s.fpar, s.spar = np.int64(force.KIND), fpar, spar
+    s.fstatic, s.limit = not force.DEPENDS_ON_STATE, limit
+    s.profile, s.pred, s.direct, s.chain, s.kinks = profile, pred, direct, chain, kinks
+    s.duration, s.dt, s.n, s.nf = duration, dt, n, nf
+    return s
+
+
+def _prepare_attempt(s: _Setup, h_bound: float) -> _Attempt:
+    """Mesh and output buffers for one kernel call with step bound ``h_bound``."""
+    duration, dt, tau = s.duration, s.dt, s.tau
+    ksplit, t_on = _NO_SPLIT, 0.0
+    if s.pred:
+        m = check_steps(duration, dt) + 1
+        tm = np.arange(m) * dt
+        chain = s.chain
+        t_on = tau if s.profile is None else (float(chain[0]) if chain.size else math.inf)
+        idx, k = _onset(t_on, dt, m)
+        ksplit = np.int64(k)
+    elif s.profile is None:
+        tm, idx = _mesh(duration, h_bound, tau)
     else:
-        raise RuntimeError(
-            f"simulate: in-step fixed point did not converge for tau = "
-            f"{profile.spec if profile else f'{tau:g}'} s "
-            f"even with dt = {h_bound * 2:g} s"
-        )
-    if direct:
+        tm, idx = _mesh_tv(duration, h_bound, s.chain, s.kinks)
+    m = tm.size
+    n, nf = s.n, s.nf
+    a = _Attempt()
+    a.h_bound, a.tm, a.m = h_bound, tm, m
+    a.args = (
+        s.A_run, s.B, s.D, s.K, s.cs, s.ctl_arg, s.W, tau, s.tkind, s.tpar, tm,
+        np.int64(m if (tau == 0.0 and not s.pred) else idx), ksplit, t_on, s.x0,
+        s.fkind, s.fpar, s.spar, s.fstatic, s.limit,
+        _FIXED_POINT_TOL, np.int64(_FIXED_POINT_MAXIT),
+        np.empty((m, n)), np.empty((m - 1, n)), np.empty((m - 1, n)), np.empty(m),
+        np.zeros(m), np.empty((m, nf)),
+    )  # fmt: skip
+    return a
+
+
+def _launch(a: _Attempt):
+    """The kernel call alone (releases the GIL): (n_valid, status, bad)."""
+    return compiled_kernel(*a.args)
+
+
+def _tau_text(s: _Setup) -> str:
+    return s.profile.spec if s.profile else f"{s.tau:g}"
+
+
+def _halved(s: _Setup, h_bound: float) -> float:
+    """The next step bound after a non-converged in-step fixed point (or the error)."""
+    if s.pred:  # the weights belong to the step: no halving
+        raise RuntimeError(f"predictor: in-step fixed point did not converge (tau = "
+                           f"{_tau_text(s)} s < step {s.dt:g} s)")
+    # The in-step fixed point (tau < h) did not contract: halve the step.
+    h_bound *= 0.5
+    try:
+        check_steps(s.duration, h_bound)
+    except ValueError as e:
+        raise RuntimeError(f"simulate: in-step fixed point did not converge; halving "
+                           f"the step further: {e}") from None
+    return h_bound
+
+
+def _result(s: _Setup, a: _Attempt, out, halvings: int, start: float, extra_s: float = 0.0
+            ) -> SimulationResult:
+    """The result of a finished kernel call; ``wall_s`` = now - ``start`` + ``extra_s``."""
+    n_valid, status, bad = out
+    tm, m, h_bound, K = a.tm, a.m, a.h_bound, s.K
+    x, dxl, dxr, um, kx, fm = a.args[-6:]
+    if s.direct:
         with np.errstate(over="ignore", invalid="ignore"):  # a diverged run's last point
             um = x @ K  # the applied force is the undelayed K x
     diverged = status == _STATUS_DIVERGED
@@ -1056,22 +1123,24 @@ def run_kernel(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None, weig
         tm, x, um, fm = tm[:k].copy(), x[:k].copy(), um[:k].copy(), fm[:k].copy()
         kx = kx[:k].copy()
         dxl, dxr = dxl[: max(k - 1, 0)].copy(), dxr[: max(k - 1, 0)].copy()
+    pred, dt = s.pred, s.dt
+    a.args = None  # the buffers now belong to the result only
     return SimulationResult(
         t=tm,
         x=x,
         u=um,
         f=fm,
-        tau=tau,
+        tau=s.tau,
         dt=h_bound,
-        duration=duration,
+        duration=s.duration,
         diverged=diverged,
         diverged_at=at,
-        wall_s=time.perf_counter() - start,
+        wall_s=time.perf_counter() - start + extra_s,
         dx_left=dxl,
         dx_right=dxr,
-        gain=np.zeros(n) if pred else K.copy(),
-        profile=profile,
-        grid_step=dt if pred else duration / check_steps(duration, h_bound),
+        gain=np.zeros(s.n) if pred else K.copy(),
+        profile=s.profile,
+        grid_step=dt if pred else s.duration / check_steps(s.duration, h_bound),
         fixed_point_halvings=halvings,
         output=kx if pred else None,
     )
@@ -1136,6 +1205,15 @@ def simulate_batch(
     The compiled kernel releases the GIL, so cases run in parallel on
     ``n_jobs`` threads (-1: all cores). Results are in the order of ``cases`` and
     bit-identical to serial runs (each case is independent and deterministic).
+
+    Only the kernel calls run on the threads: the per-run Python work (validation, the
+    force's packed parameters and magnitude, once for the batch, the mesh and the output
+    buffers) is done in the calling thread, each case's just before it is queued, so it
+    overlaps with the kernels already running instead of holding the GIL against them;
+    each result is completed (trimmed, wrapped) in the calling thread as well. A case whose
+    in-step fixed point does not converge at ``dt`` is re-run alone, as :func:`simulate`
+    runs it (step halving). ``wall_s`` of a result: its preparation, kernel and completion
+    times (not the time spent queued).
     """
     A, B, D = check_system(A, B, D)
     n = A.shape[0]
@@ -1149,8 +1227,45 @@ def simulate_batch(
         checked.append((_check_gain(K, n), check_tau(tau)))
     if isinstance(n_jobs, bool) or not isinstance(n_jobs, (int, np.integer)) or n_jobs == 0:
         raise ValueError(f"n_jobs: expected a nonzero integer, got {n_jobs!r}")
-    return map_on_threads(lambda c: run_kernel(A, B, D, c[0], c[1], duration, x0, force, dt),
-                          checked, n_jobs, first_serial=not compiled_kernel.signatures)
+    if not checked:
+        return []
+
+    def whole(c):  # one case exactly as simulate runs it
+        return run_kernel(A, B, D, c[0], c[1], duration, x0, force, dt)
+
+    workers = (os.cpu_count() or 1) if n_jobs < 0 else max(1, int(n_jobs))
+    workers = min(workers, len(checked))
+    out = []
+    if not compiled_kernel.signatures:  # compile (or load the cache) once, before the threads
+        out.append(whole(checked[0]))
+    rest = checked[len(out):]
+    if workers == 1 or not rest:
+        out.extend(whole(c) for c in rest)
+        return out
+    consts = force_constants(force)  # the same for every case: once
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        pending = []
+        for K, tau in rest:
+            t0 = time.perf_counter()
+            setup = _setup_run(A, B, D, K, tau, duration, x0, force, dt, None, None, None,
+                               consts)
+            run = _prepare_attempt(setup, dt)
+            pending.append((setup, run, time.perf_counter() - t0,
+                            pool.submit(_timed_launch, run)))
+        for i, (setup, run, prep_s, fut) in enumerate(pending):
+            res, kernel_s = fut.result()
+            pending[i] = None  # let the buffers go with the result
+            if res[1] == _STATUS_NOT_CONVERGED:  # rare: re-run with step halving
+                out.append(whole(rest[i]))
+            else:
+                out.append(_result(setup, run, res, 0, time.perf_counter(), prep_s + kernel_s))
+    return out
+
+
+def _timed_launch(a: _Attempt):
+    t0 = time.perf_counter()
+    res = _launch(a)
+    return res, time.perf_counter() - t0
 
 
 def map_on_threads(one, items: Sequence, n_jobs: int = -1, *, first_serial: bool = False
