@@ -6,6 +6,9 @@ published gain ``paper-sfc``, ``--runs`` delays evenly in [``--tau-min``, ``--ta
 
 * serial: ``[simulate(...) for each delay]`` in this process;
 * threads: ``simulate_batch(..., n_jobs=--workers)``;
+* threads, before: each whole ``run_kernel`` call (validation, force constants, mesh,
+  allocation and the kernel) on the threads (``map_on_threads``), as simulate_batch ran
+  before the per-run work moved to the calling thread;
 * processes: the same ``simulate`` calls on a ``ProcessPoolExecutor`` of ``--workers`` warm
   workers (imported and compiled before timing). Two variants: each task returns only the
   final state (the cheapest possible transfer: the stricter baseline, used for the target)
@@ -94,7 +97,7 @@ def main(argv=None) -> int:
     ap.add_argument("--tau-min", type=float, default=0.0, help="s")
     ap.add_argument("--tau-max", type=float, default=0.04, help="s")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json-out", help="write the results as JSON to this file")
     args = ap.parse_args(argv)
     if args.runs < 1 or args.workers < 1 or args.repeat < 1 or not args.duration > 0:
@@ -118,8 +121,17 @@ def main(argv=None) -> int:
         return simulate_batch(A, B, D, [(K, t) for t in taus], duration=args.duration,
                               force=force, n_jobs=args.workers)
 
-    best = {"serial": np.inf, "threads": np.inf, "processes": np.inf,
-            "processes_full": np.inf}
+    from jacketctl.simulation.kernel import check_common, map_on_threads, run_kernel
+
+    def threads_before():
+        dur, x0, frc, dt = check_common(A.shape[0], D.shape[1], args.duration, None, force,
+                                        None)
+        return map_on_threads(lambda t: run_kernel(A, B, D, K, t, dur, x0, frc, dt), taus,
+                              args.workers)
+
+    best = {"serial": np.inf, "threads": np.inf, "threads_before": np.inf,
+            "processes": np.inf, "processes_full": np.inf}
+    walls: dict = {k: [] for k in best}
     idx = list(range(len(taus)))
     with ProcessPoolExecutor(max_workers=args.workers, initializer=_init_worker,
                              initargs=(args,)) as pool:
@@ -134,33 +146,45 @@ def main(argv=None) -> int:
             for key, fn in (
                 ("serial", serial),
                 ("threads", threads),
+                ("threads_before", threads_before),
                 ("processes", lambda: list(pool.map(_run_in_worker, idx, [False] * len(idx)))),
                 ("processes_full",
                  lambda: list(pool.map(_run_in_worker, idx, [True] * len(idx)))),
             ):
                 t0 = time.perf_counter()
                 fn()
-                best[key] = min(best[key], time.perf_counter() - t0)
-    sp = {k: best["serial"] / best[k] for k in ("threads", "processes", "processes_full")}
+                walls[key].append(time.perf_counter() - t0)
+                best[key] = min(best[key], walls[key][-1])
+    sp = {k: best["serial"] / best[k] for k in ("threads", "threads_before", "processes",
+                                                "processes_full")}
     ratio = sp["threads"] / sp["processes"]
     ratio_full = sp["threads"] / sp["processes_full"]
+    med = {k: float(np.median(v)) for k, v in walls.items()}
+    ratio_med = med["processes"] / med["threads"]
     print(f"\n{'mode':34s} {'wall s':>8s} {'speedup':>8s}")
     print(f"{'serial simulate':34s} {best['serial']:8.3f} {1.0:8.2f}")
     print(f"{'simulate_batch, threads':34s} {best['threads']:8.3f} {sp['threads']:8.2f}")
+    print(f"{'threads before (run_kernel each)':34s} {best['threads_before']:8.3f} "
+          f"{sp['threads_before']:8.2f}")
     print(f"{'processes (final state back)':34s} {best['processes']:8.3f} "
           f"{sp['processes']:8.2f}")
     print(f"{'processes (whole result back)':34s} {best['processes_full']:8.3f} "
           f"{sp['processes_full']:8.2f}")
     print(f"threads / processes speedup: {ratio:.3f} against final-state processes "
           f"(target >= 0.95: {'met' if ratio >= 0.95 else 'MISSED'}), {ratio_full:.3f} "
-          f"against whole-result processes")
+          f"against whole-result processes; before: "
+          f"{sp['threads_before'] / sp['processes']:.3f}")
+    print(f"with median instead of best walls: threads / processes {ratio_med:.3f}, before "
+          f"{med['processes'] / med['threads_before']:.3f}")
     if args.json_out:
         out = {
             "schema": "jacketctl.bench_threads", "version": 1, "machine": _machine(),
             "runs": args.runs, "duration_s": args.duration, "workers": args.workers,
             "tau_min_s": args.tau_min, "tau_max_s": args.tau_max, "repeat": args.repeat,
-            "wall_s": best, "speedup": sp, "threads_over_processes": ratio,
-            "threads_over_processes_full": ratio_full, "target": 0.95,
+            "wall_s": best, "wall_s_all": walls, "wall_s_median": med, "speedup": sp,
+            "threads_over_processes_median": ratio_med, "threads_over_processes": ratio,
+            "threads_over_processes_full": ratio_full,
+            "threads_before_over_processes": sp["threads_before"] / sp["processes"], "target": 0.95,
             "met": bool(ratio >= 0.95),
         }
         with open(args.json_out, "w") as fh:

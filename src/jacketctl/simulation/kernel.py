@@ -104,6 +104,7 @@ __all__ = ["DEFAULT_DT", "MAX_STEPS", "DelayProfile", "SimulationResult", "auto_
            "check_steps", "simulate", "simulate_batch",
            # the entry points and validators the controllers' runners share
            "check_system", "check_tau", "check_common", "run_kernel", "compiled_kernel",
+           "force_constants",
            "force_eval", "surface_force_eval"]
 
 #: Default step bound, s. Measured on the paper model (paper-sfc gain, 200 s, x0 != 0,
