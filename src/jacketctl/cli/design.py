@@ -49,6 +49,9 @@ def add_parser(sub: Any) -> None:
                    help="cone complementarity iterations (default 500)")
     q.add_argument("--solver", default="CLARABEL", metavar="NAME",
                    help="CLARABEL (default), SCS or MOSEK")
+    q.add_argument("--method", default="ccl", choices=("ccl", "eps-start"),
+                   help="ccl: the paper's CCL (default); eps-start: the convex eps condition "
+                   "first, then the CCL (always certified by the numpy check of (22))")
     q.add_argument("--save", default=None, metavar="FILE",
                    help="write gain + certificate + provenance (.toml, .json or .mat)")
 
@@ -140,7 +143,7 @@ def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
                            else "not certified"))
 
         r = max_certified_delay(A, B, D, mu, tol=tol, max_iter=args.max_iter, solver=solver,
-                                progress=step)
+                                progress=step, method=args.method)
         d = r.design
         payload = {
             "max_certified_tau_s": r.max_certified_tau,
@@ -150,6 +153,7 @@ def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
             "tol_s": r.tol,
             "mu": mu,
             "delay_margin_s": None if d is None else d.delay_margin_s,
+            "method": args.method,
             "messages": msgs,
         }
         if d is not None:
@@ -166,7 +170,8 @@ def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
     tau = parse_scalar(args.tau, "--tau", positive=True)
     bar = Progress(True, f"DDSFC tau = {tau:g} s")
     try:
-        d = design_ddsfc(A, B, D, tau, mu, max_iter=args.max_iter, solver=solver, progress=bar)
+        d = design_ddsfc(A, B, D, tau, mu, max_iter=args.max_iter, solver=solver, progress=bar,
+                         method=args.method)
     finally:
         bar.close()
     if not d.certified:
@@ -186,6 +191,7 @@ def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
         "mu": mu,
         "proved_by": d.proved_by,
         "ccl_solver": d.ccl_solver,
+        "method": d.method,
         "messages": msgs,
     }
     payload["saved"] = _save_ddsfc(args, preset, plat, d, mu)

@@ -60,6 +60,7 @@ from .errors import DesignError, InfeasibleError, NotConvergedError, SoundnessEr
 
 __all__ = [
     "DDSFCDesign",
+    "METHODS",
     "MaxDelayResult",
     "design_ddsfc",
     "max_certified_delay",
@@ -69,6 +70,10 @@ __all__ = [
 ]
 
 SOLVERS = ("CLARABEL", "SCS", "MOSEK")
+#: Design methods of :func:`design_ddsfc`: "ccl" the paper's CCL from the convex relaxation
+#: (the default, what ``reproduce`` uses); "eps-start" first the convex eps condition (one
+#: solve per eps, certified by the numpy check of (22)), then the same CCL if none certifies.
+METHODS = ("ccl", "eps-start")
 _DELTA = 1e-6  # strictness margin of the LMIs in scaled coordinates
 _EPS_GRID = (0.1, 0.178, 0.0562, 0.316, 0.0316)  # eps for the warm start, likeliest first
 
@@ -103,6 +108,8 @@ class DDSFCDesign(LoopDesign):
         CCL objective (29) (linearised) and residual Tr(Sbar S + Lbar Pb + Mbar Rb) - 3 n.
     ccl_solver : str
         Solver of the CCL steps (``solver`` is the one of the (22) certificate).
+    method : str
+        Design method (one of ``METHODS``), as asked.
     platform : Platform or None
         The platform designed for (``design_ddsfc(platform, tau=...)``); None for bare
         matrices.
@@ -127,6 +134,7 @@ class DDSFCDesign(LoopDesign):
     solve_s: float
     history: tuple[tuple[int, float, float], ...]
     ccl_solver: str = ""
+    method: str = "ccl"
     platform: Platform | None = field(default=None, repr=False, compare=False)
 
 
@@ -502,6 +510,7 @@ def design_ddsfc(
     ccl_solver: str | None = "SCS",
     relax: float = 0.6,
     test_every: int | None = None,
+    method: str = "ccl",
 ) -> DDSFCDesign:
     """DDSFC gain for delay ``tau`` (s) by the CCL of Proposition 3, certified by (22).
 
@@ -535,6 +544,11 @@ def design_ddsfc(
     test_every : int or None
         Run the (22) test every this many iterations. ``None`` (default): adaptively, at the
         iteration where the trend of the test's phase-I value t* predicts it turns negative.
+    method : str
+        ``"ccl"`` (default): the CCL of Proposition 3 from the relaxation's point.
+        ``"eps-start"``: first the convex eps condition for a few eps (as ``warm_start=True``),
+        then the same CCL. Whichever proposes K, it is returned only if the numpy check of
+        (22) certifies it and its exact delay margin exceeds ``tau``.
 
     Raises
     ------
@@ -551,6 +565,9 @@ def design_ddsfc(
         raise ValueError("tau: the design delay (s) is required")
     A, B, D = _validate(A, B, D, tau, mu, max_iter, solver)
     tau, mu, solver = float(tau), float(mu), solver.upper()
+    if not isinstance(method, str) or method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    warm_start = warm_start or method == "eps-start"
     if ccl_solver is not None and (not isinstance(ccl_solver, str)
                                    or ccl_solver.upper() not in SOLVERS):
         raise ValueError(f"ccl_solver must be one of {', '.join(SOLVERS)} or None, "
@@ -598,7 +615,7 @@ def design_ddsfc(
             check=chk, certified=chk.certified, lmi_max_eig=chk.lmi_max_eig,
             iterations=iterations, proved_by=proved_by, solver=solver, delay_margin_s=dm,
             solve_s=solve_s, history=tuple(history), ccl_solver=ccl_solver,
-            platform=platform,
+            method=method, platform=platform,
         )
 
     if warm_start:
@@ -697,6 +714,7 @@ def max_certified_delay(
     ccl_solver: str | None = "SCS",
     relax: float = 0.6,
     progress: Callable[[float, bool, int], None] | None = None,
+    method: str = "ccl",
 ) -> MaxDelayResult:
     """Largest design delay tau (s) for which :func:`design_ddsfc` certifies, to ``tol`` (s).
 
@@ -706,7 +724,7 @@ def max_certified_delay(
     Each failing attempt costs all ``max_iter`` iterations, hence the default of 200 here
     (tau = 0.08 s needs ~70). The result is only as good as the method: a tau that fails
     here may still admit a certificate. ``progress(tau, certified, iterations)`` is called
-    after each attempt (one bisection step).
+    after each attempt (one bisection step). ``method``: as in :func:`design_ddsfc`.
     """
     A, B, D = _validate(A, B, D, 1.0, mu, max_iter, solver)
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (
@@ -729,7 +747,7 @@ def max_certified_delay(
     def _attempt(tau: float) -> DDSFCDesign | None:
         try:
             d = design_ddsfc(A, B, D, tau, mu, max_iter=max_iter, solver=solver,
-                             ccl_solver=ccl_solver, relax=relax)
+                             ccl_solver=ccl_solver, relax=relax, method=method)
         except NotConvergedError as e:
             attempts.append((tau, False, e.iterations))
             return None
