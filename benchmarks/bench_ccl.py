@@ -3,6 +3,13 @@
 Run by hand (not a test)::
 
     python benchmarks/bench_ccl.py [--tau 0.08] [--mu 0.8] [--solver CLARABEL] [--max-iter 500]
+        [--quick] [--skip-naive] [--max-tau] [--json-out FILE]
+
+Every design method of ``design_ddsfc`` (``METHODS``: the paper's CCL ``"ccl"``, the default,
+and ``"eps-start"``) is timed in the same run as the naive loop, and the ratios printed against
+the issue-13 target (<= 0.5 s and >= 60x the naive loop). Every row's gain is re-checked here by
+the numpy check of (22) and its exact delay margin (column ``cert``). ``--max-tau`` also times
+the bisection ``max_certified_delay`` per method. Timings on a shared machine are indicative.
 
 Both run the CCL of Proposition 3 ((26), (27), (30), objective (29) linearised at the previous
 iterate) from the convex relaxation's point (linearisation point = I), and stop on the same test
@@ -17,6 +24,7 @@ predicts success; the other rows switch those off one at a time.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import sys
@@ -89,7 +97,11 @@ def main(argv=None) -> int:
     p.add_argument("--solver", default="CLARABEL")
     p.add_argument("--max-iter", type=int, default=500)
     p.add_argument("--skip-naive", action="store_true", help="only time design_ddsfc")
-    p.add_argument("--quick", action="store_true", help="defaults row only (and the user loop)")
+    p.add_argument("--quick", action="store_true",
+                   help="one row per method only (and the user loop)")
+    p.add_argument("--max-tau", action="store_true",
+                   help="also time max_certified_delay (bisection) per method")
+    p.add_argument("--json-out", default=None, metavar="FILE", help="write the results as JSON")
     a = p.parse_args(argv)
 
     import warnings
@@ -98,7 +110,8 @@ def main(argv=None) -> int:
 
     from jacketctl.analysis.margin import delay_margin
     from jacketctl.model.presets import PRESETS
-    from jacketctl.synthesis.ddsfc import design_ddsfc
+    from jacketctl.synthesis.certificates import check_ddsfc
+    from jacketctl.synthesis.ddsfc import METHODS, design_ddsfc, max_certified_delay
 
     warnings.filterwarnings("ignore", message="Solution may be inaccurate")
     A, B, D = PRESETS["paper"].platform.matrices()
@@ -115,32 +128,82 @@ def main(argv=None) -> int:
     design_ddsfc(A, B, D, 0.03, a.mu, solver=a.solver)
     print("  (one untimed warm-up design at tau = 0.03 s first)")
     rows = []
-    variants = [("design_ddsfc (defaults: SCS CCL, w=0.6, adaptive)", {})]
+    variants = [(f"design_ddsfc method={m!r}" + (" (default: SCS CCL, w=0.6)"
+                                                  if m == "ccl" else ""), {"method": m})
+                for m in METHODS]
     if not a.quick:
         variants += [
-            ("  ... test (22) every iteration", {"test_every": 1}),
-            ("  ... w = 0 (plain CCL)", {"relax": 0.0}),
-            (f"  ... CCL by {a.solver} (cvxpy DPP)", {"ccl_solver": a.solver}),
-            ("  ... with eps warm start", {"warm_start": True}),
+            ("  ... ccl, test (22) every iteration", {"test_every": 1}),
+            ("  ... ccl, w = 0 (plain CCL)", {"relax": 0.0}),
+            (f"  ... ccl, CCL by {a.solver} (cvxpy DPP)", {"ccl_solver": a.solver}),
         ]
     for label, kw in variants:
         t0 = time.perf_counter()
         d = design_ddsfc(A, B, D, a.tau, a.mu, solver=a.solver, max_iter=a.max_iter, **kw)
         wall = time.perf_counter() - t0
-        rows.append((label, d.iterations, wall / max(d.iterations + 1, 1), wall, d.certified,
-                     d.delay_margin_s))
+        # Re-checked here, independently of the design's own verdict.
+        ok = check_ddsfc(A, B, D, d.gain, d.P, d.Q, d.R, a.tau, a.mu).certified
+        dm = delay_margin(A, B, d.gain)
+        ok = ok and (dm is None or dm >= a.tau)
+        rows.append({"label": label, "method": kw.get("method", "ccl") if len(kw) == 1
+                     and "method" in kw else None, "iterations": d.iterations,
+                     "s_per_iter": wall / max(d.iterations + 1, 1), "wall_s": wall,
+                     "certified": bool(ok), "delay_margin_s": dm, "proved_by": d.proved_by})
+    naive_row = None
     if not a.skip_naive:
         it, ts, wall, K, ok = naive(A, B, D, a.tau, a.mu, a.solver, a.max_iter)
-        rows.append(("rebuilt every iteration (user loop)", it, wall / (it + 1), wall, ok,
-                     delay_margin(A, B, K) if ok else float("nan")))
+        naive_row = {"label": "rebuilt every iteration (user loop)", "method": None,
+                     "iterations": it, "s_per_iter": wall / (it + 1), "wall_s": wall,
+                     "certified": bool(ok), "delay_margin_s": delay_margin(A, B, K) if ok
+                     else None, "proved_by": "(22) fixed-K LMI", "solver_s": ts}
+        rows.append(naive_row)
         print(f"  (user loop: solver time {ts:.2f} s of {wall:.2f} s wall)")
 
     print(f"{'method':52s} {'iters':>6s} {'s/iter':>8s} {'total s':>8s} {'cert':>5s} "
           f"{'margin s':>9s}")
-    for label, it, per, tot, ok, dm in rows:
-        print(f"{label:52s} {it:6d} {per:8.3f} {tot:8.2f} {ok!s:>5s} {dm:9.4f}")
-    if not a.skip_naive:
-        print(f"ratio user loop / design_ddsfc: {rows[-1][3] / rows[0][3]:.2f}x")
+    for r in rows:
+        dm = r["delay_margin_s"]
+        print(f"{r['label']:52s} {r['iterations']:6d} {r['s_per_iter']:8.3f} "
+              f"{r['wall_s']:8.2f} {r['certified']!s:>5s} "
+              f"{'none' if dm is None else f'{dm:.4f}':>9s}")
+    by_method = {r["method"]: r for r in rows if r["method"] is not None}
+    ccl_s = by_method["ccl"]["wall_s"]
+    targets = {}
+    for m, r in by_method.items():
+        t = {"wall_s": r["wall_s"], "certified": r["certified"],
+             "ratio_to_ccl": ccl_s / r["wall_s"], "target_s": 0.5,
+             "meets_time_target": r["certified"] and r["wall_s"] <= 0.5}
+        line = (f"method {m!r}: {r['wall_s']:.3f} s (target <= 0.5 s: "
+                f"{'met' if t['meets_time_target'] else 'MISSED by %.3f s' % (r['wall_s'] - 0.5)})"
+                f", ccl / {m} = {t['ratio_to_ccl']:.2f}x")
+        if naive_row is not None:
+            t["naive_over_method"] = naive_row["wall_s"] / r["wall_s"]
+            t["meets_ratio_target"] = r["certified"] and t["naive_over_method"] >= 60
+            line += (f", user loop / {m} = {t['naive_over_method']:.1f}x (target >= 60x: "
+                     f"{'met' if t['meets_ratio_target'] else 'MISSED'})")
+        targets[m] = t
+        print(line)
+    max_tau = {}
+    if a.max_tau:
+        for m in METHODS:
+            t0 = time.perf_counter()
+            r = max_certified_delay(A, B, D, a.mu, solver=a.solver, method=m)
+            wall = time.perf_counter() - t0
+            max_tau[m] = {"wall_s": wall, "max_certified_tau_s": r.max_certified_tau,
+                          "attempts": len(r.designs)}
+            print(f"--max-tau method {m!r}: {r.max_certified_tau:.6g} s in {wall:.2f} s "
+                  f"({len(r.designs)} attempts)")
+        for m in max_tau:
+            max_tau[m]["ratio_to_ccl"] = max_tau["ccl"]["wall_s"] / max_tau[m]["wall_s"]
+            print(f"--max-tau ccl / {m} = {max_tau[m]['ratio_to_ccl']:.2f}x")
+    if a.json_out:
+        doc = {"schema": "jacketctl.bench_ccl", "version": 1, "tau_s": a.tau, "mu": a.mu,
+               "solver": a.solver, "load_1min": load if load == load else None,
+               "cvxpy": cvxpy.__version__, "scs": scs.__version__, "rows": rows,
+               "targets": targets, "max_tau": max_tau or None}
+        with open(a.json_out, "w") as f:
+            json.dump(doc, f, indent=2, allow_nan=False)
+        print(f"wrote {a.json_out}")
     return 0
 
 
