@@ -143,7 +143,10 @@ def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
                            else "not certified"))
 
         r = max_certified_delay(A, B, D, mu, tol=tol, max_iter=args.max_iter, solver=solver,
-                                progress=step, method=args.method)
+                                progress=step,
+                                # only a non-default method is passed: callers' fakes and
+                                # wrappers of the old signature keep working
+                                **({} if args.method == "ccl" else {"method": args.method}))
         d = r.design
         payload = {
             "max_certified_tau_s": r.max_certified_tau,
