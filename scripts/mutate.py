@@ -76,6 +76,8 @@ SIM = "src/jacketctl/simulation/kernel.py"
 REP = "src/jacketctl/studies/reproduce.py"
 DLY = "src/jacketctl/analysis/margin.py"
 SBD = "src/jacketctl/studies/simbound.py"
+LMO = "src/jacketctl/model/linear_morison.py"
+SEA = "src/jacketctl/controllers/seastate.py"
 # The search's upper end: 2 x the exact margin; the mutant stops it at the margin itself.
 CAP = "hi0 = tau_hi if tau_hi is not None else (None if dm is None else 2.0 * dm)"
 CAPPED = "hi0 = tau_hi if tau_hi is not None else dm"
@@ -152,6 +154,18 @@ MUTANTS: tuple[Mutant, ...] = (
            (Edit(DLY, "per_freq.append((w, phase / w, _TWO_PI / w, dg < 0.0))",
                  "per_freq.append((w, phase / w, _TWO_PI / w, dg > 0.0))"),),
            ("tests/analysis/test_margin.py",)),
+    # --- spectral (stochastic) sea-state analysis and the RAO
+    Mutant("spectral-velocity-selector",
+           "equivalent drag damping on the sum of all modal velocities (S_v filled as a block, "
+           "the bug found in issue 12)",
+           (Edit(LMO, "S[np.arange(n_modes), 2 * np.arange(n_modes) + 1] = 1.0",
+                 "S[np.arange(n_modes)[:, None], 1 : 2 * n_modes : 2] = 1.0"),),
+           ("tests/controllers/test_rao.py",)),
+    Mutant("spectral-surface-ignored",
+           "the spectral method ignores kinematics_above_swl instead of refusing it",
+           (Edit(SEA, '    require_mean_level(base, "spectral")  # no surface term in the '
+                 'linearisation\n', ""),),
+           ("tests/controllers/test_rao.py",)),
 )
 
 
