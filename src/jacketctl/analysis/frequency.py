@@ -56,7 +56,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..io.tables import frame
-from .margin import characteristic_roots, loop_stability
+from .margin import augmented_realisation, characteristic_roots, loop_stability
 
 __all__ = [
     "OUTPUT_GROUPS",
@@ -346,31 +346,16 @@ def frequency_response(A, B, D, K, tau: float, omega, *, C, s,
 
 
 def augmented_loop(A, B, D, Cy, Ac, Bc, Cc, Dc):
-    """(Aa, Ba, Da, Ka) of a dynamic LTI law in X = [x; xc] (as
-    :func:`jacketctl.analysis.margin.delay_analysis_loop`): measurements y = Cy x (p, n),
-    xc' = Ac xc + Bc y, u_c = Cc xc + Dc y; the plant receives u_c(t - tau)."""
+    """(Aa, Ba, Da, Ka) of a dynamic LTI law in X = [x; xc]
+    (:func:`jacketctl.analysis.margin.augmented_realisation`, the realisation of
+    :func:`~jacketctl.analysis.margin.delay_analysis_loop`): measurements y = Cy x (p, n),
+    xc' = Ac xc + Bc y, u_c = Cc xc + Dc y; the plant receives u_c(t - tau); Da = [D; 0]."""
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
-    B = np.asarray(B, dtype=float).reshape(n)
+    Aa, Ba, Ka = augmented_realisation(A, np.asarray(B, dtype=float).reshape(n), Cy, Ac, Bc,
+                                       Cc, Dc)
     D = np.asarray(D, dtype=float).reshape(n, -1)
-    Cy = np.atleast_2d(np.asarray(Cy, dtype=float))
-    p = Cy.shape[0]
-    if Cy.shape[1] != n:
-        raise ValueError(f"Cy must have {n} columns, got shape {Cy.shape}")
-    Ac = np.atleast_2d(np.asarray(Ac, dtype=float)) if np.size(Ac) else np.zeros((0, 0))
-    nc = Ac.shape[0]
-    if Ac.shape != (nc, nc):
-        raise ValueError(f"Ac must be square, got shape {Ac.shape}")
-    Bc = np.asarray(Bc, dtype=float).reshape(nc, p)
-    Cc = np.asarray(Cc, dtype=float).reshape(nc)
-    Dc = np.asarray(Dc, dtype=float).reshape(p)
-    Aa = np.zeros((n + nc, n + nc))
-    Aa[:n, :n] = A
-    Aa[n:, :n] = Bc @ Cy
-    Aa[n:, n:] = Ac
-    Ba = np.concatenate([B, np.zeros(nc)])
-    Da = np.vstack([D, np.zeros((nc, D.shape[1]))])
-    Ka = np.concatenate([Dc @ Cy, Cc])
+    Da = np.vstack([D, np.zeros((Aa.shape[0] - n, D.shape[1]))])
     return Aa, Ba, Da, Ka
 
 

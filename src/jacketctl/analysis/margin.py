@@ -56,6 +56,7 @@ __all__ = [
     "DelayAnalysis",
     "delay_analysis",
     "delay_analysis_loop",
+    "augmented_realisation",
     "delay_margin",
     "delay_crossings",
     "characteristic_roots",
@@ -860,18 +861,12 @@ def loop_stability(A, B, K, tau: float, *, root: bool = True,
                          rightmost_root=z)
 
 
-def delay_analysis_loop(A, B, Cy, Ac, Bc, Cc, Dc, tau_max: float = 1.0) -> DelayAnalysis:
-    """Exact delay analysis of a dynamic output-feedback loop with the delay on u.
-
-    Plant x' = A x + B u(t - tau), measurements y = Cy x (Cy (p, n)); controller
-    xc' = Ac xc + Bc y, u = Cc xc + Dc y (Ac (nc, nc), Bc (nc, p), Cc (nc,), Dc (p,)).
-    The loop transfer L(s) = C(s) G(s), C(s) = Cc (sI - Ac)^-1 Bc + Dc, G(s) =
-    Cy (sI - A)^-1 B, equals Ka (sI - Aa)^-1 Ba of the augmented realisation
-    X = [x; xc], Aa = [[A, 0], [Bc Cy, Ac]], Ba = [B; 0], Ka = [Dc Cy, Cc], and
-    det(sI - Aa - Ba Ka e^{-s tau}) is the closed loop's characteristic function, so
-    :func:`delay_analysis` of (Aa, Ba, Ka) is exact (all gain crossings of L, refined).
-    Aa must have no eigenvalue on the imaginary axis (plant and controller poles).
-    """
+def augmented_realisation(A, B, Cy, Ac, Bc, Cc, Dc) -> tuple[np.ndarray, np.ndarray,
+                                                              np.ndarray]:
+    """(Aa, Ba, Ka) of a dynamic output-feedback law in X = [x; xc]: Aa = [[A, 0],
+    [Bc Cy, Ac]], Ba = [B; 0], Ka = [Dc Cy, Cc] (:func:`delay_analysis_loop`), so the loop
+    with the delay on u is X' = Aa X + Ba Ka X(t - tau). Shapes as there; ValueError for
+    inconsistent ones."""
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
     B = np.asarray(B, dtype=float).reshape(-1)
@@ -892,4 +887,20 @@ def delay_analysis_loop(A, B, Cy, Ac, Bc, Cc, Dc, tau_max: float = 1.0) -> Delay
     Aa[n:, n:] = Ac
     Ba = np.concatenate([B, np.zeros(nc)])
     Ka = np.concatenate([Dc @ Cy, Cc])
+    return Aa, Ba, Ka
+
+
+def delay_analysis_loop(A, B, Cy, Ac, Bc, Cc, Dc, tau_max: float = 1.0) -> DelayAnalysis:
+    """Exact delay analysis of a dynamic output-feedback loop with the delay on u.
+
+    Plant x' = A x + B u(t - tau), measurements y = Cy x (Cy (p, n)); controller
+    xc' = Ac xc + Bc y, u = Cc xc + Dc y (Ac (nc, nc), Bc (nc, p), Cc (nc,), Dc (p,)).
+    The loop transfer L(s) = C(s) G(s), C(s) = Cc (sI - Ac)^-1 Bc + Dc, G(s) =
+    Cy (sI - A)^-1 B, equals Ka (sI - Aa)^-1 Ba of the augmented realisation
+    X = [x; xc], Aa = [[A, 0], [Bc Cy, Ac]], Ba = [B; 0], Ka = [Dc Cy, Cc], and
+    det(sI - Aa - Ba Ka e^{-s tau}) is the closed loop's characteristic function, so
+    :func:`delay_analysis` of (Aa, Ba, Ka) is exact (all gain crossings of L, refined).
+    Aa must have no eigenvalue on the imaginary axis (plant and controller poles).
+    """
+    Aa, Ba, Ka = augmented_realisation(A, B, Cy, Ac, Bc, Cc, Dc)
     return delay_analysis(Aa, Ba, Ka, tau_max=tau_max)
