@@ -119,7 +119,7 @@ def _force_of(preset_name: str, plat, inputs: dict[str, Any], wavenumber: str):
         force = NoForce()
     else:
         # through the preset: its jacket description (file or inline) and added mass
-        preset = get_preset(preset_name)
+        preset = _preset_of(preset_name)
         settings: dict[str, Any] = {}
         if kind == "regular":
             if inputs.get("height_m") is not None:
@@ -149,6 +149,21 @@ def stability(A, B, K, tau: float) -> tuple[float | None, bool]:
     return res.delay_margin, res.stable
 
 
+def _case_model(task: dict[str, Any], row: dict[str, Any]):
+    """(platform, gain) of a case (either method), its gain and design columns written into
+    ``row``; a failed design raises."""
+    if task.get("design_error"):
+        raise RuntimeError(f"design failed: {task['design_error']}")
+    plat = perturbed_platform(_preset_of(task["preset"]), task["inputs"],
+                              task["tmd_consistent"])
+    K = np.asarray(task["gain"], dtype=float)
+    for i, k in enumerate(K):
+        row[f"gain_{i + 1}"] = float(k)
+    row["design_mu"] = task.get("design_mu")
+    row["design_tau_s"] = task.get("design_tau_s")
+    return plat, K
+
+
 def _run_case(task: dict[str, Any]) -> dict[str, Any]:
     """Simulate and measure one case; errors become the row's ``error``."""
     from ...simulation.kernel import simulate
@@ -158,16 +173,8 @@ def _run_case(task: dict[str, Any]) -> dict[str, Any]:
     row: dict[str, Any] = {"case_id": task["case_id"], **inputs, "error": None}
     t0 = time.perf_counter()
     try:
-        if task.get("design_error"):
-            raise RuntimeError(f"design failed: {task['design_error']}")
-        preset = _preset_of(task["preset"])
-        plat = perturbed_platform(preset, inputs, task["tmd_consistent"])
+        plat, K = _case_model(task, row)
         A, B, D = plat.matrices()
-        K = np.asarray(task["gain"], dtype=float)
-        for i, k in enumerate(K):
-            row[f"gain_{i + 1}"] = float(k)
-        row["design_mu"] = task.get("design_mu")
-        row["design_tau_s"] = task.get("design_tau_s")
         force = _force_of(task["preset"], plat, inputs, task["wavenumber"])
         tau = float(inputs["tau_s"])
         duration = float(task["duration_s"])
@@ -216,7 +223,7 @@ def _spectral_base(preset_name: str, plat):
     if key not in _BASE_CACHE:
         if len(_BASE_CACHE) > 64:
             _BASE_CACHE.clear()
-        _BASE_CACHE[key] = get_preset(preset_name).wave_force(plat)
+        _BASE_CACHE[key] = _preset_of(preset_name).wave_force(plat)
     return _BASE_CACHE[key]
 
 
@@ -243,16 +250,8 @@ def _run_spectral_case(task: dict[str, Any]) -> dict[str, Any]:
                            "error": None}
     t0 = time.perf_counter()
     try:
-        if task.get("design_error"):
-            raise RuntimeError(f"design failed: {task['design_error']}")
-        preset = get_preset(task["preset"])
-        plat = perturbed_platform(preset, inputs, task["tmd_consistent"])
+        plat, K = _case_model(task, row)
         A, B, _ = plat.matrices()
-        K = np.asarray(task["gain"], dtype=float)
-        for i, k in enumerate(K):
-            row[f"gain_{i + 1}"] = float(k)
-        row["design_mu"] = task.get("design_mu")
-        row["design_tau_s"] = task.get("design_tau_s")
         tau = float(inputs["tau_s"])
         margin, stable = stability(A, B, K, tau)
         row["delay_margin_s"] = margin
