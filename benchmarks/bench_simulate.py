@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -31,6 +30,7 @@ import time
 import warnings
 
 import numpy as np
+from machine import describe
 
 
 def _problem(args):
@@ -134,23 +134,11 @@ def _cold(args, which, extra_env=None):
 
 # ----------------------------------------------------------------------------- main
 def _machine() -> str:
-    cpu = platform.processor() or "?"
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
     import jitcdde
     import numba
 
-    return (
-        f"{cpu}, {os.cpu_count()} logical CPUs; {platform.platform()}; Python "
-        f"{platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}, "
-        f"jitcdde {getattr(jitcdde, '__version__', '?')}"
-    )
+    return describe(f", numba {numba.__version__}, "
+                    f"jitcdde {getattr(jitcdde, '__version__', '?')}")
 
 
 def main(argv=None) -> int:

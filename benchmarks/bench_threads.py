@@ -25,13 +25,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+from machine import describe
 
 _W: dict = {}
 
@@ -77,17 +76,7 @@ def _noop(i: int) -> int:
 
 
 def _machine() -> str:
-    cpu = platform.processor() or "?"
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return (f"{cpu}, {os.cpu_count()} logical CPUs; {platform.platform()}; Python "
-            f"{platform.python_version()}, numpy {np.__version__}")
+    return describe()
 
 
 def main(argv=None) -> int:
