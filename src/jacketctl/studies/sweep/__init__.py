@@ -151,6 +151,7 @@ import dataclasses
 import json
 import time
 from collections.abc import Callable
+from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -329,13 +330,16 @@ def run_sweep(
         if chunks:
             if eng is None:
                 eng = make_backend(backend, scheduler, client, n_jobs)
+            # closing(): an interrupted loop stops the backend's map now (Dask cancels the
+            # tasks left), not when the traceback holding the generator is freed
             try:
-                for _, rows in eng.map(run_batch, chunks):
-                    write_part(parts, rows)
-                    for r in rows:
-                        reusable[r["case_id"]] = r
-                    if bar is not None:
-                        bar.update(len(rows))
+                with closing(eng.map(run_batch, chunks)) as results:
+                    for _, rows in results:
+                        write_part(parts, rows)
+                        for r in rows:
+                            reusable[r["case_id"]] = r
+                        if bar is not None:
+                            bar.update(len(rows))
             finally:
                 if bar is not None:
                     bar.close()

@@ -76,8 +76,13 @@ class DaskBackend:
             return
         futs = self.client.map(_indexed, list(range(len(items))), [fn] * len(items), items,
                                pure=False)
-        for fut in as_completed(futs):
-            yield fut.result()
+        try:
+            for fut in as_completed(futs):
+                yield fut.result()
+        finally:
+            # an interrupted driver (Ctrl-C, a failed write) must not leave its tasks running
+            # on a cluster it does not own; finished futures are released the same way
+            self.client.cancel(futs)
 
     def close(self) -> None:
         for obj in self._own:
