@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import time
 
 import pytest
 
@@ -49,6 +50,10 @@ def _part_case_ids(out):
     return ids
 
 
+def _scheduler_tasks(client) -> int:
+    return client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks))
+
+
 def _cluster():
     # real worker processes (a kill is a real SIGKILL of a process), restarted by their nanny
     return distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
@@ -84,12 +89,23 @@ def test_killed_worker_and_interrupted_client_resume_to_the_clean_table(tmp_path
                 killed.append(pid)
 
         monkeypatch.setattr(sweep_pkg, "write_part", faulty_write)
-        with pytest.raises(KeyboardInterrupt):
+        kept = None
+        try:
             run_sweep(cfg, out, backend="dask", client=client, figures=False)
+        except KeyboardInterrupt as e:
+            # an interactive session keeps the traceback (sys.last_traceback), and with it
+            # the driver's frames: the tasks must be released anyway, not at garbage collection
+            kept = e
+        assert isinstance(kept, KeyboardInterrupt)
         monkeypatch.setattr(sweep_pkg, "write_part", real_write)
         assert killed  # the kill happened before the interrupt
         # the interrupted driver cancelled its tasks: nothing of it is left on the cluster
-        assert not client.processing() or not any(client.processing().values())
+        # the interrupted driver released its tasks: none is left on the scheduler (the
+        # release is asynchronous: wait for it, boundedly; a leak never drains)
+        deadline = time.monotonic() + 20.0
+        while _scheduler_tasks(client) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert _scheduler_tasks(client) == 0
         on_disk = len(_part_case_ids(out))
         assert on_disk == (INTERRUPT_AT - 1) * cfg.batch_size  # the 6th task's rows were lost
 

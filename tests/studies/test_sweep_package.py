@@ -46,8 +46,30 @@ def test_importing_the_sweep_loads_no_heavy_dependency():
 
 @given(st.lists(st.integers(), max_size=60), st.integers(1, 12))
 def test_batches_cover_the_tasks_in_order(tasks, size):
-    chunks = backends.batches(tasks, size)
+    chunks = list(backends.batches(iter(tasks), size))  # lazy: any iterable, chunk lists
+    assert all(isinstance(c, list) for c in chunks)
     assert [t for c in chunks for t in c] == tasks
     assert all(len(c) == size for c in chunks[:-1])
     assert all(1 <= len(c) <= size for c in chunks)
     assert len(chunks) == -(-len(tasks) // size)
+
+
+def test_assembled_table_later_part_wins_case_order_and_column_order(tmp_path):
+    from jacketctl.studies.sweep import storage
+
+    parts = tmp_path / "parts"
+    storage.write_part(parts, [{"case_id": "b", "tau_s": 0.1, "error": "boom"},
+                               {"case_id": "z", "tau_s": 9.0, "error": None}])  # not wanted
+    storage.write_part(parts, [{"case_id": "a", "tau_s": 0.0, "floor1_pp_m": 1.0,
+                                "error": None, "wall_s": 0.5}])
+    storage.write_part(parts, [{"case_id": "b", "tau_s": 0.1, "floor1_pp_m": 2.0,
+                                "error": None, "wall_s": 0.25}])  # the retry: wins
+    (parts / "part-99999999999999999999-1.parquet").write_text("damaged")  # ignored
+    table = storage.assemble_table(parts, {"a": 0, "b": 1})
+    rows = table.to_pylist()
+    assert [r["case_id"] for r in rows] == ["a", "b"]
+    assert [r["case_index"] for r in rows] == [0, 1]
+    assert rows[1]["floor1_pp_m"] == 2.0 and rows[1]["error"] is None
+    assert table.column_names == storage.column_order(
+        [{"case_id": "a", "tau_s": 0.0, "floor1_pp_m": 1.0, "error": None, "wall_s": 0.5}])
+    assert storage.finished_cases(parts) == {"a": False, "b": False, "z": False}

@@ -179,8 +179,10 @@ from .config import (  # noqa: F401 - the package's names, re-exported
     resolve_preset_path,
 )
 from .storage import (  # noqa: F401
+    assemble_table,
     column_order,
     copy_config,
+    finished_cases,
     read_parts,
     read_results,
     write_outputs,
@@ -214,7 +216,8 @@ class SweepResult:
     out : output directory; n_cases : cases in the configuration; n_run : simulated now;
     n_reused : taken from ``parts/``; n_failed : rows with an error; n_designs : design keys;
     files : written paths by role; wall_s : s; backend : "local" or "dask";
-    rows : the table as a list of dicts (case order)
+    table : the tidy table (a ``pyarrow.Table``, case order, the columns of
+    ``results.parquet``); rows : the same as a list of dicts (built on access)
     """
 
     out: Path
@@ -226,15 +229,21 @@ class SweepResult:
     files: dict[str, str]
     wall_s: float
     backend: str
-    rows: list[dict[str, Any]] = field(repr=False)
+    table: Any = field(repr=False)
+
+    @property
+    def rows(self) -> list[dict[str, Any]]:
+        """The table as a list of dicts, one per case, in case order (every column in each
+        row; None where a case has no value, e.g. the metrics of a failed case)."""
+        return self.table.to_pylist()
 
     def to_dataframe(self):
-        """The sweep's tidy table (``rows``, one row per case, case order) as a
-        ``pandas.DataFrame``, with the columns of ``results.parquet`` in its order (units in
-        the names: ``tau_s``, ``floor1_pp_m``, ...). Raises
+        """The sweep's tidy table (one row per case, case order) as a ``pandas.DataFrame``,
+        with the columns of ``results.parquet`` in its order (units in the names:
+        ``tau_s``, ``floor1_pp_m``, ...). Raises
         :class:`jacketctl.io.tables.PandasMissingError` (an ``ImportError``) without pandas.
         """
-        return frame(self.rows, column_order(self.rows))
+        return frame(self.rows, self.table.column_names)
 
 
 def run_sweep(
@@ -280,12 +289,10 @@ def run_sweep(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     parts = out / "parts"
-    done = read_parts(parts)
-    wanted = {c.case_id for c in cases}
-    reusable = {k: v for k, v in done.items() if k in wanted and
-                not (retry_failed and v.get("error"))}
-    pending = [c for c in cases if c.case_id not in reusable]
-    log(f"sweep {cfg.name}: {len(cases)} cases, {len(reusable)} on disk, {len(pending)} to run")
+    done = finished_cases(parts)  # case id -> failed; the rows stay on disk
+    pending = [c for c in cases if c.case_id not in done or (retry_failed and done[c.case_id])]
+    log(f"sweep {cfg.name}: {len(cases)} cases, {len(cases) - len(pending)} on disk, "
+        f"{len(pending)} to run")
 
     n = preset.platform.n_states
     fixed: dict[str, np.ndarray] = {}
@@ -305,8 +312,7 @@ def run_sweep(
             items = [(k, cfg.design.cache_dir) for k in keys]
             for i, d in eng.map(run_design, items):
                 designs[keys[i]] = d
-        tasks = []
-        for c in pending:
+        def task(c: Case) -> dict[str, Any]:
             if cfg.method == "spectral":
                 t: dict[str, Any] = {
                     "case_id": c.case_id, "inputs": c.inputs, "preset": cfg.preset,
@@ -324,10 +330,13 @@ def run_sweep(
                 d = designs[key]
                 t["gain"], t["design_error"] = d["gain"], d["error"]
                 t["design_mu"], t["design_tau_s"] = key[2], key[3]
-            tasks.append(t)
-        chunks = batches(tasks, cfg.batch_size)
-        bar = progress_bar(len(tasks), progress, f"sweep {cfg.name}")
-        if chunks:
+            return t
+
+        # tasks are built as the backend asks for them and rows go to disk as tasks
+        # finish: the driver holds a bounded number of batches, whatever the case count
+        chunks = ([task(c) for c in b] for b in batches(pending, cfg.batch_size))
+        bar = progress_bar(len(pending), progress, f"sweep {cfg.name}")
+        if pending:
             if eng is None:
                 eng = make_backend(backend, scheduler, client, n_jobs)
             # closing(): an interrupted loop stops the backend's map now (Dask cancels the
@@ -336,8 +345,6 @@ def run_sweep(
                 with closing(eng.map(run_batch, chunks)) as results:
                     for _, rows in results:
                         write_part(parts, rows)
-                        for r in rows:
-                            reusable[r["case_id"]] = r
                         if bar is not None:
                             bar.update(len(rows))
             finally:
@@ -347,13 +354,13 @@ def run_sweep(
         if eng is not None:
             eng.close()
 
-    rows = []
-    for c in cases:
-        r = dict(reusable[c.case_id])
-        r["case_index"] = c.index
-        rows.append(r)
-    files = write_outputs(cfg, out, rows, figures)
-    n_failed = sum(1 for r in rows if r.get("error"))
+    table = assemble_table(parts, {c.case_id: c.index for c in cases})
+    if table.num_rows != len(cases):  # a part vanished while the sweep ran
+        missing = len(cases) - table.num_rows
+        raise RuntimeError(f"sweep {cfg.name}: {missing} finished cases are missing from "
+                           f"{parts}; run the sweep again to compute them")
+    files = write_outputs(cfg, out, table, figures)
+    n_failed = sum(1 for e in table.column("error").to_pylist() if e)
     wall = time.perf_counter() - t_start
     summary = {"name": cfg.name, "method": cfg.method, "cases": len(cases), "run": len(pending),
                "reused": len(cases) - len(pending), "failed": n_failed,
@@ -365,4 +372,4 @@ def run_sweep(
     return SweepResult(out=out, n_cases=len(cases), n_run=len(pending),
                        n_reused=len(cases) - len(pending), n_failed=n_failed,
                        n_designs=summary["designs"], files=files, wall_s=wall,
-                       backend=backend, rows=rows)
+                       backend=backend, table=table)

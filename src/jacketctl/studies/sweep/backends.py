@@ -7,12 +7,15 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
+from itertools import chain, islice
 from typing import Any
 
 from .config import SweepConfigError
 
 __all__ = ["LocalBackend", "DaskBackend", "make_backend", "batches", "progress_bar"]
+
+MIN_IN_FLIGHT = 8  # Dask tasks in flight at least (see DaskBackend._window)
 
 
 def _indexed(i: int, fn: Callable, arg: Any) -> tuple[int, Any]:
@@ -28,15 +31,19 @@ class LocalBackend:
     def __init__(self, n_jobs: int) -> None:
         self.n_jobs = (os.cpu_count() or 1) if n_jobs < 0 else n_jobs
 
-    def map(self, fn: Callable, items: list) -> Iterator[tuple[int, Any]]:
-        if self.n_jobs == 1 or len(items) <= 1:
-            for i, x in enumerate(items):
+    def map(self, fn: Callable, items: Iterable) -> Iterator[tuple[int, Any]]:
+        """``(index, fn(item))`` as items finish; ``items`` is consumed lazily (joblib
+        dispatches two tasks per worker ahead), so a generator of tasks stays bounded."""
+        it = iter(items)
+        head = list(islice(it, 2))
+        if self.n_jobs == 1 or len(head) <= 1:
+            for i, x in enumerate(chain(head, it)):
                 yield i, fn(x)
             return
         from joblib import Parallel, delayed
 
-        par = Parallel(n_jobs=min(self.n_jobs, len(items)), return_as="generator_unordered")
-        yield from par(delayed(_indexed)(i, fn, x) for i, x in enumerate(items))
+        par = Parallel(n_jobs=self.n_jobs, return_as="generator_unordered")
+        yield from par(delayed(_indexed)(i, fn, x) for i, x in enumerate(chain(head, it)))
 
     def close(self) -> None:
         pass
@@ -69,20 +76,41 @@ class DaskBackend:
             self.client = Client(cluster)
             self._own = [self.client, cluster]
 
-    def map(self, fn: Callable, items: list) -> Iterator[tuple[int, Any]]:
+    def _window(self) -> int:
+        """Tasks kept in flight: two per worker thread (none idles between tasks), at least
+        MIN_IN_FLIGHT (a cluster still scaling up has few or no workers yet)."""
+        threads = sum(w.get("nthreads", 1)
+                      for w in self.client.scheduler_info().get("workers", {}).values())
+        return max(MIN_IN_FLIGHT, 2 * threads)
+
+    def map(self, fn: Callable, items: Iterable) -> Iterator[tuple[int, Any]]:
+        """``(index, fn(item))`` as tasks finish. Tasks are submitted as earlier ones finish,
+        a bounded window at a time: the scheduler (and the driver) never hold the payloads
+        of the whole sweep. An abandoned map (an interrupted driver) cancels what is left."""
         from distributed import as_completed
 
-        if not items:
-            return
-        futs = self.client.map(_indexed, list(range(len(items))), [fn] * len(items), items,
-                               pure=False)
+        todo = enumerate(items)
+        flying: set = set()
+        ready = as_completed()
+
+        def submit(k: int) -> None:
+            for i, x in islice(todo, k):
+                fut = self.client.submit(_indexed, i, fn, x, pure=False)
+                flying.add(fut)
+                ready.add(fut)
+
+        submit(self._window())
         try:
-            for fut in as_completed(futs):
-                yield fut.result()
+            for fut in ready:
+                result = fut.result()
+                flying.discard(fut)
+                submit(max(0, self._window() - len(flying)))
+                yield result
         finally:
             # an interrupted driver (Ctrl-C, a failed write) must not leave its tasks running
-            # on a cluster it does not own; finished futures are released the same way
-            self.client.cancel(futs)
+            # on a cluster it does not own
+            if flying:
+                self.client.cancel(list(flying))
 
     def close(self) -> None:
         for obj in self._own:
@@ -94,10 +122,12 @@ def make_backend(backend: str, scheduler: str | None, client, n_jobs: int):
     return LocalBackend(n_jobs) if backend == "local" else DaskBackend(scheduler, client, n_jobs)
 
 
-def batches(tasks: list, size: int) -> list[list]:
-    """``tasks`` in consecutive chunks of ``size`` (the last may be shorter): one backend task
-    carries many simulations."""
-    return [tasks[i : i + size] for i in range(0, len(tasks), size)]
+def batches(tasks: Iterable, size: int) -> Iterator[list]:
+    """``tasks`` in consecutive chunks of ``size`` (the last may be shorter), lazily: one
+    backend task carries many simulations."""
+    it = iter(tasks)
+    while chunk := list(islice(it, size)):
+        yield chunk
 
 
 def progress_bar(total: int, enabled: bool | None, desc: str):

@@ -20,8 +20,8 @@ else:  # pragma: no cover - Python 3.10
 
 from .config import SweepConfig, resolve_preset_path
 
-__all__ = ["write_part", "read_parts", "read_results", "write_outputs", "copy_config",
-           "column_order"]
+__all__ = ["write_part", "read_parts", "finished_cases", "assemble_table", "read_results",
+           "write_outputs", "copy_config", "column_order", "figure_columns"]
 
 _STR_COLS = {"case_id", "controller", "wave_kind", "error", "method", "spectral_status",
              "spectral_reason"}
@@ -47,12 +47,7 @@ def _arrow_table(rows: list[dict[str, Any]], columns: list[str] | None = None):
     import pyarrow as pa
 
     cols = columns or column_order(rows)
-    fields = []
-    for c in cols:
-        t = (pa.string() if c in _STR_COLS else pa.int64() if c in _INT_COLS else
-             pa.bool_() if c in _BOOL_COLS else pa.float64())
-        fields.append(pa.field(c, t))
-    schema = pa.schema(fields)
+    schema = pa.schema([pa.field(c, _column_type(c)) for c in cols])
     data = {c: [r.get(c) for r in rows] for c in cols}
     return pa.Table.from_pydict(data, schema=schema)
 
@@ -85,6 +80,84 @@ def read_parts(parts: Path) -> dict[str, dict[str, Any]]:
     return done
 
 
+def _parts_in_order(parts: Path) -> list:
+    """The readable parts as Arrow tables, oldest first (names sort by creation time)."""
+    import pyarrow.parquet as pq
+
+    tables = []
+    if not parts.is_dir():
+        return tables
+    for p in sorted(parts.glob("part-*.parquet")):
+        try:
+            tables.append(pq.read_table(p))
+        except Exception:  # noqa: BLE001 - a damaged part is re-run
+            continue
+    return tables
+
+
+def finished_cases(parts: Path) -> dict[str, bool]:
+    """The cases on disk: case id -> whether its row records an error (a later part wins).
+    Reads two columns only: a resumed driver does not load the finished rows."""
+    import pyarrow.parquet as pq
+
+    done: dict[str, bool] = {}
+    if not parts.is_dir():
+        return done
+    for p in sorted(parts.glob("part-*.parquet")):
+        try:
+            t = pq.read_table(p, columns=["case_id", "error"])
+        except Exception:  # noqa: BLE001 - a damaged part is re-run
+            continue
+        for cid, err in zip(t.column("case_id").to_pylist(), t.column("error").to_pylist(),
+                            strict=True):
+            done[cid] = bool(err)
+    return done
+
+
+def assemble_table(parts: Path, case_index: dict[str, int]):
+    """The sweep's table (a ``pyarrow.Table``) from ``parts/``: one row per case of
+    ``case_index`` (case id -> position), in case order, the latest part winning for a
+    case stored twice, with a ``case_index`` column; columns as :func:`column_order` gives
+    for the rows in case order. Columnar all the way: the driver never holds the rows as
+    Python objects, so its memory per case is a few hundred bytes, not kilobytes."""
+    import pyarrow as pa
+
+    tables = _parts_in_order(parts)
+    if not tables:
+        return _arrow_table([])
+    # the column order of the rows in case order: parts by their first case, each part's
+    # own (first-seen) order; equal to column_order() over the rows when parts are batches
+    # of consecutive cases, and independent of the order the parts finished in
+    def first_case(t) -> int:
+        idx = [case_index[c] for c in t.column("case_id").to_pylist() if c in case_index]
+        return min(idx) if idx else len(case_index)
+
+    keys: dict[str, None] = {}
+    for t in sorted(tables, key=first_case):
+        keys.update(dict.fromkeys(t.column_names))
+    cols = column_order([keys])
+    aligned = []
+    for t in tables:
+        n = t.num_rows
+        arrays = [t.column(c) if c in t.column_names else
+                  pa.nulls(n, type=_column_type(c)) for c in cols]
+        aligned.append(pa.table(arrays, names=cols))
+    table = pa.concat_tables(aligned)  # parts oldest first: a later row of a case wins
+    ids = table.column("case_id").to_pylist()
+    last = {cid: row for row, cid in enumerate(ids) if cid in case_index}
+    order = sorted(last.values(), key=lambda row: case_index[ids[row]])
+    table = table.take(pa.array(order, pa.int64()))
+    index = pa.array([case_index[c] for c in table.column("case_id").to_pylist()], pa.int64())
+    return table.set_column(table.column_names.index("case_index"), "case_index", index)
+
+
+def _column_type(c: str):
+    import pyarrow as pa
+
+    return (pa.string() if c in _STR_COLS else pa.int64() if c in _INT_COLS else
+            pa.bool_() if c in _BOOL_COLS else pa.float64())
+
+
 def read_results(out: str | Path):
     """The sweep's tidy table (a ``pyarrow.Table``) from ``out/results.parquet``."""
     import pyarrow.parquet as pq
@@ -92,24 +165,36 @@ def read_results(out: str | Path):
     return pq.read_table(Path(out) / "results.parquet")
 
 
-def write_outputs(cfg: SweepConfig, out: Path, rows: list[dict[str, Any]],
-                   figures: bool) -> dict[str, str]:
-    """The tidy table ``rows`` as ``out/results.parquet`` and ``out/results.csv`` and, with
-    ``figures``, the PNG figures; returns the written paths by role."""
+def figure_columns(names: list[str]) -> list[str]:
+    """The columns the figures read (inputs, status, floor and force measures): the driver
+    hands the figures only these, not the whole table."""
+    keep = {"controller", "tau_s", "mu", "wave_kind", "frequency_rad_s", "tp_s", "hs_m",
+            "height_m", "error", "diverged", "stable", "control_range_n", "control_sig_pp_n"}
+    return [c for c in names if c in keep or c.endswith("_pp_m")
+            or c.endswith("_accel_rms_m_s2")]
+
+
+def write_outputs(cfg: SweepConfig, out: Path, rows, figures: bool) -> dict[str, str]:
+    """The tidy table ``rows`` (a ``pyarrow.Table``, or a list of row dicts) as
+    ``out/results.parquet`` and ``out/results.csv`` and, with ``figures``, the PNG figures;
+    returns the written paths by role."""
     import pyarrow.parquet as pq
 
-    table = _arrow_table(rows)
+    table = rows if hasattr(rows, "column_names") else _arrow_table(rows)
     pq.write_table(table, out / "results.parquet")
-    # csv module rather than pyarrow's writer: a plain header, floats as repr (round-trip)
+    # csv module rather than pyarrow's writer: a plain header, floats as repr (round-trip);
+    # in record batches, so the rows never exist as Python objects all at once
     with (out / "results.csv").open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(table.column_names)
-        for r in table.to_pylist():
-            w.writerow(["" if v is None else repr(v) if isinstance(v, float) else v
-                        for v in r.values()])
+        for batch in table.to_batches(max_chunksize=1024):
+            for r in batch.to_pylist():
+                w.writerow(["" if v is None else repr(v) if isinstance(v, float) else v
+                            for v in r.values()])
     files = {"parquet": str(out / "results.parquet"), "csv": str(out / "results.csv")}
     if figures:
-        for name, path in write_figures(rows, out / "figures").items():
+        small = table.select(figure_columns(table.column_names)).to_pylist()
+        for name, path in write_figures(small, out / "figures").items():
             files[f"figure_{name}"] = str(path)
     return files
 
