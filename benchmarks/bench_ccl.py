@@ -24,7 +24,6 @@ predicts success; the other rows switch those off one at a time.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -101,7 +100,8 @@ def main(argv=None) -> int:
                    help="one row per method only (and the user loop)")
     p.add_argument("--max-tau", action="store_true",
                    help="also time max_certified_delay (bisection) per method")
-    p.add_argument("--json-out", default=None, metavar="FILE", help="write the results as JSON")
+    p.add_argument("--json-out", default=None, metavar="FILE",
+                   help="write the results as a benchmark JSON document (benchmarks/machine.py)")
     a = p.parse_args(argv)
 
     import warnings
@@ -148,14 +148,16 @@ def main(argv=None) -> int:
         rows.append({"label": label, "method": kw.get("method", "ccl") if len(kw) == 1
                      and "method" in kw else None, "iterations": d.iterations,
                      "s_per_iter": wall / max(d.iterations + 1, 1), "wall_s": wall,
-                     "certified": bool(ok), "delay_margin_s": dm, "proved_by": d.proved_by})
+                     "certified": bool(ok), "delay_margin_s": dm, "proved_by": d.proved_by,
+                     "options": kw})
     naive_row = None
     if not a.skip_naive:
         it, ts, wall, K, ok = naive(A, B, D, a.tau, a.mu, a.solver, a.max_iter)
         naive_row = {"label": "rebuilt every iteration (user loop)", "method": None,
                      "iterations": it, "s_per_iter": wall / (it + 1), "wall_s": wall,
                      "certified": bool(ok), "delay_margin_s": delay_margin(A, B, K) if ok
-                     else None, "proved_by": "(22) fixed-K LMI", "solver_s": ts}
+                     else None, "proved_by": "(22) fixed-K LMI", "solver_s": ts,
+                     "options": None}
         rows.append(naive_row)
         print(f"  (user loop: solver time {ts:.2f} s of {wall:.2f} s wall)")
 
@@ -197,13 +199,19 @@ def main(argv=None) -> int:
             max_tau[m]["ratio_to_ccl"] = max_tau["ccl"]["wall_s"] / max_tau[m]["wall_s"]
             print(f"--max-tau ccl / {m} = {max_tau[m]['ratio_to_ccl']:.2f}x")
     if a.json_out:
-        doc = {"schema": "jacketctl.bench_ccl", "version": 1, "tau_s": a.tau, "mu": a.mu,
-               "solver": a.solver, "load_1min": load if load == load else None,
-               "cvxpy": cvxpy.__version__, "scs": scs.__version__, "rows": rows,
+        from machine import record, target, write_json
+
+        for m, t in targets.items():  # an uncertified design meets no target
+            cert = by_method[m]["certified"]
+            t["time_target"] = target(t["wall_s"], 0.5)
+            t["time_target"]["met"] = bool(cert and t["time_target"]["met"])
+            if "naive_over_method" in t:
+                t["ratio_target"] = target(t["naive_over_method"], 60.0, at_most=False)
+                t["ratio_target"]["met"] = bool(cert and t["ratio_target"]["met"])
+        res = {"tau_s": a.tau, "mu": a.mu, "solver": a.solver,
+               "load_1min": load if load == load else None, "rows": rows,
                "targets": targets, "max_tau": max_tau or None}
-        with open(a.json_out, "w") as f:
-            json.dump(doc, f, indent=2, allow_nan=False)
-        print(f"wrote {a.json_out}")
+        write_json(a.json_out, record("ccl", res, a))
     return 0
 
 

@@ -97,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
                          "steadier on a loaded machine (the compile is single-threaded)")
     ap.add_argument("--src", action="append", default=None, metavar="DIR",
                     help="source directory to time (repeatable; default: the environment's)")
+    ap.add_argument("--json-out", default=None, metavar="FILE",
+                    help="write the results as a benchmark JSON document (benchmarks/machine.py)")
     args = ap.parse_args(argv)
     srcs = args.src or [None]
     cold = {d: {s: [] for s in STAGES} for d in srcs}
@@ -116,6 +118,14 @@ def main(argv: list[str] | None = None) -> int:
         if d is not None:
             print(f"\n{d}:")
         _table(cold[d], warm[d])
+    if args.json_out:  # the minima _table prints, per source directory
+        from machine import record, write_json
+
+        clock = "cpu" if args.cpu else "wall"
+        runs = [{"src": d, "clock": clock, "cold_s": {k: min(v) for k, v in cold[d].items()},
+                 "warm_s": {k: min(v) for k, v in warm[d].items()}} for d in srcs]
+        write_json(args.json_out, record("cold_start", {"repeat": args.repeat, "clock": clock,
+                                                        "runs": runs}, args))
     return 0
 
 

@@ -25,6 +25,7 @@ import time
 
 import control
 import numpy as np
+from machine import record, write_json
 
 import jacketctl
 
@@ -42,6 +43,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description="freq vs python-control")
     ap.add_argument("--points", type=int, default=2000)
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--json-out", default=None, metavar="FILE",
+                    help="write the results as a benchmark JSON document (benchmarks/machine.py)")
     a = ap.parse_args()
     plat = jacketctl.resolve_platform("paper")
     K = jacketctl.parse_gain("paper-sfc", plat.n_states)
@@ -72,6 +75,9 @@ def main() -> None:
     print(json.dumps({"versions": {"jacketctl": jacketctl.__version__,
                                    "control": control.__version__, "numpy": np.__version__},
                       "frf": frf, "frf_tau_0.03_s": t_tau, "hinf": hinf}, indent=2))
+    if a.json_out:
+        write_json(a.json_out, record("freq", {"frf": frf, "frf_tau_0.03_s": t_tau,
+                                               "hinf": hinf}, a))
 
 
 if __name__ == "__main__":

@@ -64,6 +64,8 @@ def main(argv=None) -> int:
     p.add_argument("--tol", type=float, default=1e-6, help="baseline bisection width (s)")
     p.add_argument("--tau-cap", type=float, default=2.0, help="baseline scan limit (s)")
     p.add_argument("--repeat", type=int, default=5, help="repeats of the (fast) exact method")
+    p.add_argument("--json-out", default=None, metavar="FILE",
+                   help="write the results as a benchmark JSON document (benchmarks/machine.py)")
     args = p.parse_args(argv)
 
     A, B, _ = PRESETS["paper"].platform.matrices()
@@ -108,6 +110,18 @@ def main(argv=None) -> int:
     if mismatched:
         print(f"gains where only one method found a margin: {mismatched}")
     ok = ratio >= 20 and max(diffs) <= args.tol and not mismatched
+    if args.json_out:
+        from machine import record, target, write_json
+
+        res = {"gains": len(gains), "scale_range": [args.low, args.high], "seed": args.seed,
+               "margin_range_s": [min(finite), max(finite)],
+               "exact_s": t_exact, "exact_per_gain_s": t_exact / len(gains),
+               "baseline_s": t_base, "baseline_per_gain_s": t_base / len(gains),
+               "baseline": {"step_s": args.step, "tol_s": args.tol},
+               "ratio": target(ratio, 20.0, at_most=False),
+               "max_margin_difference_s": target(max(diffs), args.tol),
+               "mismatched": mismatched}
+        write_json(args.json_out, record("margin", res, args))
     return 0 if ok else 1
 
 

@@ -31,6 +31,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--json-out", default=None, metavar="FILE",
+                    help="write the results as a benchmark JSON document (benchmarks/machine.py)")
     args = ap.parse_args(argv)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
           f"{platform.platform()}, Python {platform.python_version()}")
@@ -42,6 +44,12 @@ def main(argv=None) -> int:
     print(f"reproduce cold (empty numba + design caches): {cold:.1f} s")
     print(f"reproduce warm (caches reused):               {warm:.1f} s  (target < 60 s)")
     print(f"cold / warm: {cold / warm:.2f}x")
+    if args.json_out:
+        from machine import record, target, write_json
+
+        write_json(args.json_out, record("reproduce", {
+            "quick": args.quick, "figures": not args.no_figures, "cold_s": cold,
+            "warm_s": target(warm, 60.0), "cold_over_warm": cold / warm}, args))
     return 0
 
 

@@ -30,7 +30,7 @@ import time
 import warnings
 
 import numpy as np
-from machine import describe
+from machine import describe, record, target, write_json
 
 
 def _problem(args):
@@ -154,6 +154,8 @@ def main(argv=None) -> int:
     ap.add_argument("--n-jobs", type=int, default=-1)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--skip-cold", action="store_true")
+    ap.add_argument("--json-out", default=None, metavar="FILE",
+                    help="write the results as a benchmark JSON document (benchmarks/machine.py)")
     ap.add_argument("--cold-worker", choices=("jitcdde", "jacketctl"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.cold_worker:
@@ -259,6 +261,24 @@ def main(argv=None) -> int:
               f"on a machine): jacketctl {cc['total']:.2f} s (imports + cache load + first "
               f"run {cc['compile']:.2f} s); ratio vs jitcdde cold "
               f"{cj['total'] / cc['total']:.1f}x")
+    if args.json_out:
+        res = {"duration_s": args.duration, "n_delays": args.n_delays,
+               "tau_range_s": [args.tau_min, args.tau_max], "force": args.force,
+               "accuracy_target": args.target, "matched_accuracy": bool(ok),
+               "jitcdde": {"tol": tol, "error": err_c, "warm_s": wall},
+               "default": {"dt_s": DEFAULT_DT, "error": err_j, "batch_s": best_b,
+                           "serial_s": best_s},
+               "tuned": {"dt_s": dt_t, "error": err_t, "batch_s": best_t},
+               "ratio_tuned_batch": target(wall / best_t, 5.0, at_most=False),
+               "ratio_default_batch": wall / best_b, "ratio_default_serial": wall / best_s,
+               "cold": None}
+        if not args.skip_cold:
+            res["cold"] = {"jitcdde_s": cj["total"], "jitcdde_compile_s": cj["compile"],
+                           "jacketctl_s": cn["total"], "jacketctl_compile_s": cn["compile"],
+                           "cached_s": cc["total"],
+                           "ratio": target(cj["total"] / cn["total"], 2.0, at_most=False),
+                           "ratio_cached": cj["total"] / cc["total"]}
+        write_json(args.json_out, record("simulate", res, args))
     return 0
 
 

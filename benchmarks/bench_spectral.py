@@ -22,6 +22,7 @@ import json
 import time
 
 import numpy as np
+from machine import record, target, write_json
 
 from jacketctl.io.gains import parse_gain
 from jacketctl.model.forces import IrregularWave
@@ -36,6 +37,8 @@ def main() -> None:
     ap.add_argument("--storm-h", type=float, default=3.0)
     ap.add_argument("--probe-s", type=float, default=60.0)
     ap.add_argument("--full", action="store_true")
+    ap.add_argument("--json-out", default=None, metavar="FILE",
+                    help="write the results as a benchmark JSON document (benchmarks/machine.py)")
     a = ap.parse_args()
     plat = resolve_platform("paper")
     base = get_preset("paper").wave_force(plat)
@@ -66,10 +69,13 @@ def main() -> None:
                      "time_domain_storm_s_64_components": t_64,
                      "scaled_from_s": None if a.full else run_s, "ratio": t_td / t_spec,
                      "ratio_64_components": t_64 / t_spec})
-    print(json.dumps({"storm_h": a.storm_h, "tau_s": tau, "cases": rows,
-                      "target_ratio": 100.0,
-                      "meets_target": all(r["ratio_64_components"] >= 100.0 for r in rows)},
-                     indent=2))
+    out = {"storm_h": a.storm_h, "tau_s": tau, "cases": rows, "target_ratio": 100.0,
+           "meets_target": all(r["ratio_64_components"] >= 100.0 for r in rows)}
+    print(json.dumps(out, indent=2))
+    if a.json_out:
+        for r in rows:
+            r["target"] = target(r["ratio_64_components"], 100.0, at_most=False)
+        write_json(a.json_out, record("spectral", out, a))
 
 
 if __name__ == "__main__":

@@ -266,7 +266,9 @@ def main() -> None:
     ap.add_argument("--per-case-only", action="store_true",
                     help="only the per-case cost measurement")
     ap.add_argument("--json-out", type=Path, default=None, metavar="FILE",
-                    help="write the measured numbers to FILE (JSON)")
+                    help="write the measured numbers to FILE (a benchmark JSON document, "
+                         "benchmarks/machine.py: sweep_per_case with --per-case-only, "
+                         "sweep_spectral with --no-throughput, else sweep)")
     args = ap.parse_args()
 
     from jacketctl.studies.sweep import run_sweep
@@ -278,7 +280,7 @@ def main() -> None:
             run_sweep(_config(1, 5.0, 1)[0], Path(tmp) / "ref", n_jobs=1, figures=False)
     pc = per_case(args.per_case, args.duration) if args.per_case else None
     if args.per_case_only:
-        _write_json(args.json_out, {"per_case": pc})
+        _write_json(args.json_out, "sweep_per_case", {"per_case": pc}, args)
         if args.json:
             print(json.dumps({"per_case": pc}, indent=2))
         else:
@@ -286,7 +288,8 @@ def main() -> None:
         return
     ratio = spectral_ratio(args.spectral_cases, args.duration) if args.spectral_cases else None
     if args.no_throughput:
-        _write_json(args.json_out, {"per_case": pc, "spectral_vs_simulate": ratio})
+        _write_json(args.json_out, "sweep_spectral",
+                    {"per_case": pc, "spectral_vs_simulate": ratio}, args)
         if args.json:
             print(json.dumps({"per_case": pc, "spectral_vs_simulate": ratio}, indent=2))
         else:
@@ -332,7 +335,7 @@ def main() -> None:
         "spectral_vs_simulate": ratio,
         "per_case": pc,
     }
-    _write_json(args.json_out, res)
+    _write_json(args.json_out, "sweep", res, args)
     if args.json:
         print(json.dumps(res, indent=2))
         return
@@ -351,13 +354,17 @@ def main() -> None:
     _print_ratio(ratio)
 
 
-def _write_json(path: Path | None, doc: dict) -> None:
+def _write_json(path: Path | None, name: str, doc: dict, args: argparse.Namespace) -> None:
+    """Write ``doc`` as the benchmark document ``name`` (benchmarks/machine.py)."""
     if path is None:
         return
-    doc = {"schema": "jacketctl.bench_sweep/1", "version": 1,
-           "machine": f"{platform.machine()} {os.cpu_count()} cores, "
-                      f"{platform.python_version()}", **doc}
-    path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    from machine import record, target, write_json
+
+    pc = doc.get("per_case")
+    if pc is not None:  # the issue-13 target as a target entry
+        pc["case_over_kernel_target"] = target(pc["case_over_kernel"],
+                                               pc["target_case_over_kernel"])
+    write_json(path, record(name, doc, args))
 
 
 def _print_ratio(ratio: dict | None) -> None:

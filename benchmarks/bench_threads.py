@@ -24,13 +24,12 @@ Thread results are checked bit-identical to the serial ones. Run by hand::
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
-from machine import describe
+from machine import describe, record, target, write_json
 
 _W: dict = {}
 
@@ -87,7 +86,8 @@ def main(argv=None) -> int:
     ap.add_argument("--tau-max", type=float, default=0.04, help="s")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--json-out", help="write the results as JSON to this file")
+    ap.add_argument("--json-out", metavar="FILE",
+                    help="write the results as a benchmark JSON document (benchmarks/machine.py)")
     args = ap.parse_args(argv)
     if args.runs < 1 or args.workers < 1 or args.repeat < 1 or not args.duration > 0:
         print("bench_threads: --runs, --workers, --repeat >= 1 and --duration > 0 required",
@@ -167,7 +167,6 @@ def main(argv=None) -> int:
           f"{med['processes'] / med['threads_before']:.3f}")
     if args.json_out:
         out = {
-            "schema": "jacketctl.bench_threads", "version": 1, "machine": _machine(),
             "runs": args.runs, "duration_s": args.duration, "workers": args.workers,
             "tau_min_s": args.tau_min, "tau_max_s": args.tau_max, "repeat": args.repeat,
             "wall_s": best, "wall_s_all": walls, "wall_s_median": med, "speedup": sp,
@@ -175,10 +174,9 @@ def main(argv=None) -> int:
             "threads_over_processes_full": ratio_full,
             "threads_before_over_processes": sp["threads_before"] / sp["processes"], "target": 0.95,
             "met": bool(ratio >= 0.95),
+            "threads_over_processes_target": target(ratio, 0.95, at_most=False),
         }
-        with open(args.json_out, "w") as fh:
-            json.dump(out, fh, indent=2)
-            fh.write("\n")
+        write_json(args.json_out, record("threads", out, args))
     return 0
 
 
