@@ -77,7 +77,8 @@ def main() -> None:
                       "frf": frf, "frf_tau_0.03_s": t_tau, "hinf": hinf}, indent=2))
     if a.json_out:
         write_json(a.json_out, record("freq", {"frf": frf, "frf_tau_0.03_s": t_tau,
-                                               "hinf": hinf}, a))
+                                               "hinf": {**hinf, "dense_points": dense.size}},
+                                      a))
 
 
 if __name__ == "__main__":

@@ -13,6 +13,10 @@ Each block is the text between ``<!-- NAME:begin -->`` and ``<!-- NAME:end -->``
 * ``tvdelay`` and ``margin``: from ``docs/results/margin.json``, written by
   ``python scripts/make_margin_numbers.py``;
 
+* ``perf-*`` (README's performance section): from the benchmark documents in
+  ``benchmarks/results/``, by the renderers registered in ``scripts/render_performance.py``
+  (which also renders the list of commands in ``benchmarks/README.md``);
+
 and the blocks of docs pages (:data:`DOC_BLOCKS`): docs/spectral.md's validation tables from
 ``docs/results/spectral_validation*.json``, written by ``python scripts/validate_spectral.py``.
 
@@ -23,6 +27,7 @@ README and the shipped files disagree, and recomputes the cheap numbers from the
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -39,6 +44,20 @@ SPECTRAL_VAL_NEAR = ROOT / "docs" / "results" / "spectral_validation_near_margin
 SPECTRAL_VAL_DDSFC = ROOT / "docs" / "results" / "spectral_validation_ddsfc.json"
 SPECTRAL_DOC = ROOT / "docs" / "spectral.md"
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
+
+
+def _load_performance():
+    """scripts/render_performance.py, loaded by path (scripts/ is not a package)."""
+    spec = importlib.util.spec_from_file_location(
+        "render_performance", Path(__file__).resolve().parent / "render_performance.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("render_performance", mod)  # dataclasses look their module up
+    spec.loader.exec_module(mod)
+    return mod
+
+
+#: the performance renderers' module (its ``BLOCKS`` registry, ``render_blocks``...).
+performance = _load_performance()
 
 
 def markers(name: str) -> tuple[str, str]:
@@ -325,16 +344,31 @@ def replace_block(readme: str, block: str, name: str = "results") -> str:
     return readme[:a] + "\n" + block + "\n" + readme[b:]
 
 
-def render_all(readme: str, sources: dict[str, Path] | None = None) -> str:
+def render_all(readme: str, sources: dict[str, Path] | None = None,
+               perf_dir: Path | None = None) -> str:
     """``readme`` with every block of :data:`BLOCKS` rendered from its JSON file
-    (``sources`` overrides files by block name)."""
+    (``sources`` overrides files by block name) and the performance blocks from the
+    benchmark documents in ``perf_dir`` (default ``benchmarks/results``)."""
     cache: dict[Path, Any] = {}
     for name, (path, fn) in BLOCKS.items():
         path = Path((sources or {}).get(name, path))
         if path not in cache:
             cache[path] = json.loads(path.read_text(encoding="utf-8"))
         readme = replace_block(readme, fn(cache[path]), name)
+    return render_performance_blocks(readme, perf_dir)
+
+
+def render_performance_blocks(readme: str, perf_dir: Path | None = None) -> str:
+    """``readme`` with its ``perf-*`` blocks rendered from ``perf_dir``'s documents."""
+    blocks = performance.render_blocks(perf_dir or performance.RESULTS_DIR)
+    for name, text in blocks.items():
+        readme = replace_block(readme, text, name)
     return readme
+
+
+def render_bench_readme(text: str) -> str:
+    """benchmarks/README.md with its ``perf-commands`` block rendered."""
+    return replace_block(text, performance.render_commands(), "perf-commands")
 
 
 def render_docs(page: Path, text: str) -> str:
@@ -355,11 +389,13 @@ def main() -> int:
     new = render_all(old, {"results": a.results, "delays": a.delays, "tvdelay": a.margin,
                            "margin": a.margin})
     pages = {README: (old, new)}
+    bench = performance.BENCH_README.read_text(encoding="utf-8")
+    pages[performance.BENCH_README] = (bench, render_bench_readme(bench))
     for page in DOC_BLOCKS:
         text = page.read_text(encoding="utf-8")
         pages[page] = (text, render_docs(page, text))
     if a.check:
-        stale = [p.name for p, (o, n) in pages.items() if o != n]
+        stale = [str(p.relative_to(ROOT)) for p, (o, n) in pages.items() if o != n]
         if stale:
             print(f"rendered blocks are stale in {', '.join(stale)}: run "
                   "scripts/render_readme.py", file=sys.stderr)
