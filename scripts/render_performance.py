@@ -115,7 +115,7 @@ def render_blocks(results_dir: Path = RESULTS_DIR) -> dict[str, str]:
 # ------------------------------------------------------------------------------ helpers
 def verdict(t: dict[str, Any] | None, fmt: str = ".2f", unit: str = "") -> str:
     """``t`` (a target entry of ``machine.target``) as "target >= 60x: missed by 41x, ..."."""
-    if not t or t.get("value") is None:
+    if not t or t.get("value") is None or t.get("met") is None:
         return "not measured"
     v, g, sense = t["value"], t["target"], t["sense"]
     head = f"target {sense} {g:g}{unit}"
