@@ -167,3 +167,18 @@ def test_record_is_strict_json(machine, tmp_path):
     assert set(back["versions"]) == set(machine.PACKAGES)
     assert back["versions"]["numpy"] == np.__version__
     assert copy.deepcopy(back) == doc
+
+
+def test_every_command_runs_a_benchmark_with_its_flags(rr):
+    """The listed commands name an existing benchmark and only flags it defines (read from
+    its source: nothing is run)."""
+    import re
+    import shlex
+
+    for name, cmd in rr.performance.COMMANDS.items():
+        words = shlex.split(cmd)
+        assert words[0] == "python" and words[1].startswith("benchmarks/bench_"), name
+        src = (ROOT / words[1]).read_text(encoding="utf-8")
+        for flag in (w for w in words[2:] if w.startswith("--")):
+            assert re.search(rf"add_argument\(\s*\"{re.escape(flag)}\"", src), (name, flag)
+        assert words[-2:] == ["--json-out", f"benchmarks/results/{name}.json"], name
