@@ -367,8 +367,7 @@ def _ccl_table(doc: dict[str, Any]) -> list[str]:
     if not any(row.get("options") is None for row in r["rows"]):
         rows += ["", "(user loop not run: `--skip-naive`)"]
     for m, t in (r.get("max_tau") or {}).items():
-        rows += ["" if m == next(iter(r["max_tau"])) else "",
-                 f"`--max-tau`, method `{m}`: largest certified delay "
+        rows += ["", f"`--max-tau`, method `{m}`: largest certified delay "
                  f"{t['max_certified_tau_s']:.4g} s in {t['wall_s']:.2f} s ({t['attempts']} "
                  f"designs; ccl / {m} = {t['ratio_to_ccl']:.2f}x)."]
     return rows

@@ -182,3 +182,29 @@ def test_every_command_runs_a_benchmark_with_its_flags(rr):
         for flag in (w for w in words[2:] if w.startswith("--")):
             assert re.search(rf"add_argument\(\s*\"{re.escape(flag)}\"", src), (name, flag)
         assert words[-2:] == ["--json-out", f"benchmarks/results/{name}.json"], name
+
+
+def test_the_full_runs_branches_render(rr, tmp_path):
+    """What only the full commands write (bench_ccl's user loop, variants and --max-tau;
+    bench_simulate without its cold runs) renders, with the verdicts of the numbers."""
+    perf = rr.performance
+    d = json.loads((RESULTS / "ccl.json").read_text(encoding="utf-8"))
+    r = d["results"]
+    ccl = next(row for row in r["rows"] if row["options"] == {"method": "ccl"})
+    r["rows"] += [dict(ccl, options={"relax": 0.0}, iterations=141),
+                  dict(ccl, options=None, wall_s=60 * ccl["wall_s"] + 1.0, iterations=185)]
+    for t in r["targets"].values():
+        t["naive_over_method"] = (60 * ccl["wall_s"] + 1.0) / t["wall_s"]
+        t["ratio_target"] = {"value": t["naive_over_method"], "target": 60.0, "sense": ">=",
+                             "met": t["naive_over_method"] >= 60.0, "ratio": None}
+    r["max_tau"] = {"ccl": {"wall_s": 9.0, "max_certified_tau_s": 0.1234, "attempts": 7,
+                            "ratio_to_ccl": 1.0}}
+    (tmp_path / "ccl.json").write_text(json.dumps(d), encoding="utf-8")
+    text = perf.render_block("perf-ccl", tmp_path)
+    assert "plain CCL" in text and "| 141 |" in text and "| 185 |" in text
+    assert "0.1234 s in 9.00 s (7 designs" in text and "ccl_tau005.json` is missing" in text
+    assert "user loop not run" not in text.split("At tau = 0.05")[0]
+    s = json.loads((RESULTS / "simulate.json").read_text(encoding="utf-8"))
+    s["results"]["cold"] = None
+    (tmp_path / "simulate.json").write_text(json.dumps(s), encoding="utf-8")
+    assert "cold start not measured" in perf.render_block("perf-simulate", tmp_path)
