@@ -20,10 +20,11 @@ hour (a run stores every step: memory grows linearly with duration, by design: t
 interpolant that the exact metrics use needs the whole trajectory).
 
 ``--src DIR`` (repeatable) measures the package of each source directory instead (e.g. the
-commit before the streaming sweep driver, ``git worktree add /tmp/before COMMIT``): before
-and after in the same run. Run by hand from the repository root::
+commit before the streaming sweep driver); ``--before REV`` measures the package at git
+revision REV too (exported with ``git archive``), so before and after come from the same
+run. Run by hand from the repository root::
 
-    python benchmarks/bench_memory.py [--cases 500 2000 8000] [--src src --src /tmp/before/src]
+    python benchmarks/bench_memory.py [--cases 500 2000 8000] [--before 0951d72 --src src]
         [--json-out benchmarks/results/memory.json]
 
 No memory figure is asserted in the tests (they do not run this).
@@ -36,7 +37,7 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
+import tempfile
 
 import numpy as np
 from machine import describe, record, write_json
@@ -66,7 +67,8 @@ def sample():
 _CASES = _SAMPLER + r"""
 import math, tempfile
 from jacketctl.studies.sweep import config_from_dict, run_sweep
-n, duration, batch, backend, workers = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]), sys.argv[4], int(sys.argv[5])
+n, duration, batch = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
+backend, workers = sys.argv[4], int(sys.argv[5])
 n_f = max(1, int(round(math.sqrt(n))))
 n_t = max(1, int(math.ceil(n / n_f)))
 cfg = config_from_dict({
@@ -147,15 +149,28 @@ def main() -> None:
     ap.add_argument("--durations", type=float, nargs="+", default=[100, 400, 1600, 6400])
     ap.add_argument("--src", action="append", default=None, metavar="DIR",
                     help="source directory of the package to measure (repeatable)")
+    ap.add_argument("--before", default=None, metavar="REV",
+                    help="also measure the package at git revision REV (its src/ exported "
+                         "by `git archive` into a temporary directory), first")
     ap.add_argument("--json-out", default=None, metavar="FILE")
     a = ap.parse_args()
-    srcs = a.src or [None]
+    srcs: list = list(a.src or [None])
+    tmp = None
+    if a.before:
+        tmp = tempfile.TemporaryDirectory()
+        archive = subprocess.run(["git", "archive", a.before, "src"], capture_output=True,
+                                 check=True).stdout
+        subprocess.run(["tar", "-x", "-C", tmp.name], input=archive, check=True)
+        srcs.insert(0, os.path.join(tmp.name, "src"))
+        labels = {srcs[0]: a.before}
+    else:
+        labels = {}
     mib = 1.0 / 2**20
     print(describe())
     out: dict = {"batch_size": a.batch, "backend": a.backend, "workers": a.workers,
                  "case_duration_s": a.case_duration, "cases": {}, "duration": {}}
     for src in srcs:
-        label = src or "installed"
+        label = labels.get(src, src or "installed")
         rows = [_run(_CASES, src, n, a.case_duration, a.batch, a.backend, a.workers)
                 for n in a.cases]
         n = [r["cases"] for r in rows]
@@ -178,7 +193,7 @@ def main() -> None:
         print(f"growth per 1000 cases: driver {res['driver_growth_per_1000_cases_b'] * mib:.2f} "
               f"MiB, largest worker {res['worker_peak_per_1000_cases_b'] * mib:.2f} MiB")
     for src in srcs:
-        label = src or "installed"
+        label = labels.get(src, src or "installed")
         rows = [_run(_DURATION, src, t) for t in a.durations]
         T = [r["duration_s"] for r in rows]
         res = {"rows": rows,

@@ -58,6 +58,8 @@ COMMANDS: dict[str, str] = {
     "sweep_per_case": f"python benchmarks/bench_sweep.py --per-case-only --per-case 24 "
                       f"{_OUT}sweep_per_case.json",
     "reproduce": f"python benchmarks/bench_reproduce.py {_OUT}reproduce.json",
+    "cluster": f"python benchmarks/bench_cluster.py --n 10000 {_OUT}cluster.json",
+    "memory": f"python benchmarks/bench_memory.py --before 0951d72 --src src {_OUT}memory.json",
 }
 
 Docs = dict[str, dict[str, Any]]
@@ -484,6 +486,78 @@ def render_reproduce(docs: Docs) -> str:
             f"{r['cold_s']:.1f} s cold (empty numba, design and analysis caches: a cold run "
             f"loads and re-checks the shipped DDSFC design, and computes the SFC design and the "
             f"certified-delay bisections)." + run_lines(docs))
+
+
+_MIB = 1.0 / 2**20
+
+
+def _version_name(label: str) -> str:
+    return "this version" if label in ("src", "installed") else f"`{label}`"
+
+
+@register("perf-cluster", "cluster")
+def render_cluster(docs: Docs) -> str:
+    """bench_cluster: the measured 10 000-run Dask sweep against the local baseline."""
+    r = docs["cluster"]["results"]
+    c, b, z = r["cluster"], r["baseline"], r["resume"]
+    workers = ", ".join(f"{w * _MIB:.0f}" for w in c["worker_peaks_b"])
+    return (f"`python benchmarks/bench_cluster.py` — {r['simulations']} simulations of "
+            f"{r['duration_s']:g} s (regular wave, paper-sfc, {r['batch_size']} per task) "
+            f"through `jacketctl sweep --backend dask` on a LocalCluster of {r['workers']} "
+            f"workers, end to end (process and cluster start, Parquet"
+            f"{', figures' if r['figures'] else ''}), **measured**: {c['wall_s']:.0f} s, "
+            f"{c['sims_per_s']:.2f} sims/s; {c['rows']} rows, {c['distinct_case_ids']} "
+            f"distinct case hashes, {c['errors']} errors; results.parquet "
+            f"{c['parquet_bytes'] * _MIB:.2g} MiB; peak RSS: driver "
+            f"{c['driver_peak_b'] * _MIB:.0f} MiB, workers {workers} MiB. Same run, "
+            f"{b['simulations']} cases through `--backend local` ({r['workers']} workers): "
+            f"{b['sims_per_s']:.2f} sims/s, which extrapolates to {b['extrapolated_n_s']:.0f} "
+            f"s: measured / extrapolated {r['measured_over_extrapolated_wall']:.2f}. The same "
+            f"command again on its output: {z['run']} run, {z['reused']} reused in "
+            f"{z['wall_s']:.1f} s, the same table: {_yes(z['same_table'])}. CI runs a small "
+            f"one (`tests/test_bench_cluster.py`); the fault injection (a worker killed, the "
+            f"client interrupted, the sweep re-run) is `tests/studies/test_sweep_faults.py`."
+            + run_lines(docs))
+
+
+@register("perf-memory", "memory")
+def render_memory(docs: Docs) -> str:
+    """bench_memory: peak RSS against case count (fixed batch_size) and against duration."""
+    r = docs["memory"]["results"]
+    out = [f"`python benchmarks/bench_memory.py` — peak RSS of a sweep against its case count "
+           f"(batch_size {r['batch_size']}, {r['backend']}, {r['workers']} workers, "
+           f"{r['case_duration_s']:g} s per case; each row a fresh process):"]
+    for label, c in r["cases"].items():
+        out += ["", f"{_version_name(label)}:", "",
+                "| cases | driver before the sweep (MiB) | driver peak (MiB) "
+                "| largest worker peak (MiB) |", "|---|---|---|---|"]
+        for row in c["rows"]:
+            wp = "-" if row["worker_peak_b"] is None else f"{row['worker_peak_b'] * _MIB:.0f}"
+            out.append(f"| {row['cases']} | {row['driver_base_b'] * _MIB:.0f} | "
+                       f"{row['driver_peak_b'] * _MIB:.0f} | {wp} |")
+        if c.get("driver_growth_per_1000_cases_b") is not None:
+            out += ["", f"Growth per 1000 cases: driver "
+                        f"{c['driver_growth_per_1000_cases_b'] * _MIB:.1f} MiB, largest worker "
+                        f"{c['worker_peak_per_1000_cases_b'] * _MIB:+.1f} MiB."]
+    out += ["", "The workers hold one batch at a time. The driver builds tasks as the backend "
+                "asks for them, submits a bounded window to Dask and writes rows to `parts/` "
+                "as tasks finish; what it still holds per case is the case list and, at the "
+                "end, the table assembled columnar from `parts/` (plus what the allocators "
+                "keep)."]
+    for label, d in r["duration"].items():
+        out += ["", f"One run against its duration ({_version_name(label)}):", "",
+                "| duration (s) | steps | stored arrays (MiB) | peak RSS (MiB) |",
+                "|---|---|---|---|"]
+        for row in d["rows"]:
+            out.append(f"| {row['duration_s']:g} | {row['steps']} | "
+                       f"{row['arrays_b'] * _MIB:.1f} | {row['peak_b'] * _MIB:.0f} |")
+        if d.get("arrays_per_hour_b") is not None and d.get("peak_per_hour_b") is not None:
+            out += ["", f"A run stores every step (the exact metrics read its Hermite "
+                        f"interpolant): {d['arrays_per_hour_b'] * _MIB:.0f} MiB of arrays per "
+                        f"simulated hour, peak RSS {d['peak_per_hour_b'] * _MIB:.0f} MiB per "
+                        "hour."]
+        break  # the first version only: a run's storage is the same in both
+    return "\n".join(out) + run_lines(docs)
 
 
 def render_commands() -> str:
