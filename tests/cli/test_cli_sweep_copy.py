@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 
 from jacketctl.cli import main
@@ -36,9 +37,9 @@ def test_config_copy_reruns_identically(tmp_path, capsys, monkeypatch):
     # a fresh run of the copy gives the same table
     fresh = sweep(capsys, str(copy), "--out", str(tmp_path / "fresh"))
     assert (fresh["run"], fresh["failed"]) == (2, 0) and first["failed"] == 0
-    a = (tmp_path / "out" / "results.csv").read_text().splitlines()
-    b = (tmp_path / "fresh" / "results.csv").read_text().splitlines()
-    drop = {a[0].split(",").index(c) for c in ("wall_s",)}
-    strip = [[[v for i, v in enumerate(line.split(",")) if i not in drop] for line in t]
-             for t in (a, b)]
+    # csv.reader: a field may hold commas (the warnings column), quoted
+    a, b = (list(csv.reader((tmp_path / d / "results.csv").open(newline="")))
+            for d in ("out", "fresh"))
+    drop = {a[0].index(c) for c in ("wall_s",)}
+    strip = [[[v for i, v in enumerate(row) if i not in drop] for row in t] for t in (a, b)]
     assert strip[0] == strip[1]

@@ -233,3 +233,23 @@ def test_preset_file_relative_to_the_sweep_config(tmp_path, monkeypatch):
                             for r in read_results(tmp_path / name).to_pylist())
     assert rows["s"] == rows["ref"] and len(rows["s"]) == 2
     assert all(r[4] is None and r[1] > 0 for r in rows["s"])
+
+
+def test_case_warnings_are_columns_and_printed_once(tmp_path, capfd):
+    """A steep regular wave warns per case: the row records it (the same whichever worker
+    ran the case), worker processes do not print it, the CLI prints each distinct one once."""
+    from jacketctl.cli import main
+
+    cfg = tmp_path / "w.toml"
+    cfg.write_text('name = "w"\nduration_s = 4.0\nwindow_s = [2.0, 4.0]\nbatch_size = 1\n'
+                   '[grid]\ncontroller = ["paper-sfc"]\ntau_s = [0.0, 0.01, 0.02]\n[wave]\n'
+                   'kind = "regular"\nfrequency_rad_s = [1.7, 1.8]\n')
+    assert main(["sweep", str(cfg), "--out", str(tmp_path / "o"), "--no-figures",
+                 "--jobs", "2"]) == 0
+    err = capfd.readouterr().err
+    rows = read_results(tmp_path / "o").to_pylist()
+    assert all("steepness" in r["warnings"] for r in rows)  # every case, not the first only
+    assert len({r["warnings"] for r in rows}) == 2  # one message per wave frequency
+    printed = [ln for ln in err.splitlines() if "steepness" in ln]
+    assert len(printed) == 2 and all(ln.startswith("jacketctl: warning: ") for ln in printed)
+    assert "WaveSteepnessWarning" not in err  # no worker's raw Python warning

@@ -37,7 +37,8 @@ Columns: the case's inputs (sample, controller, tau_s, mu, wave point, platform
 factors), floor<j>_pp_m, floor<j>_rms_m, floor<j>_sig_pp_m, floor<j>_max_m,
 control_range_n, control_rms_n, stroke_range_m, stroke_rms_m, diverged,
 diverged_at_s, delay_margin_s, stable, floor<j>_accel_peak_m_s2, floor<j>_accel_peak_g,
-floor<j>_accel_rms_m_s2, floor<j>_accel_rms_g, gain_1..n, steps, wall_s, error.
+floor<j>_accel_rms_m_s2, floor<j>_accel_rms_g, gain_1..n, steps, warnings (the
+case's warnings, "; "-joined; each distinct one is printed once), wall_s, error.
 method = spectral: the same names where a quantity means the same (floor<j>_rms_m,
 floor<j>_sig_pp_m, control_rms_n, stroke_rms_m, floor<j>_accel_rms_m_s2, _g,
 delay_margin_s, stable), and floor<j>_mean_m, _std_m, _expected_max_m,
@@ -47,6 +48,9 @@ iterations, converged, spectral_status, spectral_reason, method.
 --json: {"name", "method", "out", "backend", "cases", "run", "reused", "failed",
 "designs", "wall_s", "files", "errors"}; exit 3 when every case failed.
 """
+
+
+_MAX_WARNINGS = 10  # distinct case warnings printed; all are in the table and the JSON
 
 
 def add_parser(sub: Any) -> None:
@@ -96,6 +100,14 @@ def cmd_sweep(args) -> dict[str, Any]:
                     progress=None if not quiet else False, retry_failed=args.retry_failed,
                     figures=not args.no_figures, log=log)
     copy_config(args.sweep_config, out)
+    # the cases' warnings: each distinct message once (a worker does not print them)
+    case_warn = list(res.warnings)
+    for w in case_warn[:_MAX_WARNINGS]:
+        print(f"jacketctl: warning: {w}", file=sys.stderr)
+    if len(case_warn) > _MAX_WARNINGS:
+        print(f"jacketctl: warning: ... and {len(case_warn) - _MAX_WARNINGS} more distinct "
+              f"warnings (the table's warnings column)", file=sys.stderr)
+    sweep_warn = sweep_warn + case_warn
     payload = {"name": cfg.name, "method": cfg.method, "out": str(res.out),
                "backend": res.backend,
                "cases": res.n_cases, "run": res.n_run, "reused": res.n_reused,

@@ -73,7 +73,8 @@ delay_margin_s and stable (exact, :func:`jacketctl.analysis.margin.loop_stabilit
 linear loop at its delay: the robustness criterion, which no run length can fake);
 floor<j>_accel_peak_m_s2, _accel_peak_g, _accel_rms_m_s2, _accel_rms_g (absolute floor
 acceleration from the state derivative, ``metrics.measure``); gain_1..n;
-steps, wall_s, error (empty when the case succeeded).
+steps, warnings (the case's warnings, "; "-joined: a worker does not print them; the CLI
+prints each distinct one once), wall_s, error (empty when the case succeeded).
 
 With ``method = "spectral"`` (:func:`jacketctl.studies.spectral.spectral_analysis` per case)
 a row has the same names where a quantity means the same (floor<j>_rms_m, floor<j>_sig_pp_m,
@@ -215,7 +216,9 @@ class SweepResult:
 
     out : output directory; n_cases : cases in the configuration; n_run : simulated now;
     n_reused : taken from ``parts/``; n_failed : rows with an error; n_designs : design keys;
-    files : written paths by role; wall_s : s; backend : "local" or "dask";
+    files : written paths by role; wall_s : s; backend : "local" or "dask"; warnings : each
+    distinct warning of the cases (the ``warnings`` column) -> the number of rows recording
+    it (a warning issued once per worker process, e.g. of a cached wave, is in one row);
     table : the tidy table (a ``pyarrow.Table``, case order, the columns of
     ``results.parquet``); rows : the same as a list of dicts (built on access)
     """
@@ -230,6 +233,7 @@ class SweepResult:
     wall_s: float
     backend: str
     table: Any = field(repr=False)
+    warnings: dict[str, int] = field(default_factory=dict)
 
     @property
     def rows(self) -> list[dict[str, Any]]:
@@ -361,15 +365,21 @@ def run_sweep(
                            f"{parts}; run the sweep again to compute them")
     files = write_outputs(cfg, out, table, figures)
     n_failed = sum(1 for e in table.column("error").to_pylist() if e)
+    case_warnings: dict[str, int] = {}
+    for w in table.column("warnings").to_pylist():
+        for msg in (w.split("; ") if w else ()):
+            case_warnings[msg] = case_warnings.get(msg, 0) + 1
     wall = time.perf_counter() - t_start
     summary = {"name": cfg.name, "method": cfg.method, "cases": len(cases), "run": len(pending),
                "reused": len(cases) - len(pending), "failed": n_failed,
                "designs": len({design_key(cfg, preset, c.inputs) for c in cases} - {None}),
-               "backend": backend, "wall_s": wall, "settings": settings, "files": files}
+               "backend": backend, "wall_s": wall, "settings": settings, "files": files,
+               "warnings": case_warnings}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str),
                                       encoding="utf-8")
     files["summary"] = str(out / "summary.json")
     return SweepResult(out=out, n_cases=len(cases), n_run=len(pending),
                        n_reused=len(cases) - len(pending), n_failed=n_failed,
                        n_designs=summary["designs"], files=files, wall_s=wall,
-                       backend=backend, table=table)
+                       backend=backend, table=table,
+                       warnings=case_warnings)

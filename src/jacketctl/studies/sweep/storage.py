@@ -24,7 +24,7 @@ __all__ = ["write_part", "read_parts", "finished_cases", "assemble_table", "read
            "write_outputs", "copy_config", "column_order", "figure_columns"]
 
 _STR_COLS = {"case_id", "controller", "wave_kind", "error", "method", "spectral_status",
-             "spectral_reason"}
+             "spectral_reason", "warnings"}
 _INT_COLS = {"case_index", "sample", "sea_seed", "components", "steps", "iterations"}
 _BOOL_COLS = {"diverged", "stable", "converged"}
 
@@ -38,7 +38,7 @@ def column_order(rows: list[dict[str, Any]]) -> list[str]:
     for r in rows:
         for k in r:
             seen.setdefault(k, None)
-    tail = ["error", "wall_s"]
+    tail = ["warnings", "error", "wall_s"]
     cols = [c for c in seen if c not in tail] + tail
     return cols
 

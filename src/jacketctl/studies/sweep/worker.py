@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +18,7 @@ from ...model.forces import IrregularWave, NoForce
 from ...model.platform import Platform
 from ...model.presets import PRESET_FILES, PRESETS, get_preset, is_preset_file, preset_path
 from ...model.seas import SeaState
-from ...model.waves import G_STANDARD
+from ...model.waves import G_STANDARD, WaveSteepnessWarning, check_sea_steepness
 from ...synthesis.certificates import check_ddsfc, check_sfc
 from .cases import perturbed_platform
 
@@ -176,6 +177,8 @@ def _run_case(task: dict[str, Any]) -> dict[str, Any]:
         plat, K = _case_model(task, row)
         A, B, D = plat.matrices()
         force = _force_of(task["preset"], plat, inputs, task["wavenumber"])
+        if getattr(force, "steepness_warning", None):
+            row["warnings"] = force.steepness_warning
         tau = float(inputs["tau_s"])
         duration = float(task["duration_s"])
         r = simulate(A, B, D, K, tau, duration=duration, force=force, dt=task["dt"])
@@ -260,6 +263,8 @@ def _run_spectral_case(task: dict[str, Any]) -> dict[str, Any]:
         # measures
         base = _spectral_base(task["preset"], plat)
         sea = SeaState(inputs["wave_kind"], inputs["hs_m"], inputs["tp_s"], inputs["gamma"])
+        if steep := check_sea_steepness(sea, base.wave, warn=False):
+            row["warnings"] = steep
         try:
             res = spectral_analysis(plat, K, tau, sea, base,
                                     duration=float(sp["storm_duration_s"]), tol=sp["tol"],
@@ -320,8 +325,18 @@ def run_batch(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
     from ...simulation import kernel, metrics  # noqa: F401
 
     with threadpool_limits(limits=1):
-        return [_run_spectral_case(t) if t.get("method") == "spectral" else _run_case(t)
-                for t in tasks]
+        return [_with_warnings(_run_spectral_case if t.get("method") == "spectral"
+                               else _run_case, t) for t in tasks]
+
+
+def _with_warnings(run, task: dict[str, Any]) -> dict[str, Any]:
+    """``run(task)`` with the wave-steepness warning not printed: a worker process's stderr
+    would repeat it in Python's multi-line format; the row's ``warnings`` column holds it
+    instead (from the case's force, so the same whichever worker ran the case) and the
+    driver reports each distinct one once. Other warnings print as they did."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=WaveSteepnessWarning)
+        return run(task)
 
 
 def run_design(item: tuple) -> dict[str, Any]:
