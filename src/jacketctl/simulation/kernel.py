@@ -88,6 +88,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from ..io.numbacache import install_cache_locator
 from ..model.forces import (
     KIND_HARMONIC,
     KIND_MORISON,
@@ -99,6 +100,8 @@ from ..model.forces import (
     parse_force,
 )
 from .delay_profiles import DelayProfile
+
+install_cache_locator()  # before the cache=True decorators: the cache outside the package
 
 __all__ = ["DEFAULT_DT", "MAX_STEPS", "DelayProfile", "SimulationResult", "auto_step",
            "check_steps", "simulate", "simulate_batch",

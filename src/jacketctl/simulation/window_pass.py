@@ -38,6 +38,10 @@ import numba
 import numpy as np
 from numba.extending import register_jitable
 
+from ..io.numbacache import install_cache_locator
+
+install_cache_locator()  # before the cache=True decorators: the cache outside the package
+
 __all__ = ["compiled_window_pass", "compiled_sample_stats", "pairwise_sum", "step_range"]
 
 # Relative rounding margin of the skip tests: a step is solved unless its hull bound is

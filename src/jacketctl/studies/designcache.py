@@ -10,7 +10,7 @@ directory is ignored.
 
 Location: ``cache_dir`` if given, else ``$JACKETCTL_CACHE``, else
 ``$XDG_CACHE_HOME/jacketctl`` (``~/.cache/jacketctl``), then a sub-directory per user
-(``designs``, ``delays``).
+(``designs``, ``delays``): :func:`jacketctl.io.cachedir.cache_root` (re-exported here).
 """
 
 from __future__ import annotations
@@ -24,20 +24,11 @@ from typing import Any
 
 import numpy as np
 
+from ..io.cachedir import cache_root
 from ..io.jsonsafe import jsonable
 from ..io.provenance import code_hash, environment, library_versions
 
 __all__ = ["cache_root", "cache_key", "cached"]
-
-
-def cache_root(sub: str, cache_dir: str | os.PathLike | None = None) -> Path:
-    """The cache directory: ``cache_dir`` as given, else ``<JACKETCTL_CACHE or ~/.cache/
-    jacketctl>/<sub>``."""
-    if cache_dir:
-        return Path(cache_dir)
-    base = os.environ.get("JACKETCTL_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "jacketctl")
-    return Path(base) / sub
 
 
 def cache_key(kind: str, arrays: Sequence[Any], **inputs: Any) -> str:
