@@ -289,10 +289,15 @@ def compiled_window_pass(t, x, dxl, dxr, u, P, K, Cv, sv, a, b, ua, ub, do_u, n_
         raise ValueError("compiled_window_pass: the whole-step rule is 4-point")
     # all signals in one matrix: rows [0, p) P, row p the gain, rows (p, p + q] Cv
     nr = p + 1 + q
+    # (element loops, not slice assignments: those compile numba's shape-mismatch error
+    # message, string formatting included, ~3.5 s of the first compile)
     S = np.empty((nr, n))
-    S[:p] = P
-    S[p] = K
-    S[p + 1:] = Cv
+    for i in range(n):
+        for r in range(p):
+            S[r, i] = P[r, i]
+        S[p, i] = K[i]
+        for r in range(q):
+            S[p + 1 + r, i] = Cv[r, i]
     idx = np.zeros((nr, n), dtype=np.int64)
     cnt = np.zeros(nr, dtype=np.int64)
     for r in range(nr):
