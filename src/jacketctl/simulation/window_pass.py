@@ -64,14 +64,29 @@ def _search(t, v, right):
     return lo
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def step_range(t, a, b):
-    """(j0, j1): the first and last step of mesh ``t`` overlapping [a, b] (the reference's
-    ``searchsorted`` and ``clip``)."""
+@register_jitable
+def _step_range(t, a, b):
     last = t.size - 2
     j0 = min(max(_search(t, a, True) - 1, 0), last)
     j1 = min(max(_search(t, b, False) - 1, j0), last)
     return j0, j1
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def step_range(t, a, b):
+    """(j0, j1): the first and last step of mesh ``t`` overlapping [a, b] (the reference's
+    ``searchsorted`` and ``clip``)."""
+    return _step_range(t, a, b)
+
+
+@register_jitable
+def _filled(n, v):
+    """np.full(n, v) for a float v (one allocation overload for every array of the pass:
+    each numpy constructor overload is a compile of its own)."""
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = v
+    return out
 
 
 @register_jitable
@@ -298,9 +313,10 @@ def compiled_window_pass(t, x, dxl, dxr, u, P, K, Cv, sv, a, b, ua, ub, do_u, n_
         S[p, i] = K[i]
         for r in range(q):
             S[p + 1 + r, i] = Cv[r, i]
-    idx = np.zeros((nr, n), dtype=np.int64)
-    cnt = np.zeros(nr, dtype=np.int64)
+    idx = np.empty((nr, n + 1), dtype=np.int64)  # column n: the count of the row
+    cnt = idx[:, n]
     for r in range(nr):
+        cnt[r] = 0
         for i in range(n):
             if S[r, i] != 0.0:
                 idx[r, cnt[r]] = i
@@ -319,15 +335,15 @@ def compiled_window_pass(t, x, dxl, dxr, u, P, K, Cv, sv, a, b, ua, ub, do_u, n_
         B1[g] = -2.0 * s3 + 3.0 * s2
         B2[g] = s3 - 2.0 * s2 + sg
         B3[g] = s3 - s2
-    j0, j1 = step_range(t, a, b)
+    j0, j1 = _step_range(t, a, b)
     if do_u:
-        k0, k1 = step_range(t, ua, ub)
+        k0, k1 = _step_range(t, ua, ub)
         lo_j, hi_j = min(j0, k0), max(j1, k1)
     else:
         k0, k1 = j0, j0 - 1
         lo_j, hi_j = j0, j1
-    apk = np.full(q, -np.inf)
-    asq = np.zeros(q)
+    apk = _filled(q, -np.inf)
+    asq = _filled(q, 0.0)
     power = 0.0
     # the reference drops acceleration steps an edge leaves empty, unless all are
     # (a step strictly inside [a, b] is always kept: only the edge steps can be empty)
@@ -346,9 +362,9 @@ def compiled_window_pass(t, x, dxl, dxr, u, P, K, Cv, sv, a, b, ua, ub, do_u, n_
     d1 = np.empty(nr)
     _project(S, idx, cnt, x, lo_j, yl)
     # the cubic rows: P's (over [a, b]) and the gain's (over [ua, ub]), one code for both
-    cmax = np.full(p + 1, -np.inf)
-    cmin = np.full(p + 1, np.inf)
-    csq = np.zeros(p + 1)
+    cmax = _filled(p + 1, -np.inf)
+    cmin = _filled(p + 1, np.inf)
+    csq = _filled(p + 1, 0.0)
     for j in range(lo_j, hi_j + 1):
         h = t[j + 1] - t[j]
         in_p = j0 <= j <= j1
@@ -393,7 +409,11 @@ def compiled_window_pass(t, x, dxl, dxr, u, P, K, Cv, sv, a, b, ua, ub, do_u, n_
                         power = _nanmax(power, abs(u[jj] * w))
         for r in range(nr):
             yl[r] = yr[r]
-    pmax, pmin, psq = cmax[:p].copy(), cmin[:p].copy(), csq[:p].copy()
+    pmax, pmin, psq = _filled(p, 0.0), _filled(p, 0.0), _filled(p, 0.0)
+    for r in range(p):
+        pmax[r] = cmax[r]
+        pmin[r] = cmin[r]
+        psq[r] = csq[r]
     umax, umin, usq = cmax[p], cmin[p], csq[p]
     return pmax, pmin, psq, umax, umin, usq, apk, asq, power, i0, ys[:, :k]
 
