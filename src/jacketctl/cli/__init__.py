@@ -24,6 +24,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
+from ..io import compilenotice
 from ..io.quiet import (
     INTERRUPT_EXIT,
     exit_interrupted,
@@ -47,6 +48,7 @@ from . import (
     spectral,
     sweep,
     verify,
+    warmup,
 )
 from .args import (
     SCHEMA,
@@ -72,11 +74,12 @@ from .simulate import cmd_simulate
 from .spectral import cmd_spectral
 from .sweep import cmd_sweep
 from .verify import cmd_verify
+from .warmup import cmd_warmup
 
 __all__ = ["SCHEMA", "BROKEN_PIPE_EXIT", "ComputationError", "UserError", "build_parser",
            "main", "cmd_calibrate", "cmd_certify", "cmd_compare", "cmd_delays", "cmd_design",
            "cmd_margin", "cmd_model", "cmd_reproduce", "cmd_simulate", "cmd_sweep",
-           "cmd_verify", "cmd_platform", "cmd_freq", "cmd_spectral"]
+           "cmd_verify", "cmd_platform", "cmd_freq", "cmd_spectral", "cmd_warmup"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -107,6 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
     platform.add_parser(sub)
     freq.add_parser(sub)
     spectral.add_parser(sub)
+    warmup.add_parser(sub)
     return parser
 
 
@@ -119,6 +123,7 @@ _COMMANDS["certify"] = cmd_certify
 _COMMANDS["platform"] = cmd_platform
 _COMMANDS["freq"] = cmd_freq
 _COMMANDS["spectral"] = cmd_spectral
+_COMMANDS["warmup"] = cmd_warmup
 
 
 def _user_error_types() -> tuple[type[BaseException], ...]:
@@ -159,10 +164,12 @@ _SHOW_WARNING = warnings.showwarning
 
 def main(argv: Sequence[str] | None = None) -> int:
     warnings.showwarning = _one_line_warning
+    compilenotice.enable(sys.stderr)  # one line before numba compiles (a cache miss)
     try:
         return _main(argv)
     finally:
         warnings.showwarning = _SHOW_WARNING
+        compilenotice.disable()
 
 
 def _main(argv: Sequence[str] | None = None) -> int:

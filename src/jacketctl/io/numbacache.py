@@ -32,8 +32,10 @@ import numba
 
 from .. import __version__
 from .cachedir import cache_root
+from .compilenotice import announce
 
-__all__ = ["COMPILED_SOURCES", "install_cache_locator", "numba_cache_dir", "source_digest"]
+__all__ = ["COMPILE_NOTICES", "COMPILED_SOURCES", "install_cache_locator", "numba_cache_dir",
+           "source_digest"]
 
 try:  # numba's private caching API (see the module docstring)
     from numba.core import config as _config
@@ -53,6 +55,16 @@ COMPILED_SOURCES = (
     "simulation/delay_profiles.py",
     "model/forces.py",
 )
+
+
+# The compiled entry points the CLI announces before they compile (a cache miss): what to
+# call them and the first compile's CPU time on the development machine (2 cores, shared;
+# benchmarks/bench_cold_start.py), seconds. Their callees compile inside them, unannounced.
+COMPILE_NOTICES = {
+    "compiled_kernel": ("the simulation kernel", 3.0),
+    "compiled_window_pass": ("the window statistics", 3.0),
+    "compiled_sample_stats": ("the response statistics", 2.0),
+}
 
 
 @functools.lru_cache(maxsize=1)
@@ -110,10 +122,39 @@ else:  # pragma: no cover
     JacketctlCacheLocator = None
 
 
+def _on_compile(py_func) -> None:
+    """A compile of ``py_func`` is about to start (numba found no cached code)."""
+    if getattr(py_func, "__module__", "").startswith("jacketctl."):
+        what = COMPILE_NOTICES.get(py_func.__name__)
+        if what is not None:
+            announce(*what)
+
+
+try:  # numba's event API (public: numba.core.event, documented since numba 0.53)
+    from numba.core import event as _event
+
+    class _CompileListener(_event.Listener):
+        def on_start(self, event) -> None:
+            disp = event.data.get("dispatcher") if isinstance(event.data, dict) else None
+            _on_compile(getattr(disp, "py_func", None))
+
+        def on_end(self, event) -> None:
+            pass
+
+except ImportError:  # pragma: no cover - no notice
+    _event = None
+
+_LISTENING: list = []
+
+
 def install_cache_locator() -> bool:
-    """Put :class:`JacketctlCacheLocator` first in numba's locator list (idempotent; call it
-    before the ``cache=True`` decorators run). False when numba lacks the API (then numba's
+    """Put :class:`JacketctlCacheLocator` first in numba's locator list and listen to numba's
+    compile events for :mod:`jacketctl.io.compilenotice` (idempotent; call it before the
+    ``cache=True`` decorators run). False when numba lacks the locator API (then numba's
     default locators apply)."""
+    if _event is not None and not _LISTENING:
+        _LISTENING.append(_CompileListener())
+        _event.register("numba:compile", _LISTENING[0])
     if JacketctlCacheLocator is None:  # pragma: no cover
         return False
     classes = getattr(_CacheImpl, "_locator_classes", None)
