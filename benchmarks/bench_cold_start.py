@@ -121,14 +121,6 @@ _CLI_ARGS = ["-m", "jacketctl", "simulate", "--gain", "paper-sfc", "--tau", "0.0
              "--duration", "2", "--force", "harmonic:0.5:1.8:1", "--json"]
 
 
-def _has_locator(src: str | None) -> bool:
-    """Whether the package under test has its own numba cache locator (its cache goes to
-    ``$JACKETCTL_CACHE``); before it, numba's default wrote into the package's
-    ``__pycache__``."""
-    base = src or os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src")
-    return os.path.exists(os.path.join(base, "jacketctl", "io", "numbacache.py"))
-
-
 def _env(cache: str, src: str | None) -> dict[str, str]:
     """The environment of a run: no user cache settings, ``$JACKETCTL_CACHE`` = ``cache``
     (a package without the locator caches next to its sources, numba's default)."""
@@ -253,7 +245,9 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(args.repeat):
         for d in srcs:
             _one_round(d, args.cpu, res[d])
-        res[srcs[0]]["jitcdde"].append(_run_jitcdde(srcs[0], args.cpu))
+        j = _run_jitcdde(srcs[0], args.cpu)  # the baseline, the same for every source
+        for d in srcs:
+            res[d]["jitcdde"].append(j)
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} cpus, min of {args.repeat} runs "
           f"({time.perf_counter() - start:.0f} s in all), {'CPU' if args.cpu else 'wall'} "
           f"time")

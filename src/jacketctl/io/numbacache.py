@@ -111,11 +111,11 @@ if _CacheLocator is not None:
                 rel = Path(py_file).resolve().relative_to(_PACKAGE)
             except (OSError, ValueError):
                 return None  # not one of jacketctl's modules
-            self = cls(py_func, py_file, rel)
             try:
+                self = cls(py_func, py_file, rel)  # reads the sources (their digest)
                 self.ensure_cache_path()
             except OSError:
-                return None  # unwritable: numba's defaults decide
+                return None  # sources unreadable or cache unwritable: numba's defaults decide
             return self
 
 else:  # pragma: no cover
