@@ -135,10 +135,12 @@ def test_sigint_without_json_prints_nothing_on_stdout(tmp_path):
     out, err = p.communicate(timeout=30)
     assert p.returncode == 130 and out == ""
     # one line for the interrupt; before it only the model's one-line warnings (the paper's
-    # regular wave is beyond the breaking limit: jacketctl warns, never refuses)
+    # regular wave is beyond the breaking limit: jacketctl warns, never refuses), and with an
+    # empty numba cache the one-line compile notice (jacketctl.io.compilenotice)
     *before, last = err.splitlines()
     assert last == "jacketctl: interrupted" and err.endswith("\n")
-    assert all(line.startswith("jacketctl: warning: ") for line in before), err
+    assert all(line.startswith(("jacketctl: warning: ", "jacketctl: compiling "))
+               for line in before), err
 
 
 @pytest.mark.parametrize("blocker", [
