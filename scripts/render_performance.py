@@ -41,7 +41,8 @@ _OUT = "--json-out benchmarks/results/"
 #: document name -> the full command whose run README shows (run from the repository root).
 COMMANDS: dict[str, str] = {
     "simulate": f"python benchmarks/bench_simulate.py {_OUT}simulate.json",
-    "cold_start": f"python benchmarks/bench_cold_start.py --cpu {_OUT}cold_start.json",
+    "cold_start": f"python benchmarks/bench_cold_start.py --cpu --before 0951d72 "
+                  f"{_OUT}cold_start.json",
     "spectral": f"python benchmarks/bench_spectral.py {_OUT}spectral.json",
     "freq": f"python benchmarks/bench_freq.py {_OUT}freq.json",
     "margin": f"python benchmarks/bench_margin.py {_OUT}margin.json",
@@ -251,21 +252,44 @@ def render_simulate(docs: Docs) -> str:
 
 @register("perf-cold-start", "cold_start")
 def render_cold_start(docs: Docs) -> str:
-    """bench_cold_start: first compile of each kernel specialisation."""
+    """bench_cold_start: first compile, cached start, reinstalls, the CLI process, jitcdde."""
     r = docs["cold_start"]["results"]
-    out = []
-    for run in r["runs"]:
-        c, w = run["cold_s"], run["warm_s"]
-        src = "" if run["src"] is None else f" (sources `{run['src']}`)"
+    srcs = r["sources"]
+    out = [f"`python benchmarks/bench_cold_start.py` — fresh interpreters on a fresh copy of "
+           f"the package, empty cache ({r['clock']} time, min of {r['repeat']}; a version "
+           f"label is a git revision timed in the same run):", "",
+           "| version | first `simulate` | first `measure` | `jacketctl simulate` process, "
+           "cold / warm | first `simulate` after a reinstall (same path / new path) | "
+           "imports + first `simulate` | jitcdde cold, same first run | jitcdde / ours |",
+           "|---|---|---|---|---|---|---|---|"]
+    for label, s in srcs.items():
+        name = "this version" if label in ("default", "src") else f"`{label}`"
+        c = s["cold"]
+        j = s.get("jitcdde_cold")
+        ratio = s.get("ratio_jitcdde_over_first_simulate")
         out.append(
-            f"`python benchmarks/bench_cold_start.py` — the first compile of the one kernel in "
-            f"a fresh interpreter with an empty numba cache{src} ({run['clock']} time, min of "
-            f"{r['repeat']}): import {c['import']:.2f} s, first `simulate` {c['simulate']:.2f} s,"
-            f" then the first `simulate_predictor` {c['predictor']:.2f} s and "
-            f"`simulate_controller` {c['controller']:.2f} s (each compiles its own "
-            f"specialisation); simulate + predictor {c['simulate'] + c['predictor']:.2f} s. "
-            f"From the cache, {sum(w.values()):.2f} s in all (imports included).")
-    return "\n\n".join(out) + run_lines(docs)
+            f"| {name} | {_t(c['simulate'])} | {_t(c['measure'])} | {_t(s['cli']['cold'])} / "
+            f"{_t(s['cli']['warm'])} | {_t(s['reinstall_same_path']['simulate'])} / "
+            f"{_t(s['reinstall_new_path']['simulate'])} | "
+            f"{_t(s['cold_first_simulate_process'])} | {'-' if j is None else _t(j)} | "
+            f"{'-' if ratio is None else f'{ratio:.2f}x'} |")
+    tgt = r.get("cold_target")
+    last = list(srcs.values())[-1]
+    text = (f"\nCold-start target (jitcdde cold / our first `simulate` process): "
+            f"{verdict(tgt, '.2f', 'x')}.")
+    if missed(tgt):
+        text += (" numba compiles the kernel on its first call (type inference, then LLVM), "
+                 "while jitcdde's generated C compiles fast; no numba compile reaches it. What "
+                 "there is instead: the compiled code is cached once per machine outside the "
+                 "installed package (`~/.cache/jacketctl/numba`, or `$JACKETCTL_CACHE`; a "
+                 "user's `NUMBA_CACHE_DIR` wins), keyed by the jacketctl and numba versions "
+                 "and the compiled sources' content, so it survives reinstalls (the reinstall "
+                 "column); the CLI prints one line before it compiles; `jacketctl warmup` "
+                 "compiles every specialisation ahead. Further first calls: "
+                 f"`simulate_predictor` {_t(last['cold']['predictor'])}, `simulate_controller` "
+                 f"{_t(last['cold']['controller'])} (their own specialisations).")
+    out.append(text)
+    return "\n".join(out) + run_lines(docs)
 
 
 @register("perf-spectral", "spectral")

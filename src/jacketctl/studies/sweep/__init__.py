@@ -151,7 +151,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -180,6 +180,8 @@ from .config import (  # noqa: F401 - the package's names, re-exported
     resolve_preset_path,
 )
 from .storage import (  # noqa: F401
+    TableRows,
+    arrow_table,
     assemble_table,
     column_order,
     copy_config,
@@ -219,8 +221,9 @@ class SweepResult:
     files : written paths by role; wall_s : s; backend : "local" or "dask"; warnings : each
     distinct warning of the cases (the ``warnings`` column) -> the number of rows recording
     it (a warning issued once per worker process, e.g. of a cached wave, is in one row);
-    table : the tidy table (a ``pyarrow.Table``, case order, the columns of
-    ``results.parquet``); rows : the same as a list of dicts (built on access)
+    rows : the table, one dict per case in case order (a :class:`~.storage.TableRows`
+    view of ``table`` from :func:`run_sweep`: rows are built on access); table : the same as
+    a ``pyarrow.Table`` (the columns of ``results.parquet``)
     """
 
     out: Path
@@ -232,14 +235,15 @@ class SweepResult:
     files: dict[str, str]
     wall_s: float
     backend: str
-    table: Any = field(repr=False)
+    rows: Sequence[dict[str, Any]] = field(repr=False)
     warnings: dict[str, int] = field(default_factory=dict)
 
     @property
-    def rows(self) -> list[dict[str, Any]]:
-        """The table as a list of dicts, one per case, in case order (every column in each
-        row; None where a case has no value, e.g. the metrics of a failed case)."""
-        return self.table.to_pylist()
+    def table(self):
+        """The tidy table as a ``pyarrow.Table`` (case order)."""
+        if isinstance(self.rows, TableRows):
+            return self.rows.table
+        return arrow_table(list(self.rows))
 
     def to_dataframe(self):
         """The sweep's tidy table (one row per case, case order) as a ``pandas.DataFrame``,
@@ -247,7 +251,8 @@ class SweepResult:
         ``tau_s``, ``floor1_pp_m``, ...). Raises
         :class:`jacketctl.io.tables.PandasMissingError` (an ``ImportError``) without pandas.
         """
-        return frame(self.rows, self.table.column_names)
+        return frame(self.rows, column_order(list(self.rows)) if not isinstance(
+            self.rows, TableRows) else self.rows.table.column_names)
 
 
 def run_sweep(
@@ -381,5 +386,5 @@ def run_sweep(
     return SweepResult(out=out, n_cases=len(cases), n_run=len(pending),
                        n_reused=len(cases) - len(pending), n_failed=n_failed,
                        n_designs=summary["designs"], files=files, wall_s=wall,
-                       backend=backend, table=table,
+                       backend=backend, rows=TableRows(table),
                        warnings=case_warnings)

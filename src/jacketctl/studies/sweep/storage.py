@@ -8,6 +8,7 @@ import csv
 import os
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -20,13 +21,43 @@ else:  # pragma: no cover - Python 3.10
 
 from .config import SweepConfig, resolve_preset_path
 
-__all__ = ["write_part", "read_parts", "finished_cases", "assemble_table", "read_results",
-           "write_outputs", "copy_config", "column_order", "figure_columns"]
+__all__ = ["TableRows", "arrow_table", "write_part", "read_parts", "finished_cases",
+           "assemble_table", "read_results", "write_outputs", "copy_config", "column_order",
+           "figure_columns"]
 
 _STR_COLS = {"case_id", "controller", "wave_kind", "error", "method", "spectral_status",
              "spectral_reason", "warnings"}
 _INT_COLS = {"case_index", "sample", "sea_seed", "components", "steps", "iterations"}
 _BOOL_COLS = {"diverged", "stable", "converged"}
+
+
+class TableRows(Sequence):
+    """The rows of an Arrow table as a read-only sequence of dicts, built on access (a
+    sweep's driver never holds the whole table as Python objects); ``table`` is the table."""
+
+    def __init__(self, table) -> None:
+        self.table = table
+
+    def __len__(self) -> int:
+        return self.table.num_rows
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        n = len(self)
+        if not -n <= i < n:
+            raise IndexError("row index out of range")
+        return self.table.slice(i % n, 1).to_pylist()[0]
+
+    def __iter__(self):
+        for batch in self.table.to_batches(max_chunksize=1024):
+            yield from batch.to_pylist()
+
+    def __eq__(self, other: object) -> bool:
+        return list(self) == list(other) if isinstance(other, Sequence) else NotImplemented
+
+    def __repr__(self) -> str:
+        return f"TableRows({len(self)} rows)"
 
 
 def column_order(rows: list[dict[str, Any]]) -> list[str]:
@@ -43,7 +74,9 @@ def column_order(rows: list[dict[str, Any]]) -> list[str]:
     return cols
 
 
-def _arrow_table(rows: list[dict[str, Any]], columns: list[str] | None = None):
+def arrow_table(rows: list[dict[str, Any]], columns: list[str] | None = None):
+    """``rows`` (dicts) as a ``pyarrow.Table`` with the typed columns of ``results.parquet``
+    (``columns``, default :func:`column_order`)."""
     import pyarrow as pa
 
     cols = columns or column_order(rows)
@@ -59,7 +92,7 @@ def write_part(parts: Path, rows: list[dict[str, Any]]) -> None:
     parts.mkdir(parents=True, exist_ok=True)
     name = f"part-{time.time_ns():020d}-{os.getpid()}"
     tmp = parts / f".{name}.tmp"
-    pq.write_table(_arrow_table(rows), tmp)
+    pq.write_table(arrow_table(rows), tmp)
     os.replace(tmp, parts / f"{name}.parquet")  # atomic: an interrupted write leaves no part
 
 
@@ -124,7 +157,7 @@ def assemble_table(parts: Path, case_index: dict[str, int]):
 
     tables = _parts_in_order(parts)
     if not tables:
-        return _arrow_table([])
+        return arrow_table([])
     # the column order of the rows in case order: parts by their first case, each part's
     # own (first-seen) order; equal to column_order() over the rows when parts are batches
     # of consecutive cases, and independent of the order the parts finished in
@@ -180,7 +213,7 @@ def write_outputs(cfg: SweepConfig, out: Path, rows, figures: bool) -> dict[str,
     returns the written paths by role."""
     import pyarrow.parquet as pq
 
-    table = rows if hasattr(rows, "column_names") else _arrow_table(rows)
+    table = rows if hasattr(rows, "column_names") else arrow_table(rows)
     pq.write_table(table, out / "results.parquet")
     # csv module rather than pyarrow's writer: a plain header, floats as repr (round-trip);
     # in record batches, so the rows never exist as Python objects all at once
