@@ -9,15 +9,16 @@ joblib, ``--workers`` processes; ``dask``: a LocalCluster of ``--workers`` proce
 a sampler thread reads every 10 ms the RSS of the driver process and of each of its child
 processes (the workers). Reported per N: the driver's RSS before the sweep (imports done),
 its peak, the largest worker peak, and the growth per 1000 cases of each (least-squares
-slope over the Ns). Bounded by ``batch_size`` means: the workers' slope is ~0 and the
-driver's is only what it must hold per case (the case list and, at the end, the columnar
-table: a few hundred bytes per case, not kilobytes).
+slope over the Ns). Bounded by ``batch_size`` means the workers' slope is ~0; the driver's
+slope is what it still holds per case (the case list, the final table assembled columnar
+from ``parts/``, and what the allocators keep of it), printed, not asserted.
 
-*Duration.* For each T of ``--durations`` (default 100 400 1600 6400 s) a fresh interpreter
-runs one ``simulate`` (same model, tau = 0.02 s, default step) and ``metrics.measure`` of
-it; reported: peak RSS, the bytes of the run's stored arrays, and the growth per simulated
-hour (a run stores every step: memory grows linearly with duration, by design: the Hermite
-interpolant that the exact metrics use needs the whole trajectory).
+*Duration.* For each T of ``--durations`` (default 100 400 1600 4800 s; 4800 s is near the
+kernel's limit of 2e6 steps per run at the default step) a fresh interpreter (the last
+source only) runs one ``simulate`` (same model, tau = 0.02 s, default step) and
+``metrics.measure`` of it; reported: peak RSS, the bytes of the run's stored arrays, and the
+growth per simulated hour (a run stores every step: memory grows linearly with duration, by
+design: the Hermite interpolant that the exact metrics use needs the whole trajectory).
 
 ``--src DIR`` (repeatable) measures the package of each source directory instead (e.g. the
 commit before the streaming sweep driver); ``--before REV`` measures the package at git
@@ -146,7 +147,7 @@ def main() -> None:
     ap.add_argument("--batch", type=int, default=25, help="batch_size of the sweeps")
     ap.add_argument("--backend", choices=("local", "dask"), default="local")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--durations", type=float, nargs="+", default=[100, 400, 1600, 6400])
+    ap.add_argument("--durations", type=float, nargs="+", default=[100, 400, 1600, 4800])
     ap.add_argument("--src", action="append", default=None, metavar="DIR",
                     help="source directory of the package to measure (repeatable)")
     ap.add_argument("--before", default=None, metavar="REV",
@@ -192,7 +193,7 @@ def main() -> None:
                   f"{r['driver_peak_b'] * mib:.0f} | {wp} | {r['wall_s']:.1f} |")
         print(f"growth per 1000 cases: driver {res['driver_growth_per_1000_cases_b'] * mib:.2f} "
               f"MiB, largest worker {res['worker_peak_per_1000_cases_b'] * mib:.2f} MiB")
-    for src in srcs:
+    for src in srcs[-1:]:  # this version only: a run's storage is the same in all
         label = labels.get(src, src or "installed")
         rows = [_run(_DURATION, src, t) for t in a.durations]
         T = [r["duration_s"] for r in rows]

@@ -152,7 +152,7 @@ def assemble_table(parts: Path, case_index: dict[str, int]):
     ``case_index`` (case id -> position), in case order, the latest part winning for a
     case stored twice, with a ``case_index`` column; columns as :func:`column_order` gives
     for the rows in case order. Columnar all the way: the driver never holds the rows as
-    Python objects, so its memory per case is a few hundred bytes, not kilobytes."""
+    Python objects (8 bytes per number rather than a boxed float in a dict)."""
     import pyarrow as pa
 
     tables = _parts_in_order(parts)
