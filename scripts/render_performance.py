@@ -487,7 +487,11 @@ def render_sweep(docs: Docs) -> str:
                 f"({p['cases']} cases of {p['duration_s']:g} s, medians): "
                 f"{p['case_over_kernel_before']:.2f}x with the Python statistics, "
                 f"{p['case_over_kernel']:.3f}x with the compiled window pass "
-                f"({verdict(t, '.3f', 'x')}); cases/s {p['before_cases_per_s']:.1f} -> "
+                f"({verdict(t, '.3f', 'x')}; each case's wall over the `simulate` call "
+                f"inside that same case: median "
+                f"{p['after_case_over_own_kernel_median']:.3f}x, "
+                f"{p['before_case_over_own_kernel_median']:.2f}x before); cases/s "
+                f"{p['before_cases_per_s']:.1f} -> "
                 f"{p['after_cases_per_s']:.1f}; the two tables agree to "
                 f"{p['before_after_max_rel_diff']:.0e} relative.")
         if missed(t):
