@@ -195,6 +195,11 @@ def _main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # stdout closed early (e.g. `| head`): no traceback
         return _broken_pipe()
     except Exception as e:  # noqa: BLE001 - classify, then one line, no traceback
+        if signal_received():
+            # a Ctrl-C that a library turned into its own error (numba interrupted in its
+            # first compile raises "no compiled object yet"): an interrupt, not a failure
+            report_interrupt(want_json, package_version())
+            exit_interrupted()
         user = isinstance(e, _user_error_types())
         if not user and not isinstance(e, ComputationError):
             from ..analysis.margin import NotStabilisingError
