@@ -36,7 +36,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-__all__ = ["DesignFileError", "save_design", "load_design", "FORMATS"]
+__all__ = ["DesignFileError", "save_design", "load_design", "gain_array", "FORMATS"]
 
 FORMATS = (".toml", ".json", ".mat")
 
@@ -79,6 +79,19 @@ def _suffix(path: Path) -> str:
     return suf
 
 
+def gain_array(gain) -> np.ndarray:
+    """A gain as stored: one actuator's row K (n,), or an (m, n) matrix for m actuators
+    (one row per actuator, u = K x). A single row, however nested ((1, n) as a .mat file
+    stores it), is the vector (n,): the one-actuator shape every m = 1 result keeps.
+    ValueError for ragged rows or more than two dimensions."""
+    g = np.asarray(gain, dtype=float)
+    if g.ndim == 2 and g.shape[0] == 1:
+        return g.ravel()
+    if g.ndim > 2:
+        raise ValueError(f"gain: expected a row or an (m, n) matrix, got shape {g.shape}")
+    return g.ravel() if g.ndim < 2 else g
+
+
 def save_design(
     path: str | Path,
     *,
@@ -99,7 +112,7 @@ def save_design(
     doc: dict[str, Any] = {
         "schema": 1,
         "kind": kind,
-        "gain": np.asarray(gain, dtype=float).ravel(),
+        "gain": gain_array(gain),
         "tau_s": float(tau_s),
     }
     if mu is not None:
@@ -119,7 +132,7 @@ def save_design(
             p.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
         else:
             mat = {k: v for k, v in data.items() if k not in ("certificate", "provenance")}
-            mat["gain"] = np.asarray(data["gain"], dtype=float).reshape(1, -1)
+            mat["gain"] = np.atleast_2d(np.asarray(data["gain"], dtype=float))  # (m, n)
             for k, v in data.get("certificate", {}).items():
                 mat[f"certificate_{k}"] = np.asarray(v, dtype=float)
             mat["provenance_json"] = json.dumps(data.get("provenance", {}))
@@ -174,9 +187,10 @@ def load_design(path: str | Path) -> dict[str, Any]:
     if "gain" not in data:
         raise DesignFileError(f"{p}: no 'gain' entry")
     try:
-        gain = np.asarray(data["gain"], dtype=float).ravel()
+        gain = gain_array(data["gain"])
     except (TypeError, ValueError):
-        raise DesignFileError(f"{p}: 'gain' must be a list of numbers") from None
+        raise DesignFileError(f"{p}: 'gain' must be a list of numbers, or a list of m "
+                              "equal-length lists (one row per actuator)") from None
     cert = {}
     for k, v in (data.get("certificate") or {}).items():
         try:

@@ -1,6 +1,9 @@
 """State-feedback gains: named gains, gain files and the ``--gain`` spelling.
 
-A gain is a row K (length n = 2 N + 2) with ``u = K x`` (N per unit state).
+With one actuator a gain is a row K (length n = 2 N + 2) with ``u = K x`` (N per unit state).
+With m actuators it is an (m, n) matrix, one row per actuator, read from a gain file
+(``gain = [[...], [...]]`` in TOML or JSON, an (m, n) array in .mat): comma-separated
+numbers and the named (published) gains are one actuator's row only.
 """
 
 from __future__ import annotations
@@ -10,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .designfile import FORMATS, DesignFileError, load_design
+from .designfile import FORMATS, DesignFileError, gain_array, load_design
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -32,25 +35,46 @@ NAMED_GAINS: dict[str, tuple[float, ...]] = {
 }
 
 
-def _check(values, n: int | None, where: str) -> np.ndarray:
-    k = np.asarray(values, dtype=float).ravel()
-    if n is not None and k.size != n:
-        raise GainError(f"{where}: expected {n} gain entries (2 N + 2, one per state, for "
-                        f"N = {(n - 2) // 2} modes), got {k.size}")
+def _check(values, n: int | None, where: str, m: int = 1) -> np.ndarray:
+    if m == 1:
+        k = np.asarray(values, dtype=float)
+        if k.ndim == 2 and k.shape[0] > 1:
+            raise GainError(f"{where}: a gain for {k.shape[0]} actuators ({k.shape[0]} rows); "
+                            "this platform has one actuator: give one row")
+        k = k.ravel()
+        if n is not None and k.size != n:
+            raise GainError(f"{where}: expected {n} gain entries (2 N + 2, one per state, for "
+                            f"N = {(n - 2) // 2} modes), got {k.size}")
+    else:
+        k = np.asarray(values, dtype=float)
+        if k.ndim != 2 or k.shape[0] != m:
+            got = "one row" if k.ndim < 2 else f"{k.shape[0]} rows"
+            raise GainError(f"{where}: expected an {m} x {n if n is not None else 'n'} gain "
+                            f"matrix (one row per actuator), got {got}")
+        if n is not None and k.shape[1] != n:
+            raise GainError(f"{where}: expected {n} gain entries per row (one per state), "
+                            f"got {k.shape[1]}")
     if not np.all(np.isfinite(k)):
         raise GainError(f"{where}: gain entries must be finite numbers")
     return k
 
 
-def load_gain_file(path: str | Path, n: int | None = None) -> np.ndarray:
+def _check_m(m) -> int:
+    if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1:
+        raise GainError(f"m: expected a positive number of actuators, got {m!r}")
+    return int(m)
+
+
+def load_gain_file(path: str | Path, n: int | None = None, m: int = 1) -> np.ndarray:
     """The gain of a saved design (.toml, .json or .mat, see :mod:`jacketctl.io.designfile`)
-    or of any TOML file with ``gain = [...]``."""
+    or of any TOML file with ``gain = [...]``: (n,) for ``m = 1``, (m, n) for m actuators."""
+    m = _check_m(m)
     p = Path(path)
     try:
         design = load_design(p) if p.suffix.lower() in FORMATS else _load_toml_gain(p)
     except DesignFileError as e:
         raise GainError(str(e)) from None
-    return _check(design["gain"], n, str(p))
+    return _check(design["gain"], n, str(p), m)
 
 
 def _load_toml_gain(p: Path) -> dict:
@@ -65,18 +89,36 @@ def _load_toml_gain(p: Path) -> dict:
     if "gain" not in data:
         raise GainError(f"{p}: no 'gain = [...]' entry")
     g = data["gain"]
-    if not isinstance(g, list) or not all(
-        isinstance(v, (int, float)) and not isinstance(v, bool) for v in g
-    ):
-        raise GainError(f"{p}: 'gain' must be a list of numbers")
-    return data
+
+    def numbers(row) -> bool:
+        return isinstance(row, list) and bool(row) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in row)
+
+    rows = g if isinstance(g, list) and g and all(isinstance(r, list) for r in g) else [g]
+    if not all(numbers(r) for r in rows) or len({len(r) for r in rows}) != 1:
+        raise GainError(f"{p}: 'gain' must be a list of numbers, or a list of m equal-length "
+                        "lists of numbers (one row per actuator)")
+    return {**data, "gain": gain_array(g)}
 
 
-def parse_gain(spec: str, n: int | None = None) -> np.ndarray:
-    """A gain from a name (``paper-sfc``), a TOML file, or comma-separated numbers."""
+def parse_gain(spec: str, n: int | None = None, m: int = 1) -> np.ndarray:
+    """A gain from a name (``paper-sfc``), a gain or design file, or comma-separated numbers.
+
+    ``n`` states (checked when given); ``m`` actuators: (n,) for ``m = 1`` (today's shape),
+    an (m, n) matrix otherwise, which only a file can give (names and comma lists are one
+    actuator's row: refused, saying so).
+    """
+    m = _check_m(m)
     s = spec.strip()
     if not s:
         raise GainError("empty gain specification")
+    if m > 1 and (s in NAMED_GAINS or "," in s or _is_number(s)):
+        what = "a published one-actuator gain" if s in NAMED_GAINS else "one actuator's row"
+        raise GainError(f"gain {s!r}: {what}; this platform has {m} actuators: give a gain "
+                        f"file with an {m} x {n if n is not None else 'n'} matrix (gain = "
+                        "[[...], [...]], one row per actuator) or a saved design")
+    if Path(s).exists() and m > 1:
+        return load_gain_file(s, n, m)
     if s in NAMED_GAINS:
         k = NAMED_GAINS[s]
         if n is not None and len(k) != n:
