@@ -66,11 +66,18 @@ def _sym(M: np.ndarray) -> np.ndarray:
 
 
 def _arrays(A, B, D):
+    """A (n, n), B as a matrix (n, m) (m = 1: the column of B (n,)), D (n, N)."""
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
-    B = np.asarray(B, dtype=float).reshape(n, 1)
+    B = np.asarray(B, dtype=float)
+    B = B.reshape(n, 1) if B.ndim < 2 else B.reshape(n, -1)
     D = np.asarray(D, dtype=float).reshape(n, -1)
     return A, B, D
+
+
+def _bk(B: np.ndarray, K) -> np.ndarray:
+    """B K (n, n) for B (n, m) and a gain K of m rows ((n,) or (1, n) for m = 1)."""
+    return B @ np.asarray(K, dtype=float).reshape(B.shape[1], B.shape[0])
 
 
 def lmi8(A, B, D, Pb, Kb, mu: float) -> np.ndarray:
@@ -79,7 +86,7 @@ def lmi8(A, B, D, Pb, Kb, mu: float) -> np.ndarray:
     A, B, D = _arrays(A, B, D)
     n, N = D.shape
     Pb = np.asarray(Pb, dtype=float)
-    BK = B @ np.asarray(Kb, dtype=float).reshape(1, n)
+    BK = _bk(B, Kb)
     Z = np.zeros
     return np.block(
         [
@@ -95,7 +102,7 @@ def lmi22(A, B, D, K, P, Q, R, tau: float, mu: float) -> np.ndarray:
     A, B, D = _arrays(A, B, D)
     n, N = D.shape
     P, Q, R = (np.asarray(M, dtype=float) for M in (P, Q, R))
-    BK = B @ np.asarray(K, dtype=float).reshape(1, n)
+    BK = _bk(B, K)
     Z = np.zeros
     I = np.eye(n)
     return np.block(
@@ -115,7 +122,7 @@ def lmi13(A, B, D, Pb, Qb, Rb, Kb, tau: float, mu: float, S=None) -> np.ndarray:
     A, B, D = _arrays(A, B, D)
     n, N = D.shape
     Pb, Qb, Rb = (np.asarray(M, dtype=float) for M in (Pb, Qb, Rb))
-    BK = B @ np.asarray(Kb, dtype=float).reshape(1, n)
+    BK = _bk(B, Kb)
     S = Pb @ np.linalg.solve(Rb, Pb) if S is None else np.asarray(S, dtype=float)
     Lam = A @ Pb + Pb @ A.T + Qb - Rb
     Z = np.zeros
@@ -130,10 +137,20 @@ def lmi13(A, B, D, Pb, Qb, Rb, Kb, tau: float, mu: float, S=None) -> np.ndarray:
     )
 
 
+def _gain_rows(K) -> np.ndarray:
+    """A gain as an array: the row (n,) for one actuator (however nested), (m, n) for m."""
+    K = np.asarray(K, dtype=float)
+    return K if K.ndim == 2 and K.shape[0] > 1 else K.ravel()
+
+
 def _gain(Pb: np.ndarray, Kb) -> np.ndarray | None:
-    """K = Kb Pb^-1 (row), or None when Pb is exactly singular (the check then fails)."""
+    """K = Kb Pb^-1 (a row (n,) for one actuator, (m, n) for m), or None when Pb is exactly
+    singular (the check then fails)."""
+    Kb = np.asarray(Kb, dtype=float)
     try:
-        return np.linalg.solve(Pb.T, np.asarray(Kb, dtype=float).ravel())
+        if Kb.ndim == 2 and Kb.shape[0] > 1:
+            return np.linalg.solve(Pb.T, Kb.T).T
+        return np.linalg.solve(Pb.T, Kb.ravel())
     except np.linalg.LinAlgError:
         return None
 
@@ -166,7 +183,7 @@ def _finish(M, pds: dict, A, B, K, margin_rtol: float, pd_rtol: float) -> Certif
         if not e[0] > pd_rtol * max(abs(e[-1]), np.finfo(float).tiny):
             reasons.append(f"{name} is not positive definite (min eig {e[0]:.3e})")
     A, B, _ = _arrays(A, B, np.zeros((np.asarray(A).shape[0], 1)))
-    acl = A + B @ np.asarray(K, dtype=float).reshape(1, -1)
+    acl = A + _bk(B, K)
     alpha = float(np.max(np.linalg.eigvals(acl).real))
     if not alpha < 0:
         reasons.append(f"A + B K is not Hurwitz (spectral abscissa {alpha:.3e} 1/s)")
@@ -178,7 +195,7 @@ def check_sfc(A, B, D, Pb, Kb, mu: float, *, margin_rtol: float = MARGIN_RTOL,
               pd_rtol: float = PD_RTOL) -> CertificateCheck:
     """Check (8) at (Pb, Kb) and that K = Kb Pb^-1 stabilises A + B K."""
     Pb = np.asarray(Pb, dtype=float)
-    Kb = np.asarray(Kb, dtype=float).ravel()
+    Kb = _gain_rows(Kb)
     with np.errstate(all="ignore"):  # non-finite input is reported, not warned about
         K = _gain(Pb, Kb) if np.all(np.isfinite(Pb)) else np.full(Kb.shape, np.nan)
         M = lmi8(A, B, D, Pb, Kb, mu)
@@ -190,7 +207,7 @@ def check_ddsfc(A, B, D, K, P, Q, R, tau: float, mu: float, *, margin_rtol: floa
     """Check (22) at (P, Q, R) for the fixed gain K (original variables)."""
     with np.errstate(all="ignore"):  # non-finite input is reported, not warned about
         M = lmi22(A, B, D, K, P, Q, R, tau, mu)
-    return _finish(M, {"P": P, "Q": Q, "R": R}, A, B, np.asarray(K, dtype=float).ravel(),
+    return _finish(M, {"P": P, "Q": Q, "R": R}, A, B, _gain_rows(K),
                    margin_rtol, pd_rtol)
 
 
@@ -199,7 +216,7 @@ def check_ddsfc_barred(A, B, D, Pb, Qb, Rb, Kb, tau: float, mu: float, *,
                        pd_rtol: float = PD_RTOL) -> CertificateCheck:
     """Check (13) pointwise at a (Pb, Qb, Rb, Kb) iterate."""
     Pb = np.asarray(Pb, dtype=float)
-    Kb = np.asarray(Kb, dtype=float).ravel()
+    Kb = _gain_rows(Kb)
     with np.errstate(all="ignore"):  # non-finite input is reported, not warned about
         K = _gain(Pb, Kb) if np.all(np.isfinite(Pb)) else np.full(Kb.shape, np.nan)
         try:
