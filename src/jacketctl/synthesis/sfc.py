@@ -108,11 +108,11 @@ class SFCDesign(LoopDesign):
 
     Attributes
     ----------
-    gain : ndarray (n,)
-        K = Kb Pb^-1; u = K x (N per unit state).
+    gain : ndarray (n,), or (m, n) for m actuators
+        K = Kb Pb^-1; u = K x (N per unit state; one row per actuator).
     Pb : ndarray (n, n)
         Certificate of (8) (Pb = P^-1 of the Lyapunov function V = x^T P x), original units.
-    Kb : ndarray (n,)
+    Kb : ndarray (n,), or (m, n)
         Certificate of (8), Kb = K Pb.
     mu : float
         Bound of the motion-dependent force, eq. (5).
@@ -164,7 +164,7 @@ class SFCDesign(LoopDesign):
 
 # ------------------------------------------------------------------------ validation
 def _validate(A, B, D, mu) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    A, B, D = plant_arrays(A, B, D)
+    A, B, D = plant_arrays(A, B, D, actuators=True)
     if isinstance(mu, bool):
         raise ValueError(f"mu must be a finite number > 0, got {mu!r}")
     try:
@@ -196,7 +196,8 @@ def mu_bound(A, B, D) -> float:
     the solver then decides). For the paper's model it is 3.305.
     """
     A, B, D, _ = _validate(A, B, D, 1.0)
-    V = sla.null_space(B.reshape(1, -1))  # orthonormal basis of {v : B^T v = 0}
+    # orthonormal basis of {v : B^T v = 0} (every actuator's column for m > 1)
+    V = sla.null_space(B.reshape(1, -1) if B.ndim == 1 else B.T)
     if V.size == 0:
         return math.inf
     M = V.T @ A @ A.T @ V
@@ -210,8 +211,11 @@ def mu_bound(A, B, D) -> float:
 
 
 # --------------------------------------------------------------------------- problem
-def _input_scale(B: np.ndarray) -> float:
-    """Power of two c with max|B_i| c ~ 1 (exact to undo)."""
+def _input_scale(B: np.ndarray):
+    """Power of two c with max|B_i| c ~ 1 (exact to undo); for B (n, m) one per actuator
+    (an array (m,)): each column scaled alone."""
+    if B.ndim == 2:
+        return np.array([_input_scale(B[:, j]) for j in range(B.shape[1])])
     b = float(np.max(np.abs(B)))
     return 1.0 if b == 0.0 else 2.0 ** round(-math.log2(b))
 
@@ -219,9 +223,9 @@ def _input_scale(B: np.ndarray) -> float:
 def _build(A, B, D, mu, objective, c, radius, eps):
     """cvxpy problem for (8) in (Pb, Ks = Kb / c); returns (problem, Pb, Ks, t or None)."""
     n, N = D.shape
-    Bs = (B * c).reshape(n, 1)
+    Bs = (B * c).reshape(n, -1)  # (n, m): column j scaled by c_j
     P = cp.Variable((n, n), symmetric=True, name="Pb")
-    Ks = cp.Variable((1, n), name="Ks")
+    Ks = cp.Variable((Bs.shape[1], n), name="Ks")
     top = A @ P + P @ A.T + Bs @ Ks + Ks.T @ Bs.T
     L = cp.bmat(
         [
@@ -235,9 +239,12 @@ def _build(A, B, D, mu, objective, c, radius, eps):
     if objective == "feasp":
         t = cp.Variable(name="t")
         iu = np.triu_indices(n)
-        # ||(Pb_ij (i <= j), c Ks)|| <= R, divided by c so both parts are O(1) in the solver.
-        x = cp.hstack([cp.vec(P[iu] / c, order="F"), cp.vec(Ks, order="F")])
-        cons = [L << t * np.eye(m), -P << t * np.eye(n), cp.norm(x, 2) <= radius / c]
+        # ||(Pb_ij (i <= j), c Ks)|| <= R, divided by c so both parts are O(1) in the solver
+        # (m actuators: by the largest c_j, the others' rows scaled to match, exactly)
+        cm = float(np.max(c))
+        Kn = Ks if np.ndim(c) == 0 else cp.multiply(np.reshape(c / cm, (-1, 1)), Ks)
+        x = cp.hstack([cp.vec(P[iu] / cm, order="F"), cp.vec(Kn, order="F")])
+        cons = [L << t * np.eye(m), -P << t * np.eye(n), cp.norm(x, 2) <= radius / cm]
         return cp.Problem(cp.Minimize(t), cons), P, Ks, t
     cons = [L << -eps * np.eye(m), P >> eps * np.eye(n)]
     return cp.Problem(cp.Minimize(cp.norm(Ks, 2)), cons), P, Ks, None
@@ -356,7 +363,7 @@ def design_sfc(
     DesignError
         Every solver failed.
     """
-    A, B, D, platform = plant_of(A, B, D)
+    A, B, D, platform = plant_of(A, B, D, actuators=True)
     A, B, D, mu = _validate(A, B, D, mu)
     if objective not in OBJECTIVES:
         raise ValueError(
@@ -376,7 +383,8 @@ def design_sfc(
             f"|A^T v| / |D^T v| = {bound:.6g}"
         )
     c = _input_scale(B)
-    messages = [f"input scaled by c = {c:g} (Kb = c Ks, exact); certificate in original units"]
+    cs = f"{c:g}" if np.ndim(c) == 0 else ", ".join(f"{v:g}" for v in c)
+    messages = [f"input scaled by c = {cs} (Kb = c Ks, exact); certificate in original units"]
 
     installed = set(cp.installed_solvers())
     order = [name] + [s for s in _FALLBACK if s != name]
@@ -404,7 +412,10 @@ def design_sfc(
 
     Pb = np.array(Pv, dtype=float)
     Pb = 0.5 * (Pb + Pb.T)
-    Kb = c * np.asarray(Kv, dtype=float).ravel()  # exact: c is a power of two
+    if np.ndim(c) == 0:
+        Kb = c * np.asarray(Kv, dtype=float).ravel()  # exact: c is a power of two
+    else:  # m actuators: row j scaled back by its c_j (exact)
+        Kb = np.reshape(c, (-1, 1)) * np.asarray(Kv, dtype=float)
     chk = check_sfc(A, B, D, Pb, Kb, mu)
     if objective == "feasp" and tv >= 0.0 and not chk.certified:
         raise InfeasibleError(
@@ -413,7 +424,8 @@ def design_sfc(
         )
     if objective == "min-gain":
         messages.append(f"min-gain: ||Kb||_2 = {np.linalg.norm(Kb):.6g} (eps = {eps:g})")
-    gain = np.linalg.solve(Pb.T, Kb)  # K = Kb Pb^-1 (row), as check_sfc computes it
+    # K = Kb Pb^-1 (a row; (m, n) for m actuators), as check_sfc computes it
+    gain = np.linalg.solve(Pb.T, Kb) if Kb.ndim == 1 else np.linalg.solve(Pb.T, Kb.T).T
     solve_s = time.perf_counter() - t_start
     if not chk.certified:
         messages.append("not certified: " + "; ".join(chk.reasons))
