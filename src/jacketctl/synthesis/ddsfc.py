@@ -155,7 +155,7 @@ class MaxDelayResult:
 
 # ------------------------------------------------------------------ validation
 def _validate(A, B, D, tau, mu, max_iter, solver) -> tuple[np.ndarray, ...]:
-    A, B, D = plant_arrays(A, B, D)
+    A, B, D = plant_arrays(A, B, D, actuators=True)
     for name, v in (("tau", tau), ("mu", mu)):
         if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
             raise ValueError(f"{name} must be a number, got {v!r}")
@@ -171,12 +171,13 @@ def _validate(A, B, D, tau, mu, max_iter, solver) -> tuple[np.ndarray, ...]:
 # ------------------------------------------------------------------ scaling
 @dataclass(frozen=True)
 class _Scaled:
-    """x = T xs, u = beta us: As = T^-1 A T, Bs = T^-1 B beta, Ds = T^-1 D, G = T."""
+    """x = T xs, u = beta us: As = T^-1 A T, Bs = T^-1 B beta, Ds = T^-1 D, G = T (m
+    actuators: u_j = beta_j us_j, one power of two per actuator)."""
 
     t: np.ndarray  # diagonal of T (powers of two)
-    beta: float
+    beta: float | np.ndarray  # (m,) for m actuators
     A: np.ndarray
-    B: np.ndarray  # (n, 1)
+    B: np.ndarray  # (n, m); (n, 1) for one actuator
     D: np.ndarray
     G: np.ndarray
 
@@ -184,16 +185,30 @@ class _Scaled:
     def of(cls, A, B, D) -> _Scaled:
         _, (t, _) = sla.matrix_balance(A, permute=False, separate=True)
         t = np.asarray(t, dtype=float)
+        As, Ds = A * t[None, :] / t[:, None], D / t[:, None]
+        if B.ndim == 2:  # m actuators: each column scaled alone
+            Bs = B / t[:, None]
+            beta = np.array([2.0 ** -round(math.log2(np.linalg.norm(Bs[:, j])))
+                             if np.any(Bs[:, j]) else 1.0 for j in range(B.shape[1])])
+            return cls(t, beta, As, Bs * beta[None, :], Ds, np.diag(t))
         Bs = B / t
         # A power of two makes ||Bs|| ~ 1 and is undone without rounding.
         beta = 2.0 ** -round(math.log2(np.linalg.norm(Bs))) if np.any(Bs) else 1.0
-        return cls(t, beta, A * t[None, :] / t[:, None], (Bs * beta).reshape(-1, 1),
-                   D / t[:, None], np.diag(t))
+        return cls(t, beta, As, (Bs * beta).reshape(-1, 1), Ds, np.diag(t))
+
+    @property
+    def m(self) -> int:
+        """Actuators."""
+        return self.B.shape[1]
 
     def gain(self, Ks: np.ndarray) -> np.ndarray:  # K = beta Ks T^-1
+        if self.m > 1:
+            return np.reshape(self.beta, (-1, 1)) * np.reshape(Ks, (self.m, -1)) / self.t
         return self.beta * np.ravel(Ks) / self.t
 
     def gain_s(self, K: np.ndarray) -> np.ndarray:
+        if self.m > 1:
+            return np.reshape(K, (self.m, -1)) * self.t / np.reshape(self.beta, (-1, 1))
         return np.ravel(K) * self.t / self.beta
 
     def primal(self, Xs: np.ndarray) -> np.ndarray:  # P = T^-1 Ps T^-1
@@ -205,6 +220,17 @@ class _Scaled:
 
 def _sym(M):
     return 0.5 * (M + M.T)
+
+
+def _rows(K) -> np.ndarray:
+    """A gain variable's value: the row (n,) for one actuator, (m, n) for m."""
+    K = np.asarray(K, dtype=float)
+    return K if K.ndim == 2 and K.shape[0] > 1 else np.ravel(K)
+
+
+def _solve_gain(Pb: np.ndarray, Kb: np.ndarray) -> np.ndarray:
+    """K = Kb Pb^-1 (rows): Pb^T K^T = Kb^T."""
+    return np.linalg.solve(Pb.T, Kb) if Kb.ndim == 1 else np.linalg.solve(Pb.T, Kb.T).T
 
 
 def _lmi13_expr(cp, s: _Scaled, Pb, Qb, Rb, Kb, tau, mu: float, S44):
@@ -249,7 +275,7 @@ class _Phase22:
         self.cp, self.s, self.solver = cp, s, solver
         self.P, self.Q, self.R = (cp.Variable((n, n), symmetric=True) for _ in range(3))
         self.t = cp.Variable()
-        self.K = cp.Parameter((1, n))
+        self.K = cp.Parameter((s.m, n))
         P, Q, R = self.P, self.Q, self.R
         BK = s.B @ self.K
         M = cp.bmat([
@@ -266,7 +292,7 @@ class _Phase22:
 
     def __call__(self, Ks: np.ndarray):
         """(t*, (P, Q, R) in original coordinates), or None if the solver found no point."""
-        self.K.value = np.ravel(Ks).reshape(1, -1)
+        self.K.value = np.ravel(Ks).reshape(self.s.m, -1)
         if not _solve(self.cp, self.problem, self.solver) or self.P.value is None:
             return None
         return float(self.t.value), tuple(self.s.primal(_sym(X.value))
@@ -286,7 +312,7 @@ class _CCL:
         self.cp, self.solver, self.n = cp, solver, n
         V = [cp.Variable((n, n), symmetric=True) for _ in range(7)]
         self.Pb, self.Qb, self.Rb, self.S, self.Sbar, self.Lbar, self.Mbar = V
-        self.Kb = cp.Variable((1, n))
+        self.Kb = cp.Variable((s.m, n))
         M26 = _lmi13_expr(cp, s, self.Pb, self.Qb, self.Rb, self.Kb, tau, mu, -self.S)
         cons = [
             _sym(M26) << -_DELTA * np.eye(M26.shape[0]),                      # (26)
@@ -321,7 +347,7 @@ class _CCL:
     def values(self) -> dict:
         names = ("Pb", "Qb", "Rb", "S", "Sbar", "Lbar", "Mbar")
         out = {k: _sym(getattr(self, k).value) for k in names}
-        out["Kb"] = np.ravel(self.Kb.value)
+        out["Kb"] = _rows(self.Kb.value)
         out["objective"] = float(self.problem.value)
         return out
 
@@ -351,15 +377,15 @@ class _SCSCCL:
     def __init__(self, s: _Scaled, tau: float, mu: float, *, eps: float = 1e-3,
                  max_iters: int = 5000) -> None:
         n, N = s.D.shape
-        self.n, self.ntri = n, n * (n + 1) // 2
+        self.n, self.ntri, self.m = n, n * (n + 1) // 2, s.m
         self.iu = np.triu_indices(n)
-        nv = 7 * self.ntri + n
+        nv = 7 * self.ntri + s.m * n
         I, Z = np.eye(n), np.zeros
 
         def lmis(x: np.ndarray) -> list[np.ndarray]:  # each must be PSD (affine in x)
             X = self._unpack(x)
             Pb, Qb, Rb, S, Sb, Lb, Mb = (X[k] for k in self._NAMES)
-            BK = s.B @ X["Kb"].reshape(1, n)
+            BK = s.B @ X["Kb"].reshape(s.m, n)
             M = np.block([
                 [s.A @ Pb + Pb @ s.A.T + Qb - Rb, BK + Rb, s.D, tau * Pb @ s.A.T,
                  mu * Pb @ s.G.T],
@@ -406,7 +432,7 @@ class _SCSCCL:
             M = np.zeros((n, n))
             M[self.iu] = x[k * m:(k + 1) * m]
             out[name] = M + M.T - np.diag(np.diag(M))
-        out["Kb"] = np.array(x[7 * m:], dtype=float)
+        out["Kb"] = _rows(np.array(x[7 * m:], dtype=float).reshape(self.m, n))
         return out
 
     def _c(self) -> np.ndarray:
@@ -415,7 +441,7 @@ class _SCSCCL:
         coef = {"Pb": L["Lbar"], "Rb": L["Mbar"], "S": L["Sbar"], "Sbar": L["S"],
                 "Lbar": L["Pb"], "Mbar": L["Rb"]}
         m = self.ntri
-        c = np.zeros(7 * m + self.n)
+        c = np.zeros(7 * m + self.m * self.n)
         for k, name in enumerate(self._NAMES):
             if name in coef:
                 c[k * m:(k + 1) * m] = _sym(coef[name])[self.iu] * self._w
@@ -472,7 +498,7 @@ class _EpsWarmStart:
         I = np.eye(n)
         self.cp, self.solver = cp, solver
         self.Pb, self.Qb, self.Rb = (cp.Variable((n, n), symmetric=True) for _ in range(3))
-        self.Kb = cp.Variable((1, n))
+        self.Kb = cp.Variable((s.m, n))
         self.eps = cp.Parameter(nonneg=True)
         self.eps2 = cp.Parameter(nonneg=True)  # eps^2 as its own parameter keeps DPP
         M = _lmi13_expr(cp, s, self.Pb, self.Qb, self.Rb, self.Kb, tau, mu,
@@ -486,7 +512,7 @@ class _EpsWarmStart:
         self.eps.value, self.eps2.value = eps, eps * eps
         if not _solve(self.cp, self.problem, self.solver) or self.Pb.value is None:
             return None
-        return np.linalg.solve(self.Pb.value.T, self.Kb.value.ravel())
+        return _solve_gain(self.Pb.value, _rows(self.Kb.value))
 
 
 # ------------------------------------------------------------------ design
@@ -560,7 +586,7 @@ def design_ddsfc(
         No certificate after ``max_iter`` iterations (carries the best residual). With the
         adaptive test schedule only the tested iterates (and the last) went through (22).
     """
-    A, B, D, platform = plant_of(A, B, D)
+    A, B, D, platform = plant_of(A, B, D, actuators=True)
     if tau is None:
         raise ValueError("tau: the design delay (s) is required")
     A, B, D = _validate(A, B, D, tau, mu, max_iter, solver)
@@ -605,6 +631,10 @@ def design_ddsfc(
             dm = delay_margin(A, B, K)
         except NotStabilisingError:  # cannot happen for a certified K (Hurwitz is checked)
             dm = 0.0
+        except ValueError as e:  # several actuators without the MIMO margin: no design
+            # goes out unchecked against the exact margin
+            raise DesignError(f"DDSFC for {np.shape(B)[1]} actuators: its exact delay "
+                              f"margin could not be computed ({e})") from None
         if dm is not None and not dm > tau:  # (22) is sufficient: this is a bug, not a design
             raise SoundnessError(
                 f"DDSFC certified K at tau = {tau:.6g} s by {proved_by} but its exact delay "
@@ -648,7 +678,7 @@ def design_ddsfc(
         if progress is not None:
             progress(it, v["objective"], res)
         with np.errstate(all="ignore"):
-            Ks = np.linalg.solve(v["Pb"].T, v["Kb"]) if np.all(np.isfinite(v["Pb"])) else None
+            Ks = _solve_gain(v["Pb"], v["Kb"]) if np.all(np.isfinite(v["Pb"])) else None
         K = None if Ks is None else s.gain(Ks)
         if K is not None and np.all(np.isfinite(K)):
             # (13) at the iterate (numpy, every iteration): if it holds, the congruence
