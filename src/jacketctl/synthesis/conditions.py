@@ -123,11 +123,13 @@ def block_layout(condition: str, n: int, n_f: int, mu: float) -> BlockLayout:
 
 
 def _arrays(A, B, D, K):
+    """A (n, n), B (n, m), D (n, N), K (m, n) (m = 1: B (n,) and K (n,) as a column/row)."""
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
-    B = np.asarray(B, dtype=float).reshape(n, 1)
+    B = np.asarray(B, dtype=float)
+    B = B.reshape(n, 1) if B.ndim < 2 else B.reshape(n, -1)
     D = np.asarray(D, dtype=float).reshape(n, -1)
-    K = np.asarray(K, dtype=float).reshape(1, n)
+    K = np.asarray(K, dtype=float).reshape(B.shape[1], n)
     return A, B, D, K
 
 
@@ -221,7 +223,8 @@ def check_condition(condition: str, A, B, D, K, P, Q, R, tau: float, mu: float, 
         return CertificateCheck(False, float("nan"), float("nan"), {}, float("nan"), (str(e),))
     mats = {"P": np.asarray(P, dtype=float), "Q": np.asarray(Q, dtype=float),
             "R": np.asarray(R, dtype=float)}
-    Kv = np.asarray(K, dtype=float).ravel()
+    Kv = np.asarray(K, dtype=float)
+    Kv = Kv if Kv.ndim == 2 and Kv.shape[0] > 1 else Kv.ravel()
     if not (np.all(np.isfinite(M)) and np.all(np.isfinite(Kv))
             and all(np.all(np.isfinite(X)) for X in mats.values())):
         return CertificateCheck(False, float("nan"), float("nan"), {}, float("nan"),

@@ -288,7 +288,7 @@ class _Analysis:
 
         self.cp, self.solver, self.condition, self.mu = cp, solver, condition, mu
         n = A.shape[0]
-        Ad = np.outer(B, K)
+        Ad = np.outer(B, K) if B.ndim == 1 else B @ K
         self.t = t = pow2_balance(np.abs(A) + np.abs(Ad))
         As, Ads, Ds = A * t[None, :] / t[:, None], Ad * t[None, :] / t[:, None], D / t[:, None]
         self.L = L = block_layout(condition, n, D.shape[1], mu)
@@ -332,9 +332,14 @@ class _Analysis:
 def _common(condition, A, B, D, mu, solver):
     condition = condition.lower() if isinstance(condition, str) else condition
     condition_order(condition)
-    A, B, D = check_plant(A, B, D)
+    A, B, D = check_plant(A, B, D, actuators=True)
     mu = check_number("mu", mu)
     return condition, A, B, D, mu, check_solver(solver)
+
+
+def _m(B: np.ndarray) -> int:
+    """Actuators of B ((n,): one)."""
+    return 1 if B.ndim == 1 else B.shape[1]
 
 
 def certify_delay(condition: str, A, B, D, K, tau: float, mu: float = 0.8, *,
@@ -356,7 +361,7 @@ def certify_delay(condition: str, A, B, D, K, tau: float, mu: float = 0.8, *,
         stable at tau (a bug, not a result).
     """
     condition, A, B, D, mu, solver = _common(condition, A, B, D, mu, solver)
-    K = check_gain(K, A.shape[0])
+    K = check_gain(K, A.shape[0], _m(B))
     tau = check_number("tau", tau)
     out = _Analysis(condition, A, B, D, K, mu, solver)(tau)
     if lift and (out is None or not out.certified):
@@ -429,7 +434,7 @@ def max_certified_delay_fixed_gain(condition: str, A, B, D, K, mu: float = 0.8, 
         A delay at or beyond the exact margin was certified (a bug, not a result).
     """
     condition, A, B, D, mu, solver = _common(condition, A, B, D, mu, solver)
-    K = check_gain(K, A.shape[0])
+    K = check_gain(K, A.shape[0], _m(B))
     tol = check_number("tol", tol, positive=True)
     if tau_hi is not None:
         tau_hi = check_number("tau_hi", tau_hi, positive=True)
@@ -506,15 +511,23 @@ class _Finsler:
         self.cp, self.solver = cp, solver
         n = A.shape[0]
         self.t = t = pow2_balance(A)
-        Bs = B / t
-        self.beta = beta = 2.0 ** -round(math.log2(np.linalg.norm(Bs))) if np.any(Bs) else 1.0
-        As, Bs, Ds = A * t[None, :] / t[:, None], (Bs * beta).reshape(n, 1), D / t[:, None]
+        self.m = m_act = _m(B)
+        if m_act > 1:  # one power of two per actuator column
+            Bs = B / t[:, None]
+            self.beta = beta = np.array([2.0 ** -round(math.log2(np.linalg.norm(Bs[:, j])))
+                                         if np.any(Bs[:, j]) else 1.0 for j in range(m_act)])
+            As, Bs, Ds = A * t[None, :] / t[:, None], Bs * beta[None, :], D / t[:, None]
+        else:
+            Bs = B / t
+            self.beta = beta = (2.0 ** -round(math.log2(np.linalg.norm(Bs))) if np.any(Bs)
+                                else 1.0)
+            As, Bs, Ds = A * t[None, :] / t[:, None], (Bs * beta).reshape(n, 1), D / t[:, None]
         L = block_layout(condition, n, D.shape[1], mu)
         N, nf = L.order, L.n_f
         E = _selectors(L, extra_xdot=True)
         mz = E["x"].shape[1]
         self.W = W = cp.Variable((n, n))
-        self.Lg = Lg = cp.Variable((1, n))
+        self.Lg = Lg = cp.Variable((m_act, n))
         Pb = cp.Variable((L.p_size, L.p_size), symmetric=True)
         Qb = cp.Variable((n, n), symmetric=True)
         Rb = cp.Variable((n, n), symmetric=True)
@@ -553,10 +566,14 @@ class _Finsler:
         if not float(self.tt.value) < 0:
             return None
         try:
-            Ks = np.linalg.solve(self.W.value.T, self.Lg.value.ravel())  # K W = L
+            if self.m > 1:  # K W = L, row by row
+                Ks = np.linalg.solve(self.W.value.T, self.Lg.value.T).T
+            else:
+                Ks = np.linalg.solve(self.W.value.T, self.Lg.value.ravel())  # K W = L
         except np.linalg.LinAlgError:
             return None
-        K = self.beta * Ks / self.t  # K = beta Ks T^-1
+        # K = beta Ks T^-1
+        K = (self.beta * Ks if self.m == 1 else self.beta[:, None] * Ks) / self.t
         return K if np.all(np.isfinite(K)) else None
 
 
@@ -600,7 +617,7 @@ def design_condition(condition: str, A, B, D, tau: float, mu: float = 0.8, *,
         if K is None:
             continue
         candidates += 1
-        if not float(np.max(np.linalg.eigvals(A + np.outer(B, K)).real)) < 0:
+        if not float(np.max(np.linalg.eigvals(A + (np.outer(B, K) if B.ndim == 1 else B @ K)).real)) < 0:
             continue
         cert = _Analysis(condition, A, B, D, K, mu, solver)(tau)
         if cert is None:

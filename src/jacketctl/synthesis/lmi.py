@@ -36,17 +36,26 @@ def check_number(name: str, v, *, positive: bool = False, allow_zero: bool = Tru
     return f
 
 
-def check_plant(A, B, D) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The plant (A (n, n), B (n,), D (n, m)) as validated float arrays."""
-    return plant_arrays(A, B, D)
+def check_plant(A, B, D, *, actuators: bool = False) -> tuple[np.ndarray, np.ndarray,
+                                                                  np.ndarray]:
+    """The plant (A (n, n), B (n,), D (n, N)) as validated float arrays; with ``actuators``
+    B may be (n, m) for m actuators (see :func:`~._inputs.plant_arrays`)."""
+    return plant_arrays(A, B, D, actuators=actuators)
 
 
-def check_gain(K, n: int) -> np.ndarray:
-    """The state-feedback gain as ``n`` finite floats (shape (n,)), else ValueError."""
+def check_gain(K, n: int, m: int = 1) -> np.ndarray:
+    """The state-feedback gain as ``n`` finite floats (shape (n,)), or for ``m`` actuators
+    an (m, n) matrix, else ValueError."""
     try:
-        K = np.asarray(K, dtype=float).ravel()
+        K = np.asarray(K, dtype=float)
     except (TypeError, ValueError):
         raise ValueError("K must be a real numeric array") from None
+    if m > 1:
+        if K.shape != (m, n) or not np.all(np.isfinite(K)):
+            raise ValueError(f"K must be an {m} x {n} matrix of finite numbers (one row per "
+                             f"actuator), got shape {K.shape}")
+        return K
+    K = K.ravel()
     if K.shape != (n,) or not np.all(np.isfinite(K)):
         raise ValueError(f"K must be {n} finite numbers, got shape {K.shape}")
     return K
