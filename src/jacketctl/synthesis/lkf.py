@@ -617,7 +617,8 @@ def design_condition(condition: str, A, B, D, tau: float, mu: float = 0.8, *,
         if K is None:
             continue
         candidates += 1
-        if not float(np.max(np.linalg.eigvals(A + (np.outer(B, K) if B.ndim == 1 else B @ K)).real)) < 0:
+        BK = np.outer(B, K) if B.ndim == 1 else B @ K
+        if not float(np.max(np.linalg.eigvals(A + BK).real)) < 0:
             continue
         cert = _Analysis(condition, A, B, D, K, mu, solver)(tau)
         if cert is None:
