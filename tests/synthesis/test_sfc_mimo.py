@@ -42,8 +42,8 @@ def test_mu_bound_grows_with_actuators():
 
 
 def test_other_routines_refuse_several_actuators_in_one_line():
-    from jacketctl.synthesis.tvd import certify_delay_tv
+    from jacketctl.synthesis.margin_opt import design_margin_optimal
 
     with pytest.raises(ValueError, match="handles one actuator only") as e:
-        certify_delay_tv(A, B2, D, np.zeros((2, 6)), 0.03, 0.8)
+        design_margin_optimal(A, B2, D, np.zeros((2, 6)), None)
     assert "\n" not in str(e.value)

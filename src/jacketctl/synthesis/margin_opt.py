@@ -40,6 +40,7 @@ import scipy.linalg as sla
 from scipy.optimize import minimize
 
 from ..analysis.margin import NotStabilisingError, delay_margin
+from ._inputs import plant_arrays
 
 __all__ = [
     "MarginOptimalDesign",
@@ -179,9 +180,7 @@ def design_margin_optimal(
     ValueError
         Invalid arguments, or K_ref does not stabilise A + B K.
     """
-    A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float).ravel()
-    D = np.asarray(D, dtype=float)
+    A, B, D = plant_arrays(A, B, D)  # one actuator (B (n,)): m > 1 refused in one line
     n = A.shape[0]
     K_ref = np.asarray(K_ref, dtype=float).ravel()
     if K_ref.shape != (n,) or not np.all(np.isfinite(K_ref)):

@@ -172,9 +172,10 @@ def tvd_lmi(condition: str, A, B, D, K, P, Q1, Q2, R, S, tau_max: float, d: floa
     order = _order(condition)
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
-    B = np.asarray(B, dtype=float).reshape(n, 1)
+    B = np.asarray(B, dtype=float)
+    B = B.reshape(n, 1) if B.ndim < 2 else B.reshape(n, -1)  # (n, m)
     D = np.asarray(D, dtype=float).reshape(n, -1)
-    K = np.asarray(K, dtype=float).reshape(1, n)
+    K = np.asarray(K, dtype=float).reshape(B.shape[1], n)
     P, Q1, Q2, R, S = (np.asarray(X, dtype=float) for X in (P, Q1, Q2, R, S))
     if S.shape != ((1 + order) * n,) * 2:
         raise ValueError(f"S must be {(1 + order) * n} square for {condition}, got {S.shape}")
@@ -264,7 +265,7 @@ def check_tvd(condition: str, A, B, D, K, P, Q1, Q2, R, S, tau_max: float, d: fl
     if d is not None:
         mats["Q1"] = Q1
     mats = {k: np.asarray(v, dtype=float) for k, v in mats.items()}
-    Kv = np.asarray(K, dtype=float).ravel()
+    Kv = np.asarray(K, dtype=float)
     if not (np.all(np.isfinite(M)) and np.all(np.isfinite(Kv))
             and all(np.all(np.isfinite(X)) for X in mats.values())):
         return CertificateCheck(False, float("nan"), float("nan"), {}, float("nan"),
@@ -282,8 +283,9 @@ def check_tvd(condition: str, A, B, D, K, P, Q1, Q2, R, S, tau_max: float, d: fl
         if not e[0] > pd_rtol * max(abs(e[-1]), np.finfo(float).tiny):
             reasons.append(f"{name} is not positive definite (min eig {e[0]:.3e})")
     A_ = np.asarray(A, dtype=float)
-    alpha = float(np.max(np.linalg.eigvals(A_ + np.outer(np.asarray(B, dtype=float).ravel(),
-                                                         Kv)).real))
+    Bm = np.asarray(B, dtype=float)
+    BK = np.outer(Bm.ravel(), Kv.ravel()) if Bm.ndim < 2 or Bm.shape[1] == 1 else Bm @ Kv
+    alpha = float(np.max(np.linalg.eigvals(A_ + BK).real))
     if not alpha < 0:
         reasons.append(f"A + B K is not Hurwitz (spectral abscissa {alpha:.3e} 1/s)")
     return CertificateCheck(not reasons, lmi_max_eig=lmax, lmi_norm=norm, min_eigs=mins,
@@ -306,7 +308,7 @@ class _TVAnalysis:
         self.condition, self.order = condition, _order(condition)
         self.A, self.B, self.D, self.K, self.mu, self.d, self.solver = A, B, D, K, mu, d, solver
         n = A.shape[0]
-        Ad = np.outer(B, K)
+        Ad = np.outer(B, K) if B.ndim == 1 else B @ K
         self.t = t = pow2_balance(np.abs(A) + np.abs(Ad))
         As, Ads, Ds = A * t[None, :] / t[:, None], Ad * t[None, :] / t[:, None], D / t[:, None]
         nf = D.shape[1] if mu > 0 else 0
@@ -388,8 +390,9 @@ class _TVAnalysis:
 def _common(condition, A, B, D, K, mu, d, solver):
     condition = condition.lower() if isinstance(condition, str) else condition
     _order(condition)
-    A, B, D = check_plant(A, B, D)
-    return (condition, A, B, D, check_gain(K, A.shape[0]), check_number("mu", mu), _rate(d),
+    A, B, D = check_plant(A, B, D, actuators=True)
+    m = 1 if B.ndim == 1 else B.shape[1]
+    return (condition, A, B, D, check_gain(K, A.shape[0], m), check_number("mu", mu), _rate(d),
             check_solver(solver))
 
 
