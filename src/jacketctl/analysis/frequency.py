@@ -106,10 +106,19 @@ def _tau(tau) -> float:
 
 
 def loop_transfer(A, B, K, omega) -> np.ndarray:
-    """L(j w) = K (j w I - A)^{-1} B (complex, shape (m,)) at the frequencies ``omega``
-    (rad/s, (m,)); A (n, n), B (n,), K (n,). The delay-free loop: the delay multiplies it by
-    e^{-j w tau} (critical point +1)."""
+    """L(j w) = K (j w I - A)^{-1} B (complex, shape (M,)) at the frequencies ``omega``
+    (rad/s, (M,)); A (n, n), B (n,), K (n,). The delay-free loop: the delay multiplies it by
+    e^{-j w tau} (critical point +1). For m actuators (B (n, m), K (m, n)) the m x m loop
+    matrices, shape (M, m, m) (a common delay: instability where an eigenvalue of
+    e^{-j w tau} L(j w) reaches +1)."""
     A = np.asarray(A, dtype=float)
+    if np.ndim(B) == 2 and np.shape(B)[1] > 1:
+        Bm, Km = _mimo(A, B, K)
+        w = _as_omega(omega)
+        n = A.shape[0]
+        Mx = (1j * w)[:, None, None] * np.eye(n) - A[None]
+        return Km[None] @ np.linalg.solve(Mx, np.broadcast_to(Bm.astype(complex),
+                                                               (w.size, *Bm.shape)))
     B = np.asarray(B, dtype=float).reshape(-1)
     K = np.asarray(K, dtype=float).reshape(-1)
     w = _as_omega(omega)
@@ -118,6 +127,29 @@ def loop_transfer(A, B, K, omega) -> np.ndarray:
     for i, wi in enumerate(w):
         out[i] = K @ np.linalg.solve(1j * wi * np.eye(n) - A, B.astype(complex))
     return out
+
+
+def _mimo(A, B, K) -> tuple[np.ndarray, np.ndarray]:
+    """B (n, m) and K (m, n) of m > 1 actuators as float arrays, or a one-line ValueError."""
+    n = np.asarray(A).shape[0]
+    B = np.asarray(B, dtype=float)
+    m = B.shape[1]
+    K = np.asarray(K, dtype=float)
+    if B.shape != (n, m) or K.shape != (m, n):
+        raise ValueError(f"B, K: expected ({n}, {m}) and ({m}, {n}) for {m} actuators, got "
+                         f"{B.shape} and {K.shape}")
+    return B, K
+
+
+def _delays(tau, m: int) -> np.ndarray:
+    """The per-channel delays (m,), s: a common delay or one per actuator."""
+    t = np.atleast_1d(np.asarray(tau, dtype=float)).ravel()
+    if t.size == 1:
+        t = np.full(m, t[0])
+    if t.size != m or not (np.all(np.isfinite(t)) and np.all(t >= 0)):
+        raise ValueError(f"tau: expected a delay >= 0 s or {m} of them (one per actuator), "
+                         f"got {tau!r}")
+    return t
 
 
 def default_band(A) -> tuple[float, float]:
@@ -261,6 +293,15 @@ def state_response(A, B, gain, tau: float, omega, inputs: Inputs) -> np.ndarray:
     """
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
+    if np.ndim(B) == 2 and np.shape(B)[1] > 1:  # m actuators, static gain (m, n)
+        Bm, Km = _mimo(A, B, gain)
+        taus = _delays(tau, Bm.shape[1])
+        w = _as_omega(omega)
+        Bw = input_columns(inputs, w, n)
+        E = np.exp(-1j * np.outer(w, taus))  # (M, m): each channel's own delay
+        BK = np.einsum("ki,Mi,il->Mkl", Bm, E, Km)
+        Mx = (1j * w)[:, None, None] * np.eye(n) - A[None] - BK
+        return np.linalg.solve(Mx, Bw)
     B = np.asarray(B, dtype=float).reshape(n)
     tau = _tau(tau)
     w = _as_omega(omega)
@@ -284,10 +325,57 @@ def _force_names(m: int) -> tuple[str, ...]:
     return tuple(f"f{j + 1}" for j in range(m))
 
 
+def _response_mimo(A, B, D, K, tau, omega, C, s, outputs,
+                   input_names: Sequence[str] | None) -> FrequencyResponse:
+    """:func:`_response` for m actuators: ``control`` per actuator (u_i(t - tau_i)),
+    ``stroke`` per TMD (s an (m, n) stroke matrix, or one row)."""
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    Bm, Km = _mimo(A, B, K)
+    m_act = Bm.shape[1]
+    taus = _delays(tau, m_act)
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    S = np.atleast_2d(np.asarray(s, dtype=float))
+    if C.shape[1] != n or S.shape[1] != n:
+        raise ValueError(f"C and s: expected {n} columns, got {C.shape} and {S.shape}")
+    w = _as_omega(omega)
+    groups = _outputs(outputs)
+    Bw = input_columns(D, w, n)
+    if "accel" in groups and (np.any(C @ Bm) or np.any(C @ Bw)):
+        raise ValueError("accel: C must read displacement states only (C B = 0, C D = 0)")
+    X = state_response(A, Bm, Km, taus, w, Bw)  # (M, n, N)
+    E = np.exp(-1j * np.outer(w, taus))  # (M, m)
+    U = E[:, :, None] * np.einsum("ik,Mkj->Mij", Km, X)  # (M, m, N): each actuator's force
+    p = C.shape[0]
+    res: dict = {}
+    if "floors" in groups:
+        res["floors"] = np.einsum("pk,mkj->mpj", C, X)
+    if "accel" in groups:
+        xdot = np.einsum("kl,mlj->mkj", A, X) + np.einsum("ki,Mij->Mkj", Bm, U) + Bw
+        res["accel"] = np.einsum("pk,mkj->mpj", C @ A, xdot)
+    if "control" in groups:
+        res["control"] = U
+    if "stroke" in groups:
+        res["stroke"] = np.einsum("ik,mkj->mij", S, X)
+    names = {"floors": tuple(f"floors[{j}]" for j in range(p)),
+             "accel": tuple(f"accel[{j}]" for j in range(p)),
+             "control": tuple(f"control[{i}]" for i in range(m_act)),
+             "stroke": tuple(f"stroke[{i}]" for i in range(S.shape[0]))}
+    N = Bw.shape[2]
+    inames = _force_names(N) if input_names is None else tuple(input_names)
+    if len(inames) != N:
+        raise ValueError(f"input_names: expected {N} names, got {len(inames)}")
+    return FrequencyResponse(omega=w, tau=float(taus.max()), groups={g: res[g] for g in groups},
+                             output_names={g: names[g] for g in groups},
+                             input_names=inames)
+
+
 def _response(A, B, D, gain, tau: float, omega, C, s, outputs,
               input_names: Sequence[str] | None = None) -> FrequencyResponse:
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
+    if np.ndim(B) == 2 and np.shape(B)[1] > 1:
+        return _response_mimo(A, B, D, gain, tau, omega, C, s, outputs, input_names)
     B = np.asarray(B, dtype=float).reshape(n)
     C = np.atleast_2d(np.asarray(C, dtype=float))
     s = np.asarray(s, dtype=float).reshape(-1)
@@ -336,11 +424,15 @@ def frequency_response(A, B, D, K, tau: float, omega, *, C, s,
     """Closed-loop responses of x' = A x + B K x(t - tau) + D f at ``omega`` (rad/s, (m,)).
 
     A (n, n), B (n,), D (n, N), K (n,) (u = +K x, N per unit state; zeros: the uncontrolled
-    structure), tau (s, >= 0); C (n_out, n) floor displacements, s (n,) stroke;
+    structure), tau (s, >= 0); C (n_out, n) floor displacements, s (n,) stroke; for m
+    actuators B (n, m), K (m, n), tau a common delay or one per actuator (m,), s the (m, n)
+    stroke matrix: ``control`` and ``stroke`` then have one output per actuator / TMD;
     ``outputs`` a subset of :data:`OUTPUT_GROUPS` (default all). Exact in the delay.
     D may also be frequency dependent ((m, n, N) or a callable, :func:`input_columns`: the
     wave elevation's column D G(w)); ``input_names`` default ``f1`` .. ``fN``.
     """
+    if np.ndim(B) == 2 and np.shape(B)[1] > 1:  # m actuators: K (m, n), tau one per channel
+        return _response(A, B, D, K, tau, omega, C, s, outputs, input_names)
     K = np.asarray(K, dtype=float).reshape(-1)
     return _response(A, B, D, K, tau, omega, C, s, outputs, input_names)
 
