@@ -4,7 +4,9 @@ A preset is a :class:`~jacketctl.model.platform.Platform` plus the measuring cho
 study needs (simulation length). ``--config FILE`` overrides the preset's values
 for the flat keys it names (``w1, w2, xi1, xi2, wT, xiT, mT, KT, CT, phi1, phi2``,
 optionally ``floors`` and ``floor_names``; N modes: ``w<i>, xi<i>, phi<i>`` for mode i, or the
-lists ``w = [...]``, ``xi = [...]``, ``phi = [...]`` giving all N).
+lists ``w = [...]``, ``xi = [...]``, ``phi = [...]`` giving all N; several TMDs: a ``[[tmd]]``
+array of tables, ``[[platform.tmd]]`` in a preset file, giving every TMD, or the flat keys
+``mT@j, KT@j, CT@j, wT@j, xiT@j, phi<i>@j`` of TMD j >= 2).
 
 ``--preset`` takes a built-in name or a preset TOML file (:func:`load_preset_file`;
 layout and every field in docs/presets.md), such as the one ``jacketctl calibrate``
@@ -408,6 +410,48 @@ def is_preset_file(name: str) -> bool:
 _MODE_KEY = re.compile(r"(w|xi|phi)[1-9][0-9]*")
 _MODE_KEYS_HELP = "w<i>, xi<i>, phi<i> for mode i"
 _MODE_LISTS = ("w", "xi", "phi")
+#: flat keys of TMD j >= 2 (``mT@2``, ``phi1@2``): group 1 the key, group 2 j
+_TMD_KEY = re.compile(r"(wT|xiT|mT|KT|CT|phi[1-9][0-9]*)@([2-9]|[1-9][0-9]+)")
+_TMD_SCALARS = ("wT", "xiT", "mT", "KT", "CT")
+
+
+class TmdSchema(Section):
+    """One TMD of a ``[[tmd]]`` array (``[[platform.tmd]]`` in a preset file), SI units: its
+    mass, attachment mode-shape values and either the stiffness/damping (``KT``, ``CT``) or
+    the frequency/damping ratio (``wT``, ``xiT``), or both (then kept as given, like the
+    single-TMD keys). A missing pair member is the consistent value: KT = mT wT^2,
+    CT = 2 xiT wT mT, wT = sqrt(KT / mT), xiT = CT / (2 wT mT)."""
+
+    mT: Positive = Field(description="TMD mass, kg (> 0)")
+    phi: list[Number] = Field(
+        description="mode-shape values at this TMD's attachment, one per mode, eq. (1), -")
+    wT: Positive | None = Field(None, description="TMD natural frequency, rad/s (> 0); "
+                                "default sqrt(KT / mT)")
+    xiT: NonNegative | None = Field(None, description="TMD damping ratio, - (>= 0); default "
+                                    "CT / (2 wT mT)")
+    KT: Positive | None = Field(None, description="TMD stiffness as it enters the structure "
+                                "rows of eq. (1), N/m (> 0); default mT wT^2")
+    CT: NonNegative | None = Field(None, description="TMD damping as it enters the structure "
+                                   "rows of eq. (1), N s/m (>= 0); default 2 xiT wT mT")
+
+    @model_validator(mode="after")
+    def _complete(self) -> TmdSchema:
+        if self.wT is None and self.KT is None:
+            raise key_error("wT", "missing (give wT, KT or both)")
+        if self.xiT is None and self.CT is None:
+            raise key_error("xiT", "missing (give xiT, CT or both)")
+        if not self.phi:
+            raise key_error("phi", "expected at least one value (one per mode)")
+        return self
+
+    def values(self) -> dict[str, Any]:
+        """``wT, xiT, mT, KT, CT, phi`` with the missing ones made consistent."""
+        mT = self.mT
+        wT = math.sqrt(self.KT / mT) if self.wT is None else self.wT
+        KT = mT * wT**2 if self.KT is None else self.KT
+        xiT = self.CT / (2.0 * wT * mT) if self.xiT is None else self.xiT
+        CT = 2.0 * xiT * wT * mT if self.CT is None else self.CT
+        return {"wT": wT, "xiT": xiT, "mT": mT, "KT": KT, "CT": CT, "phi": list(self.phi)}
 
 
 class OverrideError(ConfigError, ParameterError):
@@ -432,6 +476,10 @@ class OverrideSchema(BaseModel):
                                 "description": "damping ratio of mode i, -"},
             "^phi[1-9][0-9]*$": {"type": "number",
                                  "description": "mode-i shape value at the TMD, eq. (1), -"},
+            "^(wT|xiT|mT|KT|CT|phi[1-9][0-9]*)@([2-9]|[1-9][0-9]+)$": {
+                "type": "number",
+                "description": "the key (wT, xiT, mT, KT, CT, phi<i>) of TMD j >= 2, as "
+                "Platform.to_flat spells it; SI units and bounds as TMD 1's"},
         }})
     #: the per-mode keys ``w<i>``, ``xi<i>``, ``phi<i>`` (finite numbers)
     __pydantic_extra__: dict[str, Number] = Field(init=False)
@@ -457,6 +505,11 @@ class OverrideSchema(BaseModel):
         "(m) is sum_i floors[j][i] z_i; default: one output, the structure at the TMD (phi)")
     floor_names: list[str] | None = Field(
         None, description="output names, one per row of floors")
+    tmd: list[TmdSchema] | None = Field(
+        None, description="several TMDs: one table per TMD ([[tmd]], in a preset file "
+        "[[platform.tmd]]), in state order, giving every TMD of the platform (m = its "
+        "length, replacing the base's TMDs); not with the single-TMD keys wT, xiT, mT, KT, "
+        "CT, phi")
     added_mass: Literal["none", "legs"] | None = Field(
         None, description="--config only (a preset file sets it in [wave]): \"none\" (the "
         "given frequencies are the model's) or \"legs\" (they are dry; the submerged legs' "
@@ -469,11 +522,14 @@ class OverrideSchema(BaseModel):
             for k, v in data.items():
                 if isinstance(v, dict):
                     raise key_error(k, "tables are not allowed, use flat top-level keys")
-                if k not in cls.model_fields and not _MODE_KEY.fullmatch(str(k)):
+                if (k not in cls.model_fields and not _MODE_KEY.fullmatch(str(k))
+                        and not _TMD_KEY.fullmatch(str(k))):
                     known = ", ".join(f for f in cls.model_fields
-                                      if f not in _MODE_LISTS and f != "added_mass")
+                                      if f not in _MODE_LISTS and f not in ("added_mass",
+                                                                            "tmd"))
                     raise key_error(k, f"unknown key (known: {known}, {_MODE_KEYS_HELP}); "
-                                    "all N modes at once: lists w, xi, phi")
+                                    "all N modes at once: lists w, xi, phi; several TMDs: "
+                                    "[[tmd]] tables or wT@j, ..., phi<i>@j")
         return data
 
     @model_validator(mode="after")
@@ -483,6 +539,30 @@ class OverrideSchema(BaseModel):
                 raise key_error(k, f"must be > 0, got {v:g}")
             if k.startswith("xi") and v < 0.0:
                 raise key_error(k, f"must be >= 0, got {v:g}")
+            if k.startswith(("mT@", "KT@")) and v <= 0.0:
+                raise key_error(k, f"must be > 0, got {v:g}")
+            if k.startswith("CT@") and v < 0.0:
+                raise key_error(k, f"must be >= 0, got {v:g}")
+        return self
+
+    @model_validator(mode="after")
+    def _tmds(self) -> OverrideSchema:
+        if self.tmd is None:
+            return self
+        if not self.tmd:
+            raise key_error("tmd", "expected at least one TMD table")
+        single = [k for k in (*_TMD_SCALARS, "phi") if getattr(self, k) is not None]
+        single += [k for k in (self.__pydantic_extra__ or {})
+                   if k.startswith("phi") or _TMD_KEY.fullmatch(k)]
+        if single:
+            raise key_error(single[0], "given twice: with a [[tmd]] array every TMD is "
+                            "given there (drop the single-TMD keys)")
+        n = len(self.w) if self.w is not None else len(self.tmd[0].phi)
+        for k, t in enumerate(self.tmd):
+            if len(t.phi) != n:
+                raise key_error(f"tmd[{k}].phi", f"expected {n} values (one per mode"
+                                f"{', as w' if self.w is not None else ', as tmd[0]'}), "
+                                f"got {len(t.phi)}")
         return self
 
     @model_validator(mode="after")
@@ -507,14 +587,35 @@ class OverrideSchema(BaseModel):
         """N when the list form ``w = [...]`` gives every mode (None: key by key)."""
         return None if self.w is None else len(self.w)
 
+    @property
+    def n_tmds(self) -> int | None:
+        """m when the ``[[tmd]]`` array gives every TMD (None: the base's TMDs)."""
+        return None if self.tmd is None else len(self.tmd)
+
+    def tmd_flat(self) -> dict[str, Any]:
+        """The ``[[tmd]]`` array in :meth:`Platform.from_flat`'s spelling (TMD 1 ``wT, ...,
+        phi<i>``, TMD j >= 2 ``wT@j, ..., phi<i>@j``); empty without it."""
+        out: dict[str, Any] = {}
+        for t, tmd in enumerate(self.tmd or ()):
+            s = "" if t == 0 else f"@{t + 1}"
+            vals = tmd.values()
+            for k in _TMD_SCALARS:
+                out[k + s] = vals[k]
+            for i, v in enumerate(vals["phi"]):
+                out[f"phi{i + 1}{s}"] = v
+        return out
+
     def flat(self) -> dict[str, Any]:
         """The keys given, in :meth:`Platform.from_flat`'s spelling (the list form
-        ``w = [...]`` spelled out as ``w1, w2, ...``)."""
+        ``w = [...]`` spelled out as ``w1, w2, ...``, the ``[[tmd]]`` array as
+        :meth:`tmd_flat`)."""
         out = self.model_dump(exclude_none=True)
         out.pop("added_mass", None)  # a model option, not a platform value
+        out.pop("tmd", None)
         for name in ("w", "xi", "phi"):
             for i, v in enumerate(out.pop(name, ())):
                 out[f"{name}{i + 1}"] = v
+        out.update(self.tmd_flat())
         return out
 
 
@@ -643,7 +744,7 @@ def preset_from_dict(data: dict[str, Any], src: str = "<dict>",
     doc = validate(PresetFileSchema, data, src, ConfigError)
     base = None if doc.base == "none" else PRESETS[doc.base]
     flat = {} if base is None else base.platform.to_flat()
-    flat = without_modes_beyond(flat, doc.platform.n_modes)
+    flat = without_modes_beyond(flat, doc.platform.n_modes, doc.platform.n_tmds)
     flat.update(doc.platform.flat())
     try:
         platform = Platform.from_flat(flat)
@@ -731,18 +832,25 @@ def _check_description(desc: dict[str, Any], src: str) -> None:
                           f"description ({type(e).__name__}: {e})") from None
 
 
-def without_modes_beyond(flat: dict[str, Any], n_modes: int | None) -> dict[str, Any]:
+def without_modes_beyond(flat: dict[str, Any], n_modes: int | None,
+                         n_tmds: int | None = None) -> dict[str, Any]:
     """``flat`` without the per-mode keys of modes above ``n_modes`` (and without an output
     map of another size): the list form ``w = [...]`` of an override gives every mode, so
-    the base's other modes go. None: ``flat`` unchanged."""
-    if n_modes is None:
+    the base's other modes go. Likewise ``n_tmds`` (a ``[[tmd]]`` array gives every TMD):
+    without the keys ``...@j`` of TMDs j above it. None: that part unchanged."""
+    if n_modes is None and n_tmds is None:
         return flat
     out = {}
     for k, v in flat.items():
-        m = _MODE_KEY.fullmatch(k)
-        if m and int(k[len(m.group(1)):]) > n_modes:
+        head, _, j = k.partition("@")
+        if n_tmds is not None and j and _TMD_KEY.fullmatch(k) and int(j) > n_tmds:
+            continue
+        m = _MODE_KEY.fullmatch(head)
+        if n_modes is not None and m and int(head[len(m.group(1)):]) > n_modes:
             continue
         out[k] = v
+    if n_modes is None:
+        return out
     if "floors" in out and any(len(r) != n_modes for r in out["floors"]):
         out.pop("floors")
         out.pop("floor_names", None)
@@ -868,9 +976,10 @@ def _with_config(base: Platform, config: str | Path, preset: str) -> tuple[Platf
     doc = validate(OverrideSchema, read_toml(Path(config), ConfigError, "config file"),
                    str(config), OverrideError)
     overrides = doc.flat()
-    flat = without_modes_beyond(base.to_flat(), doc.n_modes)
+    flat = without_modes_beyond(base.to_flat(), doc.n_modes, doc.n_tmds)
     n = base.n_modes if doc.n_modes is None else doc.n_modes
     known = set(flat) | {f"{p}{i + 1}" for p in ("w", "xi", "phi") for i in range(n)}
+    known |= set(doc.tmd_flat())
     for k in overrides:
         if k not in known and k not in ("floors", "floor_names"):
             if k.startswith(("w", "xi", "phi")) and k[-1:].isdigit():
