@@ -220,9 +220,13 @@ def mean_drag_force(nodes: MorisonNodes, mean_drag) -> np.ndarray:
     return nodes.phi @ (nodes.weight * nodes.kappa * md)
 
 
-def velocity_selector(n_modes: int) -> np.ndarray:
-    """S_v (N, 2 N + 2): picks the modal velocities z_i' from the state [z1, z1', ..., zT, zT']."""
-    n = 2 * n_modes + 2
+def velocity_selector(n_modes: int, n_tmds: int = 1) -> np.ndarray:
+    """S_v (N, 2 N + 2 m): picks the modal velocities z_i' from the state
+    [z1, z1', ..., zN, zN', zT1, zT1', ..., zTm, zTm'] of a platform with m = ``n_tmds``
+    TMDs (default 1)."""
+    if isinstance(n_tmds, bool) or not isinstance(n_tmds, (int, np.integer)) or n_tmds < 1:
+        raise ValueError(f"n_tmds: expected an integer >= 1, got {n_tmds!r}")
+    n = 2 * n_modes + 2 * int(n_tmds)
     S = np.zeros((n_modes, n))
     # one entry per row (row i picks z_i'): an index array and a slice together would set
     # the whole block (every row picking every velocity)

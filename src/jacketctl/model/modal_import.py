@@ -15,7 +15,9 @@ The generic CSV format, one row per mode, one column per quantity or node::
   column they are taken as mass-normalised already, units 1/sqrt(kg));
 - node columns: ``tmd`` or ``tmd@Z`` (the TMD attachment, required; Z its height above the
   seabed, m), ``floor:NAME`` (an output floor), ``leg@Z`` (a submerged leg node at height
-  Z m above the seabed, for the wave force's mode shapes).
+  Z m above the seabed, for the wave force's mode shapes). Several TMDs: ``tmd2`` or
+  ``tmd2@Z``, ``tmd3``, ... (TMD j's attachment; TMD 1 is ``tmd`` or ``tmd1``, numbered
+  1..m without gaps).
 
 Lines starting with ``#`` and blank lines are skipped. Errors are one-line
 :class:`ModalImportError` (a ``ValueError``) naming the file, the line and the column.
@@ -41,12 +43,14 @@ from __future__ import annotations
 
 import csv
 import math
+import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..io.tomlfile import parse_toml
-from .platform import Platform
+from .platform import ParameterError, Platform, Tmd
 
 __all__ = ["ModalImportError", "ModalData", "read_modes_csv", "parse_modes_csv",
            "read_modes", "parse_modes_toml",
@@ -68,11 +72,15 @@ class ModalData:
     Attributes
     ----------
     w, xi : (N,) natural frequencies (rad/s) and damping ratios (-)
-    phi : (N,) mass-normalised shape values at the TMD attachment (1/sqrt(kg)), eq. (1)
+    phi : (N,) mass-normalised shape values at (the first) TMD's attachment (1/sqrt(kg)),
+        eq. (1)
     floors : {name: (N,)} mass-normalised shape values at the floors
     legs : ((Z, (N,)), ...) submerged leg nodes: height above the seabed (m), shape values
-    tmd_elevation : TMD height above the seabed, m (None when the file does not say)
+    tmd_elevation : TMD 1's height above the seabed, m (None when the file does not say)
     modal_mass : (N,) generalised masses of the shapes as given (kg; 1.0 when none given)
+    tmd_phis : (m, N) shape values at every TMD's attachment (row 0 is ``phi``; empty:
+        ``(phi,)``, one TMD)
+    tmd_elevations : (m,) every TMD's height above the seabed, m, or None where not given
     """
 
     w: tuple[float, ...]
@@ -82,21 +90,59 @@ class ModalData:
     legs: tuple[tuple[float, tuple[float, ...]], ...]
     tmd_elevation: float | None
     modal_mass: tuple[float, ...]
+    tmd_phis: tuple[tuple[float, ...], ...] = ()
+    tmd_elevations: tuple[float | None, ...] = ()
 
     @property
     def n_modes(self) -> int:
         return len(self.w)
 
-    def platform(self, *, mT: float, wT: float, xiT: float, KT: float | None = None,
-                 CT: float | None = None) -> Platform:
+    @property
+    def n_tmds(self) -> int:
+        """m, the number of TMD attachments in the file."""
+        return max(1, len(self.tmd_phis))
+
+    def platform(self, *, mT: float | Sequence[float], wT: float | Sequence[float],
+                 xiT: float | Sequence[float], KT: float | Sequence[float | None] | None = None,
+                 CT: float | Sequence[float | None] | None = None) -> Platform:
         """The :class:`Platform` of these modes with a TMD of mass mT (kg), frequency wT
-        (rad/s), damping ratio xiT; KT (N/m), CT (N s/m) default to the consistent
-        mT wT^2 and 2 xiT wT mT."""
-        KT = mT * wT**2 if KT is None else KT
-        CT = 2.0 * xiT * wT * mT if CT is None else CT
+        (rad/s), damping ratio xiT at each attachment; KT (N/m), CT (N s/m) default to the
+        consistent mT wT^2 and 2 xiT wT mT. With m TMDs each value is a number (the same
+        for every TMD) or a sequence of m numbers (one per TMD, in the file's order; None
+        entries of KT, CT: the consistent value)."""
+        m = self.n_tmds
+        if m == 1 and not any(isinstance(v, Sequence) for v in (mT, wT, xiT, KT, CT)):
+            KT = mT * wT**2 if KT is None else KT
+            CT = 2.0 * xiT * wT * mT if CT is None else CT
+            names = tuple(self.floors)
+            return Platform(w=self.w, xi=self.xi, phi=self.phi, wT=wT, xiT=xiT, mT=mT, KT=KT,
+                            CT=CT, floors=tuple(self.floors[n] for n in names),
+                            floor_names=names)
+        per = {k: _per_tmd(k, v, m) for k, v in
+               (("mT", mT), ("wT", wT), ("xiT", xiT), ("KT", KT), ("CT", CT))}
+        tmds = []
+        for j in range(m):
+            mj, wj, xj = per["mT"][j], per["wT"][j], per["xiT"][j]
+            if any(v is None for v in (mj, wj, xj)):
+                raise ParameterError(f"mT, wT, xiT: needed for every TMD (TMD {j + 1})")
+            kj = mj * wj**2 if per["KT"][j] is None else per["KT"][j]
+            cj = 2.0 * xj * wj * mj if per["CT"][j] is None else per["CT"][j]
+            tmds.append(Tmd(phi=self.tmd_phis[j] if self.tmd_phis else self.phi, wT=wj,
+                            xiT=xj, mT=mj, KT=kj, CT=cj))
         names = tuple(self.floors)
-        return Platform(w=self.w, xi=self.xi, phi=self.phi, wT=wT, xiT=xiT, mT=mT, KT=KT,
-                        CT=CT, floors=tuple(self.floors[n] for n in names), floor_names=names)
+        return Platform.from_tmds(self.w, self.xi, tmds,
+                                  floors=tuple(self.floors[n] for n in names),
+                                  floor_names=names)
+
+
+def _per_tmd(name: str, value: Any, m: int) -> list[Any]:
+    """``value`` for each of m TMDs: a number (or None) for all, or a sequence of m."""
+    if isinstance(value, Sequence) and not isinstance(value, str):
+        if len(value) != m:
+            raise ParameterError(f"{name}: expected one value per TMD ({m}), got "
+                                 f"{len(value)}")
+        return list(value)
+    return [value] * m
 
 
 def _num(text: str, where: str) -> float:
@@ -117,15 +163,20 @@ def _height(col: str, src: str) -> float:
     return z
 
 
+_TMD_COLUMN = re.compile(r"tmd([1-9][0-9]*)?(@.*)?")
+
+
 def _check_header(header: list[str], src: str):
-    """The columns (node names) of a modal file: (frequency column, TMD column, floor
-    columns, leg columns by height, TMD height or None); one-line errors."""
+    """The columns (node names) of a modal file: (frequency column, TMD columns (one per
+    TMD, in order), floor columns, leg columns by height, TMD heights (None where not
+    given)); one-line errors."""
     if len(set(header)) != len(header):
         dup = next(h for h in header if header.count(h) > 1)
         raise ModalImportError(f"{src}: column {dup!r} given twice")
     known = {"mode", "omega_rad_s", "frequency_hz", "damping", "modal_mass_kg"}
     for h in header:
-        if h not in known and not (h == "tmd" or h.startswith(("tmd@", "floor:", "leg@"))):
+        if h not in known and not (_TMD_COLUMN.fullmatch(h) or h.startswith(("floor:",
+                                                                               "leg@"))):
             raise ModalImportError(
                 f"{src}: column {h!r}: unknown (known: {', '.join(sorted(known))}, tmd[@Z], "
                 "floor:NAME, leg@Z)")
@@ -136,20 +187,35 @@ def _check_header(header: list[str], src: str):
     if len(freq) != 1:
         raise ModalImportError(f"{src}: give exactly one of the columns omega_rad_s, "
                                f"frequency_hz (got {len(freq)})")
-    tmd = [h for h in header if h == "tmd" or h.startswith("tmd@")]
-    if len(tmd) != 1:
+    by_tmd: dict[int, list[str]] = {}
+    for h in header:
+        mt = _TMD_COLUMN.fullmatch(h)
+        if mt:
+            by_tmd.setdefault(int(mt.group(1) or 1), []).append(h)
+    if 1 not in by_tmd:
         raise ModalImportError(f"{src}: missing node: the TMD attachment (a column tmd or "
-                               "tmd@Z)" if not tmd else f"{src}: more than one tmd column")
+                               "tmd@Z)")
+    for j, cols in sorted(by_tmd.items()):
+        if len(cols) != 1:
+            raise ModalImportError(f"{src}: more than one tmd column" if j == 1 else
+                                   f"{src}: more than one column for TMD {j} "
+                                   f"({', '.join(cols)})")
+    for j in range(1, max(by_tmd) + 1):
+        if j not in by_tmd:
+            raise ModalImportError(f"{src}: missing node: TMD {j}'s attachment (column "
+                                   f"tmd{j} or tmd{j}@Z; TMDs are numbered 1..m without "
+                                   "gaps)")
+    tmd = [by_tmd[j][0] for j in sorted(by_tmd)]
     floors = [h for h in header if h.startswith("floor:")]
     for h in floors:
         if not h[len("floor:"):]:
             raise ModalImportError(f"{src}: column {h!r}: floor name missing (floor:NAME)")
     legs = sorted((h for h in header if h.startswith("leg@")), key=lambda h: _height(h, src))
-    tmd_z = _height(tmd[0], src) if "@" in tmd[0] else None
-    if legs and tmd_z is None:
+    tmd_z = [_height(h, src) if "@" in h else None for h in tmd]
+    if legs and tmd_z[0] is None:
         raise ModalImportError(f"{src}: leg nodes need the TMD's height: name its column "
-                               "tmd@Z (Z in m above the seabed)")
-    return freq[0], tmd[0], floors, legs, tmd_z
+                               f"{tmd[0]}@Z (Z in m above the seabed)")
+    return freq[0], tmd, floors, legs, tmd_z
 
 
 def _modal_data(header: list[str], values: list[dict[str, float]], where: list[str],
@@ -192,10 +258,11 @@ def _modal_data(header: list[str], values: list[dict[str, float]], where: list[s
         return tuple(v[col] * s for v, s in zip(values, scale, strict=True))
 
     return ModalData(
-        w=tuple(w), xi=tuple(v["damping"] for v in values), phi=shape(tmd),
+        w=tuple(w), xi=tuple(v["damping"] for v in values), phi=shape(tmd[0]),
         floors={h[len("floor:"):]: shape(h) for h in floors},
         legs=tuple((_height(h, src), shape(h)) for h in legs),
-        tmd_elevation=tmd_z, modal_mass=tuple(mass))
+        tmd_elevation=tmd_z[0], modal_mass=tuple(mass),
+        tmd_phis=tuple(shape(h) for h in tmd), tmd_elevations=tuple(tmd_z))
 
 
 def parse_modes_csv(text: str, src: str = "<csv>") -> ModalData:
@@ -310,11 +377,15 @@ def preset_document(modes: ModalData, platform: Platform, *, name: str, duration
                     description: str = "") -> dict[str, Any]:
     """The preset file layout (``jacketctl.preset/1``, docs/presets.md) of an imported
     platform: ``base = "none"``, the N-mode list form of ``[platform]``, and ``[wave] source``
-    when a jacket description was written (``source``, relative to the preset file)."""
-    plat: dict[str, Any] = {"w": list(platform.w), "xi": list(platform.xi),
-                            "phi": list(platform.phi), "wT": platform.wT,
-                            "xiT": platform.xiT, "mT": platform.mT, "KT": platform.KT,
-                            "CT": platform.CT}
+    when a jacket description was written (``source``, relative to the preset file). Several
+    TMDs are a ``tmd`` array (``[[platform.tmd]]``), one TMD the single-TMD keys."""
+    plat: dict[str, Any] = {"w": list(platform.w), "xi": list(platform.xi)}
+    if platform.n_tmds == 1:
+        plat.update({"phi": list(platform.phi), "wT": platform.wT, "xiT": platform.xiT,
+                     "mT": platform.mT, "KT": platform.KT, "CT": platform.CT})
+    else:
+        plat["tmd"] = [{"mT": t.mT, "wT": t.wT, "xiT": t.xiT, "KT": t.KT, "CT": t.CT,
+                        "phi": list(t.phi)} for t in platform.tmds]
     if modes.floors:
         plat["floors"] = [list(r) for r in platform.floors]
         plat["floor_names"] = list(platform.floor_names)
@@ -338,6 +409,14 @@ def jacket_document(modes: ModalData, template: dict[str, Any]) -> dict[str, Any
     if modes.tmd_elevation in pts and pts[modes.tmd_elevation] != modes.phi:
         raise ModalImportError(f"leg@{modes.tmd_elevation:g} and tmd@{modes.tmd_elevation:g} "
                                "disagree")
+    # TMDs 2..m: the description's reference is TMD 1; another TMD at a leg node's height
+    # must agree with it (a node has one shape value per mode)
+    for j, (z, ph) in enumerate(zip(modes.tmd_elevations[1:], modes.tmd_phis[1:],
+                                    strict=True), start=2):
+        if z is not None and z == modes.tmd_elevation and ph != modes.phi:
+            raise ModalImportError(f"tmd@{z:g} and tmd{j}@{z:g} disagree")
+        if z is not None and z in pts and pts[z] != ph:
+            raise ModalImportError(f"leg@{z:g} and tmd{j}@{z:g} disagree")
     pts[modes.tmd_elevation] = modes.phi
     if 0.0 not in pts:
         pts[0.0] = (0.0,) * modes.n_modes  # clamped at the seabed
