@@ -232,6 +232,23 @@ def test_asymmetry_is_the_consistency_mismatch(p):
     np.testing.assert_allclose(dK[:N, :N], 0.0, atol=1e-12 * np.abs(MK).max())
 
 
+@settings(max_examples=40, deadline=None)
+@given(platforms())
+def test_strokes_are_the_relative_coordinates(p):
+    """d/dt (S x) = S A x = V x: the stroke rates are the relative velocities, and neither
+    force reaches a displacement row (S B = 0, S D = 0)."""
+    A, B, D = p.matrices()
+    S, V = p.stroke_matrix(), p.stroke_velocity_matrix()
+    assert S.shape == V.shape == (p.n_tmds, p.n_states)
+    np.testing.assert_array_equal(S @ A, V)
+    assert not (S @ B.reshape(p.n_states, -1)).any() and not (S @ D).any()
+    # stroke j is zTj minus the structure at TMD j: x with only zTj = 1, or only z_i = 1
+    for j, t in enumerate(p.tmds):
+        np.testing.assert_array_equal(S[:, 2 * p.n_modes + 2 * j], np.eye(p.n_tmds)[j])
+        np.testing.assert_array_equal(S[j, 0:2 * p.n_modes:2], -np.asarray(t.phi))
+    assert B.shape == ((p.n_states,) if p.n_tmds == 1 else (p.n_states, p.n_tmds))
+
+
 # ------------------------------------------------------------------ round trips
 @settings(max_examples=60, deadline=None)
 @given(platforms())
@@ -317,7 +334,7 @@ def test_modal_import_two_tmds_round_trip(tmp_path):
     assert md.n_tmds == 2 and md.tmd_elevations == (90.0, 45.0)
     np.testing.assert_allclose(md.tmd_phis, [[-1.0, 1.0], [-0.4, 0.4]])
     assert md.phi == md.tmd_phis[0]
-    p = md.platform(mT=[300.0, 100.0], wT=[1.8, 9.5], xiT=0.1)
+    p = md.platform(mT=np.array([300.0, 100.0]), wT=[1.8, 9.5], xiT=0.1)
     assert p.n_tmds == 2 and p.tmds[1].mT == 100.0 and p.tmds[1].xiT == 0.1
     assert p.tmds[1].phi == md.tmd_phis[1] and p.floor_names == ("deck",)
     doc = preset_document(md, p, name="imp", duration_s=20.0, mu=0.8)

@@ -111,7 +111,7 @@ class ModalData:
         for every TMD) or a sequence of m numbers (one per TMD, in the file's order; None
         entries of KT, CT: the consistent value)."""
         m = self.n_tmds
-        if m == 1 and not any(isinstance(v, Sequence) for v in (mT, wT, xiT, KT, CT)):
+        if m == 1 and not any(_is_list(v) for v in (mT, wT, xiT, KT, CT)):
             KT = mT * wT**2 if KT is None else KT
             CT = 2.0 * xiT * wT * mT if CT is None else CT
             names = tuple(self.floors)
@@ -135,9 +135,13 @@ class ModalData:
                                   floor_names=names)
 
 
+def _is_list(value: Any) -> bool:
+    return hasattr(value, "__len__") and not isinstance(value, (str, bytes))
+
+
 def _per_tmd(name: str, value: Any, m: int) -> list[Any]:
     """``value`` for each of m TMDs: a number (or None) for all, or a sequence of m."""
-    if isinstance(value, Sequence) and not isinstance(value, str):
+    if _is_list(value):
         if len(value) != m:
             raise ParameterError(f"{name}: expected one value per TMD ({m}), got "
                                  f"{len(value)}")
