@@ -107,7 +107,7 @@ __all__ = ["DEFAULT_DT", "MAX_STEPS", "DelayProfile", "SimulationResult", "auto_
            "check_steps", "simulate", "simulate_batch",
            # the entry points and validators the controllers' runners share
            "check_system", "check_tau", "check_common", "run_kernel", "compiled_kernel",
-           "force_constants",
+           "force_constants", "delay_breakpoints",
            "force_eval", "surface_force_eval"]
 
 #: Default step bound, s. Measured on the paper model (paper-sfc gain, 200 s, x0 != 0,
@@ -289,35 +289,36 @@ def surface_force_eval(p, x, t, out):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _ctl_out(K, cs, ctl, xv, dv):
-    """Controller output u = K xv + a sat(cs xv / phi) (N) and its rate along dv (= xv', N/s);
-    K, cs, xv, dv (n,).
+def _ctl_out(K, cs, ctl, xv, dv, c):
+    """Channel ``c``'s controller output u_c = K[c] xv + a_c sat(cs[c] xv / phi_c) (N) and its
+    rate along dv (= xv', N/s); K, cs (m, n), xv, dv (n,).
 
-    ``ctl`` = [a, phi, ...] (see :func:`compiled_kernel`); a = 0 is plain state feedback and
-    gives exactly the sums K xv, K dv (same order: bit-identical to the linear path).
+    ``ctl`` (m, 6) = [a, phi, ...] per channel (see :func:`compiled_kernel`); a = 0 is plain
+    state feedback and gives exactly the sums K[c] xv, K[c] dv (same order: bit-identical
+    to the linear path).
     """
     u = 0.0
     du = 0.0
-    for i in range(K.size):
-        u += K[i] * xv[i]
-        du += K[i] * dv[i]
+    for i in range(K.shape[1]):
+        u += K[c, i] * xv[i]
+        du += K[c, i] * dv[i]
     if ctl is None:  # plain state feedback: pruned at compile time
         return u, du
-    a = ctl[0]
+    a = ctl[c, 0]
     if a != 0.0:  # switching term with boundary layer (ISMC, NLC: jacketctl.controllers)
         sg = 0.0
         sd = 0.0
-        for i in range(K.size):
-            sg += cs[i] * xv[i]
-            sd += cs[i] * dv[i]
-        q = sg / ctl[1]
+        for i in range(K.shape[1]):
+            sg += cs[c, i] * xv[i]
+            sd += cs[c, i] * dv[i]
+        q = sg / ctl[c, 1]
         if q >= 1.0:
             u += a
         elif q <= -1.0:
             u -= a
         else:
             u += a * q
-            du += a * sd / ctl[1]
+            du += a * sd / ctl[c, 1]
     return u, du
 
 
@@ -338,15 +339,15 @@ def _tau_eval(tkind, tp, t):
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _predictor_out(K, W, kx, xv, k):
     """Predictor output u_k of (P) at mesh index ``k`` (module docstring, "Predictor law"):
-    Kp x_k (``K`` = Kp, ``xv`` = x_k) plus the quadrature over the history ``kx``, with the
-    implicit own term W[L, 0] u_k solved for exactly; N."""
+    Kp x_k (``K`` (1, n) = Kp, ``xv`` = x_k) plus the quadrature over the history ``kx``
+    (column 0), with the implicit own term W[L, 0] u_k solved for exactly; N."""
     N = W.shape[0] - 1
     L = k if k < N else N
     acc = 0.0
-    for i in range(K.size):
-        acc += K[i] * xv[i]
+    for i in range(K.shape[1]):
+        acc += K[0, i] * xv[i]
     for i in range(1, L + 1):
-        acc += W[L, i] * kx[k - i]
+        acc += W[L, i] * kx[k - i, 0]
     return acc / (1.0 - W[L, 0])
 
 
@@ -355,17 +356,19 @@ def compiled_kernel(
     A, B, D, K, cs, ctl, W, tau, tkind, tpar, tm, idx_tau, ksplit, t_on, x0, fkind, fpar,
     spar, fstatic, limit, tol, maxit, x, dxl, dxr, um, kx, fm,
 ):  # fmt: skip
-    """RK4 over the mesh ``tm`` (m,) for x' = A x + B u(t - tau) + D f, eq. (3); fills x (m, n),
-    dxl, dxr (m - 1, n), um (m,), kx (m,) and fm (m, N) (see :func:`run_kernel`).
+    """RK4 over the mesh ``tm`` (M,) for x' = A x + sum_c B[:, c] u_c(t - tau_c) + D f, eq. (3),
+    with m input channels: B (n, m), K (m, n), tau (m,) (s); fills x (M, n), dxl, dxr
+    (M - 1, n), um (M, m), kx (M, m) and fm (M, N) (see :func:`run_kernel`).
 
     Returns (n_valid, status, index of the offending mesh point); status 0 ok, 1 diverged,
     2 in-step fixed point not converged.
 
-    ``idx_tau`` is the mesh index of the onset t = tau: steps j < idx_tau see u = 0 along
-    their whole delayed window, steps j >= idx_tau see the delayed controller output
-    (decided by index, not by comparing floats). Pass idx_tau = m for no delayed input
-    (the tau = 0 loop is integrated as A + B K by the caller). ``kx`` receives the
-    controller output at the mesh points.
+    ``idx_tau`` (m,) holds each channel's mesh index of its onset t = tau_c: steps
+    j < idx_tau[c] see u_c = 0 along their whole delayed window, steps j >= idx_tau[c] see
+    the delayed controller output of channel c (decided by index, not by comparing floats).
+    idx_tau[c] = M for no delayed input on channel c (a tau = 0 linear channel is folded
+    into A by the caller). ``kx`` receives the controller outputs at the mesh points. With
+    m = 1 the loops below run the single-channel arithmetic in the same order.
 
     Written as one function with the right-hand side, the interpolants and the stage
     loop inline: each separate jitted helper and each array expression adds
@@ -377,44 +380,64 @@ def compiled_kernel(
     (:func:`force_eval` with ``fkind``, ``fpar``): the surface code is compiled only by
     the runs that use it.
 
-    ``ctl`` (controller and actuator, ``jacketctl.controllers``): the delayed scalar is the
-    controller output u_c = K x + a sat(cs x / phi) (:func:`_ctl_out`; x may be the plant
-    state augmented by the controller's), ``ctl`` = [a, phi, umax, rate, kr, inst]: umax > 0
-    saturates the applied force at +-umax (N); rate > 0 makes the last state the actuator
-    force u_a with u_a' = clip(kr (u_d - u_a), +-rate) (a rate-limited actuator tracking the
-    delayed command u_d, N/s, 1/s) and the plant sees u_a; inst = 1 applies u_c(t) undelayed
-    (tau = 0 with a nonlinear law or limits). None: plain state feedback u_c = K x.
+    ``ctl`` (m, 6) (controller and actuator per channel, ``jacketctl.controllers``): the
+    delayed scalar of channel c is the controller output u_c = K[c] x + a sat(cs[c] x / phi)
+    (:func:`_ctl_out`; x may be the plant state augmented by the controller's), row c =
+    [a, phi, umax, rate, kr, inst]: umax > 0 saturates the applied force at +-umax (N);
+    rate > 0 makes a state the actuator force u_a with u_a' = clip(kr (u_d - u_a), +-rate)
+    (a rate-limited actuator tracking the delayed command u_d, N/s, 1/s) and the plant sees
+    u_a: the rate-limited channels' actuator states are the last states, in channel order
+    (m = 1: the last state); inst = 1 applies u_c(t) undelayed (tau_c = 0 with a nonlinear
+    law or limits). None: plain state feedback u = K x.
 
-    ``W`` (the predictor law, module docstring): None for the laws above, whose output is
-    interpolated by Hermite cubics (K x and K x' at the mesh points). Otherwise the
+    ``W`` (the predictor law, module docstring; m = 1 only): None for the laws above, whose
+    output is interpolated by Hermite cubics (K x and K x' at the mesh points). Otherwise the
     (N + 1, N + 1) weights of (P), ``K`` = Kp, and the mesh is uniform (tm[k] = k dt): the
     output u_k (the *u history*, in ``kx``) comes from the recursion (P), the delayed input
     from the cubic Lagrange interpolant of that history, stage 1 is recomputed every step
     (no FSAL: it reads the updated history), and the onset is not a mesh point: step
     ``ksplit`` (-1: none) is split at ``t_on`` into two RK4 sub-steps.
     """
-    # ctl = None (plain state feedback) compiles a specialisation with the controller and
-    # actuator branches pruned: a faster first compile and a faster loop for the common case.
-    if ctl is None:
-        umax = 0.0
-        rate = 0.0
-        kr = 0.0
-        inst = False
-        sw = 0.0
-    else:
-        umax = ctl[2]
-        rate = ctl[3]
-        kr = ctl[4]
-        inst = ctl[5] != 0.0
-        sw = abs(ctl[0])
+    nu = K.shape[0]  # input channels
+    umax = np.zeros(nu)
+    rate = np.zeros(nu)
+    kr = np.zeros(nu)
+    sw = np.zeros(nu)
+    inst = np.zeros(nu, dtype=np.bool_)
+    ast = np.zeros(nu, dtype=np.int64)  # actuator state of a rate-limited channel
     m = tm.size
     n = x0.size
+    # ctl = None (plain state feedback) compiles a specialisation with the controller
+    # branches pruned: a faster first compile and a faster loop for the common case.
+    if ctl is not None:
+        nr = 0
+        for c in range(nu):
+            if ctl[c, 3] > 0.0:
+                nr += 1
+        r0 = n - nr
+        for c in range(nu):
+            umax[c] = ctl[c, 2]
+            rate[c] = ctl[c, 3]
+            kr[c] = ctl[c, 4]
+            inst[c] = ctl[c, 5] != 0.0
+            sw[c] = abs(ctl[c, 0])
+            if rate[c] > 0.0:
+                ast[c] = r0
+                r0 += 1
     nf = fm.shape[1]
-    kfl = np.empty(m)  # K x' at each step's left end (right limit)
-    kfr = np.empty(m)  # K x' at each step's right end (left limit)
+    kfl = np.empty((m, nu))  # K x' at each step's left end (right limit)
+    kfr = np.empty((m, nu))  # K x' at each step's right end (left limit)
     ks = np.zeros((5, n))  # RK4 stages k1..k4, then x'(t1-) at the new point (zeroed: see st = 0)
     xs = np.empty(n)
     fb = np.empty(nf)
+    ud = np.zeros(nu)  # delayed command per channel (after saturation)
+    ua = np.zeros(nu)  # force acting on the structure per channel
+    onv = np.zeros(nu, dtype=np.bool_)  # channel's delayed input switched on in this step
+    ovv = np.zeros(nu, dtype=np.bool_)  # channel's delayed arguments reach into this step
+    ptr = np.zeros(nu, dtype=np.int64)  # monotone pointers: past step of the delayed argument
+    ptr0 = np.zeros(nu, dtype=np.int64)
+    pkx = np.zeros(nu)  # provisional K x(t1), K x'(t1-) of the current step (tau_c < step)
+    pkf = np.zeros(nu)
     if W is not None:
         dtp = tm[1] - tm[0]  # the predictor's uniform step
         xm = np.empty(n)  # state at a split step's onset t_on
@@ -423,153 +446,164 @@ def compiled_kernel(
     for i in range(n):
         x[0, i] = x0[i]
     if W is None:
-        kx[0], acc = _ctl_out(K, cs, ctl, x0, x0)
+        for c in range(nu):
+            kx[0, c], acc = _ctl_out(K, cs, ctl, x0, x0, c)
     else:
-        kx[0] = _predictor_out(K, W, kx, x0, 0)
-    ptr = 0  # monotone pointer: past step holding the current delayed argument
-    pkx = 0.0  # provisional K x(t1), K x'(t1-) of the current step (tau < step)
-    pkf = 0.0
+        kx[0, 0] = _predictor_out(K, W, kx, x0, 0)
 
     for j in range(m - 1):
         t0 = tm[j]
         t1 = tm[j + 1]
         h = t1 - t0
-        on = j >= idx_tau
+        overlap = False
         if W is None:
-            if tkind == 0:
-                overlap = on and t1 - tau > t0  # some delayed arguments fall inside this step
-            else:  # t - tau(t) is increasing (rate bound < 1): its largest value is at t1
-                overlap = on and t1 - _tau_eval(tkind, tpar, t1) > t0
             # k1 is x'(t0+) = the previous step's x'(t1-) (FSAL) except at t = 0 and at
-            # t = tau, where u(t - tau) switches on.
-            first = 0 if (j == 0 or j == idx_tau) else 1
+            # every t = tau_c, where u_c(t - tau_c) switches on.
+            first = 0 if j == 0 else 1
+            for c in range(nu):
+                onv[c] = j >= idx_tau[c]
+                if j == idx_tau[c]:
+                    first = 0
+                if tkind == 0:  # some delayed arguments fall inside this step
+                    ovv[c] = onv[c] and t1 - tau[c] > t0
+                else:  # t - tau(t) is increasing (rate bound < 1): its largest value is at t1
+                    ovv[c] = onv[c] and t1 - _tau_eval(tkind, tpar, t1) > t0
+                overlap = overlap or ovv[c]
             if first == 1:
                 for i in range(n):
                     ks[0, i] = ks[4, i]
-                kfl[j] = kfr[j - 1]
-            if overlap:
-                # Start the fixed point from the previous step's interpolant extrapolated.
-                hp = tm[j] - tm[j - 1]
-                sx = 1.0 + h / hp
-                s2 = sx * sx
-                s3 = s2 * sx
-                y0 = kx[j - 1]
-                y1 = kx[j]
-                d0 = kfl[j - 1]
-                d1 = kfr[j - 1]
-                pkx = (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (3.0 * s2 - 2.0 * s3) * y1 + hp * (
-                    (s3 - 2.0 * s2 + sx) * d0 + (s3 - s2) * d1
-                )
-                pkf = (6.0 * s2 - 6.0 * sx) * (y0 - y1) / hp + (3.0 * s2 - 4.0 * sx + 1.0) * d0 + (
-                    3.0 * s2 - 2.0 * sx
-                ) * d1
+                for c in range(nu):
+                    kfl[j, c] = kfr[j - 1, c]
+            for c in range(nu):
+                if ovv[c]:
+                    # Start the fixed point from the previous step's interpolant extrapolated.
+                    hp = tm[j] - tm[j - 1]
+                    sx = 1.0 + h / hp
+                    s2 = sx * sx
+                    s3 = s2 * sx
+                    y0 = kx[j - 1, c]
+                    y1 = kx[j, c]
+                    d0 = kfl[j - 1, c]
+                    d1 = kfr[j - 1, c]
+                    pkx[c] = (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (3.0 * s2 - 2.0 * s3) * y1 + hp * (
+                        (s3 - 2.0 * s2 + sx) * d0 + (s3 - s2) * d1
+                    )
+                    pkf[c] = (6.0 * s2 - 6.0 * sx) * (y0 - y1) / hp + (
+                        3.0 * s2 - 4.0 * sx + 1.0) * d0 + (3.0 * s2 - 2.0 * sx) * d1
         else:
+            on = j >= idx_tau[0]
             first = 0  # no FSAL: stage 1 reads the history, updated at t0
             split = j == ksplit
-            a1 = t1 - tau if tkind == 0 else t1 - _tau_eval(tkind, tpar, t1)
+            a1 = t1 - tau[0] if tkind == 0 else t1 - _tau_eval(tkind, tpar, t1)
             # does this step read its own (not yet known) right-end output u_{j+1}?
             overlap = (on or split) and a1 / dtp > j + 1e-12
             if overlap:  # start from the cubic extrapolation of the history
                 if j >= 3:
-                    kx[j + 1] = 4.0 * kx[j] - 6.0 * kx[j - 1] + 4.0 * kx[j - 2] - kx[j - 3]
+                    kx[j + 1, 0] = (4.0 * kx[j, 0] - 6.0 * kx[j - 1, 0] + 4.0 * kx[j - 2, 0]
+                                    - kx[j - 3, 0])
                 else:
-                    kx[j + 1] = kx[j]
-        ptr0 = ptr
+                    kx[j + 1, 0] = kx[j, 0]
+        for c in range(nu):
+            ptr0[c] = ptr[c]
         it = 0
         sub = 0  # a split step's part (0, then 1); the fixed point repeats both
         while True:
             if W is None:
-                ptr = ptr0
+                for c in range(nu):
+                    ptr[c] = ptr0[c]
                 xa = x[j]
                 ta = t0
                 hs = h
                 tend = t1
-                son = on
                 last = True
             elif sub == 0:
                 xa = x[j]
                 ta = t0
                 hs = h
                 tend = t1
-                son = on
+                onv[0] = on
                 last = not split
                 if split:  # the predictor's onset step: off before t_on, on after
                     hs = t_on - t0
                     tend = t_on
-                    son = False
+                    onv[0] = False
             else:
                 ta = t_on
                 hs = t1 - t_on
                 tend = t1
-                son = True
+                onv[0] = True
                 last = True
             for st in range(first, 5):  # first = 0 for the predictor (both parts)
                 # stage state and time
                 if st < 4:
-                    c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
-                    hc = hs * c
+                    cc = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
+                    hc = hs * cc
                     for i in range(n):
                         xs[i] = xa[i] + hc * ks[st - 1, i]  # st = 0: hc = 0, ks[-1] finite
                 else:
-                    c = 1.0
+                    cc = 1.0
                     for i in range(n):
                         xs[i] = xa[i] + hs / 6.0 * (
                             ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i]
                         )
-                ts = tend if c == 1.0 else ta + c * hs
-                # delayed input: the controller output interpolated at ts - tau
-                ud = 0.0
-                if son:
-                    a = ts - tau if tkind == 0 else ts - _tau_eval(tkind, tpar, ts)
-                    if W is None:  # Hermite cubic of K x on the mesh
-                        if overlap and a >= t0:
-                            hp = h
-                            y0 = kx[j]
-                            d0 = kfl[j]
-                            y1 = pkx
-                            d1 = pkf
-                            sa = (a - t0) / h
-                        else:
-                            while ptr < j - 1 and a > tm[ptr + 1]:
-                                ptr += 1
-                            hp = tm[ptr + 1] - tm[ptr]
-                            y0 = kx[ptr]
-                            d0 = kfl[ptr]
-                            y1 = kx[ptr + 1]
-                            d1 = kfr[ptr]
-                            sa = (a - tm[ptr]) / hp
-                        s2 = sa * sa
-                        s3 = s2 * sa
-                        ud = (
-                            (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (3.0 * s2 - 2.0 * s3) * y1
-                            + hp * ((s3 - 2.0 * s2 + sa) * d0 + (s3 - s2) * d1)
-                        )
-                    else:  # cubic Lagrange of the u history: 4 nodes around the
-                        # point, shifted back so as to use only known values
-                        rk = a / dtp  # mesh coordinate of the delayed argument
-                        if rk < 0.0:  # rounding at the onset sub-step's left end
-                            rk = 0.0
-                        kmax = j if rk <= j + 1e-12 else j + 1
-                        if kmax <= 0:
-                            ud = kx[0]
-                        else:
-                            p = min(max(int(math.floor(rk)), 0), kmax - 1)
-                            lo = max(min(p - 1, kmax - 3), 0)
-                            hi = min(lo + 3, kmax)
-                            for i in range(lo, hi + 1):
-                                w = 1.0
-                                for q in range(lo, hi + 1):
-                                    if q != i:
-                                        w *= (rk - q) / (i - q)
-                                ud += w * kx[i]
-                if W is None:
-                    if inst:  # undelayed controller output (tau = 0, nonlinear law or limits)
-                        ud, acc = _ctl_out(K, cs, ctl, xs, xs)
-                if umax > 0.0:  # force saturation
-                    ud = min(max(ud, -umax), umax)
-                ua = ud  # force acting on the structure
-                if rate > 0.0:  # rate-limited actuator: its force is the last state
-                    ua = xs[n - 1]
+                ts = tend if cc == 1.0 else ta + cc * hs
+                for c in range(nu):
+                    # delayed input: the controller output interpolated at ts - tau_c
+                    udc = 0.0
+                    if onv[c]:
+                        a = ts - tau[c] if tkind == 0 else ts - _tau_eval(tkind, tpar, ts)
+                        if W is None:  # Hermite cubic of K x on the mesh
+                            if ovv[c] and a >= t0:
+                                hp = h
+                                y0 = kx[j, c]
+                                d0 = kfl[j, c]
+                                y1 = pkx[c]
+                                d1 = pkf[c]
+                                sa = (a - t0) / h
+                            else:
+                                p = ptr[c]
+                                while p < j - 1 and a > tm[p + 1]:
+                                    p += 1
+                                ptr[c] = p
+                                hp = tm[p + 1] - tm[p]
+                                y0 = kx[p, c]
+                                d0 = kfl[p, c]
+                                y1 = kx[p + 1, c]
+                                d1 = kfr[p, c]
+                                sa = (a - tm[p]) / hp
+                            s2 = sa * sa
+                            s3 = s2 * sa
+                            udc = (
+                                (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (3.0 * s2 - 2.0 * s3) * y1
+                                + hp * ((s3 - 2.0 * s2 + sa) * d0 + (s3 - s2) * d1)
+                            )
+                        else:  # cubic Lagrange of the u history: 4 nodes around the
+                            # point, shifted back so as to use only known values
+                            rk = a / dtp  # mesh coordinate of the delayed argument
+                            if rk < 0.0:  # rounding at the onset sub-step's left end
+                                rk = 0.0
+                            kmax = j if rk <= j + 1e-12 else j + 1
+                            if kmax <= 0:
+                                udc = kx[0, 0]
+                            else:
+                                p = min(max(int(math.floor(rk)), 0), kmax - 1)
+                                lo = max(min(p - 1, kmax - 3), 0)
+                                hi = min(lo + 3, kmax)
+                                for i in range(lo, hi + 1):
+                                    w = 1.0
+                                    for q in range(lo, hi + 1):
+                                        if q != i:
+                                            w *= (rk - q) / (i - q)
+                                    udc += w * kx[i, 0]
+                    if W is None:
+                        if inst[c]:  # undelayed output (tau_c = 0, nonlinear law or limits)
+                            udc, acc = _ctl_out(K, cs, ctl, xs, xs, c)
+                    if umax[c] > 0.0:  # force saturation
+                        udc = min(max(udc, -umax[c]), umax[c])
+                    ud[c] = udc
+                    ua[c] = udc  # force acting on the structure
+                    if rate[c] > 0.0:  # rate-limited actuator: its force is a state
+                        ua[c] = xs[ast[c]]
                 # external force: a time-only force is the same at stages 2 and 3 and
                 # at stage 4 and the end point
                 if not (fstatic and (st == 2 or st == 4)):
@@ -579,22 +613,27 @@ def compiled_kernel(
                         surface_force_eval(spar, xs, ts, fb)
                 # right-hand side, eq. (3)
                 for i in range(n):
-                    r = B[i] * ua
+                    r = B[i, 0] * ua[0]
+                    for c in range(1, nu):
+                        r += B[i, c] * ua[c]
                     for q in range(n):
                         r += A[i, q] * xs[q]
                     for q in range(nf):
                         r += D[i, q] * fb[q]
                     ks[st, i] = r
-                if rate > 0.0:
-                    ks[st, n - 1] = min(max(kr * (ud - ua), -rate), rate)
+                for c in range(nu):
+                    if rate[c] > 0.0:
+                        ks[st, ast[c]] = min(max(kr[c] * (ud[c] - ua[c]), -rate[c]), rate[c])
                 if st == 0 and sub == 0:
-                    if W is None:
-                        acc, kfl[j] = _ctl_out(K, cs, ctl, x[j], ks[0])
-                    um[j] = ua
+                    for c in range(nu):
+                        if W is None:
+                            acc, kfl[j, c] = _ctl_out(K, cs, ctl, x[j], ks[0], c)
+                        um[j, c] = ua[c]
                     for i in range(nf):
                         fm[j, i] = fb[i]
                 if st == 4 and last:
-                    um[j + 1] = ua
+                    for c in range(nu):
+                        um[j + 1, c] = ua[c]
             if W is not None:
                 if not last:  # the end of a split step's first part starts the second
                     for i in range(n):
@@ -606,22 +645,26 @@ def compiled_kernel(
                 sub = 0
             if not overlap:
                 break
-            # fixed point on this step's own right-end values
+            # fixed point on this step's own right-end values (every overlapping channel)
             if W is None:
-                nkx, nkf = _ctl_out(K, cs, ctl, xs, ks[4])
-                scale = 1e-300 + sw
-                for i in range(n):
-                    scale += abs(K[i]) * (abs(xs[i]) + h * abs(ks[4, i]))
-                err = abs(nkx - pkx) + h * abs(nkf - pkf)
-                pkx = nkx
-                pkf = nkf
+                scale = 1e-300
+                err = 0.0
+                for c in range(nu):
+                    if ovv[c]:
+                        nkx, nkf = _ctl_out(K, cs, ctl, xs, ks[4], c)
+                        scale += sw[c]
+                        for i in range(n):
+                            scale += abs(K[c, i]) * (abs(xs[i]) + h * abs(ks[4, i]))
+                        err += abs(nkx - pkx[c]) + h * abs(nkf - pkf[c])
+                        pkx[c] = nkx
+                        pkf[c] = nkf
             else:
                 nkx = _predictor_out(K, W, kx, xs, j + 1)
                 scale = 1e-300 + abs(nkx)
                 for i in range(n):
-                    scale += abs(K[i] * xs[i])
-                err = abs(nkx - kx[j + 1])
-                kx[j + 1] = nkx
+                    scale += abs(K[0, i] * xs[i])
+                err = abs(nkx - kx[j + 1, 0])
+                kx[j + 1, 0] = nkx
             it += 1
             if err <= tol * scale:
                 break
@@ -645,9 +688,10 @@ def compiled_kernel(
             elif av > big:
                 big = av
         if W is None:
-            kx[j + 1], kfr[j] = _ctl_out(K, cs, ctl, xs, ks[4])
+            for c in range(nu):
+                kx[j + 1, c], kfr[j, c] = _ctl_out(K, cs, ctl, xs, ks[4], c)
         else:
-            kx[j + 1] = _predictor_out(K, W, kx, xs, j + 1)
+            kx[j + 1, 0] = _predictor_out(K, W, kx, xs, j + 1)
         for i in range(nf):
             fm[j + 1, i] = fb[i]
         if not finite:
@@ -666,13 +710,16 @@ def auto_step(A, B, K, dt: float = DEFAULT_DT) -> tuple[float, str | None]:
     |lambda| h <= STEP_SAFETY * RK4_STABLE_RADIUS, and accuracy, STEPS_PER_PERIOD steps per
     period 2 pi / |Im lambda| of the fastest oscillatory mode. Never larger than ``dt``, so
     a system slow enough for ``dt`` (the paper model: |lambda| <= 17.1 1/s, 10.9 rad/s) keeps
-    it exactly. Returns (step, why it is capped or None). A (n, n), B (n,), K (n,).
+    it exactly. Returns (step, why it is capped or None). A (n, n), B (n,) and K (n,), or
+    B (n, m) and K (m, n) for m inputs.
     """
     A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    K = np.asarray(K, dtype=float)
     with np.errstate(over="ignore", invalid="ignore"):
-        ev = np.concatenate([np.linalg.eigvals(A), np.linalg.eigvals(
-            A + np.outer(np.asarray(B, dtype=float).reshape(-1),
-                         np.asarray(K, dtype=float).reshape(-1)))])
+        BK = (B @ K if B.ndim == 2 and B.shape[1] > 1
+              else np.outer(B.reshape(-1), K.reshape(-1)))
+        ev = np.concatenate([np.linalg.eigvals(A), np.linalg.eigvals(A + BK)])
     ev = ev[np.isfinite(ev)]
     rho = float(np.max(np.abs(ev), initial=0.0))
     w = float(np.max(np.abs(ev.imag), initial=0.0))
@@ -702,13 +749,44 @@ def check_steps(duration: float, dt: float, what: str = "simulate", step: str = 
     return max(1, n)
 
 
-def _mesh(duration: float, dt: float, tau: float) -> tuple[np.ndarray, int]:
-    """Mesh times (m,) and the index of t = tau in it (m when tau is not reached)."""
+def delay_breakpoints(taus) -> np.ndarray:
+    """The sorted instants (s) where the solution of eq. (3) may lose smoothness up to the
+    4th derivative: {sum_i k_i tau_i : k_i >= 0, 1 <= sum_i k_i <= 4} over the distinct
+    positive delays tau_i (s) of the input channels (u_i jumps at tau_i, and a jump of
+    x^(q) at t propagates to x^(q+1) at t + tau_i on every channel). One delay tau gives
+    tau, 2 tau, 3 tau, 4 tau (computed as k * tau); at most C(d + 4, 4) - 1 points for d
+    distinct delays."""
+    d = np.unique(np.asarray(taus, dtype=float).reshape(-1))
+    d = d[d > 0.0]
+    if d.size == 1:
+        return np.array([k * d[0] for k in range(1, 5)])
+    pts = [0.0]
+    sums = {(): 0.0}
+    for _level in range(4):  # sums of one more delay, each multiset once
+        nxt = {}
+        for key, v in sums.items():
+            lo = key[-1] if key else 0
+            for i in range(lo, d.size):
+                nxt[key + (i,)] = v + d[i]
+        pts.extend(nxt.values())
+        sums = nxt
+    return np.unique(np.array(pts[1:]))
+
+
+def _mesh(duration: float, dt: float, tau) -> tuple[np.ndarray, np.ndarray | int]:
+    """Mesh times (M,) and the index of t = tau in it (M when tau is not reached); ``tau`` a
+    float, or (m,) delays of the input channels: then the index per channel (m,) (int64,
+    0 for a zero delay) and every channel's breakpoints (:func:`delay_breakpoints`)."""
     n_steps = max(1, math.ceil(duration / dt * (1.0 - 1e-12)))
     h = duration / n_steps
     grid = np.arange(n_steps + 1) * h
     grid[-1] = duration
-    bps = np.array([k * tau for k in range(1, 5) if tau > 0.0 and k * tau < duration - 1e-9 * h])
+    lim = duration - 1e-9 * h
+    if np.ndim(tau) == 0:
+        bps = np.array([k * tau for k in range(1, 5) if tau > 0.0 and k * tau < lim])
+    else:
+        bps = delay_breakpoints(tau)
+        bps = bps[bps < lim]
     if bps.size:
         # Only the grid points next to a breakpoint can be within the drop distance.
         near = np.unique(np.clip(np.floor(bps / h).astype(np.int64)[:, None] + [0, 1], 1,
@@ -722,7 +800,10 @@ def _mesh(duration: float, dt: float, tau: float) -> tuple[np.ndarray, int]:
         tm = tm[np.concatenate(([True], np.diff(tm) > 0))]  # exact duplicates
     else:
         tm = grid
-    if tau == 0.0:
+    if np.ndim(tau) != 0:
+        idx = np.array([0 if t == 0.0 else (int(np.searchsorted(tm, t)) if t < lim else tm.size)
+                        for t in tau], dtype=np.int64)
+    elif tau == 0.0:
         idx = 0
     elif bps.size:
         idx = int(np.searchsorted(tm, bps[0]))
@@ -779,7 +860,8 @@ class SimulationResult:
     t : (m,) mesh times, s (non-uniform near the breakpoints k tau)
     x : (m, n) states at the mesh times (m, m/s per the state layout of platform.py)
     u : (m,) applied (delayed) actuator force u(t - tau) at the mesh times, N
-        (right limit: 0 before tau, K x0 at t = tau)
+        (right limit: 0 before tau, K x0 at t = tau); (m, n_u) with n_u > 1 input
+        channels, column c the force u_c(t - tau_c) of channel c
     f : (m, N) external force f(x, t) at the mesh times (units of f in eq. (3))
     tau : delay, s;  dt : step bound used, s;  duration : requested length, s
     diverged : whether the run stopped early;  diverged_at : time it stopped, s
@@ -787,7 +869,7 @@ class SimulationResult:
     dx_left, dx_right : (m - 1, n) x' at each step's left end (right limit) and
         right end (left limit): with ``x`` they define the Hermite interpolant.
     gain : (n,) the feedback gain K: the applied force is u(t) = K x(t - tau) for
-        t >= tau and 0 before.
+        t >= tau and 0 before; (n_u, n) with n_u > 1 input channels.
     profile : the time-varying delay (:class:`~.delay_profiles.DelayProfile`) or None
         for a constant one; with a profile ``tau`` is its upper bound (s) and u(t) =
         K x(t - tau(t)) from the start-up instant t* (t* = tau(t*)) on, 0 before.
@@ -798,6 +880,8 @@ class SimulationResult:
     output : (m,) controller output at the mesh points, N, for the predictor law (its u
         history, eq. (P) of the module docstring; ``gain`` is then zero); None for the laws
         whose output is K x (+ a switching term)
+    taus : (n_u,) the delay of each input channel, s (u_c(t) = K[c] x(t - tau_c)); with
+        n_u > 1 channels ``tau`` is the largest of them. None for one channel (``tau``).
     """
 
     t: np.ndarray
@@ -817,6 +901,7 @@ class SimulationResult:
     grid_step: float | None = None
     fixed_point_halvings: int = 0
     output: np.ndarray | None = field(default=None, repr=False)
+    taus: np.ndarray | None = None
 
     def dense(self, t) -> np.ndarray:
         """Hermite-interpolated state at times ``t`` (s): (n,) for a scalar, else (k, n).
@@ -870,7 +955,8 @@ def _positive(name: str, v) -> float:
 def check_system(A, B, D) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Validated, contiguous float copies of the plant of eq. (3): A (n, n), B (n,), D (n, N).
 
-    B may be given as (n,) or (n, 1) (per N); D's N >= 1 columns are the force inputs.
+    B may be given as (n,) or (n, 1) (per N), returned (n,); or (n, m) for m > 1 input
+    channels, returned (n, m). D's N >= 1 columns are the force inputs.
     ValueError (one line naming the argument) on a wrong shape or non-finite entries.
     """
     A = _as_matrix("A", A)
@@ -878,26 +964,49 @@ def check_system(A, B, D) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise ValueError(f"A: expected a square (n, n) matrix, got shape {A.shape}")
     n = A.shape[0]
     B = _as_matrix("B", B)
-    if B.shape not in ((n,), (n, 1)):
-        raise ValueError(f"B: expected shape ({n},) or ({n}, 1), got {B.shape}")
+    if B.ndim != 2 or B.shape[0] != n or B.shape[1] == 0:
+        if B.shape != (n,):
+            raise ValueError(f"B: expected shape ({n},) or ({n}, m), got {B.shape}")
+    if B.ndim == 2 and B.shape[1] == 1:
+        B = np.ascontiguousarray(B.reshape(n))
     D = _as_matrix("D", D)
     if D.ndim != 2 or D.shape[0] != n or D.shape[1] == 0:
         raise ValueError(f"D: expected shape ({n}, N) with N >= 1, got {D.shape}")
-    return A, np.ascontiguousarray(B.reshape(n)), D
+    return A, B, D
 
 
-def _check_gain(K, n: int) -> np.ndarray:
+def _check_gain(K, n: int, m: int = 1) -> np.ndarray:
     K = _as_matrix("K", K)
-    if K.shape not in ((n,), (1, n)):
-        raise ValueError(f"K: expected shape ({n},) or (1, {n}), got {K.shape}")
-    return np.ascontiguousarray(K.reshape(n))
+    if m == 1:
+        if K.shape not in ((n,), (1, n)):
+            raise ValueError(f"K: expected shape ({n},) or (1, {n}), got {K.shape}")
+        return np.ascontiguousarray(K.reshape(n))
+    if K.shape != (m, n):
+        raise ValueError(f"K: expected shape ({m}, {n}) for {m} input channels, got {K.shape}")
+    return K
 
 
-def check_tau(tau) -> float | DelayProfile:
+def check_tau(tau, m: int = 1) -> float | DelayProfile | np.ndarray:
     """A constant delay (s, float >= 0) or a time-varying :class:`DelayProfile` (a constant
-    profile becomes its float, so the constant path is used). ValueError otherwise."""
+    profile becomes its float, so the constant path is used). ValueError otherwise.
+
+    With m > 1 input channels ``tau`` may also be a sequence of m delays (s, >= 0), one per
+    channel, returned as an (m,) array; a float or a profile is the common delay of every
+    channel. For m = 1 a one-element sequence is its float.
+    """
     if isinstance(tau, DelayProfile):
         return float(tau.params[0]) if tau.is_constant else tau
+    if not isinstance(tau, str) and np.ndim(tau) == 1:
+        try:
+            v = np.array(tau, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"tau: expected numbers, got {tau!r}") from None
+        if v.size != m:
+            raise ValueError(f"tau: expected a number or {m} delays (one per input "
+                             f"channel), got {v.size}")
+        if not np.all(np.isfinite(v) & (v >= 0.0)):
+            raise ValueError(f"tau: delays must be finite numbers >= 0 s, got {tau!r}")
+        return float(v[0]) if m == 1 else v
     try:
         t = float(tau)
     except (TypeError, ValueError):
@@ -966,6 +1075,10 @@ def run_kernel(A, B, D, K, tau, duration, x0, force, dt, cs=None, ctl=None, weig
     cs (n,), ctl (6,): the controller's switching term and the actuator limits (layout in
     :func:`compiled_kernel`), default plain state feedback u = K x.
 
+    Several input channels: B (n, m), K (m, n), tau a float or profile (common) or (m,)
+    delays (one per channel), cs (m, n), ctl (m, 6) (or (6,): the same for every channel).
+    A zero-delay linear channel is folded into A (A + B_c K[c]).
+
     weights (N + 1, N + 1): the predictor law instead (module docstring, "Predictor law"):
     K is then Kp = K e^{A h}, ``dt`` is the predictor's step (exactly; the mesh is t_k = k dt
     up to the first point >= duration, no breakpoints, no step halving: RuntimeError when
@@ -995,7 +1108,8 @@ class _Setup:
 
     __slots__ = ("A_run", "B", "D", "K", "cs", "ctl_arg", "W", "tau", "tkind", "tpar",
                  "x0", "fkind", "fpar", "spar", "fstatic", "limit", "profile", "pred",
-                 "direct", "chain", "kinks", "duration", "dt", "n", "nf")
+                 "direct", "chain", "kinks", "duration", "dt", "n", "nf",
+                 "nu", "B2", "K2", "taus", "fold")
 
 
 class _Attempt:
@@ -1032,22 +1146,42 @@ def _setup_run(A, B, D, K, tau, duration, x0, force, dt, cs, ctl, weights,
     else:
         tkind, tpar = np.int64(0), _NO_TPAR
     n, nf = D.shape
+    nu = 1 if B.ndim == 1 else B.shape[1]  # input channels
+    if pred and nu > 1:
+        raise ValueError("predictor: one input channel only")
+    if profile is not None or np.ndim(tau) == 0:
+        taus = np.full(nu, float(tau))
+    else:
+        taus = np.array(tau, dtype=float)
     fpar, magnitude = force_constants(force) if consts is None else consts
     limit = _DIVERGENCE_FACTOR * max(float(np.max(np.abs(x0))), magnitude, 1.0)
     # the surface kind runs its own function (a kernel specialisation of its own)
     spar = fpar if force.KIND == KIND_SURFACE else None
-    ctl = _CTL_LINEAR.copy() if ctl is None else np.array(ctl, dtype=float)
-    cs = np.zeros(n) if cs is None else np.ascontiguousarray(cs, dtype=float)
+    ctl = _CTL_LINEAR if ctl is None else np.array(ctl, dtype=float)
+    ctl = np.ascontiguousarray(np.broadcast_to(ctl, (nu, 6)), dtype=float).copy()
+    cs = np.zeros((nu, n)) if cs is None else np.ascontiguousarray(
+        np.asarray(cs, dtype=float).reshape(nu, n))
     W = np.ascontiguousarray(weights, dtype=float) if pred else None
-    linear = ctl[0] == 0.0 and ctl[2] == 0.0 and ctl[3] == 0.0
-    direct = tau == 0.0 and linear and not pred
+    lin = (ctl[:, 0] == 0.0) & (ctl[:, 2] == 0.0) & (ctl[:, 3] == 0.0)
+    zero = taus == 0.0
+    fold = zero & lin & (not pred)
+    direct = bool(fold[0]) if nu == 1 else bool(np.any(fold))
     # tau = 0 with a nonlinear law or limits: the kernel applies u_c(t) undelayed (the
     # predictor's tau = 0 is its recursion with the current output, never undelayed K x).
-    ctl[5] = 1.0 if (tau == 0.0 and not linear and not pred) else 0.0
-    plain = linear and ctl[5] == 0.0 and ctl[4] == 0.0  # runs the ctl = None specialisation
-    # tau = 0: u(t) = K x(t) is the ODE with A + B K (no delayed input in the kernel).
+    ctl[:, 5] = np.where(zero & ~lin & (not pred), 1.0, 0.0)
+    # runs the ctl = None specialisation
+    plain = bool(np.all(lin) and np.all(ctl[:, 5] == 0.0) and np.all(ctl[:, 4] == 0.0))
+    K2 = K.reshape(nu, n)
+    # tau = 0: u(t) = K x(t) is the ODE with A + B K (no delayed input in the kernel); with
+    # several channels the zero-delay linear ones are folded in.
     with np.errstate(over="ignore", invalid="ignore"):  # a huge K just diverges
-        s.A_run = np.ascontiguousarray(A + np.outer(B, K)) if direct else A
+        if not direct:
+            s.A_run = A
+        elif nu == 1:
+            s.A_run = np.ascontiguousarray(A + np.outer(B, K))
+        else:
+            s.A_run = np.ascontiguousarray(A + B[:, fold] @ K2[fold])
+    s.nu, s.B2, s.K2, s.taus, s.fold = nu, B.reshape(n, nu), K2, taus, fold
     s.B, s.D, s.K, s.cs, s.ctl_arg, s.W = B, D, K, cs, None if plain else ctl, W
     s.tau, s.tkind, s.tpar, s.x0 = tau, tkind, tpar, x0
     s.fkind, s.fpar, s.spar = np.int64(force.KIND), fpar, spar
@@ -1069,20 +1203,23 @@ def _prepare_attempt(s: _Setup, h_bound: float) -> _Attempt:
         idx, k = _onset(t_on, dt, m)
         ksplit = np.int64(k)
     elif s.profile is None:
-        tm, idx = _mesh(duration, h_bound, tau)
+        tm, idx = _mesh(duration, h_bound, tau if s.nu == 1 else s.taus)
     else:
         tm, idx = _mesh_tv(duration, h_bound, s.chain, s.kinks)
     m = tm.size
+    idx = np.array(np.broadcast_to(idx, (s.nu,)), dtype=np.int64)
+    if not s.pred:
+        idx[s.taus == 0.0] = m  # no delayed input: folded or applied undelayed (inst)
     n, nf = s.n, s.nf
     a = _Attempt()
     a.h_bound, a.tm, a.m = h_bound, tm, m
     a.args = (
-        s.A_run, s.B, s.D, s.K, s.cs, s.ctl_arg, s.W, tau, s.tkind, s.tpar, tm,
-        np.int64(m if (tau == 0.0 and not s.pred) else idx), ksplit, t_on, s.x0,
+        s.A_run, s.B2, s.D, s.K2, s.cs, s.ctl_arg, s.W, s.taus, s.tkind, s.tpar, tm,
+        idx, ksplit, t_on, s.x0,
         s.fkind, s.fpar, s.spar, s.fstatic, s.limit,
         _FIXED_POINT_TOL, np.int64(_FIXED_POINT_MAXIT),
-        np.empty((m, n)), np.empty((m - 1, n)), np.empty((m - 1, n)), np.empty(m),
-        np.zeros(m), np.empty((m, nf)),
+        np.empty((m, n)), np.empty((m - 1, n)), np.empty((m - 1, n)), np.empty((m, s.nu)),
+        np.zeros((m, s.nu)), np.empty((m, nf)),
     )  # fmt: skip
     return a
 
@@ -1093,7 +1230,9 @@ def _launch(a: _Attempt):
 
 
 def _tau_text(s: _Setup) -> str:
-    return s.profile.spec if s.profile else f"{s.tau:g}"
+    if s.profile:
+        return s.profile.spec
+    return f"{s.tau:g}" if np.ndim(s.tau) == 0 else ",".join(f"{t:g}" for t in s.tau)
 
 
 def _halved(s: _Setup, h_bound: float) -> float:
@@ -1117,9 +1256,14 @@ def _result(s: _Setup, a: _Attempt, out, halvings: int, start: float, extra_s: f
     n_valid, status, bad = out
     tm, m, h_bound, K = a.tm, a.m, a.h_bound, s.K
     x, dxl, dxr, um, kx, fm = a.args[-6:]
+    if s.nu == 1:
+        um, kx = um.reshape(m), kx.reshape(m)
     if s.direct:
         with np.errstate(over="ignore", invalid="ignore"):  # a diverged run's last point
-            um = x @ K  # the applied force is the undelayed K x
+            if s.nu == 1:
+                um = x @ K  # the applied force is the undelayed K x
+            else:
+                um[:, s.fold] = x @ s.K2[s.fold].T
     diverged = status == _STATUS_DIVERGED
     k = n_valid  # points kept: all finite ones (a too-large finite point is kept)
     at = float(tm[bad]) if diverged else None
@@ -1134,7 +1278,7 @@ def _result(s: _Setup, a: _Attempt, out, halvings: int, start: float, extra_s: f
         x=x,
         u=um,
         f=fm,
-        tau=s.tau,
+        tau=s.tau if s.nu == 1 else float(np.max(s.taus)),
         dt=h_bound,
         duration=s.duration,
         diverged=diverged,
@@ -1147,6 +1291,7 @@ def _result(s: _Setup, a: _Attempt, out, halvings: int, start: float, extra_s: f
         grid_step=dt if pred else s.duration / check_steps(s.duration, h_bound),
         fixed_point_halvings=halvings,
         output=kx if pred else None,
+        taus=None if s.nu == 1 else s.taus.copy(),
     )
 
 
@@ -1170,11 +1315,14 @@ def simulate(
     Parameters
     ----------
     A : (n, n) state matrix, 1/s and 1/s^2 entries (eq. (4))
-    B : (n,) or (n, 1) input vector (per N)
+    B : (n,) or (n, 1) input vector (per N), or (n, m) for m input channels (actuators)
     D : (n, N) force input matrix
-    K : (n,) or (1, n) state-feedback gain, u = K x (N per unit state)
+    K : (n,) or (1, n) state-feedback gain, u = K x (N per unit state); (m, n) for m
+        channels, u_c(t) = K[c] x(t - tau_c)
     tau : actuator delay, s (>= 0; 0 gives the ODE with A + B K), or a DelayProfile
-        (constant: the same run as the float; sinusoidal / random: tau(t), rate bound < 1)
+        (constant: the same run as the float; sinusoidal / random: tau(t), rate bound < 1);
+        for m channels also (m,) delays, one per channel (every channel's breakpoints,
+        :func:`delay_breakpoints`, on the mesh; a float or a profile is common)
     duration : length of the run, s (> 0)
     x0 : (n,) initial state (default 0)
     force : a :class:`~jacketctl.model.forces.ForceModel`, a spec string
@@ -1185,8 +1333,9 @@ def simulate(
     """
     A, B, D = check_system(A, B, D)
     n = A.shape[0]
-    K = _check_gain(K, n)
-    tau = check_tau(tau)
+    nu = 1 if B.ndim == 1 else B.shape[1]
+    K = _check_gain(K, n, nu)
+    tau = check_tau(tau, nu)
     duration, x0, force, dt = check_common(n, D.shape[1], duration, x0, force, dt)
     return run_kernel(A, B, D, K, tau, duration, x0, force, dt)
 
@@ -1228,7 +1377,8 @@ def simulate_batch(
             K, tau = case
         except (TypeError, ValueError):
             raise ValueError(f"cases[{i}]: expected a (K, tau) pair") from None
-        checked.append((_check_gain(K, n), check_tau(tau)))
+        nu = 1 if B.ndim == 1 else B.shape[1]
+        checked.append((_check_gain(K, n, nu), check_tau(tau, nu)))
     if isinstance(n_jobs, bool) or not isinstance(n_jobs, (int, np.integer)) or n_jobs == 0:
         raise ValueError(f"n_jobs: expected a nonzero integer, got {n_jobs!r}")
     if not checked:
