@@ -1179,8 +1179,11 @@ def _setup_run(A, B, D, K, tau, duration, x0, force, dt, cs, ctl, weights,
             s.A_run = A
         elif nu == 1:
             s.A_run = np.ascontiguousarray(A + np.outer(B, K))
-        else:
-            s.A_run = np.ascontiguousarray(A + B[:, fold] @ K2[fold])
+        else:  # one outer product per channel, in channel order (an idle column adds 0)
+            s.A_run = A
+            for c in np.flatnonzero(fold):
+                s.A_run = s.A_run + np.outer(B[:, c], K2[c])
+            s.A_run = np.ascontiguousarray(s.A_run)
     s.nu, s.B2, s.K2, s.taus, s.fold = nu, B.reshape(n, nu), K2, taus, fold
     s.B, s.D, s.K, s.cs, s.ctl_arg, s.W = B, D, K, cs, None if plain else ctl, W
     s.tau, s.tkind, s.tpar, s.x0 = tau, tkind, tpar, x0
@@ -1263,7 +1266,8 @@ def _result(s: _Setup, a: _Attempt, out, halvings: int, start: float, extra_s: f
             if s.nu == 1:
                 um = x @ K  # the applied force is the undelayed K x
             else:
-                um[:, s.fold] = x @ s.K2[s.fold].T
+                for c in np.flatnonzero(s.fold):  # as the one-channel x @ K, per column
+                    um[:, c] = x @ np.ascontiguousarray(s.K2[c])
     diverged = status == _STATUS_DIVERGED
     k = n_valid  # points kept: all finite ones (a too-large finite point is kept)
     at = float(tm[bad]) if diverged else None

@@ -1,0 +1,260 @@
+"""The compiled kernel with m > 1 input channels: u_c(t) = K[c] x(t - tau_c), eq. (3).
+
+Synthetic plants: the paper platform with a second input column added by hand. The oracles
+are independent of the kernel's m-channel code: the m = 1 run (a channel that does nothing,
+a gain split over two equal columns), the observed order of the method, and the growth rate
+against the rightmost characteristic root of a multi-delay Chebyshev collocation written
+here (Breda, Maset & Vermiglio).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from jacketctl.io.gains import NAMED_GAINS
+from jacketctl.model.forces import Harmonic
+from jacketctl.model.presets import PRESETS
+from jacketctl.simulation.kernel import (
+    delay_breakpoints,
+    simulate,
+    simulate_batch,
+)
+
+P = PRESETS["paper"].platform
+A, B, D = P.matrices()
+K = np.array(NAMED_GAINS["paper-sfc"])
+X0 = np.array([0.1, 0.0, 0.02, 0.0, 0.05, 0.0])
+WAVE = Harmonic(0.5, 1.8, 1)
+# a second actuator by hand: another force pattern and its own gain row
+B2 = np.array([0.0, 0.002, 0.0, 0.003, 0.0, -0.001])
+K2 = np.array([3000.0, -500.0, -20000.0, 800.0, 2000.0, 5000.0])
+BB = np.column_stack([B, B2])
+KK = np.vstack([K, K2])
+
+
+def rel_err(res, ref) -> float:
+    """Worst state's max |x - x_ref| / max |x_ref|, on the reference mesh."""
+    e = np.max(np.abs(res.dense(ref.t) - ref.x), axis=0)
+    scale = np.max(np.abs(ref.x), axis=0)
+    return float(np.max(e / np.where(scale > 0, scale, 1.0)))
+
+
+# ------------------------------------------------------------------ collocation oracle
+def _cheb(N: int):
+    """Chebyshev points x_j = cos(j pi / N) and the differentiation matrix (Trefethen)."""
+    x = np.cos(np.pi * np.arange(N + 1) / N)
+    c = np.r_[2.0, np.ones(N - 1), 2.0] * (-1.0) ** np.arange(N + 1)
+    X = np.tile(x, (N + 1, 1)).T
+    dX = X - X.T
+    Dm = np.outer(c, 1.0 / c) / (dX + np.eye(N + 1))
+    return Dm - np.diag(Dm.sum(axis=1)), x
+
+
+def collocation_roots(A, Bs, Ks, taus, N=40):
+    """Approximate characteristic roots of x' = A x + sum_i B_i K_i x(t - tau_i), the
+    eigenvalues of the collocation of the solution operator's generator on [-max tau, 0]."""
+    n = A.shape[0]
+    T = max(taus)
+    Dm, x = _cheb(N)
+    th = (x - 1.0) * T / 2.0  # theta_0 = 0 > theta_1 > ... > theta_N = -T
+    M = np.kron(Dm * (2.0 / T), np.eye(n))
+    M[:n, :] = 0.0
+    M[:n, :n] = A
+    w = np.array([1.0 / np.prod([th[j] - th[i] for i in range(N + 1) if i != j])
+                  for j in range(N + 1)])  # barycentric weights
+    for b, k, t in zip(Bs, Ks, taus, strict=True):
+        d = -t - th
+        if np.any(d == 0.0):
+            lag = (d == 0.0).astype(float)
+        else:
+            lag = w / d
+            lag /= lag.sum()
+        M[:n, :] += np.kron(lag[None, :], np.outer(b, k))
+    ev = np.linalg.eigvals(M)
+    return ev[np.argsort(-ev.real)]
+
+
+# ------------------------------------------------------------------ m = 1 oracles
+@pytest.mark.parametrize("tau", [0.0, 0.0123, 0.0013])
+def test_idle_second_channel_is_the_single_input_run(tau):
+    one = simulate(A, B, D, K, tau, duration=6.0, x0=X0, force=WAVE, dt=0.01)
+    two = simulate(A, np.column_stack([B, np.zeros(6)]), D, KK, [tau, tau], duration=6.0,
+                   x0=X0, force=WAVE, dt=0.01)
+    assert two.u.shape == (one.t.size, 2) and two.gain.shape == (2, 6)
+    np.testing.assert_array_equal(two.t, one.t)
+    if 0.0 < tau < 0.01:  # tau = 0.0013 < dt: the in-step fixed point also iterates on the idle
+        # channel (one joint test, to 1e-13 relative): equal to that tolerance
+        assert np.max(np.abs(two.x - one.x)) <= 1e-12 * np.max(np.abs(one.x))
+        np.testing.assert_allclose(two.u[:, 0], one.u, rtol=0,
+                                   atol=1e-12 * np.abs(one.u).max())
+    else:  # the same arithmetic in the same order: bit for bit
+        np.testing.assert_array_equal(two.x, one.x)
+        np.testing.assert_array_equal(two.u[:, 0], one.u)
+        np.testing.assert_array_equal(two.dx_left, one.dx_left)
+    # the idle channel's command is still its delayed K2 x
+    i = np.searchsorted(two.t, 3.0)
+    ref = K2 @ two.dense(two.t[i] - tau)
+    assert two.u[i, 1] == pytest.approx(ref, rel=1e-9, abs=1e-9 * np.abs(two.u[:, 1]).max())
+
+
+def test_idle_second_channel_with_its_own_delay_changes_only_the_mesh():
+    # The idle channel's breakpoints enter the mesh; the state differs by the discretisation.
+    kw = dict(duration=6.0, x0=X0, force=WAVE, dt=0.005)
+    one = simulate(A, B, D, K, 0.0237, **kw)
+    two = simulate(A, np.column_stack([B, np.zeros(6)]), D, KK, [0.0237, 0.0151], **kw)
+    assert two.t.size > one.t.size
+    assert rel_err(two, one) < 1e-7
+    assert two.tau == 0.0237 and list(two.taus) == [0.0237, 0.0151]
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.02, 0.0013])
+def test_gain_split_over_two_equal_columns_is_the_single_input_run(tau):
+    one = simulate(A, B, D, K, tau, duration=6.0, x0=X0, force=WAVE, dt=0.01)
+    two = simulate(A, np.column_stack([B, B]), D, np.vstack([K / 2, K / 2]), tau,
+                   duration=6.0, x0=X0, force=WAVE, dt=0.01)
+    np.testing.assert_array_equal(two.t, one.t)
+    scale = np.abs(one.x).max(axis=0)
+    assert np.all(np.abs(two.x - one.x).max(axis=0) <= 1e-13 * scale)
+    np.testing.assert_allclose(two.u.sum(axis=1), one.u, rtol=0,
+                               atol=1e-13 * np.abs(one.u).max())
+
+
+@settings(max_examples=8, deadline=None)
+@given(f=st.floats(0.1, 0.9), tau=st.floats(1e-3, 0.05))
+def test_unequal_split_over_equal_columns(f, tau):
+    # B = [b, b], K = [f k; (1 - f) k] is the m = 1 loop for any split f: to rounding.
+    kw = dict(duration=3.0, x0=X0, force=WAVE, dt=0.01)
+    one = simulate(A, B, D, K, tau, **kw)
+    two = simulate(A, np.column_stack([B, B]), D, np.vstack([f * K, (1 - f) * K]),
+                   [tau, tau], **kw)
+    assert np.max(np.abs(two.x - one.x)) <= 1e-11 * np.max(np.abs(one.x))
+
+
+# ------------------------------------------------------------------ breakpoints, order
+def test_breakpoints_of_two_delays_are_on_the_mesh():
+    t1, t2 = 0.0237, 0.0151
+    bps = delay_breakpoints([t1, t2])
+    assert bps.size == 14  # C(2 + 4, 4) - 1 sums k1 t1 + k2 t2, 1 <= k1 + k2 <= 4
+    want = sorted({k1 * t1 + k2 * t2 for k1 in range(5) for k2 in range(5)
+                   if 1 <= k1 + k2 <= 4})
+    np.testing.assert_allclose(bps, want, rtol=1e-15)
+    np.testing.assert_array_equal(delay_breakpoints([t1, t1]), [k * t1 for k in range(1, 5)])
+    np.testing.assert_array_equal(delay_breakpoints([0.0, t1]), [k * t1 for k in range(1, 5)])
+    r = simulate(A, BB, D, KK, [t1, t2], duration=1.0, x0=X0, dt=0.01)
+    assert np.all(np.isin(bps, r.t))
+    steps = np.diff(r.t)
+    assert steps.min() > 0 and steps.max() < 1.2 * 0.01
+    # each channel switches on at its own delay with K[c] x0
+    for c, t in enumerate((t1, t2)):
+        i = int(np.searchsorted(r.t, t))
+        assert r.t[i] == t
+        assert np.all(r.u[:i, c] == 0.0)
+        assert r.u[i, c] == pytest.approx(KK[c] @ X0, rel=1e-14)
+
+
+def test_observed_order_is_four_with_distinct_delays():
+    taus = [0.0237, 0.0151]
+    kw = dict(duration=20.0, x0=X0, force=WAVE)
+    ref = simulate(A, BB, D, KK, taus, dt=0.0005, **kw)
+    errs = [rel_err(simulate(A, BB, D, KK, taus, dt=dt, **kw), ref)
+            for dt in (0.02, 0.01, 0.005)]
+    orders = [math.log2(errs[0] / errs[1]), math.log2(errs[1] / errs[2])]
+    assert all(3.6 < p < 4.4 for p in orders), (errs, orders)
+
+
+def test_observed_order_is_four_with_delays_shorter_than_the_step():
+    # tau_2 < dt: the second channel's delayed arguments fall inside the current step.
+    taus = [0.0237, 0.0031]
+    kw = dict(duration=10.0, x0=X0, force=WAVE)
+    ref = simulate(A, BB, D, KK, taus, dt=0.0005, **kw)
+    errs = [rel_err(simulate(A, BB, D, KK, taus, dt=dt, **kw), ref)
+            for dt in (0.02, 0.01, 0.005)]
+    orders = [math.log2(errs[0] / errs[1]), math.log2(errs[1] / errs[2])]
+    assert all(3.5 < p < 4.5 for p in orders), (errs, orders)
+
+
+# ------------------------------------------------------------------ growth vs roots
+@pytest.mark.parametrize("taus", [(0.05, 0.03), (0.06, 0.01)])
+def test_growth_rate_is_the_rightmost_root(taus):
+    roots = collocation_roots(A, [B, B2], [K, K2], taus)
+    lead = roots[0]
+    assert lead.real > 1.0 and abs(lead.imag) > 10.0  # an oscillatory unstable loop
+    # the next root (not the conjugate) is far to the left: the lead pair dominates
+    assert roots[2].real < lead.real - 2.0
+    T = 4.0
+    r = simulate(A, BB, D, KK, list(taus), duration=T, x0=np.array([0.01, 0, 0, 0, 0, 0]),
+                 dt=0.001)
+    assert not r.diverged
+    # log of the peak |x| per oscillation period, fitted over the second half
+    per = 2 * math.pi / abs(lead.imag)
+    amp = np.linalg.norm(r.x, axis=1)
+    edges = np.arange(T / 2, T - per, per)
+    tp, lp = [], []
+    for e in edges:
+        sel = (r.t >= e) & (r.t < e + per)
+        i = np.argmax(amp[sel])
+        tp.append(r.t[sel][i])
+        lp.append(math.log(amp[sel][i]))
+    rate = np.polyfit(tp, lp, 1)[0]
+    assert rate == pytest.approx(lead.real, abs=0.02 * abs(lead.real)), (rate, lead)
+
+
+def test_decay_with_distinct_delays_matches_the_root():
+    taus = (0.0237, 0.0151)
+    roots = collocation_roots(A, [B, B2], [K, K2], taus)
+    assert roots[0].real < 0
+    # the other channel's delay matters: the common-delay loops have other rightmost roots
+    r = simulate(A, BB, D, KK, list(taus), duration=30.0, x0=X0, dt=0.005)
+    amp = np.abs(r.x).max(axis=1)
+    sel = r.t > 20.0
+    rate = np.polyfit(r.t[sel], np.log(amp[sel]), 1)[0]
+    assert abs(roots[0].imag) < 1e-9  # a real dominant root: a smooth exponential
+    assert rate == pytest.approx(roots[0].real, rel=0.01), (rate, roots[:3])
+
+
+# ------------------------------------------------------------------ API
+def test_zero_delay_channel_is_folded_and_its_force_reported():
+    r = simulate(A, BB, D, KK, [0.02, 0.0], duration=3.0, x0=X0, force=WAVE, dt=0.01)
+    one = simulate(A + np.outer(B2, K2), B, D, K, 0.02, duration=3.0, x0=X0, force=WAVE,
+                   dt=0.01)
+    np.testing.assert_array_equal(r.x, one.x)
+    np.testing.assert_array_equal(r.u[:, 0], one.u)
+    np.testing.assert_allclose(r.u[:, 1], r.x @ K2, rtol=0, atol=1e-12 * np.abs(r.u).max())
+
+
+def test_batch_of_two_channel_cases_equals_serial():
+    cases = [(KK, [0.02, 0.01]), (KK, 0.015), (KK, [0.0, 0.03])]
+    kw = dict(duration=2.0, x0=X0, force=WAVE)
+    batch = simulate_batch(A, BB, D, cases, n_jobs=2, **kw)
+    for (k, t), b in zip(cases, batch, strict=True):
+        s = simulate(A, BB, D, k, t, **kw)
+        np.testing.assert_array_equal(b.x, s.x)
+        np.testing.assert_array_equal(b.u, s.u)
+
+
+@pytest.mark.parametrize(
+    "k, tau, match",
+    [
+        (K, 0.02, "K"),  # one row for two channels
+        (KK.T, 0.02, "K"),
+        (KK, [0.02], "tau"),
+        (KK, [0.02, 0.01, 0.0], "tau"),
+        (KK, [0.02, -0.01], "tau"),
+        (KK, [0.02, np.nan], "tau"),
+    ],
+)
+def test_validation(k, tau, match):
+    with pytest.raises(ValueError, match=match):
+        simulate(A, BB, D, k, tau, duration=1.0)
+
+
+def test_single_channel_accepts_a_one_element_delay_vector():
+    a = simulate(A, B, D, K, [0.02], duration=1.0, x0=X0)
+    b = simulate(A, B, D, K, 0.02, duration=1.0, x0=X0)
+    np.testing.assert_array_equal(a.x, b.x)
+    assert a.u.shape == b.u.shape == (b.t.size,) and a.taus is None
