@@ -32,7 +32,7 @@ X0 = np.array([0.1, 0.0, 0.02, 0.0, 0.05, 0.0])
 WAVE = Harmonic(0.5, 1.8, 1)
 # a second actuator by hand: another force pattern and its own gain row
 B2 = np.array([0.0, 0.002, 0.0, 0.003, 0.0, -0.001])
-K2 = np.array([3000.0, -500.0, -20000.0, 800.0, 2000.0, 5000.0])
+K2 = np.array([3000.0, -500.0, -20000.0, 800.0, 4000.0, 5000.0])  # K2 x0 != 0
 BB = np.column_stack([B, B2])
 KK = np.vstack([K, K2])
 
@@ -154,6 +154,7 @@ def test_breakpoints_of_two_delays_are_on_the_mesh():
         i = int(np.searchsorted(r.t, t))
         assert r.t[i] == t
         assert np.all(r.u[:i, c] == 0.0)
+        assert abs(KK[c] @ X0) > 50.0  # a jump at the onset
         assert r.u[i, c] == pytest.approx(KK[c] @ X0, rel=1e-14)
 
 
@@ -179,6 +180,19 @@ def test_observed_order_is_four_with_delays_shorter_than_the_step():
 
 
 # ------------------------------------------------------------------ growth vs roots
+def _envelope_rate(r, per: float, t_from: float) -> float:
+    """Slope (1/s) of log of the peak ||x|| per oscillation period ``per`` (s), fitted from
+    ``t_from`` to the end of the run."""
+    amp = np.linalg.norm(r.x, axis=1)
+    tp, lp = [], []
+    for e in np.arange(t_from, r.t[-1] - per, per):
+        sel = (r.t >= e) & (r.t < e + per)
+        i = np.argmax(amp[sel])
+        tp.append(r.t[sel][i])
+        lp.append(math.log(amp[sel][i]))
+    return float(np.polyfit(tp, lp, 1)[0])
+
+
 @pytest.mark.parametrize("taus", [(0.05, 0.03), (0.06, 0.01)])
 def test_growth_rate_is_the_rightmost_root(taus):
     roots = collocation_roots(A, [B, B2], [K, K2], taus)
@@ -186,35 +200,24 @@ def test_growth_rate_is_the_rightmost_root(taus):
     assert lead.real > 1.0 and abs(lead.imag) > 10.0  # an oscillatory unstable loop
     # the next root (not the conjugate) is far to the left: the lead pair dominates
     assert roots[2].real < lead.real - 2.0
-    T = 4.0
-    r = simulate(A, BB, D, KK, list(taus), duration=T, x0=np.array([0.01, 0, 0, 0, 0, 0]),
-                 dt=0.001)
+    r = simulate(A, BB, D, KK, list(taus), duration=4.0,
+                 x0=np.array([0.01, 0, 0, 0, 0, 0]), dt=0.001)
     assert not r.diverged
-    # log of the peak |x| per oscillation period, fitted over the second half
-    per = 2 * math.pi / abs(lead.imag)
-    amp = np.linalg.norm(r.x, axis=1)
-    edges = np.arange(T / 2, T - per, per)
-    tp, lp = [], []
-    for e in edges:
-        sel = (r.t >= e) & (r.t < e + per)
-        i = np.argmax(amp[sel])
-        tp.append(r.t[sel][i])
-        lp.append(math.log(amp[sel][i]))
-    rate = np.polyfit(tp, lp, 1)[0]
-    assert rate == pytest.approx(lead.real, abs=0.02 * abs(lead.real)), (rate, lead)
+    rate = _envelope_rate(r, 2 * math.pi / abs(lead.imag), 2.0)
+    assert rate == pytest.approx(lead.real, rel=0.02), (rate, lead)
 
 
-def test_decay_with_distinct_delays_matches_the_root():
-    taus = (0.0237, 0.0151)
+@pytest.mark.parametrize("taus", [(0.0237, 0.0151), (0.0151, 0.0237)])
+def test_decay_rate_with_distinct_delays_is_the_rightmost_root(taus):
     roots = collocation_roots(A, [B, B2], [K, K2], taus)
-    assert roots[0].real < 0
-    # the other channel's delay matters: the common-delay loops have other rightmost roots
+    lead = roots[0]
+    assert -1.0 < lead.real < 0 and roots[2].real < lead.real - 0.5
+    # the delays are told apart: swapped, the rightmost root moves by 5 %
+    swapped = collocation_roots(A, [B, B2], [K, K2], taus[::-1])[0]
+    assert abs(swapped.real - lead.real) > 0.04 * abs(lead.real)
     r = simulate(A, BB, D, KK, list(taus), duration=30.0, x0=X0, dt=0.005)
-    amp = np.abs(r.x).max(axis=1)
-    sel = r.t > 20.0
-    rate = np.polyfit(r.t[sel], np.log(amp[sel]), 1)[0]
-    assert abs(roots[0].imag) < 1e-9  # a real dominant root: a smooth exponential
-    assert rate == pytest.approx(roots[0].real, rel=0.01), (rate, roots[:3])
+    rate = _envelope_rate(r, 2 * math.pi / abs(lead.imag), 12.0)
+    assert rate == pytest.approx(lead.real, rel=0.01), (rate, roots[:3])
 
 
 # ------------------------------------------------------------------ API
