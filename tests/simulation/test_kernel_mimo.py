@@ -24,6 +24,7 @@ from jacketctl.simulation.kernel import (
     simulate,
     simulate_batch,
 )
+from jacketctl.simulation.metrics import measure, measure_reference, window_statistics
 
 P = PRESETS["paper"].platform
 A, B, D = P.matrices()
@@ -261,3 +262,99 @@ def test_single_channel_accepts_a_one_element_delay_vector():
     b = simulate(A, B, D, K, 0.02, duration=1.0, x0=X0)
     np.testing.assert_array_equal(a.x, b.x)
     assert a.u.shape == b.u.shape == (b.t.size,) and a.taus is None
+
+
+# ------------------------------------------------------------------ metrics per actuator
+def _stroke_matrix():
+    """(2, n) strokes: TMD stroke zT - xd for actuator 1, a made-up relative displacement
+    (mode 1 against mode 2) for actuator 2."""
+    s2 = np.zeros(6)
+    s2[0], s2[2] = 1.0, -0.5
+    return np.vstack([P.stroke_vector(), s2])
+
+
+def _velocity_matrix():
+    sv2 = np.zeros(6)
+    sv2[1], sv2[3] = 1.0, -0.5
+    return np.vstack([P.stroke_velocity_vector(), sv2])
+
+
+@pytest.mark.parametrize("window", [None, (0.01, 5.0), (0.02, 0.04), (3.0, 6.0), (0.0, 0.012)])
+def test_compiled_metrics_match_the_reference_for_two_actuators(window):
+    r = simulate(A, BB, D, KK, [0.0237, 0.0151], duration=6.0, x0=X0, force=WAVE, dt=0.01)
+    C = P.output_matrix()
+    S, SV = _stroke_matrix(), _velocity_matrix()
+    m = measure(r, C, S, window=window, sv=SV)
+    ref = measure_reference(r, C, S, window=window, sv=SV)
+    for f in ("floors_pp", "floors_rms", "control_range", "control_rms", "stroke_range",
+              "stroke_rms", "power_peak", "floors_accel_peak", "floors_accel_rms",
+              "control_range_by_actuator", "control_rms_by_actuator",
+              "stroke_range_by_actuator", "stroke_rms_by_actuator", "power_peak_by_actuator"):
+        got, want = np.asarray(getattr(m, f)), np.asarray(getattr(ref, f))
+        assert got.shape == want.shape, f
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max(),
+                                   err_msg=f)
+    assert m.control_range_by_actuator.shape == (2,)
+    assert m.control_range == m.control_range_by_actuator.max()
+    # the window pass for channel 2 differs from channel 1's: it is really per actuator
+    assert abs(m.stroke_range_by_actuator[0] - m.stroke_range_by_actuator[1]) > 0
+
+
+def test_metrics_per_actuator_against_dense_sampling():
+    # An oracle independent of the window pass: the force u_c(t) = K[c] x(t - tau_c) and the
+    # strokes sampled finely on the run's interpolant (error ~ (sample step)^2).
+    taus = [0.0237, 0.0151]
+    r = simulate(A, BB, D, KK, taus, duration=6.0, x0=X0, force=WAVE, dt=0.01)
+    S = _stroke_matrix()
+    m = measure(r, P.output_matrix(), S, window=(0.0, 6.0))
+    tt = np.linspace(0.0, 6.0, 600_001)
+    xs = r.dense(tt)
+    for c, tau in enumerate(taus):
+        uc = np.where(tt >= tau, r.dense(np.maximum(tt - tau, 0.0)) @ KK[c], 0.0)
+        rng = uc.max() - uc.min()
+        assert m.control_range_by_actuator[c] == pytest.approx(rng, rel=1e-6)
+        assert m.control_rms_by_actuator[c] == pytest.approx(
+            math.sqrt(np.trapezoid(uc**2, tt) / 6.0), rel=1e-4)
+        sc = xs @ S[c]
+        assert m.stroke_range_by_actuator[c] == pytest.approx(sc.max() - sc.min(), rel=1e-8)
+
+
+def test_metrics_of_an_idle_or_split_channel_are_the_single_actuator_ones():
+    C, s, sv = P.output_matrix(), P.stroke_vector(), P.stroke_velocity_vector()
+    kw = dict(duration=6.0, x0=X0, force=WAVE, dt=0.01)
+    one = measure(simulate(A, B, D, K, 0.0123, **kw), C, s, sv=sv)
+    assert one.control_range_by_actuator is None  # one channel: as before
+    idle = measure(simulate(A, np.column_stack([B, np.zeros(6)]), D, KK, 0.0123, **kw),
+                   C, np.vstack([s, s]), sv=np.vstack([sv, sv]))
+    for f in ("floors_pp", "floors_rms", "floors_accel_peak", "floors_accel_rms"):
+        np.testing.assert_array_equal(getattr(idle, f), getattr(one, f))
+    assert idle.control_range_by_actuator[0] == one.control_range
+    assert idle.control_rms_by_actuator[0] == one.control_rms
+    assert idle.stroke_range_by_actuator[0] == one.stroke_range
+    assert idle.power_peak_by_actuator[0] == one.power_peak
+    split = measure(simulate(A, np.column_stack([B, B]), D, np.vstack([K / 2, K / 2]), 0.0123,
+                             **kw), C, s, sv=sv)  # (n,) s: the same stroke for both
+    np.testing.assert_allclose(split.control_range_by_actuator, one.control_range / 2,
+                               rtol=1e-12)
+    np.testing.assert_allclose(split.stroke_range_by_actuator, one.stroke_range, rtol=1e-12)
+    np.testing.assert_allclose(split.power_peak_by_actuator, one.power_peak / 2, rtol=1e-12)
+
+
+def test_window_statistics_for_two_actuators():
+    r = simulate(A, BB, D, KK, [0.0237, 0.0151], duration=6.0, x0=X0, force=WAVE, dt=0.01)
+    C, S = P.output_matrix(), _stroke_matrix()
+    m, st = window_statistics(r, C, S, window=(1.0, 6.0))
+    m2 = measure(r, C, S, window=(1.0, 6.0))
+    np.testing.assert_array_equal(m.control_range_by_actuator, m2.control_range_by_actuator)
+    sel = (r.t >= 1.0) & (r.t <= 6.0)
+    rng = r.u[sel].max(axis=0) - r.u[sel].min(axis=0)
+    assert st.control_range == pytest.approx(rng.max(), rel=1e-14)
+
+
+@pytest.mark.parametrize("s, match", [(np.zeros(5), "s"), (np.zeros((3, 6)), "s")])
+def test_metrics_validation(s, match):
+    r = simulate(A, BB, D, KK, [0.02, 0.01], duration=1.0, x0=X0)
+    with pytest.raises(ValueError, match=match):
+        measure(r, P.output_matrix(), s)
+    with pytest.raises(ValueError, match="sv"):
+        measure(r, P.output_matrix(), _stroke_matrix(), sv=np.zeros((3, 6)))

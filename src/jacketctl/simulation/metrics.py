@@ -31,6 +31,13 @@ states (for exact data of a sine the peak and RMS errors fall ~16x per halved st
 are the exact max |a| of that quadratic (ends and vertex, both sides of every mesh point);
 RMS values integrate its square exactly (the same 4-point Gauss-Legendre rule).
 
+Several actuators (a run with m > 1 input channels, ``result.u`` (M, m)): channel c's force
+u_c(t) = K[c] x(t - tau_c) is measured on its own window [a - tau_c, b - tau_c] (and 0 on
+[a, min(b, tau_c))), its stroke on row c of an (m, n) stroke matrix s, its power
+u_c (sv[c] . x) on row c of sv; :class:`Metrics` then carries the per-actuator arrays
+(``*_by_actuator``) and its scalar fields are the largest actuator's. A one-channel run is
+measured exactly as before (the per-actuator fields are None).
+
 :func:`measure` computes all of this by one compiled pass over the stored steps in the window
 (:mod:`jacketctl.simulation.window_pass`, numba, cached on disk and separate from the
 simulation kernel: it compiles on the first ``measure``, not on the first ``simulate``);
@@ -86,6 +93,13 @@ class Metrics:
         None when C reads velocity states (no acceleration matrix can be derived)
     floors_accel_rms : (n_out,) time-weighted RMS of each floor's acceleration, m/s^2
         (None likewise);  ``floors_accel_peak_g`` / ``floors_accel_rms_g``: the same in g
+    control_range_by_actuator, control_rms_by_actuator : (m,) the applied force of each
+        actuator (input channel c: u_c(t - tau_c)), N; None for a one-channel run. With
+        m > 1 channels ``control_range`` / ``control_rms`` are the largest of these.
+    stroke_range_by_actuator, stroke_rms_by_actuator : (m,) each TMD's stroke (row c of
+        the stroke matrix s), m; None for a one-channel run (``stroke_*``: the largest)
+    power_peak_by_actuator : (m,) max |u_c(t - tau_c) (sv[c] . x)| at the mesh points, W;
+        None for one channel or without ``sv`` (``power_peak``: the largest)
     """
 
     window: tuple[float, float]
@@ -98,6 +112,11 @@ class Metrics:
     power_peak: float | None = None
     floors_accel_peak: np.ndarray | None = None
     floors_accel_rms: np.ndarray | None = None
+    control_range_by_actuator: np.ndarray | None = None
+    control_rms_by_actuator: np.ndarray | None = None
+    stroke_range_by_actuator: np.ndarray | None = None
+    stroke_rms_by_actuator: np.ndarray | None = None
+    power_peak_by_actuator: np.ndarray | None = None
 
     @property
     def floors_accel_peak_g(self) -> np.ndarray | None:
@@ -250,18 +269,40 @@ def acceleration_stats(result: SimulationResult, Cv, a: float, b: float
     return peak.max(axis=0), np.sqrt(sq.sum(axis=0) / (b - a))
 
 
+def _channels(result: SimulationResult) -> int:
+    """Number of input channels (actuators) of a run: 1 when ``result.u`` is (M,), else
+    its columns."""
+    return 1 if np.ndim(result.u) == 1 else int(np.shape(result.u)[1])
+
+
+def _rows(name: str, v, n: int, nu: int) -> np.ndarray:
+    """A vector (n,) (one channel; with several channels: the same for each) or a matrix
+    (nu, n) of per-channel rows, validated; (n,) for one channel, else (nu, n)."""
+    v = np.asarray(v, dtype=float)
+    if nu == 1:
+        if v.shape != (n,):
+            raise ValueError(f"{name}: expected shape ({n},), got {v.shape}")
+        return v
+    if v.shape == (n,):
+        return np.tile(v, (nu, 1))
+    if v.shape != (nu, n):
+        raise ValueError(f"{name}: expected shape ({n},) or ({nu}, {n}) (one row per "
+                         f"actuator), got {v.shape}")
+    return v
+
+
 def _inputs(result: SimulationResult, C, s, window, sv, Cv):
     """Validated (C (n_out, n), s (n,), a, b, sv (n,) or None, Cv (n_out, n) or None) of
-    :func:`measure`: the window cut at the last computed time, Cv defaulted."""
+    :func:`measure`: the window cut at the last computed time, Cv defaulted. For a run with
+    m > 1 input channels s and sv are (m, n)."""
     n = result.x.shape[1]
+    nu = _channels(result)
     C = np.asarray(C, dtype=float)
     if C.ndim == 1:
         C = C[None, :]
     if C.ndim != 2 or C.shape[1] != n:
         raise ValueError(f"C: expected shape (n_out, {n}), got {np.shape(C)}")
-    s = np.asarray(s, dtype=float)
-    if s.shape != (n,):
-        raise ValueError(f"s: expected shape ({n},), got {s.shape}")
+    s = _rows("s", s, n, nu)
     if not (np.all(np.isfinite(C)) and np.all(np.isfinite(s))):
         raise ValueError("C, s: entries must be finite")
     if window is None:
@@ -282,9 +323,9 @@ def _inputs(result: SimulationResult, C, s, window, sv, Cv):
     if not a < b:
         raise ValueError(f"window: starts at {a:g} s, after the run stopped ({t[-1]:g} s)")
     if sv is not None:
-        sv = np.asarray(sv, dtype=float)
-        if sv.shape != (n,):
-            raise ValueError(f"sv: expected shape ({n},), got {sv.shape}")
+        sv = _rows("sv", sv, n, nu)
+        if not np.all(np.isfinite(sv)):
+            raise ValueError("sv: entries must be finite")
     if Cv is None:
         Cv = floor_velocity_matrix(C)
     elif np.shape(Cv) != C.shape or not np.all(np.isfinite(Cv)):
@@ -313,11 +354,13 @@ def measure(
     ----------
     result : the run (its Hermite interpolant is used between mesh points)
     C : (n_out, n) output matrix, floors y = C x (m) (``Platform.output_matrix``)
-    s : (n,) stroke vector, zT - xd = s @ x (m) (``Platform.stroke_vector``)
+    s : (n,) stroke vector, zT - xd = s @ x (m) (``Platform.stroke_vector``); for a run
+        with m > 1 input channels an (m, n) stroke matrix, row c the stroke of actuator c's
+        TMD (an (n,) vector is used for every actuator)
     window : (a, b) in s with 0 <= a < b <= duration; default the whole run.
         For a diverged run the window is cut at the last computed time.
     sv : (n,) relative TMD velocity vector (``Platform.stroke_velocity_vector``): with it,
-        the peak actuator power is measured too.
+        the peak actuator power is measured too; (m, n) for m > 1 channels, as ``s``.
     Cv : (n_out, n) floor velocity matrix for the accelerations a = Cv x' (m/s^2); default
         :func:`floor_velocity_matrix` of C (no accelerations when C reads velocities).
     """
@@ -350,6 +393,8 @@ def window_statistics(
 def _compiled(result: SimulationResult, C, s, a: float, b: float, sv, Cv, n_stats: int):
     """(Metrics, ResponseStatistics of the first ``n_stats`` rows of C or None) by the
     compiled pass; the inputs validated by :func:`_inputs`."""
+    if _channels(result) > 1:
+        return _compiled_channels(result, C, s, a, b, sv, Cv, n_stats)
     n = result.x.shape[1]
     P = np.ascontiguousarray(np.vstack([C, s[None, :]]))
     tau = float(result.tau)
@@ -395,6 +440,136 @@ def _compiled(result: SimulationResult, C, s, a: float, b: float, sv, Cv, n_stat
     return m, st
 
 
+def _channel_pass(result: SimulationResult, P, c: int, a: float, b: float, sv, Cvm,
+                  n_stats: int):
+    """The compiled pass of a multi-channel run for channel ``c``: the signals P x over
+    [a, b], channel c's force K[c] x(t - tau_c) (its own window) and power u_c (sv[c] . x).
+    Returns (the pass's outputs, force range, force RMS)."""
+    n = result.x.shape[1]
+    tau = float(result.taus[c])
+    lo = max(a, tau)
+    do_u = lo < b
+    ua, ub = (lo - tau, b - tau) if do_u else (a, b)
+    svv = np.zeros(n) if sv is None else np.ascontiguousarray(sv[c], dtype=float)
+    ct = np.ascontiguousarray
+    out = compiled_window_pass(
+        ct(result.t, dtype=float), ct(result.x, dtype=float), ct(result.dx_left, dtype=float),
+        ct(result.dx_right, dtype=float), ct(result.u[:, c], dtype=float), ct(P, dtype=float),
+        ct(result.gain[c], dtype=float), Cvm, svv, float(a), float(b), float(ua), float(ub),
+        bool(do_u), int(n_stats), sv is not None, _GL_S, _GL_W)
+    umax, umin, u2 = out[3], out[4], out[5]
+    if a < tau:
+        umax, umin = max(umax, 0.0), min(umin, 0.0)
+    return out, umax - umin, math.sqrt(u2 / (b - a))
+
+
+def _compiled_channels(result: SimulationResult, C, s, a: float, b: float, sv, Cv,
+                       n_stats: int):
+    """:func:`_compiled` for m > 1 input channels: one compiled pass per channel (the
+    floors, accelerations and samples with channel 0's), s and sv (m, n)."""
+    n = result.x.shape[1]
+    nu = _channels(result)
+    cr, crms, sr, srms, pw = (np.empty(nu) for _ in range(5))
+    Cvm = np.zeros((0, n)) if Cv is None else np.ascontiguousarray(Cv, dtype=float)
+    for c in range(nu):
+        P = np.vstack([C, s[c][None, :]]) if c == 0 else s[c][None, :]
+        out, cr[c], crms[c] = _channel_pass(result, P, c, a, b, sv,
+                                            Cvm if c == 0 else np.zeros((0, n)),
+                                            n_stats if c == 0 else 0)
+        pmax, pmin, psq = out[0], out[1], out[2]
+        sr[c] = pmax[-1] - pmin[-1]
+        srms[c] = math.sqrt(psq[-1] / (b - a))
+        pw[c] = out[8]
+        if c == 0:
+            floors_pp = (pmax - pmin)[:-1].copy()
+            floors_rms = np.sqrt(psq / (b - a))[:-1].copy()
+            apk, asq, i0, ys = out[6], out[7], out[9], out[10]
+    m = Metrics(
+        floors_accel_peak=None if Cv is None else apk,
+        floors_accel_rms=None if Cv is None else np.sqrt(asq / (b - a)),
+        power_peak=None if sv is None else float(pw.max()),
+        window=(a, b),
+        floors_pp=floors_pp,
+        floors_rms=floors_rms,
+        control_range=float(cr.max()),
+        control_rms=float(crms.max()),
+        stroke_range=float(sr.max()),
+        stroke_rms=float(srms.max()),
+        control_range_by_actuator=cr,
+        control_rms_by_actuator=crms,
+        stroke_range_by_actuator=sr,
+        stroke_rms_by_actuator=srms,
+        power_peak_by_actuator=None if sv is None else pw,
+    )
+    if not n_stats:
+        return m, None
+    k = ys.shape[1]
+    if k < 2:
+        raise ValueError(f"window: fewer than two samples in [{a:g}, {b:g}] s")
+    u = result.u[i0 : i0 + k]
+    frms, sig, fmax, fpp, cyc, urms, urange = compiled_sample_stats(
+        ys, np.ascontiguousarray(u[:, 0], dtype=float))
+    for c in range(1, nu):  # the sampled force statistics of the other actuators
+        st_c = compiled_sample_stats(np.zeros((0, k)), np.ascontiguousarray(u[:, c]))
+        urms, urange = max(urms, st_c[5]), max(urange, st_c[6])
+    st = ResponseStatistics(window=(a, b),
+                            floors_rms=frms, floors_sig_pp=sig, floors_max=fmax,
+                            floors_pp=fpp, control_rms=float(urms),
+                            control_range=float(urange), n_cycles=cyc)
+    return m, st
+
+
+def _reference_channels(result: SimulationResult, C, s, a: float, b: float, sv, Cv
+                        ) -> Metrics:
+    """:func:`measure_reference` for m > 1 input channels (s, sv (m, n))."""
+    nu = _channels(result)
+    P = np.vstack([C, s])  # floors, then one stroke row per actuator
+    ymax, ymin, y2 = _window_stats(result, P, a, b)
+    pp = ymax - ymin
+    rms = np.sqrt(y2 / (b - a))
+    nC = C.shape[0]
+    cr, crms, pw = np.empty(nu), np.empty(nu), np.empty(nu)
+    t = result.t
+    sel = (t >= a) & (t <= b)
+    for c in range(nu):
+        # u_c(t) = K[c] x(t - tau_c) on [max(a, tau_c), b], zero on [a, min(b, tau_c))
+        tau = float(result.taus[c])
+        lo = max(a, tau)
+        if lo < b:
+            umax, umin, u2 = _window_stats(result, np.asarray(result.gain)[c][None, :],
+                                           lo - tau, b - tau)
+            umax, umin, u2 = float(umax[0]), float(umin[0]), float(u2[0])
+        else:
+            umax, umin, u2 = -math.inf, math.inf, 0.0
+        if a < tau:
+            umax, umin = max(umax, 0.0), min(umin, 0.0)
+        cr[c] = umax - umin
+        crms[c] = math.sqrt(u2 / (b - a))
+        if sv is not None:
+            pw[c] = float(np.max(np.abs(result.u[sel, c] * (result.x[sel] @ sv[c])),
+                                 initial=0.0))
+    acc_peak = acc_rms = None
+    if Cv is not None:
+        acc_peak, acc_rms = acceleration_stats(result, Cv, a, b)
+    return Metrics(
+        floors_accel_peak=acc_peak,
+        floors_accel_rms=acc_rms,
+        power_peak=None if sv is None else float(pw.max()),
+        window=(a, b),
+        floors_pp=pp[:nC].copy(),
+        floors_rms=rms[:nC].copy(),
+        control_range=float(cr.max()),
+        control_rms=float(crms.max()),
+        stroke_range=float(pp[nC:].max()),
+        stroke_rms=float(rms[nC:].max()),
+        control_range_by_actuator=cr,
+        control_rms_by_actuator=crms,
+        stroke_range_by_actuator=pp[nC:].copy(),
+        stroke_rms_by_actuator=rms[nC:].copy(),
+        power_peak_by_actuator=None if sv is None else pw,
+    )
+
+
 def measure_reference(
     result: SimulationResult,
     C,
@@ -408,6 +583,8 @@ def measure_reference(
     Same parameters, same result up to rounding (vectorised over the steps; slower).
     """
     C, s, a, b, sv, Cv = _inputs(result, C, s, window, sv, Cv)
+    if _channels(result) > 1:
+        return _reference_channels(result, C, s, a, b, sv, Cv)
     t = result.t
     P = np.vstack([C, s[None, :]])  # all measured signals are linear in x
     ymax, ymin, y2 = _window_stats(result, P, a, b)
