@@ -16,11 +16,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from jacketctl.controllers.base import ActuatorLimits
 from jacketctl.io.gains import NAMED_GAINS
 from jacketctl.model.forces import Harmonic
 from jacketctl.model.presets import PRESETS
 from jacketctl.simulation.kernel import (
+    check_common,
     delay_breakpoints,
+    run_kernel,
     simulate,
     simulate_batch,
 )
@@ -358,3 +361,64 @@ def test_metrics_validation(s, match):
         measure(r, P.output_matrix(), s)
     with pytest.raises(ValueError, match="sv"):
         measure(r, P.output_matrix(), _stroke_matrix(), sv=np.zeros((3, 6)))
+
+
+# ------------------------------------------------------------------ limits per channel
+def _limited_run(Bm, Km, taus, limits, duration=4.0, dt=0.005):
+    """run_kernel with per-channel actuator limits (ActuatorLimits' kernel layout)."""
+    m = Km.shape[0] if Km.ndim == 2 else 1
+    cs = np.zeros_like(Km)
+    Aa, Ba, Da, Ka, cs, x0 = limits.with_actuator_state(A, Bm, D, Km, cs, X0)
+    ctl = limits.kernel_ctl(m=m)
+    tau = np.asarray(taus, dtype=float) if m > 1 else float(taus)
+    dur, x0, force, step = check_common(Aa.shape[0], D.shape[1], duration, x0, WAVE, dt)
+    return run_kernel(Aa, Ba, Da, Ka, tau, dur, x0, force, limits.step_bound(step), cs=cs,
+                      ctl=ctl)
+
+
+def test_limits_apply_per_channel():
+    lim = ActuatorLimits(force_max=(300.0, 40.0), rate_max=(None, 2e3))
+    r = _limited_run(BB, KK, [0.0237, 0.0151], lim)
+    assert not r.diverged and r.x.shape[1] == 7  # one actuator state: channel 2's
+    u = r.u
+    assert np.abs(u[:, 0]).max() == pytest.approx(300.0)  # saturated, at its own limit
+    assert np.abs(u[:, 1]).max() <= 40.0 * (1 + 1e-12)
+    # channel 2's force is its actuator state, slewing at most 2e3 N/s
+    np.testing.assert_array_equal(u[:, 1], r.x[:, 6])
+    assert np.abs(r.dx_left[:, 6]).max() <= 2e3 * (1 + 1e-12)
+    assert np.abs(r.dx_left[:, 6]).max() == pytest.approx(2e3)  # the rate limit is active
+    # the unlimited loop needs more on both channels
+    free = simulate(A, BB, D, KK, [0.0237, 0.0151], duration=4.0, x0=X0, force=WAVE, dt=0.005)
+    assert np.abs(free.u[:, 0]).max() > 300.0 and np.abs(free.u[:, 1]).max() > 40.0
+
+
+def test_limits_on_an_idle_column_reproduce_the_single_actuator_run():
+    one = _limited_run(B, K, 0.0123, ActuatorLimits(force_max=300.0, rate_max=2e4))
+    two = _limited_run(np.column_stack([B, np.zeros(6)]), KK, [0.0123, 0.0123],
+                       ActuatorLimits(force_max=(300.0, None), rate_max=(2e4, None)))
+    np.testing.assert_array_equal(two.x, one.x)
+    np.testing.assert_array_equal(two.u[:, 0], one.u)
+
+
+def test_halved_limits_on_a_split_gain_are_the_single_actuator_limits():
+    # sat(u / 2, F / 2) = sat(u, F) / 2 and a rate limit R / 2 on each half: the m = 1 loop
+    one = _limited_run(B, K, 0.02, ActuatorLimits(force_max=300.0, rate_max=2e4))
+    two = _limited_run(np.column_stack([B, B]), np.vstack([K / 2, K / 2]), [0.02, 0.02],
+                       ActuatorLimits(force_max=150.0, rate_max=1e4))
+    assert two.x.shape[1] == 8
+    n = 6
+    assert np.max(np.abs(two.x[:, :n] - one.x[:, :n])) <= 1e-12 * np.abs(one.x[:, :n]).max()
+    np.testing.assert_allclose(two.u.sum(axis=1), one.u, rtol=0,
+                               atol=1e-12 * np.abs(one.u).max())
+
+
+def test_per_channel_limits_validation():
+    with pytest.raises(ValueError, match="force_max"):
+        ActuatorLimits(force_max=(1.0, -1.0))
+    with pytest.raises(ValueError, match="rate_max"):
+        ActuatorLimits(rate_max=(None, None))
+    with pytest.raises(ValueError, match="2 limits"):
+        ActuatorLimits(force_max=(1.0, 2.0, 3.0)).kernel_ctl(m=2)
+    assert ActuatorLimits(force_max=[5.0]).force_max == 5.0  # one: a number
+    np.testing.assert_array_equal(ActuatorLimits(force_max=5.0).kernel_ctl(),
+                                  [0.0, 1.0, 5.0, 0.0, 400.0, 0.0])

@@ -244,16 +244,31 @@ class ActuatorLimits:
         simulation step is then bounded by 1 / rate_bandwidth (RK4 on this stiff state:
         k_r h <= 1 keeps it monotone, no overshoot of the command).
     stroke_max : |zT - xd| <= stroke_max, m: reported when exceeded (no end-stop model)
+
+    Several actuators (the kernel's m > 1 input channels): ``force_max`` and ``rate_max``
+    may be sequences of m values, one per channel (None entries: no limit on that
+    channel); a number applies to every channel (:meth:`per_channel`).
     """
 
-    force_max: float | None = None
-    rate_max: float | None = None
+    force_max: float | tuple[float | None, ...] | None = None
+    rate_max: float | tuple[float | None, ...] | None = None
     rate_bandwidth: float = 400.0
     stroke_max: float | None = None
 
     def __post_init__(self) -> None:
         for k in ("force_max", "rate_max", "stroke_max"):
             v = getattr(self, k)
+            if k != "stroke_max" and v is not None and not isinstance(v, (int, float)) \
+                    and np.ndim(v) == 1:  # one limit per channel
+                v = tuple(None if e is None else float(e) for e in v)
+                if not v or all(e is None for e in v):
+                    raise ValueError(f"{k}: expected at least one limit, got {v!r}")
+                for e in v:
+                    if e is not None and not (math.isfinite(e) and e > 0.0):
+                        raise ValueError(f"{k}: limits must be finite numbers > 0 or None, "
+                                         f"got {v!r}")
+                object.__setattr__(self, k, v[0] if len(v) == 1 else v)  # one: a number
+                continue
             if v is not None and not (math.isfinite(float(v)) and float(v) > 0.0):
                 raise ValueError(f"{k}: must be a finite number > 0 or None, got {v!r}")
         if not (math.isfinite(self.rate_bandwidth) and self.rate_bandwidth > 0):
@@ -263,20 +278,54 @@ class ActuatorLimits:
     def any(self) -> bool:
         return self.force_max is not None or self.rate_max is not None
 
-    def kernel_ctl(self, switch_gain: float = 0.0, boundary: float = 1.0) -> np.ndarray:
+    def per_channel(self, m: int) -> tuple[np.ndarray, np.ndarray]:
+        """(force limits (m,) N, rate limits (m,) N/s) per input channel, 0 for no limit; a
+        number applies to every channel. ValueError when a sequence is not of length m."""
+        out = []
+        for k in ("force_max", "rate_max"):
+            v = getattr(self, k)
+            if isinstance(v, tuple):
+                if len(v) != m:
+                    raise ValueError(f"{k}: expected {m} limits (one per actuator), got "
+                                     f"{len(v)}")
+                out.append(np.array([0.0 if e is None else e for e in v]))
+            else:
+                out.append(np.full(m, 0.0 if v is None else float(v)))
+        return out[0], out[1]
+
+    def kernel_ctl(self, switch_gain: float = 0.0, boundary: float = 1.0, m: int = 1
+                   ) -> np.ndarray:
         """The compiled kernel's ``ctl`` (6,) = [a, phi, umax, rate, kr, inst] for these
         limits and a switching term a sat(sigma / phi) (a in N, phi in units of sigma; 0: no
-        limit; see :func:`jacketctl.simulation.kernel.compiled_kernel`)."""
-        return np.array([switch_gain, boundary, self.force_max or 0.0, self.rate_max or 0.0,
-                         self.rate_bandwidth, 0.0])
+        limit; see :func:`jacketctl.simulation.kernel.compiled_kernel`); (m, 6), one row per
+        channel, for m > 1 input channels."""
+        if m == 1 and not isinstance(self.force_max, tuple) \
+                and not isinstance(self.rate_max, tuple):
+            return np.array([switch_gain, boundary, self.force_max or 0.0,
+                             self.rate_max or 0.0, self.rate_bandwidth, 0.0])
+        fm, rm = self.per_channel(m)
+        ctl = np.zeros((m, 6))
+        ctl[:, 0], ctl[:, 1], ctl[:, 2], ctl[:, 3], ctl[:, 4] = (
+            switch_gain, boundary, fm, rm, self.rate_bandwidth)
+        return ctl if m > 1 else ctl[0]
 
     def with_actuator_state(self, A, B, D, K, cs, x0):
         """(A, B, D, K, cs, x0) with the rate-limited actuator's force u_a appended as the last
         state (zero row and column, zero input and gain entries, u_a(0) = 0; the kernel
         integrates it), or unchanged without a rate limit. A (n, n), B, K, cs, x0 (n,),
-        D (n, N); returns contiguous float arrays."""
+        D (n, N); returns contiguous float arrays.
+
+        m > 1 input channels: B (n, m), K and cs (m, n); one actuator state per
+        rate-limited channel, appended in channel order (the kernel's layout)."""
         A, B, D, K, cs, x0 = (np.asarray(v, dtype=float) for v in (A, B, D, K, cs, x0))
-        if self.rate_max is not None:
+        if B.ndim == 2 and B.shape[1] > 1:
+            nr = int(np.count_nonzero(self.per_channel(B.shape[1])[1]))
+            A = np.pad(A, ((0, nr), (0, nr)))
+            D = np.pad(D, ((0, nr), (0, 0)))
+            B = np.pad(B, ((0, nr), (0, 0)))
+            K, cs = (np.pad(v, ((0, 0), (0, nr))) for v in (K, cs))
+            x0 = np.pad(x0, (0, nr))
+        elif self.rate_max is not None:
             A = np.pad(A, ((0, 1), (0, 1)))
             D = np.pad(D, ((0, 1), (0, 0)))
             B, K, cs, x0 = (np.concatenate([v, [0.0]]) for v in (B, K, cs, x0))
