@@ -377,16 +377,18 @@ def _limited_run(Bm, Km, taus, limits, duration=4.0, dt=0.005):
 
 
 def test_limits_apply_per_channel():
-    lim = ActuatorLimits(force_max=(300.0, 40.0), rate_max=(None, 2e3))
+    lim = ActuatorLimits(force_max=(300.0, 40.0), rate_max=(5e4, 2e3))
     r = _limited_run(BB, KK, [0.0237, 0.0151], lim)
-    assert not r.diverged and r.x.shape[1] == 7  # one actuator state: channel 2's
+    assert not r.diverged and r.x.shape[1] == 8  # one actuator state per channel, in order
     u = r.u
-    assert np.abs(u[:, 0]).max() == pytest.approx(300.0)  # saturated, at its own limit
+    assert np.abs(u[:, 0]).max() == pytest.approx(300.0, rel=1e-6)  # at its own limit
     assert np.abs(u[:, 1]).max() <= 40.0 * (1 + 1e-12)
-    # channel 2's force is its actuator state, slewing at most 2e3 N/s
-    np.testing.assert_array_equal(u[:, 1], r.x[:, 6])
-    assert np.abs(r.dx_left[:, 6]).max() <= 2e3 * (1 + 1e-12)
-    assert np.abs(r.dx_left[:, 6]).max() == pytest.approx(2e3)  # the rate limit is active
+    for c, rate in enumerate((5e4, 2e3)):
+        # channel c's force is its actuator state, slewing at most its own rate
+        np.testing.assert_array_equal(u[:, c], r.x[:, 6 + c])
+        assert np.abs(r.dx_left[:, 6 + c]).max() <= rate * (1 + 1e-12)
+    assert np.abs(r.dx_left[:, 7]).max() == pytest.approx(2e3)  # the rate limit is active
+    assert np.abs(r.dx_left[:, 6]).max() > 2e3  # channel 1 is allowed its faster slew
     # the unlimited loop needs more on both channels
     free = simulate(A, BB, D, KK, [0.0237, 0.0151], duration=4.0, x0=X0, force=WAVE, dt=0.005)
     assert np.abs(free.u[:, 0]).max() > 300.0 and np.abs(free.u[:, 1]).max() > 40.0
