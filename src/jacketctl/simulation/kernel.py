@@ -399,12 +399,24 @@ def compiled_kernel(
     ``ksplit`` (-1: none) is split at ``t_on`` into two RK4 sub-steps.
     """
     nu = K.shape[0]  # input channels
-    umax = np.zeros(nu)
-    rate = np.zeros(nu)
-    kr = np.zeros(nu)
-    sw = np.zeros(nu)
-    inst = np.zeros(nu, dtype=np.bool_)
-    ast = np.zeros(nu, dtype=np.int64)  # actuator state of a rate-limited channel
+    # per-channel scratch as rows of one float and one int array (each numpy constructor
+    # overload is a compile of its own)
+    fw = np.zeros((8, nu))
+    iw = np.zeros((6, nu), dtype=np.int64)
+    umax = fw[0]
+    rate = fw[1]
+    kr = fw[2]
+    sw = fw[3]
+    ud = fw[4]  # delayed command per channel (after saturation)
+    ua = fw[5]  # force acting on the structure per channel
+    pkx = fw[6]  # provisional K x(t1), K x'(t1-) of the current step (tau_c < step)
+    pkf = fw[7]
+    inst = iw[0]  # 1: channel applies its output undelayed
+    ast = iw[1]  # actuator state of a rate-limited channel
+    onv = iw[2]  # 1: channel's delayed input switched on in this step
+    ovv = iw[3]  # 1: channel's delayed arguments reach into this step
+    ptr = iw[4]  # monotone pointers: past step of the delayed argument
+    ptr0 = iw[5]
     m = tm.size
     n = x0.size
     # ctl = None (plain state feedback) compiles a specialisation with the controller
@@ -419,25 +431,17 @@ def compiled_kernel(
             umax[c] = ctl[c, 2]
             rate[c] = ctl[c, 3]
             kr[c] = ctl[c, 4]
-            inst[c] = ctl[c, 5] != 0.0
+            inst[c] = 1 if ctl[c, 5] != 0.0 else 0
             sw[c] = abs(ctl[c, 0])
             if rate[c] > 0.0:
                 ast[c] = r0
                 r0 += 1
     nf = fm.shape[1]
-    kfl = np.empty((m, nu))  # K x' at each step's left end (right limit)
-    kfr = np.empty((m, nu))  # K x' at each step's right end (left limit)
+    kfl = np.zeros((m, nu))  # K x' at each step's left end (right limit)
+    kfr = np.zeros((m, nu))  # K x' at each step's right end (left limit)
     ks = np.zeros((5, n))  # RK4 stages k1..k4, then x'(t1-) at the new point (zeroed: see st = 0)
     xs = np.empty(n)
     fb = np.empty(nf)
-    ud = np.zeros(nu)  # delayed command per channel (after saturation)
-    ua = np.zeros(nu)  # force acting on the structure per channel
-    onv = np.zeros(nu, dtype=np.bool_)  # channel's delayed input switched on in this step
-    ovv = np.zeros(nu, dtype=np.bool_)  # channel's delayed arguments reach into this step
-    ptr = np.zeros(nu, dtype=np.int64)  # monotone pointers: past step of the delayed argument
-    ptr0 = np.zeros(nu, dtype=np.int64)
-    pkx = np.zeros(nu)  # provisional K x(t1), K x'(t1-) of the current step (tau_c < step)
-    pkf = np.zeros(nu)
     if W is not None:
         dtp = tm[1] - tm[0]  # the predictor's uniform step
         xm = np.empty(n)  # state at a split step's onset t_on
@@ -461,21 +465,22 @@ def compiled_kernel(
             # every t = tau_c, where u_c(t - tau_c) switches on.
             first = 0 if j == 0 else 1
             for c in range(nu):
-                onv[c] = j >= idx_tau[c]
+                onv[c] = 1 if j >= idx_tau[c] else 0
                 if j == idx_tau[c]:
                     first = 0
                 if tkind == 0:  # some delayed arguments fall inside this step
-                    ovv[c] = onv[c] and t1 - tau[c] > t0
+                    ov = onv[c] != 0 and t1 - tau[c] > t0
                 else:  # t - tau(t) is increasing (rate bound < 1): its largest value is at t1
-                    ovv[c] = onv[c] and t1 - _tau_eval(tkind, tpar, t1) > t0
-                overlap = overlap or ovv[c]
+                    ov = onv[c] != 0 and t1 - _tau_eval(tkind, tpar, t1) > t0
+                ovv[c] = 1 if ov else 0
+                overlap = overlap or ov
             if first == 1:
                 for i in range(n):
                     ks[0, i] = ks[4, i]
                 for c in range(nu):
                     kfl[j, c] = kfr[j - 1, c]
             for c in range(nu):
-                if ovv[c]:
+                if ovv[c] != 0:
                     # Start the fixed point from the previous step's interpolant extrapolated.
                     hp = tm[j] - tm[j - 1]
                     sx = 1.0 + h / hp
@@ -521,17 +526,17 @@ def compiled_kernel(
                 ta = t0
                 hs = h
                 tend = t1
-                onv[0] = on
+                onv[0] = 1 if on else 0
                 last = not split
                 if split:  # the predictor's onset step: off before t_on, on after
                     hs = t_on - t0
                     tend = t_on
-                    onv[0] = False
+                    onv[0] = 0
             else:
                 ta = t_on
                 hs = t1 - t_on
                 tend = t1
-                onv[0] = True
+                onv[0] = 1
                 last = True
             for st in range(first, 5):  # first = 0 for the predictor (both parts)
                 # stage state and time
@@ -550,10 +555,10 @@ def compiled_kernel(
                 for c in range(nu):
                     # delayed input: the controller output interpolated at ts - tau_c
                     udc = 0.0
-                    if onv[c]:
+                    if onv[c] != 0:
                         a = ts - tau[c] if tkind == 0 else ts - _tau_eval(tkind, tpar, ts)
                         if W is None:  # Hermite cubic of K x on the mesh
-                            if ovv[c] and a >= t0:
+                            if ovv[c] != 0 and a >= t0:
                                 hp = h
                                 y0 = kx[j, c]
                                 d0 = kfl[j, c]
@@ -595,15 +600,19 @@ def compiled_kernel(
                                         if q != i:
                                             w *= (rk - q) / (i - q)
                                     udc += w * kx[i, 0]
-                    if W is None:
-                        if inst[c]:  # undelayed output (tau_c = 0, nonlinear law or limits)
-                            udc, acc = _ctl_out(K, cs, ctl, xs, xs, c)
-                    if umax[c] > 0.0:  # force saturation
-                        udc = min(max(udc, -umax[c]), umax[c])
                     ud[c] = udc
                     ua[c] = udc  # force acting on the structure
-                    if rate[c] > 0.0:  # rate-limited actuator: its force is a state
-                        ua[c] = xs[ast[c]]
+                    if ctl is not None:  # limits (pruned for plain state feedback)
+                        if W is None:
+                            if inst[c] != 0:  # undelayed output (tau_c = 0, nonlinear law
+                                # or limits)
+                                udc, acc = _ctl_out(K, cs, ctl, xs, xs, c)
+                        if umax[c] > 0.0:  # force saturation
+                            udc = min(max(udc, -umax[c]), umax[c])
+                        ud[c] = udc
+                        ua[c] = udc
+                        if rate[c] > 0.0:  # rate-limited actuator: its force is a state
+                            ua[c] = xs[ast[c]]
                 # external force: a time-only force is the same at stages 2 and 3 and
                 # at stage 4 and the end point
                 if not (fstatic and (st == 2 or st == 4)):
@@ -621,9 +630,11 @@ def compiled_kernel(
                     for q in range(nf):
                         r += D[i, q] * fb[q]
                     ks[st, i] = r
-                for c in range(nu):
-                    if rate[c] > 0.0:
-                        ks[st, ast[c]] = min(max(kr[c] * (ud[c] - ua[c]), -rate[c]), rate[c])
+                if ctl is not None:
+                    for c in range(nu):
+                        if rate[c] > 0.0:
+                            ks[st, ast[c]] = min(max(kr[c] * (ud[c] - ua[c]), -rate[c]),
+                                                 rate[c])
                 if st == 0 and sub == 0:
                     for c in range(nu):
                         if W is None:
@@ -650,7 +661,7 @@ def compiled_kernel(
                 scale = 1e-300
                 err = 0.0
                 for c in range(nu):
-                    if ovv[c]:
+                    if ovv[c] != 0:
                         nkx, nkf = _ctl_out(K, cs, ctl, xs, ks[4], c)
                         scale += sw[c]
                         for i in range(n):
