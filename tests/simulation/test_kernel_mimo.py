@@ -20,7 +20,9 @@ from jacketctl.controllers.base import ActuatorLimits
 from jacketctl.io.gains import NAMED_GAINS
 from jacketctl.model.forces import Harmonic
 from jacketctl.model.presets import PRESETS
+from jacketctl.simulation.delay_profiles import parse_tau_profile
 from jacketctl.simulation.kernel import (
+    auto_step,
     check_common,
     delay_breakpoints,
     run_kernel,
@@ -424,3 +426,22 @@ def test_per_channel_limits_validation():
     assert ActuatorLimits(force_max=[5.0]).force_max == 5.0  # one: a number
     np.testing.assert_array_equal(ActuatorLimits(force_max=5.0).kernel_ctl(),
                                   [0.0, 1.0, 5.0, 0.0, 400.0, 0.0])
+
+
+def test_a_common_delay_profile_on_an_idle_column_is_the_single_input_run():
+    prof = parse_tau_profile("sin:0.02:0.005:3")
+    kw = dict(duration=3.0, x0=X0, force=WAVE, dt=0.01)
+    one = simulate(A, B, D, K, prof, **kw)
+    two = simulate(A, np.column_stack([B, np.zeros(6)]), D, KK, prof, **kw)
+    np.testing.assert_array_equal(two.x, one.x)
+    np.testing.assert_array_equal(two.u[:, 0], one.u)
+
+
+def test_predictor_needs_one_channel_and_auto_step_takes_matrices():
+    with pytest.raises(ValueError, match="one input channel"):
+        run_kernel(A, BB, D, KK, 0.02, 1.0, X0, WAVE, 0.01, weights=np.zeros((3, 3)))
+    h, why = auto_step(A, BB, KK, dt=1.0)
+    ev = np.concatenate([np.linalg.eigvals(A), np.linalg.eigvals(A + BB @ KK)])
+    assert h == pytest.approx(min(0.5 * 2.6 / np.abs(ev).max(),
+                                  2 * math.pi / (32 * np.abs(ev.imag).max())))
+    assert auto_step(A, B, K) == auto_step(A, B[:, None], K[None, :])

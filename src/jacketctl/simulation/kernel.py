@@ -71,6 +71,22 @@ not put on it: if it is a mesh point, which side a step sees is decided by index
 otherwise the step containing it is split there into two RK4 sub-steps, so the
 right-hand side is smooth on every (sub-)step.
 
+Several actuators (m > 1 input channels): B (n, m), K (m, n), and a delay per channel,
+
+    x'(t) = A x(t) + sum_c B[:, c] u_c(t - tau_c) + D f(x(t), t),   u_c(t) = K[c] x(t),
+
+with u_c = 0 before t = 0 (a common delay is the special case). The solution's derivatives
+jump at every sum of up to 4 delays (u_c jumps at tau_c; a jump of x^(q) at t reaches
+x^(q+1) at t + tau_i through every channel), so all of
+{sum_i k_i tau_i : 1 <= sum_i k_i <= 4} (:func:`delay_breakpoints`; k tau for a common
+delay, exactly today's mesh) are put on the mesh with the same drop rule, and the method
+keeps 4th order. Each channel has its own onset index, monotone pointer and Hermite
+interpolant of K[c] x; a step reaching into its own delayed window on any channel is iterated
+to one joint fixed point. A zero-delay linear channel is folded into A. For m = 1 the same
+loops run the single-channel arithmetic in the same order (bit-identical results), and
+``SimulationResult.u`` keeps its (M,) shape; for m > 1 it is (M, m). The predictor law and
+time-varying delays (a profile common to all channels) are as above.
+
 The hot loop is one numba function (:func:`compiled_kernel`) compiled with ``cache=True``
 (on disk) and ``nogil=True`` (so :func:`simulate_batch` runs cases on threads); the
 built-in forces are evaluated inside it (:func:`force_eval`), no Python call per step.
