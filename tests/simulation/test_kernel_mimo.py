@@ -445,3 +445,31 @@ def test_predictor_needs_one_channel_and_auto_step_takes_matrices():
     assert h == pytest.approx(min(0.5 * 2.6 / np.abs(ev).max(),
                                   2 * math.pi / (32 * np.abs(ev.imag).max())))
     assert auto_step(A, B, K) == auto_step(A, B[:, None], K[None, :])
+
+
+@settings(max_examples=20, deadline=None)
+@given(t1=st.floats(1e-3, 0.3), t2=st.floats(1e-3, 0.3), dt=st.floats(0.005, 0.05))
+def test_every_breakpoint_is_on_the_mesh_without_tiny_grid_steps(t1, t2, dt):
+    r = simulate(A, BB, D, KK, [t1, t2], duration=1.0, x0=X0, dt=dt)
+    bps = delay_breakpoints([t1, t2])
+    bps = bps[bps < 1.0 - 1e-9 * dt]
+    assert np.all(np.isin(bps, r.t))
+    assert np.all(np.diff(r.t) > 0) and np.diff(r.t).max() <= 1.1 * dt * (1 + 1e-9)
+    # an interior grid point is never within the drop distance of a breakpoint (the ends
+    # 0 and duration are always kept)
+    grid = r.t[1:-1][~np.isin(r.t[1:-1], bps)]
+    if bps.size and grid.size:
+        h = 1.0 / math.ceil(1.0 / dt * (1 - 1e-12))
+        d = np.abs(grid[:, None] - bps[None, :]).min(axis=1)
+        assert d.min() >= 0.1 * h * (1 - 1e-9)
+
+
+@settings(max_examples=10, deadline=None)
+@given(tau=st.floats(1e-3, 0.05))
+def test_a_common_delay_vector_is_the_float(tau):
+    kw = dict(duration=2.0, x0=X0, force=WAVE, dt=0.01)
+    a = simulate(A, BB, D, KK, tau, **kw)
+    b = simulate(A, BB, D, KK, [tau, tau], **kw)
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.u, b.u)
