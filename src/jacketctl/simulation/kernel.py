@@ -1384,7 +1384,8 @@ def simulate_batch(
     n_jobs: int = -1,
 ) -> list[SimulationResult]:
     """Run :func:`simulate` for each ``(K, tau)`` in ``cases`` on a thread pool
-    (``tau`` a float, s, or a :class:`~.delay_profiles.DelayProfile`).
+    (``tau`` a float, s, or a :class:`~.delay_profiles.DelayProfile`; with B (n, m), K is
+    (m, n) and ``tau`` may be m delays, one per channel).
 
     The compiled kernel releases the GIL, so cases run in parallel on
     ``n_jobs`` threads (-1: all cores). Results are in the order of ``cases`` and
