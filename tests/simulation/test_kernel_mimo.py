@@ -454,12 +454,13 @@ def test_every_breakpoint_is_on_the_mesh_without_tiny_grid_steps(t1, t2, dt):
     bps = delay_breakpoints([t1, t2])
     bps = bps[bps < 1.0 - 1e-9 * dt]
     assert np.all(np.isin(bps, r.t))
-    assert np.all(np.diff(r.t) > 0) and np.diff(r.t).max() <= 1.1 * dt * (1 + 1e-9)
+    h = 1.0 / math.ceil(1.0 / dt * (1 - 1e-12))  # the grid step
+    # a step loses at most one grid point at each end to a breakpoint: <= (1 + 2 * 0.1) h
+    assert np.all(np.diff(r.t) > 0) and np.diff(r.t).max() <= 1.2 * h * (1 + 1e-9)
     # an interior grid point is never within the drop distance of a breakpoint (the ends
     # 0 and duration are always kept)
     grid = r.t[1:-1][~np.isin(r.t[1:-1], bps)]
     if bps.size and grid.size:
-        h = 1.0 / math.ceil(1.0 / dt * (1 - 1e-12))
         d = np.abs(grid[:, None] - bps[None, :]).min(axis=1)
         assert d.min() >= 0.1 * h * (1 - 1e-9)
 

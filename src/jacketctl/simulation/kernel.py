@@ -13,7 +13,8 @@ Method (fixed mesh, 4th order):
   derivative jumps at (k + 1) tau; with those instants on the mesh every step sees a
   smooth right-hand side up to the order that matters for a 4th-order method.
   Grid points closer than ``_DROP_FRACTION * h`` to a breakpoint are dropped (no
-  tiny steps); the neighbouring step is then up to (1 + _DROP_FRACTION) h long.
+  tiny steps); the neighbouring step is then up to (1 + _DROP_FRACTION) h long
+  ((1 + 2 _DROP_FRACTION) h when breakpoints drop the grid points at both its ends).
 * Delayed values u(t_stage - tau) = K x(t_stage - tau) come from the piecewise
   cubic Hermite interpolant of the computed past. Each step stores the derivative
   at its left end (right limit) and at its right end (left limit), because x'
