@@ -61,7 +61,7 @@ COMPILED_SOURCES = (
 # call them and the first compile's CPU time on the development machine (2 cores, shared;
 # benchmarks/bench_cold_start.py), seconds. Their callees compile inside them, unannounced.
 COMPILE_NOTICES = {
-    "compiled_kernel": ("the simulation kernel", 3.0),
+    "compiled_kernel": ("the simulation kernel", 4.0),
     "compiled_window_pass": ("the window statistics", 3.0),
     "compiled_sample_stats": ("the response statistics", 2.0),
 }
