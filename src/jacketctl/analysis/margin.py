@@ -189,6 +189,47 @@ def _system(A, B, K) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return A, B.ravel(), K.ravel()
 
 
+def _mimo_system(A, B, K) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """A (n, n), B (n, m), K (m, n) as float arrays when there are m >= 2 inputs; None for
+    one input (B (n,)/(n, 1), K (n,)/(1, n): the m = 1 path, :func:`_system`).
+
+    ValueError on inconsistent shapes or non-finite entries.
+    """
+    try:
+        A = np.asarray(A, dtype=float)
+        B = np.asarray(B, dtype=float)
+        K = np.asarray(K, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("A, B, K must be real numeric arrays") from None
+    wide = (B.ndim == 2 and B.shape[1] >= 2) or (K.ndim == 2 and K.shape[0] >= 2)
+    if not wide:
+        return None
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
+        raise ValueError(f"A must be a square n x n matrix, got shape {A.shape}")
+    n = A.shape[0]
+    if B.ndim != 2 or B.shape[0] != n:
+        raise ValueError(f"B must have shape ({n}, m), got {B.shape}")
+    m = B.shape[1]
+    if K.shape != (m, n):
+        raise ValueError(f"K must have shape ({m}, {n}) for B of shape {B.shape}, "
+                         f"got {K.shape}")
+    for name, M in (("A", A), ("B", B), ("K", K)):
+        if not np.all(np.isfinite(M)):
+            raise ValueError(f"{name} must contain only finite numbers")
+    return A, B, K
+
+
+def _arrays(A, B, K) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, K, A1 = B K): one input as :func:`_system` (B, K ravelled, A1 by np.outer,
+    the operations of the m = 1 code), m inputs as :func:`_mimo_system` (A1 = B @ K)."""
+    mimo = _mimo_system(A, B, K)
+    if mimo is None:
+        A, B, K = _system(A, B, K)
+        return A, B, K, np.outer(B, K)
+    A, B, K = mimo
+    return A, B, K, B @ K
+
+
 def _delay(name: str, value, positive: bool = False) -> float:
     try:
         v = float(value)
@@ -346,6 +387,119 @@ def _scan(A, B, K, ev: np.ndarray, n: int) -> list[float]:
     return out
 
 
+# ------------------------------------------------------- m inputs: eigenvalue branches
+def _loop_matrix(A, B, K, s: complex) -> tuple[np.ndarray, np.ndarray]:
+    """L(s) = K (sI - A)^-1 B and L'(s) = -K (sI - A)^-2 B, both (m, m), by one LU."""
+    lu = sla.lu_factor(s * np.eye(A.shape[0]) - A, check_finite=False)
+    X = sla.lu_solve(lu, B.astype(complex), check_finite=False)
+    Y = sla.lu_solve(lu, X, check_finite=False)
+    return K @ X, -(K @ Y)
+
+
+def _branches(A, B, K, w: float) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues lambda_i of L(j w) (m,) and r_i = d/dw log lambda_i(j w) (m,, s).
+
+    First-order perturbation of a simple eigenvalue: d lambda / ds = y^H L'(s) x / (y^H x)
+    with x, y its right and left eigenvectors, and d/dw = j d/ds on the axis; so
+    Re r_i = d/dw log|lambda_i| and Im r_i = d/dw arg lambda_i.
+    """
+    L, dL = _loop_matrix(A, B, K, 1j * w)
+    lam, yl, xr = sla.eig(L, left=True, right=True, check_finite=False)
+    num = np.einsum("ij,ik,kj->j", yl.conj(), dL, xr)
+    den = np.einsum("ij,ij->j", yl.conj(), xr)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = 1j * num / (den * lam)
+    return lam, r
+
+
+def _newton_branch(A, B, K, w0: float, lam0: complex) -> tuple[float, complex] | None:
+    """Refine |lambda(j w)| = 1 on the branch through lambda0 at w0 (rad/s): Newton on
+    log|lambda|, the branch followed by its first-order prediction. (w, lambda) or None."""
+    w, target = w0, complex(lam0)
+    for _ in range(60):
+        lam, r = _branches(A, B, K, w)
+        i = int(np.argmin(np.abs(lam - target)))
+        if lam[i] == 0 or not np.isfinite(r[i]):
+            return None
+        g, dg = math.log(abs(lam[i])), float(r[i].real)
+        if dg == 0.0:
+            return None
+        step = g / dg
+        if abs(step) > 0.5 * w:
+            step = math.copysign(0.5 * w, step)
+        w -= step
+        target = complex(lam[i] * np.exp(-r[i] * step))
+        if abs(step) <= 4.0 * _EPS * w:
+            lam, _ = _branches(A, B, K, w)
+            i = int(np.argmin(np.abs(lam - target)))
+            return (w, complex(lam[i])) if abs(math.log(abs(lam[i]))) < 1e-10 else None
+    return None
+
+
+def _kron_matrix(A, B, K) -> np.ndarray:
+    """The 2nm x 2nm real matrix whose imaginary-axis eigenvalues j w are exactly the w
+    with lambda_i(j w) conj(lambda_j(j w)) = 1 for some eigenvalues i, j of L(j w).
+
+    conj L(j w) = L(-j w), and the eigenvalues of L(s) (x) L(-s) are the products
+    lambda_i(s) lambda_j(-s), so these w are the zeros on the axis of
+    det(I - L(s) (x) L(-s)). L(s) (x) L(-s) = (L(s) (x) I_m)(I_m (x) L(-s)) is the series
+    connection of (A (x) I_m, B (x) I_m, K (x) I_m) after (-I_m (x) A, -I_m (x) B,
+    I_m (x) K); closing det(I - G) gives [[A (x) I, B (x) K], [-K (x) B, -I (x) A]], whose
+    characteristic polynomial is det(sI - A (x) I) det(sI + I (x) A) det(I - G(s)). With A
+    free of imaginary eigenvalues the axis eigenvalues are thus those w, a superset of the
+    crossings (i = j); pairs i != j (equal arguments, reciprocal moduli) are filtered.
+    For m = 1 it is a similarity transform of the Hamiltonian of :func:`_gain_crossings`.
+    """
+    n, m = B.shape
+    eye_m = np.eye(m)
+    return np.block([[np.kron(A, eye_m), np.kron(B, K)],
+                     [-np.kron(K, B), -np.kron(eye_m, A)]])
+
+
+def _mimo_streams(A, B, K) -> tuple[list, tuple[float, ...]]:
+    """Crossing streams [(omega, t0, period, destabilising)], one per (frequency, branch
+    with |lambda| = 1), and every crossing frequency (simple and tangential), rad/s."""
+    nb, nk = np.linalg.norm(B), np.linalg.norm(K)
+    if nb == 0.0 or nk == 0.0:
+        return [], ()
+    c = math.sqrt(nk / nb)  # eig L is unchanged by B -> c B, K -> K / c
+    Bs, Ks = B * c, K / c
+    H = _kron_matrix(A, Bs, Ks)
+    ev = np.linalg.eigvals(H)
+    scale = np.linalg.norm(H, 1)
+    cand = sorted(
+        float(abs(z.imag))
+        for z in ev
+        if abs(z.real) <= 1e-6 * (abs(z) + scale) and abs(z.imag) > 1e-12 * scale
+    )
+    found: list[float] = []
+    for w0 in cand:
+        lam, _ = _branches(A, B, K, w0)
+        mod = np.abs(np.log(np.abs(lam) + 1e-300))
+        # Every branch near unit modulus (the genuine one is within rounding of 1).
+        for i in np.nonzero(mod <= max(0.1, 2.0 * float(mod.min())))[0]:
+            got = _newton_branch(A, B, K, w0, complex(lam[i]))
+            if got is not None:
+                found.append(got[0])
+    freqs = _unique(found)
+    per_freq = []
+    out_freqs: list[float] = []
+    for w in freqs:
+        lam, r = _branches(A, B, K, w)
+        for i in np.nonzero(np.abs(np.log(np.abs(lam) + 1e-300)) < 1e-8)[0]:
+            out_freqs.append(w)
+            dg = float(r[i].real)
+            if not math.isfinite(dg) or abs(dg) * w < 1e-7:
+                continue  # tangential: the pair touches the axis and returns
+            theta = math.atan2(lam[i].imag, lam[i].real)
+            # e^{-j w tau} lambda = 1  <=>  w tau = arg lambda + 2 pi k.
+            phase = theta % _TWO_PI
+            if phase > _TWO_PI * (1.0 - 1e-14):
+                phase = 0.0
+            per_freq.append((w, phase / w, _TWO_PI / w, dg < 0.0))
+    return per_freq, tuple(_unique(out_freqs))
+
+
 # ------------------------------------------------------------------ delay analysis
 def _count_unstable(eigs: np.ndarray) -> int:
     return int(np.count_nonzero(eigs.real >= 0.0))
@@ -387,7 +541,8 @@ def delay_analysis(A, B, K, tau_max: float = 1.0,
         more than :data:`MAX_EVENTS` crossing events to walk below tau_max (only when
         the destabilising and stabilising crossing rates nearly cancel).
     """
-    A, B, K = _system(A, B, K)
+    mimo = _mimo_system(A, B, K)
+    A, B, K = _system(A, B, K) if mimo is None else mimo
     tau_max = _delay("tau_max", tau_max, positive=True)
     if isinstance(max_crossings, bool) or int(max_crossings) != max_crossings \
             or max_crossings < 0:
@@ -400,6 +555,17 @@ def delay_analysis(A, B, K, tau_max: float = 1.0,
             f"A has an eigenvalue on the imaginary axis ({z.real:.3g}{z.imag:+.3g}j); "
             "the delay analysis needs det(j w I - A) != 0"
         )
+    if mimo is not None:
+        # m inputs: det(I - L(s) e^{-s tau}) = 0, one crossing stream per eigenvalue branch.
+        closed = np.linalg.eigvals(A + B @ K)
+        unstable0 = _count_unstable(closed)
+        lam0 = np.linalg.eigvals(K @ np.linalg.solve(-A, B))
+        # s = 0 is a root for every tau iff det(I - L(0)) = 0.
+        root_at_zero = bool(np.any(np.abs(1.0 - lam0) <= 1e-12 * np.maximum(1.0, np.abs(lam0))))
+        if root_at_zero:
+            unstable0 = max(unstable0, 1)
+        per_freq, freqs = _mimo_streams(A, B, K)
+        return _walk(per_freq, freqs, unstable0, root_at_zero, tau_max, max_crossings)
     closed = np.linalg.eigvals(A + np.outer(B, K))
     unstable0 = _count_unstable(closed)
     L0 = complex(K @ np.linalg.solve(-A, B))
@@ -407,7 +573,6 @@ def delay_analysis(A, B, K, tau_max: float = 1.0,
     if root_at_zero:
         # s = 0 is a characteristic root for every tau: never exponentially stable.
         unstable0 = max(unstable0, 1)
-    stable0 = unstable0 == 0
 
     simple, tangent = _gain_crossings(A, B, K)
     freqs = tuple(sorted(simple + tangent))
@@ -421,7 +586,16 @@ def delay_analysis(A, B, K, tau_max: float = 1.0,
         if phase > _TWO_PI * (1.0 - 1e-14):
             phase = 0.0  # theta = -0 rounds up to 2 pi: the pair is on the axis at tau = 0
         per_freq.append((w, phase / w, _TWO_PI / w, dg < 0.0))
+    return _walk(per_freq, freqs, unstable0, root_at_zero, tau_max, max_crossings)
 
+
+def _walk(per_freq, freqs, unstable0: int, root_at_zero: bool, tau_max: float,
+          max_crossings: int) -> DelayAnalysis:
+    """The margin, the listed crossings and the stability intervals from the crossing
+    streams ``per_freq`` [(omega, first tau, period, destabilising)], one per frequency
+    (m = 1) or per (frequency, eigenvalue branch) (m inputs), by counting unstable roots
+    from ``unstable0`` (the roots of A + BK in Re >= 0)."""
+    stable0 = unstable0 == 0
     margin: float | None
     crossover: float | None
     if not stable0:
@@ -541,10 +715,10 @@ def delay_margin(A, B, K) -> float | None:
     NotStabilisingError
         A + BK is not Hurwitz (there is no margin to speak of).
     """
-    A, B, K = _system(A, B, K)
+    A, B, K, A1 = _arrays(A, B, K)
     res = delay_analysis(A, B, K, tau_max=1.0)
     if not res.stable_at_zero:
-        alpha = float(np.max(np.linalg.eigvals(A + np.outer(B, K)).real))
+        alpha = float(np.max(np.linalg.eigvals(A + A1).real))
         raise NotStabilisingError(
             f"A+BK is not Hurwitz (spectral abscissa {alpha:.6g} 1/s >= 0): no delay margin"
         )
@@ -697,7 +871,7 @@ def characteristic_roots(
     -------
     ndarray, complex, shape (min(n_roots, available),)
     """
-    A, B, K = _system(A, B, K)
+    A, B, K, A1 = _arrays(A, B, K)
     tau = _delay("tau", tau)
     if isinstance(n_roots, bool) or int(n_roots) != n_roots or n_roots < 1:
         raise ValueError(f"n_roots must be an integer >= 1, got {n_roots!r}")
@@ -706,7 +880,6 @@ def characteristic_roots(
         isinstance(n_nodes, bool) or int(n_nodes) != n_nodes or n_nodes < 2
     ):
         raise ValueError(f"n_nodes must be an integer >= 2 or None, got {n_nodes!r}")
-    A1 = np.outer(B, K)
     if tau == 0.0:
         ev = np.linalg.eigvals(A + A1)
         return _sort_roots(ev)[:n_roots]
@@ -825,7 +998,7 @@ def loop_stability(A, B, K, tau: float, *, root: bool = True,
     ``root`` also the rightmost characteristic root, by adaptive collocation with at
     most ``max_nodes`` Chebyshev intervals (bounded work: None if it has not settled).
     """
-    A, B, K = _system(A, B, K)
+    A, B, K, A1 = _arrays(A, B, K)
     tau = _delay("tau", tau)
     res = None
     if not np.any(K):
@@ -837,7 +1010,6 @@ def loop_stability(A, B, K, tau: float, *, root: bool = True,
         margin = res.delay_margin
     z: complex | None = None
     if root:
-        A1 = np.outer(B, K)
         small = None if tau == 0.0 else _small_delay_roots(A, A1, tau, 5, True)
         if tau == 0.0 or not np.any(K):
             ev = np.linalg.eigvals(A + A1)
