@@ -1076,3 +1076,261 @@ def delay_analysis_loop(A, B, Cy, Ac, Bc, Cc, Dc, tau_max: float = 1.0) -> Delay
     """
     Aa, Ba, Ka = augmented_realisation(A, B, Cy, Ac, Bc, Cc, Dc)
     return delay_analysis(Aa, Ba, Ka, tau_max=tau_max)
+
+
+# ------------------------------------------------ independent delays, one per channel
+def _taus(taus, m: int) -> np.ndarray:
+    """The delay vector (m,) (s): a number broadcasts; ValueError otherwise."""
+    try:
+        t = np.asarray(taus, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"taus must be numbers (s), got {taus!r}") from None
+    if t.ndim == 0:
+        t = np.full(m, float(t))
+    if t.shape != (m,):
+        raise ValueError(f"taus must have one delay per input ({m}), got shape {t.shape}")
+    if not np.all(np.isfinite(t)) or np.any(t < 0.0):
+        raise ValueError(f"taus must be finite and >= 0 (s), got {t.tolist()}")
+    return t
+
+
+def _channels(A, B, K, taus) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
+    """x' = A0 x + sum_g A_g x(t - tau_g): channels with equal delays summed, zero-delay
+    channels folded into A0. Returns (A0, [A_g], tau_g ascending, > 0)."""
+    mimo = _mimo_system(A, B, K)
+    if mimo is None:
+        A, b, k = _system(A, B, K)
+        B, K = b[:, None], k[None, :]
+    else:
+        A, B, K = mimo
+    t = _taus(taus, B.shape[1])
+    A0 = A.copy()
+    groups: dict[float, np.ndarray] = {}
+    for i, ti in enumerate(t):
+        Ai = np.outer(B[:, i], K[i])
+        if ti == 0.0:
+            A0 = A0 + Ai
+        else:
+            groups[float(ti)] = groups.get(float(ti), 0.0) + Ai
+    keys = sorted(groups)
+    return A0, [groups[k] for k in keys], np.array(keys, dtype=float)
+
+
+def _bary_row(x: np.ndarray, xi: float) -> np.ndarray:
+    """Weights l_j(xi) of the polynomial interpolant through the Chebyshev points x
+    (x_j = cos(j pi / N)): barycentric formula of the second kind (Berrut & Trefethen,
+    SIAM Rev. 46 (2004) 501-517); a unit vector when xi is a node."""
+    N = x.size - 1
+    w = (-1.0) ** np.arange(N + 1)
+    w[0] *= 0.5
+    w[-1] *= 0.5
+    d = xi - x
+    hit = np.nonzero(np.abs(d) <= 4.0 * _EPS)[0]
+    if hit.size:
+        row = np.zeros(N + 1)
+        row[hit[0]] = 1.0
+        return row
+    q = w / d
+    return q / q.sum()
+
+
+def _collocation_eigs_multi(A0, A1s, taus: np.ndarray, N: int) -> np.ndarray:
+    """Eigenvalues of the collocated generator of x' = A0 x + sum_g A_g x(t - tau_g).
+
+    phi on [-tau_max, 0] at theta_j = tau_max (x_j - 1) / 2; rows 1..N impose
+    phi' = (2 / tau_max) D phi, row 0 the splice phi'(0) = A0 phi(0) + sum_g A_g
+    phi(-tau_g), each phi(-tau_g) interpolated on the nodes (Breda, Maset & Vermiglio,
+    SIAM J. Sci. Comput. 27 (2005) 482-495, several discrete delays).
+    """
+    n = A0.shape[0]
+    tmax = float(taus.max())
+    x, D = _cheb(N)
+    M = np.zeros((n * (N + 1), n * (N + 1)))
+    M[:n, :n] = A0
+    for Ag, tg in zip(A1s, taus, strict=True):
+        M[:n, :] += np.kron(_bary_row(x, 1.0 - 2.0 * tg / tmax)[None, :], Ag)
+    M[n:, :] = np.kron((2.0 / tmax) * D[1:, :], np.eye(n))
+    return np.linalg.eigvals(M)
+
+
+def _newton_root_multi(A0, A1s, taus, s0: complex, real: bool) -> complex | None:
+    """Newton on det(M(s)), M(s) = sI - A0 - sum_g A_g e^{-s tau_g}, with
+    f'/f = tr(M^-1 M'), M' = I + sum_g tau_g A_g e^{-s tau_g}; None if it fails."""
+    n = A0.shape[0]
+    eye = np.eye(n)
+    s = complex(s0)
+    for _ in range(40):
+        M = s * eye - A0
+        dM = eye.astype(complex)
+        for Ag, tg in zip(A1s, taus, strict=True):
+            e = np.exp(-s * tg)
+            M = M - Ag * e
+            dM = dM + tg * Ag * e
+        try:
+            r = np.trace(np.linalg.solve(M, dM))
+        except np.linalg.LinAlgError:
+            return s
+        if r == 0:
+            return None
+        step = 1.0 / r
+        if real:
+            step = complex(step.real, 0.0)
+        s -= step
+        if not np.isfinite(s):
+            return None
+        if abs(step) <= 1e-14 * (1.0 + abs(s)):
+            return s
+    return None
+
+
+def _refine_multi(A0, A1s, taus, cand: np.ndarray, ev: np.ndarray) -> np.ndarray:
+    """:func:`_refine` for several delays (same basin rule)."""
+    out: list[complex] = []
+    for s0 in cand:
+        others = ev[np.abs(ev - s0) > 1e-12 * (1.0 + abs(s0))]
+        sep = float(np.abs(others - s0).min()) if others.size else math.inf
+        s = _newton_root_multi(A0, A1s, taus, s0, real=(s0.imag == 0.0))
+        if (
+            s is not None
+            and abs(s - s0) < 0.5 * sep
+            and all(abs(s - t) > 1e-10 * (1.0 + abs(s)) for t in out)
+        ):
+            if abs(s.imag) <= 1e-12 * (1.0 + abs(s)):
+                s = complex(s.real, 0.0)
+            out.append(complex(s.real, abs(s.imag)))
+        else:
+            out.append(complex(s0))
+    return np.array(out, dtype=complex)
+
+
+def _roots_multi(A0, A1s, taus, n_roots: int, n_nodes: int | None, refine: bool,
+                 max_nodes: int = 192) -> tuple[np.ndarray, bool]:
+    """Rightmost roots (real, upper members of pairs and their conjugates, sorted) of the
+    multi-delay equation, and whether the collocation settled."""
+    if taus.size == 0:
+        return _sort_roots(np.linalg.eigvals(A0)), True
+    m = n_roots + 4
+    A1 = sum(A1s)
+    ev0 = np.linalg.eigvals(A0 + A1)
+    scale = max(float(np.max(np.abs(ev0))), float(np.linalg.norm(A1, 2)), _EPS)
+    if float(taus.max()) * scale < SMALL_DELAY:
+        cand = _rightmost(ev0, m)
+        if refine:
+            cand = _refine_multi(A0, A1s, taus, cand, ev0)
+        return _sort_roots(np.concatenate([cand, np.conj(cand[cand.imag > 0])])), True
+    tmax = float(taus.max())
+    if n_nodes is not None:
+        ev = _collocation_eigs_multi(A0, A1s, taus, int(n_nodes))
+        cand, done = _rightmost(ev, m), True
+    else:
+        tol = 1e-7 if refine else 1e-11
+        norm_a = float(np.linalg.norm(A0, 1) + np.linalg.norm(A1, 1))
+        N = 12
+        ev = _collocation_eigs_multi(A0, A1s, taus, N)
+        cand = _rightmost(ev, m)
+        done = False
+        while N < max_nodes:
+            N = min(max_nodes, int(math.ceil(1.5 * N)))
+            ev = _collocation_eigs_multi(A0, A1s, taus, N)
+            new = _rightmost(ev, m)
+            k = _rightmost(new, n_roots).size
+            floor = 1e3 * _EPS * (2.0 * N * N / tmax + norm_a)
+            done = _settled(new[:k], cand, tol, floor) and _settled(cand[:k], new, tol, floor)
+            cand = new
+            if done:
+                break
+    if refine:
+        cand = _refine_multi(A0, A1s, taus, cand, ev)
+    return _sort_roots(np.concatenate([cand, np.conj(cand[cand.imag > 0])])), done
+
+
+def characteristic_roots_delays(A, B, K, taus, n_roots: int = 6,
+                                n_nodes: int | None = None,
+                                refine: bool = True) -> np.ndarray:
+    """Rightmost roots (1/s) with one delay per input channel, by real part descending.
+
+    The loop u_i(t) = K_i x(t - tau_i) gives x' = A x + sum_i B_i K_i x(t - tau_i)
+    (B_i the i-th column of B, K_i the i-th row of K) and the characteristic equation
+    det(sI - A - sum_i B_i K_i e^{-s tau_i}) = 0. Chebyshev collocation of its generator
+    on [-max tau_i, 0] (the delayed states interpolated on the nodes), optionally
+    polished by Newton with f'/f = tr(M^-1 M'), M' = I + sum_i tau_i B_i K_i
+    e^{-s tau_i}.
+
+    Parameters
+    ----------
+    A, B, K : arrays (n, n), (n, m), (m, n)
+        State matrix (1/s), input matrix, gain (m = 1 also as (n,), (n,)).
+    taus : float or array (m,)
+        Delay of each channel (s), >= 0; a number is a common delay.
+    n_roots, n_nodes, refine
+        As in :func:`characteristic_roots` (adaptive up to N = 192 when ``n_nodes`` is
+        None).
+
+    Returns
+    -------
+    ndarray, complex, shape (min(n_roots, available),)
+    """
+    if isinstance(n_roots, bool) or int(n_roots) != n_roots or n_roots < 1:
+        raise ValueError(f"n_roots must be an integer >= 1, got {n_roots!r}")
+    if n_nodes is not None and (
+        isinstance(n_nodes, bool) or int(n_nodes) != n_nodes or n_nodes < 2
+    ):
+        raise ValueError(f"n_nodes must be an integer >= 2 or None, got {n_nodes!r}")
+    A0, A1s, tg = _channels(A, B, K, taus)
+    roots, _ = _roots_multi(A0, A1s, tg, int(n_roots), n_nodes, refine)
+    return roots[: int(n_roots)]
+
+
+def spectral_abscissa_delays(A, B, K, taus) -> float:
+    """Largest real part (1/s) of the roots with one delay per channel (s); negative
+    means exponentially stable. Shapes as in :func:`characteristic_roots_delays`."""
+    return float(characteristic_roots_delays(A, B, K, taus, n_roots=1)[0].real)
+
+
+@dataclass(frozen=True)
+class DelayVectorStability:
+    """Stability of x' = A x + sum_i B_i K_i x(t - tau_i) at one delay vector.
+
+    Attributes
+    ----------
+    taus : tuple of float
+        The delays (s), one per input channel.
+    stable : bool or None
+        The rightmost root has Re < 0; ``None`` when the collocation did not settle
+        within its node budget (then ``rightmost_root`` is the unsettled estimate).
+    spectral_abscissa : float
+        Real part (1/s) of the rightmost root.
+    rightmost_root : complex
+        The rightmost characteristic root (1/s, upper member of a pair).
+    settled : bool
+        The collocation converged (the rightmost roots moved by < 1e-7 relative).
+    """
+
+    taus: tuple[float, ...]
+    stable: bool | None
+    spectral_abscissa: float
+    rightmost_root: complex
+    settled: bool
+
+
+def loop_stability_delays(A, B, K, taus, *, max_nodes: int = 192) -> DelayVectorStability:
+    """Stability with one delay per channel, u_i(t) = K_i x(t - tau_i), from the rightmost
+    characteristic root by collocation (:func:`characteristic_roots_delays`) with at most
+    ``max_nodes`` Chebyshev intervals. No closed form over a delay vector exists in
+    general, so this is a root computation, not the interval walk of
+    :func:`loop_stability` (which it matches for equal delays)."""
+    if isinstance(max_nodes, bool) or int(max_nodes) != max_nodes or max_nodes < 12:
+        raise ValueError(f"max_nodes must be an integer >= 12, got {max_nodes!r}")
+    A0, A1s, tg = _channels(A, B, K, taus)
+    roots, done = _roots_multi(A0, A1s, tg, 1, None, True, int(max_nodes))
+    z = complex(roots[0])
+    m = _channel_count(B, K)
+    t = tuple(float(v) for v in _taus(taus, m))
+    return DelayVectorStability(taus=t, stable=bool(z.real < 0.0) if done else None,
+                                spectral_abscissa=float(z.real), rightmost_root=z,
+                                settled=bool(done))
+
+
+def _channel_count(B, K) -> int:
+    B = np.asarray(B, dtype=float)
+    return 1 if B.ndim == 1 else int(B.shape[1])
