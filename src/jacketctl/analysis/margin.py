@@ -66,6 +66,15 @@ __all__ = [
     "loop_stability",
     "MAX_CROSSINGS",
     "MAX_EVENTS",
+    "characteristic_roots_delays",
+    "spectral_abscissa_delays",
+    "DelayVectorStability",
+    "loop_stability_delays",
+    "StabilityMap",
+    "stability_map",
+    "crossing_curves_2",
+    "LoopAtATimeMargins",
+    "loop_at_a_time_margins",
 ]
 
 #: Crossing events listed by :func:`delay_analysis` (the first ones by delay); the total
@@ -1334,3 +1343,243 @@ def loop_stability_delays(A, B, K, taus, *, max_nodes: int = 192) -> DelayVector
 def _channel_count(B, K) -> int:
     B = np.asarray(B, dtype=float)
     return 1 if B.ndim == 1 else int(B.shape[1])
+
+
+@dataclass(frozen=True)
+class StabilityMap:
+    """Rightmost-root map of a loop over two channels' delays (the others fixed).
+
+    Attributes
+    ----------
+    tau1, tau2 : ndarray (n1,), (n2,)
+        Delays (s) of ``channels[0]`` and ``channels[1]``.
+    abscissa : ndarray (n2, n1)
+        Spectral abscissa (1/s) at (tau1[j], tau2[i]) in row i, column j; < 0 is stable.
+    channels : tuple of int
+        The two input channels whose delays vary.
+    taus : tuple of float
+        The delay vector (s) of all m channels, the two varied entries as given (unused).
+    common_margin : float or None
+        For m = 2: the exact common-delay margin (s) of :func:`delay_analysis` (the point
+        (tau_m, tau_m) on the line tau1 = tau2); None for m > 2 or no margin.
+    curves : ndarray (p, 3)
+        For m = 2: points (tau1, tau2, omega) where a root pair is at +-j omega, inside
+        the map's box, rows of NaN between the pieces (for plotting); empty for m > 2.
+        Exact on each point (closed form in z1 = e^{-j omega tau1}), sampled in omega.
+    """
+
+    tau1: np.ndarray
+    tau2: np.ndarray
+    abscissa: np.ndarray
+    channels: tuple[int, int]
+    taus: tuple[float, ...]
+    common_margin: float | None
+    curves: np.ndarray
+
+
+def _gain_hamiltonian_top(A, B, K) -> float | None:
+    """The largest w (rad/s) with sigma_max(L(j w)) = 1: the imaginary eigenvalues of
+    [[A, B B^T], [-K^T K, -A^T]] (unit-level Hamiltonian of the bounded-real lemma); a
+    pair of roots on the axis needs sigma_max(L) >= 1. None if there is no such w."""
+    H = np.block([[A, B @ B.T], [-K.T @ K, -A.T]])
+    ev = np.linalg.eigvals(H)
+    scale = np.linalg.norm(H, 1)
+    on = [abs(z.imag) for z in ev if abs(z.real) <= 1e-6 * (abs(z) + scale)]
+    return max(on) if on else None
+
+
+def crossing_curves_2(A, B, K, tau1_max: float, tau2_max: float,
+                      n_omega: int = 4000) -> np.ndarray:
+    """Delay pairs (tau1, tau2) (s) at which m = 2 channels put a root pair at +-j omega.
+
+    With Z = diag(z1, z2), z_i = e^{-j omega tau_i}, det(sI - A - B Z K) = det(sI - A)
+    det(I - L Z) and det(I - L Z) = 1 - z1 L11 - z2 L22 + z1 z2 det L. For each omega,
+    z2 = (1 - z1 L11) / (L22 - z1 det L) is a Moebius map of z1, and |z1| = |z2| = 1 gives
+    2 Re(z1 q) = 1 + |L11|^2 - |L22|^2 - |det L|^2 with q = L11 - det L conj(L22): zero,
+    one or two z1 in closed form (Gu, Niculescu & Chen, J. Math. Anal. Appl. 311 (2005)
+    231-253). Then tau_i = (-arg z_i + 2 pi k_i) / omega. omega is sampled (``n_omega``
+    log-spaced points up to the top frequency where sigma_max(L(j omega)) = 1), so the
+    curves are exact point by point and resolved to that sampling.
+
+    Returns
+    -------
+    ndarray (p, 3)
+        Rows (tau1, tau2, omega) inside [0, tau1_max] x [0, tau2_max], with a row of NaN
+        between pieces (continuous in omega, fixed sign and k1, k2).
+    """
+    mimo = _mimo_system(A, B, K)
+    if mimo is None or mimo[1].shape[1] != 2:
+        raise ValueError("crossing_curves_2 needs exactly m = 2 input channels")
+    A, B, K = mimo
+    t1m = _delay("tau1_max", tau1_max, positive=True)
+    t2m = _delay("tau2_max", tau2_max, positive=True)
+    top = _gain_hamiltonian_top(A, B, K)
+    if top is None or top <= 0.0:
+        return np.zeros((0, 3))
+    ws = np.geomspace(top * 1e-4, top * (1.0 + 1e-9), int(n_omega))
+    pieces: dict[tuple[int, int, int], list[list[float]]] = {}
+    nan = [math.nan] * 3
+    prev: dict[tuple[int, int, int], int] = {}
+    for iw, w in enumerate(ws):
+        L, _ = _loop_matrix(A, B, K, 1j * w)
+        a, b = L[0, 0], L[1, 1]
+        c = L[0, 0] * L[1, 1] - L[0, 1] * L[1, 0]
+        q = a - c * np.conj(b)
+        R = 0.5 * (1.0 + abs(a) ** 2 - abs(b) ** 2 - abs(c) ** 2)
+        if abs(q) == 0.0 or abs(R) > abs(q):
+            continue
+        base, spread = -np.angle(q), math.acos(max(-1.0, min(1.0, R / abs(q))))
+        for sign in (0, 1):
+            z1 = np.exp(1j * (base + (spread if sign == 0 else -spread)))
+            den = b - z1 * c
+            if den == 0:
+                continue
+            z2 = (1.0 - z1 * a) / den
+            t1 = ((-np.angle(z1)) % _TWO_PI) / w
+            t2 = ((-np.angle(z2)) % _TWO_PI) / w
+            p = _TWO_PI / w
+            for k1 in range(int(max(0.0, (t1m - t1) / p)) + 1):
+                for k2 in range(int(max(0.0, (t2m - t2) / p)) + 1):
+                    x1, x2 = t1 + k1 * p, t2 + k2 * p
+                    if x1 > t1m or x2 > t2m:
+                        continue
+                    key = (sign, k1, k2)
+                    seq = pieces.setdefault(key, [])
+                    if seq and prev.get(key) != iw - 1:
+                        seq.append(nan)
+                    seq.append([x1, x2, w])
+                    prev[key] = iw
+    rows: list[list[float]] = []
+    for key in sorted(pieces):
+        if rows:
+            rows.append(nan)
+        rows.extend(pieces[key])
+    return np.array(rows, dtype=float).reshape(-1, 3)
+
+
+def stability_map(A, B, K, tau1, tau2, *, channels: tuple[int, int] = (0, 1),
+                  taus=None, n_nodes: int | None = None,
+                  curves: bool = True) -> StabilityMap:
+    """Spectral abscissa over a grid of two channels' delays (s), for a stability figure.
+
+    Each grid point is a collocation of the multi-delay equation
+    (:func:`characteristic_roots_delays`, Newton-refined); the stable region is
+    ``abscissa < 0``. For m = 2 also the exact common-delay margin (the line
+    tau1 = tau2) and the crossing curves (:func:`crossing_curves_2`), where the sign of
+    the abscissa changes.
+
+    Parameters
+    ----------
+    A, B, K : arrays (n, n), (n, m), (m, n)
+        The loop, m >= 2.
+    tau1, tau2 : arrays (n1,), (n2,)
+        Delays (s, >= 0) of ``channels[0]`` and ``channels[1]``.
+    channels : (int, int)
+        The two varied channels (distinct, 0-based).
+    taus : array (m,) or None
+        Delays (s) of the other channels (zeros if None).
+    n_nodes : int or None
+        Fixed collocation size per point (faster), or adaptive (None).
+    curves : bool
+        Compute the exact crossing curves (m = 2).
+    """
+    mimo = _mimo_system(A, B, K)
+    if mimo is None:
+        raise ValueError("stability_map needs m >= 2 input channels (B (n, m), K (m, n))")
+    A, B, K = mimo
+    m = B.shape[1]
+    i, j = (int(c) for c in channels)
+    if not (0 <= i < m and 0 <= j < m and i != j):
+        raise ValueError(f"channels must be two distinct indices in 0..{m - 1}, "
+                         f"got {channels!r}")
+    t1 = np.atleast_1d(np.asarray(tau1, dtype=float))
+    t2 = np.atleast_1d(np.asarray(tau2, dtype=float))
+    for name, t in (("tau1", t1), ("tau2", t2)):
+        if t.ndim != 1 or t.size == 0 or not np.all(np.isfinite(t)) or np.any(t < 0):
+            raise ValueError(f"{name} must be a non-empty 1-D array of delays >= 0 (s)")
+    base = _taus(np.zeros(m) if taus is None else taus, m).copy()
+    ab = np.empty((t2.size, t1.size))
+    for r, b2 in enumerate(t2):
+        for c, b1 in enumerate(t1):
+            v = base.copy()
+            v[i], v[j] = b1, b2
+            A0, A1s, tg = _channels(A, B, K, v)
+            roots, _ = _roots_multi(A0, A1s, tg, 1, n_nodes, True)
+            ab[r, c] = roots[0].real
+    common = None
+    pts = np.zeros((0, 3))
+    if m == 2:
+        try:
+            common = delay_analysis(A, B, K, tau_max=1.0).delay_margin
+        except ValueError:
+            common = None
+        if curves and float(t1.max()) > 0 and float(t2.max()) > 0:
+            Bc, Kc = (B, K) if (i, j) == (0, 1) else (B[:, ::-1], K[::-1])
+            pts = crossing_curves_2(A, Bc, Kc, float(t1.max()), float(t2.max()))
+    return StabilityMap(tau1=t1, tau2=t2, abscissa=ab, channels=(i, j),
+                        taus=tuple(float(x) for x in base), common_margin=common,
+                        curves=pts)
+
+
+@dataclass(frozen=True)
+class LoopAtATimeMargins:
+    """Loop-at-a-time delay margins beside the true simultaneous (common-delay) one.
+
+    Attributes
+    ----------
+    channel_margins : tuple of (float or None)
+        Margin (s) of channel i delayed alone, the other channels closed delay-free
+        (what MATLAB's ``allmargin`` reports for a MIMO loop); None: no crossing.
+    channel_crossovers : tuple of (float or None)
+        Their crossover frequencies (rad/s).
+    simultaneous_margin : float or None
+        The margin (s) with the same delay on every channel (:func:`delay_analysis`).
+    simultaneous_crossover : float or None
+        Its crossover (rad/s).
+    difference : float or None
+        min_i channel_margins[i] - simultaneous_margin (s): > 0 means the loop-at-a-time
+        figure overstates the tolerable common delay. None when a margin is infinite.
+        There is no general ordering between the two.
+    """
+
+    channel_margins: tuple[float | None, ...]
+    channel_crossovers: tuple[float | None, ...]
+    simultaneous_margin: float | None
+    simultaneous_crossover: float | None
+    difference: float | None
+
+
+def loop_at_a_time_margins(A, B, K) -> LoopAtATimeMargins:
+    """Each channel's delay margin with the others delay-free, and the common one.
+
+    Channel i alone: x' = (A + sum_{j != i} B_j K_j) x + B_i K_i x(t - tau), the SISO
+    :func:`delay_analysis` of that reduced loop; the simultaneous margin is the m-input
+    :func:`delay_analysis`. Shapes (n, n), (n, m), (m, n) (m = 1: both are the same).
+    ValueError when a reduced loop's state matrix has an imaginary-axis eigenvalue.
+    """
+    mimo = _mimo_system(A, B, K)
+    if mimo is None:
+        A, b, k = _system(A, B, K)
+        B, K = b[:, None], k[None, :]
+    else:
+        A, B, K = mimo
+    m = B.shape[1]
+    sim = delay_analysis(A, B if m > 1 else B[:, 0], K if m > 1 else K[0], tau_max=1.0)
+    ms: list[float | None] = []
+    ws: list[float | None] = []
+    for i in range(m):
+        others = [j for j in range(m) if j != i]
+        Ai = A + B[:, others] @ K[others] if others else A
+        try:
+            r = delay_analysis(Ai, B[:, i], K[i], tau_max=1.0)
+        except ValueError as exc:
+            raise ValueError(f"channel {i}: {exc}") from None
+        ms.append(r.delay_margin)
+        ws.append(r.crossover)
+    finite = [v for v in ms if v is not None]
+    diff = None
+    if sim.delay_margin is not None and len(finite) == m:
+        diff = float(min(finite) - sim.delay_margin)
+    return LoopAtATimeMargins(channel_margins=tuple(ms), channel_crossovers=tuple(ws),
+                              simultaneous_margin=sim.delay_margin,
+                              simultaneous_crossover=sim.crossover, difference=diff)
