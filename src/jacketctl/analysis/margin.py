@@ -442,7 +442,10 @@ def _newton_branch(A, B, K, w0: float, lam0: complex) -> tuple[float, complex] |
             lam, _ = _branches(A, B, K, w)
             i = int(np.argmin(np.abs(lam - target)))
             return (w, complex(lam[i])) if abs(math.log(abs(lam[i]))) < 1e-10 else None
-    return None
+    # Steps stuck at the rounding level (never <= 4 eps w): accept a converged gain.
+    lam, _ = _branches(A, B, K, w)
+    i = int(np.argmin(np.abs(lam - target)))
+    return (w, complex(lam[i])) if abs(math.log(abs(lam[i]))) < 1e-12 else None
 
 
 def _kron_matrix(A, B, K) -> np.ndarray:
