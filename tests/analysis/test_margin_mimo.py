@@ -326,3 +326,43 @@ def test_stability_map_and_crossing_curves():
     assert min(abs(t - tm) for t in taus) < 1e-3 * tm
     with pytest.raises(ValueError, match="m = 2"):
         crossing_curves_2(A, B[:, :1], K[:1], 1.0, 1.0)
+
+
+def test_root_at_zero_found_when_rounding_hides_it():
+    """det(I - L(0)) = 0 (a root at s = 0 for every tau) although eig(A + BK) rounds the
+    zero eigenvalue to Re < 0: the loop is still never stable."""
+    (A, B, K), _ = decoupled()
+    K = K.copy()
+    K[1, 2] = 1.7**2
+    for seed in range(200):
+        T = np.random.default_rng(seed).normal(size=(4, 4)) + 3 * np.eye(4)
+        Ti = np.linalg.inv(T)
+        A2, B2, K2 = T @ A @ Ti, T @ B, K @ Ti
+        if np.max(np.linalg.eigvals(A2 + B2 @ K2).real) < 0.0:
+            break
+    else:
+        pytest.skip("no rounding to Re < 0 found")
+    res = delay_analysis(A2, B2, K2, tau_max=1.0)
+    assert not res.stable_at_zero and res.unstable_at_zero >= 1
+    assert res.stability_intervals == () and res.delay_margin == 0.0
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.05, 1.0), st.floats(0.05, 1.0))
+def test_multi_delay_collocation_converges_and_newton_polishes(seed, t1, t2):
+    A, B, K = random_loop(seed, m=2)
+    n = A.shape[0]
+
+    def resid(s):
+        M = s * np.eye(n) - A - sum(np.outer(B[:, i], K[i]) * np.exp(-s * t)
+                                    for i, t in enumerate((t1, t2)))
+        return np.linalg.svd(M, compute_uv=False)[-1] / (1 + abs(s) + np.linalg.norm(A))
+
+    # Unrefined collocation (interpolated splice) converges to the refined roots ...
+    raw = characteristic_roots_delays(A, B, K, [t1, t2], n_roots=4, n_nodes=48,
+                                      refine=False)
+    ref = characteristic_roots_delays(A, B, K, [t1, t2], n_roots=4)
+    assert np.allclose(raw, ref, rtol=1e-8, atol=1e-8)
+    # ... and Newton polishes a coarse collocation to machine precision.
+    polished = characteristic_roots_delays(A, B, K, [t1, t2], n_roots=2, n_nodes=3)
+    assert max(resid(s) for s in polished) < 1e-13
