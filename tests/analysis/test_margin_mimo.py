@@ -188,6 +188,23 @@ def test_block_diagonal_margin_is_the_smaller_siso_margin():
         assert any(a <= t < b for a, b in res.stability_intervals) == both_stable
 
 
+def test_identical_channels_cross_twice():
+    """Two identical channels: eig L(j w) is double, each copy is a crossing stream (4
+    roots on the axis at once), and the intervals are the SISO ones."""
+    p = (0.02, -0.2, 1.0)
+    (A, B, K), (s1, _) = decoupled(p, p)
+    rng = np.random.default_rng(5)
+    S = rng.normal(size=(2, 2)) + 2 * np.eye(2)
+    T = rng.normal(size=(4, 4)) + 3 * np.eye(4)
+    Ti = np.linalg.inv(T)
+    one = delay_analysis(*s1, tau_max=10.0)
+    for Ax, Bx, Kx in ((A, B, K), (T @ A @ Ti, T @ B @ S, np.linalg.solve(S, K) @ Ti)):
+        res = delay_analysis(Ax, Bx, Kx, tau_max=10.0)
+        assert res.crossings_total == 2 * one.crossings_total
+        assert np.allclose(res.stability_intervals, one.stability_intervals, rtol=1e-12)
+        assert res.delay_margin == pytest.approx(one.delay_margin, rel=1e-12)
+
+
 @settings(max_examples=15, deadline=None)
 @given(st.integers(0, 2**31 - 1))
 def test_margin_invariant_under_state_and_input_coordinates(seed):

@@ -34,6 +34,35 @@ stability interval in delay; the first destabilising event is the delay margin.
 collocation of the infinitesimal generator (Breda, Maset & Vermiglio, SIAM J. Sci.
 Comput. 27 (2005) 482-495) with Newton refinement; it is the independent check.
 
+**Several inputs (m actuators).** With B (n, m) and K (m, n), Sylvester's determinant
+identity gives det(sI - A - B K e^{-s tau}) = det(sI - A) det(I_m - L(s) e^{-s tau}),
+L(s) = K (sI - A)^{-1} B (m x m), so s = j omega is a root iff an eigenvalue
+lambda_i(j omega) of L has |lambda_i| = 1 and e^{-j omega tau} lambda_i = 1, i.e.
+
+    omega tau = arg lambda_i(j omega) + 2 pi k,  k = 0, 1, ...
+
+Each (omega, branch i) is one crossing stream; the direction is the SISO rule on the
+branch (destabilising iff d/d omega log|lambda_i| < 0, the derivative by first-order
+eigenvalue perturbation), and the interval walk is the same. The candidate frequencies
+are the imaginary eigenvalues of the 2nm x 2nm matrix
+``[[A (x) I_m, B (x) K], [-K (x) B, -I_m (x) A]]``, the state matrix of
+1 / det(I - L(s) (x) L(-s)): exact and grid-free, they are the omega with
+lambda_i conj(lambda_j) = 1, a superset of the crossings (i = j) that is filtered by
+Newton on log|lambda_i| per branch. This is the generalisation of the m = 1 Hamiltonian
+(for m = 1 it is similar to it) and costs an O((2nm)^3) eigenproblem. It was chosen over
+the Chen-Gu-Nett pencil (Chen, Gu & Nett, Syst. Control Lett. 26 (1995) 107-117; a
+quadratic eigenproblem of size n^2 in z = e^{-j omega tau}, O(n^6)), which does not use
+the rank m of B K and becomes slow for the N-mode platforms (n = 2N + 2m); that pencil
+is the independent oracle in the tests. One input (B (n,) or (n, 1)) keeps the SISO code
+unchanged.
+
+**One delay per channel.** u_i(t) = K_i x(t - tau_i) gives
+x' = A x + sum_i B_i K_i x(t - tau_i). :func:`characteristic_roots_delays` collocates
+its generator on [-max tau_i, 0], :func:`stability_map` maps the spectral abscissa over
+two channels' delays (with the exact m = 2 crossing curves of
+:func:`crossing_curves_2`), and :func:`loop_at_a_time_margins` gives each channel's
+margin with the others delay-free beside the simultaneous one.
+
 Only numpy and scipy are imported: this module backs a light CLI command.
 """
 
@@ -132,7 +161,8 @@ class DelayAnalysis:
     unstable_at_zero : int
         Number of eigenvalues of A + BK with Re >= 0.
     crossing_frequencies : tuple of float
-        Every omega > 0 (rad/s) with |L(j omega)| = 1, ascending. Tangential ones (the
+        Every omega > 0 (rad/s) with |L(j omega)| = 1 (m inputs: with an eigenvalue of
+        L(j omega) of modulus 1), ascending. Tangential ones (the
         loop gain touches 1 without crossing it) are included once; they make a root
         pair touch the axis and return, so they produce no :class:`Crossing`.
     crossings : tuple of Crossing
@@ -470,7 +500,14 @@ def _kron_matrix(A, B, K) -> np.ndarray:
 
 def _mimo_streams(A, B, K) -> tuple[list, tuple[float, ...]]:
     """Crossing streams [(omega, t0, period, destabilising)], one per (frequency, branch
-    with |lambda| = 1), and every crossing frequency (simple and tangential), rad/s."""
+    with |lambda| = 1), and every crossing frequency (simple and tangential), rad/s.
+
+    A branch that only touches |lambda| = 1 (tangential) is recognised when Newton
+    converges to it with a vanishing slope; unlike the m = 1 path there is no separate
+    extremum search and no grid fallback. A repeated, semi-simple eigenvalue (identical
+    channels) gives one stream per copy; a defective one (a Jordan block of L(j omega)
+    on the unit circle: no first-order slope) raises ValueError.
+    """
     nb, nk = np.linalg.norm(B), np.linalg.norm(K)
     if nb == 0.0 or nk == 0.0:
         return [], ()
@@ -501,7 +538,11 @@ def _mimo_streams(A, B, K) -> tuple[list, tuple[float, ...]]:
         for i in np.nonzero(np.abs(np.log(np.abs(lam) + 1e-300)) < 1e-8)[0]:
             out_freqs.append(w)
             dg = float(r[i].real)
-            if not math.isfinite(dg) or abs(dg) * w < 1e-7:
+            if not math.isfinite(dg):
+                raise ValueError(
+                    f"delay_analysis: L(j w) has a defective eigenvalue of modulus 1 at "
+                    f"w = {w:.6g} rad/s (no first-order crossing direction)")
+            if abs(dg) * w < 1e-7:
                 continue  # tangential: the pair touches the axis and returns
             theta = math.atan2(lam[i].imag, lam[i].real)
             # e^{-j w tau} lambda = 1  <=>  w tau = arg lambda + 2 pi k.
@@ -527,10 +568,12 @@ def delay_analysis(A, B, K, tau_max: float = 1.0,
     ----------
     A : array (n, n)
         State matrix (1/s), eq. (4); must have no eigenvalue on the imaginary axis.
-    B : array (n,)
-        Input vector (state units per N s), eq. (4).
-    K : array (n,)
-        State-feedback row, u = K x (N per state unit).
+    B : array (n,) or (n, m)
+        Input vector (state units per N s), eq. (4); m columns for m actuators.
+    K : array (n,) or (m, n)
+        State-feedback gain, u = K x (N per state unit); m rows for m actuators (one
+        common delay on every channel; crossings then come from the eigenvalues of
+        L(j omega) of unit modulus, one stream per eigenvalue branch).
     tau_max : float
         Largest delay (s) for the lists of crossings and stability intervals. Any finite
         value: the work does not grow with it (the crossings are counted in closed form,
@@ -862,8 +905,8 @@ def characteristic_roots(
 
     Parameters
     ----------
-    A, B, K : arrays (n, n), (n,), (n,)
-        As in :func:`delay_analysis`.
+    A, B, K : arrays (n, n), (n,), (n,) or (n, n), (n, m), (m, n)
+        As in :func:`delay_analysis` (A1 = B K).
     tau : float
         Delay (s), >= 0. At tau = 0 the result is the eigenvalues of A + BK; below
         :data:`SMALL_DELAY` / (the loop's largest rate) they are Newton-refined on the
