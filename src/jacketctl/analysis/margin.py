@@ -428,10 +428,14 @@ def _scan(A, B, K, ev: np.ndarray, n: int) -> list[float]:
 
 # ------------------------------------------------------- m inputs: eigenvalue branches
 def _loop_matrix(A, B, K, s: complex) -> tuple[np.ndarray, np.ndarray]:
-    """L(s) = K (sI - A)^-1 B and L'(s) = -K (sI - A)^-2 B, both (m, m), by one LU."""
-    lu = sla.lu_factor(s * np.eye(A.shape[0]) - A, check_finite=False)
-    X = sla.lu_solve(lu, B.astype(complex), check_finite=False)
-    Y = sla.lu_solve(lu, X, check_finite=False)
+    """L(s) = K (sI - A)^-1 B and L'(s) = -K (sI - A)^-2 B, both (m, m).
+
+    np.linalg.solve rather than lu_solve: OpenBLAS's threaded multi-right-hand-side
+    zgetrs was measured 1000x slower than this on a loaded 2-core machine.
+    """
+    M = s * np.eye(A.shape[0]) - A
+    X = np.linalg.solve(M, B.astype(complex))
+    Y = np.linalg.solve(M, X)
     return K @ X, -(K @ Y)
 
 
