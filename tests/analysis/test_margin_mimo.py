@@ -383,3 +383,15 @@ def test_multi_delay_collocation_converges_and_newton_polishes(seed, t1, t2):
     # ... and Newton polishes a coarse collocation to machine precision.
     polished = characteristic_roots_delays(A, B, K, [t1, t2], n_roots=2, n_nodes=10)
     assert max(resid(s) for s in polished) < 1e-13
+
+
+def test_loop_stability_mimo_root_and_flag():
+    (A, B, K), siso = decoupled()
+    tm = min(delay_margin(*s) for s in siso)
+    below, above = loop_stability(A, B, K, 0.9 * tm), loop_stability(A, B, K, 1.1 * tm)
+    assert below.stable and not above.stable
+    assert below.delay_margin == pytest.approx(tm, rel=1e-12)
+    assert below.rightmost_root.real < 0 < above.rightmost_root.real
+    # The rightmost root is the rightmost of the two SISO loops' (decoupled).
+    both = [characteristic_roots(*s, 1.1 * tm, n_roots=1)[0] for s in siso]
+    assert above.rightmost_root == pytest.approx(max(both, key=lambda z: z.real), rel=1e-9)
