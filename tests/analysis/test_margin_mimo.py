@@ -188,6 +188,20 @@ def test_block_diagonal_margin_is_the_smaller_siso_margin():
         assert any(a <= t < b for a, b in res.stability_intervals) == both_stable
 
 
+@settings(max_examples=20, deadline=None, derandomize=True)
+@given(st.tuples(st.floats(0.01, 0.2), st.floats(-0.9, -0.05), st.floats(0.3, 3.0)),
+       st.tuples(st.floats(0.01, 0.2), st.floats(-0.9, -0.05), st.floats(0.3, 3.0)))
+def test_block_diagonal_margin_random_channels(p1, p2):
+    (A, B, K), siso = decoupled(p1, p2)
+    want = [delay_analysis(*s, tau_max=1.0).delay_margin for s in siso]
+    got = delay_analysis(A, B, K, tau_max=1.0).delay_margin
+    finite = [v for v in want if v is not None]
+    if not finite:
+        assert got is None
+    else:
+        assert got == pytest.approx(min(finite), rel=1e-10)
+
+
 def test_identical_channels_cross_twice():
     """Two identical channels: eig L(j w) is double, each copy is a crossing stream (4
     roots on the axis at once), and the intervals are the SISO ones."""
