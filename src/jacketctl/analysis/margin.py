@@ -598,7 +598,8 @@ def delay_analysis(A, B, K, tau_max: float = 1.0,
         Bad shapes, non-finite entries, tau_max <= 0, or A with an eigenvalue on the
         imaginary axis (the factorisation through L(s) needs det(j w I - A) != 0); or
         more than :data:`MAX_EVENTS` crossing events to walk below tau_max (only when
-        the destabilising and stabilising crossing rates nearly cancel).
+        the destabilising and stabilising crossing rates nearly cancel); for m inputs
+        also a defective eigenvalue of L(j omega) on the unit circle.
     """
     mimo = _mimo_system(A, B, K)
     A, B, K = _system(A, B, K) if mimo is None else mimo
