@@ -409,3 +409,12 @@ def test_loop_stability_mimo_root_and_flag():
     # The rightmost root is the rightmost of the two SISO loops' (decoupled).
     both = [characteristic_roots(*s, 1.1 * tm, n_roots=1)[0] for s in siso]
     assert above.rightmost_root == pytest.approx(max(both, key=lambda z: z.real), rel=1e-9)
+
+
+def test_unrefined_genuine_candidate_is_refused(monkeypatch):
+    """A candidate with a branch at unit modulus that Newton cannot refine is an error,
+    not a silently dropped crossing."""
+    (A, B, K), _ = decoupled()
+    monkeypatch.setattr(mg, "_newton_branch", lambda *a: None)
+    with pytest.raises(ValueError, match="could not refine"):
+        delay_analysis(A, B, K)

@@ -530,10 +530,18 @@ def _mimo_streams(A, B, K) -> tuple[list, tuple[float, ...]]:
         lam, _ = _branches(A, B, K, w0)
         mod = np.abs(np.log(np.abs(lam) + 1e-300))
         # Every branch near unit modulus (the genuine one is within rounding of 1).
+        ok = False
         for i in np.nonzero(mod <= max(0.1, 2.0 * float(mod.min())))[0]:
             got = _newton_branch(A, B, K, w0, complex(lam[i]))
             if got is not None:
                 found.append(got[0])
+                ok = True
+        if not ok and float(mod.min()) < 1e-6:
+            # A branch is at unit modulus here (a genuine candidate, not an i != j
+            # product) and Newton did not refine it: refuse rather than drop a crossing.
+            raise ValueError(
+                f"delay_analysis: could not refine the gain crossing near w = {w0:.6g} "
+                "rad/s (an eigenvalue of L(j w) touching modulus 1?)")
     freqs = _unique(found)
     per_freq = []
     out_freqs: list[float] = []
