@@ -34,6 +34,35 @@ stability interval in delay; the first destabilising event is the delay margin.
 collocation of the infinitesimal generator (Breda, Maset & Vermiglio, SIAM J. Sci.
 Comput. 27 (2005) 482-495) with Newton refinement; it is the independent check.
 
+**Several inputs (m actuators).** With B (n, m) and K (m, n), Sylvester's determinant
+identity gives det(sI - A - B K e^{-s tau}) = det(sI - A) det(I_m - L(s) e^{-s tau}),
+L(s) = K (sI - A)^{-1} B (m x m), so s = j omega is a root iff an eigenvalue
+lambda_i(j omega) of L has |lambda_i| = 1 and e^{-j omega tau} lambda_i = 1, i.e.
+
+    omega tau = arg lambda_i(j omega) + 2 pi k,  k = 0, 1, ...
+
+Each (omega, branch i) is one crossing stream; the direction is the SISO rule on the
+branch (destabilising iff d/d omega log|lambda_i| < 0, the derivative by first-order
+eigenvalue perturbation), and the interval walk is the same. The candidate frequencies
+are the imaginary eigenvalues of the 2nm x 2nm matrix
+``[[A (x) I_m, B (x) K], [-K (x) B, -I_m (x) A]]``, the state matrix of
+1 / det(I - L(s) (x) L(-s)): exact and grid-free, they are the omega with
+lambda_i conj(lambda_j) = 1, a superset of the crossings (i = j) that is filtered by
+Newton on log|lambda_i| per branch. This is the generalisation of the m = 1 Hamiltonian
+(for m = 1 it is similar to it) and costs an O((2nm)^3) eigenproblem. It was chosen over
+the Chen-Gu-Nett pencil (Chen, Gu & Nett, Syst. Control Lett. 26 (1995) 107-117; a
+quadratic eigenproblem of size n^2 in z = e^{-j omega tau}, O(n^6)), which does not use
+the rank m of B K and becomes slow for the N-mode platforms (n = 2N + 2m); that pencil
+is the independent oracle in the tests. One input (B (n,) or (n, 1)) keeps the SISO code
+unchanged.
+
+**One delay per channel.** u_i(t) = K_i x(t - tau_i) gives
+x' = A x + sum_i B_i K_i x(t - tau_i). :func:`characteristic_roots_delays` collocates
+its generator on [-max tau_i, 0], :func:`stability_map` maps the spectral abscissa over
+two channels' delays (with the exact m = 2 crossing curves of
+:func:`crossing_curves_2`), and :func:`loop_at_a_time_margins` gives each channel's
+margin with the others delay-free beside the simultaneous one.
+
 Only numpy and scipy are imported: this module backs a light CLI command.
 """
 
@@ -66,6 +95,15 @@ __all__ = [
     "loop_stability",
     "MAX_CROSSINGS",
     "MAX_EVENTS",
+    "characteristic_roots_delays",
+    "spectral_abscissa_delays",
+    "DelayVectorStability",
+    "loop_stability_delays",
+    "StabilityMap",
+    "stability_map",
+    "crossing_curves_2",
+    "LoopAtATimeMargins",
+    "loop_at_a_time_margins",
 ]
 
 #: Crossing events listed by :func:`delay_analysis` (the first ones by delay); the total
@@ -123,7 +161,8 @@ class DelayAnalysis:
     unstable_at_zero : int
         Number of eigenvalues of A + BK with Re >= 0.
     crossing_frequencies : tuple of float
-        Every omega > 0 (rad/s) with |L(j omega)| = 1, ascending. Tangential ones (the
+        Every omega > 0 (rad/s) with |L(j omega)| = 1 (m inputs: with an eigenvalue of
+        L(j omega) of modulus 1), ascending. Tangential ones (the
         loop gain touches 1 without crossing it) are included once; they make a root
         pair touch the axis and return, so they produce no :class:`Crossing`.
     crossings : tuple of Crossing
@@ -187,6 +226,47 @@ def _system(A, B, K) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if not np.all(np.isfinite(M)):
             raise ValueError(f"{name} must contain only finite numbers")
     return A, B.ravel(), K.ravel()
+
+
+def _mimo_system(A, B, K) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """A (n, n), B (n, m), K (m, n) as float arrays when there are m >= 2 inputs; None for
+    one input (B (n,)/(n, 1), K (n,)/(1, n): the m = 1 path, :func:`_system`).
+
+    ValueError on inconsistent shapes or non-finite entries.
+    """
+    try:
+        A = np.asarray(A, dtype=float)
+        B = np.asarray(B, dtype=float)
+        K = np.asarray(K, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("A, B, K must be real numeric arrays") from None
+    wide = (B.ndim == 2 and B.shape[1] >= 2) or (K.ndim == 2 and K.shape[0] >= 2)
+    if not wide:
+        return None
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
+        raise ValueError(f"A must be a square n x n matrix, got shape {A.shape}")
+    n = A.shape[0]
+    if B.ndim != 2 or B.shape[0] != n:
+        raise ValueError(f"B must have shape ({n}, m), got {B.shape}")
+    m = B.shape[1]
+    if K.shape != (m, n):
+        raise ValueError(f"K must have shape ({m}, {n}) for B of shape {B.shape}, "
+                         f"got {K.shape}")
+    for name, M in (("A", A), ("B", B), ("K", K)):
+        if not np.all(np.isfinite(M)):
+            raise ValueError(f"{name} must contain only finite numbers")
+    return A, B, K
+
+
+def _arrays(A, B, K) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, K, A1 = B K): one input as :func:`_system` (B, K ravelled, A1 by np.outer,
+    the operations of the m = 1 code), m inputs as :func:`_mimo_system` (A1 = B @ K)."""
+    mimo = _mimo_system(A, B, K)
+    if mimo is None:
+        A, B, K = _system(A, B, K)
+        return A, B, K, np.outer(B, K)
+    A, B, K = mimo
+    return A, B, K, B @ K
 
 
 def _delay(name: str, value, positive: bool = False) -> float:
@@ -346,6 +426,145 @@ def _scan(A, B, K, ev: np.ndarray, n: int) -> list[float]:
     return out
 
 
+# ------------------------------------------------------- m inputs: eigenvalue branches
+def _loop_matrix(A, B, K, s: complex) -> tuple[np.ndarray, np.ndarray]:
+    """L(s) = K (sI - A)^-1 B and L'(s) = -K (sI - A)^-2 B, both (m, m).
+
+    np.linalg.solve rather than lu_solve: OpenBLAS's threaded multi-right-hand-side
+    zgetrs was measured 1000x slower than this on a loaded 2-core machine.
+    """
+    M = s * np.eye(A.shape[0]) - A
+    X = np.linalg.solve(M, B.astype(complex))
+    Y = np.linalg.solve(M, X)
+    return K @ X, -(K @ Y)
+
+
+def _branches(A, B, K, w: float) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues lambda_i of L(j w) (m,) and r_i = d/dw log lambda_i(j w) (m,, s).
+
+    First-order perturbation of a simple eigenvalue: d lambda / ds = y^H L'(s) x / (y^H x)
+    with x, y its right and left eigenvectors, and d/dw = j d/ds on the axis; so
+    Re r_i = d/dw log|lambda_i| and Im r_i = d/dw arg lambda_i.
+    """
+    L, dL = _loop_matrix(A, B, K, 1j * w)
+    lam, yl, xr = sla.eig(L, left=True, right=True, check_finite=False)
+    num = np.einsum("ij,ik,kj->j", yl.conj(), dL, xr)
+    den = np.einsum("ij,ij->j", yl.conj(), xr)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = 1j * num / (den * lam)
+    return lam, r
+
+
+def _newton_branch(A, B, K, w0: float, lam0: complex) -> tuple[float, complex] | None:
+    """Refine |lambda(j w)| = 1 on the branch through lambda0 at w0 (rad/s): Newton on
+    log|lambda|, the branch followed by its first-order prediction. (w, lambda) or None."""
+    w, target = w0, complex(lam0)
+    for _ in range(60):
+        lam, r = _branches(A, B, K, w)
+        i = int(np.argmin(np.abs(lam - target)))
+        if lam[i] == 0 or not np.isfinite(r[i]):
+            return None
+        g, dg = math.log(abs(lam[i])), float(r[i].real)
+        if dg == 0.0:
+            return None
+        step = g / dg
+        if abs(step) > 0.5 * w:
+            step = math.copysign(0.5 * w, step)
+        w -= step
+        target = complex(lam[i] * np.exp(-r[i] * step))
+        if abs(step) <= 4.0 * _EPS * w:
+            lam, _ = _branches(A, B, K, w)
+            i = int(np.argmin(np.abs(lam - target)))
+            return (w, complex(lam[i])) if abs(math.log(abs(lam[i]))) < 1e-10 else None
+    # Steps stuck at the rounding level (never <= 4 eps w): accept a converged gain.
+    lam, _ = _branches(A, B, K, w)
+    i = int(np.argmin(np.abs(lam - target)))
+    return (w, complex(lam[i])) if abs(math.log(abs(lam[i]))) < 1e-12 else None
+
+
+def _kron_matrix(A, B, K) -> np.ndarray:
+    """The 2nm x 2nm real matrix whose imaginary-axis eigenvalues j w are exactly the w
+    with lambda_i(j w) conj(lambda_j(j w)) = 1 for some eigenvalues i, j of L(j w).
+
+    conj L(j w) = L(-j w), and the eigenvalues of L(s) (x) L(-s) are the products
+    lambda_i(s) lambda_j(-s), so these w are the zeros on the axis of
+    det(I - L(s) (x) L(-s)). L(s) (x) L(-s) = (L(s) (x) I_m)(I_m (x) L(-s)) is the series
+    connection of (A (x) I_m, B (x) I_m, K (x) I_m) after (-I_m (x) A, -I_m (x) B,
+    I_m (x) K); closing det(I - G) gives [[A (x) I, B (x) K], [-K (x) B, -I (x) A]], whose
+    characteristic polynomial is det(sI - A (x) I) det(sI + I (x) A) det(I - G(s)). With A
+    free of imaginary eigenvalues the axis eigenvalues are thus those w, a superset of the
+    crossings (i = j); pairs i != j (equal arguments, reciprocal moduli) are filtered.
+    For m = 1 it is a similarity transform of the Hamiltonian of :func:`_gain_crossings`.
+    """
+    n, m = B.shape
+    eye_m = np.eye(m)
+    return np.block([[np.kron(A, eye_m), np.kron(B, K)],
+                     [-np.kron(K, B), -np.kron(eye_m, A)]])
+
+
+def _mimo_streams(A, B, K) -> tuple[list, tuple[float, ...]]:
+    """Crossing streams [(omega, t0, period, destabilising)], one per (frequency, branch
+    with |lambda| = 1), and every crossing frequency (simple and tangential), rad/s.
+
+    A branch that only touches |lambda| = 1 (tangential) is recognised when Newton
+    converges to it with a vanishing slope; unlike the m = 1 path there is no separate
+    extremum search and no grid fallback. A repeated, semi-simple eigenvalue (identical
+    channels) gives one stream per copy; a defective one (a Jordan block of L(j omega)
+    on the unit circle: no first-order slope) raises ValueError.
+    """
+    nb, nk = np.linalg.norm(B), np.linalg.norm(K)
+    if nb == 0.0 or nk == 0.0:
+        return [], ()
+    c = math.sqrt(nk / nb)  # eig L is unchanged by B -> c B, K -> K / c
+    Bs, Ks = B * c, K / c
+    H = _kron_matrix(A, Bs, Ks)
+    ev = np.linalg.eigvals(H)
+    scale = np.linalg.norm(H, 1)
+    cand = sorted(
+        float(abs(z.imag))
+        for z in ev
+        if abs(z.real) <= 1e-6 * (abs(z) + scale) and abs(z.imag) > 1e-12 * scale
+    )
+    found: list[float] = []
+    for w0 in cand:
+        lam, _ = _branches(A, B, K, w0)
+        mod = np.abs(np.log(np.abs(lam) + 1e-300))
+        # Every branch near unit modulus (the genuine one is within rounding of 1).
+        ok = False
+        for i in np.nonzero(mod <= max(0.1, 2.0 * float(mod.min())))[0]:
+            got = _newton_branch(A, B, K, w0, complex(lam[i]))
+            if got is not None:
+                found.append(got[0])
+                ok = True
+        if not ok and float(mod.min()) < 1e-6:
+            # A branch is at unit modulus here (a genuine candidate, not an i != j
+            # product) and Newton did not refine it: refuse rather than drop a crossing.
+            raise ValueError(
+                f"delay_analysis: could not refine the gain crossing near w = {w0:.6g} "
+                "rad/s (an eigenvalue of L(j w) touching modulus 1?)")
+    freqs = _unique(found)
+    per_freq = []
+    out_freqs: list[float] = []
+    for w in freqs:
+        lam, r = _branches(A, B, K, w)
+        for i in np.nonzero(np.abs(np.log(np.abs(lam) + 1e-300)) < 1e-8)[0]:
+            out_freqs.append(w)
+            dg = float(r[i].real)
+            if not math.isfinite(dg):
+                raise ValueError(
+                    f"delay_analysis: L(j w) has a defective eigenvalue of modulus 1 at "
+                    f"w = {w:.6g} rad/s (no first-order crossing direction)")
+            if abs(dg) * w < 1e-7:
+                continue  # tangential: the pair touches the axis and returns
+            theta = math.atan2(lam[i].imag, lam[i].real)
+            # e^{-j w tau} lambda = 1  <=>  w tau = arg lambda + 2 pi k.
+            phase = theta % _TWO_PI
+            if phase > _TWO_PI * (1.0 - 1e-14):
+                phase = 0.0
+            per_freq.append((w, phase / w, _TWO_PI / w, dg < 0.0))
+    return per_freq, tuple(_unique(out_freqs))
+
+
 # ------------------------------------------------------------------ delay analysis
 def _count_unstable(eigs: np.ndarray) -> int:
     return int(np.count_nonzero(eigs.real >= 0.0))
@@ -361,10 +580,12 @@ def delay_analysis(A, B, K, tau_max: float = 1.0,
     ----------
     A : array (n, n)
         State matrix (1/s), eq. (4); must have no eigenvalue on the imaginary axis.
-    B : array (n,)
-        Input vector (state units per N s), eq. (4).
-    K : array (n,)
-        State-feedback row, u = K x (N per state unit).
+    B : array (n,) or (n, m)
+        Input vector (state units per N s), eq. (4); m columns for m actuators.
+    K : array (n,) or (m, n)
+        State-feedback gain, u = K x (N per state unit); m rows for m actuators (one
+        common delay on every channel; crossings then come from the eigenvalues of
+        L(j omega) of unit modulus, one stream per eigenvalue branch).
     tau_max : float
         Largest delay (s) for the lists of crossings and stability intervals. Any finite
         value: the work does not grow with it (the crossings are counted in closed form,
@@ -385,9 +606,11 @@ def delay_analysis(A, B, K, tau_max: float = 1.0,
         Bad shapes, non-finite entries, tau_max <= 0, or A with an eigenvalue on the
         imaginary axis (the factorisation through L(s) needs det(j w I - A) != 0); or
         more than :data:`MAX_EVENTS` crossing events to walk below tau_max (only when
-        the destabilising and stabilising crossing rates nearly cancel).
+        the destabilising and stabilising crossing rates nearly cancel); for m inputs
+        also a defective eigenvalue of L(j omega) on the unit circle.
     """
-    A, B, K = _system(A, B, K)
+    mimo = _mimo_system(A, B, K)
+    A, B, K = _system(A, B, K) if mimo is None else mimo
     tau_max = _delay("tau_max", tau_max, positive=True)
     if isinstance(max_crossings, bool) or int(max_crossings) != max_crossings \
             or max_crossings < 0:
@@ -400,6 +623,17 @@ def delay_analysis(A, B, K, tau_max: float = 1.0,
             f"A has an eigenvalue on the imaginary axis ({z.real:.3g}{z.imag:+.3g}j); "
             "the delay analysis needs det(j w I - A) != 0"
         )
+    if mimo is not None:
+        # m inputs: det(I - L(s) e^{-s tau}) = 0, one crossing stream per eigenvalue branch.
+        closed = np.linalg.eigvals(A + B @ K)
+        unstable0 = _count_unstable(closed)
+        lam0 = np.linalg.eigvals(K @ np.linalg.solve(-A, B))
+        # s = 0 is a root for every tau iff det(I - L(0)) = 0.
+        root_at_zero = bool(np.any(np.abs(1.0 - lam0) <= 1e-12 * np.maximum(1.0, np.abs(lam0))))
+        if root_at_zero:
+            unstable0 = max(unstable0, 1)
+        per_freq, freqs = _mimo_streams(A, B, K)
+        return _walk(per_freq, freqs, unstable0, root_at_zero, tau_max, max_crossings)
     closed = np.linalg.eigvals(A + np.outer(B, K))
     unstable0 = _count_unstable(closed)
     L0 = complex(K @ np.linalg.solve(-A, B))
@@ -407,7 +641,6 @@ def delay_analysis(A, B, K, tau_max: float = 1.0,
     if root_at_zero:
         # s = 0 is a characteristic root for every tau: never exponentially stable.
         unstable0 = max(unstable0, 1)
-    stable0 = unstable0 == 0
 
     simple, tangent = _gain_crossings(A, B, K)
     freqs = tuple(sorted(simple + tangent))
@@ -421,7 +654,16 @@ def delay_analysis(A, B, K, tau_max: float = 1.0,
         if phase > _TWO_PI * (1.0 - 1e-14):
             phase = 0.0  # theta = -0 rounds up to 2 pi: the pair is on the axis at tau = 0
         per_freq.append((w, phase / w, _TWO_PI / w, dg < 0.0))
+    return _walk(per_freq, freqs, unstable0, root_at_zero, tau_max, max_crossings)
 
+
+def _walk(per_freq, freqs, unstable0: int, root_at_zero: bool, tau_max: float,
+          max_crossings: int) -> DelayAnalysis:
+    """The margin, the listed crossings and the stability intervals from the crossing
+    streams ``per_freq`` [(omega, first tau, period, destabilising)], one per frequency
+    (m = 1) or per (frequency, eigenvalue branch) (m inputs), by counting unstable roots
+    from ``unstable0`` (the roots of A + BK in Re >= 0)."""
+    stable0 = unstable0 == 0
     margin: float | None
     crossover: float | None
     if not stable0:
@@ -541,10 +783,10 @@ def delay_margin(A, B, K) -> float | None:
     NotStabilisingError
         A + BK is not Hurwitz (there is no margin to speak of).
     """
-    A, B, K = _system(A, B, K)
+    A, B, K, A1 = _arrays(A, B, K)
     res = delay_analysis(A, B, K, tau_max=1.0)
     if not res.stable_at_zero:
-        alpha = float(np.max(np.linalg.eigvals(A + np.outer(B, K)).real))
+        alpha = float(np.max(np.linalg.eigvals(A + A1).real))
         raise NotStabilisingError(
             f"A+BK is not Hurwitz (spectral abscissa {alpha:.6g} 1/s >= 0): no delay margin"
         )
@@ -676,8 +918,8 @@ def characteristic_roots(
 
     Parameters
     ----------
-    A, B, K : arrays (n, n), (n,), (n,)
-        As in :func:`delay_analysis`.
+    A, B, K : arrays (n, n), (n,), (n,) or (n, n), (n, m), (m, n)
+        As in :func:`delay_analysis` (A1 = B K).
     tau : float
         Delay (s), >= 0. At tau = 0 the result is the eigenvalues of A + BK; below
         :data:`SMALL_DELAY` / (the loop's largest rate) they are Newton-refined on the
@@ -697,7 +939,7 @@ def characteristic_roots(
     -------
     ndarray, complex, shape (min(n_roots, available),)
     """
-    A, B, K = _system(A, B, K)
+    A, B, K, A1 = _arrays(A, B, K)
     tau = _delay("tau", tau)
     if isinstance(n_roots, bool) or int(n_roots) != n_roots or n_roots < 1:
         raise ValueError(f"n_roots must be an integer >= 1, got {n_roots!r}")
@@ -706,7 +948,6 @@ def characteristic_roots(
         isinstance(n_nodes, bool) or int(n_nodes) != n_nodes or n_nodes < 2
     ):
         raise ValueError(f"n_nodes must be an integer >= 2 or None, got {n_nodes!r}")
-    A1 = np.outer(B, K)
     if tau == 0.0:
         ev = np.linalg.eigvals(A + A1)
         return _sort_roots(ev)[:n_roots]
@@ -825,7 +1066,7 @@ def loop_stability(A, B, K, tau: float, *, root: bool = True,
     ``root`` also the rightmost characteristic root, by adaptive collocation with at
     most ``max_nodes`` Chebyshev intervals (bounded work: None if it has not settled).
     """
-    A, B, K = _system(A, B, K)
+    A, B, K, A1 = _arrays(A, B, K)
     tau = _delay("tau", tau)
     res = None
     if not np.any(K):
@@ -837,7 +1078,6 @@ def loop_stability(A, B, K, tau: float, *, root: bool = True,
         margin = res.delay_margin
     z: complex | None = None
     if root:
-        A1 = np.outer(B, K)
         small = None if tau == 0.0 else _small_delay_roots(A, A1, tau, 5, True)
         if tau == 0.0 or not np.any(K):
             ev = np.linalg.eigvals(A + A1)
@@ -904,3 +1144,501 @@ def delay_analysis_loop(A, B, Cy, Ac, Bc, Cc, Dc, tau_max: float = 1.0) -> Delay
     """
     Aa, Ba, Ka = augmented_realisation(A, B, Cy, Ac, Bc, Cc, Dc)
     return delay_analysis(Aa, Ba, Ka, tau_max=tau_max)
+
+
+# ------------------------------------------------ independent delays, one per channel
+def _taus(taus, m: int) -> np.ndarray:
+    """The delay vector (m,) (s): a number broadcasts; ValueError otherwise."""
+    try:
+        t = np.asarray(taus, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"taus must be numbers (s), got {taus!r}") from None
+    if t.ndim == 0:
+        t = np.full(m, float(t))
+    if t.shape != (m,):
+        raise ValueError(f"taus must have one delay per input ({m}), got shape {t.shape}")
+    if not np.all(np.isfinite(t)) or np.any(t < 0.0):
+        raise ValueError(f"taus must be finite and >= 0 (s), got {t.tolist()}")
+    return t
+
+
+def _channels(A, B, K, taus) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
+    """x' = A0 x + sum_g A_g x(t - tau_g): channels with equal delays summed, zero-delay
+    channels folded into A0. Returns (A0, [A_g], tau_g ascending, > 0)."""
+    mimo = _mimo_system(A, B, K)
+    if mimo is None:
+        A, b, k = _system(A, B, K)
+        B, K = b[:, None], k[None, :]
+    else:
+        A, B, K = mimo
+    t = _taus(taus, B.shape[1])
+    A0 = A.copy()
+    groups: dict[float, np.ndarray] = {}
+    for i, ti in enumerate(t):
+        Ai = np.outer(B[:, i], K[i])
+        if ti == 0.0:
+            A0 = A0 + Ai
+        else:
+            groups[float(ti)] = groups.get(float(ti), 0.0) + Ai
+    keys = sorted(groups)
+    return A0, [groups[k] for k in keys], np.array(keys, dtype=float)
+
+
+def _bary_row(x: np.ndarray, xi: float) -> np.ndarray:
+    """Weights l_j(xi) of the polynomial interpolant through the Chebyshev points x
+    (x_j = cos(j pi / N)): barycentric formula of the second kind (Berrut & Trefethen,
+    SIAM Rev. 46 (2004) 501-517); a unit vector when xi is a node."""
+    N = x.size - 1
+    w = (-1.0) ** np.arange(N + 1)
+    w[0] *= 0.5
+    w[-1] *= 0.5
+    d = xi - x
+    hit = np.nonzero(np.abs(d) <= 4.0 * _EPS)[0]
+    if hit.size:
+        row = np.zeros(N + 1)
+        row[hit[0]] = 1.0
+        return row
+    q = w / d
+    return q / q.sum()
+
+
+def _collocation_eigs_multi(A0, A1s, taus: np.ndarray, N: int) -> np.ndarray:
+    """Eigenvalues of the collocated generator of x' = A0 x + sum_g A_g x(t - tau_g).
+
+    phi on [-tau_max, 0] at theta_j = tau_max (x_j - 1) / 2; rows 1..N impose
+    phi' = (2 / tau_max) D phi, row 0 the splice phi'(0) = A0 phi(0) + sum_g A_g
+    phi(-tau_g), each phi(-tau_g) interpolated on the nodes (Breda, Maset & Vermiglio,
+    SIAM J. Sci. Comput. 27 (2005) 482-495, several discrete delays).
+    """
+    n = A0.shape[0]
+    tmax = float(taus.max())
+    x, D = _cheb(N)
+    M = np.zeros((n * (N + 1), n * (N + 1)))
+    M[:n, :n] = A0
+    for Ag, tg in zip(A1s, taus, strict=True):
+        M[:n, :] += np.kron(_bary_row(x, 1.0 - 2.0 * tg / tmax)[None, :], Ag)
+    M[n:, :] = np.kron((2.0 / tmax) * D[1:, :], np.eye(n))
+    return np.linalg.eigvals(M)
+
+
+def _newton_root_multi(A0, A1s, taus, s0: complex, real: bool) -> complex | None:
+    """Newton on det(M(s)), M(s) = sI - A0 - sum_g A_g e^{-s tau_g}, with
+    f'/f = tr(M^-1 M'), M' = I + sum_g tau_g A_g e^{-s tau_g}; None if it fails."""
+    n = A0.shape[0]
+    eye = np.eye(n)
+    s = complex(s0)
+    for _ in range(40):
+        M = s * eye - A0
+        dM = eye.astype(complex)
+        for Ag, tg in zip(A1s, taus, strict=True):
+            e = np.exp(-s * tg)
+            M = M - Ag * e
+            dM = dM + tg * Ag * e
+        try:
+            r = np.trace(np.linalg.solve(M, dM))
+        except np.linalg.LinAlgError:
+            return s
+        if r == 0:
+            return None
+        step = 1.0 / r
+        if real:
+            step = complex(step.real, 0.0)
+        s -= step
+        if not np.isfinite(s):
+            return None
+        if abs(step) <= 1e-14 * (1.0 + abs(s)):
+            return s
+    return None
+
+
+def _refine_multi(A0, A1s, taus, cand: np.ndarray, ev: np.ndarray) -> np.ndarray:
+    """:func:`_refine` for several delays (same basin rule)."""
+    out: list[complex] = []
+    for s0 in cand:
+        others = ev[np.abs(ev - s0) > 1e-12 * (1.0 + abs(s0))]
+        sep = float(np.abs(others - s0).min()) if others.size else math.inf
+        s = _newton_root_multi(A0, A1s, taus, s0, real=(s0.imag == 0.0))
+        if (
+            s is not None
+            and abs(s - s0) < 0.5 * sep
+            and all(abs(s - t) > 1e-10 * (1.0 + abs(s)) for t in out)
+        ):
+            if abs(s.imag) <= 1e-12 * (1.0 + abs(s)):
+                s = complex(s.real, 0.0)
+            out.append(complex(s.real, abs(s.imag)))
+        else:
+            out.append(complex(s0))
+    return np.array(out, dtype=complex)
+
+
+def _roots_multi(A0, A1s, taus, n_roots: int, n_nodes: int | None, refine: bool,
+                 max_nodes: int = 192) -> tuple[np.ndarray, bool]:
+    """Rightmost roots (real, upper members of pairs and their conjugates, sorted) of the
+    multi-delay equation, and whether the collocation settled."""
+    if taus.size == 0:
+        return _sort_roots(np.linalg.eigvals(A0)), True
+    m = n_roots + 4
+    A1 = sum(A1s)
+    ev0 = np.linalg.eigvals(A0 + A1)
+    scale = max(float(np.max(np.abs(ev0))), float(np.linalg.norm(A1, 2)), _EPS)
+    if float(taus.max()) * scale < SMALL_DELAY:
+        cand = _rightmost(ev0, m)
+        if refine:
+            cand = _refine_multi(A0, A1s, taus, cand, ev0)
+        return _sort_roots(np.concatenate([cand, np.conj(cand[cand.imag > 0])])), True
+    tmax = float(taus.max())
+    if n_nodes is not None:
+        ev = _collocation_eigs_multi(A0, A1s, taus, int(n_nodes))
+        cand, done = _rightmost(ev, m), True
+    else:
+        tol = 1e-7 if refine else 1e-11
+        norm_a = float(np.linalg.norm(A0, 1) + np.linalg.norm(A1, 1))
+        N = 12
+        ev = _collocation_eigs_multi(A0, A1s, taus, N)
+        cand = _rightmost(ev, m)
+        done = False
+        while N < max_nodes:
+            N = min(max_nodes, int(math.ceil(1.5 * N)))
+            ev = _collocation_eigs_multi(A0, A1s, taus, N)
+            new = _rightmost(ev, m)
+            k = _rightmost(new, n_roots).size
+            floor = 1e3 * _EPS * (2.0 * N * N / tmax + norm_a)
+            done = _settled(new[:k], cand, tol, floor) and _settled(cand[:k], new, tol, floor)
+            cand = new
+            if done:
+                break
+    if refine:
+        cand = _refine_multi(A0, A1s, taus, cand, ev)
+    return _sort_roots(np.concatenate([cand, np.conj(cand[cand.imag > 0])])), done
+
+
+def characteristic_roots_delays(A, B, K, taus, n_roots: int = 6,
+                                n_nodes: int | None = None,
+                                refine: bool = True) -> np.ndarray:
+    """Rightmost roots (1/s) with one delay per input channel, by real part descending.
+
+    The loop u_i(t) = K_i x(t - tau_i) gives x' = A x + sum_i B_i K_i x(t - tau_i)
+    (B_i the i-th column of B, K_i the i-th row of K) and the characteristic equation
+    det(sI - A - sum_i B_i K_i e^{-s tau_i}) = 0. Chebyshev collocation of its generator
+    on [-max tau_i, 0] (the delayed states interpolated on the nodes), optionally
+    polished by Newton with f'/f = tr(M^-1 M'), M' = I + sum_i tau_i B_i K_i
+    e^{-s tau_i}.
+
+    Parameters
+    ----------
+    A, B, K : arrays (n, n), (n, m), (m, n)
+        State matrix (1/s), input matrix, gain (m = 1 also as (n,), (n,)).
+    taus : float or array (m,)
+        Delay of each channel (s), >= 0; a number is a common delay.
+    n_roots, n_nodes, refine
+        As in :func:`characteristic_roots` (adaptive up to N = 192 when ``n_nodes`` is
+        None).
+
+    Returns
+    -------
+    ndarray, complex, shape (min(n_roots, available),)
+    """
+    if isinstance(n_roots, bool) or int(n_roots) != n_roots or n_roots < 1:
+        raise ValueError(f"n_roots must be an integer >= 1, got {n_roots!r}")
+    if n_nodes is not None and (
+        isinstance(n_nodes, bool) or int(n_nodes) != n_nodes or n_nodes < 2
+    ):
+        raise ValueError(f"n_nodes must be an integer >= 2 or None, got {n_nodes!r}")
+    A0, A1s, tg = _channels(A, B, K, taus)
+    roots, _ = _roots_multi(A0, A1s, tg, int(n_roots), n_nodes, refine)
+    return roots[: int(n_roots)]
+
+
+def spectral_abscissa_delays(A, B, K, taus) -> float:
+    """Largest real part (1/s) of the roots with one delay per channel (s); negative
+    means exponentially stable. Shapes as in :func:`characteristic_roots_delays`."""
+    return float(characteristic_roots_delays(A, B, K, taus, n_roots=1)[0].real)
+
+
+@dataclass(frozen=True)
+class DelayVectorStability:
+    """Stability of x' = A x + sum_i B_i K_i x(t - tau_i) at one delay vector.
+
+    Attributes
+    ----------
+    taus : tuple of float
+        The delays (s), one per input channel.
+    stable : bool or None
+        The rightmost root has Re < 0; ``None`` when the collocation did not settle
+        within its node budget (then ``rightmost_root`` is the unsettled estimate).
+    spectral_abscissa : float
+        Real part (1/s) of the rightmost root.
+    rightmost_root : complex
+        The rightmost characteristic root (1/s, upper member of a pair).
+    settled : bool
+        The collocation converged (the rightmost roots moved by < 1e-7 relative).
+    """
+
+    taus: tuple[float, ...]
+    stable: bool | None
+    spectral_abscissa: float
+    rightmost_root: complex
+    settled: bool
+
+
+def loop_stability_delays(A, B, K, taus, *, max_nodes: int = 192) -> DelayVectorStability:
+    """Stability with one delay per channel, u_i(t) = K_i x(t - tau_i), from the rightmost
+    characteristic root by collocation (:func:`characteristic_roots_delays`) with at most
+    ``max_nodes`` Chebyshev intervals. No closed form over a delay vector exists in
+    general, so this is a root computation, not the interval walk of
+    :func:`loop_stability` (which it matches for equal delays)."""
+    if isinstance(max_nodes, bool) or int(max_nodes) != max_nodes or max_nodes < 12:
+        raise ValueError(f"max_nodes must be an integer >= 12, got {max_nodes!r}")
+    A0, A1s, tg = _channels(A, B, K, taus)
+    roots, done = _roots_multi(A0, A1s, tg, 1, None, True, int(max_nodes))
+    z = complex(roots[0])
+    m = _channel_count(B, K)
+    t = tuple(float(v) for v in _taus(taus, m))
+    return DelayVectorStability(taus=t, stable=bool(z.real < 0.0) if done else None,
+                                spectral_abscissa=float(z.real), rightmost_root=z,
+                                settled=bool(done))
+
+
+def _channel_count(B, K) -> int:
+    B = np.asarray(B, dtype=float)
+    return 1 if B.ndim == 1 else int(B.shape[1])
+
+
+@dataclass(frozen=True)
+class StabilityMap:
+    """Rightmost-root map of a loop over two channels' delays (the others fixed).
+
+    Attributes
+    ----------
+    tau1, tau2 : ndarray (n1,), (n2,)
+        Delays (s) of ``channels[0]`` and ``channels[1]``.
+    abscissa : ndarray (n2, n1)
+        Spectral abscissa (1/s) at (tau1[j], tau2[i]) in row i, column j; < 0 is stable.
+    channels : tuple of int
+        The two input channels whose delays vary.
+    taus : tuple of float
+        The delay vector (s) of all m channels, the two varied entries as given (unused).
+    common_margin : float or None
+        For m = 2: the exact common-delay margin (s) of :func:`delay_analysis` (the point
+        (tau_m, tau_m) on the line tau1 = tau2); None for m > 2 or no margin.
+    curves : ndarray (p, 3)
+        For m = 2: points (tau1, tau2, omega) where a root pair is at +-j omega, inside
+        the map's box, rows of NaN between the pieces (for plotting); empty for m > 2.
+        Exact on each point (closed form in z1 = e^{-j omega tau1}), sampled in omega.
+    """
+
+    tau1: np.ndarray
+    tau2: np.ndarray
+    abscissa: np.ndarray
+    channels: tuple[int, int]
+    taus: tuple[float, ...]
+    common_margin: float | None
+    curves: np.ndarray
+
+
+def _gain_hamiltonian_top(A, B, K) -> float | None:
+    """The largest w (rad/s) with sigma_max(L(j w)) = 1: the imaginary eigenvalues of
+    [[A, B B^T], [-K^T K, -A^T]] (unit-level Hamiltonian of the bounded-real lemma); a
+    pair of roots on the axis needs sigma_max(L) >= 1. None if there is no such w."""
+    H = np.block([[A, B @ B.T], [-K.T @ K, -A.T]])
+    ev = np.linalg.eigvals(H)
+    scale = np.linalg.norm(H, 1)
+    on = [abs(z.imag) for z in ev if abs(z.real) <= 1e-6 * (abs(z) + scale)]
+    return max(on) if on else None
+
+
+def crossing_curves_2(A, B, K, tau1_max: float, tau2_max: float,
+                      n_omega: int = 4000) -> np.ndarray:
+    """Delay pairs (tau1, tau2) (s) at which m = 2 channels put a root pair at +-j omega.
+
+    With Z = diag(z1, z2), z_i = e^{-j omega tau_i}, det(sI - A - B Z K) = det(sI - A)
+    det(I - L Z) and det(I - L Z) = 1 - z1 L11 - z2 L22 + z1 z2 det L. For each omega,
+    z2 = (1 - z1 L11) / (L22 - z1 det L) is a Moebius map of z1, and |z1| = |z2| = 1 gives
+    2 Re(z1 q) = 1 + |L11|^2 - |L22|^2 - |det L|^2 with q = L11 - det L conj(L22): zero,
+    one or two z1 in closed form (Gu, Niculescu & Chen, J. Math. Anal. Appl. 311 (2005)
+    231-253). Then tau_i = (-arg z_i + 2 pi k_i) / omega. omega is sampled (``n_omega``
+    log-spaced points up to the top frequency where sigma_max(L(j omega)) = 1), so the
+    curves are exact point by point and resolved to that sampling.
+
+    Returns
+    -------
+    ndarray (p, 3)
+        Rows (tau1, tau2, omega) inside [0, tau1_max] x [0, tau2_max], with a row of NaN
+        between pieces (continuous in omega, fixed sign and k1, k2).
+    """
+    mimo = _mimo_system(A, B, K)
+    if mimo is None or mimo[1].shape[1] != 2:
+        raise ValueError("crossing_curves_2 needs exactly m = 2 input channels")
+    A, B, K = mimo
+    t1m = _delay("tau1_max", tau1_max, positive=True)
+    t2m = _delay("tau2_max", tau2_max, positive=True)
+    top = _gain_hamiltonian_top(A, B, K)
+    if top is None or top <= 0.0:
+        return np.zeros((0, 3))
+    ws = np.geomspace(top * 1e-4, top * (1.0 + 1e-9), int(n_omega))
+    pieces: dict[tuple[int, int, int], list[list[float]]] = {}
+    nan = [math.nan] * 3
+    prev: dict[tuple[int, int, int], int] = {}
+    for iw, w in enumerate(ws):
+        L, _ = _loop_matrix(A, B, K, 1j * w)
+        a, b = L[0, 0], L[1, 1]
+        c = L[0, 0] * L[1, 1] - L[0, 1] * L[1, 0]
+        q = a - c * np.conj(b)
+        R = 0.5 * (1.0 + abs(a) ** 2 - abs(b) ** 2 - abs(c) ** 2)
+        if abs(q) == 0.0 or abs(R) > abs(q):
+            continue
+        base, spread = -np.angle(q), math.acos(max(-1.0, min(1.0, R / abs(q))))
+        for sign in (0, 1):
+            z1 = np.exp(1j * (base + (spread if sign == 0 else -spread)))
+            den = b - z1 * c
+            if den == 0:
+                continue
+            z2 = (1.0 - z1 * a) / den
+            t1 = ((-np.angle(z1)) % _TWO_PI) / w
+            t2 = ((-np.angle(z2)) % _TWO_PI) / w
+            p = _TWO_PI / w
+            for k1 in range(int(max(0.0, (t1m - t1) / p)) + 1):
+                for k2 in range(int(max(0.0, (t2m - t2) / p)) + 1):
+                    x1, x2 = t1 + k1 * p, t2 + k2 * p
+                    if x1 > t1m or x2 > t2m:
+                        continue
+                    key = (sign, k1, k2)
+                    seq = pieces.setdefault(key, [])
+                    if seq and prev.get(key) != iw - 1:
+                        seq.append(nan)
+                    seq.append([x1, x2, w])
+                    prev[key] = iw
+    rows: list[list[float]] = []
+    for key in sorted(pieces):
+        if rows:
+            rows.append(nan)
+        rows.extend(pieces[key])
+    return np.array(rows, dtype=float).reshape(-1, 3)
+
+
+def stability_map(A, B, K, tau1, tau2, *, channels: tuple[int, int] = (0, 1),
+                  taus=None, n_nodes: int | None = None,
+                  curves: bool = True) -> StabilityMap:
+    """Spectral abscissa over a grid of two channels' delays (s), for a stability figure.
+
+    Each grid point is a collocation of the multi-delay equation
+    (:func:`characteristic_roots_delays`, Newton-refined); the stable region is
+    ``abscissa < 0``. For m = 2 also the exact common-delay margin (the line
+    tau1 = tau2) and the crossing curves (:func:`crossing_curves_2`), where the sign of
+    the abscissa changes.
+
+    Parameters
+    ----------
+    A, B, K : arrays (n, n), (n, m), (m, n)
+        The loop, m >= 2.
+    tau1, tau2 : arrays (n1,), (n2,)
+        Delays (s, >= 0) of ``channels[0]`` and ``channels[1]``.
+    channels : (int, int)
+        The two varied channels (distinct, 0-based).
+    taus : array (m,) or None
+        Delays (s) of the other channels (zeros if None).
+    n_nodes : int or None
+        Fixed collocation size per point (faster), or adaptive (None).
+    curves : bool
+        Compute the exact crossing curves (m = 2).
+    """
+    mimo = _mimo_system(A, B, K)
+    if mimo is None:
+        raise ValueError("stability_map needs m >= 2 input channels (B (n, m), K (m, n))")
+    A, B, K = mimo
+    m = B.shape[1]
+    i, j = (int(c) for c in channels)
+    if not (0 <= i < m and 0 <= j < m and i != j):
+        raise ValueError(f"channels must be two distinct indices in 0..{m - 1}, "
+                         f"got {channels!r}")
+    t1 = np.atleast_1d(np.asarray(tau1, dtype=float))
+    t2 = np.atleast_1d(np.asarray(tau2, dtype=float))
+    for name, t in (("tau1", t1), ("tau2", t2)):
+        if t.ndim != 1 or t.size == 0 or not np.all(np.isfinite(t)) or np.any(t < 0):
+            raise ValueError(f"{name} must be a non-empty 1-D array of delays >= 0 (s)")
+    base = _taus(np.zeros(m) if taus is None else taus, m).copy()
+    ab = np.empty((t2.size, t1.size))
+    for r, b2 in enumerate(t2):
+        for c, b1 in enumerate(t1):
+            v = base.copy()
+            v[i], v[j] = b1, b2
+            A0, A1s, tg = _channels(A, B, K, v)
+            roots, _ = _roots_multi(A0, A1s, tg, 1, n_nodes, True)
+            ab[r, c] = roots[0].real
+    common = None
+    pts = np.zeros((0, 3))
+    if m == 2:
+        try:
+            common = delay_analysis(A, B, K, tau_max=1.0).delay_margin
+        except ValueError:
+            common = None
+        if curves and float(t1.max()) > 0 and float(t2.max()) > 0:
+            Bc, Kc = (B, K) if (i, j) == (0, 1) else (B[:, ::-1], K[::-1])
+            pts = crossing_curves_2(A, Bc, Kc, float(t1.max()), float(t2.max()))
+    return StabilityMap(tau1=t1, tau2=t2, abscissa=ab, channels=(i, j),
+                        taus=tuple(float(x) for x in base), common_margin=common,
+                        curves=pts)
+
+
+@dataclass(frozen=True)
+class LoopAtATimeMargins:
+    """Loop-at-a-time delay margins beside the true simultaneous (common-delay) one.
+
+    Attributes
+    ----------
+    channel_margins : tuple of (float or None)
+        Margin (s) of channel i delayed alone, the other channels closed delay-free
+        (what MATLAB's ``allmargin`` reports for a MIMO loop); None: no crossing.
+    channel_crossovers : tuple of (float or None)
+        Their crossover frequencies (rad/s).
+    simultaneous_margin : float or None
+        The margin (s) with the same delay on every channel (:func:`delay_analysis`).
+    simultaneous_crossover : float or None
+        Its crossover (rad/s).
+    difference : float or None
+        min_i channel_margins[i] - simultaneous_margin (s): > 0 means the loop-at-a-time
+        figure overstates the tolerable common delay. None when a margin is infinite.
+        There is no general ordering between the two.
+    """
+
+    channel_margins: tuple[float | None, ...]
+    channel_crossovers: tuple[float | None, ...]
+    simultaneous_margin: float | None
+    simultaneous_crossover: float | None
+    difference: float | None
+
+
+def loop_at_a_time_margins(A, B, K) -> LoopAtATimeMargins:
+    """Each channel's delay margin with the others delay-free, and the common one.
+
+    Channel i alone: x' = (A + sum_{j != i} B_j K_j) x + B_i K_i x(t - tau), the SISO
+    :func:`delay_analysis` of that reduced loop; the simultaneous margin is the m-input
+    :func:`delay_analysis`. Shapes (n, n), (n, m), (m, n) (m = 1: both are the same).
+    ValueError when a reduced loop's state matrix has an imaginary-axis eigenvalue.
+    """
+    mimo = _mimo_system(A, B, K)
+    if mimo is None:
+        A, b, k = _system(A, B, K)
+        B, K = b[:, None], k[None, :]
+    else:
+        A, B, K = mimo
+    m = B.shape[1]
+    sim = delay_analysis(A, B if m > 1 else B[:, 0], K if m > 1 else K[0], tau_max=1.0)
+    ms: list[float | None] = []
+    ws: list[float | None] = []
+    for i in range(m):
+        others = [j for j in range(m) if j != i]
+        Ai = A + B[:, others] @ K[others] if others else A
+        try:
+            r = delay_analysis(Ai, B[:, i], K[i], tau_max=1.0)
+        except ValueError as exc:
+            raise ValueError(f"channel {i}: {exc}") from None
+        ms.append(r.delay_margin)
+        ws.append(r.crossover)
+    finite = [v for v in ms if v is not None]
+    diff = None
+    if sim.delay_margin is not None and len(finite) == m:
+        diff = float(min(finite) - sim.delay_margin)
+    return LoopAtATimeMargins(channel_margins=tuple(ms), channel_crossovers=tuple(ws),
+                              simultaneous_margin=sim.delay_margin,
+                              simultaneous_crossover=sim.crossover, difference=diff)
