@@ -179,9 +179,11 @@ def parse_tolerance(text: str) -> float:
 
 
 # ------------------------------------------------------ preset, platform, gain
-def load_platform(args):
+def load_platform(args, *, actuators: bool = False):
     """(preset, platform, warnings) of --preset, --config, --added-mass: the preset as
-    resolved (:func:`jacketctl.model.presets.resolve_preset`), its platform the model's."""
+    resolved (:func:`jacketctl.model.presets.resolve_preset`), its platform the model's.
+    A platform with several actuators (TMDs) is refused unless the command handles them
+    (``actuators``)."""
     from ..model.presets import get_preset, resolve_platform, resolve_preset
 
     get_preset(args.preset)  # an unknown preset or a bad file fails first
@@ -191,6 +193,11 @@ def load_platform(args):
         plat = resolve_platform(preset)  # the resolved preset's own platform
         plat.check_consistency()
     msgs = [str(w.message) for w in caught]
+    if plat.n_actuators > 1 and not actuators:
+        command = getattr(args, "command", None) or "this command"
+        raise UserError(f"--preset {args.preset}: a platform with {plat.n_actuators} "
+                        f"actuators (TMDs); `jacketctl {command}` takes one actuator so far "
+                        "(`jacketctl margin` and the Python API take several)")
     for m in msgs:
         print(f"jacketctl: warning: {m}", file=sys.stderr)
     return preset, plat, msgs
@@ -210,10 +217,11 @@ def bounded(values, what: str):
     return values
 
 
-def read_gain(spec: str, n: int):
+def read_gain(spec: str, n: int, m: int = 1):
+    """--gain for n states and m actuators: (n,), or (m, n) from a gain file for m > 1."""
     from ..io.gains import parse_gain
 
-    return bounded(parse_gain(spec, n), "gain")
+    return bounded(parse_gain(spec, n, m), "gain")
 
 
 def stderr_log(message: str) -> None:

@@ -41,9 +41,10 @@ _ROOT_NODES = 192
 def cmd_margin(args) -> dict[str, Any]:
     from ..analysis import margin as delay
 
-    preset, plat, msgs = load_platform(args)
+    preset, plat, msgs = load_platform(args, actuators=True)
     A, B, _ = plat.matrices()
-    K = read_gain(args.gain, plat.n_states)
+    m = plat.n_actuators
+    K = read_gain(args.gain, plat.n_states, m)  # (m, n) from a gain file for m > 1
     tau_max = parse_scalar(args.tau_max, "--tau-max", positive=True)
     if tau_max > _MAX_TAU_MAX:
         raise UserError(f"--tau-max: at most {_MAX_TAU_MAX:g} s (beyond, a delay's float "
@@ -77,6 +78,14 @@ def cmd_margin(args) -> dict[str, Any]:
         "warnings": msgs,
         **model_echo(preset),
     }
+    if m > 1:  # each channel delayed alone (what allmargin reports) beside the true margin
+        lat = delay.loop_at_a_time_margins(A, B, K)
+        payload["actuators"] = m
+        payload["loop_at_a_time"] = {
+            "channel_margins_s": list(lat.channel_margins),
+            "channel_crossovers_rad_s": list(lat.channel_crossovers),
+            "simultaneous_margin_s": lat.simultaneous_margin,
+            "difference_s": lat.difference}
     roots = None
     if roots_at is not None:
         import numpy as np
@@ -100,7 +109,9 @@ def cmd_margin(args) -> dict[str, Any]:
         else:
             print(f"delay margin: {res.delay_margin:.9f} s "
                   f"(roots cross at +-j {res.crossover:.6f} rad/s)")
-        print("gain crossings |K (jwI - A)^-1 B| = 1 at w (rad/s): "
+        print(("gain crossings |K (jwI - A)^-1 B| = 1" if m == 1 else
+               "gain crossings (an eigenvalue of K (jwI - A)^-1 B of modulus 1)")
+              + " at w (rad/s): "
               + (", ".join(f"{w:.6f}" for w in res.crossing_frequencies) or "none"))
         if res.crossings:
             print(f"root crossings for 0 <= tau <= {res.tau_max:g} s:")
@@ -110,6 +121,14 @@ def cmd_margin(args) -> dict[str, Any]:
                 print(f"  ... the first {len(res.crossings)} of {res.crossings_total} crossings")
         print("stability intervals (s): "
               + (", ".join(f"[{a:.9f}, {b:.9f}]" for a, b in res.stability_intervals) or "none"))
+        if m > 1:
+            lt = payload["loop_at_a_time"]
+            chans = ", ".join("delay-independent" if x is None else f"{x:.9f} s"
+                              for x in lt["channel_margins_s"])
+            print(f"loop at a time (each channel delayed alone): {chans}; the simultaneous "
+                  f"margin is the one above (difference {lt['difference_s']:.3g} s)"
+                  if lt["difference_s"] is not None else
+                  f"loop at a time (each channel delayed alone): {chans}")
         if roots is not None:
             print(f"rightmost characteristic roots at tau = {roots_at:g} s:")
             for z in roots:

@@ -1,0 +1,57 @@
+"""The CLI with a two-actuator platform (the 4-mode, 2-TMD test preset): `jacketctl margin`
+takes an m x n gain file and reports the exact simultaneous margin (the library's, checked
+there against collocation) beside the loop-at-a-time margins; commands that take one actuator
+so far refuse the platform in one line (exit 2); one-actuator gain spellings are refused."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from cli_run import run
+from jacketctl.analysis.margin import delay_analysis
+from jacketctl.io.designfile import save_design
+from jacketctl.model.presets import get_preset
+from jacketctl.synthesis.sfc import design_sfc
+
+PRESET = str(Path(__file__).resolve().parents[1] / "_data" / "platform4_2tmd.toml")
+
+
+@pytest.fixture(scope="module")
+def gain_file(tmp_path_factory):
+    P = get_preset(PRESET).platform
+    d = design_sfc(P, mu=0.8)
+    path = tmp_path_factory.mktemp("g") / "k2.toml"
+    save_design(path, gain=d.gain, kind="sfc", mu=0.8)
+    return path, P, d
+
+
+def test_margin_with_a_two_row_gain(capsys, gain_file):
+    path, P, d = gain_file
+    code, out, err = run(capsys, "margin", "--preset", PRESET, "--gain", str(path), "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    A, B, _ = P.matrices()
+    assert doc["delay_margin_s"] == pytest.approx(delay_analysis(A, B, d.gain).delay_margin,
+                                                  rel=1e-12)
+    assert doc["actuators"] == 2 and len(doc["gain"]) == 2 and len(doc["gain"][0]) == 12
+    lat = doc["loop_at_a_time"]
+    assert lat["simultaneous_margin_s"] == pytest.approx(doc["delay_margin_s"], rel=1e-12)
+    assert len(lat["channel_margins_s"]) == 2
+    code, out, err = run(capsys, "margin", "--preset", PRESET, "--gain", str(path))
+    assert code == 0 and "loop at a time" in out and "eigenvalue of K" in out
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["simulate", "--gain", "paper-sfc", "--tau", "0.01", "--duration", "1"],
+     "2 actuators (TMDs); `jacketctl simulate` takes one actuator so far"),
+    (["margin", "--gain", "1,2,3,4,5,6,7,8,9,10,11,12"], "one actuator's row"),
+    (["margin", "--gain", "paper-sfc"], "published one-actuator gain"),
+])
+def test_one_line_refusals(capsys, argv, match):
+    code, out, err = run(capsys, *argv[:1], "--preset", PRESET, *argv[1:])
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and match in lines[0] and "Traceback" not in err
