@@ -61,6 +61,7 @@ COMMANDS: dict[str, str] = {
     "reproduce": f"python benchmarks/bench_reproduce.py {_OUT}reproduce.json",
     "cluster": f"python benchmarks/bench_cluster.py --n 10000 {_OUT}cluster.json",
     "memory": f"python benchmarks/bench_memory.py --before 0951d72 --src src {_OUT}memory.json",
+    "mimo": f"python benchmarks/bench_mimo.py {_OUT}mimo.json",
 }
 
 Docs = dict[str, dict[str, Any]]
@@ -586,6 +587,23 @@ def render_memory(docs: Docs) -> str:
                         "hour."]
         break  # the first version only: a run's storage is the same in both
     return "\n".join(out) + run_lines(docs)
+
+
+@register("perf-mimo", "mimo")
+def render_mimo(docs: Docs) -> str:
+    """bench_mimo: two actuators against one (simulate, exact margin, DDSFC design)."""
+    r = docs["mimo"]["results"]
+    c1, c2, q = r["cases"]["m1"], r["cases"]["m2"], r["ratios_m2_over_m1"]
+    return (f"`python benchmarks/bench_mimo.py` — the cost of two actuators against one, same "
+            f"run (the paper's 2-mode platform with its TMD, {c1['states']} states, against the "
+            f"same structure with a second TMD, {c2['states']} states; each with its own SFC "
+            f"gain): one {r['duration_s']:g} s run {_t(c1['simulate_s'])} vs "
+            f"{_t(c2['simulate_s'])} ({q['simulate_s']:.2f}x, best of {r['repeat']} over "
+            f"{r['runs']} delays); the exact delay analysis {_t(c1['margin_s'])} vs "
+            f"{_t(c2['margin_s'])} ({q['margin_s']:.2f}x: the 2nm Kronecker matrix and "
+            f"branch-wise Newton against the Hamiltonian); the DDSFC design at "
+            f"{r['ddsfc_tau_s']:g} s {_t(c1['ddsfc_s'])} vs {_t(c2['ddsfc_s'])} "
+            f"({q['ddsfc_s']:.2f}x). No target." + run_lines(docs))
 
 
 def render_commands() -> str:
