@@ -993,13 +993,15 @@ def _adaptive_collocation(A, A1, tau: float, m: int, n_roots: int, refine: bool,
     return cand, ev, done
 
 
-def _refine(A, A1, tau: float, cand: np.ndarray, ev: np.ndarray) -> np.ndarray:
+def _refine_basin(cand: np.ndarray, ev: np.ndarray, newton) -> np.ndarray:
+    """Each candidate root polished by ``newton(s0, real)`` (None when it fails), kept only
+    if Newton stayed in s0's basin (closer than half the distance to the other eigenvalues)
+    and found a new root; else the unrefined candidate."""
     out: list[complex] = []
     for s0 in cand:
         others = ev[np.abs(ev - s0) > 1e-12 * (1.0 + abs(s0))]
         sep = float(np.abs(others - s0).min()) if others.size else math.inf
-        s = _newton_root(A, A1, tau, s0, real=(s0.imag == 0.0))
-        # Keep a refined root only if Newton stayed in s0's basin and found a new root.
+        s = newton(s0, s0.imag == 0.0)
         if (
             s is not None
             and abs(s - s0) < 0.5 * sep
@@ -1011,6 +1013,10 @@ def _refine(A, A1, tau: float, cand: np.ndarray, ev: np.ndarray) -> np.ndarray:
         else:
             out.append(complex(s0))
     return np.array(out, dtype=complex)
+
+
+def _refine(A, A1, tau: float, cand: np.ndarray, ev: np.ndarray) -> np.ndarray:
+    return _refine_basin(cand, ev, lambda s0, real: _newton_root(A, A1, tau, s0, real=real))
 
 
 def _sort_roots(r: np.ndarray) -> np.ndarray:
@@ -1253,22 +1259,8 @@ def _newton_root_multi(A0, A1s, taus, s0: complex, real: bool) -> complex | None
 
 def _refine_multi(A0, A1s, taus, cand: np.ndarray, ev: np.ndarray) -> np.ndarray:
     """:func:`_refine` for several delays (same basin rule)."""
-    out: list[complex] = []
-    for s0 in cand:
-        others = ev[np.abs(ev - s0) > 1e-12 * (1.0 + abs(s0))]
-        sep = float(np.abs(others - s0).min()) if others.size else math.inf
-        s = _newton_root_multi(A0, A1s, taus, s0, real=(s0.imag == 0.0))
-        if (
-            s is not None
-            and abs(s - s0) < 0.5 * sep
-            and all(abs(s - t) > 1e-10 * (1.0 + abs(s)) for t in out)
-        ):
-            if abs(s.imag) <= 1e-12 * (1.0 + abs(s)):
-                s = complex(s.real, 0.0)
-            out.append(complex(s.real, abs(s.imag)))
-        else:
-            out.append(complex(s0))
-    return np.array(out, dtype=complex)
+    return _refine_basin(cand, ev,
+                         lambda s0, real: _newton_root_multi(A0, A1s, taus, s0, real=real))
 
 
 def _roots_multi(A0, A1s, taus, n_roots: int, n_nodes: int | None, refine: bool,

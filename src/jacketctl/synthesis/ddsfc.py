@@ -57,6 +57,7 @@ from ._inputs import plant_arrays, plant_of
 from .certificates import CertificateCheck, check_ddsfc, check_ddsfc_barred
 from .designs import LoopDesign
 from .errors import DesignError, InfeasibleError, NotConvergedError, SoundnessError
+from .lmi import pow2_input_scale
 
 __all__ = [
     "DDSFCDesign",
@@ -188,12 +189,10 @@ class _Scaled:
         As, Ds = A * t[None, :] / t[:, None], D / t[:, None]
         if B.ndim == 2:  # m actuators: each column scaled alone
             Bs = B / t[:, None]
-            beta = np.array([2.0 ** -round(math.log2(np.linalg.norm(Bs[:, j])))
-                             if np.any(Bs[:, j]) else 1.0 for j in range(B.shape[1])])
+            beta = pow2_input_scale(Bs)
             return cls(t, beta, As, Bs * beta[None, :], Ds, np.diag(t))
         Bs = B / t
-        # A power of two makes ||Bs|| ~ 1 and is undone without rounding.
-        beta = 2.0 ** -round(math.log2(np.linalg.norm(Bs))) if np.any(Bs) else 1.0
+        beta = pow2_input_scale(Bs)  # ||Bs beta|| ~ 1, undone without rounding
         return cls(t, beta, As, (Bs * beta).reshape(-1, 1), Ds, np.diag(t))
 
     @property

@@ -63,6 +63,7 @@ from .lmi import (
     check_plant,
     check_solver,
     pow2_balance,
+    pow2_input_scale,
     solve,
 )
 
@@ -512,16 +513,10 @@ class _Finsler:
         n = A.shape[0]
         self.t = t = pow2_balance(A)
         self.m = m_act = _m(B)
-        if m_act > 1:  # one power of two per actuator column
-            Bs = B / t[:, None]
-            self.beta = beta = np.array([2.0 ** -round(math.log2(np.linalg.norm(Bs[:, j])))
-                                         if np.any(Bs[:, j]) else 1.0 for j in range(m_act)])
-            As, Bs, Ds = A * t[None, :] / t[:, None], Bs * beta[None, :], D / t[:, None]
-        else:
-            Bs = B / t
-            self.beta = beta = (2.0 ** -round(math.log2(np.linalg.norm(Bs))) if np.any(Bs)
-                                else 1.0)
-            As, Bs, Ds = A * t[None, :] / t[:, None], (Bs * beta).reshape(n, 1), D / t[:, None]
+        Bs = B / t[:, None] if m_act > 1 else B / t
+        self.beta = beta = pow2_input_scale(Bs)  # one power of two per actuator column
+        Bs = Bs * beta[None, :] if m_act > 1 else (Bs * beta).reshape(n, 1)
+        As, Ds = A * t[None, :] / t[:, None], D / t[:, None]
         L = block_layout(condition, n, D.shape[1], mu)
         N, nf = L.order, L.n_f
         E = _selectors(L, extra_xdot=True)

@@ -18,7 +18,8 @@ from ..io.quiet import solver_output_to_stderr
 from ._inputs import plant_arrays
 
 __all__ = ["SOLVERS", "check_number", "check_plant", "check_gain", "check_solver",
-           "pow2_balance", "solve"]
+           "pow2_input_scale", "pow2_balance", "solve"]
+
 
 #: cvxpy solvers the conditions may be solved with.
 SOLVERS = ("CLARABEL", "SCS", "MOSEK")
@@ -72,6 +73,14 @@ def pow2_balance(M: np.ndarray) -> np.ndarray:
     """Diagonal of T (powers of two) balancing M (matrix_balance, no permutation)."""
     _, (t, _) = sla.matrix_balance(M, permute=False, separate=True)
     return np.asarray(t, dtype=float)
+
+
+def pow2_input_scale(Bs: np.ndarray):
+    """The power of two beta making ||Bs beta|| ~ 1 (undone without rounding): a float for
+    one input column Bs (n,), one per column, (m,), for Bs (n, m)."""
+    if Bs.ndim == 2:
+        return np.array([pow2_input_scale(Bs[:, j]) for j in range(Bs.shape[1])])
+    return 2.0 ** -round(math.log2(np.linalg.norm(Bs))) if np.any(Bs) else 1.0
 
 
 def solve(prob, solver: str) -> bool:
