@@ -43,14 +43,16 @@ PRESET_2TMD = DATA / "platform4_2tmd.toml"
 
 # ------------------------------------------------------------------ strategies
 _w = st.floats(0.5, 60.0)
-_xi = st.floats(0.0, 0.1)
+# zero or a physical damping ratio: tiny ones (subnormal damping terms) test only underflow
+_xi = st.one_of(st.just(0.0), st.floats(1e-6, 0.1))
 # zero (a node of a mode) or a shape value of a physical size: tiny ones (subnormal products)
 # would only test floating-point underflow
 _phi = st.one_of(st.just(0.0), st.floats(1e-6, 1e-2), st.floats(-1e-2, -1e-6))
 _mT = st.floats(10.0, 5e3)
 _wT = st.floats(0.5, 60.0)
-_xiT = st.floats(0.0, 0.3)
+_xiT = st.one_of(st.just(0.0), st.floats(1e-6, 0.3))
 _off = st.floats(0.8, 1.25)  # KT, CT off their consistent values by this factor
+_extra_c = st.one_of(st.just(0.0), st.floats(1e-6, 10.0))  # N s/m added to CT
 
 
 @st.composite
@@ -66,7 +68,7 @@ def tmd(draw, n, consistent=False):
     if consistent:
         return Tmd.tuned(phi, mT, wT, xiT)
     return Tmd(phi=phi, wT=wT, xiT=xiT, mT=mT, KT=mT * wT**2 * draw(_off),
-               CT=2.0 * xiT * wT * mT * draw(_off) + draw(st.floats(0.0, 10.0)))
+               CT=2.0 * xiT * wT * mT * draw(_off) + draw(_extra_c))
 
 
 @st.composite
