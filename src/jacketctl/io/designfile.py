@@ -30,6 +30,7 @@ import tomli_w
 from scipy.io import loadmat, savemat
 
 from .provenance import code_hash, library_versions
+from .shapes import gain_array  # re-exported: the design files' gain shape
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -77,19 +78,6 @@ def _suffix(path: Path) -> str:
             f"{path}: unknown design file type {suf or '(none)'!r}; use one of {', '.join(FORMATS)}"
         )
     return suf
-
-
-def gain_array(gain) -> np.ndarray:
-    """A gain as stored: one actuator's row K (n,), or an (m, n) matrix for m actuators
-    (one row per actuator, u = K x). A single row, however nested ((1, n) as a .mat file
-    stores it), is the vector (n,): the one-actuator shape every m = 1 result keeps.
-    ValueError for ragged rows or more than two dimensions."""
-    g = np.asarray(gain, dtype=float)
-    if g.ndim == 2 and g.shape[0] == 1:
-        return g.ravel()
-    if g.ndim > 2:
-        raise ValueError(f"gain: expected a row or an (m, n) matrix, got shape {g.shape}")
-    return g.ravel() if g.ndim < 2 else g
 
 
 def save_design(

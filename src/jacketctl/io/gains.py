@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .designfile import FORMATS, DesignFileError, gain_array, load_design
+from .designfile import FORMATS, DesignFileError, load_design
+from .shapes import gain_array
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..io.shapes import gain_array, gain_from_barred
+
 __all__ = [
     "CertificateCheck",
     "lmi8",
@@ -137,20 +139,11 @@ def lmi13(A, B, D, Pb, Qb, Rb, Kb, tau: float, mu: float, S=None) -> np.ndarray:
     )
 
 
-def _gain_rows(K) -> np.ndarray:
-    """A gain as an array: the row (n,) for one actuator (however nested), (m, n) for m."""
-    K = np.asarray(K, dtype=float)
-    return K if K.ndim == 2 and K.shape[0] > 1 else K.ravel()
-
-
 def _gain(Pb: np.ndarray, Kb) -> np.ndarray | None:
     """K = Kb Pb^-1 (a row (n,) for one actuator, (m, n) for m), or None when Pb is exactly
     singular (the check then fails)."""
-    Kb = np.asarray(Kb, dtype=float)
     try:
-        if Kb.ndim == 2 and Kb.shape[0] > 1:
-            return np.linalg.solve(Pb.T, Kb.T).T
-        return np.linalg.solve(Pb.T, Kb.ravel())
+        return gain_from_barred(Pb, Kb)
     except np.linalg.LinAlgError:
         return None
 
@@ -195,7 +188,7 @@ def check_sfc(A, B, D, Pb, Kb, mu: float, *, margin_rtol: float = MARGIN_RTOL,
               pd_rtol: float = PD_RTOL) -> CertificateCheck:
     """Check (8) at (Pb, Kb) and that K = Kb Pb^-1 stabilises A + B K."""
     Pb = np.asarray(Pb, dtype=float)
-    Kb = _gain_rows(Kb)
+    Kb = gain_array(Kb)
     with np.errstate(all="ignore"):  # non-finite input is reported, not warned about
         K = _gain(Pb, Kb) if np.all(np.isfinite(Pb)) else np.full(Kb.shape, np.nan)
         M = lmi8(A, B, D, Pb, Kb, mu)
@@ -207,7 +200,7 @@ def check_ddsfc(A, B, D, K, P, Q, R, tau: float, mu: float, *, margin_rtol: floa
     """Check (22) at (P, Q, R) for the fixed gain K (original variables)."""
     with np.errstate(all="ignore"):  # non-finite input is reported, not warned about
         M = lmi22(A, B, D, K, P, Q, R, tau, mu)
-    return _finish(M, {"P": P, "Q": Q, "R": R}, A, B, _gain_rows(K),
+    return _finish(M, {"P": P, "Q": Q, "R": R}, A, B, gain_array(K),
                    margin_rtol, pd_rtol)
 
 
@@ -216,7 +209,7 @@ def check_ddsfc_barred(A, B, D, Pb, Qb, Rb, Kb, tau: float, mu: float, *,
                        pd_rtol: float = PD_RTOL) -> CertificateCheck:
     """Check (13) pointwise at a (Pb, Qb, Rb, Kb) iterate."""
     Pb = np.asarray(Pb, dtype=float)
-    Kb = _gain_rows(Kb)
+    Kb = gain_array(Kb)
     with np.errstate(all="ignore"):  # non-finite input is reported, not warned about
         K = _gain(Pb, Kb) if np.all(np.isfinite(Pb)) else np.full(Kb.shape, np.nan)
         try:

@@ -51,6 +51,7 @@ import scs
 
 from ..analysis.margin import NotStabilisingError, delay_margin
 from ..io.quiet import solver_output_to_stderr
+from ..io.shapes import gain_array, gain_from_barred
 from ..model.platform import Platform
 from ._bisect import bisect_largest
 from ._inputs import plant_arrays, plant_of
@@ -221,17 +222,6 @@ def _sym(M):
     return 0.5 * (M + M.T)
 
 
-def _rows(K) -> np.ndarray:
-    """A gain variable's value: the row (n,) for one actuator, (m, n) for m."""
-    K = np.asarray(K, dtype=float)
-    return K if K.ndim == 2 and K.shape[0] > 1 else np.ravel(K)
-
-
-def _solve_gain(Pb: np.ndarray, Kb: np.ndarray) -> np.ndarray:
-    """K = Kb Pb^-1 (rows): Pb^T K^T = Kb^T."""
-    return np.linalg.solve(Pb.T, Kb) if Kb.ndim == 1 else np.linalg.solve(Pb.T, Kb.T).T
-
-
 def _lmi13_expr(cp, s: _Scaled, Pb, Qb, Rb, Kb, tau, mu: float, S44):
     """(13) (or (26)) in scaled barred variables, with ``S44`` in the (4, 4) block."""
     n, N = s.D.shape
@@ -346,7 +336,7 @@ class _CCL:
     def values(self) -> dict:
         names = ("Pb", "Qb", "Rb", "S", "Sbar", "Lbar", "Mbar")
         out = {k: _sym(getattr(self, k).value) for k in names}
-        out["Kb"] = _rows(self.Kb.value)
+        out["Kb"] = gain_array(self.Kb.value)
         out["objective"] = float(self.problem.value)
         return out
 
@@ -431,7 +421,7 @@ class _SCSCCL:
             M = np.zeros((n, n))
             M[self.iu] = x[k * m:(k + 1) * m]
             out[name] = M + M.T - np.diag(np.diag(M))
-        out["Kb"] = _rows(np.array(x[7 * m:], dtype=float).reshape(self.m, n))
+        out["Kb"] = gain_array(np.array(x[7 * m:], dtype=float).reshape(self.m, n))
         return out
 
     def _c(self) -> np.ndarray:
@@ -511,7 +501,7 @@ class _EpsWarmStart:
         self.eps.value, self.eps2.value = eps, eps * eps
         if not _solve(self.cp, self.problem, self.solver) or self.Pb.value is None:
             return None
-        return _solve_gain(self.Pb.value, _rows(self.Kb.value))
+        return gain_from_barred(self.Pb.value, gain_array(self.Kb.value))
 
 
 # ------------------------------------------------------------------ design
@@ -677,7 +667,7 @@ def design_ddsfc(
         if progress is not None:
             progress(it, v["objective"], res)
         with np.errstate(all="ignore"):
-            Ks = _solve_gain(v["Pb"], v["Kb"]) if np.all(np.isfinite(v["Pb"])) else None
+            Ks = gain_from_barred(v["Pb"], v["Kb"]) if np.all(np.isfinite(v["Pb"])) else None
         K = None if Ks is None else s.gain(Ks)
         if K is not None and np.all(np.isfinite(K)):
             # (13) at the iterate (numpy, every iteration): if it holds, the congruence

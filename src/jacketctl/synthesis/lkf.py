@@ -51,6 +51,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..analysis.margin import NotStabilisingError, delay_analysis, delay_margin
+from ..io.shapes import gain_from_barred
 from ._bisect import bisect_largest
 from .certificates import CertificateCheck
 from .conditions import CONDITIONS, BlockLayout, block_layout, check_condition, condition_order
@@ -561,10 +562,7 @@ class _Finsler:
         if not float(self.tt.value) < 0:
             return None
         try:
-            if self.m > 1:  # K W = L, row by row
-                Ks = np.linalg.solve(self.W.value.T, self.Lg.value.T).T
-            else:
-                Ks = np.linalg.solve(self.W.value.T, self.Lg.value.ravel())  # K W = L
+            Ks = gain_from_barred(self.W.value, self.Lg.value)  # K W = L
         except np.linalg.LinAlgError:
             return None
         # K = beta Ks T^-1

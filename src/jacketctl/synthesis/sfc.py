@@ -71,6 +71,7 @@ import scipy.linalg as sla
 
 from ..analysis.margin import delay_margin
 from ..io.quiet import solver_output_to_stderr
+from ..io.shapes import gain_from_barred
 from ..model.platform import Platform
 from ._inputs import plant_arrays, plant_of
 from .certificates import CertificateCheck, check_sfc
@@ -425,7 +426,7 @@ def design_sfc(
     if objective == "min-gain":
         messages.append(f"min-gain: ||Kb||_2 = {np.linalg.norm(Kb):.6g} (eps = {eps:g})")
     # K = Kb Pb^-1 (a row; (m, n) for m actuators), as check_sfc computes it
-    gain = np.linalg.solve(Pb.T, Kb) if Kb.ndim == 1 else np.linalg.solve(Pb.T, Kb.T).T
+    gain = gain_from_barred(Pb, Kb)
     solve_s = time.perf_counter() - t_start
     if not chk.certified:
         messages.append("not certified: " + "; ".join(chk.reasons))
