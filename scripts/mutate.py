@@ -78,6 +78,7 @@ DLY = "src/jacketctl/analysis/margin.py"
 SBD = "src/jacketctl/studies/simbound.py"
 LMO = "src/jacketctl/model/linear_morison.py"
 SEA = "src/jacketctl/controllers/seastate.py"
+PLAT = "src/jacketctl/model/platform.py"
 # The search's upper end: 2 x the exact margin; the mutant stops it at the margin itself.
 CAP = "hi0 = tau_hi if tau_hi is not None else (None if dm is None else 2.0 * dm)"
 CAPPED = "hi0 = tau_hi if tau_hi is not None else dm"
@@ -166,6 +167,26 @@ MUTANTS: tuple[Mutant, ...] = (
            (Edit(SEA, '    require_mean_level(base, "spectral")  # no surface term in the '
                  'linearisation\n', ""),),
            ("tests/controllers/test_rao.py",)),
+    # --- several actuators (issue 14): each only changes what m > 1 computes
+    Mutant("mimo-kron-sign",
+           "MIMO margin: the Kronecker matrix's coupling block -K (x) B -> +K (x) B",
+           (Edit(DLY, "[-np.kron(K, B), -np.kron(eye_m, A)]",
+                 "[np.kron(K, B), -np.kron(eye_m, A)]"),),
+           ("tests/analysis/test_margin_mimo.py",)),
+    Mutant("mimo-stroke-row",
+           "stroke_matrix: every TMD's stroke measured on the first TMD's displacement",
+           (Edit(PLAT, "S[t, 2 * self.n_modes + 2 * t] = 1.0", "S[t, 2 * self.n_modes] = 1.0"),),
+           ("tests/model/test_platform_mimo.py",)),
+    Mutant("mimo-channel-onset",
+           "kernel mesh: every channel's delayed input switched on at the largest delay",
+           (Edit(SIM, "for t in tau], dtype=np.int64)",
+                 "for t in [max(tau)] * len(tau)], dtype=np.int64)"),),
+           ("tests/simulation/test_kernel_mimo.py",)),
+    Mutant("mimo-gain-reshape",
+           "certificates: B K with K (m, n) reshaped to (n, m) and transposed (m = 1 unchanged)",
+           (Edit(CERT, "return B @ np.asarray(K, dtype=float).reshape(B.shape[1], B.shape[0])",
+                 "return B @ np.asarray(K, dtype=float).reshape(B.shape[0], B.shape[1]).T"),),
+           ("tests/synthesis/test_certificates_mimo.py",)),
 )
 
 
