@@ -162,7 +162,15 @@ import numpy as np
 from ...io.tables import frame
 from ...model.presets import get_preset
 from .backends import batches, make_backend, progress_bar
-from .cases import MAX_CASES, Case, build_cases, design_key, run_settings  # noqa: F401
+from .cases import (  # noqa: F401
+    MAX_CASES,
+    Case,
+    actuator_identity,
+    build_cases,
+    design_key,
+    fixed_gains,
+    run_settings,
+)
 from .config import (  # noqa: F401 - the package's names, re-exported
     DESIGNED,
     METHODS,
@@ -278,8 +286,6 @@ def run_sweep(
     retry_failed : run again the cases recorded with an error
     figures : write the PNG figures
     """
-    from ...io.gains import parse_gain
-
     log = log or (lambda msg: None)
     t_start = time.perf_counter()
     if backend not in ("local", "dask"):
@@ -293,6 +299,11 @@ def run_sweep(
         raise SweepConfigError("monte_carlo.perturb: not available with the preset's "
                                "added_mass = 'legs' (the perturbed platform has no dry modes "
                                "to take the added mass from); use added_mass = 'none'")
+    m = preset.platform.n_actuators
+    if m > 1 and cfg.method == "spectral":
+        raise SweepConfigError(f"method = \"spectral\": the preset's platform has {m} "
+                               "actuators (TMDs); the spectral sweep takes one actuator so "
+                               "far (method = \"simulate\" takes several)")
     cases = build_cases(cfg)
     settings = run_settings(cfg, preset)
     out = Path(out)
@@ -303,13 +314,8 @@ def run_sweep(
     log(f"sweep {cfg.name}: {len(cases)} cases, {len(cases) - len(pending)} on disk, "
         f"{len(pending)} to run")
 
-    n = preset.platform.n_states
-    fixed: dict[str, np.ndarray] = {}
-    for ctl in cfg.controller:
-        if ctl == "passive":
-            fixed[ctl] = np.zeros(n)
-        elif ctl not in DESIGNED:
-            fixed[ctl] = parse_gain(ctl, n)  # named gain, gain file or numbers: user error
+    # passive, named gains, gain files, numbers ((m, n) files only for m > 1): user errors
+    fixed: dict[str, np.ndarray] = fixed_gains(cfg, preset)
     eng = None
     try:
         keys = sorted({k for c in pending if (k := design_key(cfg, preset, c.inputs))},

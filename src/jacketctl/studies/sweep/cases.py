@@ -12,12 +12,14 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from ...model.platform import Platform
 from ...model.presets import get_preset
 from .config import DESIGNED, SweepConfig, SweepConfigError
 
 __all__ = ["MAX_CASES", "Case", "run_settings", "measuring_window", "case_hash", "build_cases",
-           "perturbed_platform", "design_key"]
+           "perturbed_platform", "design_key", "fixed_gains", "actuator_identity"]
 
 #: Most cases of one sweep (the case list is built in memory before anything runs).
 MAX_CASES = 1_000_000
@@ -70,10 +72,51 @@ def measuring_window(cfg: SweepConfig, preset) -> tuple[float, float] | None:
     return None if w is None else (float(w[0]), float(w[1]))
 
 
-def case_hash(inputs: dict[str, Any], settings: dict[str, Any]) -> str:
-    """A case's id: 20 hex digits of the SHA-256 of its inputs and the run settings."""
-    text = json.dumps({"inputs": inputs, "settings": settings}, sort_keys=True, default=str)
+def case_hash(inputs: dict[str, Any], settings: dict[str, Any],
+              extra: dict[str, Any] | None = None) -> str:
+    """A case's id: 20 hex digits of the SHA-256 of its inputs and the run settings, and
+    ``extra`` when given (a several-actuator platform: :func:`actuator_identity`; None
+    leaves the one-actuator ids of every earlier sweep as they were)."""
+    doc: dict[str, Any] = {"inputs": inputs, "settings": settings}
+    if extra is not None:
+        doc["actuators"] = extra
+    text = json.dumps(doc, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def fixed_gains(cfg: SweepConfig, preset) -> dict[str, np.ndarray]:
+    """The gains of the grid's controllers that are not designed: ``passive`` (zeros) and
+    named gains, gain files or numbers (:func:`jacketctl.io.gains.parse_gain`; a bad one
+    raises its one-line ``GainError``). (n,) for one actuator, (m, n) for m actuators
+    (then only gain files: names and comma lists are one actuator's row)."""
+    from ...io.gains import parse_gain
+
+    plat = preset.platform
+    n, m = plat.n_states, plat.n_actuators
+    out: dict[str, np.ndarray] = {}
+    for ctl in cfg.controller:
+        if ctl == "passive":
+            out[ctl] = np.zeros(n) if m == 1 else np.zeros((m, n))
+        elif ctl not in DESIGNED:
+            out[ctl] = parse_gain(ctl, n) if m == 1 else parse_gain(ctl, n, m)
+    return out
+
+
+def actuator_identity(cfg: SweepConfig, preset, gains: dict[str, np.ndarray]
+                      ) -> dict[str, dict[str, Any]] | None:
+    """What a several-actuator case's id adds to its inputs and settings, per controller
+    (None for one actuator: ids unchanged): the nominal platform's every parameter (the
+    preset is a file whose TMDs 2..m the preset name does not pin down) and, for a
+    controller that is not designed, its gain's values (a gain file edited in place
+    re-runs its cases). Designed gains follow from the platform, mu, delay and solver,
+    which the id holds already."""
+    plat = preset.platform
+    if plat.n_actuators == 1:
+        return None
+    flat = plat.to_flat()
+    return {ctl: {"m": plat.n_actuators, "platform": flat,
+                  "gain": None if ctl not in gains else np.asarray(gains[ctl]).tolist()}
+            for ctl in cfg.controller}
 
 
 def build_cases(cfg: SweepConfig) -> list[Case]:
@@ -86,6 +129,8 @@ def build_cases(cfg: SweepConfig) -> list[Case]:
             raise SweepConfigError(f"monte_carlo.perturb.{k}: not a platform parameter "
                                    f"(known: {', '.join(known)})")
     settings = run_settings(cfg, preset)
+    ident = actuator_identity(cfg, preset, fixed_gains(cfg, preset)) \
+        if preset.platform.n_actuators > 1 else None
     mus = cfg.mu or (preset.mu,)
     points = cfg.wave.points()
     if cfg.method == "spectral":  # the continuous spectrum: no phases, no components
@@ -112,22 +157,29 @@ def build_cases(cfg: SweepConfig) -> list[Case]:
             for k, v in draw.items():
                 if k != "sample":
                     inputs[k] = v
-            cases.append(Case(len(cases), case_hash(inputs, settings), inputs))
+            cases.append(Case(len(cases), case_hash(
+                inputs, settings, None if ident is None else ident[ctl]), inputs))
     return cases
 
 
 # ------------------------------------------------------------------ platform, designs
 def perturbed_platform(preset, inputs: dict[str, Any], tmd_consistent: bool):
-    """The case's (perturbed) platform."""
+    """The case's (perturbed) platform: each ``scale_<key>`` input multiplies the flat
+    parameter ``<key>`` (:meth:`Platform.to_flat`; TMD j >= 2 has the suffix ``@j``:
+    ``scale_mT@2``). With ``tmd_consistent`` every TMD j's wT, xiT follow its own drawn
+    mT, KT, CT (``mT@j``, ...), so each TMD row stays consistent."""
     base = preset.platform.to_flat()
     flat = dict(base)
     scales = {k[6:]: v for k, v in inputs.items() if k.startswith("scale_")}
     for k, s in scales.items():
         flat[k] = base[k] * s
     if tmd_consistent and scales:
-        sK, sM, sC = scales.get("KT", 1.0), scales.get("mT", 1.0), scales.get("CT", 1.0)
-        flat["wT"] = flat["wT"] * math.sqrt(sK / sM)
-        flat["xiT"] = flat["xiT"] * sC / math.sqrt(sK * sM)
+        for t in range(preset.platform.n_tmds):
+            sfx = "" if t == 0 else f"@{t + 1}"  # the flat keys of TMD t + 1
+            sK, sM, sC = (scales.get("KT" + sfx, 1.0), scales.get("mT" + sfx, 1.0),
+                          scales.get("CT" + sfx, 1.0))
+            flat["wT" + sfx] = flat["wT" + sfx] * math.sqrt(sK / sM)
+            flat["xiT" + sfx] = flat["xiT" + sfx] * sC / math.sqrt(sK * sM)
     return Platform.from_flat(flat)
 
 

@@ -73,7 +73,9 @@ def _design_task(key: tuple, cache_dir: str | None) -> dict[str, Any]:
 
             d, _ = cached_design("ddsfc", settings, A, B, D, make, verify, mu=mu, tau=tau,
                                  solver=solver)
-        return {"gain": [float(v) for v in np.asarray(d["gain"], dtype=float)], "error": None}
+        g = np.asarray(d["gain"], dtype=float)  # (n,), or (m, n) for m actuators
+        gain = [float(v) for v in g] if g.ndim == 1 else [[float(v) for v in r] for r in g]
+        return {"gain": gain, "error": None}
     except Exception as e:  # noqa: BLE001 - a failed design fails its cases, not the sweep
         return {"gain": None, "error": _one_line(e)}
 
@@ -146,6 +148,8 @@ def stability(A, B, K, tau: float) -> tuple[float | None, bool]:
     (:func:`jacketctl.analysis.margin.loop_stability`, the definition ``simulate`` reports too)."""
     from ...analysis.margin import loop_stability
 
+    # m actuators: B (n, m), K (m, n), the common delay; the exact MIMO margin of
+    # det(I - K (sI - A)^-1 B e^{-s tau}) = 0 (delay_analysis)
     res = loop_stability(A, B, K, tau, root=False)
     return res.delay_margin, res.stable
 
@@ -158,8 +162,12 @@ def _case_model(task: dict[str, Any], row: dict[str, Any]):
     plat = perturbed_platform(_preset_of(task["preset"]), task["inputs"],
                               task["tmd_consistent"])
     K = np.asarray(task["gain"], dtype=float)
-    for i, k in enumerate(K):
-        row[f"gain_{i + 1}"] = float(k)
+    if K.ndim == 1:
+        for i, k in enumerate(K):
+            row[f"gain_{i + 1}"] = float(k)
+    else:  # (m, n): gain_<row>_<column>, 1-based (gain_12 would be ambiguous)
+        for r, c in np.ndindex(K.shape):
+            row[f"gain_{r + 1}_{c + 1}"] = float(K[r, c])
     row["design_mu"] = task.get("design_mu")
     row["design_tau_s"] = task.get("design_tau_s")
     return plat, K
@@ -187,7 +195,9 @@ def _run_case(task: dict[str, Any]) -> dict[str, Any]:
         end = float(r.t[-1])
         if end < b:  # diverged: the same window length, ending where the run stopped
             a, b = max(0.0, end - (b - a)), end
-        C, s = plat.output_matrix(), plat.stroke_vector()
+        # the stroke of each TMD: a vector (m = 1, today's shape) or one row per TMD
+        C = plat.output_matrix()
+        s = plat.stroke_vector() if plat.n_actuators == 1 else plat.stroke_matrix()
         # measure and response_statistics in one compiled pass over the stored steps
         m, st = window_statistics(r, C, s, (a, b))
         for j, name in enumerate(plat.floor_names):
@@ -199,6 +209,13 @@ def _run_case(task: dict[str, Any]) -> dict[str, Any]:
                    stroke_range_m=float(m.stroke_range), stroke_rms_m=float(m.stroke_rms),
                    diverged=bool(r.diverged), diverged_at_s=r.diverged_at,
                    window_start_s=float(a), window_end_s=float(b), steps=int(r.t.size - 1))
+        if m.control_range_by_actuator is not None:  # m > 1: act<j>_ per actuator (TMD j);
+            # the names above hold the largest actuator's (Metrics' scalar fields)
+            for j in range(len(m.control_range_by_actuator)):
+                row[f"act{j + 1}_control_range_n"] = float(m.control_range_by_actuator[j])
+                row[f"act{j + 1}_control_rms_n"] = float(m.control_rms_by_actuator[j])
+                row[f"act{j + 1}_stroke_range_m"] = float(m.stroke_range_by_actuator[j])
+                row[f"act{j + 1}_stroke_rms_m"] = float(m.stroke_rms_by_actuator[j])
         margin, stable = stability(A, B, K, tau)
         row["delay_margin_s"] = margin
         row["stable"] = stable
@@ -254,6 +271,9 @@ def _run_spectral_case(task: dict[str, Any]) -> dict[str, Any]:
     t0 = time.perf_counter()
     try:
         plat, K = _case_model(task, row)
+        if plat.n_actuators > 1:  # the driver refuses such a sweep; a direct call too
+            raise ValueError(f"method = \"spectral\": {plat.n_actuators} actuators; the "
+                             "spectral sweep takes one actuator so far")
         A, B, _ = plat.matrices()
         tau = float(inputs["tau_s"])
         margin, stable = stability(A, B, K, tau)
