@@ -5,7 +5,9 @@
   panel per controller, mean over the other inputs (samples, seeds, mu); blank cells:
   every case there diverged or failed. Without a swept wave axis: amplitude vs tau.
 * ``force_range_map``: the same for the control-force range u_r (N) (a spectral sweep,
-  ``method = "spectral"``: its significant range 4 sigma).
+  ``method = "spectral"``: its significant range 4 sigma). Several actuators: this map
+  shows the largest actuator's range (the ``control_range_n`` column) and
+  ``force_range_map_act<j>`` the range of actuator j (``act<j>_control_range_n``).
 * ``stability_region``: fraction of cases whose linear loop is stable at tau (exact,
   ``stable`` column) over tau x controller, or tau x mu per controller when mu is swept.
 * ``robustness``: fraction of (perturbed) platforms still stable vs tau, per controller.
@@ -45,6 +47,15 @@ def _floor_names(rows) -> list[str]:
         if names:
             return names
     return []
+
+
+def _actuator_columns(rows) -> list[str]:
+    """``act<j>_control_range_n`` for j = 1..m when the rows have them (m > 1), else []."""
+    keys = {k for r in rows for k in r}
+    cols = []
+    while f"act{len(cols) + 1}_control_range_n" in keys:
+        cols.append(f"act{len(cols) + 1}_control_range_n")
+    return cols
 
 
 def _mean_grid(rows, xkey, ykey, vkey, pred=_ok):
@@ -173,11 +184,16 @@ def write_figures(rows: list[dict[str, Any]], out: str | Path) -> dict[str, Path
         _map(plt, good, key, f"{top} {what}", "m", files["amplitude_map"])
     files["force_range_map"] = out / "force_range_map.png"
     if any(r.get("control_range_n") is not None for r in good):
-        _map(plt, good, "control_range_n", "control-force range u_r", "N",
-             files["force_range_map"])
+        _map(plt, good, "control_range_n", "control-force range u_r" + (
+            " (largest actuator)" if _actuator_columns(good) else ""), "N",
+            files["force_range_map"])
     else:  # a spectral sweep: the significant range 4 sigma instead
         _map(plt, good, "control_sig_pp_n", "control-force significant range (4 sigma)", "N",
              files["force_range_map"])
+    for j in range(1, len(_actuator_columns(good)) + 1):  # several actuators: one map each
+        files[f"force_range_map_act{j}"] = out / f"force_range_map_act{j}.png"
+        _map(plt, good, f"act{j}_control_range_n", f"actuator {j} control-force range",
+             "N", files[f"force_range_map_act{j}"])
 
     path = out / "stability_region.png"
     fig = stability_figure(good)

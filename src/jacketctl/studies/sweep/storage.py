@@ -204,7 +204,8 @@ def figure_columns(names: list[str]) -> list[str]:
     keep = {"controller", "tau_s", "mu", "wave_kind", "frequency_rad_s", "tp_s", "hs_m",
             "height_m", "error", "diverged", "stable", "control_range_n", "control_sig_pp_n"}
     return [c for c in names if c in keep or c.endswith("_pp_m")
-            or c.endswith("_accel_rms_m_s2")]
+            or c.endswith("_accel_rms_m_s2")
+            or (c.startswith("act") and c.endswith("_control_range_n"))]  # m > 1: per TMD
 
 
 def write_outputs(cfg: SweepConfig, out: Path, rows, figures: bool) -> dict[str, str]:
