@@ -155,18 +155,19 @@ def test_case_ids_hold_the_second_tmd_and_the_gain(setup, tmp_path):
     _, preset, P, K, path = setup
     ids = [c.case_id for c in build_cases(_cfg(path))]
     assert ids == [c.case_id for c in build_cases(_cfg(path))]  # deterministic
-    # TMD 2's mass changed in a copy of the preset file: every case is another case
+    # TMD 2's mass edited in place in a copy of the preset file (the same preset name):
+    # every case is another case
     text = Path(PRESET).read_text(encoding="utf-8")
     assert text.count("mT = 234.7415") == 2
     head, tail = text.rsplit("mT = 234.7415", 1)
     (tmp_path / "jacket4.toml").write_text((DATA / "jacket4.toml").read_text())
-    other = tmp_path / "p2.toml"
-    other.write_text(head + "mT = 250.0" + tail, encoding="utf-8")
-    assert get_preset(str(other)).platform.tmds[1].mT == 250.0
-    moved = [c.case_id for c in build_cases(_cfg(path, preset=str(other)))]
-    same = tmp_path / "p1.toml"
-    same.write_text(text, encoding="utf-8")
-    unchanged = [c.case_id for c in build_cases(_cfg(path, preset=str(same)))]
+    copy = tmp_path / "p.toml"
+    copy.write_text(text, encoding="utf-8")
+    unchanged = [c.case_id for c in build_cases(_cfg(path, preset=str(copy)))]
+    assert unchanged == [c.case_id for c in build_cases(_cfg(path, preset=str(copy)))]
+    copy.write_text(head + "mT = 250.0" + tail, encoding="utf-8")
+    assert get_preset(str(copy)).platform.tmds[1].mT == 250.0
+    moved = [c.case_id for c in build_cases(_cfg(path, preset=str(copy)))]
     assert not set(moved) & set(unchanged)
     # the gain file's values are part of the id: edited in place, its cases run again
     g = tmp_path / "k.toml"
