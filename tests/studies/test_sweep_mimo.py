@@ -16,6 +16,7 @@ import pytest
 from jacketctl.analysis.margin import delay_analysis
 from jacketctl.io.designfile import save_design
 from jacketctl.io.gains import GainError
+from jacketctl.model.forces import NoForce
 from jacketctl.model.platform import ConsistencyWarning
 from jacketctl.model.presets import get_preset
 from jacketctl.simulation.kernel import simulate
@@ -241,3 +242,63 @@ def test_one_actuator_case_ids_unchanged():
                                  "wave": {"kind": "jonswap", "hs_m": 8.0, "tp_s": 3.5},
                                  "grid": {"controller": ["paper-sfc"], "tau_s": [0.01]}})
     assert [c.case_id for c in build_cases(spectral)] == ["931a3e2a6ed7ea26c3de"]
+
+
+def test_delay_vectors_reach_each_channel(setup, tmp_path):
+    _, preset, P, K, path = setup
+    cfg = _cfg(path, grid={"controller": [str(path)],
+                           "delays_s": [[0.0, 0.02], [0.02, 0.0], [0.03, 0.0]]})
+    res = run_sweep(cfg, tmp_path / "out", n_jobs=1, figures=False)
+    assert res.n_failed == 0
+    rows = {(r["tau1_s"], r["tau2_s"]): r for r in res.rows}
+    assert [r["tau_s"] for r in res.rows] == [0.02, 0.02, 0.03]  # the largest delay
+    A, B, D = P.matrices()
+    force = preset.wave_force(P)
+
+    def api(taus):
+        run = simulate(A, B, D, K, taus, duration=DURATION, force=force)
+        return measure(run, P.output_matrix(), P.stroke_matrix(), WINDOW)
+
+    met, swapped = api([0.0, 0.02]), api([0.02, 0.0])
+    row = rows[(0.0, 0.02)]
+    for j in range(2):
+        assert row[f"act{j + 1}_control_range_n"] == pytest.approx(
+            float(met.control_range_by_actuator[j]), rel=1e-12)
+        assert row[f"act{j + 1}_control_range_n"] != pytest.approx(
+            float(swapped.control_range_by_actuator[j]), rel=1e-6)
+    margin = delay_analysis(A, B, K).delay_margin  # the common-delay margin, ~0.0233 s
+    assert 0.02 < margin < 0.03
+    assert all(r["delay_margin_s"] == pytest.approx(margin, rel=1e-12) for r in res.rows)
+    # tau_1 = 0.03 s beyond the common margin: unstable; the rightmost root's real part is
+    # the growth rate of an unforced run (an oracle independent of the collocation)
+    bad = rows[(0.03, 0.0)]
+    assert bad["stable"] is False and bad["rightmost_root_re_1_s"] > 0.05
+    x0 = np.zeros(P.n_states)
+    x0[0] = 0.01
+    free = simulate(A, B, D, K, [0.03, 0.0], duration=30.0, force=NoForce(), x0=x0)
+    nrm = np.linalg.norm(free.x, axis=1)
+
+    def peak(a, b):
+        return nrm[(free.t >= a) & (free.t < b)].max()
+
+    growth = math.log(peak(20.0, 30.0) / peak(10.0, 20.0)) / 10.0
+    assert growth == pytest.approx(bad["rightmost_root_re_1_s"], rel=0.02)
+    assert rows[(0.0, 0.02)]["stable"] is True
+    assert rows[(0.0, 0.02)]["rightmost_root_re_1_s"] < 0.0
+
+
+@pytest.mark.parametrize("grid, extra, match", [
+    ({"delays_s": [[0.0, 0.01, 0.02]]}, {}, r"grid.delays_s\[0\]: expected 2 delays"),
+    ({"delays_s": [[0.0, 0.01]], "tau_s": [0.02]}, {}, "replace tau_s"),
+    ({"delays_s": [[0.0, 0.01], [0.0]]}, {}, "the same length"),
+    ({"delays_s": [[0.0, -0.01]]}, {}, r"grid.delays_s\[0\]\[1\]"),
+    ({"delays_s": [[0.0, 0.01]]}, {"design": {"redesign": ["tau"]}}, "design.redesign"),
+    ({"delays_s": [[0.0, 0.01]]}, {"monte_carlo": {"samples": 2, "ranges": {
+        "tau_s": [0.0, 0.1]}}}, "monte_carlo.ranges.tau_s"),
+    ({"delays_s": [[0.0, 0.01]]}, {"preset": "paper-calibrated"}, "one actuator"),
+])
+def test_delay_vector_errors_are_one_line(setup, grid, extra, match):
+    *_, path = setup
+    with pytest.raises(SweepConfigError, match=match) as e:
+        build_cases(_cfg(path, grid={"controller": ["passive"], **grid}, **extra))
+    assert "\n" not in str(e.value)

@@ -21,6 +21,9 @@ CONFIG.toml (SI units, rad/s; every key optional):
   duration_s / window_s / dt)
   [grid]         controller = [paper-sfc | sfc | ddsfc | passive | FILE | 6 numbers],
                  tau_s = [...], mu = [...]          (Cartesian product)
+                 several actuators (a preset with m TMDs): FILE is an m x n gain
+                 file; tau_s is the common delay of every channel, or delays_s =
+                 [[tau_1, ..., tau_m], ...] (a delay per channel) in its place
   [wave]         kind = regular | jonswap | pm | none; regular: height_m,
                  frequency_rad_s, wavenumber = preset | dispersion;
                  jonswap/pm: hs_m, tp_s, gamma, seed, components
@@ -39,6 +42,11 @@ control_range_n, control_rms_n, stroke_range_m, stroke_rms_m, diverged,
 diverged_at_s, delay_margin_s, stable, floor<j>_accel_peak_m_s2, floor<j>_accel_peak_g,
 floor<j>_accel_rms_m_s2, floor<j>_accel_rms_g, gain_1..n, steps, warnings (the
 case's warnings, "; "-joined; each distinct one is printed once), wall_s, error.
+Several actuators: gain_<r>_<c> (row r, column c of the m x n gain),
+act<j>_control_range_n, _control_rms_n, act<j>_stroke_range_m, _stroke_rms_m per
+actuator j (control_range_n, ... hold the largest actuator's); with delays_s:
+tau<j>_s (tau_s is the largest) and rightmost_root_re_1_s; method = spectral
+takes one actuator so far.
 method = spectral: the same names where a quantity means the same (floor<j>_rms_m,
 floor<j>_sig_pp_m, control_rms_n, stroke_rms_m, floor<j>_accel_rms_m_s2, _g,
 delay_margin_s, stable), and floor<j>_mean_m, _std_m, _expected_max_m,
@@ -92,6 +100,9 @@ def cmd_sweep(args) -> dict[str, Any]:
         check_steps(duration, cfg.dt or DEFAULT_DT, "sweep")  # refused now, not in every case
         sweep_warn = [f"grid.tau_s = {t:g} s >= duration {duration:g} s: the delayed control "
                       "never acts during those runs" for t in cfg.tau_s if t >= duration]
+        sweep_warn += [f"grid.delays_s = {list(v)}: a delay >= duration {duration:g} s: that "
+                       "channel's control never acts during those runs"
+                       for v in cfg.delays_s if max(v) >= duration]
     for w in sweep_warn:
         print(f"jacketctl: warning: {w}", file=sys.stderr)
     quiet = args.json

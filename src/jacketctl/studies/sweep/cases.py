@@ -19,7 +19,8 @@ from ...model.presets import get_preset
 from .config import DESIGNED, SweepConfig, SweepConfigError
 
 __all__ = ["MAX_CASES", "Case", "run_settings", "measuring_window", "case_hash", "build_cases",
-           "perturbed_platform", "design_key", "fixed_gains", "actuator_identity"]
+           "perturbed_platform", "design_key", "fixed_gains", "actuator_identity",
+           "delay_axis", "case_delays"]
 
 #: Most cases of one sweep (the case list is built in memory before anything runs).
 MAX_CASES = 1_000_000
@@ -143,23 +144,55 @@ def build_cases(cfg: SweepConfig) -> list[Case]:
             pt["height_m"] = w0.height if pt["height_m"] is None else pt["height_m"]
             pt["frequency_rad_s"] = w0.w if pt["frequency_rad_s"] is None else pt[
                 "frequency_rad_s"]
+    delays = delay_axis(cfg, preset)
     cases = []
     n_cases = (max(cfg.monte_carlo.samples, 1) * len(cfg.controller) * len(mus) * len(points)
-               * len(cfg.tau_s))
+               * len(delays))
     if n_cases > MAX_CASES:  # refuse before drawing: a huge sweep would hang here
         raise SweepConfigError(f"the sweep has {n_cases:.3g} cases, above the limit of "
                                f"{MAX_CASES:.0e}: fewer samples or grid points")
-    grid = list(itertools.product(cfg.controller, mus, points, cfg.tau_s))
+    grid = list(itertools.product(cfg.controller, mus, points, delays))
     for draw in cfg.monte_carlo.draws():
-        for ctl, mu, wave, tau in grid:
+        for ctl, mu, wave, (tau, vec) in grid:
             inputs: dict[str, Any] = {"sample": draw["sample"], "controller": ctl,
                                       "tau_s": float(tau), "mu": float(mu), **wave}
+            if vec is not None:  # one delay per channel: tau<j>_s
+                inputs.update({f"tau{j + 1}_s": float(t) for j, t in enumerate(vec)})
             for k, v in draw.items():
                 if k != "sample":
                     inputs[k] = v
             cases.append(Case(len(cases), case_hash(
                 inputs, settings, None if ident is None else ident[ctl]), inputs))
     return cases
+
+
+def delay_axis(cfg: SweepConfig, preset) -> list[tuple[float, tuple[float, ...] | None]]:
+    """The grid's delay points (tau_s, per-channel delays or None), s: ``grid.tau_s`` (a
+    common delay: None), or per ``grid.delays_s`` entry its largest delay (the case's
+    ``tau_s``, the figures' delay axis) and the vector (its length checked against the
+    preset's number of actuators)."""
+    if not cfg.delays_s:
+        return [(float(t), None) for t in cfg.tau_s]
+    m = preset.platform.n_actuators
+    if m == 1:
+        raise SweepConfigError("grid.delays_s: the preset's platform has one actuator; give "
+                               "its delays as grid.tau_s")
+    for i, v in enumerate(cfg.delays_s):
+        if len(v) != m:
+            raise SweepConfigError(f"grid.delays_s[{i}]: expected {m} delays (one per "
+                                   f"actuator), got {len(v)}")
+    return [(max(v), tuple(v)) for v in cfg.delays_s]
+
+
+def case_delays(inputs: dict[str, Any]) -> float | list[float]:
+    """A case's delay (s): ``tau_s`` (common to every channel), or the list of its
+    per-channel ``tau<j>_s`` inputs (a ``grid.delays_s`` case)."""
+    if "tau1_s" not in inputs:
+        return float(inputs["tau_s"])
+    taus = []
+    while f"tau{len(taus) + 1}_s" in inputs:
+        taus.append(float(inputs[f"tau{len(taus) + 1}_s"]))
+    return taus
 
 
 # ------------------------------------------------------------------ platform, designs

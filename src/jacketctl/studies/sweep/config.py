@@ -85,7 +85,11 @@ class GridSchema(Section):
         ["paper-sfc"], description="controllers: paper-sfc, sfc, ddsfc, passive, a gain "
         "file or \"k1,...,k6\" (6 gains)")
     tau_s: one_or_more(NonNegative) = Field(  # type: ignore[valid-type]
-        [0.0], description="actuator delays, s (>= 0)")
+        [0.0], description="actuator delays, s (>= 0); with several actuators the common "
+        "delay of every channel")
+    delays_s: list[Annotated[list[NonNegative], Field(min_length=1)]] | None = Field(
+        None, description="several actuators: delay vectors [tau_1, ..., tau_m], s (>= 0), "
+        "one delay per actuator (channel), each vector a grid point in place of tau_s")
     mu: one_or_more(Positive) | None = Field(  # type: ignore[valid-type]
         None, description="bound of eq. (5), - (> 0): enters the designs only (default: "
         "the preset's)")
@@ -95,6 +99,17 @@ class GridSchema(Section):
         ctl = [c.strip() for c in self.controller]
         if len(set(ctl)) != len(ctl):
             raise key_error("controller", "listed twice")
+        if self.delays_s is not None:
+            if not self.delays_s:
+                raise key_error("delays_s", "expected at least one delay vector")
+            if self.tau_s != [0.0]:
+                raise key_error("delays_s", "the delay vectors replace tau_s: give one "
+                                "of them")
+            if len({len(v) for v in self.delays_s}) != 1:
+                raise key_error("delays_s", "every delay vector needs the same length "
+                                "(one delay per actuator)")
+            if len({tuple(v) for v in self.delays_s}) != len(self.delays_s):
+                raise key_error("delays_s", "a delay vector listed twice")
         return self
 
 
@@ -273,8 +288,11 @@ class SweepFileSchema(Section):
             raise key_error("grid.mu", "mu enters the designs only; sweeping it needs "
                             "design.redesign to include \"mu\"")
         wave = self.wave.values()
+        if self.grid.delays_s and "tau" in self.design.redesign:
+            raise key_error("design.redesign", "\"tau\" redesigns DDSFC per common delay; "
+                            "grid.delays_s gives a delay per channel (use grid.tau_s)")
         for k in self.monte_carlo.ranges:
-            if k == "tau_s" and self.grid.tau_s != [0.0]:
+            if k == "tau_s" and (self.grid.tau_s != [0.0] or self.grid.delays_s):
                 raise key_error("monte_carlo.ranges.tau_s", "tau_s is also a grid axis")
             if k in ("height_m", "frequency_rad_s") and self.wave.kind != "regular":
                 raise key_error(f"monte_carlo.ranges.{k}", "needs wave.kind = 'regular'")
@@ -314,6 +332,7 @@ class SweepFileSchema(Section):
             dt=self.dt, batch_size=self.batch_size,
             controller=tuple(c.strip() for c in self.grid.controller),
             tau_s=tuple(self.grid.tau_s), mu=tuple(self.grid.mu or ()),
+            delays_s=tuple(tuple(float(t) for t in v) for v in self.grid.delays_s or ()),
             wave=WaveAxes(**self.wave.values()),
             monte_carlo=MonteCarlo(**self.monte_carlo.values()),
             design=DesignSettings(**self.design.values()),
@@ -506,20 +525,29 @@ class SweepConfig:
     design: DesignSettings = field(default_factory=DesignSettings)
     method: str = "simulate"
     spectral: SpectralSettings = field(default_factory=SpectralSettings)
+    delays_s: tuple[tuple[float, ...], ...] = ()
 
     def __post_init__(self) -> None:
         top = {k: v for k, v in _layout(self).items()
                if k not in ("controller", "tau_s", "mu", "wave", "monte_carlo", "design",
-                            "spectral")}
+                            "spectral", "delays_s")}
         top["grid"] = {"controller": list(self.controller), "tau_s": list(self.tau_s)}
         if self.mu:
             top["grid"]["mu"] = list(self.mu)
+        if self.delays_s:
+            try:
+                top["grid"]["delays_s"] = [list(v) for v in self.delays_s]
+            except TypeError:
+                raise SweepConfigError("grid.delays_s: expected a sequence of delay "
+                                       "vectors") from None
         for name in ("wave", "monte_carlo", "design", "spectral"):
             top[name] = _sections_layout(getattr(self, name))
         doc = validate(SweepFileSchema, top, None, SweepConfigError)
         _adopt(self, {"window_s": None if doc.window_s is None else tuple(doc.window_s),
                       "controller": tuple(c.strip() for c in doc.grid.controller),
-                      "tau_s": tuple(doc.grid.tau_s), "mu": tuple(doc.grid.mu or ())})
+                      "tau_s": tuple(doc.grid.tau_s), "mu": tuple(doc.grid.mu or ()),
+                      "delays_s": tuple(tuple(float(t) for t in v)
+                                        for v in doc.grid.delays_s or ())})
 
 
 def config_from_dict(data: dict[str, Any], src: str = "<dict>",

@@ -20,9 +20,9 @@ from ...model.presets import PRESET_FILES, PRESETS, get_preset, is_preset_file, 
 from ...model.seas import SeaState
 from ...model.waves import G_STANDARD, WaveSteepnessWarning, check_sea_steepness
 from ...synthesis.certificates import check_ddsfc, check_sfc
-from .cases import perturbed_platform
+from .cases import case_delays, perturbed_platform
 
-__all__ = ["run_design", "stability", "run_batch", "SPECTRAL_STATUS"]
+__all__ = ["run_design", "stability", "stability_delays", "run_batch", "SPECTRAL_STATUS"]
 
 #: ``spectral_status`` of a spectral case: converged, or why it has no stationary response.
 SPECTRAL_STATUS = ("converged", "unstable", "not_converged", "diverged", "failed")
@@ -154,6 +154,20 @@ def stability(A, B, K, tau: float) -> tuple[float | None, bool]:
     return res.delay_margin, res.stable
 
 
+def stability_delays(A, B, K, taus) -> tuple[float | None, bool | None, float]:
+    """Stability with one delay per channel, ``taus`` (s): (the exact common-delay margin
+    of the loop, s, or None if delay-independent; stable at ``taus``, None when the
+    collocation did not settle; the rightmost root's real part, 1/s) by
+    :func:`jacketctl.analysis.margin.loop_stability_delays` (no closed form over a delay
+    vector exists: a root computation, checked there against the exact common-delay
+    walk on the diagonal)."""
+    from ...analysis.margin import loop_stability_delays
+
+    res = loop_stability_delays(A, B, K, taus)
+    margin = stability(A, B, K, 0.0)[0]  # the margin a common-delay case reports
+    return margin, res.stable, res.spectral_abscissa
+
+
 def _case_model(task: dict[str, Any], row: dict[str, Any]):
     """(platform, gain) of a case (either method), its gain and design columns written into
     ``row``; a failed design raises."""
@@ -187,7 +201,7 @@ def _run_case(task: dict[str, Any]) -> dict[str, Any]:
         force = _force_of(task["preset"], plat, inputs, task["wavenumber"])
         if getattr(force, "steepness_warning", None):
             row["warnings"] = force.steepness_warning
-        tau = float(inputs["tau_s"])
+        tau = case_delays(inputs)  # the common delay, or one per channel (tau<j>_s)
         duration = float(task["duration_s"])
         r = simulate(A, B, D, K, tau, duration=duration, force=force, dt=task["dt"])
         win = task["window_s"] or (0.0, duration)
@@ -216,7 +230,10 @@ def _run_case(task: dict[str, Any]) -> dict[str, Any]:
                 row[f"act{j + 1}_control_rms_n"] = float(m.control_rms_by_actuator[j])
                 row[f"act{j + 1}_stroke_range_m"] = float(m.stroke_range_by_actuator[j])
                 row[f"act{j + 1}_stroke_rms_m"] = float(m.stroke_rms_by_actuator[j])
-        margin, stable = stability(A, B, K, tau)
+        if isinstance(tau, list) and len(set(tau)) > 1:  # distinct channel delays
+            margin, stable, row["rightmost_root_re_1_s"] = stability_delays(A, B, K, tau)
+        else:  # a common delay: the exact interval walk
+            margin, stable = stability(A, B, K, tau[0] if isinstance(tau, list) else tau)
         row["delay_margin_s"] = margin
         row["stable"] = stable
         if m.floors_accel_peak is not None:  # absolute floor accelerations (new columns)
