@@ -27,6 +27,7 @@ Configuration (TOML; SI units; every key optional unless said otherwise)
     controller = ["paper-sfc", "sfc", "ddsfc", "passive"]   # or a gain file / 6 numbers
     tau_s = [0.0, 0.02, 0.04]
     mu = [0.8]                     # bound of eq. (5): enters the designs only
+    # delays_s = [[0.0, 0.02]]     # several actuators: a delay per channel, in place of tau_s
 
     [wave]
     kind = "regular"               # "regular" | "jonswap" | "pm" | "none"
@@ -83,6 +84,16 @@ are the platform's) and new ones otherwise (_mean_, _std_, _expected_max_ column
 floor<j>_zero_crossing_hz, power_mean_w, iterations, converged, spectral_status,
 spectral_reason, method); a case without a stationary response is a row with its
 spectral_status, not a failure (docs/sweep.md).
+
+Several actuators (a preset with m TMDs; docs/sweep.md)
+-------------------------------------------------------
+Gains are m x n (gain files; ``passive`` the zero matrix; ``sfc``, ``ddsfc`` designed for
+the m inputs), stored as ``gain_<r>_<c>`` columns; per actuator j ``act<j>_control_range_n``,
+``act<j>_control_rms_n``, ``act<j>_stroke_range_m``, ``act<j>_stroke_rms_m``, and the
+one-actuator names hold the largest actuator's value. ``grid.tau_s`` is the common delay;
+``grid.delays_s = [[tau_1, ..., tau_m], ...]`` a delay per channel (columns ``tau<j>_s``,
+``tau_s`` the largest, ``rightmost_root_re_1_s``). TMD j >= 2's flat names carry ``@j``
+(``"mT@2"`` in ``[monte_carlo.perturb]``). ``method = "spectral"`` takes one actuator so far.
 
 Output (DIR, default ``sweep-<name>``)
 --------------------------------------

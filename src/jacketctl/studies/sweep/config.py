@@ -83,7 +83,8 @@ class GridSchema(Section):
 
     controller: one_or_more(str) = Field(  # type: ignore[valid-type]
         ["paper-sfc"], description="controllers: paper-sfc, sfc, ddsfc, passive, a gain "
-        "file or \"k1,...,k6\" (6 gains)")
+        "file or \"k1,...,k6\" (6 gains); several actuators: a gain file with an m x n "
+        "matrix")
     tau_s: one_or_more(NonNegative) = Field(  # type: ignore[valid-type]
         [0.0], description="actuator delays, s (>= 0); with several actuators the common "
         "delay of every channel")
@@ -171,7 +172,7 @@ class MonteCarloSchema(Section):
         "uniform", description="uniform: factor 1 + r U[-1, 1]; normal: 1 + r N(0, 1)")
     perturb: dict[str, Positive] = Field(
         {}, description="[monte_carlo.perturb] NAME = r: relative size r (> 0) per platform "
-        "parameter (flat names w1, xi1, mT, ...)")
+        "parameter (flat names w1, xi1, mT, ...; TMD j >= 2: mT@j, KT@j, ...)")
     ranges: dict[RangeAxis, Annotated[tuple[Number, Number], _pair("[lo, hi]")]] = Field(
         {}, description="[monte_carlo.ranges] AXIS = [lo, hi]: a grid axis drawn uniformly "
         "per sample instead (tau_s in s, height_m in m, frequency_rad_s in rad/s, hs_m in m, "
@@ -180,7 +181,7 @@ class MonteCarloSchema(Section):
         True, description="sample 0 is the unperturbed platform (ranges at mid-point)")
     tmd_consistent: StrictBool = Field(
         False, description="true: wT = wT0 sqrt(sK / sM), xiT = xiT0 sC / sqrt(sK sM) follow "
-        "the drawn mT, KT, CT")
+        "the drawn mT, KT, CT (each TMD j >= 2 its own: wT@j from mT@j, KT@j, CT@j)")
 
     @model_validator(mode="after")
     def _ordered(self) -> MonteCarloSchema:
@@ -423,7 +424,8 @@ class MonteCarlo:
     ranges : (lo, hi) per grid axis drawn uniformly per sample (tau_s, frequency_rad_s, ...)
     include_nominal : sample 0 is the nominal platform (factors 1, ranges at mid-point)
     tmd_consistent : after the draw, wT = wT0 sqrt(sK / sM), xiT = xiT0 sC / sqrt(sK sM),
-        so the TMD row follows drawn mT, KT, CT (the model keeps them independent otherwise)
+        so the TMD row follows drawn mT, KT, CT (the model keeps them independent otherwise);
+        every TMD j >= 2 likewise from its own ``mT@j``, ``KT@j``, ``CT@j``
     """
 
     samples: int = 0
