@@ -27,6 +27,7 @@ Configuration (TOML; SI units; every key optional unless said otherwise)
     controller = ["paper-sfc", "sfc", "ddsfc", "passive"]   # or a gain file / 6 numbers
     tau_s = [0.0, 0.02, 0.04]
     mu = [0.8]                     # bound of eq. (5): enters the designs only
+    # delays_s = [[0.0, 0.02]]     # several actuators: a delay per channel, in place of tau_s
 
     [wave]
     kind = "regular"               # "regular" | "jonswap" | "pm" | "none"
@@ -83,6 +84,16 @@ are the platform's) and new ones otherwise (_mean_, _std_, _expected_max_ column
 floor<j>_zero_crossing_hz, power_mean_w, iterations, converged, spectral_status,
 spectral_reason, method); a case without a stationary response is a row with its
 spectral_status, not a failure (docs/sweep.md).
+
+Several actuators (a preset with m TMDs; docs/sweep.md)
+-------------------------------------------------------
+Gains are m x n (gain files; ``passive`` the zero matrix; ``sfc``, ``ddsfc`` designed for
+the m inputs), stored as ``gain_<r>_<c>`` columns; per actuator j ``act<j>_control_range_n``,
+``act<j>_control_rms_n``, ``act<j>_stroke_range_m``, ``act<j>_stroke_rms_m``, and the
+one-actuator names hold the largest actuator's value. ``grid.tau_s`` is the common delay;
+``grid.delays_s = [[tau_1, ..., tau_m], ...]`` a delay per channel (columns ``tau<j>_s``,
+``tau_s`` the largest, ``rightmost_root_re_1_s``). TMD j >= 2's flat names carry ``@j``
+(``"mT@2"`` in ``[monte_carlo.perturb]``). ``method = "spectral"`` takes one actuator so far.
 
 Output (DIR, default ``sweep-<name>``)
 --------------------------------------
@@ -162,7 +173,15 @@ import numpy as np
 from ...io.tables import frame
 from ...model.presets import get_preset
 from .backends import batches, make_backend, progress_bar
-from .cases import MAX_CASES, Case, build_cases, design_key, run_settings  # noqa: F401
+from .cases import (  # noqa: F401
+    MAX_CASES,
+    Case,
+    actuator_identity,
+    build_cases,
+    design_key,
+    fixed_gains,
+    run_settings,
+)
 from .config import (  # noqa: F401 - the package's names, re-exported
     DESIGNED,
     METHODS,
@@ -278,8 +297,6 @@ def run_sweep(
     retry_failed : run again the cases recorded with an error
     figures : write the PNG figures
     """
-    from ...io.gains import parse_gain
-
     log = log or (lambda msg: None)
     t_start = time.perf_counter()
     if backend not in ("local", "dask"):
@@ -293,6 +310,11 @@ def run_sweep(
         raise SweepConfigError("monte_carlo.perturb: not available with the preset's "
                                "added_mass = 'legs' (the perturbed platform has no dry modes "
                                "to take the added mass from); use added_mass = 'none'")
+    m = preset.platform.n_actuators
+    if m > 1 and cfg.method == "spectral":
+        raise SweepConfigError(f"method = \"spectral\": the preset's platform has {m} "
+                               "actuators (TMDs); the spectral sweep takes one actuator so "
+                               "far (method = \"simulate\" takes several)")
     cases = build_cases(cfg)
     settings = run_settings(cfg, preset)
     out = Path(out)
@@ -303,13 +325,8 @@ def run_sweep(
     log(f"sweep {cfg.name}: {len(cases)} cases, {len(cases) - len(pending)} on disk, "
         f"{len(pending)} to run")
 
-    n = preset.platform.n_states
-    fixed: dict[str, np.ndarray] = {}
-    for ctl in cfg.controller:
-        if ctl == "passive":
-            fixed[ctl] = np.zeros(n)
-        elif ctl not in DESIGNED:
-            fixed[ctl] = parse_gain(ctl, n)  # named gain, gain file or numbers: user error
+    # passive, named gains, gain files, numbers ((m, n) files only for m > 1): user errors
+    fixed: dict[str, np.ndarray] = fixed_gains(cfg, preset)
     eng = None
     try:
         keys = sorted({k for c in pending if (k := design_key(cfg, preset, c.inputs))},

@@ -83,9 +83,14 @@ class GridSchema(Section):
 
     controller: one_or_more(str) = Field(  # type: ignore[valid-type]
         ["paper-sfc"], description="controllers: paper-sfc, sfc, ddsfc, passive, a gain "
-        "file or \"k1,...,k6\" (6 gains)")
+        "file or \"k1,...,k6\" (6 gains); several actuators: a gain file with an m x n "
+        "matrix")
     tau_s: one_or_more(NonNegative) = Field(  # type: ignore[valid-type]
-        [0.0], description="actuator delays, s (>= 0)")
+        [0.0], description="actuator delays, s (>= 0); with several actuators the common "
+        "delay of every channel")
+    delays_s: list[Annotated[list[NonNegative], Field(min_length=1)]] | None = Field(
+        None, description="several actuators: delay vectors [tau_1, ..., tau_m], s (>= 0), "
+        "one delay per actuator (channel), each vector a grid point in place of tau_s")
     mu: one_or_more(Positive) | None = Field(  # type: ignore[valid-type]
         None, description="bound of eq. (5), - (> 0): enters the designs only (default: "
         "the preset's)")
@@ -95,6 +100,17 @@ class GridSchema(Section):
         ctl = [c.strip() for c in self.controller]
         if len(set(ctl)) != len(ctl):
             raise key_error("controller", "listed twice")
+        if self.delays_s is not None:
+            if not self.delays_s:
+                raise key_error("delays_s", "expected at least one delay vector")
+            if self.tau_s != [0.0]:
+                raise key_error("delays_s", "the delay vectors replace tau_s: give one "
+                                "of them")
+            if len({len(v) for v in self.delays_s}) != 1:
+                raise key_error("delays_s", "every delay vector needs the same length "
+                                "(one delay per actuator)")
+            if len({tuple(v) for v in self.delays_s}) != len(self.delays_s):
+                raise key_error("delays_s", "a delay vector listed twice")
         return self
 
 
@@ -156,7 +172,7 @@ class MonteCarloSchema(Section):
         "uniform", description="uniform: factor 1 + r U[-1, 1]; normal: 1 + r N(0, 1)")
     perturb: dict[str, Positive] = Field(
         {}, description="[monte_carlo.perturb] NAME = r: relative size r (> 0) per platform "
-        "parameter (flat names w1, xi1, mT, ...)")
+        "parameter (flat names w1, xi1, mT, ...; TMD j >= 2: mT@j, KT@j, ...)")
     ranges: dict[RangeAxis, Annotated[tuple[Number, Number], _pair("[lo, hi]")]] = Field(
         {}, description="[monte_carlo.ranges] AXIS = [lo, hi]: a grid axis drawn uniformly "
         "per sample instead (tau_s in s, height_m in m, frequency_rad_s in rad/s, hs_m in m, "
@@ -165,7 +181,7 @@ class MonteCarloSchema(Section):
         True, description="sample 0 is the unperturbed platform (ranges at mid-point)")
     tmd_consistent: StrictBool = Field(
         False, description="true: wT = wT0 sqrt(sK / sM), xiT = xiT0 sC / sqrt(sK sM) follow "
-        "the drawn mT, KT, CT")
+        "the drawn mT, KT, CT (each TMD j >= 2 its own: wT@j from mT@j, KT@j, CT@j)")
 
     @model_validator(mode="after")
     def _ordered(self) -> MonteCarloSchema:
@@ -273,8 +289,11 @@ class SweepFileSchema(Section):
             raise key_error("grid.mu", "mu enters the designs only; sweeping it needs "
                             "design.redesign to include \"mu\"")
         wave = self.wave.values()
+        if self.grid.delays_s and "tau" in self.design.redesign:
+            raise key_error("design.redesign", "\"tau\" redesigns DDSFC per common delay; "
+                            "grid.delays_s gives a delay per channel (use grid.tau_s)")
         for k in self.monte_carlo.ranges:
-            if k == "tau_s" and self.grid.tau_s != [0.0]:
+            if k == "tau_s" and (self.grid.tau_s != [0.0] or self.grid.delays_s):
                 raise key_error("monte_carlo.ranges.tau_s", "tau_s is also a grid axis")
             if k in ("height_m", "frequency_rad_s") and self.wave.kind != "regular":
                 raise key_error(f"monte_carlo.ranges.{k}", "needs wave.kind = 'regular'")
@@ -314,6 +333,7 @@ class SweepFileSchema(Section):
             dt=self.dt, batch_size=self.batch_size,
             controller=tuple(c.strip() for c in self.grid.controller),
             tau_s=tuple(self.grid.tau_s), mu=tuple(self.grid.mu or ()),
+            delays_s=tuple(tuple(float(t) for t in v) for v in self.grid.delays_s or ()),
             wave=WaveAxes(**self.wave.values()),
             monte_carlo=MonteCarlo(**self.monte_carlo.values()),
             design=DesignSettings(**self.design.values()),
@@ -404,7 +424,8 @@ class MonteCarlo:
     ranges : (lo, hi) per grid axis drawn uniformly per sample (tau_s, frequency_rad_s, ...)
     include_nominal : sample 0 is the nominal platform (factors 1, ranges at mid-point)
     tmd_consistent : after the draw, wT = wT0 sqrt(sK / sM), xiT = xiT0 sC / sqrt(sK sM),
-        so the TMD row follows drawn mT, KT, CT (the model keeps them independent otherwise)
+        so the TMD row follows drawn mT, KT, CT (the model keeps them independent otherwise);
+        every TMD j >= 2 likewise from its own ``mT@j``, ``KT@j``, ``CT@j``
     """
 
     samples: int = 0
@@ -506,20 +527,29 @@ class SweepConfig:
     design: DesignSettings = field(default_factory=DesignSettings)
     method: str = "simulate"
     spectral: SpectralSettings = field(default_factory=SpectralSettings)
+    delays_s: tuple[tuple[float, ...], ...] = ()
 
     def __post_init__(self) -> None:
         top = {k: v for k, v in _layout(self).items()
                if k not in ("controller", "tau_s", "mu", "wave", "monte_carlo", "design",
-                            "spectral")}
+                            "spectral", "delays_s")}
         top["grid"] = {"controller": list(self.controller), "tau_s": list(self.tau_s)}
         if self.mu:
             top["grid"]["mu"] = list(self.mu)
+        if self.delays_s:
+            try:
+                top["grid"]["delays_s"] = [list(v) for v in self.delays_s]
+            except TypeError:
+                raise SweepConfigError("grid.delays_s: expected a sequence of delay "
+                                       "vectors") from None
         for name in ("wave", "monte_carlo", "design", "spectral"):
             top[name] = _sections_layout(getattr(self, name))
         doc = validate(SweepFileSchema, top, None, SweepConfigError)
         _adopt(self, {"window_s": None if doc.window_s is None else tuple(doc.window_s),
                       "controller": tuple(c.strip() for c in doc.grid.controller),
-                      "tau_s": tuple(doc.grid.tau_s), "mu": tuple(doc.grid.mu or ())})
+                      "tau_s": tuple(doc.grid.tau_s), "mu": tuple(doc.grid.mu or ()),
+                      "delays_s": tuple(tuple(float(t) for t in v)
+                                        for v in doc.grid.delays_s or ())})
 
 
 def config_from_dict(data: dict[str, Any], src: str = "<dict>",
