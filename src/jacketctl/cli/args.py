@@ -224,6 +224,19 @@ def read_gain(spec: str, n: int, m: int = 1):
     return bounded(parse_gain(spec, n, m), "gain")
 
 
+def gain_lines(K, indent: str = "  ") -> list[str]:
+    """The text lines of a gain: ``K = [k1, ...]`` for one actuator's row (n,), else one
+    ``actuator i: [...]`` line per row of the (m, n) matrix (u_i = K_i x, N per unit state)."""
+    import numpy as np
+
+    K = np.asarray(K, dtype=float)
+    if K.ndim == 1:
+        return [indent + "K = [" + ", ".join(f"{k:.6g}" for k in K) + "]"]
+    return [f"{indent}K ({K.shape[0]} x {K.shape[1]}, one row per actuator):"] + [
+        f"{indent}  actuator {i + 1}: [" + ", ".join(f"{k:.6g}" for k in row) + "]"
+        for i, row in enumerate(K)]
+
+
 def stderr_log(message: str) -> None:
     """Progress of a long command: one line on stderr (stdout stays for the result)."""
     print(f"jacketctl: {message}", file=sys.stderr, flush=True)

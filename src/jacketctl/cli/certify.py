@@ -24,7 +24,8 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser("certify", help="largest delay (or one delay) a Jensen / Wirtinger / "
                        "Bessel-Legendre condition certifies for a fixed gain")
     add_common(p)
-    p.add_argument("--gain", required=True, metavar="G", help="as for margin")
+    p.add_argument("--gain", required=True, metavar="G",
+                   help="as for margin (several actuators: a gain file with an m x n matrix)")
     p.add_argument("--condition", required=True, metavar="NAME",
                    help="jensen (eq. (22)), wirtinger or bessel-legendre")
     p.add_argument("--mu", default=None, metavar="MU",
@@ -41,9 +42,10 @@ def cmd_certify(args) -> dict[str, Any]:
     from ..analysis.margin import delay_margin
     from ..synthesis import lkf
     from ..synthesis.conditions import condition_order
-    preset, plat, msgs = load_platform(args)
+    preset, plat, msgs = load_platform(args, actuators=True)
     A, B, D = plat.matrices()
-    K = read_gain(args.gain, plat.n_states)
+    m = plat.n_actuators
+    K = read_gain(args.gain, plat.n_states, m)  # (m, n) from a gain file for m > 1
     try:
         condition_order(args.condition)
     except ValueError as e:
@@ -55,6 +57,8 @@ def cmd_certify(args) -> dict[str, Any]:
     tol = parse_tolerance(args.tol)
     base = {"condition": args.condition, "gain": K, "mu": mu, "solver": args.solver,
             "warnings": msgs, **model_echo(preset)}
+    if m > 1:  # the conditions and the exact margin are those of the m-input loop
+        base["actuators"] = m
     try:
         if tau is not None:
             dm = delay_margin(A, B, K)  # NotStabilisingError (exit 3) if A + B K is unstable

@@ -13,6 +13,7 @@ from .args import (
     Progress,
     UserError,
     add_common,
+    gain_lines,
     load_platform,
     model_echo,
     package_version,
@@ -59,7 +60,7 @@ def add_parser(sub: Any) -> None:
 def cmd_design(args) -> dict[str, Any]:
     if args.design_kind is None:
         raise UserError("design: choose a kind: sfc or ddsfc")
-    preset, plat, msgs = load_platform(args)
+    preset, plat, msgs = load_platform(args, actuators=True)
     A, B, D = plat.matrices()
     mu = parse_scalar(args.mu, "--mu", positive=True)
     mu = preset.mu if mu is None else mu
@@ -77,6 +78,8 @@ def cmd_design(args) -> dict[str, Any]:
             payload = _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs)
     except DesignError as e:
         raise ComputationError(str(e)) from None
+    if plat.n_actuators > 1:  # the gain is (m, n): one row per actuator
+        payload["actuators"] = plat.n_actuators
     return {**payload, **model_echo(preset)}
 
 
@@ -114,7 +117,7 @@ def _design_sfc(args, preset, plat, A, B, D, mu, solver, msgs):
               f"certified, max eig of (8) = {d.lmi_max_eig:.3e}")
         if d.fallback_from:
             print(f"  note: solver {d.fallback_from} failed, used {d.solver}")
-        print("  K = [" + ", ".join(f"{k:.6g}" for k in d.gain) + "]")
+        print("\n".join(gain_lines(d.gain)))
         _print_margin(d.delay_margin_s)
         print(f"  solve time {d.solve_s:.3f} s" + (f"; saved {payload['saved']}"
                                                  if payload["saved"] else ""))
@@ -165,7 +168,7 @@ def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
             print(f"largest certified design delay: {r.max_certified_tau:.6g} s "
                   f"(bracket [{r.bracket[0]:.6g}, {r.bracket[1]:.6g}] s, tol {r.tol:g} s)")
             if d is not None:
-                print("  K = [" + ", ".join(f"{k:.6g}" for k in d.gain) + "]")
+                print("\n".join(gain_lines(d.gain)))
                 _print_margin(d.delay_margin_s)
         return payload
     if args.tau is None:
@@ -203,7 +206,7 @@ def _design_ddsfc(args, preset, plat, A, B, D, mu, solver, msgs):
               f"{d.ccl_solver}, certificate by {d.solver}): "
               f"certified by {d.proved_by} after {d.iterations} iterations, "
               f"max eig of (22) = {d.lmi_max_eig:.3e}")
-        print("  K = [" + ", ".join(f"{k:.6g}" for k in d.gain) + "]")
+        print("\n".join(gain_lines(d.gain)))
         _print_margin(d.delay_margin_s)
         print(f"  solve time {d.solve_s:.3f} s" + (f"; saved {payload['saved']}"
                                                  if payload["saved"] else ""))

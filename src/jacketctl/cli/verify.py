@@ -11,7 +11,9 @@ def add_parser(sub: Any) -> None:
     """``jacketctl verify``: its options."""
     p = sub.add_parser("verify", help="check a certificate of (8) or (22) for a gain")
     add_common(p)
-    p.add_argument("--gain", required=True, metavar="G", help="as for margin")
+    p.add_argument("--gain", required=True, metavar="G",
+                   help="as for margin (several actuators: a gain file with an m x n matrix, "
+                   "e.g. the design file itself)")
     p.add_argument("--tau", default=None, metavar="S",
                    help="delay the certificate must cover, s (default: the file's tau_s for "
                         "a (22) certificate P, Q, R; 0 for LMI (8), P only)")
@@ -38,10 +40,11 @@ def cmd_verify(args) -> dict[str, Any]:
     from ..io.designfile import DesignFileError, load_design
     from ..synthesis.certificates import check_ddsfc, check_sfc
 
-    preset, plat, msgs = load_platform(args)
+    preset, plat, msgs = load_platform(args, actuators=True)
     A, B, D = plat.matrices()
     n = plat.n_states
-    K = read_gain(args.gain, n)
+    m = plat.n_actuators
+    K = read_gain(args.gain, n, m)  # (m, n) from a gain file for m > 1
     tau = parse_scalar(args.tau, "--tau", nonnegative=True)
     try:
         doc = load_design(args.certificate)
@@ -79,6 +82,8 @@ def cmd_verify(args) -> dict[str, Any]:
                "condition": condition, **check_payload(chk),
                "certificate_file": str(args.certificate), "warnings": msgs,
                **model_echo(preset)}
+    if m > 1:
+        payload["actuators"] = m
     if not args.json:
         verdict = "CERTIFIED" if chk.certified else "NOT certified"
         src = {"file": "the file's tau_s", "--tau": "--tau", "default": "no delay"}[tau_source]

@@ -1,0 +1,181 @@
+"""`certify`, `verify`, `design`, `freq` and `simulate` with a two-actuator platform (the
+4-mode, 2-TMD test preset) and m x n gain files. The oracles are independent of the CLI: the
+numpy certificate checks, the exact margin of :mod:`jacketctl.analysis.margin`, the Python
+API's simulation and metrics."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomllib
+
+from cli_run import run, run_json
+from jacketctl.analysis.margin import delay_analysis
+from jacketctl.cli import main
+from jacketctl.io.designfile import load_design, save_design
+from jacketctl.io.gains import load_gain_file
+from jacketctl.model.presets import get_preset
+from jacketctl.synthesis.certificates import check_ddsfc, check_sfc
+
+PRESET = str(Path(__file__).resolve().parents[1] / "_data" / "platform4_2tmd.toml")
+
+
+def cli_json(*argv):
+    """The JSON of ``jacketctl ARGV --json`` outside a test's capsys (module fixtures)."""
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+        assert main([*argv, "--json"]) == 0
+    return json.loads(out.getvalue())
+
+
+@pytest.fixture(scope="module")
+def plant():
+    P = get_preset(PRESET).platform
+    return P, *P.matrices()
+
+
+@pytest.fixture(scope="module")
+def sfc(tmp_path_factory, plant):
+    """`design sfc --save` on the 2-TMD platform: (JSON document, saved file)."""
+    path = tmp_path_factory.mktemp("sfc") / "k2.toml"
+    return cli_json("design", "sfc", "--preset", PRESET, "--save", str(path)), path
+
+
+@pytest.fixture(scope="module")
+def ddsfc(tmp_path_factory):
+    """`design ddsfc --tau 0.005 --method eps-start --save` (a few seconds)."""
+    path = tmp_path_factory.mktemp("dd") / "d2.json"
+    return cli_json("design", "ddsfc", "--preset", PRESET, "--tau", "0.005", "--method",
+                    "eps-start", "--save", str(path)), path
+
+
+def one_line_error(code, out, err, match, *, json_out=False):
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and match in lines[0] and "Traceback" not in err, err
+    if json_out:
+        assert "error" in json.loads(out)
+
+
+# ------------------------------------------------------------------------- design, verify
+def test_design_sfc_two_rows_saved_and_read_back(capsys, plant, sfc):
+    P, A, B, D = plant
+    doc, path = sfc
+    K = np.array(doc["gain"])
+    assert doc["actuators"] == 2 and K.shape == (2, 12) and doc["certified"] is True
+    # the saved file holds both rows, exactly; --gain FILE reads them back as (m, n)
+    np.testing.assert_array_equal(load_gain_file(path, 12, 2), K)
+    saved = tomllib.loads(path.read_text())
+    assert np.shape(saved["gain"]) == (2, 12)
+    # independent oracles: the numpy check of (8) with the saved certificate, K = Kb P^-1,
+    # the exact margin of the 2-input loop
+    cert = load_design(path)["certificate"]
+    assert check_sfc(A, B, D, cert["P"], cert["Kb"], doc["mu"]).certified
+    np.testing.assert_allclose(K @ cert["P"], cert["Kb"], rtol=1e-9, atol=1e-9)
+    assert doc["delay_margin_s"] == pytest.approx(delay_analysis(A, B, K).delay_margin,
+                                                  rel=1e-12)
+    m = run_json(capsys, "margin", "--preset", PRESET, "--gain", str(path))
+    assert m["delay_margin_s"] == pytest.approx(doc["delay_margin_s"], rel=1e-12)
+
+
+def test_design_sfc_text_prints_every_row(capsys, tmp_path):
+    code, out, err = run(capsys, "design", "sfc", "--preset", PRESET)
+    assert code == 0, err
+    rows = [ln for ln in out.splitlines() if ln.strip().startswith("actuator ")]
+    assert "K (2 x 12, one row per actuator):" in out and len(rows) == 2
+    assert all(len(r.split("[", 1)[1].split(",")) == 12 for r in rows)
+
+
+def test_m1_design_file_keeps_its_flat_gain(capsys, tmp_path):
+    f = tmp_path / "k1.toml"
+    d = run_json(capsys, "design", "sfc", "--save", str(f))
+    assert "actuators" not in d and np.shape(d["gain"]) == (6,)
+    assert np.shape(tomllib.loads(f.read_text())["gain"]) == (6,)  # one flat row, as before
+    code, out, _ = run(capsys, "design", "sfc")
+    assert "  K = [" in out and "actuator" not in out
+
+
+def test_verify_two_row_sfc_certificate(capsys, sfc):
+    doc, path = sfc
+    v = run_json(capsys, "verify", "--preset", PRESET, "--gain", str(path), "--certificate",
+                 str(path))
+    assert v["certified"] is True and v["actuators"] == 2 and np.shape(v["gain"]) == (2, 12)
+    assert v["condition"] == "(8)" and v["lmi_max_eig"] == pytest.approx(doc["lmi_max_eig"],
+                                                                          rel=1e-6)
+
+
+def test_verify_uses_the_second_row(capsys, tmp_path, sfc):
+    """A gain whose second row differs from the certified one is not certified by it."""
+    doc, path = sfc
+    K = np.array(doc["gain"])
+    K[1] *= 3.0
+    bad = tmp_path / "k2bad.toml"
+    save_design(bad, gain=K, kind="gain")
+    v = run_json(capsys, "verify", "--preset", PRESET, "--gain", str(bad), "--certificate",
+                 str(path), code=3)
+    assert v["certified"] is False and "error" in v
+
+
+def test_design_ddsfc_two_rows_verified(capsys, plant, ddsfc):
+    P, A, B, D = plant
+    doc, path = ddsfc
+    K = np.array(doc["gain"])
+    assert doc["actuators"] == 2 and K.shape == (2, 12) and doc["certified"] is True
+    np.testing.assert_array_equal(load_gain_file(path, 12, 2), K)
+    cert = load_design(path)["certificate"]
+    # the numpy check of (22) (independent of the design's solver)
+    assert check_ddsfc(A, B, D, K, cert["P"], cert["Q"], cert["R"], 0.005, doc["mu"]).certified
+    v = run_json(capsys, "verify", "--preset", PRESET, "--gain", str(path), "--certificate",
+                 str(path))
+    assert v["certified"] is True and v["condition"] == "(22)" and v["tau_s"] == 0.005
+    assert doc["delay_margin_s"] == pytest.approx(delay_analysis(A, B, K).delay_margin,
+                                                  rel=1e-12)
+
+
+# ---------------------------------------------------------------------------------- certify
+def test_certify_two_row_gain_at_one_delay(capsys, plant, ddsfc):
+    P, A, B, D = plant
+    doc, path = ddsfc
+    c = run_json(capsys, "certify", "--preset", PRESET, "--gain", str(path), "--condition",
+                 "jensen", "--tau", "0.004")
+    assert c["certified"] is True and c["actuators"] == 2 and np.shape(c["gain"]) == (2, 12)
+    assert c["delay_margin_s"] == pytest.approx(doc["delay_margin_s"], rel=1e-12)
+    # beyond the exact (2-input) margin no condition can certify (soundness)
+    beyond = 1.05 * doc["delay_margin_s"]
+    c = run_json(capsys, "certify", "--preset", PRESET, "--gain", str(path), "--condition",
+                 "jensen", "--tau", f"{beyond:.6f}", code=3)
+    assert c["certified"] is False and "error" in c
+
+
+# ------------------------------------------------------------------------------ bad input
+@pytest.mark.parametrize("argv, match", [
+    (["certify", "--condition", "jensen", "--tau", "0.01",
+      "--gain", ",".join(["1"] * 12)], "one actuator's row"),
+    (["verify", "--certificate", "X", "--gain", "paper-sfc"], "published one-actuator gain"),
+    (["design", "ddsfc", "--tau", "0"], "--tau: must be > 0"),
+])
+@pytest.mark.parametrize("json_out", [False, True])
+def test_one_line_errors(capsys, argv, match, json_out):
+    if argv[0] == "design":
+        argv = [*argv[:2], "--preset", PRESET, *argv[2:]]
+    else:
+        argv = [argv[0], "--preset", PRESET, *argv[1:]]
+    code, out, err = run(capsys, *argv, *(["--json"] if json_out else []))
+    one_line_error(code, out, err, match, json_out=json_out)
+
+
+def test_one_row_file_on_two_actuators_and_two_rows_on_one(capsys, tmp_path, sfc):
+    doc, path = sfc
+    one = tmp_path / "one.toml"
+    save_design(one, gain=np.array(doc["gain"])[0], kind="gain")
+    code, out, err = run(capsys, "verify", "--preset", PRESET, "--gain", str(one),
+                         "--certificate", str(path))
+    one_line_error(code, out, err, "expected an 2 x 12 gain matrix")
+    code, out, err = run(capsys, "certify", "--gain", str(path), "--condition", "jensen",
+                         "--tau", "0.01", "--json")
+    one_line_error(code, out, err, "this platform has one actuator", json_out=True)
