@@ -179,3 +179,32 @@ def test_one_row_file_on_two_actuators_and_two_rows_on_one(capsys, tmp_path, sfc
     code, out, err = run(capsys, "certify", "--gain", str(path), "--condition", "jensen",
                          "--tau", "0.01", "--json")
     one_line_error(code, out, err, "this platform has one actuator", json_out=True)
+
+
+# ------------------------------------------------------------------------------------ freq
+def test_freq_two_actuators_tables_and_figures(capsys, tmp_path, plant, sfc):
+    P, A, B, D = plant
+    doc, path = sfc
+    out = tmp_path / "f"
+    objs = run_json(capsys, "freq", "--preset", PRESET, "--gain", str(path), "--tau", "0.01",
+                    "--outputs", "stroke", "--points", "64", "--frf-points", "20",
+                    "--out", str(out))
+    (o,) = objs
+    assert o["actuators"] == 2 and np.shape(o["gain"]) == (2, 12) and o["stable"] is True
+    assert {"stroke[0]<-f1", "stroke[1]<-f1", "stroke<-f"} <= set(o["hinf"])
+    assert o["loop"]["delay_margin_s"] == pytest.approx(doc["delay_margin_s"], rel=1e-12)
+    names = {Path(f).name for f in o["files"]}
+    assert {"freq_loci.png", "freq_frf.png", "freq_roots.png", "frf_tau0p01.csv"} <= names
+    assert "freq_bode.png" not in names and "freq_nyquist.png" not in names
+    table = (out / "frf_tau0p01.csv").read_text()
+    assert "stroke[1]<-f1" in table and "stroke[0]<-f4" in table
+    code, text, err = run(capsys, "freq", "--preset", PRESET, "--gain", str(path), "--tau",
+                          "0.01", "--outputs", "control", "--points", "32", "--frf-points", "2")
+    assert code == 0 and "control[1]<-f1" in text and "an eigenvalue of L(j w)" in text
+
+
+@pytest.mark.parametrize("json_out", [False, True])
+def test_freq_eta_refused_for_two_actuators(capsys, sfc, json_out):
+    code, out, err = run(capsys, "freq", "--preset", PRESET, "--gain", str(sfc[1]), "--tau",
+                         "0", "--inputs", "eta", *(["--json"] if json_out else []))
+    one_line_error(code, out, err, "takes one actuator so far", json_out=json_out)

@@ -720,11 +720,15 @@ def hinf_norms(A, B, D, K, tau: float, *, C, s, outputs: Sequence[str] | None = 
 
     Stability from :func:`jacketctl.analysis.margin.loop_stability` (exact); the rightmost
     characteristic roots' frequencies seed the sweep (:func:`peak_gains`). ``band``
-    default :func:`default_band` of A and A + B K. Shapes as :func:`frequency_response`.
+    default :func:`default_band` of A and A + B K. Shapes as :func:`frequency_response`
+    (m actuators: B (n, m), K (m, n), a common delay tau).
     """
     A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float).reshape(-1)
-    K = np.asarray(K, dtype=float).reshape(-1)
+    if np.ndim(B) == 2 and np.shape(B)[1] > 1:  # m actuators: B (n, m), K (m, n)
+        B, K = _mimo(A, B, K)
+    else:
+        B = np.asarray(B, dtype=float).reshape(-1)
+        K = np.asarray(K, dtype=float).reshape(-1)
     tau = _tau(tau)
     stable = loop_stability(A, B, K, tau, root=False).stable
     return _norms(A, B, K, tau, stable,
@@ -733,10 +737,16 @@ def hinf_norms(A, B, D, K, tau: float, *, C, s, outputs: Sequence[str] | None = 
                   band, points)
 
 
+def _closed(B, K) -> np.ndarray:
+    """B K of u = K x: np.outer of one actuator's B (n,), K (n,) (the m = 1 operation), the
+    product of B (n, m) and K (m, n) for m actuators."""
+    return B @ K if np.ndim(B) == 2 else np.outer(B, K)
+
+
 def _norms(A, B, K, tau, stable, evaluate, band, points) -> HinfNorms:
     hints: list[float] = []
     if stable:
-        ev = np.linalg.eigvals(A + np.outer(B, K))
+        ev = np.linalg.eigvals(A + _closed(B, K))
         hints += [float(abs(z.imag)) for z in ev]
         eA = np.linalg.eigvals(A)
         hints += [float(abs(z.imag)) for z in eA]
@@ -754,7 +764,7 @@ def _norms(A, B, K, tau, stable, evaluate, band, points) -> HinfNorms:
             except (ValueError, np.linalg.LinAlgError):  # the sweep alone still applies
                 pass
     if band is None:
-        b1, b2 = default_band(A), default_band(A + np.outer(B, K))
+        b1, b2 = default_band(A), default_band(A + _closed(B, K))
         band = (min(b1[0], b2[0]), max(b1[1], b2[1]))
     return peak_gains(evaluate, band=band, stable=stable, tau=tau, points=points, hints=hints)
 

@@ -34,7 +34,10 @@ def add_parser(sub: Any) -> None:
                        "norms with the delay e^{-j w tau}")
     add_common(p)
     p.add_argument("--gain", required=True, metavar="G",
-                   help="named gain (paper-sfc), TOML file with gain = [...], or 2N+2 numbers")
+                   help="named gain (paper-sfc), TOML file with gain = [...], or 2N+2 numbers; "
+                   "several actuators (TMDs): a gain file with an m x n matrix (outputs "
+                   "control[i], stroke[i] per actuator; the loop figure freq_loci.png: the "
+                   "characteristic loci)")
     p.add_argument("--tau", required=True, metavar="T[,T2,...]",
                    help="actuator delay(s), s (one result object per delay)")
     p.add_argument("--outputs", default=",".join(GROUPS), metavar="LIST",
@@ -121,9 +124,10 @@ def cmd_freq(args) -> list[dict[str, Any]]:
     from ..controllers.seastate import SpectralError
     from ..studies.frequency_study import frequency_study
 
-    preset, plat, msgs = load_platform(args)
+    preset, plat, msgs = load_platform(args, actuators=True)
     n_forces = plat.matrices()[2].shape[1]
-    K = np.asarray(read_gain(args.gain, plat.n_states), dtype=float)
+    m = plat.n_actuators
+    K = np.asarray(read_gain(args.gain, plat.n_states, m), dtype=float)
     taus = parse_floats(args.tau, "--tau")
     if any(t < 0 for t in taus):
         raise UserError(f"--tau: delays must be >= 0 s, got {args.tau}")
@@ -131,6 +135,9 @@ def cmd_freq(args) -> list[dict[str, Any]]:
         raise UserError(f"--tau: repeated delay in {args.tau}")
     outputs = _outputs(args.outputs)
     forces, eta = _inputs(args.inputs, n_forces)
+    if eta and m > 1:
+        raise UserError(f"--inputs eta: the wave-elevation input (RAO) takes one actuator so "
+                        f"far; this platform has {m}")
     if not eta and (args.rao_sea is not None or args.rao_wave is not None):
         raise UserError("--rao-sea/--rao-wave: they linearise the wave elevation's input; "
                         "add eta to --inputs")
@@ -175,7 +182,8 @@ def _print(objs: list[dict[str, Any]]) -> None:
                   + ("" if o["rao_stable"] else "; its equivalent loop is UNSTABLE"))
     loop = objs[-1]["loop"]
     dm = loop["delay_margin_s"]
-    print("gain crossovers |L(j w)| = 1 (rad/s): "
+    print(("gain crossovers |L(j w)| = 1 (rad/s): " if "actuators" not in objs[-1] else
+           "gain crossovers (an eigenvalue of L(j w) of modulus 1) (rad/s): ")
           + (", ".join(f"{w:.6f}" for w in loop["crossovers_rad_s"]) or "none")
           + "; delay margin " + ("none (delay-independent)" if dm is None
                                  else f"{dm:.9f} s"))

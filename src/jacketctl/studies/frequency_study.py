@@ -34,6 +34,7 @@ import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import permutations
 from typing import Any
 
 import numpy as np
@@ -55,7 +56,8 @@ from ..model.presets import added_mass_echo, parse_preset_spec
 __all__ = ["OUTPUT_GROUPS", "RaoInput", "DelayResponse", "rao_input", "delay_response",
            "default_frequency_band", "frequency_study", "frf_table_name", "write_frf_tables",
            "loop_bode_figure", "loop_nyquist_figure", "frf_figure", "rao_figure",
-           "root_locus_figure", "save_figure", "frequency_figures"]
+           "root_locus_figure", "save_figure", "frequency_figures", "characteristic_loci",
+           "loci_crossings", "loop_loci_figure"]
 
 #: The output groups, in the order of the objects' ``outputs`` and of the FRF's groups.
 OUTPUT_GROUPS = ("floors", "accel", "control", "stroke")
@@ -207,17 +209,36 @@ def _check_outputs(outputs: Sequence[str]) -> list[str]:
     return [g for g in OUTPUT_GROUPS if g in outputs]
 
 
-def _check_gain(K, n: int) -> np.ndarray:
+def _check_gain(K, n: int, m: int = 1) -> np.ndarray:
     K = np.asarray(K, dtype=float)
-    if K.shape != (n,) or not np.all(np.isfinite(K)):
-        raise ValueError(f"K: a finite gain row of {n} entries, got shape {K.shape}")
+    want = (n,) if m == 1 else (m, n)
+    if K.shape != want or not np.all(np.isfinite(K)):
+        what = f"a finite gain row of {n} entries" if m == 1 else \
+            f"a finite {m} x {n} gain matrix (one row per actuator)"
+        raise ValueError(f"K: {what}, got shape {K.shape}")
     return K
+
+
+def _gain_of(platform, K) -> np.ndarray:
+    """K checked against the platform: (n,) for one actuator, (m, n) for m."""
+    return _check_gain(K, platform.n_states, platform.n_actuators)
+
+
+def _bk(B, K) -> np.ndarray:
+    """B K: np.outer for one actuator (the m = 1 operation), the product for m."""
+    return np.outer(B, K) if np.ndim(K) == 1 else B @ K
+
+
+def _strokes(platform) -> np.ndarray:
+    """The stroke output: the row s (n,) for one TMD, the (m, n) stroke matrix for m."""
+    return platform.stroke_vector() if platform.n_actuators == 1 else platform.stroke_matrix()
 
 
 def default_frequency_band(A, B, K) -> tuple[float, float]:
     """The study's default band, rad/s: two decades beyond the poles of A and of A + B K
-    (:func:`jacketctl.analysis.frequency.default_band` of each, joined)."""
-    b1, b2 = fr.default_band(A), fr.default_band(A + np.outer(B, K))
+    (:func:`jacketctl.analysis.frequency.default_band` of each, joined); m actuators:
+    B (n, m), K (m, n)."""
+    b1, b2 = fr.default_band(A), fr.default_band(A + _bk(B, K))
     return (min(b1[0], b2[0]), max(b1[1], b2[1]))
 
 
@@ -231,8 +252,8 @@ def delay_response(platform, K, tau: float, omega, *, outputs: Sequence[str] = O
     ----------
     platform : Platform
         The model (N modes, n = 2 N + 2 states).
-    K : (n,) array_like
-        Static gain, u = +K x(t - tau), N per state unit.
+    K : (n,) or (m, n) array_like
+        Static gain, u = +K x(t - tau), N per state unit (m actuators: one row each).
     tau : float
         Actuator delay, s (>= 0).
     omega : (m,) array_like
@@ -260,8 +281,8 @@ def delay_response(platform, K, tau: float, omega, *, outputs: Sequence[str] = O
         unstable the ``eta`` peaks are None and a warning says so).
     """
     A, B, D = platform.matrices()
-    C, s = platform.output_matrix(), platform.stroke_vector()
-    K = _check_gain(K, A.shape[0])
+    C, s = platform.output_matrix(), _strokes(platform)
+    K = _gain_of(platform, K)
     omega = np.asarray(omega, dtype=float)
     outputs = _check_outputs(outputs)
     sel = _check_forces(forces, D.shape[1])
@@ -295,7 +316,7 @@ def _eta(plat, K, tau, rao: RaoInput, frf, omega, outputs, band, points, stable,
     linearisation that fails where the loop itself is unstable gives null channels (no
     stationary response to linearise about) and rao_stable None; elsewhere it raises."""
     B = plat.matrices()[1]
-    C, s = plat.output_matrix(), plat.stroke_vector()
+    C, s = plat.output_matrix(), _strokes(plat)
     try:
         el = ClosedLoop(plat, K, tau).elevation_input(rao.sea, rao.base)
     except SpectralError as e:
@@ -338,8 +359,9 @@ def frequency_study(platform, K, taus: Sequence[float], *,
     ----------
     platform : Platform
         The model (N modes, n = 2 N + 2 states).
-    K : (n,) array_like
-        Static gain of u = +K x(t - tau).
+    K : (n,) or (m, n) array_like
+        Static gain of u = +K x(t - tau) (m actuators: one row each; ``control[i]``,
+        ``stroke[i]`` are then one output per actuator / TMD, and ``eta`` is refused).
     taus : sequence of float
         Distinct delays, s (>= 0), one object each, in this order.
     outputs : sequence of str
@@ -376,7 +398,9 @@ def frequency_study(platform, K, taus: Sequence[float], *,
         order: ``schema``, ``version``, ``tau_s``, ``stable``, ``gain`` ((n,) array),
         ``outputs``, ``inputs``, ``rao_linearisation``, ``rao_stable``, ``hinf``, ``loop``,
         ``rightmost_root``, ``decay_rate_1_s``, ``band_rad_s``, ``sweep_points``,
-        ``warnings`` (the run's: the same list in every object), ``added_mass``, then
+        ``warnings`` (the run's: the same list in every object), ``added_mass``, for m
+        actuators ``actuators`` (m; ``gain`` then (m, n), ``loop`` also has ``crossings``,
+        :func:`loci_crossings`), then
         ``frf`` (with ``inline_frf``; arrays, None when unstable) and ``files`` (with
         ``out``). Arrays are numpy arrays where the JSON has lists
         (:func:`jacketctl.io.jsonsafe.jsonable` converts) and a missing number is None.
@@ -384,12 +408,16 @@ def frequency_study(platform, K, taus: Sequence[float], *,
     Raises
     ------
     ValueError
-        Bad delays, outputs, forces, band or point counts.
+        Bad delays, outputs, forces, band or point counts; ``eta`` with m > 1 actuators.
     SpectralError
         A sea-state linearisation of ``eta`` fails where the loop is stable.
     """
     A, B, D = platform.matrices()
-    K = _check_gain(K, A.shape[0])
+    K = _gain_of(platform, K)
+    m_act = platform.n_actuators
+    if eta is not None and m_act > 1:
+        raise ValueError(f"eta: the wave-elevation input (RAO) takes one actuator so far; "
+                         f"this platform has {m_act}")
     taus = [float(t) for t in taus]
     if not taus or any(not (math.isfinite(t) and t >= 0) for t in taus):
         raise ValueError(f"taus: finite delays >= 0 s, got {taus}")
@@ -445,6 +473,9 @@ def frequency_study(platform, K, taus: Sequence[float], *,
             "warnings": msgs,  # the run's warnings: one list, shared by every object
             **added_mass_echo(preset, platform),
         }
+        if m_act > 1:  # control[i], stroke[i]: one output per actuator / TMD
+            obj["actuators"] = m_act
+            obj["loop"]["crossings"] = loci_crossings(platform, K, res)
         # An unstable loop has no steady state: no FRF (None), no table, not in the figure.
         if inline_frf:
             obj["frf"] = None if r.frf is None else {
@@ -551,6 +582,7 @@ def loop_bode_figure(platform, K, taus: Sequence[float], band: tuple[float, floa
         lag).
     """
     A, B, _ = platform.matrices()
+    _single_loop(platform, "loop_bode_figure")
     K = _check_gain(K, A.shape[0])
     if crossovers is None:
         crossovers = delay.delay_analysis(A, B, K, tau_max=max(taus) + 0.01,
@@ -588,6 +620,7 @@ def loop_nyquist_figure(platform, K, taus: Sequence[float], band: tuple[float, f
         One axes: the unit circle, then per delay its curve and mirror, then the point +1.
     """
     A, B, _ = platform.matrices()
+    _single_loop(platform, "loop_nyquist_figure")
     K = _check_gain(K, A.shape[0])
     omega_l = _loop_grid(band)
     L = fr.loop_transfer(A, B, K, omega_l)
@@ -605,6 +638,116 @@ def loop_nyquist_figure(platform, K, taus: Sequence[float], band: tuple[float, f
     ax.set_aspect("equal")
     ax.set_title("Nyquist of L(jw) e^(-jw tau) (window |Re|, |Im| <= 3)")
     ax.legend(fontsize=7)
+    return fig
+
+
+def _single_loop(platform, what: str) -> None:
+    if platform.n_actuators > 1:
+        raise ValueError(f"{what}: a SISO loop plot; this platform has "
+                         f"{platform.n_actuators} actuators: use loop_loci_figure (the "
+                         "characteristic loci of the m x m loop)")
+
+
+def characteristic_loci(platform, K, omega) -> np.ndarray:
+    """The characteristic loci: the eigenvalues lambda_i(j w) of the m x m loop transfer
+    L(j w) = K (j w I - A)^-1 B at ``omega`` (rad/s, (M,)), shape (M, m) complex.
+
+    A common delay tau multiplies every eigenvalue by e^{-j w tau}: the loop loses stability
+    where a locus e^{-j w tau} lambda_i(j w) reaches +1, i.e. where |lambda_i| = 1 (the gain
+    crossings of :func:`jacketctl.analysis.margin.delay_analysis`) at w tau = arg lambda_i
+    (mod 2 pi). Each column is one branch, continued from frequency to frequency by the
+    closest matching of eigenvalues (so a line per locus can be drawn); m = 1: the column
+    is L itself.
+    """
+    A, B, _ = platform.matrices()
+    K = _gain_of(platform, K)
+    L = fr.loop_transfer(A, B, K, omega)
+    if L.ndim == 1:
+        return L[:, None]
+    ev = np.linalg.eigvals(L)  # (M, m)
+    m = ev.shape[1]
+    if m > 6:  # the matching below is over m! orderings; larger m: unordered branches
+        return ev
+    perms = [list(p) for p in permutations(range(m))]
+    for i in range(1, ev.shape[0]):
+        prev = ev[i - 1]
+        best = min(perms, key=lambda p, row=ev[i]: float(np.sum(np.abs(row[p] - prev))))
+        ev[i] = ev[i][best]
+    return ev
+
+
+def loci_crossings(platform, K, analysis=None) -> list[dict[str, Any]]:
+    """At each gain crossing w_c (rad/s) of the m x m loop (those of
+    :func:`jacketctl.analysis.margin.delay_analysis`; ``analysis`` its result, default
+    computed to tau_max = 1 s), the eigenvalue of L(j w_c) on the unit circle: a list of
+    ``{"omega_rad_s", "eigenvalue": [re, im], "modulus", "tau_s"}``, ``tau_s`` the first
+    common delay at which that locus e^{-j w tau} lambda passes through +1, arg(lambda) /
+    w_c with the argument in [0, 2 pi) (the delay margin is the least over the
+    destabilising crossings)."""
+    A, B, _ = platform.matrices()
+    K = _gain_of(platform, K)
+    if analysis is None:
+        analysis = delay.delay_analysis(A, B, K, tau_max=1.0, max_crossings=0)
+    out = []
+    for w in analysis.crossing_frequencies:
+        L = fr.loop_transfer(A, B, K, [w])
+        ev = np.linalg.eigvals(L[0]) if L.ndim == 3 else L
+        lam = complex(ev[int(np.argmin(np.abs(np.abs(ev) - 1.0)))])
+        out.append({"omega_rad_s": float(w), "eigenvalue": [lam.real, lam.imag],
+                    "modulus": abs(lam),
+                    "tau_s": float(np.mod(np.angle(lam), 2.0 * np.pi) / w)})
+    return out
+
+
+def loop_loci_figure(platform, K, band: tuple[float, float], *, analysis=None):
+    """The characteristic loci of the m x m loop L(j w) = K (j w I - A)^-1 B
+    (:func:`characteristic_loci`, 4000 points over ``band``, rad/s) against the unit circle
+    and the critical point +1, with the exact gain crossings of
+    :func:`jacketctl.analysis.margin.delay_analysis` marked (:func:`loci_crossings`: the
+    eigenvalue of modulus 1 at each crossing frequency); the MIMO counterpart of
+    :func:`loop_bode_figure` and :func:`loop_nyquist_figure`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two axes: ``axes[0]`` the loci in the complex plane (window |Re|, |Im| <= 3; one
+        line per branch, the mirror image for w < 0 faint, then the unit circle, the
+        crossings as red crosses and +1); ``axes[1]`` |lambda_i(j w)| against w (log-log)
+        with |lambda| = 1 and the crossing frequencies (dashed).
+    """
+    A, B, _ = platform.matrices()
+    K = _gain_of(platform, K)
+    if analysis is None:
+        analysis = delay.delay_analysis(A, B, K, tau_max=1.0, max_crossings=0)
+    omega_l = _loop_grid(band)
+    ev = characteristic_loci(platform, K, omega_l)
+    cross = loci_crossings(platform, K, analysis)
+    fig = _figure(figsize=(11, 5))
+    ax, ax2 = fig.subplots(1, 2)
+    for i in range(ev.shape[1]):
+        ax.plot(ev[:, i].real, ev[:, i].imag, label=f"lambda_{i + 1}(jw)")
+        ax.plot(ev[:, i].real, -ev[:, i].imag, color=ax.lines[-1].get_color(), alpha=0.3)
+        ax2.loglog(omega_l, np.abs(ev[:, i]), color=ax.lines[-1].get_color(),
+                   label=f"|lambda_{i + 1}(jw)|")
+    th = np.linspace(0, 2 * np.pi, 400)
+    ax.plot(np.cos(th), np.sin(th), color="gray", ls=":", label="unit circle")
+    if cross:
+        ax.plot([c["eigenvalue"][0] for c in cross], [c["eigenvalue"][1] for c in cross],
+                "x", color="tab:red", ms=9, label="exact gain crossings")
+    ax.plot([1.0], [0.0], "r+", ms=12, label="critical point +1")
+    ax.set_xlim(-3.0, 3.0)
+    ax.set_ylim(-3.0, 3.0)
+    ax.set_aspect("equal")
+    ax.set_title("Characteristic loci: eig K (jwI - A)^-1 B (u = +K x)", fontsize=9)
+    ax.legend(fontsize=7)
+    ax2.axhline(1.0, color="gray", ls=":")
+    for c in cross:
+        ax2.axvline(c["omega_rad_s"], color="tab:red", ls="--", lw=0.8)
+    dm = analysis.delay_margin
+    ax2.set_title("gain crossings |lambda_i| = 1; common-delay margin "
+                  + ("none (delay-independent)" if dm is None else f"{dm:.6g} s"), fontsize=9)
+    ax2.set_xlabel("w (rad/s)")
+    ax2.legend(fontsize=7)
     return fig
 
 
@@ -638,12 +781,12 @@ def frf_figure(platform, K, taus: Sequence[float], frfs: Sequence, omega, *,
         then one per stable delay.
     """
     A, B, D = platform.matrices()
-    K = _check_gain(K, A.shape[0])
+    K = _gain_of(platform, K)
     omega = np.asarray(omega, dtype=float)
     outputs = _check_outputs(outputs)
     unstable = [t for t, f in zip(taus, frfs, strict=True) if f is None]
     unc = fr.frequency_response(A, B, D, np.zeros_like(K), 0.0, omega,
-                                C=platform.output_matrix(), s=platform.stroke_vector(),
+                                C=platform.output_matrix(), s=_strokes(platform),
                                 outputs=outputs)
     names = [k for k in unc.channels() if k.endswith(f"<-f{force}")
              and not k.startswith("control")]
@@ -739,7 +882,7 @@ def root_locus_figure(platform, K, taus: Sequence[float], *,
         One axes: per delay of the grid a line of root markers, then the switches.
     """
     A, B, _ = platform.matrices()
-    K = _check_gain(K, A.shape[0])
+    K = _gain_of(platform, K)
     if delay_margin is None:
         delay_margin = delay.delay_analysis(A, B, K, tau_max=max(taus) + 0.01,
                                             max_crossings=0).delay_margin
@@ -780,7 +923,8 @@ def frequency_figures(platform, K, taus: Sequence[float], frfs: Sequence, omega,
                       *, outputs: Sequence[str] = OUTPUT_GROUPS,
                       forces: Sequence[int] | None = None, analysis=None) -> list[str]:
     """Write the figures of ``jacketctl freq --out`` into ``out_dir``: ``freq_bode.png``
-    (:func:`loop_bode_figure`), ``freq_nyquist.png`` (:func:`loop_nyquist_figure`),
+    (:func:`loop_bode_figure`), ``freq_nyquist.png`` (:func:`loop_nyquist_figure`) (for m
+    actuators instead ``freq_loci.png``, :func:`loop_loci_figure`),
     ``freq_frf.png`` (:func:`frf_figure` from the first force component), ``freq_rao.png``
     (:func:`rao_figure`, only when a stable delay has ``eta``) and ``freq_roots.png``
     (:func:`root_locus_figure`). With the output ``control`` alone there is no FRF or RAO
@@ -813,7 +957,7 @@ def frequency_figures(platform, K, taus: Sequence[float], frfs: Sequence, omega,
         The paths written, in the order above.
     """
     A, B, _ = platform.matrices()
-    K = _check_gain(K, A.shape[0])
+    K = _gain_of(platform, K)
     if analysis is None:
         analysis = delay.delay_analysis(A, B, K, tau_max=max(taus) + 0.01, max_crossings=0)
     band = (float(omega[0]), float(omega[-1]))
@@ -821,9 +965,12 @@ def frequency_figures(platform, K, taus: Sequence[float], frfs: Sequence, omega,
     outputs = _check_outputs(outputs)
     # the control force alone has nothing to draw against (0 uncontrolled): no FRF, RAO figure
     drawable = any(g != "control" for g in outputs)
-    figs = [("freq_bode.png", loop_bode_figure(platform, K, taus, band,
-                                               crossovers=analysis.crossing_frequencies)),
-            ("freq_nyquist.png", loop_nyquist_figure(platform, K, taus, band))]
+    if platform.n_actuators > 1:  # an m x m loop: its characteristic loci, not a SISO Bode
+        figs = [("freq_loci.png", loop_loci_figure(platform, K, band, analysis=analysis))]
+    else:
+        figs = [("freq_bode.png", loop_bode_figure(platform, K, taus, band,
+                                                   crossovers=analysis.crossing_frequencies)),
+                ("freq_nyquist.png", loop_nyquist_figure(platform, K, taus, band))]
     if drawable:
         figs.append(("freq_frf.png", frf_figure(platform, K, taus, frfs, omega,
                                                 outputs=outputs, force=first)))
