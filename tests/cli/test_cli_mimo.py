@@ -46,7 +46,7 @@ def test_margin_with_a_two_row_gain(capsys, gain_file):
 
 @pytest.mark.parametrize("argv, match", [
     (["simulate", "--gain", "paper-sfc", "--tau", "0.01", "--duration", "1"],
-     "2 actuators (TMDs); `jacketctl simulate` takes one actuator so far"),
+     "published one-actuator gain"),
     (["margin", "--gain", "1,2,3,4,5,6,7,8,9,10,11,12"], "one actuator's row"),
     (["margin", "--gain", "paper-sfc"], "published one-actuator gain"),
 ])

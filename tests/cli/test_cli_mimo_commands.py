@@ -208,3 +208,111 @@ def test_freq_eta_refused_for_two_actuators(capsys, sfc, json_out):
     code, out, err = run(capsys, "freq", "--preset", PRESET, "--gain", str(sfc[1]), "--tau",
                          "0", "--inputs", "eta", *(["--json"] if json_out else []))
     one_line_error(code, out, err, "takes one actuator so far", json_out=json_out)
+
+
+# -------------------------------------------------------------------------------- simulate
+SIM = ("--duration", "8", "--force", "harmonic:1.0:1.818:1", "--dt", "0.0025")
+
+
+def _api_metrics(P, K, taus):
+    """The Python API's run and per-actuator measures (the oracle of the CLI rows)."""
+    from jacketctl.simulation.kernel import simulate
+    from jacketctl.simulation.metrics import measure
+
+    A, B, D = P.matrices()
+    r = simulate(A, B, D, K, taus, duration=8.0, force="harmonic:1.0:1.818:1", dt=0.0025)
+    return r, measure(r, P.output_matrix(), P.stroke_matrix(), None,
+                      sv=P.stroke_velocity_matrix())
+
+
+def test_simulate_per_actuator_metrics_equal_the_api(capsys, plant, sfc):
+    P = plant[0]
+    doc, path = sfc
+    K = np.array(doc["gain"])
+    (row,) = run_json(capsys, "simulate", "--preset", PRESET, "--gain", str(path),
+                      "--delays", "0.005,0.015", *SIM)
+    r, m = _api_metrics(P, K, np.array([0.005, 0.015]))
+    acts = row["actuators"]
+    assert [a["actuator"] for a in acts] == [1, 2] and row["delays_s"] == [0.005, 0.015]
+    for c, a in enumerate(acts):
+        assert a["delay_s"] == [0.005, 0.015][c]
+        assert a["control_range_n"] == pytest.approx(m.control_range_by_actuator[c], rel=1e-12)
+        assert a["control_rms_n"] == pytest.approx(m.control_rms_by_actuator[c], rel=1e-12)
+        assert a["stroke_range_m"] == pytest.approx(m.stroke_range_by_actuator[c], rel=1e-12)
+        assert a["stroke_rms_m"] == pytest.approx(m.stroke_rms_by_actuator[c], rel=1e-12)
+        assert a["power_peak_w"] == pytest.approx(m.power_peak_by_actuator[c], rel=1e-12)
+        assert a["stroke_peak_m"] == pytest.approx(
+            np.max(np.abs(r.x @ P.stroke_matrix()[c])), rel=1e-12)
+    # the m = 1 keys: the first actuator's (the two differ: a swap would be seen)
+    assert row["control_range_n"] == acts[0]["control_range_n"]
+    assert row["stroke_rms_m"] == acts[0]["stroke_rms_m"]
+    assert abs(acts[0]["control_range_n"] - acts[1]["control_range_n"]) > 10.0
+    for k in ("tau_s", "floors_pp_m", "control_range_n", "stroke_range_m", "stroke_peak_m",
+              "stroke_limit_hit", "stable", "rightmost_root_per_s", "limits"):
+        assert k in row
+    np.testing.assert_allclose(row["floors_pp_m"], m.floors_pp, rtol=1e-12)
+    assert row["tau_s"] == 0.015 and row["stable"] is True
+    # the stability of the delay vector: the rightmost root by collocation (its own oracle)
+    from jacketctl.analysis.margin import characteristic_roots_delays
+
+    A, B, _ = P.matrices()
+    z = characteristic_roots_delays(A, B, K, [0.005, 0.015], n_roots=1)[0]
+    assert row["rightmost_root_per_s"][0] == pytest.approx(z.real, rel=1e-6)
+
+
+def test_delays_equal_to_tau_and_distinct_delays_differ(capsys, sfc):
+    doc, path = sfc
+    base = ("simulate", "--preset", PRESET, "--gain", str(path), *SIM)
+    (a,) = run_json(capsys, *base, "--tau", "0.01")
+    (b,) = run_json(capsys, *base, "--delays", "0.01,0.01")
+    (c,) = run_json(capsys, *base, "--delays", "0.01,0.02")
+    for k in ("floors_pp_m", "floors_rms_m", "control_range_n", "stroke_range_m", "actuators",
+              "tau_s", "steps"):
+        assert a[k] == b[k], k  # exactly the same run
+    assert a["stable"] == b["stable"]
+    assert c["actuators"][1]["control_range_n"] != a["actuators"][1]["control_range_n"]
+    assert c["floors_pp_m"] != a["floors_pp_m"]
+
+
+def test_m1_delays_is_tau(capsys):
+    base = ("simulate", "--gain", "paper-sfc", "--duration", "5", "--force",
+            "harmonic:1:1.8:1")
+    (a,) = run_json(capsys, *base, "--tau", "0.02")
+    (b,) = run_json(capsys, *base, "--delays", "0.02")
+    a.pop("wall_s"), b.pop("wall_s")
+    assert a == b and "actuators" not in a and "delays_s" not in a
+
+
+def test_simulate_text_table_and_csv(capsys, tmp_path, sfc):
+    doc, path = sfc
+    csv = tmp_path / "run.csv"
+    code, out, err = run(capsys, "simulate", "--preset", PRESET, "--gain", str(path),
+                         "--delays", "0.005,0.015", *SIM, "--output", str(csv))
+    assert code == 0, err
+    head = next(ln for ln in out.splitlines() if "tau (s)" in ln)
+    assert "u1 range (N)" in head and "stroke2 (m)" in head
+    cols = csv.read_text().splitlines()[0].split(",")
+    assert cols[13:15] == ["u1", "u2"] and cols[-1] == "f4" and "x12" in cols
+
+
+@pytest.mark.parametrize("extra, match", [
+    (["--delays", "0.01"], "--delays: expected 2 delays (one per actuator channel), got 1"),
+    (["--delays", "0.01,0.02,0.03"], "expected 2 delays"),
+    (["--delays", "0.01,-0.02"], "delays must be >= 0"),
+    (["--delays", "0.01,0.02", "--tau", "0.01"], "not both"),
+    (["--delays", "0.01,0.02", "--tau-profile", "sin:0.01:0.001:1"], "not both"),
+    (["--tau", "0.01", "--force-max", "100,200,300"], "one value for every actuator or 2"),
+    (["--tau", "0.01", "--force-max", "100,200"], "actuator limits take one actuator so far"),
+    (["--tau", "0.01", "--stroke-max", "0.5"], "actuator limits take one actuator so far"),
+])
+@pytest.mark.parametrize("json_out", [False, True])
+def test_simulate_one_line_errors(capsys, sfc, extra, match, json_out):
+    code, out, err = run(capsys, "simulate", "--preset", PRESET, "--gain", str(sfc[1]),
+                         "--duration", "1", *extra, *(["--json"] if json_out else []))
+    one_line_error(code, out, err, match, json_out=json_out)
+
+
+def test_m1_delays_wrong_count(capsys):
+    code, out, err = run(capsys, "simulate", "--gain", "paper-sfc", "--delays", "0.01,0.02",
+                         "--duration", "1")
+    one_line_error(code, out, err, "expected 1 delay (one per actuator channel)")

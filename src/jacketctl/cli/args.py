@@ -25,7 +25,7 @@ SCHEMA = 1
 # Options whose value may start with '-' (negative numbers): argparse would take
 # "-12218,1066,..." for an option, so such values are glued on as "--opt=value".
 VALUE_OPTS = ("--gain", "--x0", "--tau", "--window", "--force", "--roots-at", "--tau-max",
-               "--duration", "--dt", "--tau-profile")
+               "--duration", "--dt", "--tau-profile", "--delays")
 
 
 class UserError(Exception):
@@ -133,23 +133,40 @@ def add_redesign_option(p: argparse.ArgumentParser) -> None:
 def add_limit_options(p: argparse.ArgumentParser) -> None:
     """--force-max, --rate-max, --stroke-max (simulate, compare)."""
     p.add_argument("--force-max", default=None, metavar="N",
-                   help="actuator force limit |u| <= N (saturation)")
+                   help="actuator force limit |u| <= N (saturation); several actuators: one "
+                   "value for all or m comma-separated values, one per actuator")
     p.add_argument("--rate-max", default=None, metavar="N/S",
-                   help="actuator force-rate limit |du/dt| <= N/s")
+                   help="actuator force-rate limit |du/dt| <= N/s (several actuators: as "
+                   "--force-max)")
     p.add_argument("--stroke-max", default=None, metavar="M",
                    help="TMD stroke limit |zT - xd| <= M (reported when hit)")
 
 
-def actuator_limits(args):
-    """The ActuatorLimits of --force-max / --rate-max / --stroke-max (None: none given)."""
-    lim = [parse_scalar(v, name, positive=True) for v, name in
-           ((args.force_max, "--force-max"), (args.rate_max, "--rate-max"),
-            (args.stroke_max, "--stroke-max"))]
+def actuator_limits(args, m: int = 1):
+    """The ActuatorLimits of --force-max / --rate-max / --stroke-max (None: none given).
+    With m actuators --force-max and --rate-max take one value (every channel) or m comma
+    values (a tuple, one per channel)."""
+    lim: list[Any] = [parse_scalar(v, name, positive=True) if m == 1 or v is None
+                      or "," not in v else _per_channel(v, name, m)
+                      for v, name in ((args.force_max, "--force-max"),
+                                      (args.rate_max, "--rate-max"))]
+    lim.append(parse_scalar(args.stroke_max, "--stroke-max", positive=True))
     if all(v is None for v in lim):
         return None
     from ..controllers import ActuatorLimits
 
     return ActuatorLimits(force_max=lim[0], rate_max=lim[1], stroke_max=lim[2])
+
+
+def _per_channel(text: str, what: str, m: int) -> tuple[float, ...]:
+    vals = parse_floats(text, what)
+    if len(vals) != m:
+        raise UserError(f"{what}: one value for every actuator or {m} comma-separated values "
+                        f"(one per actuator), got {len(vals)}")
+    bad = [v for v in vals if v <= 0]
+    if bad:
+        raise UserError(f"{what}: must be > 0, got {bad[0]:g}")
+    return tuple(vals)
 
 
 def parse_scalar(text: str | None, what: str, *, positive: bool = False,
@@ -197,7 +214,8 @@ def load_platform(args, *, actuators: bool = False):
         command = getattr(args, "command", None) or "this command"
         raise UserError(f"--preset {args.preset}: a platform with {plat.n_actuators} "
                         f"actuators (TMDs); `jacketctl {command}` takes one actuator so far "
-                        "(`jacketctl margin` and the Python API take several)")
+                        "(margin, certify, verify, design, freq, simulate and the Python "
+                        "API take several)")
     for m in msgs:
         print(f"jacketctl: warning: {m}", file=sys.stderr)
     return preset, plat, msgs

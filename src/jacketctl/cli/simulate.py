@@ -26,8 +26,17 @@ def add_parser(sub: Any) -> None:
     """``jacketctl simulate``: its options."""
     p = sub.add_parser("simulate", help="closed-loop delay-differential simulation and metrics")
     add_common(p)
-    p.add_argument("--gain", required=True, metavar="G", help="as for margin")
-    p.add_argument("--tau", default=None, metavar="T[,T2,...]", help="actuator delay(s), s")
+    p.add_argument("--gain", required=True, metavar="G",
+                   help="as for margin (several actuators: a gain file with an m x n matrix; "
+                   "the rows' control_range_n, control_rms_n, stroke_range_m, stroke_rms_m "
+                   "are then the first actuator's and the key actuators lists each one's)")
+    p.add_argument("--tau", default=None, metavar="T[,T2,...]",
+                   help="actuator delay(s), s (one run each; several actuators: a delay "
+                   "common to every channel)")
+    p.add_argument("--delays", default=None, metavar="T1,...,Tm",
+                   help="one delay per actuator channel, s (u_i(t) = K_i x(t - T_i)): one "
+                   "run; instead of --tau and --tau-profile (one actuator: one value, the "
+                   "same run as --tau T)")
     p.add_argument("--tau-profile", default=None, metavar="SPEC",
                    help="time-varying delay instead of --tau: sin:TAU0:AMP:W (tau0 + amp "
                    "sin(w t); s, s, rad/s) | random:TAUMIN:TAUMAX:RATE:SEED[:KNOT_DT] (seeded "
@@ -53,7 +62,8 @@ def add_parser(sub: Any) -> None:
 
 
 def cmd_simulate(args) -> list[dict[str, Any]]:
-    preset, plat, msgs = load_platform(args)
+    preset, plat, msgs = load_platform(args, actuators=True)
+    m_act = plat.n_actuators
     K, taus, duration, dt, x0, window = _simulation_inputs(args, preset, plat)
     force = _force(args.force, preset, plat)
     if args.force.strip() == "wave" and not preset.wave_calibrated:
@@ -69,7 +79,12 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
         if len(set(paths)) != len(paths):  # one file per tau: the same name would overwrite
             raise UserError("--output: two delays give the same file name (a delay listed "
                             "twice?)")
-    limits = actuator_limits(args)
+    limits = actuator_limits(args, m_act)
+    if limits is not None and m_act > 1:
+        # controllers.simulate_controller (the limited actuator's path) is one-actuator
+        raise UserError(f"--force-max/--rate-max/--stroke-max: actuator limits take one "
+                        f"actuator so far; this platform has {m_act} (simulate without "
+                        "limits, or the Python API)")
     results, rows = _run_simulations(plat, K, taus, duration=duration, x0=x0, force=force,
                                      dt=dt, window=window, jobs=args.jobs, warn=msgs,
                                      limits=limits)
@@ -77,12 +92,16 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
         row.update(model_echo(preset))
     if args.output is not None:
         for path, r, row in zip(_csv_paths(args.output, taus), results, rows, strict=True):
-            _write_csv(path, r, plat.n_modes)
+            _write_csv(path, r, plat.n_modes, plat.n_states)
             row["output"] = str(path)
     if not args.json:
         names = plat.floor_names
         head = f"{'tau (s)':>10} " + " ".join(f"{'pp ' + nm + ' (m)':>16}" for nm in names)
-        head += f" {'u range (N)':>14} {'stroke (m)':>12}  status"
+        if m_act == 1:
+            head += f" {'u range (N)':>14} {'stroke (m)':>12}  status"
+        else:  # one force and one stroke column per actuator
+            head += "".join(f" {f'u{i + 1} range (N)':>14} {f'stroke{i + 1} (m)':>12}"
+                            for i in range(m_act)) + "  status"
         print(f"force: {force.spec}; duration {duration:g} s; window "
               f"{rows[0]['window_s'][0]:g}..{rows[0]['window_s'][1]:g} s" if rows else "")
         print(head)
@@ -95,8 +114,15 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
                 if row[key]:
                     status += f"; {what} {100 * row[key]:.3g} % of the time"
             pp = " ".join(f"{v:16.6g}" for v in row["floors_pp_m"])
-            print(f"{row['tau_s']:10.6g} {pp} {row['control_range_n']:14.6g} "
-                  f"{row['stroke_range_m']:12.6g}  {status}")
+            tau_txt = (f"{row['tau_s']:10.6g}" if "delays_s" not in row or
+                       len(set(row["delays_s"])) == 1 else
+                       f"{','.join(f'{t:g}' for t in row['delays_s']):>10}")
+            if m_act == 1:
+                acts = f"{row['control_range_n']:14.6g} {row['stroke_range_m']:12.6g}"
+            else:
+                acts = " ".join(f"{a['control_range_n']:14.6g} {a['stroke_range_m']:12.6g}"
+                                for a in row["actuators"])
+            print(f"{tau_txt} {pp} {acts}  {status}")
         for row in rows:
             if row["dt_note"]:
                 print(f"  tau = {row['tau_s']:g} s: step {row['step_s']:.6g} s: {row['dt_note']}")
@@ -118,8 +144,21 @@ def _force(spec: str, preset, plat):
 
 def _simulation_inputs(args, preset, plat):
     n = plat.n_states
-    K = read_gain(args.gain, n)
-    if getattr(args, "tau_profile", None) is not None:
+    m = plat.n_actuators
+    K = read_gain(args.gain, n, m)
+    delays = getattr(args, "delays", None)
+    if delays is not None:
+        if args.tau is not None or getattr(args, "tau_profile", None) is not None:
+            raise UserError("give --delays or --tau / --tau-profile, not both")
+        vals = parse_floats(delays, "--delays")
+        if len(vals) != m:
+            raise UserError(f"--delays: expected {m} delay{'s' if m > 1 else ''} (one per "
+                            f"actuator channel), got {len(vals)}")
+        if any(t < 0 for t in vals):
+            raise UserError(f"--delays: delays must be >= 0, got {delays}")
+        # one actuator: the float, the very run of --tau T; m: one delay per channel
+        taus = [vals[0]] if m == 1 else [tuple(vals)]
+    elif getattr(args, "tau_profile", None) is not None:
         if args.tau is not None:
             raise UserError("give --tau or --tau-profile, not both")
         from ..simulation.delay_profiles import parse_tau_profile
@@ -155,16 +194,35 @@ _MAX_STEP_HALVINGS = 4
 
 
 def _loop_stability(A, B, K, tau):
-    """Exact stability of the linear loop at a constant delay (delay.loop_stability);
-    None for a time-varying delay or where no exact analysis applies."""
-    from ..analysis.margin import loop_stability
+    """Exact stability of the linear loop at a constant delay (delay.loop_stability); for
+    one delay per channel (a tuple) the rightmost root by collocation
+    (delay.loop_stability_delays; ``stable`` None when it has not settled); None for a
+    time-varying delay or where no analysis applies."""
+    from ..analysis.margin import loop_stability, loop_stability_delays
 
+    if isinstance(tau, tuple):
+        try:
+            return loop_stability_delays(A, B, K, tau)
+        except ValueError:
+            return None
     if not isinstance(tau, float):
         return None  # time-varying delay profile: no exact analysis
     try:
         return loop_stability(A, B, K, tau)
     except ValueError:  # e.g. A with an eigenvalue on the imaginary axis
         return None
+
+
+def _tau_text(tau) -> str:
+    """A delay for messages: T, or T1,..,Tm for one per channel."""
+    return ",".join(f"{t:g}" for t in tau) if isinstance(tau, tuple) else f"{tau:g}"
+
+
+def _kernel_tau(tau):
+    """The kernel's delay: a tuple (one per channel) as an (m,) array."""
+    import numpy as np
+
+    return np.asarray(tau, dtype=float) if isinstance(tau, tuple) else tau
 
 
 def _retry_unstable_step(A, B, D, K, tau, r, stab, *, duration, x0, force, limits=None):
@@ -189,10 +247,12 @@ def _retry_unstable_step(A, B, D, K, tau, r, stab, *, duration, x0, force, limit
             check_steps(duration, dt)
         except ValueError as e:
             raise ComputationError(
-                f"simulate: the run at tau = {tau:g} s diverges with dt = {2 * dt:g} s although "
+                f"simulate: the run at tau = {_tau_text(tau)} s diverges with dt = {2 * dt:g} s "
+                "although "
                 f"the linear loop is exactly stable, and halving the step again exceeds the "
                 f"step limit ({e}); give a shorter --duration or a smaller --dt") from None
-        r2 = simulate(A, B, D, K, tau, duration=duration, x0=x0, force=force, dt=dt)
+        r2 = simulate(A, B, D, K, _kernel_tau(tau), duration=duration, x0=x0, force=force,
+                      dt=dt)
         if not r2.diverged:
             return r2, k
     if limits is not None:
@@ -200,7 +260,8 @@ def _retry_unstable_step(A, B, D, K, tau, r, stab, *, duration, x0, force, limit
     z = stab.rightmost_root
     root = "" if z is None else f", rightmost root {z.real:+.3g} 1/s"
     raise ComputationError(
-        f"simulate: the run at tau = {tau:g} s diverges even with dt = {dt:g} s although "
+        f"simulate: the run at tau = {_tau_text(tau)} s diverges even with dt = {dt:g} s "
+        "although "
         f"the linear loop is exactly stable{root}: a numerical failure of the step, not "
         f"physics; give a smaller --dt (tried {r.dt:g} s and {_MAX_STEP_HALVINGS} halvings)"
     )
@@ -276,7 +337,8 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
         auto_note = cap if auto_note is None else f"{auto_note}; {cap}"
     try:
         if limits is None:
-            results = simulate_batch(A, B, D, [(K, t) for t in taus], duration=duration,
+            results = simulate_batch(A, B, D, [(K, _kernel_tau(t)) for t in taus],
+                                     duration=duration,
                                      x0=x0, force=force, dt=dt, n_jobs=jobs)
         else:  # the same kernel with the limits applied (controllers.simulate_controller)
             from ..controllers import simulate_controller_batch, state_feedback
@@ -288,7 +350,11 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
     except RuntimeError as e:  # e.g. the in-step fixed point did not converge: exit 3
         raise ComputationError(str(e)) from None
     C = plat.output_matrix()
-    s = plat.stroke_vector()
+    m_act = plat.n_actuators
+    # one TMD: the stroke row s (n,); m: the (m, n) stroke matrix and the relative velocities
+    # (the actuators' power), row c actuator c's
+    s = plat.stroke_vector() if m_act == 1 else plat.stroke_matrix()
+    sv = None if m_act == 1 else plat.stroke_velocity_matrix()
     dt_req = dt
     rows = []
     for i, (tau, r) in enumerate(zip(taus, results, strict=True)):
@@ -303,7 +369,7 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
         halvings = max(halvings, 0)
         note = _step_note(r, dt_req, duration, halvings, auto_note)
         if halvings:
-            row_warn.append(f"tau = {tau:g} s: {note}")
+            row_warn.append(f"tau = {_tau_text(tau)} s: {note}")
         if limited_diverged:
             row_warn.append(f"tau = {tau:g} s: the run diverges with the actuator limits "
                             f"at every step down to dt / {2 ** _MAX_STEP_HALVINGS}, although "
@@ -321,12 +387,17 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
             end = float(r.t[-1])
             win = (min(win[0], end), min(win[1], end))
         nx = r.x.shape[1]  # with a rate limit: one more state, the actuator force
-        Cp, sp = np.pad(C, ((0, 0), (0, nx - C.shape[1]))), np.pad(s, (0, nx - s.size))
-        m = measure(r, Cp, sp, win if win[0] < win[1] else None)
+        Cp = np.pad(C, ((0, 0), (0, nx - C.shape[1])))
+        if m_act == 1:
+            sp = np.pad(s, (0, nx - s.size))
+            m = measure(r, Cp, sp, win if win[0] < win[1] else None)
+        else:
+            m = measure(r, Cp, s, win if win[0] < win[1] else None, sv=sv)
         lim = None if limits is None else _limited_measures(r, limits, C, s, m.window)
         rows.append(
             {
-                "tau_s": tau if r.profile is None else r.tau,  # time-varying: upper bound
+                # time-varying: the upper bound; one delay per channel: the largest
+                "tau_s": (r.tau if r.profile is not None or isinstance(tau, tuple) else tau),
                 **({"tau_profile": r.profile.spec} if r.profile is not None else {}),
                 "duration_s": duration,
                 "window_s": list(m.window),
@@ -375,7 +446,42 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
         if lim is not None:
             rows[-1]["control_range_n"] = lim["control_range_n"]
             rows[-1]["control_rms_n"] = lim["control_rms_n"]
+        if m_act > 1:
+            rows[-1].update(_actuator_rows(r, m, s, tau, m_act))
     return results, rows
+
+
+def _actuator_rows(r, m, S, tau, m_act: int) -> dict[str, Any]:
+    """The m > 1 keys of a row: ``delays_s`` (each channel's delay, s), ``actuators`` (one
+    object per actuator: its force range / RMS, stroke range / RMS / peak, peak power, from
+    metrics.measure's per-actuator arrays) and the m = 1 keys control_range_n,
+    control_rms_n, stroke_range_m, stroke_rms_m set to the first actuator's."""
+    import numpy as np
+
+    taus = list(tau) if isinstance(tau, tuple) else (
+        list(np.asarray(r.taus, dtype=float)) if r.taus is not None else [r.tau] * m_act)
+    a, b = m.window
+    sel = (r.t >= a) & (r.t <= b)
+    acts = []
+    for c in range(m_act):
+        stroke = r.x[sel][:, :S.shape[1]] @ S[c]
+        acts.append({
+            "actuator": c + 1,
+            "delay_s": float(taus[c]),
+            "control_range_n": float(m.control_range_by_actuator[c]),
+            "control_rms_n": float(m.control_rms_by_actuator[c]),
+            "stroke_range_m": float(m.stroke_range_by_actuator[c]),
+            "stroke_rms_m": float(m.stroke_rms_by_actuator[c]),
+            # at the mesh points in the window (the range / RMS use the interpolant)
+            "stroke_peak_m": float(np.max(np.abs(stroke))) if stroke.size else None,
+            "power_peak_w": (None if m.power_peak_by_actuator is None
+                             else float(m.power_peak_by_actuator[c])),
+        })
+    first = acts[0]
+    return {"delays_s": [float(t) for t in taus], "actuators": acts,
+            "control_range_n": first["control_range_n"],
+            "control_rms_n": first["control_rms_n"],
+            "stroke_range_m": first["stroke_range_m"], "stroke_rms_m": first["stroke_rms_m"]}
 
 
 def _status(row: dict[str, Any]) -> str:
@@ -393,11 +499,13 @@ def _status(row: dict[str, Any]) -> str:
     return "ok" if row["stable"] is None else f"ok, stable{root}"
 
 
-def _write_csv(path: Path, r, n_modes: int) -> None:
+def _write_csv(path: Path, r, n_modes: int, n: int | None = None) -> None:
     import numpy as np
 
-    n = 2 * n_modes + 2  # the plant states (a rate limit's actuator state is not one)
-    header = ["t"] + [f"x{i + 1}" for i in range(n)] + ["u"] + [f"f{i + 1}" for i in range(n_modes)]
+    # the plant states (a rate limit's actuator state is not one): 2 N + 2 m
+    n = 2 * n_modes + 2 if n is None else n
+    us = ["u"] if r.u.ndim == 1 else [f"u{c + 1}" for c in range(r.u.shape[1])]
+    header = ["t"] + [f"x{i + 1}" for i in range(n)] + us + [f"f{i + 1}" for i in range(n_modes)]
     data = np.column_stack([r.t, r.x[:, :n], r.u, r.f])
     try:
         np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
