@@ -316,3 +316,17 @@ def test_m1_delays_wrong_count(capsys):
     code, out, err = run(capsys, "simulate", "--gain", "paper-sfc", "--delays", "0.01,0.02",
                          "--duration", "1")
     one_line_error(code, out, err, "expected 1 delay (one per actuator channel)")
+
+
+def test_certify_search_two_row_gain(capsys, ddsfc):
+    """The largest certified delay of the 2-input loop: positive, below its exact margin
+    (soundness), the bisection's bracket within --tol, the margin itself among the tries."""
+    doc, path = ddsfc
+    c = run_json(capsys, "certify", "--preset", PRESET, "--gain", str(path), "--condition",
+                 "jensen", "--tol", "0.01")
+    assert c["actuators"] == 2 and c["status"] == "ok"
+    lo, hi = c["bracket_s"]
+    assert 0.005 <= c["max_certified_tau_s"] == lo < c["delay_margin_s"] and hi - lo <= 0.01
+    assert c["delay_margin_s"] == pytest.approx(doc["delay_margin_s"], rel=1e-12)
+    assert any(a["tau_s"] == c["delay_margin_s"] and not a["certified"]
+               for a in c["attempts"])
