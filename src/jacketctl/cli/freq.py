@@ -39,7 +39,8 @@ def add_parser(sub: Any) -> None:
                    "control[i], stroke[i] per actuator; the loop figure freq_loci.png: the "
                    "characteristic loci)")
     p.add_argument("--tau", required=True, metavar="T[,T2,...]",
-                   help="actuator delay(s), s (one result object per delay)")
+                   help="actuator delay(s), s (one result object per delay; several "
+                   "actuators: a delay common to every channel)")
     p.add_argument("--outputs", default=",".join(GROUPS), metavar="LIST",
                    help="output groups, comma-separated from floors,accel,control,stroke "
                    "(default all)")
