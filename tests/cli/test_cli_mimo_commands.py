@@ -243,9 +243,12 @@ def test_simulate_per_actuator_metrics_equal_the_api(capsys, plant, sfc):
         assert a["power_peak_w"] == pytest.approx(m.power_peak_by_actuator[c], rel=1e-12)
         assert a["stroke_peak_m"] == pytest.approx(
             np.max(np.abs(r.x @ P.stroke_matrix()[c])), rel=1e-12)
-    # the m = 1 keys: the first actuator's (the two differ: a swap would be seen)
-    assert row["control_range_n"] == acts[0]["control_range_n"]
-    assert row["stroke_rms_m"] == acts[0]["stroke_rms_m"]
+    # the m = 1 keys: the largest actuator's, as Metrics' scalars (the two actuators differ:
+    # the first's or the last's would be seen)
+    for k, field in (("control_range_n", "control_range"), ("control_rms_n", "control_rms"),
+                     ("stroke_range_m", "stroke_range"), ("stroke_rms_m", "stroke_rms")):
+        assert row[k] == max(a[k] for a in acts)
+        assert row[k] == pytest.approx(getattr(m, field), rel=1e-12)
     assert abs(acts[0]["control_range_n"] - acts[1]["control_range_n"]) > 10.0
     for k in ("tau_s", "floors_pp_m", "control_range_n", "stroke_range_m", "stroke_peak_m",
               "stroke_limit_hit", "stable", "rightmost_root_per_s", "limits"):

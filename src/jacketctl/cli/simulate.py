@@ -29,7 +29,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--gain", required=True, metavar="G",
                    help="as for margin (several actuators: a gain file with an m x n matrix; "
                    "the rows' control_range_n, control_rms_n, stroke_range_m, stroke_rms_m "
-                   "are then the first actuator's and the key actuators lists each one's)")
+                   "are then the largest actuator's and the key actuators lists each one's)")
     p.add_argument("--tau", default=None, metavar="T[,T2,...]",
                    help="actuator delay(s), s (one run each; several actuators: a delay "
                    "common to every channel)")
@@ -455,7 +455,7 @@ def _actuator_rows(r, m, S, tau, m_act: int) -> dict[str, Any]:
     """The m > 1 keys of a row: ``delays_s`` (each channel's delay, s), ``actuators`` (one
     object per actuator: its force range / RMS, stroke range / RMS / peak, peak power, from
     metrics.measure's per-actuator arrays) and the m = 1 keys control_range_n,
-    control_rms_n, stroke_range_m, stroke_rms_m set to the first actuator's."""
+    control_rms_n, stroke_range_m, stroke_rms_m set to the largest actuator's."""
     import numpy as np
 
     taus = list(tau) if isinstance(tau, tuple) else (
@@ -477,11 +477,11 @@ def _actuator_rows(r, m, S, tau, m_act: int) -> dict[str, Any]:
             "power_peak_w": (None if m.power_peak_by_actuator is None
                              else float(m.power_peak_by_actuator[c])),
         })
-    first = acts[0]
+    # the one-actuator keys hold the largest actuator's value, as Metrics' scalar fields and
+    # the sweep's columns do
+    keys = ("control_range_n", "control_rms_n", "stroke_range_m", "stroke_rms_m")
     return {"delays_s": [float(t) for t in taus], "actuators": acts,
-            "control_range_n": first["control_range_n"],
-            "control_rms_n": first["control_rms_n"],
-            "stroke_range_m": first["stroke_range_m"], "stroke_rms_m": first["stroke_rms_m"]}
+            **{k: max(a[k] for a in acts) for k in keys}}
 
 
 def _status(row: dict[str, Any]) -> str:
