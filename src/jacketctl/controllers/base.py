@@ -29,6 +29,11 @@ saturation of the applied force, and a force-rate limit modelled as a rate-limit
 actuator state (u_a' = clip(k_r (u_d - u_a), +-r)); the TMD stroke limit is reported only
 (no end-stop model).
 
+Several actuators (m > 1 input channels): ``Cc`` (m, nc), ``Dc`` (m, p), the output u_c
+(m,), ``B`` (n, m), ``Ba`` (n + nc, m), ``Ka`` (m, n + nc), and each channel may have its
+own delay tau_i (u_i(t) = u_c,i(t - tau_i)). A several-actuator law is linear (no switching
+term: ISMC/NLC stay one-actuator designs); with m = 1 every shape is as above.
+
 Exact delay margin of a linear law (a = 0): the loop transfer is
 L(s) = C(s) G(s) with G(s) = Cy (sI - A)^-1 B and C(s) = Cc (sI - Ac)^-1 Bc + Dc; it equals
 Ka (sI - Aa)^-1 Ba of the augmented realisation above, so
@@ -43,7 +48,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..analysis.margin import delay_analysis_loop
+from ..analysis.margin import delay_analysis, delay_analysis_loop
 from ..io.tables import floor_frame
 from ..model.waves import G_STANDARD
 
@@ -83,7 +88,8 @@ class ControllerLaw:
     name : short name (``"LQR"``, ``"DOFC"``, ...)
     measures : (p,) names of the measured signals y (e.g. ``"floor1 displacement"``)
     Cy : (p, n) measurement matrix, y = Cy x (SI units of the signals)
-    Ac : (nc, nc), Bc : (nc, p), Cc : (nc,), Dc : (p,) linear part (N per unit y)
+    Ac : (nc, nc), Bc : (nc, p), Cc : (nc,), Dc : (p,) linear part (N per unit y); for
+        m > 1 actuators Cc (m, nc), Dc (m, p) (m is read from Dc's rows)
     switch_gain : a, N (0: no switching term)
     switch_y : (p,) Sy, switch_c : (nc,) Sc: sigma = Sy y + Sc xc (units of phi)
     boundary : phi > 0, half-width of the boundary layer (units of sigma)
@@ -115,14 +121,25 @@ class ControllerLaw:
         if Ac.shape != (nc, nc):
             raise ValueError(f"Ac: expected a square matrix, got {Ac.shape}")
         Bc = _arr("Bc", np.reshape(self.Bc, (nc, p)), 2)
-        Cc = _arr("Cc", np.reshape(self.Cc, (nc,)), 1)
-        Dc = _arr("Dc", np.reshape(self.Dc, (p,)), 1)
+        m = _inputs_of(self.Dc, p)
+        if m == 1:
+            Cc = _arr("Cc", np.reshape(self.Cc, (nc,)), 1)
+            Dc = _arr("Dc", np.reshape(self.Dc, (p,)), 1)
+        else:
+            if np.size(self.Cc) != m * nc:
+                raise ValueError(f"Cc: expected shape ({m}, {nc}) for {m} actuators, got "
+                                 f"{np.shape(self.Cc)}")
+            Cc = _arr("Cc", np.reshape(self.Cc, (m, nc)), 2)
+            Dc = _arr("Dc", self.Dc, 2)
         if len(self.measures) != p:
             raise ValueError(f"measures: expected {p} names (rows of Cy), got {len(self.measures)}")
         a = float(self.switch_gain)
         phi = float(self.boundary)
         if not (math.isfinite(a) and math.isfinite(phi) and phi > 0.0):
             raise ValueError("switch_gain must be finite and boundary finite and > 0")
+        if m > 1 and a != 0.0:
+            raise ValueError(f"switch_gain: a switching term is implemented for one actuator "
+                             f"only, the law has {m}")
         Sy = _arr("switch_y", np.zeros(p) if self.switch_y is None else
                   np.reshape(self.switch_y, (p,)), 1)
         Sc = _arr("switch_c", np.zeros(nc) if self.switch_c is None else
@@ -145,6 +162,11 @@ class ControllerLaw:
         return self.Ac.shape[0]
 
     @property
+    def n_inputs(self) -> int:
+        """m, the number of actuators the law drives (rows of Dc; 1 for a (p,) Dc)."""
+        return 1 if self.Dc.ndim == 1 else self.Dc.shape[0]
+
+    @property
     def is_linear(self) -> bool:
         return self.switch_gain == 0.0
 
@@ -153,10 +175,13 @@ class ControllerLaw:
         """Initial controller state xc(0) = E Cy x0 (nc,)."""
         return self.reset_gain @ (self.Cy @ np.asarray(x0, dtype=float))
 
-    def output(self, xc, y) -> float:
-        """u_c (N) from the controller state xc (nc,) and the measurements y (p,)."""
+    def output(self, xc, y) -> float | np.ndarray:
+        """u_c (N) from the controller state xc (nc,) and the measurements y (p,): a float
+        for one actuator, (m,) for m > 1."""
         xc = np.asarray(xc, dtype=float)
         y = np.asarray(y, dtype=float)
+        if self.n_inputs > 1:
+            return self.Cc @ xc + self.Dc @ y
         u = float(self.Cc @ xc + self.Dc @ y)
         if self.switch_gain:
             s = float(self.switch_y @ y + self.switch_c @ xc) / self.boundary
@@ -173,15 +198,33 @@ class ControllerLaw:
 
     # ------------------------------------------------------------- realisation
     def augmented(self, A, B, D):
-        """(Aa, Ba, Da, Ka, cs) of the plant + controller in X = [x; xc] (module docstring)."""
+        """(Aa, Ba, Da, Ka, cs) of the plant + controller in X = [x; xc] (module docstring).
+
+        One actuator: Ba, Ka, cs (n + nc,). m > 1: B (n, m), Ba (n + nc, m), Ka and cs
+        (m, n + nc) (cs zero: no switching term)."""
         A = np.asarray(A, dtype=float)
-        B = np.asarray(B, dtype=float).reshape(-1)
         D = np.asarray(D, dtype=float)
         n = A.shape[0]
         if n != self.n_plant:
             raise ValueError(f"controller {self.name}: measures a {self.n_plant}-state plant, "
                              f"A is {n} x {n}")
         nc = self.n_states
+        m = self.n_inputs
+        B = np.asarray(B, dtype=float)
+        mb = B.shape[1] if B.ndim == 2 else 1
+        if mb != m:
+            raise ValueError(f"controller {self.name}: drives {m} actuator(s), B has {mb} "
+                             f"input column(s)")
+        if m > 1:
+            Aa = np.zeros((n + nc, n + nc))
+            Aa[:n, :n] = A
+            Aa[n:, :n] = self.Bc @ self.Cy
+            Aa[n:, n:] = self.Ac
+            Ba = np.vstack([B, np.zeros((nc, m))])
+            Da = np.vstack([D, np.zeros((nc, D.shape[1]))])
+            Ka = np.hstack([self.Dc @ self.Cy, self.Cc])
+            return Aa, Ba, Da, Ka, np.zeros((m, n + nc))
+        B = B.reshape(-1)
         Aa = np.zeros((n + nc, n + nc))
         Aa[:n, :n] = A
         Aa[n:, :n] = self.Bc @ self.Cy
@@ -207,13 +250,33 @@ class ControllerLaw:
         """Delay-free closed-loop matrix of the linear law (linearised if it is not)."""
         lin = self.linearised()
         Aa, Ba, _, Ka, _ = lin.augmented(A, B, np.zeros((np.shape(A)[0], 1)))
-        return Aa + np.outer(Ba, Ka)
+        return Aa + (Ba @ Ka if Ba.ndim == 2 else np.outer(Ba, Ka))
+
+
+def _inputs_of(Dc, p: int) -> int:
+    """The number of actuators m of a law from its Dc: 1 for (p,) or (1, p), else rows."""
+    shape = np.shape(Dc)
+    if len(shape) == 2 and shape[0] > 1:
+        if shape[1] != p:
+            raise ValueError(f"Dc: expected shape (m, {p}), got {shape}")
+        return shape[0]
+    return 1
 
 
 def state_feedback(K, name: str = "SF", reference: str = "", info: dict | None = None
                    ) -> ControllerLaw:
-    """u = K x (K (n,), N per unit state): no internal state, measures the full state."""
-    K = np.asarray(K, dtype=float).reshape(-1)
+    """u = K x (K (n,), N per unit state): no internal state, measures the full state.
+
+    Several actuators: K (m, n), m > 1 (u (m,)); ``info["gain"]`` is then the nested list
+    of its rows."""
+    K = np.asarray(K, dtype=float)
+    if K.ndim == 2 and K.shape[0] > 1:
+        m, n = K.shape
+        return ControllerLaw(name=name, measures=state_labels(n, m), Cy=np.eye(n),
+                             Ac=np.zeros((0, 0)), Bc=np.zeros((0, n)), Cc=np.zeros((m, 0)),
+                             Dc=K, reference=reference,
+                             info=dict(info or {}, gain=K.tolist()))
+    K = K.reshape(-1)
     n = K.size
     labels = state_labels(n)
     return ControllerLaw(name=name, measures=labels, Cy=np.eye(n), Ac=np.zeros((0, 0)),
@@ -221,13 +284,18 @@ def state_feedback(K, name: str = "SF", reference: str = "", info: dict | None =
                          info=dict(info or {}, gain=K.tolist()))
 
 
-def state_labels(n: int) -> tuple[str, ...]:
-    """Names of the n states of the platform model: z1, z1', ..., then the TMD's."""
-    nm = (n - 2) // 2
+def state_labels(n: int, m: int = 1) -> tuple[str, ...]:
+    """Names of the n states of the platform model: z1, z1', ..., then the TMD's (zT, zT'
+    for one TMD; zT1, zT1', ..., zTm, zTm' for m > 1)."""
+    nm = (n - 2 * m) // 2
     out = []
     for i in range(nm):
         out += [f"z{i + 1}", f"z{i + 1}'"]
-    return tuple(out + ["zT", "zT'"])
+    if m == 1:
+        return tuple(out + ["zT", "zT'"])
+    for j in range(m):
+        out += [f"zT{j + 1}", f"zT{j + 1}'"]
+    return tuple(out)
 
 
 # ------------------------------------------------------------------ actuator limits
@@ -392,7 +460,11 @@ def _prepare(A, B, D, controller: ControllerLaw, limits: ActuatorLimits, x0, n: 
     Aa, Ba, Da, Ka, cs = controller.augmented(A, B, D)
     X0 = np.concatenate([x0, controller.reset(x0)])
     Aa, Ba, Da, Ka, cs, X0 = limits.with_actuator_state(Aa, Ba, Da, Ka, cs, X0)
-    return Aa, Ba, Da, Ka, cs, limits.kernel_ctl(controller.switch_gain, controller.boundary), X0
+    m = controller.n_inputs
+    if m == 1:
+        return Aa, Ba, Da, Ka, cs, limits.kernel_ctl(controller.switch_gain,
+                                                     controller.boundary), X0
+    return Aa, Ba, Da, Ka, cs, limits.kernel_ctl(0.0, 1.0, m=m), X0
 
 
 def simulate_controller(A, B, D, controller: ControllerLaw, tau: float, *, duration: float,
@@ -403,6 +475,9 @@ def simulate_controller(A, B, D, controller: ControllerLaw, tau: float, *, durat
     A (n, n), B (n,), D (n, N): plant, eq. (4); tau >= 0 s; duration > 0 s; x0 (n,) plant
     initial state (the controller is reset from it); force: a ForceModel or spec string;
     dt: step bound, s; limits: :class:`ActuatorLimits`.
+
+    m > 1 actuators: B (n, m), a law with m outputs, tau a number (common delay) or m delays
+    (s, one per channel: u_i(t) = u_c,i(t - tau_i)); ``run.u`` is then (M, m).
     """
     return simulate_controller_batch(A, B, D, [(controller, tau)], duration=duration, x0=x0,
                                      force=force, dt=dt, limits=limits, n_jobs=1)[0]
@@ -427,7 +502,7 @@ def simulate_controller_batch(A, B, D, cases: Sequence[tuple[ControllerLaw, floa
             raise ValueError(f"cases[{i}]: expected a (controller, tau) pair") from None
         if not isinstance(ctrl, ControllerLaw):
             raise ValueError(f"cases[{i}]: expected a ControllerLaw, got {type(ctrl).__name__}")
-        tau = sim.check_tau(tau)
+        tau = sim.check_tau(tau, ctrl.n_inputs)
         Aa, Ba, Da, Ka, cs, ctl, X0 = _prepare(A, B, D, ctrl, limits, x0, n)
         dur, X0, frc, step = sim.check_common(Aa.shape[0], D.shape[1], duration, X0, force, dt)
         step = limits.step_bound(step)
@@ -461,6 +536,13 @@ class ControlMetrics:
         accelerations a = Cv x', m/s^2, from the state derivative (the applied, limited
         force included); ``floors_accel_peak_g`` / ``floors_accel_rms_g`` in g
         (:mod:`jacketctl.simulation.metrics`; None when C reads velocity states)
+    control_range_by_actuator, stroke_range_by_actuator, stroke_peak_by_actuator : (m,)
+        the same measures per actuator (force of channel i, N; stroke of TMD i, m); None
+        for one actuator. With m > 1 the scalar ``control_range``, ``stroke_range``,
+        ``stroke_peak`` are the largest over the actuators.
+    saturated_fraction_by_actuator, rate_limited_fraction_by_actuator : (m,) the limit
+        shares per channel (None without a limit on any channel, or for one actuator; a
+        channel without a limit gets 0); the scalar shares are then their largest.
     """
 
     window: tuple[float, float]
@@ -474,6 +556,11 @@ class ControlMetrics:
     sigma_peak: float | None
     floors_accel_peak: np.ndarray | None = None
     floors_accel_rms: np.ndarray | None = None
+    control_range_by_actuator: np.ndarray | None = None
+    stroke_range_by_actuator: np.ndarray | None = None
+    stroke_peak_by_actuator: np.ndarray | None = None
+    saturated_fraction_by_actuator: np.ndarray | None = None
+    rate_limited_fraction_by_actuator: np.ndarray | None = None
 
     @property
     def floors_accel_peak_g(self) -> np.ndarray | None:
@@ -502,9 +589,13 @@ def measure_controller(run: ControlledRun, C, s, window: tuple[float, float] | N
                        ) -> ControlMetrics:
     """Measures of ``run`` over ``window`` (default: the whole run; cut where a diverged run
     stopped). C (n_out, n) floors, s (n,) stroke vector (``Platform.output_matrix`` /
-    ``stroke_vector``)."""
+    ``stroke_vector``). Several actuators (m > 1): s (m, n), the stroke matrix
+    (``Platform.stroke_matrix``), row i TMD i's stroke; the measures per actuator are in the
+    ``*_by_actuator`` fields."""
     from ..simulation.metrics import measure
 
+    if run.controller.n_inputs > 1:
+        return _measure_channels(run, C, s, window, measure)
     r = run.result
     N = r.x.shape[1]
     C = np.atleast_2d(np.asarray(C, dtype=float))
@@ -545,13 +636,84 @@ def measure_controller(run: ControlledRun, C, s, window: tuple[float, float] | N
     )
 
 
+def _window(r, window) -> tuple[float, float]:
+    if window is None:
+        window = (0.0, float(r.duration))
+    a, b = float(window[0]), float(window[1])
+    end = float(r.t[-1])
+    if end < b:  # diverged: the same window length, ending where the run stopped
+        a, b = max(0.0, end - (b - a)), end
+    return a, b
+
+
+def _measure_channels(run: ControlledRun, C, s, window, measure) -> ControlMetrics:
+    """:func:`measure_controller` of an m-actuator run (s (m, n), one stroke row per TMD)."""
+    r = run.result
+    N = r.x.shape[1]
+    m = run.controller.n_inputs
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    s = np.asarray(s, dtype=float)
+    if s.ndim != 2 or s.shape[0] != m:
+        raise ValueError(f"s: expected the ({m}, n) stroke matrix (one row per TMD), got "
+                         f"shape {s.shape}")
+    Cp = np.pad(C, ((0, 0), (0, N - C.shape[1])))
+    sp = np.pad(s, ((0, 0), (0, N - s.shape[1])))
+    a, b = _window(r, window)
+    mt = measure(r, Cp, sp, (a, b))
+    sel = (r.t >= a) & (r.t <= b)
+    lim = run.limits
+    if not lim.any:
+        u_by = np.asarray(mt.control_range_by_actuator, dtype=float)  # exact on the interpolant
+    else:
+        u = r.u[sel]
+        u_by = np.ptp(u, axis=0) if u.size else np.full(m, math.nan)
+    stroke = r.x[sel] @ sp.T  # (M, m): column i is TMD i's stroke
+    peak_by = np.max(np.abs(stroke), axis=0, initial=0.0)
+    fm, rm = lim.per_channel(m)
+    sat = None
+    if lim.force_max is not None:
+        usel = r.u[sel]
+        sat = np.array([float(np.mean(np.abs(usel[:, i]) >= fm[i] * (1 - 1e-12)))
+                        if fm[i] > 0 else 0.0 for i in range(m)])
+    rate = None
+    if lim.rate_max is not None:
+        # the actuator states are the last columns, one per rate-limited channel, in order
+        cols = np.flatnonzero(rm)
+        first = N - cols.size
+        rows = np.flatnonzero(sel[:-1])
+        rate = np.zeros(m)
+        for k, i in enumerate(cols):
+            d = r.dx_left[rows, first + k]
+            rate[i] = float(np.mean(np.abs(d) >= rm[i] * (1 - 1e-9))) if d.size else 0.0
+    stroke_by = np.asarray(mt.stroke_range_by_actuator, dtype=float)
+    return ControlMetrics(
+        window=(a, b), floors_pp=np.asarray(mt.floors_pp), control_range=float(np.max(u_by)),
+        stroke_range=float(np.max(stroke_by)), stroke_peak=float(np.max(peak_by)),
+        stroke_limit_hit=None if lim.stroke_max is None else bool(np.max(peak_by)
+                                                                 > lim.stroke_max),
+        saturated_fraction=None if sat is None else float(np.max(sat)),
+        rate_limited_fraction=None if rate is None else float(np.max(rate)),
+        sigma_peak=None,
+        floors_accel_peak=mt.floors_accel_peak, floors_accel_rms=mt.floors_accel_rms,
+        control_range_by_actuator=u_by, stroke_range_by_actuator=stroke_by,
+        stroke_peak_by_actuator=peak_by, saturated_fraction_by_actuator=sat,
+        rate_limited_fraction_by_actuator=rate,
+    )
+
+
 def controller_delay_analysis(A, B, controller: ControllerLaw, tau_max: float = 1.0):
     """Exact delay analysis (:class:`jacketctl.analysis.margin.DelayAnalysis`) of a linear law.
 
+    One common delay on every actuator channel. For m > 1 actuators (B (n, m)): the
+    m-input :func:`jacketctl.analysis.margin.delay_analysis` of the augmented realisation
+    (Aa, Ba, Ka) (:meth:`ControllerLaw.augmented`; det(I - L(s) e^{-s tau}), L (m, m)).
     Raises ValueError for a switching law (use ``controller.linearised()`` for its
     small-signal loop inside the boundary layer).
     """
     if not controller.is_linear:
         raise ValueError(f"{controller.name}: not a linear law; no exact delay margin")
     c = controller
+    if c.n_inputs > 1:
+        Aa, Ba, _, Ka, _ = c.augmented(A, B, np.zeros((np.shape(A)[0], 1)))
+        return delay_analysis(Aa, Ba, Ka, tau_max=tau_max)
     return delay_analysis_loop(A, B, c.Cy, c.Ac, c.Bc, c.Cc, c.Dc, tau_max=tau_max)

@@ -1,6 +1,8 @@
 """Linear state-feedback baselines: passive (u = 0), bare structure, LQR, H-infinity (LMI).
 
 Shapes: A (n, n), B (n,), D (n, N) of eq. (4); gains K (n,) with u = K x (N per state unit).
+Several actuators (m > 1 TMDs): B (n, m), gains K (m, n), u (m,); the m = 1 shapes and
+results are unchanged.
 
 * :func:`passive`: u = 0 with the TMD attached, the source's "no control" row of Table 1.
 * :func:`bare_matrices`: the structure with the TMD removed (KT = CT = 0 in eq. (1), so the
@@ -51,31 +53,37 @@ __all__ = [
 ]
 
 
-def passive(n: int = 6, name: str = "passive") -> ControllerLaw:
-    """u = 0 (the TMD alone): the source's "no control"."""
-    return state_feedback(np.zeros(n), name=name,
+def passive(n: int = 6, name: str = "passive", m: int = 1) -> ControllerLaw:
+    """u = 0 (the TMDs alone): the source's "no control". n states, m actuators (the gain
+    is (n,) zeros for m = 1, (m, n) zeros for m > 1)."""
+    m = int(m)
+    if m < 1:
+        raise ValueError(f"m: expected a number of actuators >= 1, got {m}")
+    return state_feedback(np.zeros(n) if m == 1 else np.zeros((m, n)), name=name,
                           reference="Zhang, Hu & Tang (2012), Table 1, 'no control'")
 
 
 def bare_matrices(platform) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(A, B, D) of the structure with the TMD removed: eq. (1) with KT = CT = 0, B = 0.
+    """(A, B, D) of the structure with every TMD removed: eq. (1) with KT = CT = 0 for each
+    TMD, B = 0 (B (n,) for one TMD, (n, m) for m).
 
-    The state layout is kept (n = 2 N + 2) so every tool applies; the TMD coordinates then
+    The state layout is kept (n = 2 N + 2 m) so every tool applies; the TMD coordinates then
     follow the structure without acting on it. The source's modes are mass-normalised
     without the TMD mass, so removing it changes no modal parameter.
     """
     A, B, D = platform.matrices()
     nm = platform.n_modes
-    phi = np.asarray(platform.phi)
     A = A.copy()
-    iT = 2 * nm
-    for i in range(nm):
-        r = 2 * i + 1
-        for j in range(nm):  # undo the -KT phi_i phi_j, -CT phi_i phi_j terms
-            A[r, 2 * j] += platform.KT * phi[i] * phi[j]
-            A[r, 2 * j + 1] += platform.CT * phi[i] * phi[j]
-        A[r, iT] = 0.0
-        A[r, iT + 1] = 0.0
+    for t, tmd in enumerate(platform.tmds):  # TMD 1 = the scalar fields (m = 1: as before)
+        phi = np.asarray(tmd.phi)
+        iT = 2 * nm + 2 * t
+        for i in range(nm):
+            r = 2 * i + 1
+            for j in range(nm):  # undo the -KT phi_i phi_j, -CT phi_i phi_j terms
+                A[r, 2 * j] += tmd.KT * phi[i] * phi[j]
+                A[r, 2 * j + 1] += tmd.CT * phi[i] * phi[j]
+            A[r, iT] = 0.0
+            A[r, iT + 1] = 0.0
     return A, np.zeros_like(B), D
 
 
@@ -85,9 +93,11 @@ def performance_output(platform, y_ref: float = 0.1) -> np.ndarray:
 
 
 def bryson_weights(platform, y_ref: float = 0.1, u_ref: float = 5e4
-                   ) -> tuple[np.ndarray, float]:
+                   ) -> tuple[np.ndarray, float | np.ndarray]:
     """Q (n, n), R: Bryson's rule, floors within y_ref (m), their velocities within
-    w1 y_ref (m/s), force within u_ref (N); a 1e-6 identity keeps Q > 0."""
+    w1 y_ref (m/s), each actuator's force within u_ref (N); a 1e-6 identity keeps Q > 0.
+
+    R is the number 1 / u_ref^2 (1/N^2) for one actuator, I_m / u_ref^2 (m, m) for m."""
     C = platform.output_matrix()
     nm = platform.n_modes
     Cv = np.zeros_like(C)
@@ -95,26 +105,64 @@ def bryson_weights(platform, y_ref: float = 0.1, u_ref: float = 5e4
     w1 = float(platform.w[0])
     Q = C.T @ C / y_ref**2 + Cv.T @ Cv / (w1 * y_ref) ** 2
     Q = Q + 1e-6 * np.eye(Q.shape[0]) * np.trace(Q) / Q.shape[0]
+    m = platform.n_tmds
+    if m > 1:
+        return Q, np.eye(m) / u_ref**2
     return Q, 1.0 / u_ref**2
 
 
 def design_lqr(A, B, Q, R, name: str = "LQR") -> ControllerLaw:
     """LQR state feedback u = K x, K = -R^-1 B^T P, P from the continuous ARE.
 
-    Q (n, n) >= 0, R > 0 (1/N^2). Raises ValueError for bad weights.
+    Q (n, n) >= 0, R > 0 (1/N^2). B (n,): one actuator, R a number, K (n,). B (n, m),
+    m > 1: R a number (R I_m) or a symmetric positive definite (m, m) matrix, K (m, n).
+    Raises ValueError for bad weights.
     """
     A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float).reshape(-1, 1)
-    Q = np.asarray(Q, dtype=float)
-    R = float(R)
-    if Q.shape != A.shape or not np.allclose(Q, Q.T) or np.min(np.linalg.eigvalsh(Q)) < 0:
-        raise ValueError("Q: expected a symmetric positive semidefinite (n, n) matrix")
+    Bm = np.asarray(B, dtype=float)
+    if Bm.ndim == 2 and Bm.shape[1] > 1:
+        return _design_lqr_mimo(A, Bm, Q, R, name)
+    B = Bm.reshape(-1, 1)
+    Q = _check_q(Q, A)
+    try:
+        R = float(R)
+    except (TypeError, ValueError):
+        raise ValueError("R: expected a number > 0 for one actuator") from None
     if not (math.isfinite(R) and R > 0):
         raise ValueError("R: expected a number > 0")
     P = sla.solve_continuous_are(A, B, Q, np.array([[R]]))
     K = -(B.T @ P).ravel() / R
     return state_feedback(K, name=name, reference="LQR (continuous ARE), Bryson weights",
                           info={"P": P, "Q": Q, "R": R})
+
+
+def _check_q(Q, A) -> np.ndarray:
+    Q = np.asarray(Q, dtype=float)
+    if Q.shape != A.shape or not np.allclose(Q, Q.T) or np.min(np.linalg.eigvalsh(Q)) < 0:
+        raise ValueError("Q: expected a symmetric positive semidefinite (n, n) matrix")
+    return Q
+
+
+def _design_lqr_mimo(A, B, Q, R, name: str) -> ControllerLaw:
+    """:func:`design_lqr` for B (n, m), m > 1: K = -R^-1 B^T P (m, n)."""
+    n, m = B.shape
+    if A.shape != (n, n):
+        raise ValueError(f"B: expected {A.shape[0]} rows, got shape {B.shape}")
+    Q = _check_q(Q, A)
+    try:
+        Rm = np.asarray(R, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"R: expected a number > 0 or an ({m}, {m}) matrix") from None
+    if Rm.ndim == 0:
+        Rm = float(Rm) * np.eye(m)
+    if Rm.shape != (m, m) or not np.all(np.isfinite(Rm)) or not np.allclose(Rm, Rm.T) \
+            or np.min(np.linalg.eigvalsh(Rm)) <= 0:
+        raise ValueError(f"R: expected a number > 0 or a symmetric positive definite "
+                         f"({m}, {m}) matrix for {m} actuators")
+    P = sla.solve_continuous_are(A, B, Q, Rm)
+    K = -np.linalg.solve(Rm, B.T @ P)
+    return state_feedback(K, name=name, reference="LQR (continuous ARE), Bryson weights",
+                          info={"P": P, "Q": Q, "R": Rm})
 
 
 # ----------------------------------------------------------------- H-infinity norm
@@ -173,7 +221,8 @@ def hinf_norm(A, Bw, Cz, rtol: float = 1e-7) -> float:
 # ----------------------------------------------------------------- H-infinity SF
 @dataclass(frozen=True, eq=False)
 class HinfSFDesign(LoopDesign):
-    """H-infinity state feedback. gamma: the LMI's bound; hinf: the closed loop's norm
+    """H-infinity state feedback. gamma: the LMI's bound (the solver's optimum, or up to
+    1e-3 above it when only that bound passes the numpy check); hinf: the closed loop's norm
     by :func:`hinf_norm`; X, W: the certificate (K = W X^-1); controller: the law.
     ``design.loop(tau, platform)``: the :class:`jacketctl.ClosedLoop` of the gain (designed
     from matrices: the platform is given there)."""
@@ -191,17 +240,21 @@ class HinfSFDesign(LoopDesign):
 
 
 def _lmi_hinf_sf(A, B, D, Cz, du, X, W, g):
+    """The bounded-real LMI of the module docstring; B (n,) or (n, m), W (n,) or (m, n),
+    du a number or (m,) per-input scales (the diagonal of du I_m in z)."""
     n = A.shape[0]
     nw = D.shape[1]
     nz = Cz.shape[0]
-    Bc = B.reshape(-1, 1)
-    Wr = np.asarray(W).reshape(1, n)
+    Bc = B.reshape(n, -1)
+    m = Bc.shape[1]
+    Wr = np.asarray(W).reshape(m, n)
+    dW = np.reshape(du, (-1, 1)) * Wr  # row i scaled by du_i
     F = A @ X + X @ A.T + Bc @ Wr + Wr.T @ Bc.T
     return np.block([
-        [F, D, X @ Cz.T, du * Wr.T],
-        [D.T, -g * np.eye(nw), np.zeros((nw, nz)), np.zeros((nw, 1))],
-        [Cz @ X, np.zeros((nz, nw)), -g * np.eye(nz), np.zeros((nz, 1))],
-        [du * Wr, np.zeros((1, nw)), np.zeros((1, nz)), -g * np.eye(1)],
+        [F, D, X @ Cz.T, dW.T],
+        [D.T, -g * np.eye(nw), np.zeros((nw, nz)), np.zeros((nw, m))],
+        [Cz @ X, np.zeros((nz, nw)), -g * np.eye(nz), np.zeros((nz, m))],
+        [dW, np.zeros((m, nw)), np.zeros((m, nz)), -g * np.eye(m)],
     ])
 
 
@@ -211,17 +264,22 @@ def check_hinf_sf(A, B, D, Cz, du, X, W, gamma, margin_rtol: float = 1e-8
 
     Evaluated after the congruence x = T xs, u = c us of :func:`coordinate_scales` (definiteness is
     invariant under congruence; unscaled, the entries span ~1e10 and the eigenvalue test
-    would measure rounding). X (n, n), W (n,) in the original coordinates.
+    would measure rounding). X (n, n), W (n,) in the original coordinates; m > 1 actuators:
+    B (n, m), W (m, n) (one exact power-of-two scale per input, the congruence diag(c)).
     """
     A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float).reshape(-1)
+    B = _input_matrix(B)
     Cz = np.atleast_2d(np.asarray(Cz, dtype=float))
     T, c = coordinate_scales(A, B, Cz)
     Ti = np.diag(1.0 / np.diag(T))
     Xs = Ti @ np.asarray(X) @ Ti
-    Ws = np.asarray(W).reshape(-1) @ Ti / c
-    M = _lmi_hinf_sf(Ti @ A @ T, Ti @ B * c, Ti @ np.asarray(D), Cz @ T, du * c, Xs, Ws,
-                     gamma)
+    if B.ndim == 1:
+        Ws = np.asarray(W).reshape(-1) @ Ti / c
+        Bs = Ti @ B * c
+    else:
+        Ws = (np.asarray(W, dtype=float).reshape(B.shape[1], -1) @ Ti) / c[:, None]
+        Bs = Ti @ B * c[None, :]
+    M = _lmi_hinf_sf(Ti @ A @ T, Bs, Ti @ np.asarray(D), Cz @ T, du * c, Xs, Ws, gamma)
     M = 0.5 * (M + M.T)
     ev = np.linalg.eigvalsh(M)
     evx = np.linalg.eigvalsh(0.5 * (Xs + Xs.T))
@@ -253,11 +311,14 @@ def design_hinf_sf(A, B, D, Cz, u_ref: float = 5e4, *,
     is rescaled for the solver (x = T xs, T = diag of the inverse row
     norms of Cz's pattern) and the input by a power of two; the certificate is checked in
     the original coordinates. Raises RuntimeError if the solver returns no certified point.
+
+    Several actuators: B (n, m) (m > 1), z = [Cz x; u / u_ref] with u (m,) (each actuator
+    weighted by the same u_ref), W (m, n), gain K (m, n); one power-of-two scale per input.
     """
     import cvxpy as cp
 
     A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float).reshape(-1)
+    B = _input_matrix(B)
     D = np.asarray(D, dtype=float)
     Cz = np.atleast_2d(np.asarray(Cz, dtype=float))
     n = A.shape[0]
@@ -265,18 +326,22 @@ def design_hinf_sf(A, B, D, Cz, u_ref: float = 5e4, *,
     # Scaling: modal coordinates ~ 1e2 when floors ~ 0.1 m; B ~ 3e-3 1/N.
     T, c = coordinate_scales(A, B, Cz)
     Ti = np.diag(1.0 / np.diag(T))
-    As, Bs, Ds, Czs = Ti @ A @ T, Ti @ B * c, Ti @ D, Cz @ T
+    mimo = B.ndim == 2
+    m = B.shape[1] if mimo else 1
+    As, Ds, Czs = Ti @ A @ T, Ti @ D, Cz @ T
+    Bs = Ti @ B * (c[None, :] if mimo else c)
     X = cp.Variable((n, n), symmetric=True)
-    W = cp.Variable((1, n))
+    W = cp.Variable((m, n))
     g = cp.Variable()
-    Bcol = Bs.reshape(-1, 1)
+    Bcol = Bs.reshape(n, m)
     nw, nz = D.shape[1], Cz.shape[0]
     F = As @ X + X @ As.T + Bcol @ W + W.T @ Bcol.T
+    dW = np.diag(du * c) @ W if mimo else du * c * W
     M = cp.bmat([
-        [F, Ds, X @ Czs.T, du * c * W.T],
-        [Ds.T, -g * np.eye(nw), np.zeros((nw, nz)), np.zeros((nw, 1))],
-        [Czs @ X, np.zeros((nz, nw)), -g * np.eye(nz), np.zeros((nz, 1))],
-        [du * c * W, np.zeros((1, nw)), np.zeros((1, nz)), -g * np.eye(1)],
+        [F, Ds, X @ Czs.T, dW.T],
+        [Ds.T, -g * np.eye(nw), np.zeros((nw, nz)), np.zeros((nw, m))],
+        [Czs @ X, np.zeros((nz, nw)), -g * np.eye(nz), np.zeros((nz, m))],
+        [dW, np.zeros((m, nw)), np.zeros((m, nz)), -g * np.eye(m)],
     ])
     eps = 1e-6
     m = M.shape[0]
@@ -297,12 +362,24 @@ def design_hinf_sf(A, B, D, Cz, u_ref: float = 5e4, *,
     if X.value is None:
         raise RuntimeError(f"{name}: solver returned no point ({prob.status})")
     Xo = T @ X.value @ T  # back to the original coordinates
-    Wo = c * W.value.ravel() @ T
+    if mimo:
+        Wo = (c[:, None] * W.value) @ T
+    else:
+        Wo = c * W.value.ravel() @ T
     gam = float(g.value)
     ok, lmax = check_hinf_sf(A, B, D, Cz, du, Xo, Wo, gam)
-    K = np.linalg.solve(Xo, Wo)  # X symmetric: K = W X^-1
-    Acl = A + np.outer(B, K)
-    hinf = hinf_norm(Acl, D, np.vstack([Cz, du * K[None, :]]))
+    # The solver's margin (eps, absolute in the scaled coordinates) can be below the check's
+    # relative one (1e-8 of the LMI's largest |eigenvalue|): then the same (X, W) certifies
+    # a slightly larger bound; report the smallest of these that the numpy check passes.
+    for rel in (1e-6, 1e-5, 1e-4, 1e-3):
+        if ok:
+            break
+        ok2, lmax2 = check_hinf_sf(A, B, D, Cz, du, Xo, Wo, gam * (1.0 + rel))
+        if ok2:
+            ok, lmax, gam = ok2, lmax2, gam * (1.0 + rel)
+    K = np.linalg.solve(Xo, Wo.T).T if mimo else np.linalg.solve(Xo, Wo)  # K = W X^-1
+    Acl = A + (B @ K if mimo else np.outer(B, K))
+    hinf = hinf_norm(Acl, D, np.vstack([Cz, du * np.atleast_2d(K)]))
     ctrl = state_feedback(K, name=name, reference="H-infinity state feedback, bounded-real "
                           "LMI (Boyd et al. 1994, sec. 7.5), f -> [floors/y_ref; u/u_ref]",
                           info={"gamma": gam, "hinf": hinf, "u_ref": float(u_ref)})
@@ -310,12 +387,21 @@ def design_hinf_sf(A, B, D, Cz, u_ref: float = 5e4, *,
                         lmi_max_eig=lmax, certified=ok and hinf <= gam * (1 + 1e-6), Cz=Cz, du=du)
 
 
-def coordinate_scales(A, B, Cz) -> tuple[np.ndarray, float]:
+def _input_matrix(B) -> np.ndarray:
+    """B as (n,) for one input ((n,) or (n, 1) given), (n, m) for m > 1 inputs."""
+    B = np.asarray(B, dtype=float)
+    if B.ndim == 2 and B.shape[1] > 1:
+        return B
+    return B.reshape(-1)
+
+
+def coordinate_scales(A, B, Cz) -> tuple[np.ndarray, float | np.ndarray]:
     """State scaling T (diag) and input scale c (power of two) for a well-scaled SDP.
 
     Displacement-type states (even indices, and the TMD) are scaled so that the largest
     |Cz| entry of their column is 1; velocities by the same factor times the first modal
-    frequency estimate sqrt(-A[1, 0]).
+    frequency estimate sqrt(-A[1, 0]). B (n,): c a float; B (n, m): c (m,), one exact power
+    of two per input column (the congruence u = diag(c) us; an all-zero column gets 1).
     """
     n = A.shape[0]
     t = np.ones(n)
@@ -327,6 +413,12 @@ def coordinate_scales(A, B, Cz) -> tuple[np.ndarray, float]:
     for i in range(1, n, 2):
         t[i] = t[i - 1] * w
     T = np.diag(t)
+    B = np.asarray(B, dtype=float)
+    if B.ndim == 2:
+        Bs = B / t[:, None]
+        c = np.array([2.0 ** round(-math.log2(np.max(np.abs(Bs[:, j]))))
+                      if np.any(Bs[:, j]) else 1.0 for j in range(B.shape[1])])
+        return T, c
     Bs = B / t
     c = 2.0 ** round(-math.log2(np.max(np.abs(Bs))))
     return T, c
