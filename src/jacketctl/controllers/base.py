@@ -63,7 +63,21 @@ __all__ = [
     "simulate_controller_batch",
     "measure_controller",
     "controller_delay_analysis",
+    "require_one_actuator",
 ]
+
+
+def require_one_actuator(what: str, B=None, platform=None) -> None:
+    """One-line ValueError when ``platform`` has m > 1 TMDs or ``B`` has m > 1 input
+    columns: ``what`` (ISMC, NLC, the predictor, DOFC) is a one-actuator design."""
+    m = 1
+    if platform is not None:
+        m = int(getattr(platform, "n_tmds", 1))
+    if B is not None and np.ndim(B) == 2:
+        m = max(m, int(np.shape(B)[1]))
+    if m > 1:
+        raise ValueError(f"{what}: implemented for one actuator only, the plant has {m} "
+                         f"(use LQR, H-infinity state feedback, SFC or DDSFC)")
 
 
 def _arr(name: str, v, ndim: int) -> np.ndarray:

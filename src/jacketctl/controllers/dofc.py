@@ -1,5 +1,7 @@
 """DOFC: full-order H-infinity dynamic output feedback measuring displacements only.
 
+One actuator only (a platform with several TMDs is refused with a one-line ValueError).
+
 Representative of the family of Zhang, Han & Han (J. Sound Vib. 330 (2011)): a dynamic
 output-feedback controller from LMIs; not a copy of their design (which the source does
 not restate). Generalised plant (shapes: n states, N wave inputs, p measurements)::
@@ -43,14 +45,15 @@ import numpy as np
 
 from ..io.quiet import solver_output_to_stderr
 from ..synthesis.designs import LoopDesign
-from .base import ControllerLaw
+from .base import ControllerLaw, require_one_actuator
 from .linear import coordinate_scales, hinf_norm, pole_radius_for
 
 __all__ = ["DOFCDesign", "design_dofc", "check_dofc", "displacement_outputs"]
 
 
 def displacement_outputs(platform) -> tuple[np.ndarray, tuple[str, ...]]:
-    """C2 (p, n) and names: the floor displacements and the TMD stroke (m)."""
+    """C2 (p, n) and names: the floor displacements and the TMD stroke (m). One TMD."""
+    require_one_actuator("DOFC", platform=platform)
     C = platform.output_matrix()
     C2 = np.vstack([C, platform.stroke_vector()[None, :]])
     names = tuple(f"{nm} displacement" for nm in platform.floor_names) + ("TMD stroke",)
@@ -114,6 +117,7 @@ def design_dofc(platform, u_ref: float = 5e4, y_ref: float = 0.1, noise: float =
     """
     import cvxpy as cp
 
+    require_one_actuator("DOFC", platform=platform)
     A, B, D = platform.matrices()
     C2, names = displacement_outputs(platform)
     Cz = platform.output_matrix() / y_ref
@@ -179,6 +183,7 @@ def check_dofc(platform, ctrl: ControllerLaw, cert: dict, *, u_ref: float, y_ref
     margin_rtol: max eig < -margin_rtol ||M||; ||M|| ~ 1e3..1e4 here (X, Y are large in
     the scaled units) and rounding is ~1e-16 ||M||, so 1e-10 still leaves six orders.
     """
+    require_one_actuator("DOFC", platform=platform)
     A, B, D = platform.matrices()
     C2 = ctrl.Cy
     Cz = platform.output_matrix() / y_ref

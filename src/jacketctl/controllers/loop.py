@@ -15,6 +15,12 @@ exact analyses use the augmented realisation X = [x; xc] of :mod:`.base`, exact 
 linear law) or a :class:`~jacketctl.controllers.predictor.PredictorController`
 (simulation only).
 
+Several actuators (a platform with m > 1 TMDs): K (m, n), a law with m outputs, and tau a
+number (the common delay) or m delays (s, one per channel, u_i(t) = K_i x(t - tau_i)). The
+margin is the simultaneous common-delay one (:meth:`ClosedLoop.margin`),
+:meth:`ClosedLoop.loop_at_a_time` gives the per-channel margins beside it; the stability and
+roots at a delay vector are by collocation. A predictor stays a one-actuator law.
+
 The designs of :mod:`jacketctl.synthesis` return this object from ``design.loop(tau)``
 (the factory mechanism of :mod:`jacketctl.synthesis.designs`, docs/architecture.md).
 """
@@ -32,8 +38,11 @@ from ..analysis import frequency as fr
 from ..analysis.margin import (
     NotStabilisingError,
     characteristic_roots,
+    characteristic_roots_delays,
     delay_margin,
+    loop_at_a_time_margins,
     loop_stability,
+    loop_stability_delays,
 )
 from ..io.tables import PandasMissingError, require_pandas
 from ..model.forces import ForceModel, MorisonWave
@@ -62,7 +71,15 @@ from .seastate import linearise_sea, sea_input, small_amplitude_input, spectral_
 __all__ = ["ClosedLoop", "LoopResult", "PandasMissingError", "loop_from_design"]
 
 
-def _delay(tau: Any) -> float:
+def _delay(tau: Any, m: int = 1) -> float | tuple[float, ...]:
+    """A delay (s, float >= 0); with m > 1 actuators also m delays, one per channel
+    (a tuple of floats)."""
+    if m > 1 and not isinstance(tau, (str, bytes)) and np.ndim(tau) == 1:
+        vals = list(tau)
+        if len(vals) != m:
+            raise ValueError(f"tau: expected a delay in s or {m} delays (one per actuator), "
+                             f"got {len(vals)}")
+        return tuple(_delay(v) for v in vals)
     if isinstance(tau, bool):
         raise ValueError(f"tau: expected a delay in s, got {tau!r}")
     try:
@@ -89,11 +106,13 @@ class ClosedLoop:
         ``"paper-calibrated"``, a preset file). With a preset, ``simulate`` takes its run
         length and ``force="wave"`` its wave force. Stored as the Platform; the preset in
         ``preset``.
-    controller : array (n,), ControllerLaw or PredictorController
-        A static gain K, u = K x (N per unit state, n = 2 N + 2 states), or a controller law
-        of :mod:`jacketctl.controllers` (its plant order must be n).
-    tau : float
-        Actuator delay, s (>= 0): the structure receives u(t - tau).
+    controller : array (n,) or (m, n), ControllerLaw or PredictorController
+        A static gain K, u = K x (N per unit state, n = 2 N + 2 m states; (m, n) for a
+        platform with m > 1 TMDs), or a controller law of :mod:`jacketctl.controllers`
+        (its plant order must be n, its outputs m).
+    tau : float or sequence of m floats
+        Actuator delay, s (>= 0): the structure receives u(t - tau). With m > 1 actuators
+        a number is the common delay, m numbers one delay per channel (stored as a tuple).
     preset : Preset or None
         Set from ``platform`` when that is a preset or a preset name.
     limits : ActuatorLimits or None
@@ -103,7 +122,7 @@ class ClosedLoop:
 
     platform: Platform
     controller: Any
-    tau: float
+    tau: float | tuple[float, ...]
     preset: Preset | None = None
     limits: ActuatorLimits | None = None
     _gain: np.ndarray | None = field(default=None, init=False, repr=False)
@@ -121,13 +140,20 @@ class ClosedLoop:
         if preset is not None and not isinstance(preset, Preset):
             raise ValueError(f"preset: expected a Preset or None, got {type(preset).__name__}")
         n = plat.n_states
+        m = plat.n_tmds
         ctrl = self.controller
         gain = None
         if isinstance(ctrl, ControllerLaw):
             if ctrl.n_plant != n:
                 raise ValueError(f"controller {ctrl.name}: measures a {ctrl.n_plant}-state "
                                  f"plant, the platform has {n} states")
+            if ctrl.n_inputs != m:
+                raise ValueError(f"controller {ctrl.name}: drives {ctrl.n_inputs} "
+                                 f"actuator(s), the platform has {m}")
         elif isinstance(ctrl, PredictorController):
+            if m > 1:
+                raise ValueError(f"controller {ctrl.name}: a predictor drives one actuator, "
+                                 f"the platform has {m}")
             if ctrl.gain.size != n:
                 raise ValueError(f"controller {ctrl.name}: a {ctrl.gain.size}-state model, "
                                  f"the platform has {n} states")
@@ -137,9 +163,14 @@ class ClosedLoop:
             except (TypeError, ValueError):
                 raise ValueError(f"controller: expected a gain K ({n},), a ControllerLaw or a "
                                  f"PredictorController, got {type(ctrl).__name__}") from None
-            if gain.shape not in ((n,), (1, n)):
+            if m > 1:
+                if gain.shape != (m, n):
+                    raise ValueError(f"controller: a gain K needs shape ({m}, {n}) for {m} "
+                                     f"actuators, got {gain.shape}")
+            elif gain.shape not in ((n,), (1, n)):
                 raise ValueError(f"controller: a gain K needs shape ({n},), got {gain.shape}")
-            gain = gain.reshape(n)
+            else:
+                gain = gain.reshape(n)
             if not np.all(np.isfinite(gain)):
                 raise ValueError("controller: gain entries must be finite")
             gain.setflags(write=False)
@@ -151,7 +182,7 @@ class ClosedLoop:
         object.__setattr__(self, "preset", preset)
         object.__setattr__(self, "controller", ctrl)
         object.__setattr__(self, "_gain", gain)
-        object.__setattr__(self, "tau", _delay(self.tau))
+        object.__setattr__(self, "tau", _delay(self.tau, m))
 
     # ------------------------------------------------------------------ views
     @classmethod
@@ -166,16 +197,38 @@ class ClosedLoop:
 
     @property
     def gain(self) -> np.ndarray | None:
-        """K (n,), N per unit state, of a static-gain loop; None for a controller law."""
+        """K (n,) ((m, n) for m > 1 actuators), N per unit state, of a static-gain loop;
+        None for a controller law."""
         return self._gain
+
+    @property
+    def n_actuators(self) -> int:
+        """m, the platform's number of TMDs / actuators."""
+        return self.platform.n_tmds
+
+    @property
+    def taus(self) -> np.ndarray:
+        """(m,) the delay of each actuator channel, s (the common delay repeated)."""
+        return np.broadcast_to(np.asarray(self.tau, dtype=float),
+                               (self.n_actuators,)).copy()
+
+    @property
+    def common_delay(self) -> bool:
+        """True when every channel has the same delay (always for one actuator)."""
+        return bool(np.all(self.taus == self.taus[0]))
+
+    def _stroke(self) -> np.ndarray:
+        """The stroke vector s (n,) for one TMD, the stroke matrix (m, n) for m."""
+        p = self.platform
+        return p.stroke_vector() if p.n_tmds == 1 else p.stroke_matrix()
 
     @property
     def n_states(self) -> int:
         """n = 2 N + 2, the plant's state count."""
         return self.platform.n_states
 
-    def with_delay(self, tau: float) -> ClosedLoop:
-        """The same loop at another delay ``tau`` (s)."""
+    def with_delay(self, tau: float | tuple[float, ...]) -> ClosedLoop:
+        """The same loop at another delay ``tau`` (s; m delays for m > 1 actuators)."""
         return ClosedLoop(self.platform, self.controller, tau, preset=self.preset,
                           limits=self.limits)
 
@@ -205,33 +258,54 @@ class ClosedLoop:
         (:func:`~jacketctl.controllers.controller_delay_analysis`). None: stable for every
         delay. Independent of ``tau``. Raises ``NotStabilisingError`` (a ``ValueError``) when
         the delay-free loop is not Hurwitz, ``ValueError`` for a switching law or a
-        predictor.
+        predictor. With m > 1 actuators: the simultaneous margin, the same delay on every
+        channel (det(I - L(s) e^{-s tau}), L (m, m)); see :meth:`loop_at_a_time`.
         """
         A, B, K = self._linear_realisation()
         if self._gain is not None:
             return delay_margin(A, B, K)
         res = controller_delay_analysis(*self.platform.matrices()[:2], self.controller)
         if not res.stable_at_zero:
-            alpha = float(np.max(np.linalg.eigvals(A + np.outer(B, K)).real))
+            alpha = float(np.max(np.linalg.eigvals(A + _bk(B, K)).real))
             raise NotStabilisingError(
                 f"the delay-free loop is not Hurwitz (spectral abscissa {alpha:.6g} 1/s >= 0): "
                 "no delay margin")
         return res.delay_margin
 
+    def loop_at_a_time(self):
+        """Loop-at-a-time delay margins (channel i delayed alone, the others closed
+        delay-free, as MATLAB's ``allmargin``) beside the simultaneous one:
+        :func:`jacketctl.analysis.margin.loop_at_a_time_margins` of the loop's (A, B, K)
+        (the augmented realisation for a linear law), a
+        :class:`~jacketctl.analysis.margin.LoopAtATimeMargins`. Independent of ``tau``."""
+        return loop_at_a_time_margins(*self._linear_realisation())
+
     def stability(self):
-        """Exact stability at ``tau``: :class:`jacketctl.analysis.margin.LoopStability`
+        """Stability at ``tau``: :class:`jacketctl.analysis.margin.LoopStability`
         (``stable``, ``delay_margin`` s, ``rightmost_root`` 1/s) of
-        :func:`~jacketctl.analysis.margin.loop_stability`."""
-        return loop_stability(*self._linear_realisation(), self.tau)
+        :func:`~jacketctl.analysis.margin.loop_stability` (exact) for a common delay; for
+        m > 1 distinct channel delays the
+        :class:`~jacketctl.analysis.margin.DelayVectorStability` of
+        :func:`~jacketctl.analysis.margin.loop_stability_delays` (rightmost root by
+        collocation)."""
+        if not self.common_delay:
+            return loop_stability_delays(*self._linear_realisation(), self.taus)
+        return loop_stability(*self._linear_realisation(), float(self.taus[0]))
 
     def roots(self, n_roots: int = 6) -> np.ndarray:
         """Rightmost characteristic roots (1/s) at ``tau``, by real part descending.
 
         :func:`jacketctl.analysis.margin.characteristic_roots` of
-        det(sI - A - B K e^{-s tau}) = 0 (of the augmented realisation for a linear law).
+        det(sI - A - B K e^{-s tau}) = 0 (of the augmented realisation for a linear law);
+        for m > 1 distinct channel delays
+        :func:`~jacketctl.analysis.margin.characteristic_roots_delays`.
         Returns a complex array of shape (min(n_roots, available),).
         """
-        return characteristic_roots(*self._linear_realisation(), self.tau, n_roots=n_roots)
+        if not self.common_delay:
+            return characteristic_roots_delays(*self._linear_realisation(), self.taus,
+                                               n_roots=n_roots)
+        return characteristic_roots(*self._linear_realisation(), float(self.taus[0]),
+                                    n_roots=n_roots)
 
     def statespace(self):
         """The delay-free loop (tau = 0) as a python-control ``StateSpace``.
@@ -248,14 +322,14 @@ class ClosedLoop:
         extra = A.shape[0] - D.shape[0]  # the controller's states
         Dp = np.vstack([D, np.zeros((extra, D.shape[1]))])
         Cp = np.hstack([C, np.zeros((C.shape[0], extra))])
-        return control.ss(A + np.outer(B, K), Dp, Cp, np.zeros((C.shape[0], D.shape[1])))
+        return control.ss(A + _bk(B, K), Dp, Cp, np.zeros((C.shape[0], D.shape[1])))
 
     # ------------------------------------------------------------------ frequency domain
     def _frequency_args(self):
         """(kind, A, B, D, C, s) with kind "gain", "law" or "predictor"; one-line ValueError
         for a switching law (no FRF)."""
         A, B, D = self.platform.matrices()
-        C, s = self.platform.output_matrix(), self.platform.stroke_vector()
+        C, s = self.platform.output_matrix(), self._stroke()
         c = self.controller
         if self._gain is not None:
             return "gain", A, B, D, C, s
@@ -318,13 +392,32 @@ class ClosedLoop:
         c = self.controller
         kw = {"C": C, "s": s, "outputs": outputs, "input_names": names}
         if kind == "gain":
-            return fr.frequency_response(A, B, D, self._gain, self.tau, omega, **kw)
+            return fr.frequency_response(A, B, D, self._gain, self._tau_arg(), omega, **kw)
+        if self.n_actuators > 1:  # a linear law: the m-input response of its realisation
+            Aa, Ba, Da, Ka, C2, s2 = self._augmented_frf(A, B, D, C, s)
+            return fr.frequency_response(Aa, Ba, Da, Ka, self._tau_arg(), omega,
+                                         **{**kw, "C": C2, "s": s2})
         if kind == "predictor":
             model = None if A_model is None else (A_model, B)
             return fr.frequency_response_predictor(A, B, D, c.gain, c.h, self.tau, omega,
                                                    model=model, **kw)
         return fr.frequency_response_loop(A, B, D, c.Cy, c.Ac, c.Bc, c.Cc, c.Dc, self.tau,
                                           omega, **kw)
+
+    def _tau_arg(self):
+        """tau as the analysis functions take it: a float, or (m,) delays for m > 1."""
+        return self.tau if isinstance(self.tau, float) else self.taus
+
+    def _augmented_frf(self, A, B, D, C, s):
+        """(Aa, Ba, Da, Ka, C, s) of an m-output linear law in X = [x; xc], the outputs
+        padded with zero columns for the controller's states. D: constant (n, N) only."""
+        if callable(D) or np.ndim(D) == 3:
+            raise ValueError(f"{self.controller.name}: the wave-elevation input of a "
+                             "several-actuator law is not implemented (use a static gain)")
+        Aa, Ba, Da, Ka, _ = self.controller.augmented(A, B, D)
+        extra = Aa.shape[0] - A.shape[0]
+        pad = ((0, 0), (0, extra))
+        return Aa, Ba, Da, Ka, np.pad(C, pad), np.pad(np.atleast_2d(s), pad)
 
     @staticmethod
     def _parse_inputs(inputs, n_forces: int, sea=None, base=None) -> tuple[list[int], bool]:
@@ -438,6 +531,8 @@ class ClosedLoop:
     def _hinf(self, kind, A, B, D, names, A_model, kw):
         c = self.controller
         kw = {**kw, "input_names": names}
+        if self.n_actuators > 1:
+            return self._hinf_mimo(kind, A, B, D, kw)
         if kind == "gain":
             return fr.hinf_norms(A, B, D, self._gain, self.tau, **kw)
         if kind == "predictor":
@@ -455,6 +550,36 @@ class ClosedLoop:
             return fr.hinf_norms_predictor(A, B, D, c.gain, c.h, self.tau, stable=stable,
                                            **kw)
         return fr.hinf_norms_loop(A, B, D, c.Cy, c.Ac, c.Bc, c.Cc, c.Dc, self.tau, **kw)
+
+    def _hinf_mimo(self, kind, A, B, D, kw):
+        """:meth:`hinf_norm` for m > 1 actuators: the peaks of the m-input
+        :func:`~jacketctl.analysis.frequency.frequency_response` by
+        :func:`~jacketctl.analysis.frequency.peak_gains`, stability from :meth:`stability`
+        of this loop (exact for a common delay; collocation for a delay vector)."""
+        C, s = kw["C"], kw["s"]
+        if kind == "gain":
+            Ar, Br, Dr, Kr, C2, s2 = A, B, D, self._gain, C, s
+        else:
+            Ar, Br, Dr, Kr, C2, s2 = self._augmented_frf(A, B, D, C, s)
+        if self.common_delay:
+            stable = bool(loop_stability(Ar, Br, Kr, float(self.taus[0]), root=False).stable)
+        else:
+            stable = bool(loop_stability_delays(Ar, Br, Kr, self.taus).stable)
+        hints: list[float] = []
+        if stable:
+            hints = [float(abs(z.imag)) for z in np.linalg.eigvals(Ar + Br @ Kr)]
+            hints += [float(abs(z.imag)) for z in np.linalg.eigvals(Ar)]
+        band = kw["band"]
+        if band is None:
+            b1, b2 = fr.default_band(Ar), fr.default_band(Ar + Br @ Kr)
+            band = (min(b1[0], b2[0]), max(b1[1], b2[1]))
+        tau = self._tau_arg()
+        extra = {"points": kw["points"]} if "points" in kw else {}
+        return fr.peak_gains(
+            lambda w: fr.frequency_response(Ar, Br, Dr, Kr, tau, w, C=C2, s=s2,
+                                            outputs=kw["outputs"],
+                                            input_names=kw["input_names"]),
+            band=band, stable=stable, tau=float(self.taus.max()), hints=hints, **extra)
 
     # ------------------------------------------------------------------ spectral
     def spectral(self, sea, *, duration: float = 3 * 3600.0, base=None, tol: float = 1e-6,
@@ -524,15 +649,15 @@ class ClosedLoop:
         if self._gain is not None and self.limits is None:
             from ..simulation.kernel import simulate  # heavy (numba): only when simulating
 
-            run = simulate(A, B, D, self._gain, self.tau, duration=duration, x0=x0,
+            run = simulate(A, B, D, self._gain, self._tau_arg(), duration=duration, x0=x0,
                            force=frc, dt=dt)
         elif isinstance(c, PredictorController):
             run = simulate_predictor(A, B, D, c, self.tau, duration=duration, x0=x0,
                                      force=frc, dt=dt, limits=self.limits)
         else:
             law = state_feedback(self._gain) if self._gain is not None else c
-            run = simulate_controller(A, B, D, law, self.tau, duration=duration, x0=x0,
-                                      force=frc, dt=dt, limits=self.limits)
+            run = simulate_controller(A, B, D, law, self._tau_arg(), duration=duration,
+                                      x0=x0, force=frc, dt=dt, limits=self.limits)
         return LoopResult(loop=self, run=run, force=frc)
 
 
@@ -598,7 +723,8 @@ class LoopResult:
 
     @property
     def u(self) -> np.ndarray:
-        """(m,) force applied to the structure u(t - tau), N."""
+        """(M,) force applied to the structure u(t - tau), N; (M, m) for m > 1 actuators
+        (column i: u_i(t - tau_i))."""
         return self.result.u
 
     @property
@@ -613,7 +739,10 @@ class LoopResult:
 
     @property
     def stroke(self) -> np.ndarray:
-        """(m,) TMD stroke zT - xd, m."""
+        """(M,) TMD stroke zT - xd, m; (M, m) for m > 1 TMDs (column j: TMD j's stroke,
+        from ``platform.stroke_matrix()``)."""
+        if self.platform.n_tmds > 1:
+            return self.x @ self.platform.stroke_matrix().T
         return self.x @ self.platform.stroke_vector()
 
     @property
@@ -634,7 +763,7 @@ class LoopResult:
         """
         from ..simulation.metrics import measure
 
-        C, s = self.platform.output_matrix(), self.platform.stroke_vector()
+        C, s = self.platform.output_matrix(), self.loop._stroke()
         run = self.run
         if isinstance(run, PredictorRun):
             return measure_predictor(run, C, s, window)
@@ -643,7 +772,7 @@ class LoopResult:
                 return measure_controller(run, C, s, window)
             N = run.result.x.shape[1]  # the law's states: zero columns in C, s
             C = np.pad(C, ((0, 0), (0, N - C.shape[1])))
-            s = np.pad(s, (0, N - s.size))
+            s = np.pad(s, [(0, 0)] * (s.ndim - 1) + [(0, N - s.shape[-1])])
             return measure(run.result, C, s, window)
         return measure(run, C, s, window)
 
@@ -651,19 +780,36 @@ class LoopResult:
         """The run as a ``pandas.DataFrame``, one row per mesh time.
 
         Columns: ``t`` (s), the states (``z1``, ``z1'``, ..., ``zT``, ``zT'``), ``u`` (N),
-        ``f1`` .. ``fN``, one ``y_<floor name>`` (m) per floor and ``stroke`` (m). Raises
+        ``f1`` .. ``fN``, one ``y_<floor name>`` (m) per floor and ``stroke`` (m). With
+        m > 1 TMDs the states end ``zT1``, ``zT1'``, ..., ``u`` and ``stroke`` become
+        ``u1`` .. ``um`` and ``stroke1`` .. ``strokem``. Raises
         :class:`~jacketctl.io.tables.PandasMissingError` (an ``ImportError``) without pandas.
         """
         pd = require_pandas()
         plat = self.platform
         cols: dict[str, np.ndarray] = {"t": self.t}
-        for j, name in enumerate(state_labels(plat.n_states)):
+        m = plat.n_tmds
+        for j, name in enumerate(state_labels(plat.n_states, m)):
             cols[name] = self.x[:, j]
-        cols["u"] = self.u
+        if m == 1:
+            cols["u"] = self.u
+        else:
+            for i in range(m):
+                cols[f"u{i + 1}"] = self.u[:, i]
         for j in range(self.f.shape[1]):
             cols[f"f{j + 1}"] = self.f[:, j]
         y = self.floors
         for j, name in enumerate(plat.floor_names):
             cols[f"y_{name}"] = y[:, j]
-        cols["stroke"] = self.stroke
+        if m == 1:
+            cols["stroke"] = self.stroke
+        else:
+            for i in range(m):
+                cols[f"stroke{i + 1}"] = self.stroke[:, i]
         return pd.DataFrame(cols)
+
+
+def _bk(B, K) -> np.ndarray:
+    """B K (n, n): the outer product for one input (the m = 1 operations), B @ K for m."""
+    B = np.asarray(B)
+    return B @ K if B.ndim == 2 else np.outer(B, K)

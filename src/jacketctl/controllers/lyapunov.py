@@ -1,5 +1,7 @@
 """NLC: a Lyapunov-based nonlinear controller, in the spirit of Zribi et al. (2004).
 
+One actuator only (a platform with several TMDs is refused with a one-line ValueError).
+
 Representative of Zribi, Almutairi, Abdel-Rohman & Terro, "Nonlinear and robust control
 schemes for offshore steel jacket platforms", Nonlinear Dyn. 35 (2004) 61-80: a
 Lyapunov-redesign law, not a copy of theirs (the source does not restate it).
@@ -32,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from .base import ControllerLaw, state_labels
+from .base import ControllerLaw, require_one_actuator, state_labels
 from .linear import bryson_weights, hinf_norm
 from .sliding import matched_projection
 
@@ -41,7 +43,9 @@ __all__ = ["design_nlc"]
 
 def design_nlc(platform, rho: float, y_ref: float = 0.1, u_ref: float = 5e4,
                layer_gain: float = 1.0, name: str = "NLC") -> ControllerLaw:
-    """NLC of the module docstring; rho (N) > sup |G D f|; y_ref (m), u_ref (N): Bryson Q, R."""
+    """NLC of the module docstring; rho (N) > sup |G D f|; y_ref (m), u_ref (N): Bryson Q, R.
+    One actuator only (ValueError for a platform with several TMDs)."""
+    require_one_actuator("NLC", platform=platform)
     A, B, D = platform.matrices()
     rho = float(rho)
     if not (np.isfinite(rho) and rho > 0 and layer_gain > 0):

@@ -1,5 +1,8 @@
 """Predictor feedback for a known actuator delay (Artstein reduction / finite spectrum assignment).
 
+One actuator only: B (n,), K (n,) (several actuators are refused with a one-line
+ValueError; a several-channel predictor would need one horizon per channel delay).
+
 Plant, eq. (3): x' = A x + B u(t - tau) + D f(x, t), u(s) = 0 for s < 0. With the
 controller's *assumed* delay h (s), the model predicts the state h seconds ahead,
 
@@ -71,7 +74,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..simulation.delay_profiles import DelayProfile
-from .base import ActuatorLimits, ControlMetrics, state_labels
+from .base import ActuatorLimits, ControlMetrics, require_one_actuator, state_labels
 
 __all__ = [
     "PredictorController",
@@ -126,6 +129,7 @@ class PredictorController:
         n = A.shape[0] if A.ndim == 2 else 0
         if A.ndim != 2 or A.shape != (n, n) or n == 0:
             raise ValueError(f"A: expected a square matrix, got shape {A.shape}")
+        require_one_actuator("predictor", B=self.B)
         B = np.array(self.B, dtype=float).reshape(-1)
         K = np.array(self.gain, dtype=float).reshape(-1)
         if B.size != n or K.size != n:
@@ -304,6 +308,7 @@ def simulate_predictor_batch(A, B, D,
     limits = ActuatorLimits() if limits is None else limits
     if not isinstance(limits, ActuatorLimits):
         raise ValueError(f"limits: expected ActuatorLimits, got {type(limits).__name__}")
+    require_one_actuator("predictor", B=B)
     A, B, D = sim.check_system(A, B, D)
     n = A.shape[0]
     duration, x0, force, dtb = sim.check_common(n, D.shape[1], duration, x0, force, dt)
@@ -391,6 +396,7 @@ def predictor_characteristic(A, B, K, h: float, tau: float, s) -> np.ndarray:
     """Delta(s; tau) of (P2) (complex, shape of s) for the model (A, B), gain K, assumed h (s)
     and true delay tau (s), computed with linear solves (independent of the modal form)."""
     A = np.asarray(A, float)
+    require_one_actuator("predictor", B=B)
     B = np.asarray(B, float).reshape(-1)
     K = np.asarray(K, float).reshape(-1)
     n = A.shape[0]
@@ -453,6 +459,7 @@ def mismatch_analysis(A, B, K, h: float, tau_max: float = 1.0, w_max: float | No
     from scipy.optimize import brentq
 
     A = np.asarray(A, float)
+    require_one_actuator("predictor", B=B)
     B = np.asarray(B, float).reshape(-1)
     K = np.asarray(K, float).reshape(-1)
     h = float(h)
@@ -537,6 +544,7 @@ def discrete_loop_matrix(A, B, controller: PredictorController, tau: float,
     from ..simulation.kernel import DEFAULT_DT
 
     A = np.asarray(A, float)
+    require_one_actuator("predictor", B=B)
     B = np.asarray(B, float).reshape(-1)
     n = A.shape[0]
     step, W = controller.weights(DEFAULT_DT if dt is None else float(dt))

@@ -1,5 +1,8 @@
 """ISMC: integral sliding-mode control with a boundary layer, for the unmatched wave force.
 
+One actuator only (a platform with several TMDs is refused with a one-line ValueError: the
+scalar sliding variable and G = B^+ are single-input here).
+
 Representative of the family of Zhang, Han, Zhang & Yu (J. Sound Vib. 331 (2012)), not a
 copy (the source does not restate that design). Plant eq. (3) with tau = 0:
 x' = A x + B u + D f. The wave force enters through D, whose columns are not in span(B):
@@ -35,14 +38,16 @@ from typing import Any
 import numpy as np
 
 from ..synthesis.designs import LoopDesign
-from .base import ControllerLaw
+from .base import ControllerLaw, require_one_actuator
 from .linear import design_hinf_sf, performance_output
 
 __all__ = ["ISMCDesign", "design_ismc", "matched_projection", "matched_force_peak"]
 
 
 def matched_projection(B) -> np.ndarray:
-    """G = B^+ = B^T / (B^T B), (n,): G B = 1 (Castanos & Fridman 2006)."""
+    """G = B^+ = B^T / (B^T B), (n,): G B = 1 (Castanos & Fridman 2006). B (n,): one
+    actuator (ValueError for several)."""
+    require_one_actuator("matched_projection", B=B)
     B = np.asarray(B, dtype=float).reshape(-1)
     return B / float(B @ B)
 
@@ -78,6 +83,7 @@ def design_ismc(platform, rho: float, bandwidth: float = 20.0, u_ref: float = 5e
     bandwidth = float(bandwidth)
     if not (np.isfinite(rho) and rho > 0 and np.isfinite(bandwidth) and bandwidth > 0):
         raise ValueError("rho (N) and bandwidth (rad/s) must be finite and > 0")
+    require_one_actuator("ISMC", platform=platform)
     A, B, D = platform.matrices()
     G = matched_projection(B)
     Du = D - np.outer(B, G @ D)  # unmatched input (I - B G) D
