@@ -29,6 +29,14 @@ fixed point itself (the linearisation point of the RAO at a sea state) also take
 :class:`~jacketctl.controllers.base.ControllerLaw` (its augmented realisation, the delay on
 the actuator channel) and a :class:`~jacketctl.controllers.predictor.PredictorController`
 (its exact transfer with the nominal prediction model; the plant carries the drag's damping).
+
+Several actuators (m > 1 TMDs): a static gain K (m, n) or a linear law with m outputs, tau a
+number or one delay per channel (m,); the control force is U(w) = diag(e^{-j w tau_i}) K X(w)
+(M, m), the stroke and relative velocity one per TMD (the platform's stroke matrices), the
+power per actuator and summed. The m = 1 keys of :meth:`SpectralResult.to_dict` are kept
+(``control``/``stroke`` hold the largest over the actuators: std, significant, expected
+maximum and zero-crossing rate the largest, the mean the one of largest magnitude;
+``power_mean_w`` the total) and an ``actuators`` list holds each actuator's statistics.
 """
 
 from __future__ import annotations
@@ -45,7 +53,7 @@ from ..analysis.frequency import (
     predictor_loop_stable,
     state_response,
 )
-from ..analysis.margin import loop_stability
+from ..analysis.margin import loop_stability, loop_stability_delays
 from ..model import linear_morison as lm
 from ..model.forces import IrregularWave, MorisonWave, require_mean_level
 from ..model.seas import SeaState
@@ -117,7 +125,8 @@ class SeaLinearisation:
     Attributes
     ----------
     sea : the sea state;  base : the regular-wave force whose jacket and water it loads
-    tau : delay, s;  gain : (n,) K, or the controller law / predictor
+    tau : delay, s (a tuple of m delays for a several-actuator loop given one per channel);
+    gain : (n,) K ((m, n) for m > 1 actuators), or the controller law / predictor
     nodes : :class:`~jacketctl.model.linear_morison.MorisonNodes`
     c : (Q,) node drag coefficients 2 E|v_r|, m/s;  sigma : (Q,) std of v_r, m/s
     mean_drag : (Q,) E[|v_r| v_r], (m/s)^2
@@ -150,8 +159,20 @@ class SeaLinearisation:
     stable: bool = False
 
 
+def _selector(n_modes: int, n_tmds: int) -> np.ndarray:
+    """S_v (N, n) of :func:`~jacketctl.model.linear_morison.velocity_selector` (called with
+    the one-TMD signature for m = 1, as before)."""
+    if n_tmds == 1:
+        return lm.velocity_selector(n_modes)
+    return lm.velocity_selector(n_modes, n_tmds)
+
+
 def _validate(tau, max_iter, relax) -> None:
-    if not (isinstance(tau, (int, float)) and math.isfinite(tau) and tau >= 0.0):
+    if not isinstance(tau, (int, float)) and np.ndim(tau) == 1 and len(tau) > 1:
+        t = np.asarray(tau, dtype=float)
+        if not np.all(np.isfinite(t) & (t >= 0.0)):
+            raise ValueError(f"tau: expected finite delays >= 0 s, got {tau!r}")
+    elif not (isinstance(tau, (int, float)) and math.isfinite(tau) and tau >= 0.0):
         raise ValueError(f"tau: expected a finite delay >= 0 s, got {tau!r}")
     if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
         raise ValueError(f"max_iter: expected an integer >= 1, got {max_iter!r}")
@@ -159,10 +180,65 @@ def _validate(tau, max_iter, relax) -> None:
         raise ValueError(f"relax: must be in (0, 1], got {relax!r}")
 
 
+def _taus_of(tau, m: int) -> np.ndarray | None:
+    """The per-channel delays (m,) of a several-actuator loop, or None for one actuator."""
+    if m == 1:
+        if np.ndim(tau) != 0:
+            raise ValueError(f"tau: one actuator takes one delay, got {tau!r}")
+        return None
+    t = np.broadcast_to(np.asarray(tau, dtype=float), (m,)) if np.ndim(tau) == 0 else \
+        np.asarray(tau, dtype=float)
+    if t.shape != (m,):
+        raise ValueError(f"tau: expected a delay or {m} delays (one per actuator), got "
+                         f"{np.size(tau)}")
+    return t.copy()
+
+
+def _stable_mimo(Aq, Bq, Kq, taus: np.ndarray) -> bool:
+    """Stability of the m-channel loop: exact for a common delay, the collocation's
+    rightmost root for a delay vector (an unsettled collocation counts as unstable)."""
+    if np.all(taus == taus[0]):
+        return bool(loop_stability(Aq, Bq, Kq, float(taus[0]), root=False).stable)
+    return loop_stability_delays(Aq, Bq, Kq, taus).stable is True
+
+
+def _loop_of_mimo(controller, A, B, taus: np.ndarray, w: np.ndarray):
+    """:func:`_loop_of` for m > 1 actuators: a static gain (m, n) or a linear law."""
+    n, m = B.shape
+    if isinstance(controller, PredictorController):
+        raise ValueError(f"controller {controller.name}: a predictor drives one actuator, the "
+                         f"platform has {m}")
+    if isinstance(controller, ControllerLaw):
+        c = controller
+        if not c.is_linear or c.n_plant != n or c.n_inputs != m:
+            raise ValueError(f"controller {c.name}: expected a linear law on the {n}-state "
+                             f"plant with {m} outputs")
+
+        def respond(A_eq, Bw):
+            Aa, Ba, _, Ka, _ = c.augmented(A_eq, B, np.zeros((n, 1)))
+            pad = np.zeros((Bw.shape[0], Aa.shape[0] - n, Bw.shape[2]), dtype=complex)
+            return state_response(Aa, Ba, Ka, taus, w, np.concatenate([Bw, pad], axis=1))[:, :n]
+
+        def stable(A_eq):
+            Aa, Ba, _, Ka, _ = c.augmented(A_eq, B, np.zeros((n, 1)))
+            return _stable_mimo(Aa, Ba, Ka, taus)
+
+        return c, respond, stable
+    K = np.array(controller, dtype=float)
+    if K.shape != (m, n):
+        raise ValueError(f"gain: expected shape ({m}, {n}) for {m} actuators, got {K.shape}")
+    K.setflags(write=False)
+    return (K, lambda A_eq, Bw: state_response(A_eq, B, K, taus, w, Bw),
+            lambda A_eq: _stable_mimo(A_eq, B, K, taus))
+
+
 def _loop_of(controller, A, B, tau: float, w: np.ndarray):
     """(the controller as stored, respond(A_eq, Bw) -> the plant's state (M, n, m) per unit
     input Bw (M, n, m), stable(A_eq) -> exact stability) of the loop kinds."""
     n = A.shape[0]
+    if np.ndim(B) == 2 and B.shape[1] > 1:
+        return _loop_of_mimo(controller, A, B, _taus_of(tau, B.shape[1]), w)
+    _taus_of(tau, 1)  # one actuator: one delay
     if isinstance(controller, ControllerLaw):
         c = controller
         if not c.is_linear:
@@ -222,8 +298,9 @@ def linearise_sea(platform, K, tau: float, sea: SeaState, base: MorisonWave | No
     platform : :class:`jacketctl.model.platform.Platform` (N modes)
     K : (2 N + 2,) static gain, u = K x (N per unit state), or a linear
         :class:`~jacketctl.controllers.base.ControllerLaw` or a
-        :class:`~jacketctl.controllers.predictor.PredictorController` (module docstring)
-    tau : delay, s (>= 0)
+        :class:`~jacketctl.controllers.predictor.PredictorController` (module docstring);
+        (m, 2 N + 2 m) or an m-output linear law for m > 1 TMDs
+    tau : delay, s (>= 0); for m > 1 also m delays, one per channel
     sea : :class:`jacketctl.model.seas.SeaState` (the continuous spectrum is integrated)
     base : the regular-wave force whose jacket and water the sea loads (None: the packaged
         description scaled to the platform)
@@ -250,7 +327,7 @@ def linearise_sea(platform, K, tau: float, sea: SeaState, base: MorisonWave | No
     nodes = lm.morison_nodes(wave, base.jacket, k_max=float(np.max(k)))
     T = lm.water_velocity_transfer(nodes, w, k)  # (M, Q)
     m = nodes.current
-    Sv = lm.velocity_selector(N)
+    Sv = _selector(N, platform.n_tmds)
 
     def solve(c: np.ndarray):
         Cmat = lm.equivalent_damping(nodes, c)
@@ -278,13 +355,16 @@ def linearise_sea(platform, K, tau: float, sea: SeaState, base: MorisonWave | No
     Cmat, A_eq, G, X, sig = solve(c)
     stable = is_stable(A_eq)
     if require_stable and not stable:
+        tau_txt = f"{tau:g}" if np.ndim(tau) == 0 else \
+            "(" + ", ".join(f"{float(t):g}" for t in tau) + ")"
         raise SpectralError(f"the equivalent linear loop (Borgman damping) is unstable at "
-                            f"tau = {tau:g} s: no stationary response")
+                            f"tau = {tau_txt} s: no stationary response")
     if not converged:
         raise SpectralError(f"the stochastic linearisation did not converge in {max_iter} "
                             f"iterations (last relative change {change:.3g})")
     return SeaLinearisation(
-        sea=sea, base=base, tau=float(tau), gain=K, nodes=nodes, c=c, sigma=sig,
+        sea=sea, base=base, tau=float(tau) if np.ndim(tau) == 0 else tuple(
+            float(t) for t in tau), gain=K, nodes=nodes, c=c, sigma=sig,
         mean_drag=lm.gaussian_drag(m, sig)[0], damping=Cmat, A_eq=A_eq, omega=w, S=S, T=T,
         G=G, X=X, iterations=it, converged=converged, change=change, stable=stable)
 
@@ -302,10 +382,16 @@ class SpectralResult:
     mean, std, significant, expected_max : dicts of output name -> float or list
         (``floors`` m, ``accel`` m/s^2, ``control`` N, ``stroke`` m)
     zero_crossing_hz : output name -> mean zero-up-crossing rate nu, Hz
-    power_mean_w : mean actuator power E[u(t - tau) (zT' - xd')], W
+    power_mean_w : mean actuator power E[u(t - tau) (zT' - xd')], W (m > 1: the sum over
+        the actuators)
     damping : (N, N) equivalent modal damping matrix C (1/s)
     omega : (M,) grid, rad/s;  spectra : output name -> (M,) or (M, n_floors) S_y(w)
+        ((M, m) for ``control`` and ``stroke`` with m > 1 actuators)
     floor_names : names of the floors
+    actuators : () for one actuator; for m > 1 one dict per actuator (its ``mean``,
+        ``std``, ``significant``, ``expected_max``, ``zero_crossing_hz`` of ``control`` (N)
+        and ``stroke`` (m), and ``power_mean_w``); the scalar ``control``/``stroke`` entries
+        of the dicts above are then the largest over the actuators (module docstring)
     """
 
     sea: SeaState
@@ -323,20 +409,23 @@ class SpectralResult:
     omega: np.ndarray = field(repr=False)
     spectra: dict[str, np.ndarray] = field(repr=False)
     floor_names: tuple[str, ...] = ()
+    actuators: tuple[dict[str, Any], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON form (the ``jacketctl spectral`` keys)."""
+        """The JSON form (the ``jacketctl spectral`` keys; ``actuators`` added for m > 1)."""
         s = self.sea
-        return {
+        extra = {"actuators": [dict(a) for a in self.actuators]} if self.actuators else {}
+        tau = self.tau if isinstance(self.tau, float) else list(self.tau)
+        return {**{
             "sea": {"spectrum": s.spectrum, "hs_m": s.hs, "tp_s": s.tp, "gamma": s.gamma},
-            "tau_s": self.tau, "duration_s": self.duration,
+            "tau_s": tau, "duration_s": self.duration,
             "iterations": self.iterations, "converged": self.converged,
             "floor_names": list(self.floor_names),
             "mean": self.mean, "std": self.std, "significant": self.significant,
             "expected_max": self.expected_max, "zero_crossing_hz": self.zero_crossing_hz,
             "power_mean_w": self.power_mean_w,
             "peak_factor": "davenport",
-        }
+        }, **extra}
 
 
 def floor_rows(platform, base: MorisonWave | None, floors: Any = None
@@ -379,6 +468,8 @@ def spectral_statistics(platform, lin: SeaLinearisation, *,
         raise ValueError(f"duration: must be > 0 s, got {duration!r}")
     if not isinstance(lin.gain, np.ndarray):
         raise ValueError("spectral statistics: implemented for static gains u = K x")
+    if platform.n_tmds > 1:
+        return _statistics_mimo(platform, lin, duration, floors)
     A, B, D = platform.matrices()
     K, tau, w, S, Xw = lin.gain, lin.tau, lin.omega, lin.S, lin.X
     rows, floor_names = floor_rows(platform, lin.base, floors)
@@ -429,6 +520,89 @@ def spectral_statistics(platform, lin: SeaLinearisation, *,
                           expected_max=out["expected_max"], zero_crossing_hz=out["nu"],
                           power_mean_w=power, damping=lin.damping, omega=w, spectra=spectra,
                           floor_names=floor_names)
+
+
+def _moments(Y: np.ndarray, S: np.ndarray, w: np.ndarray, mean: np.ndarray,
+             duration: float) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """(the statistics per column of the responses Y (M, k) per unit amplitude, S_y (M, k)):
+    ``mean``, ``std``, ``significant``, ``expected_max``, ``nu`` (k,) each."""
+    Sy = np.abs(Y) ** 2 * S[:, None]
+    m0 = _trapz(Sy, w)
+    m2 = _trapz(Sy * (w * w)[:, None], w)
+    std = np.sqrt(m0)
+    nu = np.sqrt(m2 / np.where(m0 > 0, m0, 1.0)) / (2.0 * math.pi)
+    emax = np.abs(mean) + std * davenport_peak_factor(nu * duration)
+    return {"mean": np.asarray(mean, dtype=float), "std": std, "significant": 4.0 * std,
+            "expected_max": emax, "nu": nu}, Sy
+
+
+def _largest(key: str, v: np.ndarray) -> float:
+    """The scalar m = 1 entry of an m-actuator statistic: the largest (the mean: the one of
+    largest magnitude, its sign kept)."""
+    if key == "mean":
+        return float(v[int(np.argmax(np.abs(v)))])
+    return float(np.max(v))
+
+
+def _statistics_mimo(platform, lin: SeaLinearisation, duration: float, floors: Any
+                     ) -> SpectralResult:
+    """:func:`spectral_statistics` for m > 1 actuators (module docstring)."""
+    A, B, D = platform.matrices()
+    K, w, S, Xw = lin.gain, lin.omega, lin.S, lin.X
+    m = B.shape[1]
+    taus = _taus_of(lin.tau, m)
+    rows, floor_names = floor_rows(platform, lin.base, floors)
+    n, N = A.shape[0], platform.n_modes
+    f0 = lm.mean_drag_force(lin.nodes, lin.mean_drag)
+    x0 = -np.linalg.solve(A + B @ K, D @ f0)  # static offset: no delay at w = 0
+    Cf = np.zeros((rows.shape[0], n))
+    Cf[:, 0 : 2 * N : 2] = rows
+    Cvel = np.zeros_like(Cf)
+    Cvel[:, 1 : 2 * N : 2] = rows
+    Sm, Vm = platform.stroke_matrix(), platform.stroke_velocity_matrix()
+    E = np.exp(-1j * np.outer(w, taus))  # (M, m): channel i's delay
+    U = E * (Xw @ K.T)  # (M, m): each actuator's applied force per unit wave amplitude
+    resp = {"floors": Xw @ Cf.T, "accel": (1j * w)[:, None] * (Xw @ Cvel.T),
+            "control": U, "stroke": Xw @ Sm.T}
+    means = {"floors": Cf @ x0, "accel": np.zeros(rows.shape[0]), "control": K @ x0,
+             "stroke": Sm @ x0}
+    vrel = Xw @ Vm.T  # (M, m): each TMD's relative velocity
+    power_by = _trapz(np.real(U * np.conj(vrel)) * S[:, None], w)  # (m,)
+
+    out: dict[str, dict[str, Any]] = {k_: {} for k_ in
+                                      ("mean", "std", "significant", "expected_max", "nu")}
+    spectra: dict[str, np.ndarray] = {}
+    per: dict[str, dict[str, np.ndarray]] = {}
+    for name, Y in resp.items():
+        vals, Sy = _moments(Y, S, w, means[name], duration)
+        spectra[name] = Sy
+        for key, v in vals.items():
+            if name in ("floors", "accel"):
+                out[key][name] = [float(x) for x in v]
+            else:
+                out[key][name] = _largest(key, v)
+                per.setdefault(name, {})[key] = v
+    out["significant"] = {"floors_sig_pp": out["significant"]["floors"],
+                          "accel_sig_pp": out["significant"]["accel"],
+                          "control_sig_pp": out["significant"]["control"],
+                          "stroke_sig_pp": out["significant"]["stroke"]}
+    acts = []
+    for i in range(m):
+        def one(key: str, i: int = i) -> dict[str, float]:
+            return {nm: float(per[nm][key][i]) for nm in ("control", "stroke")}
+        sig = one("significant")
+        acts.append({"index": i, "tau_s": float(taus[i]), "mean": one("mean"),
+                     "std": one("std"),
+                     "significant": {"control_sig_pp": sig["control"],
+                                     "stroke_sig_pp": sig["stroke"]},
+                     "expected_max": one("expected_max"), "zero_crossing_hz": one("nu"),
+                     "power_mean_w": float(power_by[i])})
+    return SpectralResult(sea=lin.sea, tau=lin.tau, duration=float(duration),
+                          iterations=lin.iterations, converged=lin.converged,
+                          mean=out["mean"], std=out["std"], significant=out["significant"],
+                          expected_max=out["expected_max"], zero_crossing_hz=out["nu"],
+                          power_mean_w=float(np.sum(power_by)), damping=lin.damping, omega=w,
+                          spectra=spectra, floor_names=floor_names, actuators=tuple(acts))
 
 
 def spectral_response(platform, K, tau: float, sea: SeaState, base: MorisonWave | None = None,
@@ -510,7 +684,7 @@ def small_amplitude_input(platform, base: MorisonWave) -> ElevationInput:
     c = lm.small_amplitude_coefficients(nodes)
     C = lm.equivalent_damping(nodes, c)
     return ElevationInput(linearisation=SMALL_AMPLITUDE, nodes=nodes, c=c, damping=C,
-                          A_eq=A - D @ C @ lm.velocity_selector(platform.n_modes), D=D)
+                          A_eq=A - D @ C @ _selector(platform.n_modes, platform.n_tmds), D=D)
 
 
 def sea_input(platform, lin: SeaLinearisation) -> ElevationInput:

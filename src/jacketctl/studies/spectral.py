@@ -105,8 +105,12 @@ def closed_loop_frf(A, B, K, tau: float, D, w) -> np.ndarray:
 
     A (n, n), B (n,), K (n,), tau (s), D (n, m), w (M,) rad/s -> H (M, n, m) complex
     (the state per unit force input; exact delay, no Pade). A thin alias of
-    :func:`jacketctl.analysis.frequency.state_response`.
+    :func:`jacketctl.analysis.frequency.state_response`. Several actuators: B (n, k),
+    K (k, n), tau a delay or k delays (one per channel: B diag(e^{-jw tau_i}) K).
     """
+    if np.ndim(B) == 2 and np.shape(B)[1] > 1:
+        return state_response(A, B, np.asarray(K, dtype=float), tau, w,
+                              np.asarray(D, dtype=float))
     return state_response(A, B, np.asarray(K, dtype=float).reshape(-1), tau, w,
                           np.asarray(D, dtype=float))
 
@@ -120,8 +124,10 @@ def spectral_analysis(platform, K, tau: float, sea: SeaState, base: MorisonWave 
     Parameters
     ----------
     platform : :class:`jacketctl.model.platform.Platform` (N modes)
-    K : (2 N + 2,) static gain, u = K x (N per unit state)
-    tau : actuator delay, s (>= 0)
+    K : (2 N + 2,) static gain, u = K x (N per unit state); for a platform with m > 1
+        TMDs (m, 2 N + 2 m)
+    tau : actuator delay, s (>= 0); for m > 1 TMDs a number (common) or m delays, one per
+        actuator channel
     sea : :class:`jacketctl.model.seas.SeaState` (its discretisation is not used: the
         analysis integrates the continuous spectrum)
     base : the regular-wave force whose jacket and water the sea loads (None: the packaged
@@ -133,7 +139,8 @@ def spectral_analysis(platform, K, tau: float, sea: SeaState, base: MorisonWave 
         platform's, as ``simulate`` measures them), ``"jacket"`` (the jacket description's)
         or ``(rows (n_f, N), names)`` (:func:`jacketctl.controllers.seastate.floor_rows`)
 
-    Returns a :class:`SpectralResult`. The computation is
+    Returns a :class:`SpectralResult` (for m > 1 TMDs with per-actuator statistics in
+    ``actuators``, :mod:`jacketctl.controllers.seastate`). The computation is
     :func:`jacketctl.controllers.seastate.spectral_response` (the fixed point
     :func:`~jacketctl.controllers.seastate.linearise_sea`, then the statistics); the loop
     object's :meth:`jacketctl.controllers.loop.ClosedLoop.spectral` gives the same result.
