@@ -22,7 +22,8 @@ from .args import (
 def add_parser(sub: Any) -> None:
     """``jacketctl compare``: its options."""
     p = sub.add_parser("compare", help="every controller (passive, bare, SFC, LQR, Hinf, DOFC, "
-                       "ISMC, NLC) over a delay grid")
+                       "ISMC, NLC) over a delay grid (several TMDs: passive, bare, SFC, LQR, "
+                       "Hinf)")
     add_common(p, config=False, preset="paper-calibrated",
             preset_help="parameter set (default: paper-calibrated; 'paper' runs with its "
             "uncalibrated placeholder wave force, cd = 1, cm = 2, and says so)")
@@ -75,7 +76,12 @@ def cmd_compare(args) -> dict[str, Any]:
             if r["diverged"]:
                 fl = f"diverged at {r['diverged_at_s']:.4g} s"
             hit = "  STROKE LIMIT HIT" if r.get("stroke_limit_hit") else ""
+            ur = f"{r['control_range_n']:.4g}" if "actuators" not in r else \
+                "[" + ", ".join(f"{a['control_range_n']:.4g}" for a in r["actuators"]) + "]"
             print(f"{r['controller']:16s} tau {r['tau_s']:.3f} s  floors [{fl}] m{acc}  "
-                  f"u_r {r['control_range_n']:.4g} N  exact delay margin "
+                  f"u_r {ur} N  exact delay margin "
                   f"{'-' if dm is None else format(dm, '.6f')} s{hit}")
+        if res.get("skipped"):
+            print(f"skipped (one-actuator designs, {res['actuators']} actuators): "
+                  + ", ".join(res["skipped"]))
     return res

@@ -12,6 +12,7 @@ from .args import (
     add_common,
     load_platform,
     model_echo,
+    parse_floats,
     parse_scalar,
     read_gain,
 )
@@ -24,8 +25,11 @@ def add_parser(sub: Any) -> None:
                        "expected maxima")
     add_common(p)
     p.add_argument("--gain", required=True, metavar="G",
-                   help="named gain (paper-sfc), TOML file with gain = [...], or 2N+2 numbers")
-    p.add_argument("--tau", required=True, metavar="S", help="actuator delay, s (>= 0)")
+                   help="named gain (paper-sfc), TOML file with gain = [...], or 2N+2 numbers "
+                   "(m TMDs: a gain file with an m x (2N+2m) matrix)")
+    p.add_argument("--tau", required=True, metavar="S",
+                   help="actuator delay, s (>= 0); m TMDs: one delay or m comma-separated, "
+                   "one per actuator")
     p.add_argument("--sea", required=True, metavar="SPEC",
                    help="SPECTRUM:hs=H:tp=T[:gamma=G][:FILE][:key=value...] as the "
                    "`--force sea:...` spec without its 'sea:' (SPECTRUM jonswap or pm); "
@@ -44,9 +48,16 @@ def cmd_spectral(args) -> dict[str, Any]:
     from ..model.presets import parse_preset_spec
     from ..studies.spectral import SpectralError, spectral_analysis
 
-    preset, plat, msgs = load_platform(args)
-    K = read_gain(args.gain, plat.n_states)
-    tau = parse_scalar(args.tau, "--tau", nonnegative=True)
+    preset, plat, msgs = load_platform(args, actuators=True)
+    m = plat.n_actuators
+    K = read_gain(args.gain, plat.n_states, m)
+    tau: Any
+    if m > 1 and "," in args.tau:
+        tau = tuple(parse_floats(args.tau, "--tau", m))
+        if any(t < 0 for t in tau):
+            raise UserError("--tau: delays must be >= 0 s")
+    else:
+        tau = parse_scalar(args.tau, "--tau", nonnegative=True)
     hours = parse_scalar(args.duration_h, "--duration-h", positive=True)
     if args.max_iter < 1:
         raise UserError("--max-iter: must be >= 1")
@@ -82,7 +93,9 @@ def cmd_spectral(args) -> dict[str, Any]:
     payload["warnings"] = msgs
     payload.update(model_echo(preset))
     if not args.json:
-        print(f"{force.sea.label.rsplit(', seed', 1)[0]}; tau = {tau:g} s; storm "
+        tau_txt = f"{tau:g}" if isinstance(tau, float) else \
+            "(" + ", ".join(f"{t:g}" for t in tau) + ")"
+        print(f"{force.sea.label.rsplit(', seed', 1)[0]}; tau = {tau_txt} s; storm "
               f"{hours:g} h; {res.iterations} iterations (converged)")
         for name in ("floors", "accel"):
             unit = "m" if name == "floors" else "m/s^2"
@@ -90,7 +103,14 @@ def cmd_spectral(args) -> dict[str, Any]:
                 print(f"  {name} {fl}: mean {res.mean[name][j]:.4g} {unit}, std "
                       f"{res.std[name][j]:.4g}, expected max {res.expected_max[name][j]:.4g}")
         for name, unit in (("control", "N"), ("stroke", "m")):
-            print(f"  {name}: mean {res.mean[name]:.4g} {unit}, std {res.std[name]:.4g}, "
+            which = " (largest of the actuators)" if res.actuators else ""
+            print(f"  {name}{which}: mean {res.mean[name]:.4g} {unit}, std {res.std[name]:.4g}, "
                   f"expected max {res.expected_max[name]:.4g}")
-        print(f"  mean actuator power: {res.power_mean_w:.4g} W")
+        for a in res.actuators:
+            print(f"  actuator {a['index'] + 1} (tau {a['tau_s']:g} s): control std "
+                  f"{a['std']['control']:.4g} N, expected max {a['expected_max']['control']:.4g}"
+                  f" N; stroke std {a['std']['stroke']:.4g} m, expected max "
+                  f"{a['expected_max']['stroke']:.4g} m; mean power {a['power_mean_w']:.4g} W")
+        print(f"  mean actuator power: {res.power_mean_w:.4g} W"
+              + (" (total)" if res.actuators else ""))
     return payload

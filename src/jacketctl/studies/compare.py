@@ -19,6 +19,13 @@ its force range is sampled at the mesh points). The switching gain rho of ISMC a
 changes little between the well-damped loops; the ISMC run reports its sigma peak, so a
 boundary-layer exit is visible).
 
+Several actuators (a preset with m > 1 TMDs): passive, bare (every TMD removed), SFC (LMI
+(8) for m inputs), LQR (R = I_m / u_ref^2) and Hinf-SF (m inputs) run, each with one
+common delay on every channel; DOFC, ISMC, NLC and the predictors are one-actuator designs
+and are skipped (``skipped`` in the result, and a note). Each row keeps the m = 1 keys
+(``control_range_n`` and ``stroke_range_m`` the largest over the actuators) and adds
+``actuators``: per actuator its force range, stroke range and peak (and saturated share).
+
 Outputs in DIR: compare.json, compare.csv, compare.md, compare.png.
 """
 
@@ -76,13 +83,20 @@ ROW_KEYS = ("controller", "tau_s", "floors_pp_m", "control_range_n", "diverged",
             "delay_margin_s")
 
 
+#: The one-actuator designs a several-actuator comparison skips.
+SKIPPED_MIMO = ("DOFC", "ISMC", "NLC", "Predictor SFC (h = tau)",
+                f"Predictor SFC (h = {PREDICTOR_H:g} s)")
+
+
 def design_controllers(preset, log: Callable[[str], None] = lambda m: None) -> list[dict]:
     """Design every controller on ``preset``; a list of dicts with ``law``, ``plant``
-    (A, B, D), ``delay_margin_s``, ``linearised_margin_s``, ``certified``, ``notes``."""
+    (A, B, D), ``delay_margin_s``, ``linearised_margin_s``, ``certified``, ``notes``.
+    For m > 1 TMDs the several-actuator designs only (module docstring)."""
     P = preset.platform
     A, B, D = P.matrices()
     plant = (A, B, D)
     out: list[dict] = []
+    m_act = P.n_tmds
 
     def add(law, plant_=plant, certified=None, notes=""):
         dm = lin = None
@@ -101,9 +115,14 @@ def design_controllers(preset, log: Callable[[str], None] = lambda m: None) -> l
                     "linearised_margin_s": lin, "certified": certified, "notes": notes})
         log(f"designed {law.name}")
 
-    add(passive(P.n_states), notes="TMD attached, u = 0 (the source's 'no control')")
-    add(passive(P.n_states, name="bare"), plant_=bare_matrices(P), notes="TMD removed")
-    if P.n_states == len(NAMED_GAINS["paper-sfc"]):
+    if m_act > 1:
+        add(passive(P.n_states, m=m_act), notes=f"{m_act} TMDs attached, u = 0")
+        add(passive(P.n_states, name="bare", m=m_act), plant_=bare_matrices(P),
+            notes="every TMD removed")
+    else:
+        add(passive(P.n_states), notes="TMD attached, u = 0 (the source's 'no control')")
+        add(passive(P.n_states, name="bare"), plant_=bare_matrices(P), notes="TMD removed")
+    if m_act == 1 and P.n_states == len(NAMED_GAINS["paper-sfc"]):
         Ks = parse_gain("paper-sfc")
         add(state_feedback(Ks, name="SFC (published)",
                            reference="Zhang, Hu & Tang (2012), LMI (8)"),
@@ -115,13 +134,18 @@ def design_controllers(preset, log: Callable[[str], None] = lambda m: None) -> l
         Ks = np.asarray(design_sfc(A, B, D, preset.mu).gain, dtype=float)
         add(state_feedback(Ks, name="SFC (LMI (8))",
                            reference="LMI (8), Proposition 1, designed for this platform"),
-            notes=f"designed for the preset's {P.n_modes} modes (the published gain is for "
-            "the 2-mode paper model)")
+            notes=f"designed for the preset's {P.n_modes} modes" + (
+                f" and {m_act} actuators" if m_act > 1 else "")
+            + " (the published gain is for the 2-mode, one-TMD paper model)")
     Q, R = bryson_weights(P)
-    add(design_lqr(A, B, Q, R), notes="Bryson: floors 0.1 m, velocities w1 x 0.1 m/s, 5e4 N")
+    add(design_lqr(A, B, Q, R), notes="Bryson: floors 0.1 m, velocities w1 x 0.1 m/s, 5e4 N"
+        + (" per actuator" if m_act > 1 else ""))
     hin = design_hinf_sf(A, B, D, performance_output(P))
     add(hin.controller, certified=hin.certified,
         notes=f"gamma {hin.gamma:.4g}, closed-loop Hinf norm {hin.hinf:.4g} (bisection)")
+    if m_act > 1:
+        log(f"skipped {', '.join(SKIPPED_MIMO)} (one-actuator designs; {m_act} TMDs)")
+        return out
     dof = design_dofc(P)
     add(dof.controller, certified=dof.certified,
         notes=f"gamma {dof.gamma:.4g}, closed-loop Hinf norm {dof.hinf:.4g}; measures "
@@ -201,8 +225,21 @@ def to_dataframe(result: dict[str, Any]):
     return frame(*flat_rows(result["rows"], ROW_COLUMNS))
 
 
+def _actuator_rows(law, m) -> list[dict]:
+    """Per actuator (m > 1): force range N, stroke range and peak m, saturated share."""
+    sat = m.saturated_fraction_by_actuator
+    return [{"index": i, "control_range_n": float(m.control_range_by_actuator[i]),
+             "stroke_range_m": None if law.name == "bare" else
+             float(m.stroke_range_by_actuator[i]),
+             "stroke_peak_m": None if law.name == "bare" else
+             float(m.stroke_peak_by_actuator[i]),
+             "saturated_fraction": None if sat is None else float(sat[i])}
+            for i in range(law.n_inputs)]
+
+
 def _row(entry: dict, tau: float, m, run) -> dict:
     law = entry["law"]
+    extra = {"actuators": _actuator_rows(law, m)} if law.n_inputs > 1 else {}
     return {
         "controller": law.name,
         "tau_s": float(tau),
@@ -217,6 +254,7 @@ def _row(entry: dict, tau: float, m, run) -> dict:
         "stroke_limit_hit": getattr(m, "stroke_limit_hit", None),
         "saturated_fraction": getattr(m, "saturated_fraction", None),
         **accel_keys(m),
+        **extra,
     }
 
 
@@ -260,7 +298,16 @@ def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = N
     for note in notes:
         log(f"note: {note}")
     entries = design_controllers(preset, log)
-    C, s = P.output_matrix(), P.stroke_vector()
+    C = P.output_matrix()
+    s = P.stroke_vector() if P.n_tmds == 1 else P.stroke_matrix()
+    skipped: list[str] = []
+    if P.n_tmds > 1:
+        skipped = list(SKIPPED_MIMO)
+        notes = [*notes, f"{P.n_tmds} actuators (TMDs): {', '.join(skipped)} are one-actuator "
+                 "designs and are skipped; every channel has the row's delay; "
+                 "control_range_n / stroke_range_m are the largest over the actuators (each "
+                 "actuator's in 'actuators')"]
+        log(f"note: {notes[-1]}")
     rows: list[dict] = []
     for e in entries:
         A, B, D = e["plant"]
@@ -286,7 +333,7 @@ def run_compare(taus: Sequence[float] = DEFAULT_TAUS, out: str | Path | None = N
               "measuring": {"duration_s": dur, "window_s": list(window), "x0": "zero",
                             "force": force.spec},
               "taus_s": taus, "rows": rows, "designs": designs, "files": None,
-              "notes": notes,
+              "notes": notes, "actuators": P.n_tmds, "skipped": skipped,
               "limits": None if limits is None else {
                   "force_max_n": limits.force_max, "rate_max_n_s": limits.rate_max,
                   "stroke_max_m": limits.stroke_max,
