@@ -16,6 +16,7 @@ from jacketctl.controllers.linear import bryson_weights, design_lqr
 from jacketctl.io.designfile import save_design
 from jacketctl.model.presets import get_preset
 from jacketctl.model.seas import SeaState
+from jacketctl.simulation.kernel import simulate
 from jacketctl.studies.spectral import spectral_analysis
 from jacketctl.synthesis.sfc import design_sfc
 
@@ -108,8 +109,18 @@ def test_compare_two_actuators(capsys, tmp_path):
             assert r["delay_margin_s"] == pytest.approx(delay_margin(A, B, lqr.Dc), rel=1e-9)
             assert acts[0]["control_range_n"] != pytest.approx(acts[1]["control_range_n"],
                                                                rel=1e-3)
-        if r["controller"] == "passive":
-            assert r["control_range_n"] == 0.0 and acts[1]["stroke_range_m"] > 0
+        if r["controller"] == "passive" and r["tau_s"] == 0.0:
+            assert r["control_range_n"] == 0.0
+            # each TMD's stroke, recomputed from an independent kernel run's states
+            pre = get_preset(PRESET)
+            run_ = simulate(A, B, D, np.zeros((2, 12)), 0.0, duration=3.0,
+                            force=pre.wave_force())
+            a_, b_ = doc["measuring"]["window_s"]
+            sel = (run_.t >= a_) & (run_.t <= b_)
+            ptp = np.ptp(run_.x[sel] @ P.stroke_matrix().T, axis=0)
+            for i in range(2):
+                assert ptp[i] <= acts[i]["stroke_range_m"] <= ptp[i] * 1.001
+            assert r["stroke_range_m"] == max(a["stroke_range_m"] for a in acts)
     saved = json.loads((out_dir / "compare.json").read_text())
     assert saved["rows"][3]["actuators"] == doc["rows"][3]["actuators"]
     code, out, err = run(capsys, "compare", "--preset", PRESET, "--tau", "0",

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from jacketctl.controllers.loop import ClosedLoop
 from jacketctl.controllers.seastate import frequency_grid, spectral_response
@@ -67,6 +69,24 @@ def test_two_half_actuators_are_the_one_actuator_statistics():
         d = r2.to_dict()
         assert d["actuators"][1]["std"]["stroke"] == pytest.approx(r1.std["stroke"], rel=1e-9)
         assert "actuators" not in r1.to_dict()
+
+
+R1 = spectral_analysis(PLAT, K, 0.03, SEA, BASE)
+
+
+@given(st.floats(0.05, 0.95))
+@settings(max_examples=6, deadline=None)
+def test_any_split_of_one_gain_is_the_one_actuator_loop(a):
+    """u_1 = a k x, u_2 = (1 - a) k x on two identical half TMDs, same delay: the structure
+    and the TMDs' mean motion are the one-actuator loop (the gain reads the mean only), so
+    the floors are its floors and the forces a and 1 - a of its force. (The TMDs' difference
+    mode is driven by u_1 - u_2, so the strokes and powers differ unless a = 1/2.)"""
+    r = spectral_analysis(P2, split_gain(K, a), 0.03, SEA, BASE)
+    np.testing.assert_allclose(r.std["floors"], R1.std["floors"], rtol=1e-8)
+    a0, a1 = r.actuators
+    assert a0["std"]["control"] == pytest.approx(a * R1.std["control"], rel=1e-8)
+    assert a1["std"]["control"] == pytest.approx((1 - a) * R1.std["control"], rel=1e-8)
+    assert r.std["control"] == pytest.approx(max(a, 1 - a) * R1.std["control"], rel=1e-8)
 
 
 def _trapz(y, w):
