@@ -239,7 +239,7 @@ def _actuator_rows(law, m) -> list[dict]:
 
 def _row(entry: dict, tau: float, m, run) -> dict:
     law = entry["law"]
-    extra = {"actuators": _actuator_rows(law, m)} if law.n_inputs > 1 else {}
+    extra = {"actuators": _actuator_rows(law, m)} if getattr(law, "n_inputs", 1) > 1 else {}
     return {
         "controller": law.name,
         "tau_s": float(tau),
