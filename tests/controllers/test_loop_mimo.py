@@ -259,3 +259,13 @@ def test_hinf_norm_two_actuators(preset, plant):
         assert pk == pytest.approx(grid, rel=1e-2)
     assert h.peaks["stroke[0]<-f1"].peak_gain != pytest.approx(h.peaks["stroke[1]<-f1"].peak_gain,
                                                           rel=1e-2)
+
+
+def test_design_loop_of_a_two_actuator_design(preset, plant):
+    from jacketctl.synthesis.sfc import design_sfc
+
+    P, A, B, D, law = plant
+    d = design_sfc(P, mu=0.8)
+    loop = d.loop((0.01, 0.02))
+    assert loop.gain.shape == (2, 12) and loop.tau == (0.01, 0.02)
+    assert loop.margin() == delay_margin(A, B, d.gain)

@@ -154,3 +154,10 @@ def test_bad_delays_and_gains():
         spectral_response(P2, K, 0.01, SEA, BASE)
     with pytest.raises(ValueError, match="tau"):
         spectral_response(PLAT, K, (0.01, 0.02), SEA, BASE)
+
+
+def test_closed_loop_spectral_is_the_function():
+    K2 = split_gain(K, 0.7)
+    r = ClosedLoop(P2, K2, (0.0, 0.02)).spectral(SEA, base=BASE)
+    ref = spectral_response(P2, K2, (0.0, 0.02), SEA, BASE)
+    assert r.actuators == ref.actuators and r.std == ref.std
