@@ -269,3 +269,26 @@ def test_design_loop_of_a_two_actuator_design(preset, plant):
     loop = d.loop((0.01, 0.02))
     assert loop.gain.shape == (2, 12) and loop.tau == (0.01, 0.02)
     assert loop.margin() == delay_margin(A, B, d.gain)
+
+
+def test_rate_limit_shares_per_actuator(plant):
+    """Each channel's rate-limited share against the applied force's own slope
+    (finite differences of run.u, independent of the actuator-state layout)."""
+    P, A, B, D, law = plant
+    kw = {"duration": 6.0, "force": "harmonic:2e4:1.8:1"}
+    free = simulate_controller(A, B, D, law, (0.01, 0.02), **kw)
+    top = np.max(np.abs(np.diff(free.u, axis=0) / np.diff(free.t)[:, None]), axis=0)
+    r = (0.7 * top[0], 0.8 * top[1])
+    for rates in (r, (None, r[1])):
+        run = simulate_controller(A, B, D, law, (0.01, 0.02),
+                                  limits=ActuatorLimits(rate_max=rates), **kw)
+        mt = measure_controller(run, P.output_matrix(), P.stroke_matrix())
+        slope = np.abs(np.diff(run.u, axis=0) / np.diff(run.t)[:, None])
+        for i, ri in enumerate(rates):
+            if ri is None:
+                assert mt.rate_limited_fraction_by_actuator[i] == 0.0
+                continue
+            assert np.max(slope[:, i]) <= ri * (1 + 1e-6)
+            share = np.mean(slope[:, i] >= ri * (1 - 1e-6))
+            assert 0.05 < share < 0.95
+            assert mt.rate_limited_fraction_by_actuator[i] == pytest.approx(share, abs=0.02)
