@@ -70,6 +70,9 @@ from .seastate import linearise_sea, sea_input, small_amplitude_input, spectral_
 
 __all__ = ["ClosedLoop", "LoopResult", "PandasMissingError", "loop_from_design"]
 
+#: The collocation's reach (|s| tau) for the H-infinity sweep's root hints (m > 1).
+_ROOT_REACH = 96.0
+
 
 def _delay(tau: Any, m: int = 1) -> float | tuple[float, ...]:
     """A delay (s, float >= 0); with m > 1 actuators also m delays, one per channel
@@ -567,8 +570,19 @@ class ClosedLoop:
             stable = bool(loop_stability_delays(Ar, Br, Kr, self.taus).stable)
         hints: list[float] = []
         if stable:
-            hints = [float(abs(z.imag)) for z in np.linalg.eigvals(Ar + Br @ Kr)]
-            hints += [float(abs(z.imag)) for z in np.linalg.eigvals(Ar)]
+            ev, eA = np.linalg.eigvals(Ar + Br @ Kr), np.linalg.eigvals(Ar)
+            hints = [float(abs(z.imag)) for z in (*ev, *eA)]
+            # the rightmost roots' frequencies, where the collocation resolves them cheaply
+            # (as analysis.frequency.hinf_norms does for one actuator)
+            w_top = float(max(np.max(np.abs(eA)), np.max(np.abs(ev))))
+            t_max = float(self.taus.max())
+            if np.any(Kr) and w_top * t_max <= _ROOT_REACH:
+                nodes = int(min(_ROOT_REACH, max(24.0, 2.0 * w_top * t_max)))
+                try:
+                    hints += [float(abs(z.imag)) for z in characteristic_roots_delays(
+                        Ar, Br, Kr, self.taus, n_roots=8, n_nodes=nodes, refine=False)]
+                except (ValueError, np.linalg.LinAlgError):  # the sweep alone still applies
+                    pass
         band = kw["band"]
         if band is None:
             b1, b2 = fr.default_band(Ar), fr.default_band(Ar + Br @ Kr)
