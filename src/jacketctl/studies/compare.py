@@ -134,9 +134,10 @@ def design_controllers(preset, log: Callable[[str], None] = lambda m: None) -> l
         Ks = np.asarray(design_sfc(A, B, D, preset.mu).gain, dtype=float)
         add(state_feedback(Ks, name="SFC (LMI (8))",
                            reference="LMI (8), Proposition 1, designed for this platform"),
-            notes=f"designed for the preset's {P.n_modes} modes" + (
-                f" and {m_act} actuators" if m_act > 1 else "")
-            + " (the published gain is for the 2-mode, one-TMD paper model)")
+            notes=f"designed for the preset's {P.n_modes} modes (the published gain is for "
+            "the 2-mode paper model)" if m_act == 1 else
+            f"designed for the preset's {P.n_modes} modes and {m_act} actuators (the "
+            "published gain is for the 2-mode, one-TMD paper model)")
     Q, R = bryson_weights(P)
     add(design_lqr(A, B, Q, R), notes="Bryson: floors 0.1 m, velocities w1 x 0.1 m/s, 5e4 N"
         + (" per actuator" if m_act > 1 else ""))
