@@ -292,3 +292,17 @@ def test_rate_limit_shares_per_actuator(plant):
             share = np.mean(slope[:, i] >= ri * (1 - 1e-6))
             assert 0.05 < share < 0.95
             assert mt.rate_limited_fraction_by_actuator[i] == pytest.approx(share, abs=0.02)
+
+
+def test_hinf_norm_common_delay_two_paths_agree(preset, plant):
+    # a common delay goes through analysis.frequency.hinf_norms, a delay vector through the
+    # controllers layer's own sweep: at (t, t (1 + 1e-9)) the two must give the same peaks
+    P, A, B, D, law = plant
+    h0 = ClosedLoop(preset, law.Dc, 0.015).hinf_norm(outputs=["control", "stroke"],
+                                                      inputs=[1])
+    h1 = ClosedLoop(preset, law.Dc, (0.015, 0.015 * (1 + 1e-9))).hinf_norm(
+        outputs=["control", "stroke"], inputs=[1])
+    assert h0.stable and h1.stable
+    assert set(h0.peaks) == set(h1.peaks)
+    for k in h0.peaks:
+        assert h0.peaks[k].peak_gain == pytest.approx(h1.peaks[k].peak_gain, rel=1e-6), k

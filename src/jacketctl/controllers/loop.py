@@ -535,6 +535,8 @@ class ClosedLoop:
         c = self.controller
         kw = {**kw, "input_names": names}
         if self.n_actuators > 1:
+            if kind == "gain" and self.common_delay:  # the analysis layer's m-input norms
+                return fr.hinf_norms(A, B, D, self._gain, float(self.taus[0]), **kw)
             return self._hinf_mimo(kind, A, B, D, kw)
         if kind == "gain":
             return fr.hinf_norms(A, B, D, self._gain, self.tau, **kw)
@@ -555,7 +557,9 @@ class ClosedLoop:
         return fr.hinf_norms_loop(A, B, D, c.Cy, c.Ac, c.Bc, c.Cc, c.Dc, self.tau, **kw)
 
     def _hinf_mimo(self, kind, A, B, D, kw):
-        """:meth:`hinf_norm` for m > 1 actuators: the peaks of the m-input
+        """:meth:`hinf_norm` for m > 1 actuators with a delay per channel or a dynamic law
+        (a static gain at a common delay is :func:`~jacketctl.analysis.frequency.hinf_norms`):
+        the peaks of the m-input
         :func:`~jacketctl.analysis.frequency.frequency_response` by
         :func:`~jacketctl.analysis.frequency.peak_gains`, stability from :meth:`stability`
         of this loop (exact for a common delay; collocation for a delay vector)."""
