@@ -11,6 +11,7 @@ from .args import (
     add_common,
     load_platform,
     model_echo,
+    parse_floats,
     parse_scalar,
     read_gain,
 )
@@ -28,6 +29,22 @@ def add_parser(sub: Any) -> None:
                    help="also give the rightmost characteristic roots at this delay (s)")
     p.add_argument("--n-roots", type=int, default=6, metavar="N",
                    help="number of rightmost roots with --roots-at (default 6)")
+    p.add_argument("--map", default=None, metavar="T1MAX,T2MAX",
+                   help="two actuators: the stability map over one delay per actuator, "
+                   "0 <= tau_1 <= T1MAX, 0 <= tau_2 <= T2MAX (s; one number: both), with the "
+                   "exact crossing curves, the common-delay margin and the loop-at-a-time "
+                   "margins (JSON key delay_map)")
+    p.add_argument("--map-grid", default=None, metavar="N[,N2]",
+                   help=f"grid points per delay axis of --map (default {_MAP_GRID}; "
+                   f"2 to {_MAP_GRID_MAX})")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="with --map: write DIR/delay_map.png (the figure), delay_map.json and "
+                   "delay_map.csv (the grid)")
+
+
+#: Default and largest grid points per axis of --map (a point costs one collocation).
+_MAP_GRID = 21
+_MAP_GRID_MAX = 101
 
 
 #: Largest --tau-max, s: a delay near 1e12 s is resolved to 1.2e-4 s in double precision.
@@ -53,6 +70,7 @@ def cmd_margin(args) -> dict[str, Any]:
     roots_at = parse_scalar(args.roots_at, "--roots-at", nonnegative=True)
     if args.n_roots < 1:
         raise UserError("--n-roots: must be >= 1")
+    box, grid = _map_options(args, m)
     res = delay.delay_analysis(A, B, K, tau_max=tau_max)
     if not res.stable_at_zero:
         raise ComputationError(
@@ -86,6 +104,8 @@ def cmd_margin(args) -> dict[str, Any]:
             "channel_crossovers_rad_s": list(lat.channel_crossovers),
             "simultaneous_margin_s": lat.simultaneous_margin,
             "difference_s": lat.difference}
+    if box is not None:
+        payload["delay_map"] = _delay_map(A, B, K, box, grid, args)
     roots = None
     if roots_at is not None:
         import numpy as np
@@ -133,4 +153,71 @@ def cmd_margin(args) -> dict[str, Any]:
             print(f"rightmost characteristic roots at tau = {roots_at:g} s:")
             for z in roots:
                 print(f"  {z.real: .9f} {z.imag:+.9f}j")
+        if box is not None:
+            _print_map(payload["delay_map"])
     return payload
+
+
+def _map_options(args, m: int) -> tuple[tuple[float, float] | None, tuple[int, int]]:
+    """(T1MAX, T2MAX) of --map (None without it) and the grid of --map-grid; one-line
+    UserErrors for bad values and for --map-grid / --out without --map."""
+    if args.map is None:
+        for opt, val in (("--map-grid", args.map_grid), ("--out", args.out)):
+            if val is not None:
+                raise UserError(f"{opt}: only with --map T1MAX,T2MAX")
+        return None, (_MAP_GRID, _MAP_GRID)
+    if m != 2:
+        raise UserError(f"--map: the (tau_1, tau_2) map needs a platform with two actuators "
+                        f"(TMDs), this one has {m}")
+    vals = parse_floats(args.map, "--map")
+    if len(vals) == 1:
+        vals = vals * 2
+    if len(vals) != 2 or min(vals) <= 0.0:
+        raise UserError(f"--map: expected T1MAX,T2MAX, two delays > 0 (s), got {args.map!r}")
+    if max(vals) > _MAX_TAU_MAX:
+        raise UserError(f"--map: at most {_MAX_TAU_MAX:g} s, got {max(vals):g}")
+    grid = (_MAP_GRID, _MAP_GRID)
+    if args.map_grid is not None:
+        g = parse_floats(args.map_grid, "--map-grid")
+        if len(g) == 1:
+            g = g * 2
+        if len(g) != 2 or any(v != int(v) or not 2 <= v <= _MAP_GRID_MAX for v in g):
+            raise UserError(f"--map-grid: expected N or N1,N2, integers from 2 to "
+                            f"{_MAP_GRID_MAX}, got {args.map_grid!r}")
+        grid = (int(g[0]), int(g[1]))
+    return (vals[0], vals[1]), grid
+
+
+def _delay_map(A, B, K, box: tuple[float, float], grid: tuple[int, int],
+               args) -> dict[str, Any]:
+    """The ``delay_map`` JSON block (and, with --out, the files)."""
+    from ..studies import delay_map as dm
+
+    try:
+        data = dm.compute_delay_map(A, B, K, box[0], box[1], grid)
+    except dm.MapRangeError as exc:  # the box is too large for the collocation
+        raise UserError(f"--map: {exc}") from None
+    except ValueError as exc:
+        raise ComputationError(f"--map: {exc}") from None
+    block: dict[str, Any] = {**data.summary(), "paths": None}
+    if args.out is not None:
+        try:
+            block["paths"] = dm.write_delay_map(data, args.out)
+        except OSError as exc:
+            raise UserError(f"--out: cannot write into {args.out!r}: {exc.strerror or exc}") \
+                from None
+    return block
+
+
+def _print_map(b: dict[str, Any]) -> None:
+    def s(v):
+        return "none" if v is None else f"{v:.9f} s"
+
+    print(f"(tau_1, tau_2) map over [0, {b['tau1_max_s']:g}] x [0, {b['tau2_max_s']:g}] s, "
+          f"{b['grid'][0]} x {b['grid'][1]} grid: {100 * b['stable_fraction']:.1f} % stable")
+    print(f"  common delay tau_1 = tau_2: exact margin {s(b['common_margin_s'])}; the line "
+          f"meets the crossing curves at {s(b['ray_boundary_s'])}")
+    print("  loop at a time (on the axes): "
+          + ", ".join(s(v) for v in b["loop_at_a_time_s"]))
+    if b["paths"]:
+        print("  wrote " + ", ".join(b["paths"].values()))
