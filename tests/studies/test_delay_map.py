@@ -154,3 +154,45 @@ def test_bad_input(loop):
         compute_delay_map(A, B, K, 0.1, 5.0)
     with pytest.raises(NotStabilisingError):
         compute_delay_map(A, B, -K * 50.0, 0.1, 0.1, 2)
+
+
+def test_a_coarse_curve_still_meets_the_line_within_its_stated_resolution(loop, data):
+    coarse = compute_delay_map(*loop, *BOX, (2, 2), curve_points=100)
+    assert coarse.ray_boundary != pytest.approx(data.common_margin, rel=1e-3)  # coarse indeed
+    assert abs(coarse.ray_boundary - data.common_margin) <= coarse.ray_tolerance
+
+
+def test_a_common_margin_the_curves_miss_is_flagged(loop, data, monkeypatch):
+    import jacketctl.studies.delay_map as dm
+
+    assert data.warnings == ()
+    monkeypatch.setattr(dm.delay, "crossing_curves_2", lambda *a, **k: np.zeros((0, 3)))
+    blind = dm.compute_delay_map(*loop, *BOX, (2, 2))
+    assert blind.ray_boundary is None and blind.common_margin == data.common_margin
+    assert len(blind.warnings) == 1 and "meets no sampled crossing curve" in blind.warnings[0]
+    assert blind.summary()["warnings"] == list(blind.warnings)
+
+
+# the paper's wave pair is off the dispersion relation (docs/model.md): warned, expected here
+@pytest.mark.filterwarnings("ignore::jacketctl.model.waves.WaveSteepnessWarning")
+def test_the_worked_example_preset_is_what_the_notebook_says():
+    """docs/mimo_example.ipynb's premises: the packaged preset four-modes-two-tmds has two
+    TMDs, at the deck tuned to mode 1 and on floor 1 tuned to mode 2, of the paper's TMD
+    mass in total, so the one-TMD platform it is compared with has the same total mass."""
+    from jacketctl.model.platform import Platform, Tmd
+
+    pre = get_preset("four-modes-two-tmds")
+    two = pre.platform
+    assert two.n_actuators == 2 and two.n_states == 12 and two.n_modes == 4
+    t1, t2 = two.tmds
+    deck, floor1 = (two.floor_names.index(n) for n in ("deck", "floor1"))
+    assert t1.phi == tuple(two.floors[deck]) and t2.phi == tuple(two.floors[floor1])
+    assert (t1.wT, t2.wT) == (two.w[0], two.w[1])
+    paper_mass = get_preset("paper").platform.mT
+    assert t1.mT + t2.mT == pytest.approx(paper_mass, rel=1e-12)
+    one = Platform.from_tmds(two.w, two.xi, [Tmd.tuned(t1.phi, mT=t1.mT + t2.mT, wT=t1.wT,
+                                                       xiT=t1.xiT)],
+                             floors=two.floors, floor_names=two.floor_names)
+    assert one.n_actuators == 1 and one.mT == t1.mT + t2.mT
+    # the same modes, so the same wave force on both (its modal shapes are the modes')
+    assert pre.wave_force(platform=one) == pre.wave_force(platform=two)

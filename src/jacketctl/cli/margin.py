@@ -3,6 +3,7 @@ and the rightmost characteristic roots (:mod:`jacketctl.analysis.margin`)."""
 
 from __future__ import annotations
 
+import sys
 from typing import Any
 
 from .args import (
@@ -200,6 +201,8 @@ def _delay_map(A, B, K, box: tuple[float, float], grid: tuple[int, int],
     except ValueError as exc:
         raise ComputationError(f"--map: {exc}") from None
     block: dict[str, Any] = {**data.summary(), "paths": None}
+    for w in data.warnings:
+        print(f"jacketctl: warning: --map: {w}", file=sys.stderr)
     if args.out is not None:
         try:
             block["paths"] = dm.write_delay_map(data, args.out)

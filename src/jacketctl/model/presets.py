@@ -268,7 +268,9 @@ PRESETS: dict[str, Preset] = {
 
 
 #: Presets stored as TOML in the package (written by ``jacketctl calibrate --out``).
-PRESET_FILES: dict[str, str] = {"paper-calibrated": "preset_paper_calibrated.toml"}
+PRESET_FILES: dict[str, str] = {"paper-calibrated": "preset_paper_calibrated.toml",
+                                # two TMDs on four modes, the worked example of docs/mimo.md
+                                "four-modes-two-tmds": "preset_four_modes_two_tmds.toml"}
 
 #: The ``schema`` value of a preset file (docs/presets.md).
 PRESET_SCHEMA = "jacketctl.preset/1"

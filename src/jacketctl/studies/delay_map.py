@@ -95,6 +95,10 @@ class DelayMapData:
         the tolerable common delay.
     n_nodes : int or None
         Chebyshev intervals per grid point (None: adaptive per point).
+    warnings : tuple of str
+        What the figure cannot be trusted for: today, a common margin inside the box that
+        the sampled curves do not reach (a crossing band narrower than their omega
+        sampling; the grid labels are unaffected).
     """
 
     tau1: np.ndarray
@@ -110,6 +114,7 @@ class DelayMapData:
     channel_crossovers: tuple[float | None, ...]
     difference: float | None
     n_nodes: int | None
+    warnings: tuple[str, ...] = ()
 
     @property
     def stable_fraction(self) -> float:
@@ -139,6 +144,7 @@ class DelayMapData:
             "loop_at_a_time_crossovers_rad_s": list(self.channel_crossovers),
             "difference_s": self.difference,
             "curve_points": int(np.isfinite(self.curves[:, 0]).sum()),
+            "warnings": list(self.warnings),
         })
 
     def to_dict(self) -> dict[str, Any]:
@@ -183,24 +189,18 @@ def ray_boundary(curves: np.ndarray) -> tuple[float | None, float | None]:
     return (None, None) if best is None else best
 
 
-def auto_nodes(A, B, K, curves: np.ndarray, tau_max: float) -> int:
+def auto_nodes(w_top: float, tau_max: float) -> int:
     """Chebyshev intervals (an integer in [16, :data:`MAX_NODES`]) that resolve the roots
     which matter for the labels over delays up to ``tau_max`` (s; :class:`MapRangeError`
-    when more than :data:`MAX_NODES` would be needed): the collocation of
-    [-tau_max, 0] resolves a root of imaginary part w when w tau_max is well below the node
-    count; w is bounded by the highest crossing frequency in the box (a root can only reach
-    the axis there) and the delay-free loop's poles. Three nodes per radian of w tau_max."""
-    A = np.asarray(A, dtype=float)
-    w = [abs(float(x)) for x in np.linalg.eigvals(A + np.asarray(B) @ np.asarray(K)).imag]
-    om = np.asarray(curves, dtype=float).reshape(-1, 3)[:, 2]
-    om = om[np.isfinite(om)]
-    if om.size:
-        w.append(float(om.max()))
-    need = 3.0 * max(w, default=0.0) * float(tau_max)
+    when more than :data:`MAX_NODES` would be needed): the collocation of [-tau_max, 0]
+    resolves a root of imaginary part w when w tau_max is well below the node count, and
+    ``w_top`` (rad/s, :func:`gain_top_frequency` and the delay-free poles) bounds the roots
+    that can reach the axis. Three intervals per radian of w_top tau_max."""
+    need = 3.0 * float(w_top) * float(tau_max)
     if need > MAX_NODES:
-        raise MapRangeError(f"delays up to {tau_max:g} s need {math.ceil(need)} Chebyshev "
-                         f"intervals for this loop (roots up to {max(w):.4g} rad/s), more "
-                         f"than {MAX_NODES}: at most {MAX_NODES / (3.0 * max(w)):.4g} s")
+        raise MapRangeError(f"at most {MAX_NODES / (3.0 * w_top):.4g} s for this loop (roots "
+                            f"on the axis up to {w_top:.4g} rad/s; the collocation resolves "
+                            f"w tau <= {MAX_NODES // 3}), got {tau_max:g} s")
     return int(max(16, math.ceil(need)))
 
 
@@ -269,7 +269,8 @@ def compute_delay_map(A, B, K, tau1_max: float, tau2_max: float,
     ------
     ValueError
         Not two actuators, a bad box or grid, A + B K not Hurwitz
-        (:class:`jacketctl.analysis.margin.NotStabilisingError`), or A with an
+        (:class:`jacketctl.analysis.margin.NotStabilisingError`), a box beyond what the
+        collocation resolves (:class:`MapRangeError`, :func:`auto_nodes`), or A with an
         imaginary-axis eigenvalue.
     """
     A, B, K = _check_loop(A, B, K)
@@ -287,15 +288,12 @@ def compute_delay_map(A, B, K, tau1_max: float, tau2_max: float,
             "delay-free loop is unstable, there is no stable region to map")
     # the range check before the curves, whose cost grows with the box (2 pi / w copies)
     w_top = max(gain_top_frequency(A, B, K), float(np.max(np.abs(closed.imag))))
-    if 3.0 * w_top * max(t1m, t2m) > MAX_NODES:
-        raise MapRangeError(f"at most {MAX_NODES / (3.0 * w_top):.4g} s for this loop (roots on "
-                            f"the axis up to {w_top:.4g} rad/s; the collocation resolves "
-                            f"w tau <= {MAX_NODES // 3}), got {max(t1m, t2m):g} s")
+    auto = auto_nodes(w_top, max(t1m, t2m))
     common = delay.delay_analysis(A, B, K, tau_max=max(t1m, t2m))
     lat = delay.loop_at_a_time_margins(A, B, K)
     curves = delay.crossing_curves_2(A, B, K, t1m, t2m, n_omega=curve_points)
     if n_nodes == "auto":
-        nodes: int | None = auto_nodes(A, B, K, curves, max(t1m, t2m))
+        nodes: int | None = auto
     elif n_nodes is None:
         nodes = None
     elif isinstance(n_nodes, bool) or not isinstance(n_nodes, (int, np.integer)) \
@@ -310,13 +308,22 @@ def compute_delay_map(A, B, K, tau1_max: float, tau2_max: float,
     with threadpool_limits(limits=1):
         smap = delay.stability_map(A, B, K, tau1, tau2, n_nodes=nodes, curves=False)
     ray, tol = ray_boundary(curves)
+    notes = []
+    tm = common.delay_margin
+    if tm is not None and tm <= min(t1m, t2m) and ray is None:
+        # crossing_curves_2 samples omega log-uniformly; the band of omega in which a
+        # crossing exists can be narrower than a step near the top frequency
+        notes.append(f"the line tau_1 = tau_2 meets no sampled crossing curve although the "
+                     f"common margin {tm:.6g} s (at {common.crossover:.6g} rad/s) is inside "
+                     f"the box: its crossing band in omega is narrower than the curves' "
+                     f"sampling ({curve_points} frequencies); the grid labels are unaffected")
     return DelayMapData(tau1=tau1, tau2=tau2, abscissa=smap.abscissa,
                         stable=smap.abscissa < 0.0, curves=curves,
                         common_margin=common.delay_margin, common_crossover=common.crossover,
                         ray_boundary=ray, ray_tolerance=tol,
                         channel_margins=lat.channel_margins,
                         channel_crossovers=lat.channel_crossovers,
-                        difference=lat.difference, n_nodes=nodes)
+                        difference=lat.difference, n_nodes=nodes, warnings=tuple(notes))
 
 
 def delay_map_figure(data: DelayMapData, *, title: str | None = None, ax=None):
@@ -360,10 +367,15 @@ def delay_map_figure(data: DelayMapData, *, title: str | None = None, ax=None):
     marks = (("v", lambda v: ([v], [0.0])), ("<", lambda v: ([0.0], [v])))
     for i, (mk, xy) in enumerate(marks):
         v = data.channel_margins[i]
-        if v is not None and v * ms <= (data.tau1, data.tau2)[i].max() * ms:
+        if v is None:
+            ax.plot([], [], mk, color="C2", label=f"loop at a time, channel {i + 1}: none")
+        elif v <= (data.tau1, data.tau2)[i].max():
             x, y = xy(v * ms)
             ax.plot(x, y, mk, color="C2", ms=8, clip_on=False,
                     label=f"loop at a time, channel {i + 1}: {v * ms:.3f} ms")
+        else:  # the axis ends before the margin: named, not drawn
+            ax.plot([], [], mk, color="C2", mfc="none",
+                    label=f"loop at a time, channel {i + 1}: {v * ms:.3f} ms (beyond the box)")
     ax.set_xlim(0.0, data.tau1.max() * ms)
     ax.set_ylim(0.0, data.tau2.max() * ms)
     ax.set_xlabel("tau_1, actuator 1 delay (ms)")
