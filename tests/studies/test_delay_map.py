@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
 from threadpoolctl import threadpool_limits
 
 from jacketctl.analysis.margin import (
@@ -196,3 +198,16 @@ def test_the_worked_example_preset_is_what_the_notebook_says():
     assert one.n_actuators == 1 and one.mT == t1.mT + t2.mT
     # the same modes, so the same wave force on both (its modal shapes are the modes')
     assert pre.wave_force(platform=one) == pre.wave_force(platform=two)
+
+
+@given(st.lists(st.floats(0.0, 1.0), min_size=4, max_size=4))
+def test_ray_boundary_is_the_exact_meeting_point_of_a_straight_segment(xy):
+    p, q = np.array(xy[:2]), np.array(xy[2:])
+    dp, dq = p[0] - p[1], q[0] - q[1]
+    assume(dp * dq < 0.0 and abs(dp - dq) > 1e-6)
+    t, seg = ray_boundary(np.array([[*p, 1.0], [*q, 1.0]]))
+    f = dp / (dp - dq)
+    assert t == pytest.approx(p[0] + f * (q[0] - p[0]), abs=1e-12)
+    assert t == pytest.approx(p[1] + f * (q[1] - p[1]), abs=1e-9)  # on the line t1 = t2
+    assert min(p[0], q[0]) - 1e-12 <= t <= max(p[0], q[0]) + 1e-12
+    assert seg == pytest.approx(np.hypot(*(q - p)))
