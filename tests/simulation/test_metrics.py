@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -281,3 +282,19 @@ def test_accel_velocity_matrix_and_dataframe():
     assert df["accel_peak_g"][0] == pytest.approx(m.floors_accel_peak[0] / 9.80665)
     with pytest.raises(ValueError, match="Cv"):
         measure(res, [[1.0, 0.0]], [1.0, 0.0], Cv=[[0.0, 1.0, 0.0]])
+
+
+def test_stroke_matrix_of_one_tmd_is_the_stroke_vector():
+    # Platform.stroke_matrix() serves every m: its (1, n) for one TMD measures as the vector
+    P = PRESETS["paper"].platform
+    A, B, D = P.matrices()
+    r = simulate(A, B, D, NAMED_GAINS["paper-sfc"], 0.02, duration=5.0,
+                 x0=[0.01, 0, -0.004, 0, 0, 0])
+    C = P.output_matrix()
+    a = measure(r, C, P.stroke_vector(), sv=P.stroke_velocity_vector())
+    b = measure(r, C, P.stroke_matrix(), sv=P.stroke_velocity_matrix())
+    for f in dataclasses.fields(a):
+        va, vb = getattr(a, f.name), getattr(b, f.name)
+        assert (va is None and vb is None) or np.array_equal(va, vb), f.name
+    with pytest.raises(ValueError, match=r"\(6,\) or \(1, 6\)"):
+        measure(r, C, np.zeros((2, 6)))

@@ -277,11 +277,15 @@ def _channels(result: SimulationResult) -> int:
 
 def _rows(name: str, v, n: int, nu: int) -> np.ndarray:
     """A vector (n,) (one channel; with several channels: the same for each) or a matrix
-    (nu, n) of per-channel rows, validated; (n,) for one channel, else (nu, n)."""
+    (nu, n) of per-channel rows (for one channel (1, n) too, so that
+    ``Platform.stroke_matrix()`` serves every m), validated; (n,) for one channel, else
+    (nu, n)."""
     v = np.asarray(v, dtype=float)
     if nu == 1:
+        if v.shape == (1, n):  # Platform.stroke_matrix() of a one-TMD platform
+            v = v[0]
         if v.shape != (n,):
-            raise ValueError(f"{name}: expected shape ({n},), got {v.shape}")
+            raise ValueError(f"{name}: expected shape ({n},) or (1, {n}), got {v.shape}")
         return v
     if v.shape == (n,):
         return np.tile(v, (nu, 1))
@@ -356,7 +360,8 @@ def measure(
     C : (n_out, n) output matrix, floors y = C x (m) (``Platform.output_matrix``)
     s : (n,) stroke vector, zT - xd = s @ x (m) (``Platform.stroke_vector``); for a run
         with m > 1 input channels an (m, n) stroke matrix, row c the stroke of actuator c's
-        TMD (an (n,) vector is used for every actuator)
+        TMD (an (n,) vector is used for every actuator); ``Platform.stroke_matrix()`` fits
+        every m (its (1, n) for one channel is the vector)
     window : (a, b) in s with 0 <= a < b <= duration; default the whole run.
         For a diverged run the window is cut at the last computed time.
     sv : (n,) relative TMD velocity vector (``Platform.stroke_velocity_vector``): with it,
