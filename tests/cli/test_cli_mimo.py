@@ -49,9 +49,33 @@ def test_margin_with_a_two_row_gain(capsys, gain_file):
      "published one-actuator gain"),
     (["margin", "--gain", "1,2,3,4,5,6,7,8,9,10,11,12"], "one actuator's row"),
     (["margin", "--gain", "paper-sfc"], "published one-actuator gain"),
+    (["delays", "--quick"], "`jacketctl delays` is the source's one-actuator study"),
+    (["reproduce", "--quick", "--no-figures"],
+     "`jacketctl reproduce` is the source's one-actuator study"),
 ])
 def test_one_line_refusals(capsys, argv, match):
     code, out, err = run(capsys, *argv[:1], "--preset", PRESET, *argv[1:])
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and match in lines[0] and "Traceback" not in err
+
+
+def test_model_of_a_two_tmd_platform(capsys):
+    # the matrices are the model's own (Platform.matrices, stroke_matrix), states named per TMD
+    import numpy as np
+
+    P = get_preset(PRESET).platform
+    A, B, D = P.matrices()
+    code, out, err = run(capsys, "model", "--preset", PRESET, "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["actuators"] == 2
+    assert np.array_equal(np.array(doc["B"]), B) and B.shape == (12, 2)
+    assert np.array_equal(np.array(doc["A"]), A)
+    assert np.array_equal(np.array(doc["stroke_matrix"]), P.stroke_matrix())
+    assert doc["state"][-4:] == ["zT1", "zT1'", "zT2", "zT2'"] and len(doc["state"]) == 12
+    code, out, err = run(capsys, "model", "--preset", PRESET)
+    assert code == 0 and "one column per actuator" in out
+    # one TMD: the payload as before (no actuators key, zT)
+    doc1 = json.loads(run(capsys, "model", "--json")[1])
+    assert "actuators" not in doc1 and doc1["state"][-2:] == ["zT", "zT'"]

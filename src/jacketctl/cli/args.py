@@ -196,6 +196,11 @@ def parse_tolerance(text: str) -> float:
 
 
 # ------------------------------------------------------ preset, platform, gain
+#: The commands that take a platform with several actuators (named in refusals).
+SEVERAL_ACTUATORS = ("model, margin, certify, verify, design, simulate, freq, spectral, compare, "
+                     "sweep and the Python API")
+
+
 def load_platform(args, *, actuators: bool = False):
     """(preset, platform, warnings) of --preset, --config, --added-mass: the preset as
     resolved (:func:`jacketctl.model.presets.resolve_preset`), its platform the model's.
@@ -214,8 +219,7 @@ def load_platform(args, *, actuators: bool = False):
         command = getattr(args, "command", None) or "this command"
         raise UserError(f"--preset {args.preset}: a platform with {plat.n_actuators} "
                         f"actuators (TMDs); `jacketctl {command}` takes one actuator so far "
-                        "(margin, certify, verify, design, freq, simulate and the Python "
-                        "API take several)")
+                        f"({SEVERAL_ACTUATORS} take several)")
     for m in msgs:
         print(f"jacketctl: warning: {m}", file=sys.stderr)
     return preset, plat, msgs
@@ -261,10 +265,19 @@ def stderr_log(message: str) -> None:
 
 
 def refuse_uncalibrated(command: str, preset: str) -> None:
-    """reproduce and delays need the calibrated wave force, floors and window."""
+    """reproduce and delays need the calibrated wave force, floors and window, and one
+    actuator (the source's studies: its published gain, its tables)."""
     if preset == "paper":
         raise UserError(f"{command}: --preset paper has no calibrated wave force, floors or "
                         "measuring window; use paper-calibrated (the default)")
+    from ..model.presets import get_preset, resolve_preset
+
+    get_preset(preset)  # an unknown preset or a bad file fails first, as everywhere
+    m = resolve_preset(preset, None).platform.n_actuators
+    if m > 1:
+        raise UserError(f"{command}: --preset {preset}: a platform with {m} actuators (TMDs); "
+                        f"`jacketctl {command}` is the source's one-actuator study "
+                        f"({SEVERAL_ACTUATORS} take several)")
 
 
 class Progress:
