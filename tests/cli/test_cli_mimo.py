@@ -79,3 +79,34 @@ def test_model_of_a_two_tmd_platform(capsys):
     # one TMD: the payload as before (no actuators key, zT)
     doc1 = json.loads(run(capsys, "model", "--json")[1])
     assert "actuators" not in doc1 and doc1["state"][-2:] == ["zT", "zT'"]
+
+
+def test_platform_import_two_tmds_one_value_each(capsys, tmp_path):
+    # a modes file with a tmd2 column: --mT / --wT / --xiT as one value for all or one per TMD;
+    # the written preset is the library's ModalData.platform of the same values
+    from jacketctl.model.modal_import import read_modes
+
+    src = Path(__file__).resolve().parents[1] / "_data" / "modes4.csv"
+    lines = src.read_text().splitlines()
+    head = [ln for ln in lines if ln.startswith("#")]
+    rows = [ln.split(",") for ln in lines if not ln.startswith("#")]
+    rows[0].append("tmd2")
+    for r, v in zip(rows[1:], ("-0.4", "0.9", "0.3", "-0.2"), strict=True):
+        r.append(v)
+    modes = tmp_path / "modes2.csv"
+    modes.write_text("\n".join(head + [",".join(r) for r in rows]) + "\n")
+    out = tmp_path / "two.toml"
+    code, _, err = run(capsys, "platform", "import", str(modes), "--out", str(out),
+                       "--mT", "200,300", "--wT", "1.8,10.8", "--xiT", "0.1")
+    assert code == 0, err
+    P = get_preset(str(out)).platform
+    ref = read_modes(modes).platform(mT=[200.0, 300.0], wT=[1.8, 10.8], xiT=0.1)
+    assert P.n_tmds == 2 and [t.mT for t in P.tmds] == [200.0, 300.0]
+    assert [t.xiT for t in P.tmds] == [0.1, 0.1]
+    A, B, _ = P.matrices()
+    A2, B2, _ = ref.matrices()
+    assert (A == A2).all() and (B == B2).all()
+    code, out_, err = run(capsys, "platform", "import", str(modes), "--out",
+                          str(tmp_path / "bad.toml"), "--mT", "200,300,400", "--wT", "1.8",
+                          "--xiT", "0.1")
+    assert code == 2 and "3 values for 2 TMDs" in err and len(err.strip().splitlines()) == 1

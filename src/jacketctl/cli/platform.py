@@ -24,12 +24,16 @@ def add_parser(sub: Any) -> None:
     q.add_argument("--out", required=True, metavar="FILE.toml",
                    help="preset file to write (its directory must exist); with leg@Z nodes "
                    "also FILE-jacket.toml next to it (the wave force's mode shapes)")
-    q.add_argument("--mT", required=True, metavar="KG", help="TMD mass, kg")
-    q.add_argument("--wT", required=True, metavar="RAD/S", help="TMD natural frequency, rad/s")
-    q.add_argument("--xiT", required=True, metavar="XI", help="TMD damping ratio")
-    q.add_argument("--KT", default=None, metavar="N/M",
+    q.add_argument("--mT", required=True, metavar="KG[,...]",
+                   help="TMD mass, kg (several TMDs: one for all, or one per TMD)")
+    q.add_argument("--wT", required=True, metavar="RAD/S[,...]",
+                   help="TMD natural frequency, rad/s (several TMDs: one for all, or one "
+                   "per TMD)")
+    q.add_argument("--xiT", required=True, metavar="XI[,...]",
+                   help="TMD damping ratio (several TMDs: one for all, or one per TMD)")
+    q.add_argument("--KT", default=None, metavar="N/M[,...]",
                    help="TMD stiffness, N/m (default: mT wT^2)")
-    q.add_argument("--CT", default=None, metavar="NS/M",
+    q.add_argument("--CT", default=None, metavar="NS/M[,...]",
                    help="TMD damping, N s/m (default: 2 xiT wT mT)")
     q.add_argument("--duration", default="200", metavar="S",
                    help="the preset's default run length, s (default 200)")
@@ -42,6 +46,14 @@ def add_parser(sub: Any) -> None:
                    "the packaged jacket_paper.toml)")
     q.add_argument("--force", action="store_true", help="overwrite existing files")
     q.add_argument("--json", action="store_true", help="print strict JSON with stable keys")
+
+
+def _per_tmd_values(text: str | None, what: str, **kw):
+    """A value (every TMD) or a comma list (one per TMD): a float, a list, or None."""
+    if text is None or "," not in text:
+        return parse_scalar(text, what, **kw)
+    return [parse_scalar(t, f"{what} (entry {i + 1})", **kw)
+            for i, t in enumerate(text.split(","))]
 
 
 def cmd_platform(args) -> dict[str, Any]:
@@ -61,13 +73,18 @@ def cmd_platform(args) -> dict[str, Any]:
         raise UserError(f"--out: expected a .toml file, got {out}")
     if not out.parent.is_dir():
         raise UserError(f"--out: directory does not exist: {out.parent}")
-    tmd = {k: parse_scalar(getattr(args, k), f"--{k}", positive=True) for k in ("mT", "wT")}
-    tmd["xiT"] = parse_scalar(args.xiT, "--xiT", nonnegative=True)
-    tmd["KT"] = parse_scalar(args.KT, "--KT", positive=True)
-    tmd["CT"] = parse_scalar(args.CT, "--CT", nonnegative=True)
+    tmd = {k: _per_tmd_values(getattr(args, k), f"--{k}", positive=True) for k in ("mT", "wT")}
+    tmd["xiT"] = _per_tmd_values(args.xiT, "--xiT", nonnegative=True)
+    tmd["KT"] = _per_tmd_values(args.KT, "--KT", positive=True)
+    tmd["CT"] = _per_tmd_values(args.CT, "--CT", nonnegative=True)
     duration = parse_scalar(args.duration, "--duration", positive=True)
     mu = parse_scalar(args.mu, "--mu", positive=True)
     modes = read_modes(args.modes)  # by extension; ModalImportError (ValueError): exit 2
+    for k, v in tmd.items():  # one value per TMD, or one for all
+        if isinstance(v, list) and len(v) != modes.n_tmds:
+            raise UserError(f"--{k}: {len(v)} values for {modes.n_tmds} TMD"
+                            f"{'s' if modes.n_tmds > 1 else ''} (give one value, or one per "
+                            "TMD column of the modes file)")
     platform = modes.platform(**tmd)
     jacket_path = out.with_name(out.stem + "-jacket.toml") if modes.legs else None
     for p in (out, jacket_path):
