@@ -305,8 +305,7 @@ def test_simulate_text_table_and_csv(capsys, tmp_path, sfc):
     (["--delays", "0.01,0.02", "--tau", "0.01"], "not both"),
     (["--delays", "0.01,0.02", "--tau-profile", "sin:0.01:0.001:1"], "not both"),
     (["--tau", "0.01", "--force-max", "100,200,300"], "one value for every actuator or 2"),
-    (["--tau", "0.01", "--force-max", "100,200"], "actuator limits take one actuator so far"),
-    (["--tau", "0.01", "--stroke-max", "0.5"], "actuator limits take one actuator so far"),
+    (["--tau", "0.01", "--force-max", "100,0"], "--force-max: must be > 0"),
 ])
 @pytest.mark.parametrize("json_out", [False, True])
 def test_simulate_one_line_errors(capsys, sfc, extra, match, json_out):

@@ -80,11 +80,6 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
             raise UserError("--output: two delays give the same file name (a delay listed "
                             "twice?)")
     limits = actuator_limits(args, m_act)
-    if limits is not None and m_act > 1:
-        # controllers.simulate_controller (the limited actuator's path) is one-actuator
-        raise UserError(f"--force-max/--rate-max/--stroke-max: actuator limits take one "
-                        f"actuator so far; this platform has {m_act} (simulate without "
-                        "limits, or the Python API)")
     results, rows = _run_simulations(plat, K, taus, duration=duration, x0=x0, force=force,
                                      dt=dt, window=window, jobs=args.jobs, warn=msgs,
                                      limits=limits)
@@ -286,12 +281,18 @@ def _step_note(r, dt_requested: float, duration: float, step_halvings: int,
 
 def _limited_measures(r, limits, C, s, win) -> dict[str, Any]:
     """Force range / RMS sampled at the mesh points (the applied force is saturated or rate
-    limited, not K x) and the limit hits (controllers.measure_controller)."""
+    limited, not K x) and the limit hits (controllers.measure_controller).
+
+    Several actuators (s the (m, n) stroke matrix): the same measures per channel / TMD in
+    ``by_actuator`` (a list of m dicts) and the one-actuator keys the largest actuator's
+    (``stroke_limit_hit``: true if any TMD's stroke exceeds the limit)."""
     import numpy as np
 
     from ..controllers import ControlledRun, measure_controller, state_feedback
 
     n = C.shape[1]
+    if np.ndim(s) == 2:
+        return _limited_measures_channels(r, limits, C, s, win, n)
     run = ControlledRun(result=r, controller=state_feedback(r.gain[:n]), limits=limits, n=n)
     mc = measure_controller(run, C, s, win)
     a, b = mc.window
@@ -306,6 +307,51 @@ def _limited_measures(r, limits, C, s, win) -> dict[str, Any]:
             "stroke_peak_m": mc.stroke_peak, "stroke_limit_hit": mc.stroke_limit_hit,
             "saturated_fraction": mc.saturated_fraction,
             "rate_limited_fraction": mc.rate_limited_fraction}
+
+
+def _limited_measures_channels(r, limits, C, S, win, n: int) -> dict[str, Any]:
+    """:func:`_limited_measures` of an m-actuator run (S (m, n), row c TMD c's stroke)."""
+    import numpy as np
+
+    from ..controllers import ControlledRun, measure_controller, state_feedback
+
+    m_act = S.shape[0]
+    run = ControlledRun(result=r, controller=state_feedback(r.gain[:, :n]), limits=limits,
+                        n=n)
+    mc = measure_controller(run, C, S, win)
+    a, b = mc.window
+    sel = (r.t >= a) & (r.t <= b)
+    acts = []
+    for c in range(m_act):
+        # each channel's force is 0 until its own delay and jumps there: its RMS from its
+        # first nonzero value on, as for one actuator
+        t, u = r.t[sel], r.u[sel][:, c]
+        nz = np.flatnonzero(u)
+        t, u = (t[nz[0]:], u[nz[0]:]) if nz.size else (t[:0], u[:0])
+        peak = float(mc.stroke_peak_by_actuator[c])
+        sat, rate = mc.saturated_fraction_by_actuator, mc.rate_limited_fraction_by_actuator
+        acts.append({
+            "control_range_n": float(mc.control_range_by_actuator[c]),
+            "control_rms_n": float(np.sqrt(np.trapezoid(u * u, t) / (b - a))) if b > a
+            else None,
+            "stroke_peak_m": peak,
+            "stroke_limit_hit": None if limits.stroke_max is None
+            else bool(peak > limits.stroke_max),
+            "saturated_fraction": None if sat is None else float(sat[c]),
+            "rate_limited_fraction": None if rate is None else float(rate[c]),
+        })
+
+    def largest(k):
+        vals = [a[k] for a in acts if a[k] is not None]
+        return max(vals) if vals else None
+
+    return {"control_range_n": largest("control_range_n"),
+            "control_rms_n": largest("control_rms_n"),
+            "stroke_peak_m": largest("stroke_peak_m"),
+            "stroke_limit_hit": mc.stroke_limit_hit,
+            "saturated_fraction": largest("saturated_fraction"),
+            "rate_limited_fraction": largest("rate_limited_fraction"),
+            "by_actuator": acts}
 
 
 def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, warn=(),
@@ -371,10 +417,10 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
         if halvings:
             row_warn.append(f"tau = {_tau_text(tau)} s: {note}")
         if limited_diverged:
-            row_warn.append(f"tau = {tau:g} s: the run diverges with the actuator limits "
-                            f"at every step down to dt / {2 ** _MAX_STEP_HALVINGS}, although "
-                            "the unlimited linear loop is exactly stable: the limits "
-                            "destabilise it")
+            row_warn.append(f"tau = {_tau_text(tau)} s: the run diverges with the actuator "
+                            f"limits at every step down to dt / {2 ** _MAX_STEP_HALVINGS}, "
+                            "although the unlimited linear loop is exactly stable: the "
+                            "limits destabilise it")
         if isinstance(tau, float) and tau >= duration:
             row_warn.append(f"tau = {tau:g} s >= duration {duration:g} s: the delayed control "
                             "never acts during the run (an uncontrolled run)")
@@ -391,8 +437,9 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
         if m_act == 1:
             sp = np.pad(s, (0, nx - s.size))
             m = measure(r, Cp, sp, win if win[0] < win[1] else None)
-        else:
-            m = measure(r, Cp, s, win if win[0] < win[1] else None, sv=sv)
+        else:  # rate limits: the actuator states are extra columns (no stroke, no velocity)
+            sp, svp = (np.pad(v, ((0, 0), (0, nx - v.shape[1]))) for v in (s, sv))
+            m = measure(r, Cp, sp, win if win[0] < win[1] else None, sv=svp)
         lim = None if limits is None else _limited_measures(r, limits, C, s, m.window)
         rows.append(
             {
@@ -447,15 +494,21 @@ def _run_simulations(plat, K, taus, *, duration, x0, force, dt, window, jobs, wa
             rows[-1]["control_range_n"] = lim["control_range_n"]
             rows[-1]["control_rms_n"] = lim["control_rms_n"]
         if m_act > 1:
-            rows[-1].update(_actuator_rows(r, m, s, tau, m_act))
+            rows[-1].update(_actuator_rows(r, m, s, tau, m_act,
+                                           None if lim is None else lim["by_actuator"]))
     return results, rows
 
 
-def _actuator_rows(r, m, S, tau, m_act: int) -> dict[str, Any]:
+def _actuator_rows(r, m, S, tau, m_act: int, lim=None) -> dict[str, Any]:
     """The m > 1 keys of a row: ``delays_s`` (each channel's delay, s), ``actuators`` (one
     object per actuator: its force range / RMS, stroke range / RMS / peak, peak power, from
-    metrics.measure's per-actuator arrays) and the m = 1 keys control_range_n,
-    control_rms_n, stroke_range_m, stroke_rms_m set to the largest actuator's."""
+    metrics.measure's per-actuator arrays; the limit keys stroke_limit_hit,
+    saturated_fraction, rate_limited_fraction null) and the m = 1 keys control_range_n,
+    control_rms_n, stroke_range_m, stroke_rms_m set to the largest actuator's.
+
+    With actuator limits ``lim`` (:func:`_limited_measures`' ``by_actuator``): each
+    actuator's force range / RMS are the applied (limited) force's at the mesh points, and
+    its stroke peak and limit keys are from controllers.measure_controller."""
     import numpy as np
 
     taus = list(tau) if isinstance(tau, tuple) else (
@@ -476,7 +529,11 @@ def _actuator_rows(r, m, S, tau, m_act: int) -> dict[str, Any]:
             "stroke_peak_m": float(np.max(np.abs(stroke))) if stroke.size else None,
             "power_peak_w": (None if m.power_peak_by_actuator is None
                              else float(m.power_peak_by_actuator[c])),
+            "stroke_limit_hit": None, "saturated_fraction": None,
+            "rate_limited_fraction": None,
         })
+        if lim is not None:
+            acts[-1].update(lim[c])
     # the one-actuator keys hold the largest actuator's value, as Metrics' scalar fields and
     # the sweep's columns do
     keys = ("control_range_n", "control_rms_n", "stroke_range_m", "stroke_rms_m")
