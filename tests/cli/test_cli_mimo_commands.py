@@ -203,11 +203,27 @@ def test_freq_two_actuators_tables_and_figures(capsys, tmp_path, plant, sfc):
     assert code == 0 and "control[1]<-f1" in text and "an eigenvalue of L(j w)" in text
 
 
-@pytest.mark.parametrize("json_out", [False, True])
-def test_freq_eta_refused_for_two_actuators(capsys, sfc, json_out):
-    code, out, err = run(capsys, "freq", "--preset", PRESET, "--gain", str(sfc[1]), "--tau",
-                         "0", "--inputs", "eta", *(["--json"] if json_out else []))
-    one_line_error(code, out, err, "takes one actuator so far", json_out=json_out)
+@pytest.mark.parametrize("sea", [None, "jonswap:hs=2:tp=8"])
+def test_freq_eta_for_two_actuators_equals_the_study(capsys, sfc, sea):
+    """--inputs eta (the wave-elevation RAO) with an m x n gain: control[i] / stroke[i]
+    channels, the peaks of studies.frequency_study.delay_response (its oracles:
+    tests/studies/test_frequency_study_mimo.py)."""
+    from jacketctl.studies import frequency_study as fs
+
+    doc, path = sfc
+    (o,) = run_json(capsys, "freq", "--preset", PRESET, "--gain", str(path), "--tau", "0.01",
+                    "--inputs", "eta", "--points", "64",
+                    *([] if sea is None else ["--rao-sea", sea]))
+    assert o["inputs"] == ["eta"] and o["actuators"] == 2 and o["rao_stable"] is True
+    pre = get_preset(PRESET)
+    A, B, _ = pre.platform.matrices()
+    band = fs.default_frequency_band(A, B, np.array(doc["gain"]))
+    assert o["band_rad_s"] == pytest.approx(list(band), rel=1e-12)
+    r = fs.delay_response(pre.platform, np.array(doc["gain"]), 0.01, [1.0], forces=[],
+                          eta=fs.rao_input(pre, pre.platform, sea=sea), band=band, points=64)
+    for k in ("control[0]<-eta", "control[1]<-eta", "stroke[0]<-eta", "stroke[1]<-eta",
+              "floors<-eta"):
+        assert o["hinf"][k]["peak_gain"] == pytest.approx(r.peaks[k].peak_gain, rel=1e-9), k
 
 
 # -------------------------------------------------------------------------------- simulate

@@ -117,9 +117,112 @@ def test_study_objects_for_two_actuators(loop):
 
 def test_refusals_for_two_actuators(loop):
     P, A, B, D, K = loop
-    with pytest.raises(ValueError, match="takes one actuator so far"):
+    with pytest.raises(ValueError, match="eta: expected a RaoInput"):
         fs.frequency_study(P, K, [0.0], eta=object())
     with pytest.raises(ValueError, match="loop_loci_figure"):
         fs.loop_bode_figure(P, K, [0.0], (0.1, 10.0))
     with pytest.raises(ValueError, match="2 x 12 gain matrix"):
         fs.frequency_study(P, K[0], [0.0])
+
+
+# ------------------------------------------------- the wave-elevation input (RAO), m = 2
+def _split(preset):
+    """(P1, Ps): the preset's TMD 1 alone, and split into two identical half TMDs (half mass,
+    stiffness and damping: the same wT, xiT) at the same attachment."""
+    from jacketctl.model.platform import Platform, Tmd
+
+    P2 = preset.platform
+    t1 = P2.tmds[0]
+    kw = {"floors": P2.floors, "floor_names": P2.floor_names}
+    half = Tmd(t1.phi, t1.wT, t1.xiT, t1.mT / 2, t1.KT / 2, t1.CT / 2)
+    return (Platform.from_tmds(P2.w, P2.xi, [t1], **kw),
+            Platform.from_tmds(P2.w, P2.xi, [half, half], **kw))
+
+
+def _split_gain(K1, N):
+    """Each half actuator u_i = K1 x / 2 with zT the mean of the halves' displacements:
+    identical motion of the halves is then the single TMD's (u1 + u2 = K1 x)."""
+    Ks = np.zeros((2, 2 * N + 4))
+    for i in range(2):
+        Ks[i, :2 * N] = K1[:2 * N] / 2
+        Ks[i, 2 * N:2 * N + 2] = K1[2 * N:] / 4
+        Ks[i, 2 * N + 2:] = K1[2 * N:] / 4
+    return Ks
+
+
+@pytest.fixture(scope="module")
+def split():
+    pre = get_preset(PRESET)
+    P1, Ps = _split(pre)
+    A1, B1, D1 = P1.matrices()
+    K1 = design_sfc(A1, B1, D1, 0.8).gain
+    return pre, P1, Ps, K1, _split_gain(K1, P1.n_modes)
+
+
+@pytest.mark.parametrize("sea", [None, "jonswap:hs=2:tp=8"])
+def test_eta_rao_of_a_split_tmd_is_the_single_tmds(split, sea):
+    """Two identical half TMDs sharing the gain in halves respond as the one TMD: the same
+    floor and acceleration RAOs, each stroke the one TMD's, each force half its force --
+    small-amplitude and sea-state (Borgman) linearisations alike."""
+    pre, P1, Ps, K1, Ks = split
+    w = np.array([0.5, 1.1, 1.818, 3.7, 10.0, 31.0])
+    tau = 0.01
+    kw = {"forces": [], "band": (0.1, 200.0), "points": 64}
+    r1 = fs.delay_response(P1, K1, tau, w, eta=fs.rao_input(pre, P1, sea=sea), **kw)
+    rs = fs.delay_response(Ps, Ks, tau, w, eta=fs.rao_input(pre, Ps, sea=sea), **kw)
+    assert r1.stability.stable and rs.stability.stable and rs.rao_stable is True
+    assert rs.rao_label == r1.rao_label
+    c1, cs = r1.frf.channels(), rs.frf.channels()
+    for k in ("floors[0]<-eta", "floors[1]<-eta", "accel[0]<-eta", "accel[1]<-eta"):
+        np.testing.assert_allclose(cs[k], c1[k], rtol=1e-7)
+    for i in range(2):
+        np.testing.assert_allclose(cs[f"stroke[{i}]<-eta"], c1["stroke<-eta"], rtol=1e-7)
+        np.testing.assert_allclose(cs[f"control[{i}]<-eta"], c1["control<-eta"] / 2,
+                                   rtol=1e-7)
+    p1, ps = r1.peaks, rs.peaks
+    for k, k1, f in (("control[1]<-eta", "control<-eta", 0.5), ("stroke[0]<-eta", "stroke<-eta", 1),
+                     ("floors<-eta", "floors<-eta", 1)):
+        assert ps[k].peak_gain == pytest.approx(f * p1[k1].peak_gain, rel=1e-6), k
+
+
+def test_eta_rao_of_two_different_actuators_by_explicit_inverse(loop):
+    """The 2-TMD platform's own gain (two different actuators): control[i] / stroke[i] /
+    floors RAOs equal [K_i e^{-jw tau}; S_i; C] (jwI - A_eq - B K e^{-jw tau})^-1 D G(w) by
+    an explicit inverse (not the library's frequency_response)."""
+    from jacketctl.controllers.loop import ClosedLoop
+
+    P, A, B, D, K = loop
+    pre = get_preset(PRESET)
+    tau = 0.01
+    w = np.array([0.7, 1.818, 4.0, 11.0])
+    rao = fs.rao_input(pre, P)
+    r = fs.delay_response(P, K, tau, w, forces=[], eta=rao, band=(0.1, 200.0), points=64)
+    ch = r.frf.channels()
+    el = ClosedLoop(P, K, tau).elevation_input(None, rao.base)
+    cols = el.columns(w)
+    S, C = P.stroke_matrix(), P.output_matrix()
+    for j, wj in enumerate(w):
+        e = np.exp(-1j * wj * tau)
+        X = np.linalg.inv(1j * wj * np.eye(A.shape[0]) - el.A_eq - e * B @ K) @ cols[j, :, 0]
+        for i in range(2):
+            assert ch[f"control[{i}]<-eta"][j] == pytest.approx(e * K[i] @ X, rel=1e-9)
+            assert ch[f"stroke[{i}]<-eta"][j] == pytest.approx(S[i] @ X, rel=1e-9)
+        assert ch["floors[1]<-eta"][j] == pytest.approx(C[1] @ X, rel=1e-9)
+    # the two actuators differ (a swap, or one actuator's RAO for both, would be seen)
+    assert np.all(np.abs(ch["control[0]<-eta"] - ch["control[1]<-eta"])
+                  > 0.1 * np.abs(ch["control[0]<-eta"]))
+    assert np.all(np.abs(ch["stroke[0]<-eta"] - ch["stroke[1]<-eta"])
+                  > 0.1 * np.abs(ch["stroke[0]<-eta"]))
+
+
+def test_eta_in_the_study_objects(loop):
+    P, A, B, D, K = loop
+    objs = fs.frequency_study(P, K, [0.0, 0.01], outputs=("control", "stroke"), forces=[1],
+                              eta=fs.rao_input(get_preset(PRESET), P), points=64,
+                              frf_points=8, inline_frf=True)
+    for o in objs:
+        assert o["inputs"] == ["f1", "eta"] and o["actuators"] == 2
+        assert {"control[0]<-eta", "control[1]<-eta", "stroke[1]<-eta", "control<-eta"} \
+            <= set(o["hinf"])
+        assert o["rao_linearisation"] == "small-amplitude" and o["rao_stable"] is True
+        assert {"control[1]<-eta", "stroke[0]<-eta"} <= set(o["frf"]["channels"])

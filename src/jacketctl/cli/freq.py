@@ -136,9 +136,6 @@ def cmd_freq(args) -> list[dict[str, Any]]:
         raise UserError(f"--tau: repeated delay in {args.tau}")
     outputs = _outputs(args.outputs)
     forces, eta = _inputs(args.inputs, n_forces)
-    if eta and m > 1:
-        raise UserError(f"--inputs eta: the wave-elevation input (RAO) takes one actuator so "
-                        f"far; this platform has {m}")
     if not eta and (args.rao_sea is not None or args.rao_wave is not None):
         raise UserError("--rao-sea/--rao-wave: they linearise the wave elevation's input; "
                         "add eta to --inputs")

@@ -361,7 +361,9 @@ def frequency_study(platform, K, taus: Sequence[float], *,
         The model (N modes, n = 2 N + 2 states).
     K : (n,) or (m, n) array_like
         Static gain of u = +K x(t - tau) (m actuators: one row each; ``control[i]``,
-        ``stroke[i]`` are then one output per actuator / TMD, and ``eta`` is refused).
+        ``stroke[i]`` are then one output per actuator / TMD, for the forces and ``eta``
+        alike: the elevation input, the Morison force per metre of wave amplitude, does not
+        depend on the gain).
     taus : sequence of float
         Distinct delays, s (>= 0), one object each, in this order.
     outputs : sequence of str
@@ -408,16 +410,15 @@ def frequency_study(platform, K, taus: Sequence[float], *,
     Raises
     ------
     ValueError
-        Bad delays, outputs, forces, band or point counts; ``eta`` with m > 1 actuators.
+        Bad delays, outputs, forces, band or point counts; ``eta`` not a :class:`RaoInput`.
     SpectralError
         A sea-state linearisation of ``eta`` fails where the loop is stable.
     """
     A, B, D = platform.matrices()
     K = _gain_of(platform, K)
     m_act = platform.n_actuators
-    if eta is not None and m_act > 1:
-        raise ValueError(f"eta: the wave-elevation input (RAO) takes one actuator so far; "
-                         f"this platform has {m_act}")
+    if eta is not None and not isinstance(eta, RaoInput):
+        raise ValueError(f"eta: expected a RaoInput (rao_input), got {type(eta).__name__}")
     taus = [float(t) for t in taus]
     if not taus or any(not (math.isfinite(t) and t >= 0) for t in taus):
         raise ValueError(f"taus: finite delays >= 0 s, got {taus}")
