@@ -193,4 +193,11 @@ def test_text_table_states_the_limit_shares(capsys, gain):
                          "--force-max", "1e9,200")
     assert code == 0, err
     line = out.strip().splitlines()[-1]
-    assert "saturated" in line and "u2 range" in out
+    assert "u2 range" in out and "STROKE LIMIT" not in line
+    assert "; saturated u2 " in line and "u1 0" not in line  # only the channel that binds
+    code, out, err = run(capsys, "simulate", "--preset", PRESET, "--gain", gain[1], *SIM,
+                         "--stroke-max", "0.2", "--rate-max", "2000,800")
+    assert code == 0, err
+    line = out.strip().splitlines()[-1]
+    assert "STROKE LIMIT HIT (TMD 1)" in line and "saturated" not in line
+    assert "; rate limited u2 " in line and "u1" not in line  # channel 1 never at its rate

@@ -102,12 +102,15 @@ def cmd_simulate(args) -> list[dict[str, Any]]:
         print(head)
         for row in rows:
             status = _status(row)
-            if row["stroke_limit_hit"]:
-                status += "; STROKE LIMIT HIT"
-            for key, what in (("saturated_fraction", "saturated"),
-                              ("rate_limited_fraction", "rate limited")):
-                if row[key]:
-                    status += f"; {what} {100 * row[key]:.3g} % of the time"
+            if m_act > 1:  # the limit shares per actuator
+                status += _actuator_limit_status(row["actuators"])
+            else:
+                if row["stroke_limit_hit"]:
+                    status += "; STROKE LIMIT HIT"
+                for key, what in (("saturated_fraction", "saturated"),
+                                  ("rate_limited_fraction", "rate limited")):
+                    if row[key]:
+                        status += f"; {what} {100 * row[key]:.3g} % of the time"
             pp = " ".join(f"{v:16.6g}" for v in row["floors_pp_m"])
             tau_txt = (f"{row['tau_s']:10.6g}" if "delays_s" not in row or
                        len(set(row["delays_s"])) == 1 else
@@ -539,6 +542,21 @@ def _actuator_rows(r, m, S, tau, m_act: int, lim=None) -> dict[str, Any]:
     keys = ("control_range_n", "control_rms_n", "stroke_range_m", "stroke_rms_m")
     return {"delays_s": [float(t) for t in taus], "actuators": acts,
             **{k: max(a[k] for a in acts) for k in keys}}
+
+
+def _actuator_limit_status(acts: list[dict[str, Any]]) -> str:
+    """The limit hits of an m-actuator row for the text table: "; STROKE LIMIT HIT (TMD
+    1)", "; saturated u2 67.4 % of the time", ... (empty when no limit binds)."""
+    out = ""
+    hit = [str(a["actuator"]) for a in acts if a["stroke_limit_hit"]]
+    if hit:
+        out += f"; STROKE LIMIT HIT (TMD {', '.join(hit)})"
+    for key, what in (("saturated_fraction", "saturated"),
+                      ("rate_limited_fraction", "rate limited")):
+        parts = [f"u{a['actuator']} {100 * a[key]:.3g} %" for a in acts if a[key]]
+        if parts:
+            out += f"; {what} {', '.join(parts)} of the time"
+    return out
 
 
 def _status(row: dict[str, Any]) -> str:
