@@ -188,6 +188,23 @@ def test_stroke_limit_of_either_tmd_is_flagged(capsys, gain, free):
     assert row["saturated_fraction"] is None and row["rate_limited_fraction"] is None
 
 
+def test_stroke_limit_per_tmd(capsys, gain, free):
+    # one limit per TMD: each TMD's flag against its own limit (swapping the two limits
+    # swaps the flags); the JSON echoes both
+    peaks = [a["stroke_peak_m"] for a in free["actuators"]]
+    lims = [peaks[0] * 0.5, peaks[1] * 2.0]  # TMD 1 over its limit, TMD 2 under
+    row = simulate(capsys, gain, "--stroke-max", ",".join(f"{v:.6g}" for v in lims))
+    assert [a["stroke_limit_hit"] for a in row["actuators"]] == [True, False]
+    assert row["stroke_limit_hit"] is True
+    assert row["limits"]["stroke_max_m"] == pytest.approx(lims, rel=1e-5)
+    lims = [peaks[0] * 2.0, peaks[1] * 0.5]
+    row = simulate(capsys, gain, "--stroke-max", ",".join(f"{v:.6g}" for v in lims))
+    assert [a["stroke_limit_hit"] for a in row["actuators"]] == [False, True]
+    code, out, err = run(capsys, "simulate", "--preset", PRESET, "--gain", gain[1], *SIM,
+                         "--stroke-max", "1,2,3", "--json")
+    assert code == 2 and "--stroke-max" in err and len(err.strip().splitlines()) == 1
+
+
 def test_text_table_states_the_limit_shares(capsys, gain):
     code, out, err = run(capsys, "simulate", "--preset", PRESET, "--gain", gain[1], *SIM,
                          "--force-max", "1e9,200")

@@ -139,18 +139,19 @@ def add_limit_options(p: argparse.ArgumentParser) -> None:
                    help="actuator force-rate limit |du/dt| <= N/s (several actuators: as "
                    "--force-max)")
     p.add_argument("--stroke-max", default=None, metavar="M",
-                   help="TMD stroke limit |zT - xd| <= M (reported when hit)")
+                   help="TMD stroke limit |zT - xd| <= M (reported when hit; several TMDs: one "
+                   "for all, or one per TMD)")
 
 
 def actuator_limits(args, m: int = 1):
     """The ActuatorLimits of --force-max / --rate-max / --stroke-max (None: none given).
-    With m actuators --force-max and --rate-max take one value (every channel) or m comma
-    values (a tuple, one per channel)."""
+    With m actuators each takes one value (every channel / TMD) or m comma values (a tuple,
+    one per channel; --stroke-max: one per TMD)."""
     lim: list[Any] = [parse_scalar(v, name, positive=True) if m == 1 or v is None
                       or "," not in v else _per_channel(v, name, m)
                       for v, name in ((args.force_max, "--force-max"),
-                                      (args.rate_max, "--rate-max"))]
-    lim.append(parse_scalar(args.stroke_max, "--stroke-max", positive=True))
+                                      (args.rate_max, "--rate-max"),
+                                      (args.stroke_max, "--stroke-max"))]
     if all(v is None for v in lim):
         return None
     from ..controllers import ActuatorLimits

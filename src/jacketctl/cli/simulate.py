@@ -338,8 +338,8 @@ def _limited_measures_channels(r, limits, C, S, win, n: int) -> dict[str, Any]:
             "control_rms_n": float(np.sqrt(np.trapezoid(u * u, t) / (b - a))) if b > a
             else None,
             "stroke_peak_m": peak,
-            "stroke_limit_hit": None if limits.stroke_max is None
-            else bool(peak > limits.stroke_max),
+            "stroke_limit_hit": None if mc.stroke_limit_hit_by_actuator is None
+            else bool(mc.stroke_limit_hit_by_actuator[c]),
             "saturated_fraction": None if sat is None else float(sat[c]),
             "rate_limited_fraction": None if rate is None else float(rate[c]),
         })

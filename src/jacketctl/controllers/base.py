@@ -327,20 +327,21 @@ class ActuatorLimits:
         k_r h <= 1 keeps it monotone, no overshoot of the command).
     stroke_max : |zT - xd| <= stroke_max, m: reported when exceeded (no end-stop model)
 
-    Several actuators (the kernel's m > 1 input channels): ``force_max`` and ``rate_max``
-    may be sequences of m values, one per channel (None entries: no limit on that
-    channel); a number applies to every channel (:meth:`per_channel`).
+    Several actuators (the kernel's m > 1 input channels): ``force_max``, ``rate_max``
+    and ``stroke_max`` may be sequences of m values, one per channel / TMD (None entries:
+    no limit there); a number applies to every channel (:meth:`per_channel`,
+    :meth:`stroke_limits`).
     """
 
     force_max: float | tuple[float | None, ...] | None = None
     rate_max: float | tuple[float | None, ...] | None = None
     rate_bandwidth: float = 400.0
-    stroke_max: float | None = None
+    stroke_max: float | tuple[float | None, ...] | None = None
 
     def __post_init__(self) -> None:
         for k in ("force_max", "rate_max", "stroke_max"):
             v = getattr(self, k)
-            if k != "stroke_max" and v is not None and not isinstance(v, (int, float)) \
+            if v is not None and not isinstance(v, (int, float)) \
                     and np.ndim(v) == 1:  # one limit per channel
                 v = tuple(None if e is None else float(e) for e in v)
                 if not v or all(e is None for e in v):
@@ -374,6 +375,18 @@ class ActuatorLimits:
             else:
                 out.append(np.full(m, 0.0 if v is None else float(v)))
         return out[0], out[1]
+
+    def stroke_limits(self, m: int) -> np.ndarray | None:
+        """Stroke limits (m,) m per TMD (inf for no limit), or None without any; a number
+        applies to every TMD. ValueError when a sequence is not of length m."""
+        v = self.stroke_max
+        if v is None:
+            return None
+        if isinstance(v, tuple):
+            if len(v) != m:
+                raise ValueError(f"stroke_max: expected {m} limits (one per TMD), got {len(v)}")
+            return np.array([math.inf if e is None else e for e in v])
+        return np.full(m, float(v))
 
     def kernel_ctl(self, switch_gain: float = 0.0, boundary: float = 1.0, m: int = 1
                    ) -> np.ndarray:
@@ -557,6 +570,8 @@ class ControlMetrics:
     saturated_fraction_by_actuator, rate_limited_fraction_by_actuator : (m,) the limit
         shares per channel (None without a limit on any channel, or for one actuator; a
         channel without a limit gets 0); the scalar shares are then their largest.
+    stroke_limit_hit_by_actuator : (m,) bool, TMD i's stroke peak above its own limit
+        (None without a stroke limit, or for one actuator); ``stroke_limit_hit``: any.
     """
 
     window: tuple[float, float]
@@ -575,6 +590,7 @@ class ControlMetrics:
     stroke_peak_by_actuator: np.ndarray | None = None
     saturated_fraction_by_actuator: np.ndarray | None = None
     rate_limited_fraction_by_actuator: np.ndarray | None = None
+    stroke_limit_hit_by_actuator: np.ndarray | None = None
 
     @property
     def floors_accel_peak_g(self) -> np.ndarray | None:
@@ -700,18 +716,19 @@ def _measure_channels(run: ControlledRun, C, s, window, measure) -> ControlMetri
             d = r.dx_left[rows, first + k]
             rate[i] = float(np.mean(np.abs(d) >= rm[i] * (1 - 1e-9))) if d.size else 0.0
     stroke_by = np.asarray(mt.stroke_range_by_actuator, dtype=float)
+    smax = lim.stroke_limits(m)
+    hit_by = None if smax is None else peak_by > smax
     return ControlMetrics(
         window=(a, b), floors_pp=np.asarray(mt.floors_pp), control_range=float(np.max(u_by)),
         stroke_range=float(np.max(stroke_by)), stroke_peak=float(np.max(peak_by)),
-        stroke_limit_hit=None if lim.stroke_max is None else bool(np.max(peak_by)
-                                                                 > lim.stroke_max),
+        stroke_limit_hit=None if hit_by is None else bool(np.any(hit_by)),
         saturated_fraction=None if sat is None else float(np.max(sat)),
         rate_limited_fraction=None if rate is None else float(np.max(rate)),
         sigma_peak=None,
         floors_accel_peak=mt.floors_accel_peak, floors_accel_rms=mt.floors_accel_rms,
         control_range_by_actuator=u_by, stroke_range_by_actuator=stroke_by,
         stroke_peak_by_actuator=peak_by, saturated_fraction_by_actuator=sat,
-        rate_limited_fraction_by_actuator=rate,
+        rate_limited_fraction_by_actuator=rate, stroke_limit_hit_by_actuator=hit_by,
     )
 
 
