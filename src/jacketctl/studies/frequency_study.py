@@ -57,7 +57,8 @@ __all__ = ["OUTPUT_GROUPS", "RaoInput", "DelayResponse", "rao_input", "delay_res
            "default_frequency_band", "frequency_study", "frf_table_name", "write_frf_tables",
            "loop_bode_figure", "loop_nyquist_figure", "frf_figure", "rao_figure",
            "root_locus_figure", "save_figure", "frequency_figures", "characteristic_loci",
-           "loci_crossings", "loop_loci_figure"]
+           "loci_crossings", "loop_loci_figure", "delay_vector", "delay_text",
+           "delay_vector_loci", "delay_vector_loci_figure"]
 
 #: The output groups, in the order of the objects' ``outputs`` and of the FRF's groups.
 OUTPUT_GROUPS = ("floors", "accel", "control", "stroke")
@@ -242,11 +243,48 @@ def default_frequency_band(A, B, K) -> tuple[float, float]:
     return (min(b1[0], b2[0]), max(b1[1], b2[1]))
 
 
+def delay_vector(tau, m: int) -> float | tuple[float, ...]:
+    """A delay of the study as it is computed: a float for a common delay (also for m
+    equal entries: the common delay's exact path), or a tuple of m distinct-valued delays
+    (s), one per actuator channel. One actuator: a float only.
+
+    Raises
+    ------
+    ValueError
+        Not finite and >= 0, or a vector whose length is not m.
+    """
+    if np.ndim(tau) == 0:
+        t = float(tau)
+        if not (math.isfinite(t) and t >= 0):
+            raise ValueError(f"tau: a finite delay >= 0 s, got {tau!r}")
+        return t
+    v = tuple(float(x) for x in np.asarray(tau, dtype=float).ravel())
+    if len(v) != m or not all(math.isfinite(x) and x >= 0 for x in v):
+        raise ValueError(f"delays: {m} finite delays >= 0 s (one per actuator channel), "
+                         f"got {tau!r}")
+    if all(x == v[0] for x in v):  # a common delay: the exact (interval-walk) numbers
+        return v[0]
+    return v
+
+
+def delay_text(tau) -> str:
+    """A delay for labels and messages: ``T`` (``%g``) or ``T1,..,Tm`` for a vector."""
+    if isinstance(tau, tuple):
+        return ",".join(f"{t:g}" for t in tau)
+    return f"{tau:g}"
+
+
+def _largest(tau) -> float:
+    """The largest delay of a float or a delay vector, s."""
+    return float(max(tau)) if isinstance(tau, tuple) else float(tau)
+
+
 # ------------------------------------------------------------------ one delay
-def delay_response(platform, K, tau: float, omega, *, outputs: Sequence[str] = OUTPUT_GROUPS,
+def delay_response(platform, K, tau, omega, *, outputs: Sequence[str] = OUTPUT_GROUPS,
                    forces: Sequence[int] | None = None, eta: RaoInput | None = None,
                    band: tuple[float, float], points: int = 4000) -> DelayResponse:
-    """Stability, H-infinity peaks and the FRF of the delayed loop at one delay.
+    """Stability, H-infinity peaks and the FRF of the delayed loop at one delay (or one
+    delay vector: u_i(t) = K_i x(t - T_i)).
 
     Parameters
     ----------
@@ -254,9 +292,14 @@ def delay_response(platform, K, tau: float, omega, *, outputs: Sequence[str] = O
         The model (N modes, n = 2 N + 2 states).
     K : (n,) or (m, n) array_like
         Static gain, u = +K x(t - tau), N per state unit (m actuators: one row each).
-    tau : float
-        Actuator delay, s (>= 0).
-    omega : (m,) array_like
+    tau : float or sequence of float
+        Actuator delay, s (>= 0); m actuators: also one delay per channel (m,), the FRF
+        then (jwI - A - sum_i B_i K_i e^{-jw T_i})^-1 D, the stability
+        :func:`jacketctl.analysis.margin.loop_stability_delays` (collocation; ``stable``
+        None when unsettled) and the peaks those of
+        :meth:`jacketctl.controllers.loop.ClosedLoop.hinf_norm` at the delay vector. Equal
+        entries are the common delay (the exact path, identical numbers).
+    omega : (M,) array_like
         Frequencies of the FRF, rad/s.
     outputs : sequence of str
         Output groups from :data:`OUTPUT_GROUPS` (put in that order).
@@ -286,15 +329,24 @@ def delay_response(platform, K, tau: float, omega, *, outputs: Sequence[str] = O
     omega = np.asarray(omega, dtype=float)
     outputs = _check_outputs(outputs)
     sel = _check_forces(forces, D.shape[1])
-    st = delay.loop_stability(A, B, K, tau, root=True)
+    tau = delay_vector(tau, platform.n_actuators)
+    vec = isinstance(tau, tuple)
+    # one delay per channel: collocation (no interval walk exists over a delay vector)
+    st = (delay.loop_stability_delays(A, B, K, tau) if vec
+          else delay.loop_stability(A, B, K, tau, root=True))
     peaks: dict[str, Any] = {}
     frf = None
     if sel is None or sel:
         # the default (all force components) is exactly what freq computed before
         kw = {} if sel is None else {"input_names": tuple(f"f{i}" for i in sel)}
         Dsel = D if sel is None else D[:, [i - 1 for i in sel]]
-        norms = fr.hinf_norms(A, B, Dsel, K, tau, C=C, s=s, outputs=outputs, band=band,
-                              points=points, **kw)
+        if vec:  # the controllers layer's m-input norms at a delay vector
+            norms = ClosedLoop(platform, K, tau).hinf_norm(
+                outputs=outputs, inputs=None if sel is None else sel, points=points,
+                band=band)
+        else:
+            norms = fr.hinf_norms(A, B, Dsel, K, tau, C=C, s=s, outputs=outputs, band=band,
+                                  points=points, **kw)
         peaks.update(norms.peaks)
         if st.stable:  # an unstable loop has no steady state: no FRF
             frf = fr.frequency_response(A, B, Dsel, K, tau, omega, C=C, s=s, outputs=outputs,
@@ -322,14 +374,20 @@ def _eta(plat, K, tau, rao: RaoInput, frf, omega, outputs, band, points, stable,
     except SpectralError as e:
         if stable:
             raise
-        msgs.append(f"tau = {tau:g} s: --rao-sea: {e} (the loop is unstable): no eta channels")
+        msgs.append(f"tau = {delay_text(tau)} s: --rao-sea: {e} (the loop is unstable): no "
+                    "eta channels")
         probe = ClosedLoop(plat, K, tau).elevation_input(None, rao.base)  # for the names only
         names = fr.frequency_response(probe.A_eq, B, probe.columns, K, tau, omega[:1], C=C,
                                       s=s, outputs=outputs, input_names=("eta",))
         nulls = {k: fr.ChannelPeak(None, None) for k in (*names.channels(), *names.blocks())}
         return frf, nulls, None, rao.label
     kw = {"C": C, "s": s, "outputs": outputs, "input_names": ("eta",)}
-    norms = fr.hinf_norms(el.A_eq, B, el.columns, K, tau, band=band, points=points, **kw)
+    if isinstance(tau, tuple):  # a delay vector: the controllers layer's m-input norms
+        norms = ClosedLoop(plat, K, tau).hinf_norm(outputs=outputs, inputs=["eta"],
+                                                   points=points, sea=rao.sea, base=rao.base,
+                                                   band=band)
+    else:
+        norms = fr.hinf_norms(el.A_eq, B, el.columns, K, tau, band=band, points=points, **kw)
     if norms.stable and stable:  # (only a stable loop's FRF is kept)
         r = fr.frequency_response(el.A_eq, B, el.columns, K, tau, omega, **kw)
         if frf is None:
@@ -364,8 +422,12 @@ def frequency_study(platform, K, taus: Sequence[float], *,
         ``stroke[i]`` are then one output per actuator / TMD, for the forces and ``eta``
         alike: the elevation input, the Morison force per metre of wave amplitude, does not
         depend on the gain).
-    taus : sequence of float
-        Distinct delays, s (>= 0), one object each, in this order.
+    taus : sequence of float or of (m,) sequences
+        Distinct delays, s (>= 0), one object each, in this order; m actuators: an item
+        may be a delay vector (one delay per channel, u_i(t) = K_i x(t - T_i),
+        :func:`delay_response`); its object's ``tau_s`` is then the largest delay and
+        ``delays_s`` the vector (m equal entries: exactly the common delay's object plus
+        ``delays_s``).
     outputs : sequence of str
         Output groups from :data:`OUTPUT_GROUPS` (floor displacements m, absolute floor
         accelerations m/s^2, the applied force N, the TMD stroke m); reported in that order.
@@ -419,9 +481,17 @@ def frequency_study(platform, K, taus: Sequence[float], *,
     m_act = platform.n_actuators
     if eta is not None and not isinstance(eta, RaoInput):
         raise ValueError(f"eta: expected a RaoInput (rao_input), got {type(eta).__name__}")
-    taus = [float(t) for t in taus]
-    if not taus or any(not (math.isfinite(t) and t >= 0) for t in taus):
-        raise ValueError(f"taus: finite delays >= 0 s, got {taus}")
+    vectors = [np.ndim(t) > 0 for t in taus]  # the items given as delay vectors
+    if m_act == 1 and any(vectors):
+        raise ValueError("taus: one actuator: one delay per object, not a delay vector")
+    if any(vectors):
+        taus = [delay_vector(t, m_act) for t in taus]
+    else:
+        taus = [float(t) for t in taus]
+        if not taus or any(not (math.isfinite(t) and t >= 0) for t in taus):
+            raise ValueError(f"taus: finite delays >= 0 s, got {taus}")
+    if not taus:
+        raise ValueError("taus: at least one delay")
     if len(set(taus)) != len(taus):
         raise ValueError(f"taus: repeated delay in {taus}")
     outputs = _check_outputs(outputs)
@@ -441,12 +511,13 @@ def frequency_study(platform, K, taus: Sequence[float], *,
     msgs = [*warnings, *(eta.warnings if eta is not None else ())]
     fnames = [f"f{i}" for i in (range(1, D.shape[1] + 1) if sel is None else sel)]
     omega = np.geomspace(band[0], band[1], frf_points)
-    res = delay.delay_analysis(A, B, K, tau_max=max(taus) + 0.01, max_crossings=0)
+    top = max(_largest(t) for t in taus)
+    res = delay.delay_analysis(A, B, K, tau_max=top + 0.01, max_crossings=0)
     if out is not None:
         os.makedirs(out, exist_ok=True)
     objs: list[dict[str, Any]] = []
     frfs = []
-    for tau in taus:
+    for tau, given_vec in zip(taus, vectors, strict=True):
         r = delay_response(platform, K, tau, omega, outputs=outputs, forces=sel, eta=eta,
                            band=band, points=points)
         msgs.extend(r.warnings)
@@ -455,8 +526,9 @@ def frequency_study(platform, K, taus: Sequence[float], *,
         obj: dict[str, Any] = {
             "schema": 1,
             "version": __version__,
-            "tau_s": tau,
-            "stable": bool(r.stability.stable),
+            "tau_s": _largest(tau),
+            # a delay vector's collocation may not settle: null, not a guess
+            "stable": None if r.stability.stable is None else bool(r.stability.stable),
             "gain": K,
             "outputs": outputs,
             "inputs": [*fnames, *(("eta",) if eta is not None else ())],
@@ -477,6 +549,9 @@ def frequency_study(platform, K, taus: Sequence[float], *,
         if m_act > 1:  # control[i], stroke[i]: one output per actuator / TMD
             obj["actuators"] = m_act
             obj["loop"]["crossings"] = loci_crossings(platform, K, res)
+        if given_vec:  # the delay of each actuator channel, s
+            obj["delays_s"] = (list(tau) if isinstance(tau, tuple)
+                               else [tau] * m_act)
         # An unstable loop has no steady state: no FRF (None), no table, not in the figure.
         if inline_frf:
             obj["frf"] = None if r.frf is None else {
@@ -495,9 +570,12 @@ def frequency_study(platform, K, taus: Sequence[float], *,
 
 
 # ------------------------------------------------------------------ tables
-def frf_table_name(tau: float) -> str:
+def frf_table_name(tau) -> str:
     """The file stem of the FRF tables at delay ``tau`` (s): ``frf_tau<T>``, the delay
-    written with 6 significant digits and its ``.`` as ``p`` (``frf_tau0p03``)."""
+    written with 6 significant digits and its ``.`` as ``p`` (``frf_tau0p03``); a delay
+    vector (a tuple, one per channel) ``frf_tau<T1>_<T2>..`` (``frf_tau0p005_0p02``)."""
+    if isinstance(tau, tuple):
+        return "frf_tau" + "_".join(f"{t:.6g}" for t in tau).replace(".", "p")
     return "frf_" + f"tau{tau:.6g}".replace(".", "p")
 
 
@@ -516,8 +594,8 @@ def write_frf_tables(frf, out_dir: str, tau: float) -> list[str]:
         The responses, (m,) frequencies.
     out_dir : str
         Existing folder.
-    tau : float
-        The delay, s (the file name, :func:`frf_table_name`).
+    tau : float or tuple of float
+        The delay (or delay vector), s (the file name, :func:`frf_table_name`).
 
     Returns
     -------
@@ -665,7 +743,11 @@ def characteristic_loci(platform, K, omega) -> np.ndarray:
     L = fr.loop_transfer(A, B, K, omega)
     if L.ndim == 1:
         return L[:, None]
-    ev = np.linalg.eigvals(L)  # (M, m)
+    return _branches(np.linalg.eigvals(L))  # (M, m)
+
+
+def _branches(ev: np.ndarray) -> np.ndarray:
+    """Eigenvalues (M, m) reordered row by row into continuous branches (closest match)."""
     m = ev.shape[1]
     if m > 6:  # the matching below is over m! orderings; larger m: unordered branches
         return ev
@@ -675,6 +757,60 @@ def characteristic_loci(platform, K, omega) -> np.ndarray:
         best = min(perms, key=lambda p, row=ev[i]: float(np.sum(np.abs(row[p] - prev))))
         ev[i] = ev[i][best]
     return ev
+
+
+def delay_vector_loci(platform, K, taus, omega) -> np.ndarray:
+    """The loci of the delayed m x m loop with one delay per channel: the eigenvalues of
+    L(j w) diag(e^{-j w T_1}, .., e^{-j w T_m}) (L = K (j w I - A)^-1 B) at ``omega``
+    (rad/s, (M,)), shape (M, m) complex, as continuous branches.
+
+    The characteristic equation det(sI - A - sum_i B_i K_i e^{-s T_i}) = 0 is
+    det(I - L(s) diag(e^{-s T_i})) = 0: the loop is on the stability boundary where a
+    locus passes through +1 (the generalised Nyquist criterion, critical point +1 as
+    u = +K x). ``taus`` (m,) delays, s.
+    """
+    A, B, _ = platform.matrices()
+    K = _gain_of(platform, K)
+    omega = np.asarray(omega, dtype=float)
+    t = np.asarray(taus, dtype=float).ravel()
+    if t.size != platform.n_actuators:
+        raise ValueError(f"taus: {platform.n_actuators} delays, got {t.size}")
+    L = fr.loop_transfer(A, B, K, omega)
+    if L.ndim == 1:
+        return (L * np.exp(-1j * omega * t[0]))[:, None]
+    theta = np.exp(-1j * omega[:, None] * t[None, :])  # (M, m): the channels' delay factors
+    return _branches(np.linalg.eigvals(L * theta[:, None, :]))
+
+
+def delay_vector_loci_figure(platform, K, delay_vectors: Sequence, band: tuple[float, float]):
+    """The loci of L(j w) diag(e^{-j w T_i}) (:func:`delay_vector_loci`, 4000 points over
+    ``band``, rad/s) for each delay vector (one delay per channel, s), against the unit
+    circle and the critical point +1, in the window |Re|, |Im| <= 3.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes: the unit circle, then per delay vector one line per branch (the mirror
+        image for w < 0 faint), then the point +1.
+    """
+    omega_l = _loop_grid(band)
+    fig = _figure(figsize=(6, 6))
+    ax = fig.subplots()
+    th = np.linspace(0, 2 * np.pi, 400)
+    ax.plot(np.cos(th), np.sin(th), color="gray", ls=":", label="unit circle")
+    for tv in delay_vectors:
+        ev = delay_vector_loci(platform, K, tv, omega_l)
+        lab = delay_text(tuple(float(x) for x in tv))
+        for i in range(ev.shape[1]):
+            ax.plot(ev[:, i].real, ev[:, i].imag, label=f"branch {i + 1}, T = {lab} s")
+            ax.plot(ev[:, i].real, -ev[:, i].imag, color=ax.lines[-1].get_color(), alpha=0.3)
+    ax.plot([1.0], [0.0], "r+", ms=12, label="critical point +1")
+    ax.set_xlim(-3.0, 3.0)
+    ax.set_ylim(-3.0, 3.0)
+    ax.set_aspect("equal")
+    ax.set_title("Loci of L(jw) diag(e^(-jw T_i)) (one delay per channel)", fontsize=9)
+    ax.legend(fontsize=7)
+    return fig
 
 
 def loci_crossings(platform, K, analysis=None) -> list[dict[str, Any]]:
@@ -763,8 +899,8 @@ def frf_figure(platform, K, taus: Sequence[float], frfs: Sequence, omega, *,
     platform : Platform
     K : (n,) array_like
         Static gain (its shape only: the controlled curves are ``frfs``).
-    taus : sequence of float
-        Delays, s.
+    taus : sequence of float or of tuple
+        Delays (or delay vectors, one delay per channel), s.
     frfs : sequence of FrequencyResponse or None
         The FRF at each delay on ``omega`` (:attr:`DelayResponse.frf`); None: unstable there,
         left out and named in the title.
@@ -785,7 +921,7 @@ def frf_figure(platform, K, taus: Sequence[float], frfs: Sequence, omega, *,
     K = _gain_of(platform, K)
     omega = np.asarray(omega, dtype=float)
     outputs = _check_outputs(outputs)
-    unstable = [t for t, f in zip(taus, frfs, strict=True) if f is None]
+    unstable = [delay_text(t) for t, f in zip(taus, frfs, strict=True) if f is None]
     unc = fr.frequency_response(A, B, D, np.zeros_like(K), 0.0, omega,
                                 C=platform.output_matrix(), s=_strokes(platform),
                                 outputs=outputs)
@@ -803,12 +939,12 @@ def frf_figure(platform, K, taus: Sequence[float], frfs: Sequence, omega, *,
                 continue
             if nm in f.channels():
                 ax.loglog(omega, np.abs(f.channels()[nm]),
-                          label=f"controlled, tau = {tau:g} s")
+                          label=f"controlled, tau = {delay_text(tau)} s")
         ax.set_ylabel(f"|{nm}|", fontsize=8)
     axes[0, 0].legend(fontsize=7)
     if unstable:
         axes[0, 0].set_title("unstable (no steady state, not shown): tau = "
-                             + ", ".join(f"{t:g}" for t in unstable) + " s", fontsize=8)
+                             + "; ".join(unstable) + " s", fontsize=8)
     axes[-1, 0].set_xlabel("w (rad/s)")
     return fig
 
@@ -849,7 +985,7 @@ def rao_figure(taus: Sequence[float], frfs: Sequence, omega):
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)
     for ax, nm in zip(axes[:, 0], names, strict=True):
         for tau, f in rao:
-            ax.loglog(omega, np.abs(f.channels()[nm]), label=f"tau = {tau:g} s")
+            ax.loglog(omega, np.abs(f.channels()[nm]), label=f"tau = {delay_text(tau)} s")
         ax.set_ylabel(f"|{nm}| per m", fontsize=8)
     axes[0, 0].legend(fontsize=7)
     axes[0, 0].set_title("RAO: response per metre of wave amplitude (linearised Morison "
@@ -926,9 +1062,11 @@ def frequency_figures(platform, K, taus: Sequence[float], frfs: Sequence, omega,
     """Write the figures of ``jacketctl freq --out`` into ``out_dir``: ``freq_bode.png``
     (:func:`loop_bode_figure`), ``freq_nyquist.png`` (:func:`loop_nyquist_figure`) (for m
     actuators instead ``freq_loci.png``, :func:`loop_loci_figure`),
+    for delay vectors also ``freq_loci_delays.png``, :func:`delay_vector_loci_figure`),
     ``freq_frf.png`` (:func:`frf_figure` from the first force component), ``freq_rao.png``
     (:func:`rao_figure`, only when a stable delay has ``eta``) and ``freq_roots.png``
-    (:func:`root_locus_figure`). With the output ``control`` alone there is no FRF or RAO
+    (:func:`root_locus_figure`, in the common delay up to the largest delay given). With
+    the output ``control`` alone there is no FRF or RAO
     figure (the uncontrolled force is 0, and the figures draw no force channel).
 
     Parameters
@@ -959,8 +1097,9 @@ def frequency_figures(platform, K, taus: Sequence[float], frfs: Sequence, omega,
     """
     A, B, _ = platform.matrices()
     K = _gain_of(platform, K)
+    top = [_largest(t) for t in taus]  # the common-delay figures' range
     if analysis is None:
-        analysis = delay.delay_analysis(A, B, K, tau_max=max(taus) + 0.01, max_crossings=0)
+        analysis = delay.delay_analysis(A, B, K, tau_max=max(top) + 0.01, max_crossings=0)
     band = (float(omega[0]), float(omega[-1]))
     first = forces[0] if forces else 1
     outputs = _check_outputs(outputs)
@@ -968,6 +1107,10 @@ def frequency_figures(platform, K, taus: Sequence[float], frfs: Sequence, omega,
     drawable = any(g != "control" for g in outputs)
     if platform.n_actuators > 1:  # an m x m loop: its characteristic loci, not a SISO Bode
         figs = [("freq_loci.png", loop_loci_figure(platform, K, band, analysis=analysis))]
+        vecs = [t for t in taus if isinstance(t, tuple)]
+        if vecs:  # one delay per channel: the loci of L(jw) diag(e^{-jw T_i}) against +1
+            figs.append(("freq_loci_delays.png",
+                         delay_vector_loci_figure(platform, K, vecs, band)))
     else:
         figs = [("freq_bode.png", loop_bode_figure(platform, K, taus, band,
                                                    crossovers=analysis.crossing_frequencies)),
@@ -977,6 +1120,6 @@ def frequency_figures(platform, K, taus: Sequence[float], frfs: Sequence, omega,
                                                 outputs=outputs, force=first)))
     if drawable and any(f is not None and "eta" in f.input_names for f in frfs):
         figs.append(("freq_rao.png", rao_figure(taus, frfs, omega)))
-    figs.append(("freq_roots.png", root_locus_figure(platform, K, taus,
+    figs.append(("freq_roots.png", root_locus_figure(platform, K, top,
                                                      delay_margin=analysis.delay_margin)))
     return [save_figure(fig, out_dir, name) for name, fig in figs]
