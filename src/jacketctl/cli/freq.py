@@ -1,7 +1,8 @@
 """``jacketctl freq``: exact frequency responses and H-infinity norms of the delayed closed
-loop u(t) = K x(t - tau), the loop transfer's gain crossovers and the delay margin, FRF
-tables and figures. The work is :mod:`jacketctl.studies.frequency_study`; this module parses
-the options, turns bad ones into one-line errors and prints.
+loop u(t) = K x(t - tau) (several actuators: also one delay per channel, ``--delays``), the
+loop transfer's gain crossovers and the delay margin, FRF tables and figures. The work is
+:mod:`jacketctl.studies.frequency_study`; this module parses the options, turns bad ones
+into one-line errors and prints.
 
 Channel names (stable): ``"<output><-<input>"`` with outputs ``floors[i]``, ``accel[i]``
 (0-based, the order of ``floors_pp_m``), ``control``, ``stroke`` and inputs ``f1`` .. ``fN``
@@ -38,9 +39,13 @@ def add_parser(sub: Any) -> None:
                    "several actuators (TMDs): a gain file with an m x n matrix (outputs "
                    "control[i], stroke[i] per actuator; the loop figure freq_loci.png: the "
                    "characteristic loci)")
-    p.add_argument("--tau", required=True, metavar="T[,T2,...]",
+    p.add_argument("--tau", default=None, metavar="T[,T2,...]",
                    help="actuator delay(s), s (one result object per delay; several "
                    "actuators: a delay common to every channel)")
+    p.add_argument("--delays", default=None, metavar="T1,...,Tm",
+                   help="one delay per actuator channel, s (u_i(t) = K_i x(t - T_i)): one "
+                   "result object at that delay vector (tau_s the largest, delays_s the "
+                   "vector); instead of --tau (one actuator: one value, the same as --tau T)")
     p.add_argument("--outputs", default=",".join(GROUPS), metavar="LIST",
                    help="output groups, comma-separated from floors,accel,control,stroke "
                    "(default all)")
@@ -68,6 +73,36 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--rao-wave", default=None, metavar="SPEC",
                    help="jacket and water of eta without --rao-sea: wave[:FILE][:key=value...] "
                    "(e.g. wave:cd=0.8:current=0.5; default the preset's wave force)")
+
+
+def parse_delays(text: str, m: int) -> list[float]:
+    """--delays T1,..,Tm: one delay per actuator channel, s (as ``simulate --delays``):
+    exactly m finite numbers >= 0, else a one-line :class:`UserError`."""
+    vals = parse_floats(text, "--delays")
+    if len(vals) != m:
+        raise UserError(f"--delays: expected {m} delay{'s' if m > 1 else ''} (one per "
+                        f"actuator channel), got {len(vals)}")
+    if any(t < 0 for t in vals):
+        raise UserError(f"--delays: delays must be >= 0, got {text}")
+    return vals
+
+
+def _taus(args, m: int) -> list[Any]:
+    """The study's delays: --tau's list of common delays, or --delays' one delay vector
+    (one actuator: its float, the very object of --tau T)."""
+    if args.delays is not None:
+        if args.tau is not None:
+            raise UserError("give --delays or --tau, not both")
+        vals = parse_delays(args.delays, m)
+        return [vals[0]] if m == 1 else [tuple(vals)]
+    if args.tau is None:
+        raise UserError("freq: give --tau T[,T2,...] or --delays T1,...,Tm")
+    taus = parse_floats(args.tau, "--tau")
+    if any(t < 0 for t in taus):
+        raise UserError(f"--tau: delays must be >= 0 s, got {args.tau}")
+    if len(set(taus)) != len(taus):
+        raise UserError(f"--tau: repeated delay in {args.tau}")
+    return taus
 
 
 def _outputs(text: str) -> list[str]:
@@ -129,11 +164,7 @@ def cmd_freq(args) -> list[dict[str, Any]]:
     n_forces = plat.matrices()[2].shape[1]
     m = plat.n_actuators
     K = np.asarray(read_gain(args.gain, plat.n_states, m), dtype=float)
-    taus = parse_floats(args.tau, "--tau")
-    if any(t < 0 for t in taus):
-        raise UserError(f"--tau: delays must be >= 0 s, got {args.tau}")
-    if len(set(taus)) != len(taus):
-        raise UserError(f"--tau: repeated delay in {args.tau}")
+    taus = _taus(args, m)
     outputs = _outputs(args.outputs)
     forces, eta = _inputs(args.inputs, n_forces)
     if not eta and (args.rao_sea is not None or args.rao_wave is not None):
@@ -165,7 +196,10 @@ def cmd_freq(args) -> list[dict[str, Any]]:
 
 def _print(objs: list[dict[str, Any]]) -> None:
     for o in objs:
-        print(f"tau = {o['tau_s']:g} s: {'stable' if o['stable'] else 'UNSTABLE'}"
+        verdict = ("stability unsettled (collocation)" if o["stable"] is None
+                   else "stable" if o["stable"] else "UNSTABLE")
+        print((f"tau = {o['tau_s']:g} s: " if "delays_s" not in o else
+               f"delays = {','.join(f'{t:g}' for t in o['delays_s'])} s: ") + verdict
               + ("" if o["decay_rate_1_s"] is None
                  else f", decay rate {o['decay_rate_1_s']:.4g} 1/s"))
         for k, v in o["hinf"].items():

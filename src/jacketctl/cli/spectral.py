@@ -16,6 +16,7 @@ from .args import (
     parse_scalar,
     read_gain,
 )
+from .freq import parse_delays
 
 
 def add_parser(sub: Any) -> None:
@@ -27,9 +28,12 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--gain", required=True, metavar="G",
                    help="named gain (paper-sfc), TOML file with gain = [...], or 2N+2 numbers "
                    "(m TMDs: a gain file with an m x (2N+2m) matrix)")
-    p.add_argument("--tau", required=True, metavar="S",
-                   help="actuator delay, s (>= 0); m TMDs: one delay or m comma-separated, "
-                   "one per actuator")
+    p.add_argument("--tau", default=None, metavar="S",
+                   help="actuator delay, s (>= 0); m TMDs: one delay common to every "
+                   "channel, or m comma-separated, one per actuator (the same as --delays)")
+    p.add_argument("--delays", default=None, metavar="T1,...,Tm",
+                   help="one delay per actuator channel, s (u_i(t) = K_i x(t - T_i)); "
+                   "instead of --tau (one actuator: one value, the same as --tau T)")
     p.add_argument("--sea", required=True, metavar="SPEC",
                    help="SPECTRUM:hs=H:tp=T[:gamma=G][:FILE][:key=value...] as the "
                    "`--force sea:...` spec without its 'sea:' (SPECTRUM jonswap or pm); "
@@ -52,7 +56,15 @@ def cmd_spectral(args) -> dict[str, Any]:
     m = plat.n_actuators
     K = read_gain(args.gain, plat.n_states, m)
     tau: Any
-    if m > 1 and "," in args.tau:
+    if args.delays is not None:
+        if args.tau is not None:
+            raise UserError("give --delays or --tau, not both")
+        vals = parse_delays(args.delays, m)
+        # one actuator: the float of --tau T; m: the vector of --tau T1,..,Tm
+        tau = vals[0] if m == 1 else tuple(vals)
+    elif args.tau is None:
+        raise UserError("spectral: give --tau T or --delays T1,...,Tm")
+    elif m > 1 and "," in args.tau:
         tau = tuple(parse_floats(args.tau, "--tau", m))
         if any(t < 0 for t in tau):
             raise UserError("--tau: delays must be >= 0 s")
