@@ -148,3 +148,26 @@ def test_delay_vector_loci_are_the_characteristic_equation(loop):
         assert lhs == pytest.approx(rhs, rel=1e-8)
     fig = fs.delay_vector_loci_figure(P, K, [TAUS], (0.5, 50.0))
     assert sum(ln.get_label().startswith("branch") for ln in fig.axes[0].lines) == 2
+
+
+def test_eta_channels_at_a_delay_vector_are_the_explicit_solve(loop):
+    """The wave elevation's column at a delay vector: the equivalent loop A_eq (the
+    linearised drag's damping) solved directly, per metre of wave amplitude."""
+    from jacketctl.analysis.frequency import input_columns
+    from jacketctl.controllers.loop import ClosedLoop
+
+    P, A, B, D, K = loop
+    preset = get_preset(PRESET)
+    rao = fs.rao_input(preset, P)
+    w = np.array([0.9, 1.1, 3.0])
+    r = fs.delay_response(P, K, TAUS, w, outputs=("floors",), forces=[], eta=rao, band=BAND,
+                          points=64)
+    assert r.rao_stable is True and r.frf.input_names == ("eta",)
+    el = ClosedLoop(P, K, TAUS).elevation_input(None, rao.base)
+    G = input_columns(el.columns, w, A.shape[0])
+    for k, wk in enumerate(w):
+        th = np.exp(-1j * wk * np.asarray(TAUS))
+        X = np.linalg.solve(1j * wk * np.eye(A.shape[0]) - el.A_eq - B @ np.diag(th) @ K, G[k])
+        np.testing.assert_allclose(r.frf.groups["floors"][k], P.output_matrix() @ X, rtol=1e-9)
+    g = np.abs(r.frf.channels()["floors[1]<-eta"])
+    assert r.peaks["floors[1]<-eta"].peak_gain >= g.max() * (1 - 1e-12)
