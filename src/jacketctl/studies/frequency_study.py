@@ -1,6 +1,7 @@
 """The frequency-domain study of ``jacketctl freq``: exact closed-loop frequency responses and
 H-infinity norms of the delayed loop u(t) = K x(t - tau) over a list of delays, the loop
-transfer's gain crossovers and the delay margin, FRF tables and figures.
+transfer's gain crossovers and the delay margin, FRF tables and figures; for m actuators
+also at a delay vector (one delay per channel, u_i(t) = K_i x(t - T_i)).
 
 The computations are :mod:`jacketctl.analysis.frequency` (FRFs, H-infinity norms, the loop
 transfer L = K (jwI - A)^-1 B), :mod:`jacketctl.analysis.margin` (exact stability at each
@@ -95,11 +96,13 @@ class DelayResponse:
 
     Attributes
     ----------
-    tau : float
-        Delay, s.
-    stability : LoopStability
+    tau : float or tuple of float
+        Delay, s; a tuple: one delay per actuator channel (distinct values).
+    stability : LoopStability or DelayVectorStability
         Exact stability of the loop at ``tau`` with its rightmost root
-        (:func:`jacketctl.analysis.margin.loop_stability`).
+        (:func:`jacketctl.analysis.margin.loop_stability`); for a delay vector the
+        collocation's (:func:`jacketctl.analysis.margin.loop_stability_delays`, ``stable``
+        None when it has not settled).
     peaks : dict
         Channel or block name -> :class:`~jacketctl.analysis.frequency.ChannelPeak` (peak
         gain in the output's unit per unit input, at rad/s; both None when unstable).
