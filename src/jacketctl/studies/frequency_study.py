@@ -946,8 +946,9 @@ def frf_figure(platform, K, taus: Sequence[float], frfs: Sequence, omega, *,
         ax.set_ylabel(f"|{nm}|", fontsize=8)
     axes[0, 0].legend(fontsize=7)
     if unstable:
+        sep = "; " if any("," in u for u in unstable) else ", "  # m = 1: as before
         axes[0, 0].set_title("unstable (no steady state, not shown): tau = "
-                             + "; ".join(unstable) + " s", fontsize=8)
+                             + sep.join(unstable) + " s", fontsize=8)
     axes[-1, 0].set_xlabel("w (rad/s)")
     return fig
 
