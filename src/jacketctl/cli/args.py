@@ -170,6 +170,18 @@ def _per_channel(text: str, what: str, m: int) -> tuple[float, ...]:
     return tuple(vals)
 
 
+def parse_delays(text: str, m: int) -> list[float]:
+    """--delays T1,..,Tm: one delay per actuator channel, s (simulate, freq, spectral):
+    exactly m finite numbers >= 0, else a one-line :class:`UserError`."""
+    vals = parse_floats(text, "--delays")
+    if len(vals) != m:
+        raise UserError(f"--delays: expected {m} delay{'s' if m > 1 else ''} (one per "
+                        f"actuator channel), got {len(vals)}")
+    if any(t < 0 for t in vals):
+        raise UserError(f"--delays: delays must be >= 0, got {text}")
+    return vals
+
+
 def parse_scalar(text: str | None, what: str, *, positive: bool = False,
             nonnegative: bool = False) -> float | None:
     if text is None:

@@ -22,6 +22,7 @@ from .args import (
     UserError,
     add_common,
     load_platform,
+    parse_delays,
     parse_floats,
     read_gain,
 )
@@ -73,18 +74,6 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--rao-wave", default=None, metavar="SPEC",
                    help="jacket and water of eta without --rao-sea: wave[:FILE][:key=value...] "
                    "(e.g. wave:cd=0.8:current=0.5; default the preset's wave force)")
-
-
-def parse_delays(text: str, m: int) -> list[float]:
-    """--delays T1,..,Tm: one delay per actuator channel, s (as ``simulate --delays``):
-    exactly m finite numbers >= 0, else a one-line :class:`UserError`."""
-    vals = parse_floats(text, "--delays")
-    if len(vals) != m:
-        raise UserError(f"--delays: expected {m} delay{'s' if m > 1 else ''} (one per "
-                        f"actuator channel), got {len(vals)}")
-    if any(t < 0 for t in vals):
-        raise UserError(f"--delays: delays must be >= 0, got {text}")
-    return vals
 
 
 def _taus(args, m: int) -> list[Any]:

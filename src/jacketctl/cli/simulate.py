@@ -16,6 +16,7 @@ from .args import (
     bounded,
     load_platform,
     model_echo,
+    parse_delays,
     parse_floats,
     parse_scalar,
     read_gain,
@@ -148,12 +149,7 @@ def _simulation_inputs(args, preset, plat):
     if delays is not None:
         if args.tau is not None or getattr(args, "tau_profile", None) is not None:
             raise UserError("give --delays or --tau / --tau-profile, not both")
-        vals = parse_floats(delays, "--delays")
-        if len(vals) != m:
-            raise UserError(f"--delays: expected {m} delay{'s' if m > 1 else ''} (one per "
-                            f"actuator channel), got {len(vals)}")
-        if any(t < 0 for t in vals):
-            raise UserError(f"--delays: delays must be >= 0, got {delays}")
+        vals = parse_delays(delays, m)
         # one actuator: the float, the very run of --tau T; m: one delay per channel
         taus = [vals[0]] if m == 1 else [tuple(vals)]
     elif getattr(args, "tau_profile", None) is not None:

@@ -12,11 +12,11 @@ from .args import (
     add_common,
     load_platform,
     model_echo,
+    parse_delays,
     parse_floats,
     parse_scalar,
     read_gain,
 )
-from .freq import parse_delays
 
 
 def add_parser(sub: Any) -> None:
