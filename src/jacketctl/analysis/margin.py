@@ -1439,6 +1439,155 @@ def _gain_hamiltonian_top(A, B, K) -> float | None:
     return max(on) if on else None
 
 
+def _loop_batch(A, B, K, ws: np.ndarray) -> np.ndarray:
+    """L(j w) = K (j w I - A)^-1 B at every w of ``ws`` (p,) rad/s: (p, m, m), by one
+    stacked solve (each frequency its own LU, as accurate as :func:`_loop_matrix`)."""
+    ws = np.asarray(ws, dtype=float).reshape(-1)
+    M = 1j * ws[:, None, None] * np.eye(A.shape[0]) - A
+    X = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (ws.size, *B.shape)))
+    return K @ X
+
+
+def _curve_terms(L: np.ndarray) -> tuple[np.ndarray, ...]:
+    """For L (p, 2, 2): a = L11, b = L22, c = det L, q = a - c conj(b) and
+    R = (1 + |a|^2 - |b|^2 - |c|^2) / 2 (each (p,)); unit-modulus z1, z2 with
+    det(I - L Z) = 0 exist iff |R| <= |q| (2 Re(z1 q) = 2 R)."""
+    a, b = L[:, 0, 0], L[:, 1, 1]
+    c = a * b - L[:, 0, 1] * L[:, 1, 0]
+    q = a - c * np.conj(b)
+    R = 0.5 * (1.0 + np.abs(a) ** 2 - np.abs(b) ** 2 - np.abs(c) ** 2)
+    return a, b, c, q, R
+
+
+def _band_gap(A, B, K, ws) -> np.ndarray:
+    """g(w) = |q(w)| - |R(w)| (:func:`_curve_terms`) at ``ws`` (p,): >= 0 exactly where a
+    crossing (tau1, tau2) with frequency w exists (the crossing bands)."""
+    _, _, _, q, R = _curve_terms(_loop_batch(A, B, K, ws))
+    return np.abs(q) - np.abs(R)
+
+
+def _band_seeds(A, B, K, n_phase: int = 48) -> list[float]:
+    """Frequencies (rad/s) that lie inside crossing bands, found without a frequency grid.
+
+    Channel 2 closed with a unit complex gain z2 = e^{j phi}: det(I - L Z) =
+    (1 - z2 L22)(1 - z1 a_phi) with a_phi = K1 (sI - A - z2 B2 K2)^-1 B1, so a unit z1
+    exists at w iff |a_phi(j w)| = 1: the imaginary eigenvalues j w of the (complex)
+    Hamiltonian [[A_phi, B1 B1^H], [-K1^H K1, -A_phi^H]]. Every w so found, for
+    ``n_phase`` phases phi and both channel orders, is inside a band (phi = 0: the
+    loop-at-a-time crossovers); so are the common-delay crossing frequencies (z1 = z2,
+    the 2nm Kronecker eigenproblem of :func:`delay_analysis`). A band whose set of phases
+    phi is narrower than 2 pi / n_phase and which holds no common-delay crossing can be
+    missed here (the coarse scan of :func:`crossing_curves_2` may still find it).
+    """
+    seeds: list[float] = []
+    for (i, j) in ((0, 1), (1, 0)):
+        bi, bj = B[:, i:i + 1].astype(complex), B[:, j:j + 1]
+        ki, kj = K[i:i + 1].astype(complex), K[j:j + 1]
+        for phi in _TWO_PI * np.arange(n_phase) / n_phase:
+            Ap = A + np.exp(1j * phi) * (bj @ kj)
+            H = np.block([[Ap, bi @ bi.conj().T], [-ki.conj().T @ ki, -Ap.conj().T]])
+            ev = np.linalg.eigvals(H)
+            scale = np.linalg.norm(H, 1)
+            seeds.extend(float(z.imag) for z in ev
+                         if abs(z.real) <= 1e-6 * (abs(z) + scale) and z.imag > 0.0)
+    try:
+        seeds.extend(_mimo_streams(A, B, K)[1])
+    except ValueError:
+        pass  # a defective branch: the Hamiltonian seeds and the scan remain
+    return seeds
+
+
+def _band_edges(A, B, K, lo: float, hi: float, n_scan: int,
+                seeds: list[float]) -> list[tuple[float, float, bool, bool]]:
+    """The crossing bands [a, b] within [lo, hi] (rad/s): maximal intervals with
+    g(w) >= 0 (:func:`_band_gap`), each with flags (a is an edge, b is an edge) - False
+    where the band runs into ``lo`` or ``hi``. g is sampled on ``n_scan`` log-spaced
+    points plus, around every seed, a geometric ladder w (1 +- 1e-9 2^k) (so a band
+    holding a seed is bracketed however narrow it is); each sign change is bisected to
+    rounding."""
+    ladder = 1e-9 * 2.0 ** np.arange(0, 34)
+    s = np.array([w for w in seeds if lo < w < hi])
+    pts = [np.geomspace(lo, hi, int(n_scan))]
+    if s.size:
+        pts += [s, (s[:, None] * (1.0 + ladder)).ravel(), (s[:, None] * (1.0 - ladder)).ravel()]
+    ws = np.unique(np.clip(np.concatenate(pts), lo, hi))
+    g = _band_gap(A, B, K, ws)
+    inside = g >= 0.0
+
+    def edge(w0: float, w1: float) -> float:
+        # g(w0) >= 0 > g(w1) or the reverse: bisect to the last w with g >= 0
+        g0 = _band_gap(A, B, K, [w0])[0] >= 0.0
+        for _ in range(200):
+            wm = 0.5 * (w0 + w1)
+            if not (min(w0, w1) < wm < max(w0, w1)):
+                break
+            if (_band_gap(A, B, K, [wm])[0] >= 0.0) == g0:
+                w0 = wm
+            else:
+                w1 = wm
+        return w0  # on the band's side
+
+    bands = []
+    k = 0
+    while k < ws.size:
+        if not inside[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < ws.size and inside[j + 1]:
+            j += 1
+        a = edge(ws[k], ws[k - 1]) if k > 0 else ws[0]
+        b = edge(ws[j], ws[j + 1]) if j + 1 < ws.size else ws[-1]
+        bands.append((float(a), float(b), k > 0, j + 1 < ws.size))
+        k = j + 1
+    return bands
+
+
+def _band_loop(A, B, K, band: tuple[float, float, bool, bool], n: int) -> list[np.ndarray]:
+    """The crossings (theta1, theta2, w) of one band, theta_i = -arg z_i unwrapped along
+    the path: frequencies w = a (b / a)^((1 - cos t) / 2), t uniform in [0, pi] (log
+    spacing, clustered at the edges, where the spread acos(R / |q|) grows like
+    sqrt(w - a)); the branch z1 = e^{j(-arg q + spread)} from a to b, then
+    z1 = e^{j(-arg q - spread)} from b back to a. At an edge |R| = |q| and the two
+    branches coincide (spread 0 or pi), so the path is one closed loop; where the band
+    runs into the scan's end (no edge) the two branches are returned as two paths."""
+    a, b, ea, eb = band
+    t = np.linspace(0.0, math.pi, max(int(n), 2))
+    ws = a * (b / a) ** ((1.0 - np.cos(t)) / 2.0)
+    ws[0], ws[-1] = a, b
+    av, bv, cv, q, R = _curve_terms(_loop_batch(A, B, K, ws))
+    aq = np.abs(q)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ok = (aq > 0.0) & np.isfinite(aq)
+        cosv = np.clip(np.where(ok, R / np.where(ok, aq, 1.0), 0.0), -1.0, 1.0)
+    spread = np.arccos(cosv)
+    base = -np.angle(q)
+    paths = []
+    for sgn in (1.0, -1.0):
+        z1 = np.exp(1j * (base + sgn * spread))
+        den = bv - z1 * cv
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z2 = (1.0 - z1 * av) / den
+        good = ok & (den != 0.0) & np.isfinite(z2)
+        paths.append((ws, -np.angle(z1), -np.angle(z2), good))
+    (w0, p1, p2, g0), (_, r1, r2, g1) = paths
+    if ea and eb:
+        segs = [(np.concatenate([w0, w0[::-1]]), np.concatenate([p1, r1[::-1]]),
+                 np.concatenate([p2, r2[::-1]]), np.concatenate([g0, g1[::-1]]))]
+    else:
+        segs = paths
+    out = []
+    for w, t1, t2, good in segs:
+        # split at invalid points, unwrap each run
+        idx = np.nonzero(good)[0]
+        if idx.size == 0:
+            continue
+        cuts = np.nonzero(np.diff(idx) > 1)[0]
+        for run in np.split(idx, cuts + 1):
+            out.append(np.column_stack([np.unwrap(t1[run]), np.unwrap(t2[run]), w[run]]))
+    return out
+
+
 def crossing_curves_2(A, B, K, tau1_max: float, tau2_max: float,
                       n_omega: int = 4000) -> np.ndarray:
     """Delay pairs (tau1, tau2) (s) at which m = 2 channels put a root pair at +-j omega.
@@ -1446,17 +1595,40 @@ def crossing_curves_2(A, B, K, tau1_max: float, tau2_max: float,
     With Z = diag(z1, z2), z_i = e^{-j omega tau_i}, det(sI - A - B Z K) = det(sI - A)
     det(I - L Z) and det(I - L Z) = 1 - z1 L11 - z2 L22 + z1 z2 det L. For each omega,
     z2 = (1 - z1 L11) / (L22 - z1 det L) is a Moebius map of z1, and |z1| = |z2| = 1 gives
-    2 Re(z1 q) = 1 + |L11|^2 - |L22|^2 - |det L|^2 with q = L11 - det L conj(L22): zero,
-    one or two z1 in closed form (Gu, Niculescu & Chen, J. Math. Anal. Appl. 311 (2005)
-    231-253). Then tau_i = (-arg z_i + 2 pi k_i) / omega. omega is sampled (``n_omega``
-    log-spaced points up to the top frequency where sigma_max(L(j omega)) = 1), so the
-    curves are exact point by point and resolved to that sampling.
+    2 Re(z1 q) = 2 R = 1 + |L11|^2 - |L22|^2 - |det L|^2 with q = L11 - det L conj(L22): two
+    z1 (one at a band edge) in closed form when |R| <= |q| (Gu, Niculescu & Chen,
+    J. Math. Anal. Appl. 311 (2005) 231-253). Then tau_i = (-arg z_i + 2 pi k_i) / omega.
+
+    The frequencies with |R| <= |q| form bands, possibly very narrow (0.025 rad/s wide at
+    60 rad/s for a lightly damped loop). Their edges (|R| = |q|) are found by bisection
+    of g = |q| - |R| between sign changes on a log scan of ``n_omega`` frequencies
+    from 1e-4 top to top (top: the largest omega with sigma_max(L(j omega)) = 1, above
+    which there is no crossing) refined around seed frequencies known to lie in a band,
+    found without a grid (:func:`_band_seeds`: the crossovers of channel 1 with channel 2
+    closed through a unit gain e^{j phi}, phi on a grid, and the reverse; the common-delay
+    crossing frequencies). Each band is then sampled on ``max(16, n_omega // 16)``
+    frequencies clustered at its edges, both branches of z1, joined at the edges into one closed
+    path. Limits: a band that holds no seed and falls between two scan points is missed
+    (a band holding a common-delay or loop-at-a-time crossing is always found); bands
+    below 1e-4 top are ignored (their delays exceed any practical box unless both
+    arguments are near 0, which det(I - L(0)) != 0 excludes at omega -> 0).
+
+    Parameters
+    ----------
+    A, B, K : arrays (n, n), (n, 2), (2, n)
+        The loop (A without imaginary-axis eigenvalues).
+    tau1_max, tau2_max : float
+        The box [0, tau1_max] x [0, tau2_max] (s, > 0).
+    n_omega : int
+        Frequencies of the coarse band scan (log-spaced), and 16 times the frequencies
+        per band (at least 16; each gives two points, one per branch, so n_omega / 8
+        points per band and copy k1, k2).
 
     Returns
     -------
     ndarray (p, 3)
         Rows (tau1, tau2, omega) inside [0, tau1_max] x [0, tau2_max], with a row of NaN
-        between pieces (continuous in omega, fixed sign and k1, k2).
+        between pieces (each continuous along a band's path, fixed k1, k2).
     """
     mimo = _mimo_system(A, B, K)
     if mimo is None or mimo[1].shape[1] != 2:
@@ -1467,45 +1639,39 @@ def crossing_curves_2(A, B, K, tau1_max: float, tau2_max: float,
     top = _gain_hamiltonian_top(A, B, K)
     if top is None or top <= 0.0:
         return np.zeros((0, 3))
-    ws = np.geomspace(top * 1e-4, top * (1.0 + 1e-9), int(n_omega))
-    pieces: dict[tuple[int, int, int], list[list[float]]] = {}
-    nan = [math.nan] * 3
-    prev: dict[tuple[int, int, int], int] = {}
-    for iw, w in enumerate(ws):
-        L, _ = _loop_matrix(A, B, K, 1j * w)
-        a, b = L[0, 0], L[1, 1]
-        c = L[0, 0] * L[1, 1] - L[0, 1] * L[1, 0]
-        q = a - c * np.conj(b)
-        R = 0.5 * (1.0 + abs(a) ** 2 - abs(b) ** 2 - abs(c) ** 2)
-        if abs(q) == 0.0 or abs(R) > abs(q):
+    n = max(int(n_omega), 16)
+    bands = _band_edges(A, B, K, top * 1e-4, top * (1.0 + 1e-9), n, _band_seeds(A, B, K))
+    nan = np.full((1, 3), math.nan)
+    rows: list[np.ndarray] = []
+    for band in bands:
+        if not band[1] > band[0]:
             continue
-        base, spread = -np.angle(q), math.acos(max(-1.0, min(1.0, R / abs(q))))
-        for sign in (0, 1):
-            z1 = np.exp(1j * (base + (spread if sign == 0 else -spread)))
-            den = b - z1 * c
-            if den == 0:
-                continue
-            z2 = (1.0 - z1 * a) / den
-            t1 = ((-np.angle(z1)) % _TWO_PI) / w
-            t2 = ((-np.angle(z2)) % _TWO_PI) / w
-            p = _TWO_PI / w
-            for k1 in range(int(max(0.0, (t1m - t1) / p)) + 1):
-                for k2 in range(int(max(0.0, (t2m - t2) / p)) + 1):
-                    x1, x2 = t1 + k1 * p, t2 + k2 * p
-                    if x1 > t1m or x2 > t2m:
+        for th in _band_loop(A, B, K, band, max(16, n // 16)):
+            t1, t2, w = th[:, 0], th[:, 1], th[:, 2]
+            # tau_i = (theta_i + 2 pi k_i) / w, every k_i that reaches the box
+            k1s = range(int(math.ceil(np.min(-t1 / _TWO_PI))),
+                        int(math.floor(np.max((t1m * w - t1) / _TWO_PI))) + 1)
+            k2s = range(int(math.ceil(np.min(-t2 / _TWO_PI))),
+                        int(math.floor(np.max((t2m * w - t2) / _TWO_PI))) + 1)
+            for k1 in k1s:
+                x1 = (t1 + _TWO_PI * k1) / w
+                in1 = (x1 >= 0.0) & (x1 <= t1m)
+                if not in1.any():
+                    continue
+                for k2 in k2s:
+                    x2 = (t2 + _TWO_PI * k2) / w
+                    inb = in1 & (x2 >= 0.0) & (x2 <= t2m)
+                    idx = np.nonzero(inb)[0]
+                    if idx.size == 0:
                         continue
-                    key = (sign, k1, k2)
-                    seq = pieces.setdefault(key, [])
-                    if seq and prev.get(key) != iw - 1:
-                        seq.append(nan)
-                    seq.append([x1, x2, w])
-                    prev[key] = iw
-    rows: list[list[float]] = []
-    for key in sorted(pieces):
-        if rows:
-            rows.append(nan)
-        rows.extend(pieces[key])
-    return np.array(rows, dtype=float).reshape(-1, 3)
+                    cuts = np.nonzero(np.diff(idx) > 1)[0]
+                    for run in np.split(idx, cuts + 1):
+                        if rows:
+                            rows.append(nan)
+                        rows.append(np.column_stack([x1[run], x2[run], w[run]]))
+    if not rows:
+        return np.zeros((0, 3))
+    return np.concatenate(rows, axis=0)
 
 
 def stability_map(A, B, K, tau1, tau2, *, channels: tuple[int, int] = (0, 1),
