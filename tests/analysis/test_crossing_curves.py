@@ -15,6 +15,7 @@ import scipy.linalg as sla
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+from jacketctl.analysis import margin as mg
 from jacketctl.analysis.margin import (
     characteristic_roots_delays,
     crossing_curves_2,
@@ -166,8 +167,7 @@ def test_the_curves_close_without_gaps(narrow, narrow_curves):
 
 # ---------------------------------------------------------------- random loops
 def random_loop(seed: int):
-    """A random stabilising 2-channel loop (LQR gain scaled up: short margins); some are
-    lightly damped (narrow crossing bands)."""
+    """A random stabilising 2-channel loop (LQR gain scaled up: short margins)."""
     rng = np.random.default_rng(seed)
     n = int(rng.integers(3, 6))
     while True:
@@ -232,3 +232,42 @@ def test_no_band_no_curve_and_errors():
         crossing_curves_2(A, B[:, :1], K[:1], 1.0, 1.0)
     with pytest.raises(ValueError, match="tau1_max"):
         crossing_curves_2(A, B, K, 0.0, 1.0)
+
+
+# ---------------------------------------------------------------- band edges, grid-free
+def test_edge_eigenvalues_are_every_sign_change_of_a_dense_scan(narrow):
+    """The eigenvalue characterisation of the band edges (zeros of q q~ - R^2) against a
+    brute-force scan of g = |q| - |R| on 400 000 frequencies: the same edges."""
+    A, B, K = narrow
+    cand = np.sort(mg._edge_frequencies(A, B, K))
+    ws = np.geomspace(0.05, 70.0, 400_000)
+    g = np.concatenate([mg._band_gap(A, B, K, w) for w in np.array_split(ws, 40)])
+    flips = ws[np.nonzero(np.sign(g[:-1]) != np.sign(g[1:]))[0]]
+    assert flips.size == 16  # 8 bands
+    for w in flips:  # every edge the scan sees is a candidate (to the scan's step)
+        assert np.min(np.abs(cand - w)) <= 3e-5 * w
+    # the candidates are edges to rounding: g changes sign across each
+    for w in cand[(cand > 0.05) & (cand < 70.0)]:
+        lo, hi = mg._band_gap(A, B, K, [w * (1 - 1e-9), w * (1 + 1e-9)])
+        assert lo * hi < 0.0
+
+
+@settings(max_examples=10, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 10_000))
+def test_random_loops_edge_eigenvalues_alone_find_every_band(seed):
+    """With no scan (its two end points only) and the edge candidates as the only seeds,
+    the bisected band edges are every sign change of g on a dense scan (a candidate need
+    not be accurate: its ladder brackets the edge, the bisection makes it exact)."""
+    A, B, K = random_loop(seed)
+    top = mg._gain_hamiltonian_top(A, B, K)
+    assume(top is not None)
+    lo, hi = 1e-3 * top, top * (1 + 1e-9)
+    bands = mg._band_edges(A, B, K, lo, hi, 2, mg._edge_frequencies(A, B, K))
+    edges = np.array([e for a, b, ea, eb in bands for e, f in ((a, ea), (b, eb)) if f])
+    ws = np.geomspace(lo, hi, 50_000)
+    g = mg._band_gap(A, B, K, ws)
+    k = np.nonzero(np.sign(g[:-1]) != np.sign(g[1:]))[0]
+    assert edges.size == k.size
+    for w0, w1 in zip(ws[k], ws[k + 1], strict=True):
+        assert np.any((edges >= w0) & (edges <= w1))

@@ -1466,6 +1466,61 @@ def _band_gap(A, B, K, ws) -> np.ndarray:
     return np.abs(q) - np.abs(R)
 
 
+def _ss_mul(G, H) -> tuple:
+    """State space of the scalar product G(s) H(s) (series connection); G, H are
+    (A (k, k), B (k, 1), C (1, k), D scalar)."""
+    A1, B1, C1, D1 = G
+    A2, B2, C2, D2 = H
+    k1, k2 = A1.shape[0], A2.shape[0]
+    A = np.block([[A1, B1 @ C2], [np.zeros((k2, k1)), A2]])
+    return A, np.vstack([B1 * D2, B2]), np.hstack([C1, D1 * C2]), D1 * D2
+
+
+def _ss_add(G, H, g: float = 1.0, h: float = 1.0) -> tuple:
+    """State space of g G(s) + h H(s) (parallel connection)."""
+    A1, B1, C1, D1 = G
+    A2, B2, C2, D2 = H
+    return (sla.block_diag(A1, A2), np.vstack([B1, B2]), np.hstack([g * C1, h * C2]),
+            g * D1 + h * D2)
+
+
+def _ss_para(G) -> tuple:
+    """State space of G(-s) (real coefficients: G(-j w) = conj G(j w) on the axis)."""
+    A, B, C, D = G
+    return -A, B, -C, D
+
+
+def _edge_frequencies(A, B, K) -> list[float]:
+    """Candidate band edges (rad/s), without a frequency grid: the imaginary-axis zeros of
+    the para-Hermitian rational function f(s) = q(s) q(-s) - R(s)^2, with (real systems)
+    q(s) = a(s) - c(s) b(-s), R(s) = (1 + a a~ - b b~ - c c~) / 2, x~(s) = x(-s), a = L11,
+    b = L22, c = det L = L11 L22 - L12 L21; on the axis f = |q|^2 - R^2, zero exactly at
+    the band edges |R| = |q|. f is realised in state space (series and parallel
+    connections, 36 n states, not minimal) with f(infinity) = -1/4, so its zeros are the
+    eigenvalues of A_f + 4 B_f C_f. Those near the axis (|Re| <= 1e-4 |s|, generous: the
+    realisation's uncontrollable copies of eig(+-A) perturb them) are returned; each is
+    only a candidate, the sign of g = |q| - |R| decides (:func:`_band_edges`)."""
+    nb, nk = np.linalg.norm(B), np.linalg.norm(K)
+    if nb == 0.0 or nk == 0.0:
+        return []
+    sc = math.sqrt(nk / nb)  # L is unchanged by B -> sc B, K -> K / sc: balance them
+
+    def ch(i: int, j: int) -> tuple:
+        return A, sc * B[:, j:j + 1], K[i:i + 1] / sc, 0.0
+
+    a, b = ch(0, 0), ch(1, 1)
+    c = _ss_add(_ss_mul(a, b), _ss_mul(ch(0, 1), ch(1, 0)), 1.0, -1.0)
+    q = _ss_add(a, _ss_mul(c, _ss_para(b)), 1.0, -1.0)
+    one = (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), 1.0)
+    sq = [_ss_mul(x, _ss_para(x)) for x in (a, b, c)]
+    R = _ss_add(_ss_add(one, sq[0], 0.5, 0.5), _ss_add(sq[1], sq[2], 1.0, 1.0), 1.0, -0.5)
+    Af, Bf, Cf, Df = _ss_add(_ss_mul(q, _ss_para(q)), _ss_mul(R, R), 1.0, -1.0)
+    # zeros of Df + Cf (sI - Af)^-1 Bf: eig(Af - Bf Cf / Df), Df = 0 - 1/4
+    Z = Af - (Bf @ Cf) / Df
+    ev = np.linalg.eigvals(Z)
+    return [float(z.imag) for z in ev if z.imag > 0.0 and abs(z.real) <= 1e-4 * abs(z)]
+
+
 def _band_seeds(A, B, K, n_phase: int = 48) -> list[float]:
     """Frequencies (rad/s) that lie inside crossing bands, found without a frequency grid.
 
@@ -1475,9 +1530,10 @@ def _band_seeds(A, B, K, n_phase: int = 48) -> list[float]:
     Hamiltonian [[A_phi, B1 B1^H], [-K1^H K1, -A_phi^H]]. Every w so found, for
     ``n_phase`` phases phi and both channel orders, is inside a band (phi = 0: the
     loop-at-a-time crossovers); so are the common-delay crossing frequencies (z1 = z2,
-    the 2nm Kronecker eigenproblem of :func:`delay_analysis`). A band whose set of phases
-    phi is narrower than 2 pi / n_phase and which holds no common-delay crossing can be
-    missed here (the coarse scan of :func:`crossing_curves_2` may still find it).
+    the 2nm Kronecker eigenproblem of :func:`delay_analysis`). And the band edges
+    themselves, exactly (:func:`_edge_frequencies`); the other seeds back it up (a band
+    whose phases phi span less than 2 pi / n_phase and which holds no common-delay
+    crossing can be missed by them).
     """
     seeds: list[float] = []
     for (i, j) in ((0, 1), (1, 0)):
@@ -1493,7 +1549,8 @@ def _band_seeds(A, B, K, n_phase: int = 48) -> list[float]:
     try:
         seeds.extend(_mimo_streams(A, B, K)[1])
     except ValueError:
-        pass  # a defective branch: the Hamiltonian seeds and the scan remain
+        pass  # a defective branch: the other seeds and the scan remain
+    seeds.extend(_edge_frequencies(A, B, K))
     return seeds
 
 
@@ -1600,18 +1657,25 @@ def crossing_curves_2(A, B, K, tau1_max: float, tau2_max: float,
     J. Math. Anal. Appl. 311 (2005) 231-253). Then tau_i = (-arg z_i + 2 pi k_i) / omega.
 
     The frequencies with |R| <= |q| form bands, possibly very narrow (0.025 rad/s wide at
-    60 rad/s for a lightly damped loop). Their edges (|R| = |q|) are found by bisection
-    of g = |q| - |R| between sign changes on a log scan of ``n_omega`` frequencies
-    from 1e-4 top to top (top: the largest omega with sigma_max(L(j omega)) = 1, above
-    which there is no crossing) refined around seed frequencies known to lie in a band,
-    found without a grid (:func:`_band_seeds`: the crossovers of channel 1 with channel 2
-    closed through a unit gain e^{j phi}, phi on a grid, and the reverse; the common-delay
-    crossing frequencies). Each band is then sampled on ``max(16, n_omega // 16)``
-    frequencies clustered at its edges, both branches of z1, joined at the edges into one closed
-    path. Limits: a band that holds no seed and falls between two scan points is missed
-    (a band holding a common-delay or loop-at-a-time crossing is always found); bands
-    below 1e-4 top are ignored (their delays exceed any practical box unless both
-    arguments are near 0, which det(I - L(0)) != 0 excludes at omega -> 0).
+    60 rad/s for a lightly damped loop). Their edges |R| = |q| are computed without a
+    frequency grid: they are the imaginary-axis zeros of the para-Hermitian rational
+    function q(s) q(-s) - R(s)^2, the eigenvalues of a state-space realisation of it
+    (36 n states, :func:`_edge_frequencies`; as the bounded-real Hamiltonian gives
+    |L| = 1). These candidates, seeds known to lie inside bands (:func:`_band_seeds`:
+    the crossovers of channel 1 with channel 2 closed through a unit gain e^{j phi},
+    phi on a grid, and the reverse; the common-delay crossing frequencies) and a log scan
+    of ``n_omega`` frequencies from 1e-4 top to top (top: the largest omega with
+    sigma_max(L(j omega)) = 1, above which there is no crossing) are where the sign of
+    g = |q| - |R| is sampled (each seed and candidate with a geometric ladder
+    omega (1 +- 1e-9 2^k) around it, so a band is bracketed however narrow); every sign
+    change is bisected to rounding, and g decides (a spurious candidate only adds samples).
+    Each band is then sampled on ``max(16, n_omega // 16)`` frequencies clustered at its
+    edges (where the spread acos(R / |q|) grows like the square root of the distance), both
+    branches of z1, joined at the edges (where they coincide) into one closed path.
+    Limits: a band edge that the eigenvalues place farther than 1e-4 |s| from the axis
+    (a badly conditioned realisation) and that no seed or scan point brackets is missed;
+    bands below 1e-4 top are ignored (det(I - L(0)) != 0 keeps one of the arguments away
+    from 0 there, so their delays are far beyond a practical box).
 
     Parameters
     ----------
