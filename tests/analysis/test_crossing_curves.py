@@ -271,3 +271,14 @@ def test_random_loops_edge_eigenvalues_alone_find_every_band(seed):
     assert edges.size == k.size
     for w0, w1 in zip(ws[k], ws[k + 1], strict=True):
         assert np.any((edges >= w0) & (edges <= w1))
+
+
+def test_the_edge_eigenvalues_alone_resolve_the_narrow_band(narrow, monkeypatch):
+    """No in-band seeds and a 100-point scan (its step 10 % of omega, 4 times the band's
+    width at 60 rad/s): the grid-free edges still give the curves through the margin."""
+    monkeypatch.setattr(mg, "_band_seeds", lambda *a, **k: [])
+    c = crossing_curves_2(*narrow, BOX, BOX, n_omega=100)
+    tm = delay_analysis(*narrow).delay_margin
+    t, seg = min(diagonal_meetings_with_resolution(c))
+    assert abs(t - tm) <= min(seg, 1e-4 * tm)  # 1e-6 tm measured, 16 points a branch
+    assert np.max(residuals(*narrow, c)) < 1e-9
