@@ -1530,10 +1530,9 @@ def _band_seeds(A, B, K, n_phase: int = 48) -> list[float]:
     Hamiltonian [[A_phi, B1 B1^H], [-K1^H K1, -A_phi^H]]. Every w so found, for
     ``n_phase`` phases phi and both channel orders, is inside a band (phi = 0: the
     loop-at-a-time crossovers); so are the common-delay crossing frequencies (z1 = z2,
-    the 2nm Kronecker eigenproblem of :func:`delay_analysis`). And the band edges
-    themselves, exactly (:func:`_edge_frequencies`); the other seeds back it up (a band
-    whose phases phi span less than 2 pi / n_phase and which holds no common-delay
-    crossing can be missed by them).
+    the 2nm Kronecker eigenproblem of :func:`delay_analysis`). They back up the band
+    edges of :func:`_edge_frequencies` (a band whose phases phi span less than
+    2 pi / n_phase and which holds no common-delay crossing can be missed by them).
     """
     seeds: list[float] = []
     for (i, j) in ((0, 1), (1, 0)):
@@ -1550,7 +1549,6 @@ def _band_seeds(A, B, K, n_phase: int = 48) -> list[float]:
         seeds.extend(_mimo_streams(A, B, K)[1])
     except ValueError:
         pass  # a defective branch: the other seeds and the scan remain
-    seeds.extend(_edge_frequencies(A, B, K))
     return seeds
 
 
@@ -1704,7 +1702,8 @@ def crossing_curves_2(A, B, K, tau1_max: float, tau2_max: float,
     if top is None or top <= 0.0:
         return np.zeros((0, 3))
     n = max(int(n_omega), 16)
-    bands = _band_edges(A, B, K, top * 1e-4, top * (1.0 + 1e-9), n, _band_seeds(A, B, K))
+    seeds = _edge_frequencies(A, B, K) + _band_seeds(A, B, K)
+    bands = _band_edges(A, B, K, top * 1e-4, top * (1.0 + 1e-9), n, seeds)
     nan = np.full((1, 3), math.nan)
     rows: list[np.ndarray] = []
     for band in bands:
