@@ -45,8 +45,8 @@ __all__ = ["MapRangeError", "DEFAULT_GRID", "CURVE_POINTS", "MAX_NODES", "DelayM
 
 #: Default number of grid points per delay axis.
 DEFAULT_GRID = 21
-#: Frequencies sampled along the crossing curves (:func:`crossing_curves_2`'s ``n_omega``):
-#: log-spaced over four decades, so consecutive points are 0.05 % apart in omega.
+#: :func:`crossing_curves_2`'s ``n_omega``: its coarse log scan of the crossing bands (whose
+#: edges it also computes without a grid) and 16 times the frequencies sampled per band.
 CURVE_POINTS = 20000
 #: Most Chebyshev intervals of a grid point's collocation with ``n_nodes="auto"`` (3 per
 #: radian of w tau: the box may reach w tau = 21 for the highest axis frequency w). It bounds
@@ -97,8 +97,8 @@ class DelayMapData:
         Chebyshev intervals per grid point (None: adaptive per point).
     warnings : tuple of str
         What the figure cannot be trusted for: today, a common margin inside the box that
-        the sampled curves do not reach (a crossing band narrower than their omega
-        sampling; the grid labels are unaffected).
+        the sampled curves do not reach (a safety net: the curves compute their crossing
+        bands' edges exactly, so it should not happen; the grid labels are unaffected).
     """
 
     tau1: np.ndarray
@@ -259,7 +259,8 @@ def compute_delay_map(A, B, K, tau1_max: float, tau2_max: float,
         :func:`auto_nodes`), a fixed count, or None (adaptive per point, slower). The
         rightmost roots are Newton-refined in every case.
     curve_points : int
-        Frequencies sampled along the crossing curves.
+        :func:`crossing_curves_2`'s ``n_omega`` (its band scan; 16 times the frequencies
+        sampled per band).
 
     Returns
     -------
@@ -311,12 +312,12 @@ def compute_delay_map(A, B, K, tau1_max: float, tau2_max: float,
     notes = []
     tm = common.delay_margin
     if tm is not None and tm <= min(t1m, t2m) and ray is None:
-        # crossing_curves_2 samples omega log-uniformly; the band of omega in which a
-        # crossing exists can be narrower than a step near the top frequency
+        # a safety net: crossing_curves_2 finds its bands' edges without a grid (and from
+        # seeds such as this very crossover), so a miss means a band it did not resolve
         notes.append(f"the line tau_1 = tau_2 meets no sampled crossing curve although the "
                      f"common margin {tm:.6g} s (at {common.crossover:.6g} rad/s) is inside "
-                     f"the box: its crossing band in omega is narrower than the curves' "
-                     f"sampling ({curve_points} frequencies); the grid labels are unaffected")
+                     f"the box: the curves did not resolve its crossing band in omega "
+                     f"(n_omega = {curve_points}); the grid labels are unaffected")
     return DelayMapData(tau1=tau1, tau2=tau2, abscissa=smap.abscissa,
                         stable=smap.abscissa < 0.0, curves=curves,
                         common_margin=common.delay_margin, common_crossover=common.crossover,
