@@ -1497,8 +1497,9 @@ def _edge_frequencies(A, B, K) -> list[float]:
     b = L22, c = det L = L11 L22 - L12 L21; on the axis f = |q|^2 - R^2, zero exactly at
     the band edges |R| = |q|. f is realised in state space (series and parallel
     connections, 36 n states, not minimal) with f(infinity) = -1/4, so its zeros are the
-    eigenvalues of A_f + 4 B_f C_f. Those near the axis (|Re| <= 1e-4 |s|, generous: the
-    realisation's uncontrollable copies of eig(+-A) perturb them) are returned; each is
+    eigenvalues of A_f + 4 B_f C_f. Those near the axis (|Re| <= 1e-4 |s| + 1e-9 ||Z||,
+    generous: rounding and the realisation's uncontrollable copies of eig(+-A) perturb
+    them) are returned; each is
     only a candidate, the sign of g = |q| - |R| decides (:func:`_band_edges`)."""
     nb, nk = np.linalg.norm(B), np.linalg.norm(K)
     if nb == 0.0 or nk == 0.0:
@@ -1518,7 +1519,9 @@ def _edge_frequencies(A, B, K) -> list[float]:
     # zeros of Df + Cf (sI - Af)^-1 Bf: eig(Af - Bf Cf / Df), Df = 0 - 1/4
     Z = Af - (Bf @ Cf) / Df
     ev = np.linalg.eigvals(Z)
-    return [float(z.imag) for z in ev if z.imag > 0.0 and abs(z.real) <= 1e-4 * abs(z)]
+    # the absolute term: a low-frequency edge is perturbed relative to ||Z||, not to |s|
+    tol = 1e-9 * np.linalg.norm(Z, 1)
+    return [float(z.imag) for z in ev if z.imag > 0.0 and abs(z.real) <= 1e-4 * abs(z) + tol]
 
 
 def _band_seeds(A, B, K, n_phase: int = 48) -> list[float]:
