@@ -142,8 +142,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("hermite-jump-side",
            "delayed-input interpolant on the step starting at t = tau uses x'(tau-) "
            "(before the jump of u) instead of x'(tau+)",
-           (Edit(SIM, "d0 = kfl[ptr]\n",
-                 "d0 = kfr[ptr - 1] if ptr == idx_tau else kfl[ptr]\n"),),
+           (Edit(SIM, "d0 = kfl[p, c]\n",
+                 "d0 = kfr[p - 1, c] if p == idx_tau[c] else kfl[p, c]\n"),),
            ("tests/simulation/test_kernel.py",)),
     Mutant("predictor-implicit-term",
            "predictor law (P): the implicit own term W[L, 0] u_k dropped",
@@ -151,10 +151,11 @@ MUTANTS: tuple[Mutant, ...] = (
            ("tests/controllers/test_predictor.py",)),
     # --- exact delay margin
     Mutant("margin-crossing-direction",
-           "delay margin: crossings where |L| increases through 1 taken as destabilising",
+           "delay margin: crossings where |L| (|lambda_i| for m inputs) increases through 1 taken "
+           "as destabilising",
            (Edit(DLY, "per_freq.append((w, phase / w, _TWO_PI / w, dg < 0.0))",
-                 "per_freq.append((w, phase / w, _TWO_PI / w, dg > 0.0))"),),
-           ("tests/analysis/test_margin.py",)),
+                 "per_freq.append((w, phase / w, _TWO_PI / w, dg > 0.0))", count=2),),
+           ("tests/analysis/test_margin.py", "tests/analysis/test_margin_mimo.py")),
     # --- spectral (stochastic) sea-state analysis and the RAO
     Mutant("spectral-velocity-selector",
            "equivalent drag damping on the sum of all modal velocities (S_v filled as a block, "
