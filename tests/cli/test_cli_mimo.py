@@ -12,20 +12,9 @@ import pytest
 
 from cli_run import run
 from jacketctl.analysis.margin import delay_analysis
-from jacketctl.io.designfile import save_design
 from jacketctl.model.presets import get_preset
-from jacketctl.synthesis.sfc import design_sfc
 
 PRESET = str(Path(__file__).resolve().parents[1] / "_data" / "platform4_2tmd.toml")
-
-
-@pytest.fixture(scope="module")
-def gain_file(tmp_path_factory):
-    P = get_preset(PRESET).platform
-    d = design_sfc(P, mu=0.8)
-    path = tmp_path_factory.mktemp("g") / "k2.toml"
-    save_design(path, gain=d.gain, kind="sfc", mu=0.8)
-    return path, P, d
 
 
 def test_margin_with_a_two_row_gain(capsys, gain_file):

@@ -5,8 +5,6 @@ API's simulation and metrics."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 from pathlib import Path
 
@@ -14,23 +12,14 @@ import numpy as np
 import pytest
 import tomllib
 
-from cli_run import run, run_json
+from cli_run import cli_json, run, run_json
 from jacketctl.analysis.margin import delay_analysis
-from jacketctl.cli import main
 from jacketctl.io.designfile import load_design, save_design
 from jacketctl.io.gains import load_gain_file
 from jacketctl.model.presets import get_preset
 from jacketctl.synthesis.certificates import check_ddsfc, check_sfc
 
 PRESET = str(Path(__file__).resolve().parents[1] / "_data" / "platform4_2tmd.toml")
-
-
-def cli_json(*argv):
-    """The JSON of ``jacketctl ARGV --json`` outside a test's capsys (module fixtures)."""
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
-        assert main([*argv, "--json"]) == 0
-    return json.loads(out.getvalue())
 
 
 @pytest.fixture(scope="module")

@@ -13,23 +13,12 @@ import pytest
 from cli_run import run
 from jacketctl.analysis.margin import delay_margin
 from jacketctl.controllers.linear import bryson_weights, design_lqr
-from jacketctl.io.designfile import save_design
 from jacketctl.model.presets import get_preset
 from jacketctl.model.seas import SeaState
 from jacketctl.simulation.kernel import simulate
 from jacketctl.studies.spectral import spectral_analysis
-from jacketctl.synthesis.sfc import design_sfc
 
 PRESET = str(Path(__file__).resolve().parents[1] / "_data" / "platform4_2tmd.toml")
-
-
-@pytest.fixture(scope="module")
-def gain_file(tmp_path_factory):
-    P = get_preset(PRESET).platform
-    d = design_sfc(P, mu=0.8)
-    path = tmp_path_factory.mktemp("g") / "k2.toml"
-    save_design(path, gain=d.gain, kind="sfc", mu=0.8)
-    return path, P, d
 
 
 def test_spectral_two_actuators_json(capsys, gain_file):

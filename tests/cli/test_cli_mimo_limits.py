@@ -7,16 +7,12 @@ trajectory CSV (|u_i| <= F_i, |du_i/dt| <= R_i)."""
 
 from __future__ import annotations
 
-import contextlib
-import io
-import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from cli_run import run, run_json
-from jacketctl.cli import main
+from cli_run import cli_json, run, run_json
 from jacketctl.controllers import (
     ActuatorLimits,
     measure_controller,
@@ -31,13 +27,6 @@ SIM = ("--duration", "8", "--force", "harmonic:1.0:1.818:1", "--dt", "0.0025",
        "--delays", ",".join(map(str, DELAYS)))
 PER_ACT = ("control_range_n", "control_rms_n", "stroke_range_m", "stroke_rms_m",
            "stroke_peak_m", "power_peak_w")
-
-
-def cli_json(*argv):
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
-        assert main([*argv, "--json"]) == 0
-    return json.loads(out.getvalue())
 
 
 @pytest.fixture(scope="module")

@@ -632,12 +632,7 @@ def measure_controller(run: ControlledRun, C, s, window: tuple[float, float] | N
     s = np.asarray(s, dtype=float)
     Cp = np.pad(C, ((0, 0), (0, N - C.shape[1])))
     sp = np.pad(s, (0, N - s.size))
-    if window is None:
-        window = (0.0, float(r.duration))
-    a, b = float(window[0]), float(window[1])
-    end = float(r.t[-1])
-    if end < b:  # diverged: the same window length, ending where the run stopped
-        a, b = max(0.0, end - (b - a)), end
+    a, b = _window(r, window)
     m = measure(r, Cp, sp, (a, b))
     sel = (r.t >= a) & (r.t <= b)
     lim = run.limits
@@ -667,6 +662,8 @@ def measure_controller(run: ControlledRun, C, s, window: tuple[float, float] | N
 
 
 def _window(r, window) -> tuple[float, float]:
+    """The measuring window (a, b), s: the whole run by default; a diverged run's keeps its
+    length and ends where the run stopped."""
     if window is None:
         window = (0.0, float(r.duration))
     a, b = float(window[0]), float(window[1])
