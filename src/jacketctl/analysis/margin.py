@@ -830,18 +830,12 @@ def _collocation_eigs(A: np.ndarray, A1: np.ndarray, tau: float, N: int) -> np.n
     return np.linalg.eigvals(M)
 
 
-def _newton_root(A, A1, tau: float, s0: complex, real: bool) -> complex | None:
-    """Newton on f(s) = det(M(s)), M(s) = sI - A - A1 e^{-s tau}; None if it fails.
-
-    f'/f = tr(M^-1 M') with M' = I + tau A1 e^{-s tau} (Jacobi's formula).
-    """
-    n = A.shape[0]
-    eye = np.eye(n)
+def _newton_det(pencil, s0: complex, real: bool) -> complex | None:
+    """Newton on f(s) = det(M(s)) with f'/f = tr(M^-1 M') (Jacobi's formula); ``pencil(s)``
+    gives (M(s), M'(s)). ``real``: real steps only (a real root). None if it fails."""
     s = complex(s0)
     for _ in range(40):
-        e = np.exp(-s * tau)
-        M = s * eye - A - A1 * e
-        dM = eye + tau * A1 * e
+        M, dM = pencil(s)
         try:
             r = np.trace(np.linalg.solve(M, dM))
         except np.linalg.LinAlgError:
@@ -857,6 +851,20 @@ def _newton_root(A, A1, tau: float, s0: complex, real: bool) -> complex | None:
         if abs(step) <= 1e-14 * (1.0 + abs(s)):
             return s
     return None
+
+
+def _newton_root(A, A1, tau: float, s0: complex, real: bool) -> complex | None:
+    """Newton on f(s) = det(M(s)), M(s) = sI - A - A1 e^{-s tau}; None if it fails.
+
+    f'/f = tr(M^-1 M') with M' = I + tau A1 e^{-s tau} (Jacobi's formula).
+    """
+    eye = np.eye(A.shape[0])
+
+    def pencil(s):
+        e = np.exp(-s * tau)
+        return s * eye - A - A1 * e, eye + tau * A1 * e
+
+    return _newton_det(pencil, s0, real)
 
 
 def _rightmost(ev: np.ndarray, m: int) -> np.ndarray:
@@ -1230,31 +1238,18 @@ def _collocation_eigs_multi(A0, A1s, taus: np.ndarray, N: int) -> np.ndarray:
 def _newton_root_multi(A0, A1s, taus, s0: complex, real: bool) -> complex | None:
     """Newton on det(M(s)), M(s) = sI - A0 - sum_g A_g e^{-s tau_g}, with
     f'/f = tr(M^-1 M'), M' = I + sum_g tau_g A_g e^{-s tau_g}; None if it fails."""
-    n = A0.shape[0]
-    eye = np.eye(n)
-    s = complex(s0)
-    for _ in range(40):
+    eye = np.eye(A0.shape[0])
+
+    def pencil(s):
         M = s * eye - A0
         dM = eye.astype(complex)
         for Ag, tg in zip(A1s, taus, strict=True):
             e = np.exp(-s * tg)
             M = M - Ag * e
             dM = dM + tg * Ag * e
-        try:
-            r = np.trace(np.linalg.solve(M, dM))
-        except np.linalg.LinAlgError:
-            return s
-        if r == 0:
-            return None
-        step = 1.0 / r
-        if real:
-            step = complex(step.real, 0.0)
-        s -= step
-        if not np.isfinite(s):
-            return None
-        if abs(step) <= 1e-14 * (1.0 + abs(s)):
-            return s
-    return None
+        return M, dM
+
+    return _newton_det(pencil, s0, real)
 
 
 def _refine_multi(A0, A1s, taus, cand: np.ndarray, ev: np.ndarray) -> np.ndarray:
