@@ -977,17 +977,26 @@ def characteristic_roots(
 
 def _adaptive_collocation(A, A1, tau: float, m: int, n_roots: int, refine: bool,
                           max_nodes: int) -> tuple[np.ndarray, np.ndarray, bool]:
-    """Collocation from N = 12 up by factors 1.5 (to ``max_nodes``) until the n_roots
-    rightmost settle: (m candidates, last eigenvalues, whether they settled)."""
-    tol = 1e-7 if refine else 1e-11
+    """Collocation of one delay from N = 12 up by factors 1.5 (to ``max_nodes``) until the
+    n_roots rightmost settle: (m candidates, last eigenvalues, whether they settled)."""
     norm_a = float(np.linalg.norm(A, 1) + np.linalg.norm(A1, 1))
+    return _settle_collocation(lambda N: _collocation_eigs(A, A1, tau, N), tau, norm_a, m,
+                               n_roots, refine, max_nodes)
+
+
+def _settle_collocation(eigs, tau: float, norm_a: float, m: int, n_roots: int, refine: bool,
+                        max_nodes: int) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Collocation ``eigs(N)`` from N = 12 up by factors 1.5 (to ``max_nodes``) until the
+    n_roots rightmost settle (``tau``: the longest delay, ``norm_a``: ||A||_1 + ||A1||_1
+    for the rounding floor): (m candidates, last eigenvalues, whether they settled)."""
+    tol = 1e-7 if refine else 1e-11
     N = 12
-    ev = _collocation_eigs(A, A1, tau, N)
+    ev = eigs(N)
     cand = _rightmost(ev, m)
     done = False
     while N < max_nodes:
         N = min(max_nodes, int(math.ceil(1.5 * N)))
-        ev = _collocation_eigs(A, A1, tau, N)
+        ev = eigs(N)
         new = _rightmost(ev, m)
         k = _rightmost(new, n_roots).size  # representatives of the n_roots wanted
         # Eigenvalues of the discretisation carry rounding errors ~ eps ||M||, with
@@ -1278,22 +1287,10 @@ def _roots_multi(A0, A1s, taus, n_roots: int, n_nodes: int | None, refine: bool,
         ev = _collocation_eigs_multi(A0, A1s, taus, int(n_nodes))
         cand, done = _rightmost(ev, m), True
     else:
-        tol = 1e-7 if refine else 1e-11
         norm_a = float(np.linalg.norm(A0, 1) + np.linalg.norm(A1, 1))
-        N = 12
-        ev = _collocation_eigs_multi(A0, A1s, taus, N)
-        cand = _rightmost(ev, m)
-        done = False
-        while N < max_nodes:
-            N = min(max_nodes, int(math.ceil(1.5 * N)))
-            ev = _collocation_eigs_multi(A0, A1s, taus, N)
-            new = _rightmost(ev, m)
-            k = _rightmost(new, n_roots).size
-            floor = 1e3 * _EPS * (2.0 * N * N / tmax + norm_a)
-            done = _settled(new[:k], cand, tol, floor) and _settled(cand[:k], new, tol, floor)
-            cand = new
-            if done:
-                break
+        cand, ev, done = _settle_collocation(
+            lambda N: _collocation_eigs_multi(A0, A1s, taus, N), tmax, norm_a, m, n_roots,
+            refine, max_nodes)
     if refine:
         cand = _refine_multi(A0, A1s, taus, cand, ev)
     return _sort_roots(np.concatenate([cand, np.conj(cand[cand.imag > 0])])), done
