@@ -514,9 +514,10 @@ def _actuator_rows(r, m, S, tau, m_act: int, lim=None) -> dict[str, Any]:
         list(np.asarray(r.taus, dtype=float)) if r.taus is not None else [r.tau] * m_act)
     a, b = m.window
     sel = (r.t >= a) & (r.t <= b)
+    xs = r.x[sel][:, :S.shape[1]]  # the window's plant states, selected once
     acts = []
     for c in range(m_act):
-        stroke = r.x[sel][:, :S.shape[1]] @ S[c]
+        stroke = xs @ S[c]
         acts.append({
             "actuator": c + 1,
             "delay_s": float(taus[c]),
